@@ -1096,13 +1096,13 @@ def test_failed_plot_leaves_no_table(capsys, sim: Path, tmp_path: Path, monkeypa
 
 def test_unexpected_exception_is_one_line(capsys, sim: Path, monkeypatch) -> None:
     """A bug (not bad input) still prints one line, exit status 1, no traceback."""
-    import dualkin.helical
+    import dualkin.biomech.fha
 
     def boom(*args, **kwargs):
         raise RuntimeError("something broke")
 
     monkeypatch.delenv("DUALKIN_DEBUG", raising=False)
-    monkeypatch.setattr(dualkin.helical, "finite_helical_axes", boom)
+    monkeypatch.setattr(dualkin.biomech, "finite_helical_axes", boom)
     r = _run(capsys, ["axes", sim, *SIM_AXES])
     assert r.code == 1
     assert "Traceback" not in r.err
@@ -1118,7 +1118,7 @@ def test_no_progress_when_stderr_is_not_a_terminal(capsys, sim: Path) -> None:
 
 
 def test_progress_enabled_writes_stages(capsys) -> None:
-    p = cli._Progress(enabled=True)
+    p = cli._common.Progress(enabled=True)
     p("reading trial.c3d")
     p("fitting 700 poses")
     p.done()
@@ -1127,7 +1127,7 @@ def test_progress_enabled_writes_stages(capsys) -> None:
     assert "reading trial.c3d" in cap.err and "fitting 700 poses" in cap.err
     assert re.search(r"\[\s*\d+\.\d s\]", cap.err)
     assert cap.err.endswith("\r\x1b[K")  # the line is cleared at the end
-    q = cli._Progress(enabled=False)
+    q = cli._common.Progress(enabled=False)
     q("hidden")
     q.done()
     assert capsys.readouterr().err == ""

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from dualkin.demo import ARM_LABELS, FOREARM_LABELS, JointDemo, simulate_joint
-from dualkin.displacement import Displacement
 from dualkin.io import MarkerData
+from dualkin.kinematics.displacement import Displacement
 
 
 def kabsch(local: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -14,7 +14,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import dualkin as dk
-from dualkin.estimate import PoseStatus
+from dualkin.estimate.points import PoseStatus
 from strategies import BATCH_SHAPES, assert_close
 
 

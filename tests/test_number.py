@@ -13,7 +13,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import dualkin as dk
-from dualkin.number import as_dual_number
+from dualkin.algebra.number import as_dual_number
 from strategies import (
     BATCH_SHAPES,
     arrays,

@@ -14,9 +14,43 @@ from __future__ import annotations
 
 import numpy as np  # noqa: F401  (used by the doctest above)
 
-from . import io
-from .bootstrap import AxisUncertainty, inverse_variance_weights, mean_axis_uncertainty
-from .displacement import DEFAULT_TOL, Displacement, sclerp
+from . import dual, io
+from .algebra import (
+    DualNumber,
+    DualTensor,
+    DualVector,
+    arccos,
+    arcsin,
+    arctan,
+    arctan2,
+    as_dual_number,
+    cos,
+    dyad,
+    exp,
+    line_dual_angle,
+    log,
+    reciprocal_basis,
+    sin,
+    spin,
+    sqrt,
+    tan,
+    triple,
+)
+from .biomech import (
+    AxisUncertainty,
+    HelicalAxes,
+    InstantaneousHelicalAxes,
+    MeanAxis,
+    RelativePoses,
+    fha_error,
+    finite_helical_axes,
+    instantaneous_helical_axes,
+    inverse_variance_weights,
+    marker_spread,
+    mean_axis,
+    mean_axis_uncertainty,
+    segment_poses,
+)
 from .errors import (
     DataFileError,
     DegenerateBasisError,
@@ -35,19 +69,11 @@ from .estimate import (
     displacement_from_points,
     fit_displacement,
 )
-from .helical import (
-    HelicalAxes,
-    InstantaneousHelicalAxes,
-    MeanAxis,
-    RelativePoses,
-    fha_error,
-    finite_helical_axes,
-    instantaneous_helical_axes,
-    marker_spread,
-    mean_axis,
-    segment_poses,
-)
-from .motion import (
+from .kinematics import (
+    DEFAULT_TOL,
+    Displacement,
+    InstantaneousScrew,
+    Screw,
     acceleration_tensor,
     acceleration_tensor_from_velocity,
     body_to_spatial,
@@ -57,28 +83,12 @@ from .motion import (
     instantaneous_screw,
     point_acceleration,
     point_velocity,
+    sclerp,
     spatial_to_body,
     spatial_twist,
     twists_from_displacements,
     velocity_tensor,
 )
-from .number import (
-    DualNumber,
-    arccos,
-    arcsin,
-    arctan,
-    arctan2,
-    as_dual_number,
-    cos,
-    exp,
-    log,
-    sin,
-    sqrt,
-    tan,
-)
-from .screw import InstantaneousScrew, Screw
-from .tensor import DualTensor, dyad, reciprocal_basis, spin
-from .vector import DualVector, line_dual_angle, triple
 
 __version__ = "0.1.0"
 
@@ -121,6 +131,7 @@ __all__ = [
     "displacement_from_lines",
     "displacement_from_points",
     "displacement_rate",
+    "dual",
     "dyad",
     "exp",
     "fha_error",

@@ -14,9 +14,9 @@ one-line message for a file it cannot use.  Writers go through
 
 from __future__ import annotations
 
+from .._markers import MarkerData
 from .atomic import OutputExistsError, atomic_write_bytes, atomic_write_text
 from .c3d import read_c3d
-from .markers import MarkerData
 from .poses import read_poses, write_poses
 from .read import read_markers
 from .trc import read_trc

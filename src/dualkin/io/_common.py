@@ -28,85 +28,9 @@ __all__ = [
     "unit_factor",
 ]
 
+from .._text import UNIT_ALIASES, one_line, unit_factor
+
 PathLike = str | os.PathLike[str]
-
-#: Spellings of length units found in marker files, mapped to ``(canonical, factor)``:
-#: multiplying a value by ``factor`` expresses it in ``canonical`` units.
-UNIT_ALIASES: dict[str, tuple[str, float]] = {
-    "mm": ("mm", 1.0),
-    "millimeter": ("mm", 1.0),
-    "millimeters": ("mm", 1.0),
-    "millimetre": ("mm", 1.0),
-    "millimetres": ("mm", 1.0),
-    "m": ("m", 1.0),
-    "meter": ("m", 1.0),
-    "meters": ("m", 1.0),
-    "metre": ("m", 1.0),
-    "metres": ("m", 1.0),
-    "cm": ("mm", 10.0),
-    "centimeter": ("mm", 10.0),
-    "centimeters": ("mm", 10.0),
-    "centimetre": ("mm", 10.0),
-    "centimetres": ("mm", 10.0),
-}
-
-
-def one_line(text: object, limit: int = 200) -> str:
-    """Collapse whitespace (newlines included) of ``str(text)`` and cut it to ``limit`` chars.
-
-    Parameters
-    ----------
-    text : object
-        Anything; ``str(text)`` is used.
-    limit : int
-        Maximum length of the result.
-
-    Returns
-    -------
-    str
-        A single line.
-
-    Examples
-    --------
-    >>> one_line("bad\\n  header:\\tline 3")
-    'bad header: line 3'
-    """
-    s = " ".join(str(text).split())
-    return s if len(s) <= limit else s[: limit - 3] + "..."
-
-
-def unit_factor(units: str) -> tuple[str, float]:
-    """Normalise a unit spelling.
-
-    Parameters
-    ----------
-    units : str
-        E.g. ``"MM"``, ``"millimeters"``, ``"m"``, ``"cm"``.
-
-    Returns
-    -------
-    canonical : str
-        ``"mm"`` or ``"m"``.
-    factor : float
-        Multiply values by this to express them in ``canonical`` (10 for centimetres).
-
-    Raises
-    ------
-    ValueError
-        For a unit that is not a length in mm, cm or m.
-
-    Examples
-    --------
-    >>> unit_factor(" Millimeters ")
-    ('mm', 1.0)
-    >>> unit_factor("cm")
-    ('mm', 10.0)
-    """
-    key = str(units).strip().lower()
-    try:
-        return UNIT_ALIASES[key]
-    except KeyError:
-        raise ValueError(f"unknown length units {units!r}; expected 'mm' or 'm'") from None
 
 
 def describe_os_error(exc: OSError) -> str:

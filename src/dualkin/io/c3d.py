@@ -8,9 +8,9 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
+from .._markers import MarkerData
 from ..errors import DataFileError
 from ._common import PathLike, check_readable, describe_os_error, one_line, unit_factor
-from .markers import MarkerData
 
 __all__ = ["read_c3d"]
 

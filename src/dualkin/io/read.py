@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from .._markers import MarkerData
 from ..errors import DataFileError
 from ._common import PathLike, check_readable
 from .c3d import read_c3d
-from .markers import MarkerData
 from .trc import read_trc
 from .vicon import read_vicon_csv
 

@@ -6,9 +6,9 @@ import re
 
 import numpy as np
 
+from .._markers import MarkerData
 from ..errors import DataFileError
 from ._common import PathLike, bad_cell, one_line, parse_row, read_text, unit_factor
-from .markers import MarkerData
 
 __all__ = ["read_trc"]
 

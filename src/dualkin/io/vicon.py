@@ -7,9 +7,9 @@ from io import StringIO
 
 import numpy as np
 
+from .._markers import MarkerData
 from ..errors import DataFileError
 from ._common import PathLike, bad_cell, one_line, parse_row, read_text, unit_factor
-from .markers import MarkerData
 
 __all__ = ["read_vicon_csv"]
 

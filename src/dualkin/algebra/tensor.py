@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from . import _kernels as K
-from ._base import DualArray, as_float_array
-from .errors import DegenerateBasisError, ZeroDivisorError, format_indices
+from .. import _kernels as K
+from .._base import DualArray, as_float_array
+from ..errors import DegenerateBasisError, ZeroDivisorError, format_indices
 from .number import DualNumber, divide, scale
 from .vector import DualVector, triple
 

@@ -12,10 +12,10 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from . import _kernels as K
-from ._base import as_float_array, batch_key, result_dtype
-from .number import DualNumber
-from .vector import DualVector
+from .. import _kernels as K
+from .._base import as_float_array, batch_key, result_dtype
+from ..algebra.number import DualNumber
+from ..algebra.vector import DualVector
 
 __all__ = ["InstantaneousScrew", "Screw"]
 

@@ -6,7 +6,7 @@ their images, composes by ``@``, and has a logarithm ψ = α u (the screw axis
 u with dual angle α = α + ε d).  ``exp`` is the dual Rodrigues formula.
 
 Internally a :class:`Displacement` keeps Q and ρ; its dual part ρ̃ Q is made
-on first use.  It is usable wherever a :class:`~dualkin.tensor.DualTensor` is.
+on first use.  It is usable wherever a :class:`~dualkin.DualTensor` is.
 """
 
 from __future__ import annotations
@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from . import _kernels as K
-from . import _so3
-from ._base import as_float_array, batch_key, result_dtype
-from .errors import NotOrthogonalError, format_indices
+from .. import _kernels as K
+from .. import _so3
+from .._base import as_float_array, batch_key, result_dtype
+from ..algebra.tensor import DualTensor
+from ..algebra.vector import DualVector
+from ..errors import NotOrthogonalError, format_indices
 from .screw import Screw
-from .tensor import DualTensor
-from .vector import DualVector
 
 __all__ = ["DEFAULT_TOL", "Displacement", "sclerp"]
 

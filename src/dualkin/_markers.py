@@ -9,8 +9,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import LabelNotFoundError
-from ._common import one_line, unit_factor
+from ._text import one_line, unit_factor
+from .errors import LabelNotFoundError
 
 __all__ = ["MarkerData"]
 

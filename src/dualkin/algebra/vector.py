@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from . import _kernels as K
-from ._base import DualArray, as_float_array, result_dtype
+from .. import _kernels as K
+from .._base import DualArray, as_float_array, result_dtype
 from .number import DualNumber, arctan2, divide, scale
 
 __all__ = ["DualVector", "line_dual_angle", "triple"]
@@ -83,7 +83,7 @@ class DualVector(DualArray):
         bad = (n == 0) | ~np.isfinite(n)
         bad &= ~np.isnan(n)  # NaN in, NaN out
         if np.any(bad):
-            from .errors import format_indices
+            from ..errors import format_indices
 
             raise ValueError(f"from_line: zero or infinite direction {format_indices(bad)}")
         u = d / n[..., None]

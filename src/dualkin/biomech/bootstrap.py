@@ -18,15 +18,12 @@ from typing import Any, Literal
 
 import numpy as np
 
-from . import _kernels as K
-from .helical import (
-    MeanAxis,
-    RelativePoses,
-    _as_markers,
-    finite_helical_axes,
-    instantaneous_helical_axes,
-    segment_poses,
-)
+from .. import _kernels as K
+from .._validate import freeze
+from .fha import finite_helical_axes
+from .isa import instantaneous_helical_axes
+from .mean_axis import MeanAxis
+from .segments import RelativePoses, _as_markers, segment_poses
 
 __all__ = ["AxisUncertainty", "inverse_variance_weights", "mean_axis_uncertainty"]
 
@@ -111,6 +108,9 @@ class AxisUncertainty:
     sigma: tuple[float, float]
     directions: np.ndarray
     points: np.ndarray
+
+    def __post_init__(self) -> None:
+        freeze(self)
 
     def __repr__(self) -> str:
         return (f"AxisUncertainty(direction_rms={self.direction_rms_deg:.3g} deg, "

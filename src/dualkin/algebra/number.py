@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from ._base import DualArray, _plain, as_float_array, result_dtype
-from .errors import ZeroDivisorError, format_indices
+from .._base import DualArray, _plain, as_float_array, result_dtype
+from ..errors import ZeroDivisorError, format_indices
 
 __all__ = [
     "DualNumber",

@@ -1,0 +1,266 @@
+"""Segment poses from marker clusters: the first link of the helical-axis chain.
+
+:func:`segment_poses` fits each cluster's rigid pose from its reference-frame
+template and expresses the segment in the reference segment's moving frame
+(coordinates: the laboratory's at the reference frame k0)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from .._validate import freeze as _freeze
+from ..errors import DegenerateMarkersError
+from ..estimate.points import COLLINEAR_TOL, PoseFit, fit_displacement
+from ..kinematics.displacement import Displacement
+
+__all__ = ["RelativePoses", "segment_poses"]
+
+
+def _as_markers(x: Any, name: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """(points (T, n, 3), times or None) from an array or a MarkerData."""
+    times = None
+    if hasattr(x, "points") and hasattr(x, "times") and hasattr(x, "labels"):
+        times = np.asarray(x.times, dtype=np.float64)
+        x = x.points
+    p = np.asarray(x, dtype=np.float64)
+    if p.ndim != 3 or p.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (T, n, 3), got {p.shape}")
+    return p, times
+
+
+# ------------------------------------------------------------ relative poses
+@dataclass(frozen=True, eq=False)
+class RelativePoses:
+    """Poses of a segment relative to a reference segment: the result of :func:`segment_poses`.
+
+    Attributes
+    ----------
+    poses : Displacement, shape (T,)
+        P_rel(t) = P_ref(t)⁻¹ P_seg(t): the displacement of the segment from
+        the reference frame k0 to frame t, seen in the reference segment's
+        frame (coordinates: the laboratory's at k0).  Identity at k0; NaN
+        where ``valid`` is False.
+    valid : ndarray of bool, shape (T,)
+        Both cluster poses could be fitted.
+    gap : ndarray of bool, shape (T,)
+        Some marker of either cluster is missing (NaN) in the frame; the pose
+        may still be valid (fitted from the remaining markers), it is never
+        interpolated.
+    reference_frame : int
+        The frame k0 that the poses are relative to.
+    segment, reference : PoseFit
+        The cluster fits (lab frame, from the k0 marker positions to frame t);
+        ``reference`` is None without a reference segment.
+    segment_template, reference_template : ndarray, shape (n, 3) / (m, 3)
+        The markers at k0 (the fitted templates); ``reference_template`` is
+        None without a reference segment.
+    sigma : tuple of float
+        Marker noise (per coordinate) of the segment and the reference
+        clusters, estimated from rigid fits of consecutive frames
+        (σ² = Σ n rms² / Σ 2(3n − 6)); 0 for the laboratory.
+    """
+
+    poses: Displacement
+    valid: np.ndarray
+    gap: np.ndarray
+    reference_frame: int
+    segment: PoseFit
+    reference: PoseFit | None
+    segment_template: np.ndarray
+    reference_template: np.ndarray | None
+    sigma: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        _freeze(self)
+
+    def __len__(self) -> int:
+        return int(self.valid.shape[0])
+
+
+def segment_poses(markers: Any, reference_markers: Any = None, *, reference_frame: int = 0,
+                  method: Literal["svd", "lines"] = "svd", min_markers: int = 3,
+                  collinear_tol: float = COLLINEAR_TOL) -> RelativePoses:
+    """Poses of a marker cluster relative to its reference-frame pose, in a reference segment.
+
+    Parameters
+    ----------
+    markers : array_like (T, n, 3) or MarkerData
+        Trajectories of the segment's n ≥ 3 markers (NaN = missing).
+    reference_markers : array_like (T, m, 3) or MarkerData, optional
+        Trajectories of the reference segment's markers; None: the laboratory.
+    reference_frame : int
+        The frame k0 whose marker positions are the templates (negative counts
+        from the end).  If some marker of either cluster is missing there (or
+        the cluster is collinear), the first frame where all markers of both
+        clusters are present is used instead; the result records the frame used.
+    method, min_markers, collinear_tol
+        As in :func:`~dualkin.fit_displacement`.
+
+    Returns
+    -------
+    RelativePoses
+        ``poses`` (T,): P_rel(t) = P_ref(t)⁻¹ P_seg(t), where P_seg(t) maps the
+        segment's k0 markers onto its frame-t markers (least squares) and
+        P_ref(t) likewise for the reference cluster; ``valid``; ``gap``.
+
+    Raises
+    ------
+    ValueError
+        Shapes other than (T, n, 3), or different T.
+    DegenerateMarkersError
+        Fewer than 3 markers, or no frame with all markers present.
+
+    Examples
+    --------
+    >>> tpl = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    >>> R = dk.Displacement.exp(dk.DualVector([[0.0, 0, 0], [0.0, 0, 0.5]], 0.0))
+    >>> rel = segment_poses(R[:, None].apply(tpl))
+    >>> rel.reference_frame, rel.valid
+    (0, array([ True,  True]))
+    >>> bool(rel.poses.allclose(R))
+    True
+    """
+    seg, _ = _as_markers(markers, "markers")
+    T = seg.shape[0]
+    ref = None
+    if reference_markers is not None:
+        ref, _ = _as_markers(reference_markers, "reference_markers")
+        if ref.shape[0] != T:
+            raise ValueError(
+                f"segment_poses: markers of shape {seg.shape} and reference_markers of shape "
+                f"{ref.shape} have different numbers of frames"
+            )
+    for name, p in (("markers", seg), ("reference_markers", ref)):
+        if p is not None and p.shape[1] < 3:
+            raise DegenerateMarkersError(
+                f"segment_poses: {name} has {p.shape[1]} markers; a rigid pose needs 3"
+            )
+    if T == 0:
+        raise DegenerateMarkersError("segment_poses: no frames")
+    full = np.isfinite(seg).all(axis=(1, 2))
+    gap = ~full
+    if ref is not None:
+        ref_full = np.isfinite(ref).all(axis=(1, 2))
+        full &= ref_full
+        gap |= ~ref_full
+    # frames usable as templates: all markers present, clusters not collinear
+    ok = full.copy()
+    for p in (seg, ref):
+        if p is not None and np.any(ok):
+            q = np.where(ok[:, None, None], p, 0.0)
+            x = q - q.mean(axis=1, keepdims=True)
+            s = np.linalg.svd(x, compute_uv=False)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ok &= s[:, 1] >= collinear_tol * s[:, 0]
+    if not np.any(ok):
+        raise DegenerateMarkersError(
+            "segment_poses: no frame has all markers of the cluster(s) present (and not "
+            "collinear), so there is no reference frame"
+        )
+    k0 = int(reference_frame)
+    if not -T <= k0 < T:
+        raise ValueError(f"segment_poses: reference_frame {k0} is out of range for {T} frames")
+    k0 %= T
+    if not ok[k0]:
+        k0 = int(np.argmax(ok))
+    tpl = seg[k0]
+    sfit = fit_displacement(tpl, seg, method=method, min_markers=min_markers,
+                            collinear_tol=collinear_tol)
+    poses = sfit.displacement
+    valid = sfit.valid
+    rfit = None
+    rtpl = None
+    if ref is not None:
+        rtpl = ref[k0]
+        rfit = fit_displacement(rtpl, ref, method=method, min_markers=min_markers,
+                                collinear_tol=collinear_tol)
+        poses = rfit.displacement.inv() @ poses
+        valid = valid & rfit.valid
+    # the reference frame is the identity exactly (not a fit of noise to itself)
+    Q = np.array(poses.rotation)
+    rho = np.array(poses.translation)
+    Q[k0] = np.eye(3)
+    rho[k0] = 0.0
+    sigma = (_noise_sigma(seg, method, min_markers),
+             0.0 if ref is None else _noise_sigma(ref, method, min_markers))
+    return RelativePoses(
+        poses=Displacement._from_qr(Q, rho), valid=valid, gap=gap, reference_frame=k0,
+        segment=sfit, reference=rfit, segment_template=tpl, reference_template=rtpl,
+        sigma=sigma,
+    )
+
+
+
+def _noise_sigma(markers: np.ndarray, method: Literal["svd", "lines"],
+                 min_markers: int) -> float:
+    """Marker noise σ (per coordinate) from rigid fits of consecutive frames.
+
+    Each frame t is fitted onto frame t + 1; with independent noise σ in both,
+    E Σ‖r‖² = 2σ²(3n − 6) per pair (n markers used), so the pooled estimate is
+    σ² = Σ n rms² / Σ 2(3n − 6).  (Fits to one common template would share its
+    noise, which then does not average out.)  Non-rigidity (skin motion)
+    counts as noise.
+    """
+    if markers.shape[0] < 2:
+        return float("nan")
+    fit = fit_displacement(markers[:-1], markers[1:], method=method, min_markers=min_markers)
+    n = fit.n_used[fit.valid].astype(np.float64)
+    if n.size == 0:
+        return float("nan")
+    ss = (n * fit.rms[fit.valid] ** 2).sum()
+    return float(np.sqrt(ss / (2.0 * (3.0 * n - 6.0)).sum()))
+
+
+
+
+def _inputs(segment: Any, reference: Any, reference_frame: int, times: Any, rate: Any,
+            method: Literal["svd", "lines"], min_markers: int
+            ) -> tuple[RelativePoses | None, Displacement, np.ndarray, np.ndarray, np.ndarray,
+                       np.ndarray | None]:
+    """(rel or None, poses (T,), valid, gap, times (T,), times given?)."""
+    file_times = None
+    rel: RelativePoses | None
+    if isinstance(segment, RelativePoses):
+        if reference is not None:
+            raise ValueError("pass reference markers to segment_poses, not with RelativePoses")
+        rel = segment
+    elif isinstance(segment, Displacement):
+        if reference is not None:
+            raise ValueError("a reference segment needs marker trajectories, not poses")
+        if segment.ndim != 1:
+            raise ValueError(f"poses must have batch shape (T,), got {segment.shape}")
+        rel = None
+    else:
+        _, file_times = _as_markers(segment, "segment")
+        rel = segment_poses(segment, reference, reference_frame=reference_frame,
+                            method=method, min_markers=min_markers)
+    if rel is not None:
+        poses, valid, gap = rel.poses, rel.valid, rel.gap
+    else:
+        poses = segment
+        valid = np.isfinite(poses.rotation).all(axis=(-2, -1)) & np.isfinite(
+            poses.translation).all(axis=-1)
+        gap = ~valid
+    T = len(valid)
+    if times is not None and rate is not None:
+        raise ValueError("give times or rate, not both")
+    if times is not None:
+        t = np.asarray(times, dtype=np.float64)
+        if t.shape != (T,):
+            raise ValueError(f"times must have shape ({T},), got {t.shape}")
+        given: np.ndarray | None = t
+    elif rate is not None:
+        t = np.arange(T) / float(rate)
+        given = t
+    elif file_times is not None:
+        t = file_times
+        given = t
+    else:
+        t = np.arange(T, dtype=np.float64)
+        given = None
+    return rel, poses, valid, gap, t, given
+
+

@@ -1,0 +1,24 @@
+"""``dualkin info FILE``: markers, rate, frames, units and gaps of a marker file."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``dualkin info``."""
+    pi = sub.add_parser("info", help="markers, rate, frames, units and gaps of a marker file")
+    pi.add_argument("file", help="a .c3d, .trc or Vicon .csv marker file")
+    pi.set_defaults(func=_cmd_info)
+
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from ..io import read_markers
+
+    data = read_markers(args.file)
+    print(data.summary())
+    return 0
+
+

@@ -1,0 +1,46 @@
+"""Rigid motion on dual tensors: displacements R = Q + ε ρ̃ Q, screws, motion (Φ, Ψ, ISA),
+sampled derivatives.
+
+Imports only :mod:`dualkin.algebra` and the private helpers at the package root.
+"""
+
+from __future__ import annotations
+
+from .derivatives import twists_from_displacements
+from .displacement import DEFAULT_TOL, Displacement, sclerp
+from .motion import (
+    acceleration_tensor,
+    acceleration_tensor_from_velocity,
+    body_to_spatial,
+    body_twist,
+    displacement_acceleration,
+    displacement_rate,
+    instantaneous_screw,
+    point_acceleration,
+    point_velocity,
+    spatial_to_body,
+    spatial_twist,
+    velocity_tensor,
+)
+from .screw import InstantaneousScrew, Screw
+
+__all__ = [
+    "DEFAULT_TOL",
+    "Displacement",
+    "InstantaneousScrew",
+    "Screw",
+    "acceleration_tensor",
+    "acceleration_tensor_from_velocity",
+    "body_to_spatial",
+    "body_twist",
+    "displacement_acceleration",
+    "displacement_rate",
+    "instantaneous_screw",
+    "point_acceleration",
+    "point_velocity",
+    "sclerp",
+    "spatial_to_body",
+    "spatial_twist",
+    "twists_from_displacements",
+    "velocity_tensor",
+]
