@@ -1096,13 +1096,13 @@ def test_failed_plot_leaves_no_table(capsys, sim: Path, tmp_path: Path, monkeypa
 
 def test_unexpected_exception_is_one_line(capsys, sim: Path, monkeypatch) -> None:
     """A bug (not bad input) still prints one line, exit status 1, no traceback."""
-    import dualkin.biomech.fha
+    import dualkin.biomech.trial
 
     def boom(*args, **kwargs):
         raise RuntimeError("something broke")
 
     monkeypatch.delenv("DUALKIN_DEBUG", raising=False)
-    monkeypatch.setattr(dualkin.biomech, "finite_helical_axes", boom)
+    monkeypatch.setattr(dualkin.biomech.trial, "finite_helical_axes", boom)
     r = _run(capsys, ["axes", sim, *SIM_AXES])
     assert r.code == 1
     assert "Traceback" not in r.err

@@ -37,11 +37,13 @@ from .algebra import (
     triple,
 )
 from .biomech import (
+    AxesAnalysis,
     AxisUncertainty,
     HelicalAxes,
     InstantaneousHelicalAxes,
     MeanAxis,
     RelativePoses,
+    analyse_axes,
     fha_error,
     finite_helical_axes,
     instantaneous_helical_axes,
@@ -95,6 +97,7 @@ __version__ = "0.1.0"
 __all__ = [
     "COLLINEAR_TOL",
     "DEFAULT_TOL",
+    "AxesAnalysis",
     "AxisUncertainty",
     "DataFileError",
     "DegenerateBasisError",
@@ -119,6 +122,7 @@ __all__ = [
     "__version__",
     "acceleration_tensor",
     "acceleration_tensor_from_velocity",
+    "analyse_axes",
     "arccos",
     "arcsin",
     "arctan",

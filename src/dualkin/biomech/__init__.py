@@ -14,14 +14,17 @@ from .fha import MIN_ANGLE, finite_helical_axes
 from .isa import instantaneous_helical_axes
 from .mean_axis import MeanAxis, mean_axis
 from .segments import RelativePoses, segment_poses
+from .trial import AxesAnalysis, analyse_axes
 
 __all__ = [
     "MIN_ANGLE",
+    "AxesAnalysis",
     "AxisUncertainty",
     "HelicalAxes",
     "InstantaneousHelicalAxes",
     "MeanAxis",
     "RelativePoses",
+    "analyse_axes",
     "fha_error",
     "finite_helical_axes",
     "instantaneous_helical_axes",

@@ -47,7 +47,9 @@ from .._markers import MarkerData
 from ..kinematics.displacement import Displacement
 from ..kinematics.screw import Screw
 
-__all__ = ["ARM_LABELS", "FOREARM_LABELS", "JointDemo", "simulate_joint"]
+__all__ = [
+    "ARM_LABELS", "FOREARM_LABELS", "DemoRun", "JointDemo", "run_demo", "simulate_joint",
+]
 
 #: Labels of the reference (upper arm) cluster, in the order of ``JointDemo.arm_local``.
 ARM_LABELS: tuple[str, ...] = ("ArmR1", "ArmR2", "ArmR3", "ArmR4")
@@ -380,3 +382,112 @@ def simulate_joint(
         gap=gap_,
         seed=seed,
     )
+
+
+@dataclass(frozen=True, eq=False)
+class DemoRun:
+    """The demo's analysis of its simulated elbow, against the truth (see :func:`run_demo`).
+
+    Attributes
+    ----------
+    demo : JointDemo
+        The simulated trial and its ground truth.
+    rel, axes, uncertainty
+        The relative poses, the finite helical axes (≥ 10°) and the bootstrap result
+        (whose ``mean`` is the recovered mean axis).
+    direction_error_deg, position_error : float
+        Angle between the recovered and the true axis, and distance of the true hinge point
+        from the recovered axis (mm).
+    """
+
+    demo: JointDemo
+    rel: Any
+    axes: Any
+    uncertainty: Any
+    direction_error_deg: float
+    position_error: float
+
+    @property
+    def within_stated_error(self) -> bool:
+        """Both errors within the stated 95 % bounds."""
+        u = self.uncertainty
+        return (self.direction_error_deg <= u.direction_95_deg
+                and self.position_error <= u.position_95)
+
+    def summary(self) -> str:
+        """The text report of ``dualkin demo``."""
+        demo, axes, unc = self.demo, self.axes, self.uncertainty
+        mean = unc.mean
+        data = demo.markers
+        k0 = self.rel.reference_frame
+        true_dir, true_pt = demo.axis_in_lab(k0)
+        direction = mean.direction * (1.0 if float(mean.direction @ true_dir) >= 0 else -1.0)
+        valid = axes.valid
+        pitch = np.asarray(axes.pitch)[valid]
+        pitch = pitch[np.isfinite(pitch)]
+        q1, q3 = np.percentile(pitch, [25, 75]) if pitch.size else (np.nan, np.nan)
+        gap = demo.gap
+        gap_txt = f"a gap in {gap[2]} frames {gap[0]}–{gap[1] - 1}" if gap else "no gap"
+
+        def vec(v: Any, prec: int = 4) -> str:
+            return "(" + ", ".join(f"{float(x):.{prec}f}" for x in v) + ")"
+
+        seg, ref = FOREARM_LABELS, ARM_LABELS
+        lines = [
+            "dualkin demo: the elbow of a simulated arm (built-in data, no file read)",
+            f"  {data.n_frames} frames at {data.rate:g} Hz; arm {', '.join(ref)}; forearm "
+            f"{', '.join(seg)}; marker noise {demo.noise_mm} mm; {gap_txt}",
+            f"  finite helical axes from frame {k0}, >= 10 deg: {int(valid.sum())} valid of "
+            f"{len(axes)}, {int(np.count_nonzero(axes.gap))} touching the gap (reported, not "
+            "filled)",
+            f"coordinates: the laboratory's with the arm as at frame {k0}, mm; points: the "
+            "true hinge point and its nearest point on the recovered axis",
+            f"  true axis       direction {vec(true_dir)}  point "
+            f"{vec(true_pt, 2)}  pitch {demo.pitch:.3g} mm/rad",
+            f"  recovered axis  direction {vec(direction)}  point "
+            f"{vec(mean.nearest_point(true_pt), 2)}  "
+            f"pitch {np.median(pitch) if pitch.size else np.nan:.3g} "
+            f"mm/rad (per-axis scatter {q3 - q1:.2g} mm/rad IQR: the slide is near the noise)",
+            f"  error           direction {self.direction_error_deg:.3f} deg, position "
+            f"{self.position_error:.3f} mm",
+            f"  stated error    direction {unc.direction_95_deg:.3f} deg, position "
+            f"{unc.position_95:.3f} mm (95 % bound of the mean axis, parametric bootstrap of "
+            f"{unc.n} replicates)",
+            f"  one axis        direction "
+            f"{float(np.degrees(np.nanmedian(axes.direction_error[valid]))):.3f} deg, position "
+            f"{float(np.nanmedian(axes.position_error[valid])):.3f} mm "
+            "(median first-order error, Woltring et al. 1985)",
+            f"  dispersion      {mean.angular_spread_deg:.3f} deg, {mean.distance_spread:.3f} "
+            "mm (RMS)",
+            "  verdict         " + ("recovered axis within the stated error"
+                                    if self.within_stated_error
+                                    else "recovered axis OUTSIDE the stated error"),
+        ]
+        return "\n".join(lines)
+
+
+def run_demo(seed: int = 0, n_boot: int = 30) -> DemoRun:
+    """Simulate the elbow (:func:`simulate_joint`), recover its axis and compare with the truth.
+
+    Examples
+    --------
+    >>> run = run_demo(seed=0, n_boot=5)
+    >>> bool(run.direction_error_deg < 2.0)
+    True
+    """
+    from .bootstrap import mean_axis_uncertainty
+    from .fha import finite_helical_axes
+    from .segments import segment_poses
+
+    demo = simulate_joint(seed=seed)
+    data = demo.markers
+    seg, ref = data.select(list(FOREARM_LABELS)), data.select(list(ARM_LABELS))
+    rel = segment_poses(seg, ref)
+    axes = finite_helical_axes(rel, mode="reference", min_angle=float(np.radians(10.0)),
+                               times=data.times)
+    unc = mean_axis_uncertainty(seg, ref, n_boot=n_boot, seed=seed + 1, mode="reference",
+                                min_angle=float(np.radians(10.0)))
+    true_dir, true_pt = demo.axis_in_lab(rel.reference_frame)
+    return DemoRun(demo=demo, rel=rel, axes=axes, uncertainty=unc,
+                   direction_error_deg=float(np.degrees(unc.mean.angle_to(true_dir))),
+                   position_error=float(unc.mean.distance_to(true_pt)))

@@ -82,6 +82,25 @@ class MeanAxis:
         p = np.asarray(point, dtype=np.float64) - self.point
         return K.norm(K.cross(p, np.broadcast_to(self.direction, p.shape)))
 
+    def nearest_point(self, point: Any) -> np.ndarray:
+        """The point of the mean axis nearest to ``point`` (shape (..., 3)), shape (..., 3)."""
+        x = np.asarray(point, dtype=np.float64)
+        u = self.direction
+        out: np.ndarray = self.point + K.dot(x - self.point, u)[..., None] * u
+        return out
+
+    def angle_to(self, direction: Any) -> np.ndarray:
+        """Angle (radians, in [0, π/2]) between the mean axis and the line(s) along ``direction``.
+
+        Axes have no sign here: a direction and its opposite are at angle 0.
+        """
+        d = np.asarray(direction, dtype=np.float64)
+        d = d / K.norm(d)[..., None]
+        c = np.abs(K.dot(d, np.broadcast_to(self.direction, d.shape)))
+        s = K.norm(K.cross(d, np.broadcast_to(self.direction, d.shape)))
+        out: np.ndarray = np.arctan2(s, c)
+        return out
+
 
 
 # --------------------------------------------------------------- mean axis

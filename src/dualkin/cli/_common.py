@@ -108,33 +108,6 @@ def bootstrap_count(text: str) -> int:
     return v
 
 
-def select_markers(data: Any, patterns: Sequence[str], role: str,
-            notes: list[str] | None = None) -> Any:
-    """The markers of ``patterns``; markers with no data in any frame are left out (noted)."""
-    from ..errors import DegenerateMarkersError
-
-    sel = data.select(list(patterns))
-    present = ~np.isnan(sel.points).any(axis=-1)  # (T, n)
-    if not present.any():
-        raise DegenerateMarkersError(
-            f"{role} markers {', '.join(sel.labels)} have no data in any frame (all NaN)"
-        )
-    empty = [lab for lab, p in zip(sel.labels, present.any(axis=0), strict=True) if not p]
-    if empty:
-        sel = sel.select([lab for lab in sel.labels if lab not in empty])
-        if notes is not None:
-            notes.append(f"{role}: left out {', '.join(empty)} (no data in any frame)")
-    if sel.n_markers < 3:
-        extra = f"; {', '.join(empty)} have no data" if empty else ""
-        raise DegenerateMarkersError(
-            f"{role} {' '.join(patterns)} gives {sel.n_markers} usable marker(s) "
-            f"({', '.join(sel.labels)}{extra}); a rigid pose needs at least 3"
-        )
-    return sel
-
-
-
-
 def fmt_vec(v: np.ndarray, prec: int = 4) -> str:
     """A vector as ``(x, y, z)`` with ``prec`` decimals."""
     return "(" + ", ".join(f"{float(x):.{prec}f}" for x in v) + ")"

@@ -1,0 +1,354 @@
+"""One trial's helical-axis analysis, end to end: what ``dualkin axes`` and ``dualkin batch`` run.
+
+:func:`analyse_axes` takes marker trajectories (a :class:`~dualkin.io.MarkerData`, already read),
+label patterns for the moving and the reference segment and the options of the analysis, and
+returns an :class:`AxesAnalysis`: the relative poses, the per-frame axes, the mean axis, its
+bootstrap uncertainty, and the notes a user must see.  Its :meth:`AxesAnalysis.summary`,
+:meth:`AxesAnalysis.columns` and :meth:`AxesAnalysis.meta` are the text report, the per-frame
+table and the metadata that the command line writes — the CLI itself does no maths.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from ..errors import DegenerateMarkersError
+from .axes import HelicalAxes, InstantaneousHelicalAxes
+from .bootstrap import AxisUncertainty, inverse_variance_weights, mean_axis_uncertainty
+from .fha import finite_helical_axes
+from .isa import instantaneous_helical_axes
+from .mean_axis import MeanAxis
+from .segments import RelativePoses, segment_poses
+
+__all__ = ["AxesAnalysis", "analyse_axes", "select_cluster"]
+
+
+def _fmt_vec(v: Any, prec: int = 4) -> str:
+    return "(" + ", ".join(f"{float(x):.{prec}f}" for x in np.asarray(v)) + ")"
+
+
+def select_cluster(data: Any, patterns: Sequence[str], role: str,
+                   notes: list[str] | None = None) -> Any:
+    """The markers of ``patterns`` in ``data``, leaving out markers with no data in any frame.
+
+    Parameters
+    ----------
+    data : MarkerData
+    patterns : sequence of str
+        Labels or glob patterns (see :meth:`MarkerData.select`).
+    role : str
+        Name of the cluster in messages (e.g. ``"--segment"``).
+    notes : list of str, optional
+        Receives a line for markers left out.
+
+    Raises
+    ------
+    LabelNotFoundError
+        A pattern matches no label.
+    DegenerateMarkersError
+        Fewer than 3 usable markers, or none with data.
+
+    Examples
+    --------
+    >>> from dualkin.demo import simulate_joint
+    >>> sel = select_cluster(simulate_joint(seed=0).markers, ["ArmR*"], "arm")
+    >>> sel.labels
+    ('ArmR1', 'ArmR2', 'ArmR3', 'ArmR4')
+    """
+    sel = data.select(list(patterns))
+    present = ~np.isnan(sel.points).any(axis=-1)  # (T, n)
+    if not present.any():
+        raise DegenerateMarkersError(
+            f"{role} markers {', '.join(sel.labels)} have no data in any frame (all NaN)"
+        )
+    empty = [lab for lab, p in zip(sel.labels, present.any(axis=0), strict=True) if not p]
+    if empty:
+        sel = sel.select([lab for lab in sel.labels if lab not in empty])
+        if notes is not None:
+            notes.append(f"{role}: left out {', '.join(empty)} (no data in any frame)")
+    if sel.n_markers < 3:
+        extra = f"; {', '.join(empty)} have no data" if empty else ""
+        raise DegenerateMarkersError(
+            f"{role} {' '.join(patterns)} gives {sel.n_markers} usable marker(s) "
+            f"({', '.join(sel.labels)}{extra}); a rigid pose needs at least 3"
+        )
+    return sel
+
+
+@dataclass(frozen=True, eq=False)
+class AxesAnalysis:
+    """The result of :func:`analyse_axes` for one trial.
+
+    Attributes
+    ----------
+    source : str
+        Where the markers came from (file name, or ``"(in memory)"``).
+    n_frames : int
+        Frames analysed.
+    rate : float
+        Sampling rate, Hz.
+    units : str
+        Length units of every length in the results.
+    kind : {"fha", "isa"}
+        Finite or instantaneous helical axes.
+    mode : str
+        ``"reference"`` or ``"step"`` (fha only).
+    segment, reference : MarkerData
+        The selected clusters; ``reference`` is None for the laboratory.
+    rel : RelativePoses
+        The segment's poses in the reference segment's frame.
+    axes : HelicalAxes or InstantaneousHelicalAxes
+        One axis per frame.
+    mean : MeanAxis or None
+        The (inverse-variance weighted) mean axis of the valid axes; None when none is valid.
+    uncertainty : AxisUncertainty or None
+        Bootstrap uncertainty of the mean axis (None when not asked for or not available).
+    uncertainty_note : str or None
+        Why the uncertainty is not available, when it was asked for.
+    robust : bool
+        Whether outlying axes were left out of the mean.
+    notes : tuple of str
+        Lines the user must see (markers left out, reference frame moved …).
+    """
+
+    source: str
+    n_frames: int
+    rate: float
+    units: str
+    kind: Literal["fha", "isa"]
+    mode: str
+    segment: Any
+    reference: Any
+    rel: RelativePoses
+    axes: HelicalAxes | InstantaneousHelicalAxes
+    mean: MeanAxis | None
+    uncertainty: AxisUncertainty | None
+    uncertainty_note: str | None
+    robust: bool
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def n_valid(self) -> int:
+        """Number of valid axes."""
+        return int(np.count_nonzero(self.axes.valid))
+
+    def summary(self) -> str:
+        """The text report of ``dualkin axes``: recording, clusters, counts, mean axis, errors."""
+        axes, rel, units, isa = self.axes, self.rel, self.units, self.kind == "isa"
+        what = "instantaneous screw axes" if isa else f"finite helical axes (mode {self.mode})"
+        lines = [
+            f"{self.source}: {self.n_frames} frames at {self.rate:g} Hz, units {units}",
+            f"segment:   {', '.join(self.segment.labels)}",
+            "reference: " + (", ".join(self.reference.labels) if self.reference is not None
+                             else "(laboratory)"),
+            *self.notes,
+            f"{what}: {self.n_valid} of {len(axes)} frames valid; "
+            f"{int(np.count_nonzero(axes.gap))} frames with marker gaps (not filled); "
+            f"{int(np.count_nonzero(~rel.valid))} frames without a pose",
+        ]
+        mean = self.mean
+        if mean is None:
+            lines.append("no valid axis: the rotation never reaches the minimum angle or speed "
+                         "(try a smaller --min-angle / --min-speed)")
+            return "\n".join(lines)
+        lines += [
+            f"mean axis (coordinates of the reference segment at frame {rel.reference_frame}, "
+            f"{units}):",
+            f"  direction        {_fmt_vec(mean.direction)}",
+            f"  point            {_fmt_vec(mean.point, 5 if units == 'm' else 2)} "
+            "(waist of the axis bundle)",
+            f"  angular spread   {mean.angular_spread_deg:.2f} deg (weighted RMS over {mean.n} "
+            "axes)",
+            f"  distance spread  {mean.distance_spread:.3g} {units} (RMS)",
+        ]
+        if self.robust:
+            n_out = 0 if mean.outliers is None else int(np.count_nonzero(mean.outliers))
+            lines.append(f"  outliers         {n_out} axes left out (beyond 3 robust standard "
+                         "deviations)")
+        valid = axes.valid
+        if isinstance(axes, InstantaneousHelicalAxes):
+            sp = np.degrees(axes.angular_speed[valid])
+            lines.append(f"  angular speed    {np.median(sp):.1f} deg/s median, "
+                         f"{np.max(sp):.1f} max")
+        else:
+            ang = np.degrees(axes.angle[valid])
+            lines.append(f"  angle            {np.min(ang):.1f} to {np.max(ang):.1f} deg")
+        pitch = self.pitch_median
+        if np.isfinite(pitch):
+            lines.append(f"  pitch            {pitch:.3g} {units}/rad (median)")
+        err = np.degrees(axes.direction_error[valid])
+        if np.isfinite(err).any():
+            lines.append(f"  expected error   {np.nanmedian(err):.2f} deg per axis (median, "
+                         f"marker noise {axes.sigma[0]:.2g}/{axes.sigma[1]:.2g} {units})")
+        unc = self.uncertainty
+        if unc is not None:
+            lines.append(
+                f"  uncertainty      direction {unc.direction_rms_deg:.2f} deg RMS "
+                f"(95 %: {unc.direction_95_deg:.2f}), position {unc.position_rms:.3g} {units} "
+                f"RMS (95 %: {unc.position_95:.3g}) from marker noise; parametric bootstrap, "
+                f"{unc.n} replicates"
+            )
+        elif self.uncertainty_note:
+            lines.append(f"  uncertainty      not available ({self.uncertainty_note})")
+        return "\n".join(lines)
+
+    @property
+    def pitch_median(self) -> float:
+        """Median pitch of the valid axes with a finite pitch (NaN when there is none)."""
+        p = np.asarray(self.axes.pitch)[self.axes.valid]
+        p = p[np.isfinite(p)]
+        return float(np.median(p)) if p.size else float("nan")
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The per-frame table: one entry per column, each of length K (one row per axis)."""
+        axes, mean = self.axes, self.mean
+        d, p = axes.direction, axes.point
+        cols: dict[str, np.ndarray] = {
+            "frame": np.asarray(axes.end),
+            "start_frame": np.asarray(axes.start),
+            "time": np.asarray(axes.times),
+        }
+        if isinstance(axes, InstantaneousHelicalAxes):
+            cols["angular_speed_deg_s"] = np.degrees(axes.angular_speed)
+            cols["sliding_speed"] = np.asarray(axes.sliding_speed)
+        else:
+            cols["angle_deg"] = np.degrees(axes.angle)
+            cols["translation"] = np.asarray(axes.translation)
+        cols.update({
+            "pitch": np.asarray(axes.pitch),
+            "dir_x": d[:, 0], "dir_y": d[:, 1], "dir_z": d[:, 2],
+            "point_x": p[:, 0], "point_y": p[:, 1], "point_z": p[:, 2],
+            "dir_error_deg": np.degrees(axes.direction_error),
+            "pos_error": np.asarray(axes.position_error),
+            "valid": np.asarray(axes.valid),
+        })
+        if isinstance(axes, InstantaneousHelicalAxes):
+            cols["slow"] = np.asarray(axes.slow)
+        else:
+            cols["small_angle"] = np.asarray(axes.small_angle)
+        cols["gap"] = np.asarray(axes.gap)
+        cols["outlier"] = (np.zeros(len(axes), dtype=bool)
+                           if mean is None or mean.outliers is None
+                           else np.asarray(mean.outliers))
+        return cols
+
+    def meta(self) -> dict[str, Any]:
+        """Metadata of the table (JSON-ready): source, units, clusters, mean axis, uncertainty."""
+        meta: dict[str, Any] = {
+            "source": self.source, "units": self.units, "method": self.kind,
+            "segment": list(self.segment.labels),
+            "reference": list(self.reference.labels) if self.reference is not None else None,
+            "reference_frame": self.rel.reference_frame,
+        }
+        mean, unc = self.mean, self.uncertainty
+        if mean is not None:
+            meta["mean_axis"] = {
+                "direction": mean.direction.tolist(), "point": mean.point.tolist(),
+                "angular_spread_deg": mean.angular_spread_deg,
+                "distance_spread": mean.distance_spread, "n": mean.n,
+                "robust": bool(self.robust),
+                "uncertainty": None if unc is None else {
+                    "direction_rms_deg": unc.direction_rms_deg,
+                    "direction_95_deg": unc.direction_95_deg,
+                    "position_rms": unc.position_rms, "position_95": unc.position_95,
+                    "replicates": unc.n},
+            }
+        return meta
+
+
+def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | None = None, *,
+                 kind: Literal["fha", "isa"] = "fha",
+                 mode: Literal["reference", "step"] = "reference",
+                 min_angle: float = float(np.radians(5.0)), max_step: int | None = None,
+                 min_speed: float = float(np.radians(30.0)), smoothing: float | None = 6.0,
+                 reference_frame: int = 0, sigma: float | None = None, robust: bool = False,
+                 bootstrap: int = 20, seed: int | None = 0,
+                 progress: Any = None) -> AxesAnalysis:
+    """Helical axes of one trial: select the clusters, fit, compute axes, mean and uncertainty.
+
+    Parameters
+    ----------
+    data : MarkerData
+        The recording (at least 2 frames).
+    segment, reference : sequence of str
+        Label patterns of the moving and the reference cluster (``reference`` None: the lab).
+    kind : {"fha", "isa"}
+        Finite helical axes (default) or instantaneous ones.
+    mode, min_angle, max_step
+        As in :func:`~dualkin.finite_helical_axes` (angles in radians).
+    min_speed, smoothing
+        As in :func:`~dualkin.instantaneous_helical_axes` (rad/s; Hz, None or 0 for none).
+    reference_frame : int
+        The frame the poses are relative to.
+    sigma : float, optional
+        Marker noise per coordinate (default: estimated from the fits).
+    robust : bool
+        Leave outlying axes out of the mean axis.
+    bootstrap : int
+        Replicates of the parametric bootstrap of the mean axis (0: none).
+    seed : int, optional
+        Seed of the bootstrap.
+    progress : callable, optional
+        Called with a short message before each stage.
+
+    Returns
+    -------
+    AxesAnalysis
+
+    Examples
+    --------
+    >>> from dualkin.demo import simulate_joint
+    >>> res = analyse_axes(simulate_joint(seed=0).markers, ["ForearmR*"], ["ArmR*"],
+    ...                    min_angle=np.radians(10), bootstrap=0)
+    >>> res.n_valid, res.mean is not None
+    (480, True)
+    """
+    say = progress if progress is not None else (lambda msg: None)
+    if data.n_frames < 2:
+        raise ValueError(f"{data.n_frames} frame(s) selected; need at least 2")
+    notes: list[str] = []
+    seg = select_cluster(data, segment, "--segment", notes)
+    ref = select_cluster(data, reference, "--reference", notes) if reference else None
+    if ref is not None and set(seg.labels) & set(ref.labels):
+        shared = ", ".join(sorted(set(seg.labels) & set(ref.labels)))
+        raise ValueError(f"--segment and --reference share markers: {shared}")
+    say(f"fitting {data.n_frames} poses")
+    rel = segment_poses(seg, ref, reference_frame=reference_frame)
+    if rel.reference_frame != reference_frame:
+        notes.append(f"reference frame: {reference_frame} has no complete marker set; "
+                     f"using frame {rel.reference_frame}")
+    say("computing helical axes")
+    smoothing = smoothing or None
+    axes: HelicalAxes | InstantaneousHelicalAxes
+    if kind == "isa":
+        axes = instantaneous_helical_axes(rel, times=data.times, smoothing=smoothing,
+                                          min_speed=float(min_speed), sigma=sigma)
+        kw: dict[str, Any] = {"smoothing": smoothing, "min_speed": float(min_speed)}
+    elif kind == "fha":
+        axes = finite_helical_axes(rel, mode=mode, min_angle=float(min_angle),
+                                   max_step=max_step, times=data.times, sigma=sigma)
+        kw = {"mode": mode, "min_angle": float(min_angle), "max_step": max_step}
+    else:
+        raise ValueError(f"kind must be 'fha' or 'isa', got {kind!r}")
+    mean = unc = note = None
+    if np.any(axes.valid):
+        mean = axes.mean(weights=inverse_variance_weights(axes), robust=robust)
+        if bootstrap:
+            say(f"bootstrap ({bootstrap} replicates)")
+            try:
+                unc = mean_axis_uncertainty(
+                    seg, ref, method=kind, n_boot=bootstrap, sigma=sigma,
+                    reference_frame=reference_frame, times=data.times, robust=robust,
+                    seed=seed, **kw)
+            except ValueError as exc:
+                note = str(exc)
+    return AxesAnalysis(
+        source=str(data.source or "(in memory)"), n_frames=int(data.n_frames),
+        rate=float(data.rate), units=str(data.units), kind=kind, mode=mode, segment=seg,
+        reference=ref, rel=rel, axes=axes, mean=mean, uncertainty=unc, uncertainty_note=note,
+        robust=bool(robust), notes=tuple(notes),
+    )
