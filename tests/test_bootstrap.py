@@ -52,7 +52,7 @@ def test_scales_with_noise_and_vanishes_without_it():
 
 def test_result_fields_and_isa():
     _, seg, ref = _clusters(5, n_frames=200)
-    u = dk.mean_axis_uncertainty(seg, ref, method="isa", n_boot=5, smoothing=6.0,
+    u = dk.mean_axis_uncertainty(seg, ref, kind="isa", n_boot=5, smoothing=6.0,
                                  min_speed=np.radians(10))
     assert isinstance(u, dk.AxisUncertainty)
     assert u.n == 5 and u.directions.shape == (5, 3) and u.points.shape == (5, 3)
@@ -64,7 +64,7 @@ def test_result_fields_and_isa():
 
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"n_boot": 1}, "n_boot"),
-    ({"method": "xyz"}, "method"),
+    ({"kind": "xyz"}, "kind"),
     ({"sigma": -1.0}, "sigma"),
     ({"sigma": float("nan")}, "sigma"),
     ({"min_angle": np.radians(179)}, "no valid axis"),
@@ -83,3 +83,16 @@ def test_inverse_variance_weights():
     assert np.all(w[~axes.valid] == 0)
     ok = axes.valid
     assert np.allclose(w[ok], 1 / axes.direction_error[ok] ** 2)
+
+
+def test_method_is_a_deprecated_alias_of_kind() -> None:
+    demo = simulate_joint(seed=3)
+    seg = demo.markers.select(list(FOREARM_LABELS))
+    ref = demo.markers.select(list(ARM_LABELS))
+    kw = {"n_boot": 2, "seed": 1, "min_angle": np.radians(10)}
+    new = dk.mean_axis_uncertainty(seg, ref, kind="fha", **kw)
+    with pytest.warns(DeprecationWarning, match="kind="):
+        old = dk.mean_axis_uncertainty(seg, ref, method="fha", **kw)
+    assert np.array_equal(new.mean.direction, old.mean.direction)
+    with pytest.raises(ValueError, match="kind must be"):
+        dk.mean_axis_uncertainty(seg, ref, kind="svd", **kw)

@@ -7,7 +7,10 @@ import pytest
 
 import dualkin as dk
 
-RigidTransform = pytest.importorskip("scipy.spatial.transform").RigidTransform
+_st = pytest.importorskip("scipy.spatial.transform")
+if not hasattr(_st, "RigidTransform"):
+    pytest.skip("scipy >= 1.16 (RigidTransform) is needed", allow_module_level=True)
+RigidTransform = _st.RigidTransform
 pt = pytest.importorskip("pytransform3d.transformations")
 
 

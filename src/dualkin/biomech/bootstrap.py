@@ -13,6 +13,7 @@ noise-free one is the uncertainty of the mean axis.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -154,9 +155,10 @@ def _analyse(rel: RelativePoses, kind: str, times: np.ndarray, sigma: float | No
 
 
 def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
-                          method: Literal["fha", "isa"] = "fha", n_boot: int = 30,
+                          kind: Literal["fha", "isa"] = "fha", n_boot: int = 30,
                           seed: int | None = 0, sigma: float | None = None,
                           reference_frame: int = 0, times: Any = None, robust: bool = False,
+                          method: Literal["fha", "isa"] | None = None,
                           **axes_kwargs: Any) -> AxisUncertainty:
     """The mean helical axis of a trial and its uncertainty, by parametric bootstrap.
 
@@ -165,7 +167,7 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
     segment, reference : array_like (T, n, 3) / (T, m, 3) or MarkerData
         Marker trajectories of the moving and the reference segment
         (reference None: the laboratory).
-    method : {"fha", "isa"}
+    kind : {"fha", "isa"}
         Finite (:func:`~dualkin.finite_helical_axes`) or instantaneous
         (:func:`~dualkin.instantaneous_helical_axes`) helical axes.
     n_boot : int
@@ -182,6 +184,9 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
     robust : bool
         Use the robust mean axis (outliers left out, see :func:`~dualkin.mean_axis`)
         for the data and for every replicate.
+    method : {"fha", "isa"}, optional
+        Deprecated name of ``kind`` (a DeprecationWarning): in dualkin ``method=``
+        names the marker fit ("svd" or "lines").
     **axes_kwargs
         Passed to the axes function (``mode``, ``min_angle``, ``smoothing``,
         ``min_speed``, …).
@@ -209,8 +214,13 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
     """
     if int(n_boot) < 2:
         raise ValueError(f"mean_axis_uncertainty: n_boot must be >= 2, got {n_boot}")
-    if method not in ("fha", "isa"):
-        raise ValueError(f"mean_axis_uncertainty: method must be 'fha' or 'isa', got {method!r}")
+    if method is not None:  # the first release's name; ``method=`` means the fit elsewhere
+        warnings.warn("mean_axis_uncertainty(method=...) is deprecated; use kind='fha' or 'isa' "
+                      "(method= names the marker fit, 'svd' or 'lines', everywhere else)",
+                      DeprecationWarning, stacklevel=2)
+        kind = method
+    if kind not in ("fha", "isa"):
+        raise ValueError(f"mean_axis_uncertainty: kind must be 'fha' or 'isa', got {kind!r}")
     if sigma is not None and not (np.isfinite(sigma) and sigma >= 0):
         raise ValueError(f"mean_axis_uncertainty: sigma must be finite and >= 0, got {sigma}")
     seg, seg_times = _as_markers(segment, "segment")
@@ -222,11 +232,11 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
     k0 = rel.reference_frame
     sig = (float(sigma), float(sigma) if ref is not None else 0.0) if sigma is not None \
         else (float(rel.sigma[0]), float(rel.sigma[1]))
-    mean = _analyse(rel, method, times, sigma, axes_kwargs, robust)
+    mean = _analyse(rel, kind, times, sigma, axes_kwargs, robust)
     if mean is None:
         raise ValueError("mean_axis_uncertainty: no valid axis in the data")
     s_hat, r_hat = _noise_free(rel, seg, ref)
-    centre = _analyse(segment_poses(s_hat, r_hat, reference_frame=k0), method, times, sigma,
+    centre = _analyse(segment_poses(s_hat, r_hat, reference_frame=k0), kind, times, sigma,
                       axes_kwargs, robust)
     if centre is None:
         centre = mean
@@ -236,7 +246,7 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
         s_b = s_hat + sig[0] * rng.standard_normal(s_hat.shape)
         r_b = None if r_hat is None else r_hat + sig[1] * rng.standard_normal(r_hat.shape)
         try:
-            m = _analyse(segment_poses(s_b, r_b, reference_frame=k0), method, times, sigma,
+            m = _analyse(segment_poses(s_b, r_b, reference_frame=k0), kind, times, sigma,
                          axes_kwargs, robust)
         except ValueError:  # a replicate without a reference frame or valid axes
             m = None

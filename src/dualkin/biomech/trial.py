@@ -341,7 +341,7 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
             say(f"bootstrap ({bootstrap} replicates)")
             try:
                 unc = mean_axis_uncertainty(
-                    seg, ref, method=kind, n_boot=bootstrap, sigma=sigma,
+                    seg, ref, kind=kind, n_boot=bootstrap, sigma=sigma,
                     reference_frame=reference_frame, times=data.times, robust=robust,
                     seed=seed, **kw)
             except ValueError as exc:
