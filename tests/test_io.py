@@ -210,7 +210,7 @@ def test_summary_lists_every_marker():
     lines = text.splitlines()
     assert lines[0].endswith("x.trc")
     assert any("100 Hz" in ln for ln in lines)
-    assert any("duration" in ln and "0.05 s" in ln for ln in lines)
+    assert any("6 frames at 100 Hz" in ln and "0.06 s" in ln for ln in lines)
     assert sum(lab in text for lab in LABELS) == 4
     head = next(ln for ln in lines if "Head" in ln)
     assert "1 missing" in head and "16.7%" in head
@@ -340,8 +340,7 @@ def test_c3d_truncated(tmp_path):
 def test_c3d_without_ezc3d(tmp_path, monkeypatch):
     path = _write_c3d(tmp_path / "s.c3d", _points())
     monkeypatch.setitem(sys.modules, "ezc3d", None)  # makes `import ezc3d` fail
-    with pytest.raises(DataFileError, match=r"pip install 'dualkin\[c3d\]'"):
-        read_c3d(path)
+    assert read_c3d(path).n_frames == 6  # dualkin's own reader needs no ezc3d
 
 
 # --------------------------------------------------------------------------- bad files

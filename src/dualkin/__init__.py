@@ -55,6 +55,7 @@ from .biomech import (
 )
 from .errors import (
     DataFileError,
+    DataWarning,
     DegenerateBasisError,
     DegenerateMarkersError,
     DualkinError,
@@ -100,6 +101,7 @@ __all__ = [
     "AxesAnalysis",
     "AxisUncertainty",
     "DataFileError",
+    "DataWarning",
     "DegenerateBasisError",
     "DegenerateFramesWarning",
     "DegenerateMarkersError",

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._text import one_line, unit_factor
+from ._text import one_line, printable, unit_factor
 from .errors import LabelNotFoundError
 
 __all__ = ["MarkerData"]
@@ -62,6 +62,11 @@ class MarkerData:
         the ``Frame`` number of the first data row minus one (those files count from 1).
     source : str, default ""
         Path of the file the data were read from ("" if built in memory).
+    model_outputs : sequence of (str, str), default ()
+        Points of the file that are not markers and were left out of ``points``:
+        ``(label, kind)`` pairs in file order, ``kind`` one of ``"angle"``,
+        ``"force"``, ``"moment"``, ``"power"``, ``"scalar"``, ``"reaction"`` (the C3D
+        POINT:ANGLES… lists, e.g. Plug-in Gait joint angles).  Informative only.
 
     Attributes
     ----------
@@ -91,6 +96,7 @@ class MarkerData:
     units: str
     first_frame: int = 0
     source: str = field(default="")
+    model_outputs: tuple[tuple[str, str], ...] = ()
 
     @classmethod
     def from_rows(cls, rows: Sequence[Sequence[float]], labels: Sequence[str], *, rate: float,
@@ -137,10 +143,14 @@ class MarkerData:
         object.__setattr__(self, "units", canonical)
         object.__setattr__(self, "first_frame", int(self.first_frame))
         object.__setattr__(self, "source", str(self.source))
+        object.__setattr__(
+            self, "model_outputs",
+            tuple((str(lab), str(kind)) for lab, kind in self.model_outputs),
+        )
 
     # ------------------------------------------------------------------ basics
     def __repr__(self) -> str:
-        src = f" from '{self.source}'" if self.source else ""
+        src = f" from '{printable(self.source)}'" if self.source else ""
         return (
             f"MarkerData({self.n_markers} markers x {self.n_frames} frames at "
             f"{self.rate:g} Hz in {self.units}{src})"
@@ -245,11 +255,12 @@ class MarkerData:
                 for head in difflib.get_close_matches(plain, list(heads), n=3, cutoff=0.6):
                     close.extend(lab for lab in heads[head] if lab not in close)
             if close:
-                parts.append(f"{pat!r} (closest: {', '.join(repr(c) for c in close[:3])})")
+                shown = ", ".join(f"'{printable(c)}'" for c in close[:3])
+                parts.append(f"'{printable(pat)}' (closest: {shown})")
             else:
-                parts.append(f"{pat!r} (no similar label)")
+                parts.append(f"'{printable(pat)}' (no similar label)")
         word = "matches" if len(missing) == 1 else "match"
-        where = f"'{self.source}'" if self.source else "the data"
+        where = f"'{printable(self.source)}'" if self.source else "the data"
         return one_line(
             f"no marker label {word} {', '.join(parts)}; {where} has {self.n_markers} markers",
             limit=1000,
@@ -324,38 +335,55 @@ class MarkerData:
     def summary(self) -> str:
         """Several lines describing the recording, for ``dualkin info``.
 
+        Labels and the file name are shown with non-printable characters escaped
+        (:func:`~dualkin.io.printable`).
+
         Returns
         -------
         str
-            File, frames, rate, duration, units and number of markers, then one line
-            per marker with its number of missing frames and the percentage missing.
+            File, frames (``"T frames at R Hz"``, and the time they cover, T / R), rate, units
+            and number of markers, the model outputs left out (if any), then one line per
+            marker with its number of missing frames and the percentage missing.
 
         Examples
         --------
         >>> import numpy as np
         >>> pts = np.zeros((4, 2, 3)); pts[1:3, 1] = np.nan
-        >>> print(MarkerData(["A", "Bee"], pts, 100, "mm").summary())
+        >>> print(MarkerData(["A", "Bee"], pts, 100, "mm",
+        ...                  model_outputs=[("LKneeAngles", "angle")]).summary())
         file:     (in memory)
-        frames:   4 (first frame 0)
+        frames:   4 frames at 100 Hz (0.04 s; first frame 0)
         rate:     100 Hz
-        duration: 0.03 s
         units:    mm
         markers:  2 (1 with gaps)
+        outputs:  1 model output (angles) not used
           A      0 missing frames (0.0%)
           Bee    2 missing frames (50.0%)
         """
         gaps = self.gap_counts()
-        width = max((len(lab) for lab in self.labels), default=0)
+        labels = [printable(lab) for lab in self.labels]
+        width = max((len(lab) for lab in labels), default=0)
         digits = len(str(self.n_frames))
+        word = "frame" if self.n_frames == 1 else "frames"
         lines = [
-            f"file:     {self.source or '(in memory)'}",
-            f"frames:   {self.n_frames} (first frame {self.first_frame})",
+            f"file:     {printable(self.source) if self.source else '(in memory)'}",
+            f"frames:   {self.n_frames} {word} at {self.rate:g} Hz "
+            f"({self.n_frames / self.rate:.6g} s; first frame {self.first_frame})",
             f"rate:     {self.rate:g} Hz",
-            f"duration: {self.duration:.6g} s",
             f"units:    {self.units}",
             f"markers:  {self.n_markers} ({int((gaps > 0).sum())} with gaps)",
         ]
-        for lab, g in zip(self.labels, gaps, strict=True):
+        if self.model_outputs:
+            kinds: list[str] = []
+            for _, kind in self.model_outputs:
+                if kind not in kinds:
+                    kinds.append(kind)
+            k = len(self.model_outputs)
+            lines.append(
+                f"outputs:  {k} model output{'s' if k != 1 else ''} "
+                f"({', '.join(kind + 's' for kind in kinds)}) not used"
+            )
+        for lab, g in zip(labels, gaps, strict=True):
             pct = 100.0 * g / self.n_frames if self.n_frames else 0.0
             lines.append(f"  {lab:<{width}}  {g:>{digits}d} missing frames ({pct:.1f}%)")
         return "\n".join(lines)

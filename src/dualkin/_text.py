@@ -1,8 +1,11 @@
-"""Text helpers shared by the data containers and the readers (private): units, messages."""
+"""Text helpers shared by the data containers and the readers (private): units, messages,
+printable labels."""
 
 from __future__ import annotations
 
-__all__ = ["UNIT_ALIASES", "one_line", "unit_factor"]
+import os
+
+__all__ = ["UNIT_ALIASES", "one_line", "printable", "unit_factor"]
 
 
 #: Spellings of length units found in marker files, mapped to ``(canonical, factor)``:
@@ -46,7 +49,10 @@ def one_line(text: object, limit: int = 200) -> str:
     >>> one_line("bad\\n  header:\\tline 3")
     'bad header: line 3'
     """
-    s = " ".join(str(text).split())
+    raw = str(text)
+    if len(raw) > 4 * limit + 16:  # never split a huge text (a 20 MB line) whole
+        raw = raw[: 4 * limit + 16]
+    s = " ".join(raw.split())
     return s if len(s) <= limit else s[: limit - 3] + "..."
 
 
@@ -82,3 +88,44 @@ def unit_factor(units: str) -> tuple[str, float]:
         return UNIT_ALIASES[key]
     except KeyError:
         raise ValueError(f"unknown length units {units!r}; expected 'mm' or 'm'") from None
+
+def printable(text: object) -> str:
+    r"""``str(text)`` with control and other non-printable characters escaped.
+
+    Labels and file names come from files and may hold terminal escape sequences,
+    newlines or undecodable bytes; this makes them safe to show on one line.  Tabs,
+    newlines and other control characters become ``\t``, ``\n``, ``\x1b``…; bytes
+    of a file name that are not valid in the file system encoding (kept by Python as
+    lone surrogates) become ``\xNN``.  Printable text is returned unchanged.
+
+    Parameters
+    ----------
+    text : object
+        A label, a file name; ``str(text)`` (``os.fsdecode`` for ``bytes``) is used.
+
+    Returns
+    -------
+    str
+        Only printable characters.
+
+    Examples
+    --------
+    >>> printable("RELB")
+    'RELB'
+    >>> printable("A\x1b[31mB\nC")
+    'A\\x1b[31mB\\nC'
+    >>> printable(b"caf\xe9.c3d")
+    'caf\\xe9.c3d'
+    """
+    s = os.fsdecode(text) if isinstance(text, bytes) else str(text)
+    if s.isprintable():
+        return s
+    out = []
+    for ch in s:
+        if ch.isprintable():
+            out.append(ch)
+        elif 0xDC80 <= ord(ch) <= 0xDCFF:  # an undecodable byte kept by surrogateescape
+            out.append(f"\\x{ord(ch) - 0xDC00:02x}")
+        else:
+            out.append(ch.encode("unicode_escape", "backslashreplace").decode("ascii"))
+    return "".join(out)

@@ -14,6 +14,7 @@ import numpy as np
 
 __all__ = [
     "DataFileError",
+    "DataWarning",
     "DegenerateBasisError",
     "DegenerateMarkersError",
     "DualkinError",
@@ -47,6 +48,18 @@ class DegenerateMarkersError(DualkinError, ValueError):
 
 class DataFileError(DualkinError, ValueError):
     """A data file that is missing, unreadable, or not what its extension says."""
+
+
+class DataWarning(UserWarning):
+    """Suspicious content in an input file that was read anyway.
+
+    Issued, with a one-line message naming the file, when a file contradicts itself
+    and dualkin had to choose (a C3D header frame count that the parameters and the
+    data size contradict; a TRC ``DataRate`` that its ``Time`` column contradicts; a
+    TRC ``NumFrames`` different from the rows present; bytes left over after the last
+    frame).  The message says which value was used.  Turn it into an error with
+    ``warnings.simplefilter("error", dualkin.DataWarning)``.
+    """
 
 
 class LabelNotFoundError(DualkinError, KeyError):

@@ -10,27 +10,58 @@ from __future__ import annotations
 import errno
 import math
 import os
+import stat
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
+from .._text import UNIT_ALIASES, one_line, printable, unit_factor
 from ..errors import DataFileError
 
 __all__ = [
+    "MAX_ABS_VALUE",
+    "MAX_FILE_BYTES",
     "UNIT_ALIASES",
     "PathLike",
     "bad_cell",
     "check_readable",
+    "check_values",
     "describe_os_error",
     "one_line",
     "parse_row",
+    "printable",
     "read_bytes",
     "read_text",
+    "show_path",
     "unit_factor",
 ]
 
-from .._text import UNIT_ALIASES, one_line, unit_factor
-
 PathLike = str | os.PathLike[str]
+
+#: Largest input file read (bytes): a bigger one is refused before anything is read.
+MAX_FILE_BYTES = 2**31
+
+#: Largest magnitude accepted for a coordinate or pose entry, in the file's units; a
+#: larger (or infinite) value marks a corrupt file and is refused with a clear error
+#: rather than passed on to overflow in later arithmetic.
+MAX_ABS_VALUE = 1e9
+
+
+def show_path(path: PathLike | bytes) -> str:
+    """A file name as shown in messages: :func:`printable` of ``os.fsdecode(path)``.
+
+    Parameters
+    ----------
+    path : str, bytes or os.PathLike
+        A file name.
+
+    Returns
+    -------
+    str
+        The name with non-printable characters escaped.
+    """
+    return printable(os.fsdecode(path))
 
 
 def describe_os_error(exc: OSError) -> str:
@@ -55,8 +86,22 @@ def describe_os_error(exc: OSError) -> str:
     return one_line(exc.strerror or exc).lower()
 
 
+def _file_kind(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "it is a directory"
+    if stat.S_ISFIFO(mode):
+        return "it is a pipe (FIFO), not a regular file"
+    if stat.S_ISCHR(mode):
+        return "it is a character device, not a regular file"
+    if stat.S_ISBLK(mode):
+        return "it is a block device, not a regular file"
+    if stat.S_ISSOCK(mode):
+        return "it is a socket, not a regular file"
+    return "it is not a regular file"
+
+
 def check_readable(path: PathLike) -> Path:
-    """Check that ``path`` names an existing regular file.
+    """Check that ``path`` names an existing regular file (without opening it).
 
     Parameters
     ----------
@@ -71,23 +116,35 @@ def check_readable(path: PathLike) -> Path:
     Raises
     ------
     DataFileError
-        ``"cannot read 'x.c3d': no such file"`` (or: it is a directory).
+        ``"cannot read 'x.c3d': no such file"`` (or: it is a directory, a pipe (FIFO),
+        a character device…: only regular files are read, so ``/dev/zero`` or a FIFO
+        can neither exhaust memory nor block).
     """
     p = Path(path)
-    if p.is_dir():
-        raise DataFileError(f"cannot read '{path}': it is a directory")
-    if not p.exists():
-        raise DataFileError(f"cannot read '{path}': no such file")
+    try:
+        mode = p.stat().st_mode
+    except OSError as exc:
+        raise DataFileError(f"cannot read '{show_path(path)}': {describe_os_error(exc)}") from exc
+    except ValueError as exc:  # embedded NUL character
+        raise DataFileError(f"cannot read '{show_path(path)}': {one_line(exc)}") from exc
+    if not stat.S_ISREG(mode):
+        raise DataFileError(f"cannot read '{show_path(path)}': {_file_kind(mode)}")
     return p
 
 
-def read_bytes(path: PathLike) -> bytes:
-    """Read a whole file, turning every ``OSError`` into a :class:`DataFileError`.
+def read_bytes(path: PathLike, limit: int = MAX_FILE_BYTES) -> bytes:
+    """Read a whole regular file, its size checked first.
+
+    The file is opened without blocking (a FIFO substituted after the check cannot
+    hang the reader), checked again to be a regular file of at most ``limit`` bytes,
+    and read in full; every ``OSError`` becomes a :class:`DataFileError`.
 
     Parameters
     ----------
     path : str or os.PathLike
         File to read.
+    limit : int
+        Largest size accepted, in bytes.
 
     Returns
     -------
@@ -97,13 +154,38 @@ def read_bytes(path: PathLike) -> bytes:
     Raises
     ------
     DataFileError
-        Missing, unreadable file.
+        Missing, unreadable or not a regular file; larger than ``limit``.
     """
-    p = check_readable(path)
+    check_readable(path)
+    name = show_path(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
     try:
-        return p.read_bytes()
+        fd = os.open(path, flags)
     except OSError as exc:
-        raise DataFileError(f"cannot read '{path}': {describe_os_error(exc)}") from exc
+        raise DataFileError(f"cannot read '{name}': {describe_os_error(exc)}") from exc
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise DataFileError(f"cannot read '{name}': {_file_kind(info.st_mode)}")
+        size = info.st_size
+        if size > limit:
+            raise DataFileError(
+                f"cannot read '{name}': it is {size:,} bytes, more than the {limit:,} "
+                "bytes accepted"
+            )
+        chunks = []
+        remaining = size
+        while remaining > 0:
+            chunk = os.read(fd, min(remaining, 1 << 24))
+            if not chunk:
+                break  # the file shrank while being read
+            chunks.append(chunk)
+            remaining -= len(chunk)
+        return b"".join(chunks)
+    except OSError as exc:
+        raise DataFileError(f"cannot read '{name}': {describe_os_error(exc)}") from exc
+    finally:
+        os.close(fd)
 
 
 def read_text(path: PathLike, kind: str) -> str:
@@ -124,19 +206,61 @@ def read_text(path: PathLike, kind: str) -> str:
     Raises
     ------
     DataFileError
-        Missing or empty file, or binary content (NUL bytes).
+        Missing, empty or not a regular file, or binary content (NUL bytes).
     """
     data = read_bytes(path)
     if not data.strip():
-        raise DataFileError(f"cannot read '{path}' as a {kind} file: the file is empty")
+        raise DataFileError(
+            f"cannot read '{show_path(path)}' as a {kind} file: the file is empty"
+        )
     if b"\x00" in data[:65536]:
         raise DataFileError(
-            f"cannot read '{path}' as a {kind} file: it holds binary data, not text"
+            f"cannot read '{show_path(path)}' as a {kind} file: it holds binary data, not text"
         )
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError:
         return data.decode("latin-1")
+
+
+def check_values(values: np.ndarray, where: str, lines: Sequence[int] | None = None) -> None:
+    """Refuse infinite values and values beyond ``MAX_ABS_VALUE`` (NaN is allowed: a gap).
+
+    Parameters
+    ----------
+    values : ndarray, shape (rows, ...)
+        Numbers read from a file.
+    where : str
+        Start of the message (``"cannot read 'x.trc' as a TRC file"``).
+    lines : sequence of int, optional
+        1-based line number of each row, for the message.
+
+    Raises
+    ------
+    DataFileError
+        ``"...: line 7 holds the value inf; values beyond ±1e+09 are refused as corrupt"``.
+
+    Examples
+    --------
+    >>> check_values(np.array([[1.0, np.nan]]), "x")
+    >>> check_values(np.array([[1.0], [np.inf]]), "x", lines=[3, 4])
+    Traceback (most recent call last):
+    ...
+    dualkin.errors.DataFileError: x: line 4 holds the value inf; values beyond ±1e+09 are \
+refused as corrupt
+    """
+    values = np.asarray(values)
+    with np.errstate(invalid="ignore"):
+        bad = np.abs(values) > MAX_ABS_VALUE  # NaN compares False
+    if not bad.any():
+        return
+    idx = np.unravel_index(int(np.argmax(bad.ravel())), values.shape)
+    value = float(values[idx])
+    at = f" line {lines[int(idx[0])]}" if lines is not None and values.ndim >= 1 else ""
+    raise DataFileError(
+        f"{where}:{at} holds the value {value:g}; values beyond ±{MAX_ABS_VALUE:g} are "
+        "refused as corrupt"
+    )
 
 
 def parse_row(cells: Sequence[str], width: int) -> list[float] | None:
