@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dualkin.errors import DataFileError, LabelNotFoundError
+from dualkin.errors import DataFileError, DataWarning, LabelNotFoundError
 from dualkin.io import (
     MarkerData,
     OutputExistsError,
@@ -223,7 +223,8 @@ def test_summary_lists_every_marker():
 def test_trc_round_trip(tmp_path, sep):
     pts = _points()
     path = _write_trc(tmp_path / "t.trc", pts, sep=sep, first=11, num_frames=999)
-    md = read_trc(path)
+    with pytest.warns(DataWarning, match="announces 999 frames"):
+        md = read_trc(path)
     assert md.labels == LABELS
     assert md.rate == 100.0 and md.units == "mm" and md.first_frame == 10
     assert md.source == str(path)
@@ -564,7 +565,8 @@ def test_real_tennis_serve_prefix_lookup():
 
 def test_real_pyomeca_csv_and_trc():
     csv_md = read_markers(_real("pyomeca_markers.csv"))
-    trc_md = read_markers(_real("pyomeca_markers.trc"))
+    with pytest.warns(DataWarning, match="announces 652 frames"):  # a cut export
+        trc_md = read_markers(_real("pyomeca_markers.trc"))
     assert (csv_md.n_markers, csv_md.n_frames, csv_md.rate, csv_md.units) == (51, 580, 100, "mm")
     assert (trc_md.n_markers, trc_md.n_frames, trc_md.rate, trc_md.units) == (51, 93, 100, "mm")
     assert csv_md.first_frame == trc_md.first_frame == 0

@@ -32,6 +32,7 @@ __all__ = [
     "parse_row",
     "printable",
     "read_bytes",
+    "rows_to_array",
     "read_text",
     "show_path",
     "unit_factor",
@@ -321,3 +322,70 @@ def bad_cell(cells: Sequence[str], width: int) -> str:
                 return f"value {i + 1} is {one_line(c, 40)!r}, not a number"
     extra = sum(1 for c in cells[width:] if c.strip())
     return f"{extra} more value(s) than the {width} expected"
+
+
+def rows_to_array(rows: Sequence[Sequence[str]], width: int, where: str,
+                  lines: Sequence[int]) -> np.ndarray:
+    """Parse rows of text cells into a float array, vectorised.
+
+    Each row gives its first ``width`` cells (missing trailing cells and empty cells are
+    NaN; cells past ``width`` must be empty).  All cells are converted in one numpy call;
+    only when that fails is the offending row looked for.
+
+    Parameters
+    ----------
+    rows : sequence of sequence of str
+        The cells of each data row.
+    width : int
+        Number of values per row.
+    where : str
+        Start of the error messages.
+    lines : sequence of int
+        1-based line number of each row, for the messages.
+
+    Returns
+    -------
+    ndarray, shape (len(rows), width)
+        float64 values, NaN for empty cells.
+
+    Raises
+    ------
+    DataFileError
+        A cell that is not a number, non-empty extra cells, or a value that is infinite
+        or beyond ±``MAX_ABS_VALUE`` (the message gives the line).
+
+    Examples
+    --------
+    >>> rows_to_array([["1", "", "2"], ["3"]], 3, "x", [1, 2])
+    array([[ 1., nan,  2.],
+           [ 3., nan, nan]])
+    """
+    flat: list[str] = []
+    pad = [""] * width
+    for k, cells in enumerate(rows):
+        m = len(cells)
+        if m == width:
+            flat.extend(cells)
+        elif m < width:
+            flat.extend(cells)
+            flat.extend(pad[: width - m])
+        else:
+            if any(c.strip() for c in cells[width:]):
+                raise DataFileError(f"{where}: line {lines[k]}: {bad_cell(cells, width)}")
+            flat.extend(cells[:width])
+    try:
+        values = np.array(flat, dtype=np.float64)
+    except ValueError:
+        flat = [c if c.strip() else "nan" for c in flat]
+        try:
+            values = np.array(flat, dtype=np.float64)
+        except ValueError:
+            for k, cells in enumerate(rows):
+                if parse_row(cells, width) is None:
+                    raise DataFileError(
+                        f"{where}: line {lines[k]}: {bad_cell(cells, width)}"
+                    ) from None
+            raise DataFileError(f"{where}: a value is not a number") from None
+    values = values.reshape(len(rows), width)
+    check_values(values, where, lines)
+    return values

@@ -517,6 +517,14 @@ def read_c3d(path: PathLike) -> MarkerData:
 
     n, n_frames = lay.n_points, lay.n_frames
     per_frame = lay.stride // lay.word
+    if lay.frames_source == "the file size":
+        # a count taken from the size alone may include the zero padding of the last block
+        frames_bytes = np.frombuffer(buf, dtype=np.uint8, count=n_frames * lay.stride,
+                                     offset=lay.data_offset).reshape(n_frames, lay.stride)
+        nonzero = np.flatnonzero(frames_bytes.any(axis=1))
+        n_frames = int(nonzero[-1]) + 1 if nonzero.size else 0
+        if n_frames == 0:
+            raise r.fail("it holds no frames (the data section is all zeros)")
     count = n_frames * per_frame
     if lay.word == 4:
         if r.processor == 85:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 from io import BytesIO
 from pathlib import Path
@@ -10,7 +11,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import DataFileError
-from ._common import PathLike, check_readable, describe_os_error, one_line, read_text
+from ._common import (
+    PathLike,
+    check_readable,
+    check_values,
+    describe_os_error,
+    one_line,
+    read_bytes,
+    read_text,
+    show_path,
+)
 from .atomic import atomic_write_bytes, atomic_write_text
 
 __all__ = ["POSE_COLUMNS", "read_poses", "write_poses"]
@@ -30,30 +40,49 @@ def _split(line: str) -> list[str]:
 
 
 def _read_npy(path: Path, name: str) -> np.ndarray:
+    data = read_bytes(path)  # a regular file, its size checked
+    where = f"cannot read '{name}' as a .npy array"
+    if data[:2] == b"PK":  # an .npz archive renamed .npy
+        raise DataFileError(f"{where}: it is an .npz archive")
+    buf = BytesIO(data)
     try:
-        arr = np.load(path, allow_pickle=False)
-    except OSError as exc:
-        raise DataFileError(f"cannot read '{name}': {describe_os_error(exc)}") from exc
-    except Exception as exc:  # ValueError (pickled / bad header), EOFError (truncated)…
-        raise DataFileError(f"cannot read '{name}' as a .npy array: {one_line(exc)}") from exc
-    if not isinstance(arr, np.ndarray):  # an .npz archive renamed .npy
-        raise DataFileError(f"cannot read '{name}' as a .npy array: it is an .npz archive")
-    if arr.dtype.kind not in "biuf":
-        raise DataFileError(f"cannot read '{name}': poses must be numbers, not {arr.dtype}")
-    if arr.shape == (4, 4):
-        arr = arr[None]
-    if arr.ndim != 3 or arr.shape[1:] != (4, 4):
+        version = np.lib.format.read_magic(buf)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(buf)
+        else:
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(buf)
+    except Exception as exc:  # ValueError (bad magic or header), EOFError (truncated)…
+        raise DataFileError(f"{where}: {one_line(exc)}") from exc
+    if dtype.hasobject or dtype.kind not in "biuf":
+        raise DataFileError(f"cannot read '{name}': poses must be numbers, not {dtype}")
+    shape = tuple(int(d) for d in shape)
+    if shape == (4, 4):
+        shape = (1, 4, 4)
+    if len(shape) != 3 or shape[1:] != (4, 4):
         raise DataFileError(
             f"cannot read '{name}': expected an array of shape (T, 4, 4) or (4, 4), "
-            f"got {arr.shape}"
+            f"got {shape}"
         )
-    return np.array(arr, dtype=np.float64)
+    offset = buf.tell()
+    need = shape[0] * 16 * dtype.itemsize  # checked against the bytes before any allocation
+    if need > len(data) - offset:
+        raise DataFileError(
+            f"{where}: the file is truncated (its header announces {shape[0]} poses, "
+            f"{(len(data) - offset) // (16 * dtype.itemsize)} are complete)"
+        )
+    arr = np.frombuffer(data, dtype=dtype, count=shape[0] * 16, offset=offset)
+    arr = arr.reshape(shape[::-1]).transpose(2, 1, 0) if fortran else arr.reshape(shape)
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = np.array(arr, dtype=np.float64)
+    check_values(out.reshape(len(out), -1), f"cannot read '{name}' as poses")
+    return out
 
 
 def _read_text_poses(path: Path, name: str) -> np.ndarray:
     text = read_text(path, "pose")
     where = f"cannot read '{name}' as poses"
     rows: list[list[float]] = []
+    linenos: list[int] = []
     width: int | None = None
     seen_content = False
     for lineno, line in enumerate(text.splitlines(), start=1):
@@ -64,7 +93,7 @@ def _read_text_poses(path: Path, name: str) -> np.ndarray:
         if cells and not cells[-1]:
             cells = cells[:-1]  # trailing separator
         try:
-            vals = [float(c) if c else np.nan for c in cells]
+            vals = [float(c) if c else math.nan for c in cells]
         except ValueError:
             if not seen_content:  # a header line
                 seen_content = True
@@ -85,9 +114,11 @@ def _read_text_poses(path: Path, name: str) -> np.ndarray:
                 f"{where}: line {lineno} has {len(vals)} numbers but earlier lines have {width}"
             )
         rows.append(vals)
+        linenos.append(lineno)
     if not rows:
         raise DataFileError(f"{where}: it holds no poses")
     arr = np.array(rows, dtype=np.float64)
+    check_values(arr, where, linenos)
     if width == 12:
         arr = np.concatenate([arr, np.broadcast_to(_BOTTOM_ROW, (len(rows), 4))], axis=1)
     return arr.reshape(-1, 4, 4)
@@ -130,13 +161,13 @@ def read_poses(path: PathLike) -> np.ndarray:
     suffix = Path(path).suffix.lower()
     if suffix not in (".npy", *_TEXT_SUFFIXES):
         raise DataFileError(
-            f"cannot read '{path}': unknown pose file type {suffix or '(none)'!r}; "
+            f"cannot read '{show_path(path)}': unknown pose file type {suffix or '(none)'!r}; "
             "supported: .npy, .csv, .txt"
         )
     p = check_readable(path)
     if suffix == ".npy":
-        return _read_npy(p, str(path))
-    return _read_text_poses(p, str(path))
+        return _read_npy(p, show_path(path))
+    return _read_text_poses(p, show_path(path))
 
 
 def write_poses(path: PathLike, T: ArrayLike, *, force: bool = False) -> None:

@@ -2,13 +2,23 @@
 
 from __future__ import annotations
 
+import os
 import re
+import warnings
 
 import numpy as np
 
 from .._markers import MarkerData
-from ..errors import DataFileError
-from ._common import PathLike, bad_cell, one_line, parse_row, read_text, unit_factor
+from ..errors import DataFileError, DataWarning
+from ._common import (
+    PathLike,
+    one_line,
+    printable,
+    read_text,
+    rows_to_array,
+    show_path,
+    unit_factor,
+)
 
 __all__ = ["read_trc"]
 
@@ -31,15 +41,64 @@ def _split(line: str, sep: re.Pattern[str] | str) -> list[str]:
     return sep.split(line.strip())
 
 
+def _header_info(keys: list[str], values: list[str]) -> dict[str, str]:
+    """Pair the names of line 2 with the values of line 3.
+
+    Some writers (OpenSim) leave empty cells between values (``100.0<tab><tab>100.0``)
+    but not between names: when both lines hold as many non-empty cells, those are
+    paired; otherwise cells are paired by position.
+    """
+    named = [k for k in keys if k]
+    given = [v for v in values if v]
+    if len(named) == len(given) and (len(named) != len(keys) or len(given) != len(values)):
+        pairs = zip(named, given, strict=True)
+    else:
+        pairs = zip(keys, values, strict=False)
+    return {k.lower(): v for k, v in pairs if k}
+
+
+def _time_rate(frames: np.ndarray, times: np.ndarray) -> float | None:
+    """Rate implied by the Time column (per frame number), None if it cannot say."""
+    ok = np.isfinite(times) & np.isfinite(frames)
+    if ok.sum() < 2:
+        return None
+    t, f = times[ok], frames[ok]
+    steps = f[-1] - f[0]
+    if not steps > 0:
+        steps = float(ok.sum() - 1)
+    span = t[-1] - t[0]
+    if not span > 0:
+        return None
+    rate = float(steps / span)
+    nearest = round(rate)
+    if nearest > 0 and abs(rate - nearest) <= 1e-3 * rate:
+        rate = float(nearest)
+    return rate
+
+
+#: Largest number of cells accepted on a header line (a label line of ~33000 markers).
+_MAX_HEADER_CELLS = 100_000
+
+
 def read_trc(path: PathLike) -> MarkerData:
     """Read a TRC (track row column) marker file.
 
     The five header lines are ``PathFileType…``, the names and the values of
     ``DataRate``, ``Units``, ``NumMarkers``…, the ``Frame#  Time  label…`` line and the
     ``X1 Y1 Z1…`` line; data rows follow (blank rows are skipped).  Cells may be
-    separated by tabs (the OpenSim standard), commas or spaces.  Empty cells, ``NaN``
-    and rows cut short (trailing missing markers) are NaN.  ``NumFrames`` in the
-    header is not trusted: every data row is read.
+    separated by tabs (the OpenSim standard), commas or spaces; empty cells between the
+    header values (as OpenSim writes them) are allowed.  Empty cells, ``NaN`` and rows
+    cut short (trailing missing markers) are NaN.
+
+    Honest about what the file holds:
+
+    - a marker whose three coordinates are exactly 0 is missing (NaN, a gap): TRC has no
+      other way to write a gap and OpenSim writes missing markers as ``0 0 0``;
+    - when the ``Time`` column contradicts ``DataRate`` (by more than 0.5 % and 1.5 ms
+      over the recording), the Time column's rate is used, with a
+      :class:`~dualkin.errors.DataWarning`;
+    - a ``NumFrames`` different from the rows present gives a DataWarning; the rows are
+      read.
 
     Parameters
     ----------
@@ -50,49 +109,65 @@ def read_trc(path: PathLike) -> MarkerData:
     -------
     MarkerData
         ``points`` of shape (T, n, 3) in the header's ``Units`` (``"mm"`` if absent);
-        ``rate`` is ``DataRate`` (else ``CameraRate``); ``first_frame`` is the first
-        row's ``Frame#`` minus one.
+        ``rate`` is ``DataRate`` (else ``CameraRate``) unless the Time column says
+        otherwise; ``first_frame`` is the first row's ``Frame#`` minus one.
 
     Raises
     ------
     DataFileError
-        Missing, empty or binary file; a first line that is not ``PathFileType``; a
-        missing rate, unknown units, no labels, no data rows, or a non-numeric cell
-        (the message gives its line).
+        Missing, non-regular, empty or binary file; a first line that is not
+        ``PathFileType``; a missing rate, unknown units, no labels, no data rows, a
+        non-numeric cell, or an infinite value or one beyond ±1e9 (the message gives its
+        line).
     """
+    name = show_path(path)
     text = read_text(path, "TRC")
-    where = f"cannot read '{path}' as a TRC file"
+    where = f"cannot read '{name}' as a TRC file"
     lines = text.splitlines()
+    del text
     if not lines or not lines[0].lstrip().lower().startswith("pathfiletype"):
         first = one_line((lines[0] if lines else "").rstrip(",\t "), 60)
         raise DataFileError(
-            f"{where}: the first line should start with 'PathFileType', found {first!r}"
+            f"{where}: the first line should start with 'PathFileType', "
+            f"found '{printable(first)}'"
         )
     if len(lines) < _N_HEADER_LINES:
         raise DataFileError(f"{where}: the header is cut short ({len(lines)} lines)")
     sep = _splitter(lines)
+    for k in range(1, _N_HEADER_LINES):
+        line = lines[k]
+        cells = line.count(sep) if isinstance(sep, str) else len(line) // 2
+        if cells > _MAX_HEADER_CELLS and (isinstance(sep, str) or len(line.split()) >
+                                          _MAX_HEADER_CELLS):
+            raise DataFileError(
+                f"{where}: line {k + 1} has more than {_MAX_HEADER_CELLS} cells"
+            )
 
-    keys = _split(lines[1], sep)
-    values = _split(lines[2], sep)
-    info = {k.lower(): v for k, v in zip(keys, values, strict=False) if k}
+    info = _header_info(_split(lines[1], sep), _split(lines[2], sep))
     rate_text = info.get("datarate") or info.get("camerarate") or ""
     try:
         rate = float(rate_text)
     except ValueError:
         rate = float("nan")
-    if not (np.isfinite(rate) and rate > 0):
+    if not (np.isfinite(rate) and 0 < rate <= 1e9):
         raise DataFileError(
-            f"{where}: line 3 should give a positive DataRate, found {one_line(rate_text, 40)!r}"
+            f"{where}: line 3 should give a positive DataRate, "
+            f"found '{printable(one_line(rate_text, 40))}'"
         )
+    unit_text = info.get("units") or "mm"
     try:
-        units, factor = unit_factor(info.get("units") or "mm")
-    except ValueError as exc:
-        raise DataFileError(f"{where}: {exc}") from None
+        units, factor = unit_factor(unit_text)
+    except ValueError:
+        raise DataFileError(
+            f"{where}: unknown length units '{printable(one_line(unit_text, 40))}' "
+            "in line 3; expected 'mm' or 'm'"
+        ) from None
 
     label_cells = _split(lines[3], sep)
     if not label_cells or not label_cells[0].lower().startswith("frame"):
         raise DataFileError(
-            f"{where}: line 4 should start with 'Frame#', found {one_line(lines[3], 60)!r}"
+            f"{where}: line 4 should start with 'Frame#', "
+            f"found '{printable(one_line(lines[3], 60))}'"
         )
     labels = [c for c in label_cells[2:] if c]
     if not labels:
@@ -103,30 +178,67 @@ def read_trc(path: PathLike) -> MarkerData:
             f"{where}: the header says {int(n_declared)} markers but line 4 names {len(labels)}"
         )
     n = len(labels)
-    width = 3 * n
+    width = 2 + 3 * n  # Frame#, Time, coordinates
 
-    rows: list[list[float]] = []
-    frame0: float | None = None
+    rows: list[list[str]] = []
+    linenos: list[int] = []
+    limit = width + 1000  # separators allowed on a row (trailing empty cells)
     for lineno, line in enumerate(lines[_N_HEADER_LINES:], start=_N_HEADER_LINES + 1):
-        if not line.strip():
-            continue
-        cells = _split(line, sep)
-        if not any(cells):
-            continue
-        if frame0 is None:
-            try:
-                frame0 = float(cells[0])
-            except ValueError:
+        stripped = line.strip()
+        if not stripped or (isinstance(sep, str) and not stripped.strip(sep + " ")):
+            continue  # blank, or only separators
+        if isinstance(sep, str):
+            if line.count(sep) > limit:
                 raise DataFileError(
-                    f"{where}: line {lineno} should start with a frame number, "
-                    f"found {one_line(cells[0], 40)!r}"
-                ) from None
-        vals = parse_row(cells[2:], width)
-        if vals is None:
-            raise DataFileError(f"{where}: line {lineno}: {bad_cell(cells[2:], width)}")
-        rows.append(vals)
+                    f"{where}: line {lineno} has {line.count(sep) + 1} cells; "
+                    f"expected {width}"
+                )
+            cells = line.split(sep)
+        else:
+            cells = line.split()
+        rows.append(cells)
+        linenos.append(lineno)
+    del lines
     if not rows:
         raise DataFileError(f"{where}: it holds no data rows")
+    first_cell = rows[0][0].strip()
+    try:
+        float(first_cell)
+    except ValueError:
+        raise DataFileError(
+            f"{where}: line {linenos[0]} should start with a frame number, "
+            f"found '{printable(one_line(first_cell, 40))}'"
+        ) from None
+    table = rows_to_array(rows, width, where, linenos)
+    del rows
+    frames, times = table[:, 0], table[:, 1]
+    points = table[:, 2:].reshape(len(table), n, 3)
+    points[(points == 0.0).all(axis=2)] = np.nan  # "0 0 0" is how TRC writes a gap
 
-    return MarkerData.from_rows(rows, labels, rate=rate, units=units, factor=factor,
-                                frame0=frame0, source=str(path))
+    n_frames_text = info.get("numframes", "").strip()
+    if n_frames_text.isdigit() and int(n_frames_text) != len(table):
+        warnings.warn(
+            f"'{name}': the header announces {int(n_frames_text)} frames (NumFrames) but "
+            f"{len(table)} data rows are present; reading the {len(table)} rows",
+            DataWarning,
+            stacklevel=2,
+        )
+    time_rate = _time_rate(frames, times)
+    if time_rate is not None:
+        steps = len(table) - 1
+        expected, observed = steps / rate, steps / time_rate
+        if abs(observed - expected) > max(1.5e-3, 5e-3 * expected):
+            warnings.warn(
+                f"'{name}': DataRate is {rate:g} Hz but the Time column advances "
+                f"{1.0 / time_rate:.6g} s per frame ({time_rate:g} Hz); using {time_rate:g} Hz",
+                DataWarning,
+                stacklevel=2,
+            )
+            rate = time_rate
+
+    frame0 = float(frames[0])
+    if factor != 1.0:
+        points *= factor
+    first = int(frame0) - 1 if np.isfinite(frame0) and abs(frame0) < 2**62 else 0
+    return MarkerData(labels=tuple(labels), points=points, rate=rate, units=units,
+                      first_frame=max(first, 0), source=os.fsdecode(path))

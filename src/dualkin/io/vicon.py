@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import csv
+import os
 from io import StringIO
 
 import numpy as np
 
 from .._markers import MarkerData
 from ..errors import DataFileError
-from ._common import PathLike, bad_cell, one_line, parse_row, read_text, unit_factor
+from ._common import PathLike, one_line, printable, read_text, rows_to_array, show_path, unit_factor
 
 __all__ = ["read_vicon_csv"]
 
@@ -53,7 +54,7 @@ def read_vicon_csv(path: PathLike) -> MarkerData:
         CSV); a malformed header; no data rows; a non-numeric cell (with its line).
     """
     text = read_text(path, "Vicon CSV")
-    where = f"cannot read '{path}' as a Vicon CSV file"
+    where = f"cannot read '{show_path(path)}' as a Vicon CSV file"
     try:
         rows = list(csv.reader(StringIO(text, newline="")))
     except csv.Error as exc:
@@ -75,7 +76,7 @@ def read_vicon_csv(path: PathLike) -> MarkerData:
     lineno = start + 2  # 1-based line of the rate row
     rate_text = rate_row[0].strip() if rate_row else ""
     rate = float(rate_text) if _is_number(rate_text) else float("nan")
-    if not (np.isfinite(rate) and rate > 0):
+    if not (np.isfinite(rate) and 0 < rate <= 1e9):
         raise DataFileError(
             f"{where}: line {lineno} should give the rate in Hz, found {one_line(rate_text, 40)!r}"
         )
@@ -108,7 +109,8 @@ def read_vicon_csv(path: PathLike) -> MarkerData:
     except ValueError as exc:
         raise DataFileError(f"{where}: line {data_start}: {exc}") from None
 
-    values: list[list[float]] = []
+    cells: list[list[str]] = []
+    linenos: list[int] = []
     frame0: float | None = None
     for i in range(data_start, len(rows)):
         row = rows[i]
@@ -116,20 +118,23 @@ def read_vicon_csv(path: PathLike) -> MarkerData:
             break  # end of the section
         first_cell = row[0].strip()
         if not _is_number(first_cell):
-            if values:
+            if cells:
                 break  # next section without a blank line
             raise DataFileError(
                 f"{where}: line {i + 1} should start with a frame number, "
-                f"found {one_line(first_cell, 40)!r}"
+                f"found '{printable(one_line(first_cell, 40))}'"
             )
         if frame0 is None:
             frame0 = float(first_cell)
-        vals = parse_row(row[col0:], width)
-        if vals is None:
-            raise DataFileError(f"{where}: line {i + 1}: {bad_cell(row[col0:], width)}")
-        values.append(vals)
-    if not values:
+        cells.append(row[col0:])
+        linenos.append(i + 1)
+    if not cells:
         raise DataFileError(f"{where}: the Trajectories section holds no data rows")
-
-    return MarkerData.from_rows(values, labels, rate=rate, units=units, factor=factor,
-                                frame0=frame0, source=str(path))
+    values = rows_to_array(cells, width, where, linenos)
+    del cells, rows
+    points = values.reshape(len(values), n, 3)
+    if factor != 1.0:
+        points *= factor
+    first = int(frame0) - 1 if frame0 is not None and abs(frame0) < 2**62 else 0
+    return MarkerData(labels=tuple(labels), points=points, rate=rate, units=units,
+                      first_frame=max(first, 0), source=os.fsdecode(path))
