@@ -102,7 +102,7 @@ class Spec:
     """Everything that goes into one file; :meth:`build` gives its bytes."""
 
     points: np.ndarray  # (T, n, 3)
-    labels: Sequence[str]
+    labels: Sequence[str] | None  # None: no POINT:LABELS (give it in ``extra``)
     rate: float = 100.0
     units: str | None = "mm"
     processor: int = INTEL
@@ -133,8 +133,9 @@ class Spec:
             Param("POINT", "SCALE", "float", scale),
             Param("POINT", "RATE", "float", self.rate),
             Param("POINT", "DATA_START", "int16", 0),  # patched in build()
-            Param("POINT", "LABELS", "char", list(self.labels)),
         ]
+        if self.labels is not None:
+            ps.append(Param("POINT", "LABELS", "char", list(self.labels)))
         if frames != -1:
             ps.insert(3, Param("POINT", "FRAMES", "int16", frames))
         if self.units is not None:

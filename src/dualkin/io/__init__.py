@@ -8,13 +8,17 @@ Typical use::
 
 Every reader returns a :class:`MarkerData` with ``points`` of shape (T, n, 3) and NaN
 where a marker is missing, and raises :class:`~dualkin.errors.DataFileError` with a
-one-line message for a file it cannot use.  Writers go through
+one-line message for a file it cannot use (only regular files are read, their size
+checked first; C3D files go through dualkin's own strict reader).  Suspicious but
+readable content gives a :class:`~dualkin.errors.DataWarning`.  Labels and file names
+from files are shown through :func:`printable`.  Writers go through
 :func:`atomic_write_bytes`, so an interrupted run never leaves a partial file.
 """
 
 from __future__ import annotations
 
 from .._markers import MarkerData
+from ._common import printable
 from .atomic import OutputExistsError, atomic_write_bytes, atomic_write_text
 from .c3d import read_c3d
 from .poses import read_poses, write_poses
@@ -27,6 +31,7 @@ __all__ = [
     "OutputExistsError",
     "atomic_write_bytes",
     "atomic_write_text",
+    "printable",
     "read_c3d",
     "read_markers",
     "read_poses",

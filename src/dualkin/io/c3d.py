@@ -32,7 +32,7 @@ import math
 import os
 import warnings
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -398,6 +398,8 @@ def _layout(r: _Reader) -> _Layout:
                         lay = _Layout(off, n_points, word, analog_total, n, src)
                         candidates.append(lay)
                         if 0 <= avail - n * stride < _BLOCK and n > 0:
+                            if src == "the file size":
+                                lay = _drop_padding(r, lay)
                             _warn_choice(r, lay, frames, header_count)
                             return lay
 
@@ -423,10 +425,22 @@ def _layout(r: _Reader) -> _Layout:
     return primary
 
 
+def _drop_padding(r: _Reader, lay: _Layout) -> _Layout:
+    """A count taken from the size alone may include the zero padding of the last block."""
+    frames_bytes = np.frombuffer(r.buf, dtype=np.uint8, count=lay.n_frames * lay.stride,
+                                 offset=lay.data_offset).reshape(lay.n_frames, lay.stride)
+    nonzero = np.flatnonzero(frames_bytes.any(axis=1))
+    if not nonzero.size:
+        raise r.fail("it holds no frames (the data section is all zeros)")
+    return replace(lay, n_frames=int(nonzero[-1]) + 1)
+
+
 def _warn_choice(r: _Reader, lay: _Layout, frames: list[tuple[int, str]],
                  header_count: int | None) -> None:
     """A DataWarning when the frame count read differs from what the file declares."""
     declared = [f"{src} says {n}" for n, src in frames if n != lay.n_frames]
+    if lay.frames_source == "the file size" and not declared:
+        declared = [f"the header's first frame is {r.h_first}, its last {r.h_last}"]
     if declared:
         agree = (f"{lay.frames_source} and the data size agree on"
                  if lay.frames_source != "the file size" else "the data size holds")
@@ -517,14 +531,6 @@ def read_c3d(path: PathLike) -> MarkerData:
 
     n, n_frames = lay.n_points, lay.n_frames
     per_frame = lay.stride // lay.word
-    if lay.frames_source == "the file size":
-        # a count taken from the size alone may include the zero padding of the last block
-        frames_bytes = np.frombuffer(buf, dtype=np.uint8, count=n_frames * lay.stride,
-                                     offset=lay.data_offset).reshape(n_frames, lay.stride)
-        nonzero = np.flatnonzero(frames_bytes.any(axis=1))
-        n_frames = int(nonzero[-1]) + 1 if nonzero.size else 0
-        if n_frames == 0:
-            raise r.fail("it holds no frames (the data section is all zeros)")
     count = n_frames * per_frame
     if lay.word == 4:
         if r.processor == 85:
