@@ -215,7 +215,7 @@ def test_item05_model_outputs_are_not_markers(tmp_path):
     assert ("outputs:  6 model outputs (angles, moments, powers, forces, scalars, "
             "reactions) not used") in text
     assert "LKneeAngles" not in text.split("not used")[1]
-    other, olabels = _c3d_package(path)  # the oracle sees all points; ours are its markers
+    other, _ = _c3d_package(path)  # the oracle sees all points; ours are its markers
     np.testing.assert_allclose(md.points, other[:10, :2], rtol=1e-7)
     np.testing.assert_allclose(md.points, _ezc3d(path)[:, :2], rtol=1e-7)
     only = g.Spec(pts[:, 2:4], labels[2:4], model_outputs={"ANGLES": labels[2:4]})

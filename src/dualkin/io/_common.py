@@ -32,8 +32,8 @@ __all__ = [
     "parse_row",
     "printable",
     "read_bytes",
-    "rows_to_array",
     "read_text",
+    "rows_to_array",
     "show_path",
     "unit_factor",
 ]

@@ -33,6 +33,7 @@ import os
 import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
+from typing import Literal
 
 import numpy as np
 
@@ -232,7 +233,7 @@ class _Reader:
                 self.params.setdefault(f"{group}:{name}", param)
 
     @property
-    def _endian(self) -> str:
+    def _endian(self) -> Literal["little", "big"]:
         return "big" if self.order == ">" else "little"
 
     # ---------------------------------------------------------- param values

@@ -15,7 +15,6 @@ from ._common import (
     PathLike,
     check_readable,
     check_values,
-    describe_os_error,
     one_line,
     read_bytes,
     read_text,

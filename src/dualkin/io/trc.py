@@ -136,8 +136,8 @@ def read_trc(path: PathLike) -> MarkerData:
     sep = _splitter(lines)
     for k in range(1, _N_HEADER_LINES):
         line = lines[k]
-        cells = line.count(sep) if isinstance(sep, str) else len(line) // 2
-        if cells > _MAX_HEADER_CELLS and (isinstance(sep, str) or len(line.split()) >
+        n_cells = line.count(sep) if isinstance(sep, str) else len(line) // 2
+        if n_cells > _MAX_HEADER_CELLS and (isinstance(sep, str) or len(line.split()) >
                                           _MAX_HEADER_CELLS):
             raise DataFileError(
                 f"{where}: line {k + 1} has more than {_MAX_HEADER_CELLS} cells"
@@ -193,10 +193,10 @@ def read_trc(path: PathLike) -> MarkerData:
                     f"{where}: line {lineno} has {line.count(sep) + 1} cells; "
                     f"expected {width}"
                 )
-            cells = line.split(sep)
+            row = line.split(sep)
         else:
-            cells = line.split()
-        rows.append(cells)
+            row = line.split()
+        rows.append(row)
         linenos.append(lineno)
     del lines
     if not rows:
@@ -239,6 +239,6 @@ def read_trc(path: PathLike) -> MarkerData:
     frame0 = float(frames[0])
     if factor != 1.0:
         points *= factor
-    first = int(frame0) - 1 if np.isfinite(frame0) and abs(frame0) < 2**62 else 0
+    first_row = int(frame0) - 1 if np.isfinite(frame0) and abs(frame0) < 2**62 else 0
     return MarkerData(labels=tuple(labels), points=points, rate=rate, units=units,
-                      first_frame=max(first, 0), source=os.fsdecode(path))
+                      first_frame=max(first_row, 0), source=os.fsdecode(path))

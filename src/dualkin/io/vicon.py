@@ -135,6 +135,6 @@ def read_vicon_csv(path: PathLike) -> MarkerData:
     points = values.reshape(len(values), n, 3)
     if factor != 1.0:
         points *= factor
-    first = int(frame0) - 1 if frame0 is not None and abs(frame0) < 2**62 else 0
+    first_row = int(frame0) - 1 if frame0 is not None and abs(frame0) < 2**62 else 0
     return MarkerData(labels=tuple(labels), points=points, rate=rate, units=units,
-                      first_frame=max(first, 0), source=os.fsdecode(path))
+                      first_frame=max(first_row, 0), source=os.fsdecode(path))
