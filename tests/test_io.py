@@ -517,7 +517,6 @@ def _real(name: str) -> Path:
     ],
 )
 def test_real_c3d(name, n_markers, rate, n_frames):
-    pytest.importorskip("ezc3d")
     md = read_markers(_real(name))
     assert (md.n_markers, md.n_frames, md.units, md.first_frame) == (
         n_markers, n_frames, "m", 0)
@@ -527,7 +526,6 @@ def test_real_c3d(name, n_markers, rate, n_frames):
 
 
 def test_real_racing_propulsion_clusters():
-    pytest.importorskip("ezc3d")
     md = read_markers(_real("kinematics_racing_propulsion.c3d"))
     for side in "RL":
         assert md.select(f"Arm{side}*").labels == tuple(f"Arm{side}{i}" for i in (1, 2, 3))
@@ -543,7 +541,6 @@ def test_real_racing_propulsion_clusters():
 
 
 def test_real_basket_sprint_gaps_and_prefixes():
-    pytest.importorskip("ezc3d")
     md = read_markers(_real("kinematics_basket_sprint.c3d"))
     for group in ("SWL", "WheelchairL", "ArmL", "ForearmL"):
         sel = md.select(f"{group}:*")
@@ -555,7 +552,6 @@ def test_real_basket_sprint_gaps_and_prefixes():
 
 
 def test_real_tennis_serve_prefix_lookup():
-    pytest.importorskip("ezc3d")
     md = read_markers(_real("kinematics_tennis_serve.c3d"))
     assert md.select(["RELB", "RWRA"]).labels == ("Derrick:RELB", "Derrick:RWRA")
     assert md.gap_counts().sum() == 0
@@ -593,7 +589,6 @@ def test_real_pyomeca_csv_and_trc():
 
 
 def test_real_c3d_truncated_copy(tmp_path):
-    pytest.importorskip("ezc3d")
     data = _real("kinematics_basket_sprint.c3d").read_bytes()
     cut = tmp_path / "cut.c3d"
     cut.write_bytes(data[:200_000])  # ezc3d alone would return 472 frames without a word

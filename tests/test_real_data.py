@@ -30,7 +30,6 @@ BASKET = DATA / "kinematics_basket_sprint.c3d"
 
 
 def _load(path: Path):
-    pytest.importorskip("ezc3d", reason="reading C3D files needs ezc3d")
     if not path.exists():
         pytest.skip(f"real data file {path} is not available (expected in ../shared/data)")
     from dualkin.io import read_markers

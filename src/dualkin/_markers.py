@@ -58,7 +58,7 @@ class MarkerData:
         ``"metres"`` are normalised).
     first_frame : int, default 0
         0-based index, in the original capture, of the first frame held here.  It is
-        the C3D header's first frame (as ``ezc3d`` reports it) or, for TRC and Vicon CSV,
+        the C3D header's first frame minus one or, for TRC and Vicon CSV,
         the ``Frame`` number of the first data row minus one (those files count from 1).
     source : str, default ""
         Path of the file the data were read from ("" if built in memory).
