@@ -196,6 +196,21 @@ def test_declared_counts_and_pointers(tmp_path, word, value, param, pvalue, expe
         assert isinstance(out, DataFileError) and expect in str(out), str(out)
 
 
+def test_zero_scale_and_bad_data_start_parameter(tmp_path):
+    spec = g.Spec(g.sample_points(5, 2, storage="int"), ["A", "B"], storage="int")
+    raw = spec.build()
+    zero = bytearray(raw)
+    zero[12:16] = b"\x00" * 4  # header scale 0
+    pos = g.find_param(raw, "POINT", "SCALE")
+    zero[pos:pos + 4] = b"\x00" * 4  # POINT:SCALE 0: every coordinate would be 0
+    out = _bounded(_write(tmp_path / "zero.c3d", bytes(zero)))
+    assert isinstance(out, DataFileError) and "point scale is 0" in str(out)
+    # a POINT:DATA_START inside the parameters, the header's is right: read
+    out = _bounded(_write(tmp_path / "ds.c3d", g.set_param_int16(raw, "POINT", "DATA_START", 2)))
+    assert isinstance(out, MarkerData)
+    np.testing.assert_array_equal(out.points, spec.points)
+
+
 def test_parameter_section_pointing_past_eof(tmp_path):
     _, raw = _small()
     buf = bytearray(raw)

@@ -326,10 +326,10 @@ def _layout(r: _Reader) -> _Layout:
     blocks = _unique(where_blocks)
     if not blocks:
         raise r.fail(f"the header puts the data in block {r.h_data_block} (must be >= 2)")
-    for block in blocks:
-        if (block - 1) * _BLOCK < r.param_offset + 4:
-            raise r.fail(f"the data block {block} lies before the parameter section")
-    offsets = [(b - 1) * _BLOCK for b in blocks]
+    after = [b for b in blocks if (b - 1) * _BLOCK >= r.param_offset + 4]
+    if not after:
+        raise r.fail(f"the data block {blocks[0]} lies before the parameter section")
+    offsets = [(b - 1) * _BLOCK for b in after]
     if all(off > r.size for off in offsets):
         raise r.fail(
             f"the file is truncated: its data should start at byte {offsets[0]} "
@@ -546,8 +546,10 @@ def read_c3d(path: PathLike) -> MarkerData:
             invalid = ~(block[..., 3] > -1.0)  # the fourth word, cast to int, is < 0 (or NaN)
     else:
         scale = r.number("POINT:SCALE")
-        if scale is None or not math.isfinite(scale) or (scale < 0) != (lay.word == 4):
+        if scale is None or not math.isfinite(scale) or scale < 0:
             scale = r.h_scale
+        if not (math.isfinite(scale) and scale > 0):
+            raise r.fail(f"the point scale is {scale:g} (int16 data need a positive scale)")
         raw = np.frombuffer(buf, dtype=f"{r.order}i2", count=count, offset=lay.data_offset)
         block16 = raw.reshape(n_frames, per_frame)[:, : 4 * n].reshape(n_frames, n, 4)
         points = block16[..., :3] * abs(scale)
