@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import c3dgen as g
 from dualkin.errors import DataFileError, DataWarning
@@ -333,3 +335,35 @@ def test_markerdata_model_outputs_field_round_trips():
     assert md.model_outputs == (("LKneeAngles", "angle"),)
     assert md.select("A").model_outputs == md.model_outputs
     assert "1 model output (angles) not used" in md.summary()
+
+
+@given(
+    T=st.integers(1, 30), n=st.integers(1, 5),
+    proc=st.sampled_from([g.INTEL, g.DEC, g.MIPS]), storage=st.sampled_from(["float", "int"]),
+    analog=st.integers(0, 24), declare=st.sampled_from(["header", "used0", "params"]),
+    seed=st.integers(0, 2**16), frames_off=st.sampled_from([0, 0, 5, 1000]),
+)
+@settings(suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_any_generated_file_reads_exactly(tmp_path, T, n, proc, storage, analog, declare,
+                                          seed, frames_off):
+    """Any processor, storage, number of analog values between frames (declared by the
+    header only, with ANALOG:USED = 0, or by the ANALOG parameters) and header frame count
+    off by some frames: the points equal what was written, and what the ``c3d`` package
+    reads (where its reading is defined: not with ANALOG:USED = 0)."""
+    rng = np.random.default_rng(seed)
+    pts = g.sample_points(T, n, seed=seed, storage=storage)
+    invalid = rng.random((T, n)) < 0.2
+    values = rng.uniform(-300, 300, (T, analog)).round() if analog else None
+    used = {"header": None, "used0": 0, "params": analog}[declare] if analog else None
+    spec = g.Spec(pts, [f"P{i}" for i in range(n)], processor=proc, storage=storage,
+                  invalid=invalid, analog=values, analog_used=used,
+                  header_frames=T + frames_off if frames_off else None)
+    path = tmp_path / f"h{seed}.c3d"
+    path.write_bytes(spec.build())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        md = read_c3d(path)
+    np.testing.assert_array_equal(md.points, _truth(spec))
+    if declare != "used0" or not analog:
+        other, _ = _c3d_package(path)  # it may read the block padding as more frames
+        np.testing.assert_allclose(md.points, other[:T], rtol=1e-6, atol=1e-6)

@@ -395,14 +395,16 @@ def _layout(r: _Reader) -> _Layout:
                     options = list(frames)
                     if saturated:  # 16-bit frame counts overflow in long recordings
                         options.append((avail // stride, "the file size"))
+                    fitting: list[_Layout] = []
                     for n, src in options:
                         lay = _Layout(off, n_points, word, analog_total, n, src)
                         candidates.append(lay)
-                        if 0 <= avail - n * stride < _BLOCK and n > 0:
-                            if src == "the file size":
-                                lay = _drop_padding(r, lay)
-                            _warn_choice(r, lay, frames, header_count)
-                            return lay
+                        if n > 0 and 0 <= avail - n * stride < _BLOCK:
+                            fitting.append(lay)
+                    if fitting:
+                        lay = _pick(r, fitting)
+                        _warn_choice(r, lay, frames, header_count)
+                        return lay
 
     # no reading fills the file: truncated, or bytes after the last frame
     primary = candidates[0] if candidates else None
@@ -424,6 +426,20 @@ def _layout(r: _Reader) -> _Layout:
         stacklevel=4,
     )
     return primary
+
+
+def _pick(r: _Reader, fitting: list[_Layout]) -> _Layout:
+    """Among frame counts that all fit the data (small frames: several fit in the padding of
+    the last block), the smallest that holds every frame that is not all zero bytes."""
+    if len(fitting) == 1 and fitting[0].frames_source != "the file size":
+        return fitting[0]
+    longest = max(fitting, key=lambda lay: lay.n_frames)
+    needed = _drop_padding(r, longest).n_frames
+    enough = [lay for lay in fitting if lay.n_frames >= needed]
+    best = min(enough, key=lambda lay: lay.n_frames)
+    if best.frames_source == "the file size":
+        best = replace(best, n_frames=needed)
+    return best
 
 
 def _drop_padding(r: _Reader, lay: _Layout) -> _Layout:
