@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dualkin.errors import DataFileError, LabelNotFoundError
+from dualkin.errors import DataFileError, DataWarning, LabelNotFoundError
 from dualkin.io import (
     MarkerData,
     OutputExistsError,
@@ -210,7 +210,7 @@ def test_summary_lists_every_marker():
     lines = text.splitlines()
     assert lines[0].endswith("x.trc")
     assert any("100 Hz" in ln for ln in lines)
-    assert any("duration" in ln and "0.05 s" in ln for ln in lines)
+    assert any("6 frames at 100 Hz" in ln and "0.06 s" in ln for ln in lines)
     assert sum(lab in text for lab in LABELS) == 4
     head = next(ln for ln in lines if "Head" in ln)
     assert "1 missing" in head and "16.7%" in head
@@ -223,7 +223,8 @@ def test_summary_lists_every_marker():
 def test_trc_round_trip(tmp_path, sep):
     pts = _points()
     path = _write_trc(tmp_path / "t.trc", pts, sep=sep, first=11, num_frames=999)
-    md = read_trc(path)
+    with pytest.warns(DataWarning, match="announces 999 frames"):
+        md = read_trc(path)
     assert md.labels == LABELS
     assert md.rate == 100.0 and md.units == "mm" and md.first_frame == 10
     assert md.source == str(path)
@@ -340,8 +341,7 @@ def test_c3d_truncated(tmp_path):
 def test_c3d_without_ezc3d(tmp_path, monkeypatch):
     path = _write_c3d(tmp_path / "s.c3d", _points())
     monkeypatch.setitem(sys.modules, "ezc3d", None)  # makes `import ezc3d` fail
-    with pytest.raises(DataFileError, match=r"pip install 'dualkin\[c3d\]'"):
-        read_c3d(path)
+    assert read_c3d(path).n_frames == 6  # dualkin's own reader needs no ezc3d
 
 
 # --------------------------------------------------------------------------- bad files
@@ -517,7 +517,6 @@ def _real(name: str) -> Path:
     ],
 )
 def test_real_c3d(name, n_markers, rate, n_frames):
-    pytest.importorskip("ezc3d")
     md = read_markers(_real(name))
     assert (md.n_markers, md.n_frames, md.units, md.first_frame) == (
         n_markers, n_frames, "m", 0)
@@ -527,7 +526,6 @@ def test_real_c3d(name, n_markers, rate, n_frames):
 
 
 def test_real_racing_propulsion_clusters():
-    pytest.importorskip("ezc3d")
     md = read_markers(_real("kinematics_racing_propulsion.c3d"))
     for side in "RL":
         assert md.select(f"Arm{side}*").labels == tuple(f"Arm{side}{i}" for i in (1, 2, 3))
@@ -543,7 +541,6 @@ def test_real_racing_propulsion_clusters():
 
 
 def test_real_basket_sprint_gaps_and_prefixes():
-    pytest.importorskip("ezc3d")
     md = read_markers(_real("kinematics_basket_sprint.c3d"))
     for group in ("SWL", "WheelchairL", "ArmL", "ForearmL"):
         sel = md.select(f"{group}:*")
@@ -555,7 +552,6 @@ def test_real_basket_sprint_gaps_and_prefixes():
 
 
 def test_real_tennis_serve_prefix_lookup():
-    pytest.importorskip("ezc3d")
     md = read_markers(_real("kinematics_tennis_serve.c3d"))
     assert md.select(["RELB", "RWRA"]).labels == ("Derrick:RELB", "Derrick:RWRA")
     assert md.gap_counts().sum() == 0
@@ -565,7 +561,8 @@ def test_real_tennis_serve_prefix_lookup():
 
 def test_real_pyomeca_csv_and_trc():
     csv_md = read_markers(_real("pyomeca_markers.csv"))
-    trc_md = read_markers(_real("pyomeca_markers.trc"))
+    with pytest.warns(DataWarning, match="announces 652 frames"):  # a cut export
+        trc_md = read_markers(_real("pyomeca_markers.trc"))
     assert (csv_md.n_markers, csv_md.n_frames, csv_md.rate, csv_md.units) == (51, 580, 100, "mm")
     assert (trc_md.n_markers, trc_md.n_frames, trc_md.rate, trc_md.units) == (51, 93, 100, "mm")
     assert csv_md.first_frame == trc_md.first_frame == 0
@@ -592,7 +589,6 @@ def test_real_pyomeca_csv_and_trc():
 
 
 def test_real_c3d_truncated_copy(tmp_path):
-    pytest.importorskip("ezc3d")
     data = _real("kinematics_basket_sprint.c3d").read_bytes()
     cut = tmp_path / "cut.c3d"
     cut.write_bytes(data[:200_000])  # ezc3d alone would return 472 frames without a word
