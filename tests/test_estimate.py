@@ -11,11 +11,12 @@ import warnings
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 import dualkin as dk
 from dualkin.estimate.points import PoseStatus
 from strategies import BATCH_SHAPES, assert_close
+
+Rotation = pytest.importorskip("scipy.spatial.transform").Rotation
 
 
 def _moved(R: dk.Displacement, p: np.ndarray) -> np.ndarray:

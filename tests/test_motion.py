@@ -8,13 +8,14 @@ from the library's own motion code.
 
 from __future__ import annotations
 
-import modern_robotics as mr
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 import dualkin as dk
 from strategies import assert_close, over_shapes
+
+mr = pytest.importorskip("modern_robotics")
+expm = pytest.importorskip("scipy.linalg").expm
 
 # ----------------------------------------------------------------- helpers
 

@@ -313,6 +313,14 @@ def _scale(T: np.ndarray) -> np.ndarray:
 
 
 class TestScipy:
+
+    @pytest.fixture(autouse=True)
+    def _needs(self) -> None:
+        pytest.importorskip("scipy.spatial.transform")
+        import scipy.spatial.transform as st
+        if not hasattr(st, "RigidTransform"):
+            pytest.skip("scipy >= 1.16 (RigidTransform) is needed")
+
     def test_log_equals_as_exp_coords(self) -> None:
         from scipy.spatial.transform import RigidTransform
 
@@ -377,6 +385,11 @@ class TestScipy:
 
 
 class TestModernRobotics:
+
+    @pytest.fixture(autouse=True)
+    def _needs(self) -> None:
+        pytest.importorskip("modern_robotics")
+
     def test_log_equals_matrix_log6(self) -> None:
         """MatrixLog6 takes acos(½(trace − 1)): its angle error is ≈ eps/sin α, so the
         comparison allows XTOL/sin α; it also rounds α < 1e-6 to 0 (not compared)."""
@@ -411,6 +424,11 @@ class TestModernRobotics:
 
 
 class TestPytransform3d:
+
+    @pytest.fixture(autouse=True)
+    def _needs(self) -> None:
+        pytest.importorskip("pytransform3d.transformations")
+
     def test_log_equals_exponential_coordinates(self) -> None:
         import pytransform3d.trajectories as ptr
         import pytransform3d.transformations as pt
