@@ -6,9 +6,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..algebra.vector import DualVector
-from ..kinematics.derivatives import twists_from_displacements
-from ..kinematics.displacement import Displacement
+from ..kinematics.derivatives import derivative_weights, twists_from_displacements
 from ..kinematics.motion import instantaneous_screw
 from .axes import InstantaneousHelicalAxes
 from .error_model import _errors
@@ -20,28 +18,19 @@ __all__ = ["instantaneous_helical_axes"]
 def _derivative_kernel(dt: float, smoothing: float | None, T: int) -> tuple[float, int]:
     """(τ_eff, half-support) of the differentiator of :func:`twists_from_displacements`.
 
-    Probed through the public function (no assumption about its internals): a
-    small rotation impulse ε at the middle of an otherwise constant, uniformly
-    sampled pose sequence gives, by first-order linearity and shift invariance,
-    the derivative kernel g (twist per unit rotation) at every frame.  A slope
-    estimated from independent per-frame noise then has variance
-    (per-frame variance)·Σ g²; for a finite difference over a span τ that is
-    2/τ², hence τ_eff = √(2/Σ g²) (= 2h for central differences).  The
-    half-support is the farthest frame with |g| > 1e-3 max |g|.
+    From its weights g at the middle of a uniformly sampled sequence
+    (:func:`~dualkin.derivative_weights`): a slope estimated from independent
+    per-frame noise has variance (per-frame variance)·Σ g²; for a finite difference
+    over a span τ that is 2/τ², hence τ_eff = √(2/Σ g²) (= 2h for central
+    differences).  The half-support is the farthest frame with |g| > 1e-3 max |g|.
     """
-    eps = 1e-6
     L = min(T, 129)
     while True:
         c = L // 2
-        w = np.zeros((L, 3))
-        w[c, 0] = eps
-        R = Displacement.exp(DualVector(w, 0.0))
-        g = twists_from_displacements(R, np.arange(L) * dt, smoothing=smoothing).real[:, 0] / eps
-        g = np.nan_to_num(g)
-        big = np.abs(g) > 1e-3 * np.abs(g).max()
-        idx = np.flatnonzero(big)
-        half = int(max(c - idx.min(), idx.max() - c)) if idx.size else 1
-        if half < c - 1 or L >= T:
+        idx, g = derivative_weights(np.arange(L) * dt, c, smoothing=smoothing)
+        big = idx[np.abs(g) > 1e-3 * np.abs(g).max()]
+        half = int(max(c - big.min(), big.max() - c)) if big.size else 1
+        if (idx.min() > 0 and idx.max() < L - 1) or L >= T:
             return float(np.sqrt(2.0 / np.sum(g * g))), max(half, 1)
         L = min(T, 2 * L + 1)
 

@@ -6,7 +6,7 @@ Imports only :mod:`dualkin.algebra` and the private helpers at the package root.
 
 from __future__ import annotations
 
-from .derivatives import twists_from_displacements
+from .derivatives import derivative_weights, twists_from_displacements
 from .displacement import DEFAULT_TOL, Displacement, sclerp
 from .motion import (
     acceleration_tensor,
@@ -33,6 +33,7 @@ __all__ = [
     "acceleration_tensor_from_velocity",
     "body_to_spatial",
     "body_twist",
+    "derivative_weights",
     "displacement_acceleration",
     "displacement_rate",
     "instantaneous_screw",

@@ -17,7 +17,7 @@ from ..algebra.vector import DualVector
 from .displacement import Displacement
 from .motion import Frame, _as_displacement, spatial_to_body
 
-__all__ = ["twists_from_displacements"]
+__all__ = ["derivative_weights", "twists_from_displacements"]
 
 
 # ----------------------------------------------------- sampled motion
@@ -207,6 +207,81 @@ def _smoothed(R: Displacement, t: np.ndarray,
         omega[kk], vel[kk], c0r[kk], c0d[kk] = sr, sd, c0[..., :3], c0[..., 3:]
     shape = (n, *batch, 3)
     return (omega.reshape(shape), vel.reshape(shape), c0r.reshape(shape), c0d.reshape(shape))
+
+
+def derivative_weights(times: Any, index: int, *,
+                       smoothing: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The linear weights of the differentiator of :func:`twists_from_displacements` at a sample.
+
+    To first order in the motion, the twist at sample ``index`` is Σ_j g_j x_j, where x_j are
+    the (small) exponential coordinates of the samples j about the pose at ``index``: these g
+    are the differentiator's impulse response.  Without smoothing they are the second-order
+    (non-uniform) central difference (one-sided at the ends); with a ``smoothing`` cutoff
+    (Hz) they are the slope row of the Gaussian-weighted local quartic least-squares fit.
+    A slope estimated from independent per-sample noise of variance s² has variance s² Σ g².
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+        Strictly increasing sample times (n ≥ 3).
+    index : int
+        The sample at which the derivative is taken.
+    smoothing : float, optional
+        Cutoff frequency (Hz) of the smoother, as in :func:`twists_from_displacements`.
+
+    Returns
+    -------
+    indices : ndarray of int, shape (m,)
+        The samples with a weight.
+    weights : ndarray, shape (m,)
+        Their weights (units 1/time); they sum to 0 (a constant has no slope).
+
+    Examples
+    --------
+    >>> idx, g = derivative_weights(np.arange(5) * 0.1, 2)
+    >>> idx.tolist(), np.round(g, 12).tolist()
+    ([1, 2, 3], [-5.0, 0.0, 5.0])
+    """
+    t = _check_times(times, np.asarray(times).shape[0] if np.ndim(times) == 1 else -1)
+    n = t.shape[0]
+    if n < 3:
+        raise ValueError(f"derivative_weights: at least 3 samples are needed, got {n}")
+    k = int(index)
+    if not -n <= k < n:
+        raise IndexError(f"derivative_weights: index {index} is out of range for {n} samples")
+    k %= n
+    if smoothing is None or smoothing == 0:
+        h = np.diff(t)
+        if k == 0:
+            h1, h2 = h[0], h[1]
+            a0, b0 = (h1 + h2) / (h1 * h2), -h1 / ((h1 + h2) * h2)
+            # slope = a0 (x1 − x0) + b0 (x2 − x0)
+            return np.array([0, 1, 2]), np.array([-(a0 + b0), a0, b0])
+        if k == n - 1:
+            g1, g2 = h[-1], h[-2]
+            a1, b1 = (g1 + g2) / (g1 * g2), -g1 / ((g1 + g2) * g2)
+            # slope = a1 (x_{n−1} − x_{n−2}) − b1 (x_{n−3} − x_{n−1})
+            return np.array([n - 3, n - 2, n - 1]), np.array([-b1, -a1, a1 + b1])
+        hm, hp = h[k - 1], h[k]
+        ap, am = hm / (hp * (hp + hm)), hp / (hm * (hp + hm))
+        return np.array([k - 1, k, k + 1]), np.array([-am, am - ap, ap])
+    fc = float(smoothing)
+    if not (np.isfinite(fc) and fc > 0):
+        raise ValueError(f"derivative_weights: smoothing must be a positive cutoff, got {fc!r}")
+    sigma = _SIGMA_TIMES_CUTOFF / fc
+    half = _WINDOW_SIGMAS * sigma
+    lo = int(np.searchsorted(t, t[k] - half, side="left"))
+    hi = int(np.searchsorted(t, t[k] + half, side="right")) - 1
+    if hi - lo + 1 < _MIN_SAMPLES:
+        raise ValueError(f"derivative_weights: the smoothing window around sample {k} holds "
+                         f"{hi - lo + 1} samples, at least {_MIN_SAMPLES} are needed")
+    j = np.arange(lo, hi + 1)
+    z = (t[j] - t[k]) / sigma
+    w = np.exp(-0.5 * z * z)
+    V = z[:, None] ** np.arange(_DEGREE + 1)
+    G = (V * w[:, None]).T @ V
+    row = np.linalg.solve(G, (V * w[:, None]).T)[1] / sigma  # slope of the local polynomial
+    return j, row
 
 
 def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float | None = None,
