@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np  # noqa: F401  (used by the doctest above)
 
-from . import dual, io
+from . import dual
 from .algebra import (
     DualNumber,
     DualTensor,
@@ -95,6 +95,16 @@ from .kinematics import (
 )
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> object:
+    # ``dk.io`` is imported on first use: readers and writers pull in pathlib, csv and friends,
+    # which the maths does not need (``import dualkin`` stays light).
+    if name == "io":
+        import importlib
+
+        return importlib.import_module(".io", __name__)
+    raise AttributeError(f"module 'dualkin' has no attribute {name!r}")
 
 __all__ = [
     "COLLINEAR_TOL",

@@ -91,8 +91,8 @@ def instantaneous_helical_axes(segment: Any, reference: Any = None, *, times: An
     --------
     >>> tpl = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
     >>> t = np.linspace(0.0, 1.0, 11)
-    >>> xi = DualVector([0.0, 0.0, 2.0], [0.0, -2.0, 0.1])   # axis through (1, 0, 0)
-    >>> isa = instantaneous_helical_axes(Displacement.exp(xi * t)[:, None].apply(tpl), times=t)
+    >>> xi = dk.DualVector([0.0, 0.0, 2.0], [0.0, -2.0, 0.1])   # axis through (1, 0, 0)
+    >>> isa = instantaneous_helical_axes(dk.Displacement.exp(xi * t)[:, None].apply(tpl), times=t)
     >>> bool(np.allclose(isa.point, [1.0, 0, 0]) and np.allclose(isa.angular_speed, 2.0))
     True
     """
