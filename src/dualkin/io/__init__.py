@@ -1,5 +1,7 @@
 """Input and output: marker files (C3D, TRC, Vicon CSV), pose files, atomic writing.
 
+Marker files are written by :func:`write_c3d` and :func:`write_trc`.
+
 Typical use::
 
     from dualkin.io import read_markers
@@ -25,6 +27,7 @@ from .poses import read_poses, write_poses
 from .read import read_markers
 from .trc import read_trc
 from .vicon import read_vicon_csv
+from .write import write_c3d, write_trc
 
 __all__ = [
     "MarkerData",
@@ -37,5 +40,7 @@ __all__ = [
     "read_poses",
     "read_trc",
     "read_vicon_csv",
+    "write_c3d",
     "write_poses",
+    "write_trc",
 ]
