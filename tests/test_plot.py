@@ -195,15 +195,23 @@ def test_timeseries_panels(mpl: ModuleType) -> None:
     valid[20:30] = False
     axes = plot_axis_timeseries(t, 50 * t, pitch, translation=t, valid=valid)
     assert len(axes) == 3
-    assert [a.get_ylabel() for a in axes] == ["angle [deg]", "pitch [mm/rad]",
-                                              "translation [mm]"]
+    assert [a.get_ylabel() for a in axes] == ["rotation from the\nreference pose [deg]",
+                                              "pitch [mm/rad]", "translation [mm]"]
     assert axes[1].get_ylim()[1] < 10.0
+    # the spike is marked at the top edge, and named in the panel's legend
+    assert [t.get_text() for t in axes[1].get_legend().get_texts()] == [
+        "1 beyond the range shown"]
     assert axes[-1].get_xlabel() == "time [s]"
     assert len(axes[0].patches) == 1  # the shaded invalid run
     legend = axes[0].get_legend()
     assert legend is not None
     assert [t.get_text() for t in legend.get_texts()] == ["invalid frames"]
     assert len(plot_axis_timeseries(t, t)) == 1
+    # invalid frames are not drawn in the pitch and translation panels
+    for a in axes[1:]:
+        y = np.asarray(a.lines[0].get_ydata(), dtype=float)
+        assert np.isnan(y[20:30]).all() and np.isfinite(y[:10]).all()
+    assert np.isfinite(np.asarray(axes[0].lines[0].get_ydata(), dtype=float)).all()
 
 
 def test_bad_input(mpl: ModuleType) -> None:
@@ -235,3 +243,140 @@ def test_timeseries_marks_gaps(mpl: ModuleType) -> None:
     assert [x.get_text() for x in axes[0].get_legend().get_texts()] == ["marker gaps"]
     with pytest.raises(ValueError, match="shape"):
         plot_axis_timeseries(t, t, gap=gap[:50])
+
+
+def test_robust_limits_use_the_1st_and_99th_percentiles(mpl: ModuleType) -> None:
+    from dualkin.plot import plot_axis_timeseries
+
+    rng = np.random.default_rng(1)
+    t = np.arange(1000) / 100.0
+    pitch = rng.normal(0.0, 1.0, 1000)
+    pitch[::97] = 1000.0 * rng.choice([-1.0, 1.0], size=len(pitch[::97]))  # 11 spikes (1.1 %)
+    valid = np.ones(1000, dtype=bool)
+    valid[500:520] = False
+    pitch[505] = 1e9  # invalid frames do not count, even as spikes
+    axes = plot_axis_timeseries(t, t, pitch, valid=valid)
+    lo, hi = axes[1].get_ylim()
+    good = pitch[valid]
+    p1, p99 = np.percentile(good, [1, 99], method="nearest")
+    assert lo < p1 and hi > p99 and hi - lo < 3 * (p99 - p1)
+    # each clipped valid point is drawn as a triangle at the edge
+    n_out = int(((good > hi) | (good < lo)).sum())
+    assert n_out >= 11  # the spikes, and the normal tail beyond the padded band
+    marks = [ln for ln in axes[1].lines[1:] if ln.get_marker() in ("^", "v")]
+    assert sum(len(ln.get_xdata()) for ln in marks) == n_out
+    # nothing to clip: matplotlib's own limits, no marks
+    axes = plot_axis_timeseries(t, t, np.sin(t))
+    assert len(axes[1].lines) == 1 and axes[1].get_legend() is None
+
+
+def test_reference_cluster_and_frame_in_the_legend(mpl: ModuleType, demo: JointDemo,
+                                                   rng: np.random.Generator) -> None:
+    from dualkin.plot import plot_axes_3d
+
+    a = _truth_axes(demo, rng)
+    arm_in_arm = a["markers"][:, :4]
+    ax = plot_axes_3d(a["markers"][:, 4:], a["directions"], a["points"],
+                      reference_markers=arm_in_arm, marker_frame=83)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "segment markers at frame 83" in labels
+    assert "reference markers at frame 83" in labels
+    # the reference dots are drawn at frame 83, in another colour than the segment's
+    dots = [c for c in ax.collections if c.get_label().startswith(("segment", "reference"))]
+    assert len(dots) == 2
+    colours = [tuple(np.round(c.get_facecolor()[0], 3)) for c in dots]
+    assert colours[0] != colours[1]
+    xyz = np.asarray(dots[1]._offsets3d).T
+    np.testing.assert_allclose(xyz, arm_in_arm[83])
+    # without a frame: the first frame with every marker, named by its number
+    mk = np.array(a["markers"][:, 4:])
+    mk[:5, 0] = np.nan
+    ax = plot_axes_3d(mk)
+    assert "segment markers at frame 5" in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_a_figure_without_valid_axis_says_why(mpl: ModuleType) -> None:
+    import dualkin as dk
+    from dualkin.plot import axes_figure
+
+    demo = simulate_joint(n_frames=80)
+    seg, ref = demo.markers.select("ForearmR*"), demo.markers.select("ArmR*")
+    rel = dk.segment_poses(seg, ref)
+    fha = dk.finite_helical_axes(rel, min_angle=np.radians(179.0))
+    assert not fha.valid.any()
+    fig = axes_figure(fha, rel, seg, ref, title="elbow")
+    assert fig.get_suptitle() == ("elbow\nno valid axis: the rotation from the reference pose "
+                                  "never reaches 179 deg (min_angle)")
+    isa = dk.instantaneous_helical_axes(rel, times=seg.times, min_speed=1e3)
+    fig = axes_figure(isa, rel, seg, ref)
+    assert fig.get_suptitle().startswith("no valid axis: the angular speed never reaches")
+    assert fig.axes[-2].get_ylabel() == "angular speed [deg/s]"
+    # with valid axes the title is left alone
+    fha = dk.finite_helical_axes(rel, min_angle=np.radians(10.0))
+    assert axes_figure(fha, rel, seg, ref, title="elbow").get_suptitle() == "elbow"
+
+
+# ------------------------------------------------------------------- HTML page
+def _browser() -> str | None:
+    import shutil
+
+    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+@pytest.fixture(scope="module")
+def html_page(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    pytest.importorskip("plotly")
+    import dualkin as dk
+    from dualkin.plot import axes_html
+
+    demo = simulate_joint(n_frames=150)
+    seg, ref = demo.markers.select("ForearmR*"), demo.markers.select("ArmR*")
+    rel = dk.segment_poses(seg, ref, reference_frame=20)
+    fha = dk.finite_helical_axes(rel, min_angle=np.radians(10))
+    page = axes_html(fha, rel, seg, ref, mean=fha.mean(), title="html test page")
+    path = tmp_path_factory.mktemp("html") / "axes.html"
+    path.write_text(page, encoding="utf-8")
+    return path
+
+
+def test_html_page_is_self_contained(html_page: Path) -> None:
+    page = html_page.read_text(encoding="utf-8")
+    assert page.lstrip().lower().startswith("<!doctype html>")
+    assert "<script src=" not in page and "<link" not in page  # nothing to fetch
+    assert "html test page" in page
+    for words in ("segment markers at frame 20", "reference markers at frame 20",
+                  "mean axis", "helical axes (", "reference pose (frame 20)",
+                  "rotation from the", "reference pose [deg]", "pitch [mm"):
+        assert words in page, words
+
+
+def test_html_page_renders_in_a_headless_browser(mpl: ModuleType, html_page: Path,
+                                                 tmp_path: Path) -> None:
+    from matplotlib.image import imread
+
+    browser = _browser()
+    if browser is None:
+        pytest.skip("no Chromium/Chrome installed (apt-get install chromium)")
+    shot = tmp_path / "shot.png"
+    cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           "--no-first-run", f"--user-data-dir={tmp_path / 'profile'}",
+           f"--screenshot={shot}", "--window-size=1200,900", "--virtual-time-budget=15000",
+           html_page.as_uri()]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+    assert shot.is_file(), r.stderr[-2000:]
+    img = imread(str(shot))[..., :3]
+    assert img.shape[:2] == (900, 1200)
+    # not blank: many colours, and the 3D scene (left half) drew something besides white
+    colours = np.unique((img.reshape(-1, 3) * 255).round().astype(np.uint8), axis=0)
+    assert len(colours) > 200
+    left = img[150:750, 50:600]
+    assert float((left.sum(axis=2) < 2.5).mean()) > 0.02
+    # the red mean axis and the orange reference markers are there
+    red = (img[..., 0] > 0.75) & (img[..., 1] < 0.3) & (img[..., 2] < 0.3)
+    orange = (img[..., 0] > 0.9) & (np.abs(img[..., 1] - 0.5) < 0.1) & (img[..., 2] < 0.2)
+    assert red[:, :650].sum() > 50 and orange[:, :650].sum() > 20

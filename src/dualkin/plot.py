@@ -44,13 +44,22 @@ if TYPE_CHECKING:  # pragma: no cover
     from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 __all__ = [
-    "figure_png","helical_axes_figure", "plot_axes_3d", "plot_axis_timeseries", "save_figure"]
+    "axes_figure",
+    "axes_html",
+    "figure_png",
+    "helical_axes_figure",
+    "plot_axes_3d",
+    "plot_axis_timeseries",
+    "save_figure",
+]
 
 _MISSING = "plotting needs matplotlib: pip install 'dualkin[plot]'"
 #: At most this many frames of each marker trajectory are drawn.
 _MAX_MARKER_FRAMES = 200
 #: At most this many helical axes are drawn (evenly subsampled beyond).
 _MAX_AXES = 300
+#: Colour of the reference segment's markers.
+_REFERENCE_COLOUR = "C1"
 
 
 def _require_matplotlib() -> None:
@@ -112,6 +121,47 @@ def _clip_segments(
     return a + s0[:, None] * d, a + s1[:, None] * d, keep
 
 
+def _view_box(extent_pts: list[np.ndarray], mu: np.ndarray | None, mp: np.ndarray | None,
+              length: float | None) -> tuple[np.ndarray, np.ndarray, float]:
+    """The cube (lo, hi) shown and the axis length, from the points that define the view."""
+    allp = np.concatenate(extent_pts) if extent_pts else np.zeros((1, 3))
+    allp = allp[np.isfinite(allp).all(axis=1)]
+    if len(allp) == 0:
+        allp = np.zeros((1, 3))
+    bmin, bmax = allp.min(axis=0), allp.max(axis=0)
+    if length is None:
+        size = float((bmax - bmin).max())
+        length = 0.5 * size if size > 0 else 100.0
+    length = float(length)
+    if mu is not None and mp is not None:
+        ends = np.stack([mp - 0.7 * length * mu, mp + 0.7 * length * mu])
+        bmin, bmax = np.minimum(bmin, ends.min(axis=0)), np.maximum(bmax, ends.max(axis=0))
+    centre = 0.5 * (bmin + bmax)
+    half = 0.55 * float((bmax - bmin).max())
+    if half <= 0:
+        half = 0.5 * length
+    return centre - half, centre + half, length
+
+
+def _marker_dots(mk: np.ndarray, frame: int | None) -> tuple[np.ndarray, str]:
+    """Marker positions to draw as dots, and the legend's words for their frame."""
+    if mk.shape[0] == 1:
+        return mk[0], ""
+    present = np.isfinite(mk).all(axis=2)  # (T, n)
+    if frame is not None and -mk.shape[0] <= frame < mk.shape[0]:
+        k = frame % mk.shape[0]
+        return mk[k], f"at frame {k}"
+    full = np.flatnonzero(present.all(axis=1))
+    if len(full):
+        return mk[full[0]], f"at frame {int(full[0])}"
+    first = np.full((mk.shape[1], 3), np.nan)
+    for j in range(mk.shape[1]):
+        good = np.flatnonzero(present[:, j])
+        if len(good):
+            first[j] = mk[good[0], j]
+    return first, "(first seen)"
+
+
 def plot_axes_3d(
     markers: Any = None,
     directions: Any = None,
@@ -124,15 +174,18 @@ def plot_axes_3d(
     title: str | None = None,
     valid: Any = None,
     units: str = "mm",
+    reference_markers: Any = None,
+    marker_frame: int | None = None,
 ) -> Axes3D:
     """Draw marker paths and helical axes in 3D, with equal scales on x, y and z.
 
     Parameters
     ----------
     markers : array_like, shape (T, n, 3) or (n, 3), optional
-        Marker positions: each marker's path is drawn as a thin grey line (at most
-        200 frames, evenly subsampled), and its first position as a dot.  NaN
-        positions are skipped.
+        Positions of the moving segment's markers: each marker's path is drawn as a
+        thin grey line (at most 200 frames, evenly subsampled), and its position at
+        ``marker_frame`` as a black dot (the legend names the frame).  NaN positions
+        are skipped.
     directions, points : array_like, shape (T, 3), optional
         Unit direction and a point of the helical axis of each frame, in the same
         frame of reference as ``markers``.  Each axis is drawn as a segment of
@@ -153,6 +206,15 @@ def plot_axes_3d(
         Frames whose axis is drawn (default all).
     units : str, default "mm"
         Length units, used in the axis labels.
+    reference_markers : array_like, shape (T, m, 3) or (m, 3), optional
+        Positions of the reference segment's markers in the same coordinates, drawn
+        in orange: dots at ``marker_frame`` and faint paths (in the reference
+        segment's own frame they barely move: the paths show the marker noise).
+    marker_frame : int, optional
+        The frame (row of ``markers``) whose positions are drawn as dots, e.g. the
+        reference frame of the poses; the legend says "at frame k".  By default the
+        first frame where every marker is present (each marker's first position if
+        there is none, the legend then says "first seen").
 
     Returns
     -------
@@ -200,11 +262,23 @@ def plot_axes_3d(
     if (mean_direction is None) != (mean_point is None):
         raise ValueError("give both mean_direction and mean_point, or neither")
 
+    rk: np.ndarray | None = None
+    if reference_markers is not None:
+        rk = np.asarray(reference_markers, dtype=np.float64)
+        if rk.ndim == 2:
+            rk = rk[None]
+        if rk.ndim != 3 or rk.shape[-1] != 3:
+            raise ValueError("reference_markers must have shape (T, m, 3) or (m, 3), got "
+                             f"{np.shape(reference_markers)}")
+
     # ---- what defines the view
     extent_pts: list[np.ndarray] = []
-    if mk is not None:
-        extent_pts.append(mk.reshape(-1, 3))
+    for cloud in (mk, rk):
+        if cloud is not None:
+            extent_pts.append(cloud.reshape(-1, 3))
     u = p = None
+    frames = np.zeros(0, dtype=np.int64)
+    n_total = 0
     if directions is not None:
         u, p = _vectors(directions, "directions"), _vectors(points, "points")
         if u.shape != p.shape:
@@ -225,23 +299,7 @@ def plot_axes_3d(
         mp = np.asarray(mean_point, dtype=np.float64).reshape(3)
         mu = mu / np.linalg.norm(mu)
         extent_pts.append(mp[None])
-    allp = np.concatenate(extent_pts) if extent_pts else np.zeros((1, 3))
-    allp = allp[np.isfinite(allp).all(axis=1)]
-    if len(allp) == 0:
-        allp = np.zeros((1, 3))
-    bmin, bmax = allp.min(axis=0), allp.max(axis=0)
-    if length is None:
-        size = float((bmax - bmin).max())
-        length = 0.5 * size if size > 0 else 100.0
-    length = float(length)
-    if mu is not None and mp is not None:
-        ends = np.stack([mp - 0.7 * length * mu, mp + 0.7 * length * mu])
-        bmin, bmax = np.minimum(bmin, ends.min(axis=0)), np.maximum(bmax, ends.max(axis=0))
-    centre = 0.5 * (bmin + bmax)
-    half = 0.55 * float((bmax - bmin).max())
-    if half <= 0:
-        half = 0.5 * length
-    lo, hi = centre - half, centre + half
+    lo, hi, length = _view_box(extent_pts, mu, mp, length)
 
     # ---- markers
     if mk is not None:
@@ -251,13 +309,20 @@ def plot_axes_3d(
             for j in range(sub.shape[1]):
                 ax.plot(sub[:, j, 0], sub[:, j, 1], sub[:, j, 2], color="0.55", lw=0.8,
                         alpha=0.8, label="marker paths" if j == 0 else None, zorder=1)
-        first = np.full((mk.shape[1], 3), np.nan)
-        for j in range(mk.shape[1]):
-            good = np.flatnonzero(np.isfinite(mk[:, j]).all(axis=1))
-            if len(good):
-                first[j] = mk[good[0], j]
-        ax.scatter(first[:, 0], first[:, 1], first[:, 2], color="k", s=14, depthshade=False,
-                   label="markers (first frame)", zorder=3)
+        dots, when = _marker_dots(mk, marker_frame)
+        ax.scatter(dots[:, 0], dots[:, 1], dots[:, 2], color="k", s=14, depthshade=False,
+                   label=f"segment markers {when}".rstrip(), zorder=3)
+    if rk is not None:
+        stride = max(1, int(np.ceil(rk.shape[0] / _MAX_MARKER_FRAMES)))
+        sub = rk[::stride]
+        if sub.shape[0] > 1:
+            for j in range(sub.shape[1]):
+                ax.plot(sub[:, j, 0], sub[:, j, 1], sub[:, j, 2], color=_REFERENCE_COLOUR,
+                        lw=0.6, alpha=0.35, zorder=1)
+        dots, when = _marker_dots(rk, marker_frame)
+        ax.scatter(dots[:, 0], dots[:, 1], dots[:, 2], color=_REFERENCE_COLOUR, s=22,
+                   depthshade=False, edgecolors="k", linewidths=0.4,
+                   label=f"reference markers {when}".rstrip(), zorder=3)
 
     # ---- helical axes
     if u is not None and p is not None:
@@ -313,16 +378,40 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
 
 
-def _robust_ylim(ax: Axes, y: np.ndarray) -> None:
-    """Limit the y range to the 2–98 % band of the finite values (spikes leave the plot)."""
+def _robust_limits(y: np.ndarray) -> tuple[float, float] | None:
+    """y limits from the 1st and 99th percentiles (nearest rank) of the finite values,
+    padded by 15 % of their span; None when every value already fits."""
     f = y[np.isfinite(y)]
     if len(f) < 2:
-        return
-    ylo, yhi = np.percentile(f, [2.0, 98.0])
-    span = yhi - ylo
-    pad = 0.25 * span if span > 0 else max(1.0, 0.1 * abs(ylo))
-    if f.min() < ylo - pad or f.max() > yhi + pad:
-        ax.set_ylim(ylo - pad, yhi + pad)
+        return None
+    ylo, yhi = np.percentile(f, [1.0, 99.0], method="nearest")
+    span = float(yhi - ylo)
+    pad = 0.15 * span if span > 0 else max(1.0, 0.1 * abs(float(ylo)))
+    lo, hi = float(ylo) - pad, float(yhi) + pad
+    if f.min() >= lo and f.max() <= hi:
+        return None
+    return lo, hi
+
+
+def _robust_ylim(ax: Axes, y: np.ndarray, colour: str = "C3") -> int:
+    """Limit the y range to the 1st–99th percentile band of the finite values, marking the
+    points left outside with triangles at the panel's edge; returns how many."""
+    lim = _robust_limits(y)
+    if lim is None:
+        return 0
+    lo, hi = lim
+    ax.set_ylim(lo, hi)
+    x = np.asarray(ax.lines[0].get_xdata(), dtype=np.float64) if ax.lines else None
+    if x is None or x.shape != y.shape:
+        return 0
+    above, below = y > hi, y < lo
+    n = int(above.sum() + below.sum())
+    edge = 0.015 * (hi - lo)
+    ax.plot(x[above], np.full(int(above.sum()), hi - edge), "^", color=colour, ms=4,
+            clip_on=False, label=f"{n} beyond the range shown" if n else None)
+    ax.plot(x[below], np.full(int(below.sum()), lo + edge), "v", color=colour, ms=4,
+            clip_on=False)
+    return n
 
 
 def plot_axis_timeseries(
@@ -334,8 +423,9 @@ def plot_axis_timeseries(
     valid: Any = None,
     gap: Any = None,
     ax: Axes | Sequence[Axes] | None = None,
-    angle_label: str = "angle [deg]",
+    angle_label: str = "rotation from the\nreference pose [deg]",
     units: str = "mm",
+    reference_frame: int | None = None,
 ) -> list[Axes]:
     """Plot angle, pitch and translation against time on stacked panels.
 
@@ -348,23 +438,31 @@ def plot_axis_timeseries(
         radians with ``np.degrees``.
     pitch : array_like, shape (T,), optional
         Pitch in ``units``/rad; a second panel.  Non-finite values (the +inf of pure
-        translations) are not drawn, and the y range is the 2–98 % band of the
-        values when a few spikes (pitch of tiny rotations) would otherwise flatten
-        the curve.
+        translations) and invalid frames are not drawn; when a few spikes (the pitch
+        of tiny rotations) would flatten the curve, the y range is the band between
+        the 1st and 99th percentiles of the valid frames (padded by 15 %) and the
+        points beyond it are marked by red triangles at the panel's edge.
     translation : array_like, shape (T,), optional
-        Slide along the axis, in ``units``; a further panel.
+        Slide along the axis, in ``units``; a further panel, drawn like the pitch.
     valid : array_like of bool, shape (T,), optional
-        Frames flagged false are shaded grey on every panel.
+        Frames flagged false are shaded grey on every panel, and left out of the
+        pitch and translation panels (the angle panel shows every frame: it is the
+        context).
     gap : array_like of bool, shape (T,), optional
         Frames with a missing marker, marked by a red band under the angle panel's
         axis (they may still be valid: gaps are reported, never filled).
     ax : Axes or sequence of Axes, optional
         One axes per panel (1 + pitch given + translation given), top to bottom; a
         new figure with an Agg canvas if None.
-    angle_label : str, default "angle [deg]"
-        y label of the angle panel.
+    angle_label : str, default "rotation from the\\nreference pose [deg]"
+        y label of the angle panel (the finite helical axes of mode "reference"
+        measure the rotation from the reference frame, not a joint angle such as
+        flexion).
     units : str, default "mm"
         Length units, used in the y labels.
+    reference_frame : int, optional
+        The frame of the reference pose: a dotted vertical line on the angle panel,
+        named in its legend ("reference pose (frame k)").
 
     Returns
     -------
@@ -412,17 +510,23 @@ def plot_axis_timeseries(
     dt = float(np.median(np.diff(t))) if n > 1 else 1.0
     runs = _runs(~v)
     for k, (a, (y, label, colour)) in enumerate(zip(axes, series, strict=True)):
+        if k > 0:  # pitch and translation of valid frames only; the angle is the context
+            y = np.where(v, y, np.nan)
         a.plot(t, y, color=colour, lw=1.3)
         for start, stop in runs:
             a.axvspan(t[start] - dt / 2, t[stop - 1] + dt / 2, color="0.6", alpha=0.3, lw=0)
-        if k > 0:  # angle panel keeps its full range: it is the context
-            _robust_ylim(a, np.where(v, y, np.nan))
+        if k > 0 and _robust_ylim(a, y):
+            a.legend(loc="upper right", fontsize="small")
         a.set_ylabel(label)
         a.grid(True, alpha=0.3)
         if k < len(axes) - 1:
             a.tick_params(labelbottom=False)
     axes[-1].set_xlabel("time [s]")
-    handles = []
+    handles: list[Any] = []
+    if reference_frame is not None and -n <= reference_frame < n:
+        k = reference_frame % n
+        handles.append(axes[0].axvline(t[k], color="k", ls=":", lw=1.2,
+                                       label=f"reference pose (frame {k})"))
     if runs:
         handles.append(Patch(color="0.6", alpha=0.3, label="invalid frames"))
     gap_runs = _runs(g)
@@ -437,6 +541,14 @@ def plot_axis_timeseries(
     if n > 1:
         axes[0].set_xlim(t[0], t[-1])
     return axes
+
+
+def _no_valid_axis(directions: Any, points: Any, valid: Any) -> bool:
+    u, p = _vectors(directions, "directions"), _vectors(points, "points")
+    if u.shape != p.shape:
+        return False  # plot_axes_3d raises the shape error
+    ok = np.isfinite(u).all(axis=1) & np.isfinite(p).all(axis=1)
+    return not bool((ok & _valid_mask(valid, len(u))).any())
 
 
 def helical_axes_figure(
@@ -455,16 +567,21 @@ def helical_axes_figure(
     length: float | None = None,
     title: str | None = None,
     units: str = "mm",
-    angle_label: str = "angle [deg]",
+    angle_label: str = "rotation from the\nreference pose [deg]",
     figsize: tuple[float, float] = (14.0, 6.5),
     dpi: float = 100,
+    reference_markers: Any = None,
+    marker_frame: int | None = None,
+    no_axis_reason: str | None = None,
+    reference_pose: bool = False,
 ) -> Figure:
     """One figure: the 3D view (left) and the angle/pitch time series (right).
 
     All arguments are keyword-only; see :func:`plot_axes_3d` (``markers``,
-    ``directions``, ``points``, ``mean_*``, ``length``, ``valid``) and
-    :func:`plot_axis_timeseries` (``times``, ``angle``, ``pitch``,
-    ``translation``, ``valid``, ``angle_label``) for their meaning and shapes.
+    ``reference_markers``, ``marker_frame``, ``directions``, ``points``, ``mean_*``,
+    ``length``, ``valid``) and :func:`plot_axis_timeseries` (``times``, ``angle``,
+    ``pitch``, ``translation``, ``valid``, ``gap``, ``angle_label``) for their
+    meaning and shapes.
 
     Parameters
     ----------
@@ -474,6 +591,13 @@ def helical_axes_figure(
         Size in inches.
     dpi : float, default 100
         Resolution; the PNG of :func:`save_figure` is ``figsize * dpi`` pixels.
+    no_axis_reason : str, optional
+        Why no axis is valid, for the title of a figure without any valid axis.
+        Such a figure is still drawn (markers and time series), and its title
+        always says "no valid axis" (followed by this reason when given).
+    reference_pose : bool, default False
+        ``marker_frame`` is the frame of the reference pose: mark it on the angle
+        panel (a dotted line, "reference pose (frame k)" in the legend).
 
     Returns
     -------
@@ -486,23 +610,334 @@ def helical_axes_figure(
         If matplotlib is not installed.
     ValueError
         For arrays of the wrong shape.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 50)
+    >>> u = np.tile([0.0, 0.0, 1.0], (50, 1))
+    >>> fig = helical_axes_figure(times=t, angle=90 * t, directions=u, points=0 * u,
+    ...                           valid=t > 2, no_axis_reason="the rotation is too small")
+    >>> fig.get_suptitle()
+    'no valid axis: the rotation is too small'
     """
     fig = _new_figure(figsize, dpi)
+    if _no_valid_axis(directions, points, valid):
+        why = "no valid axis" + (f": {no_axis_reason}" if no_axis_reason else "")
+        title = f"{title}\n{why}" if title else why
     n_panels = 1 + (pitch is not None) + (translation is not None)
+    two_lines = bool(title) and "\n" in str(title)
     gs = fig.add_gridspec(n_panels, 2, width_ratios=(1.2, 1.0), left=0.0, right=0.98,
-                          top=0.9 if title else 0.95, bottom=0.09, wspace=0.26, hspace=0.1)
+                          top=(0.86 if two_lines else 0.9) if title else 0.95, bottom=0.09,
+                          wspace=0.26, hspace=0.1)
     ax3 = cast("Axes3D", fig.add_subplot(gs[:, 0], projection="3d"))
     plot_axes_3d(markers, directions, points, mean_direction=mean_direction,
                  mean_point=mean_point, length=length, ax=ax3,
-                 valid=valid, units=units)
+                 valid=valid, units=units, reference_markers=reference_markers,
+                 marker_frame=marker_frame)
     first = fig.add_subplot(gs[0, 1])
     panels = [first] + [fig.add_subplot(gs[i, 1], sharex=first) for i in range(1, n_panels)]
     plot_axis_timeseries(times, angle, pitch, translation=translation, valid=valid, gap=gap,
-                         ax=panels,
-                         angle_label=angle_label, units=units)
+                         ax=panels, angle_label=angle_label, units=units,
+                         reference_frame=marker_frame if reference_pose else None)
     if title:
         fig.suptitle(title)
     return fig
+
+
+# ------------------------------------------------------------ from the results
+def _in_reference(poses: Any, pts: np.ndarray) -> np.ndarray:
+    """Lab marker trajectories (T, n, 3) in the reference segment's frame at the reference
+    frame (the coordinates of the helical axes)."""
+    if poses.reference is None:
+        return pts
+    P = poses.reference.displacement
+    out: np.ndarray = P.inv()[:, None].apply(pts)
+    return out
+
+
+def _points_of(markers: Any, name: str) -> np.ndarray:
+    pts = np.asarray(getattr(markers, "points", markers), dtype=np.float64)
+    if pts.ndim != 3 or pts.shape[-1] != 3:
+        raise ValueError(f"{name} must be a MarkerData or an array of shape (T, n, 3), "
+                         f"got {pts.shape}")
+    return pts
+
+
+def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
+               units: str | None) -> dict[str, Any]:
+    """Everything the figures of a helical-axis result show, as plain arrays."""
+    seg = _points_of(segment, "segment")
+    ref = None if reference is None else _points_of(reference, "reference")
+    if units is None:
+        units = str(getattr(segment, "units", "mm"))
+    k0 = int(poses.reference_frame)
+    isa = hasattr(axes, "angular_speed")
+    valid = np.asarray(axes.valid, dtype=bool)
+    if isa:
+        angle = np.degrees(axes.angular_speed)
+        angle_label = "angular speed [deg/s]"
+        translation = None
+        reason = (f"the angular speed never reaches {np.degrees(axes.min_speed):.3g} deg/s "
+                  "(min_speed)")
+    else:
+        angle = np.degrees(axes.angle)
+        if axes.mode == "reference":
+            angle_label = "rotation from the\nreference pose [deg]"
+            reason = (f"the rotation from the reference pose never reaches "
+                      f"{np.degrees(axes.min_angle):.3g} deg (min_angle)")
+        else:
+            angle_label = "rotation within\nthe frame pair [deg]"
+            reason = (f"no frame pair rotates by {np.degrees(axes.min_angle):.3g} deg "
+                      "(min_angle)")
+        translation = np.asarray(axes.translation)
+    if int(np.count_nonzero(poses.valid)) < 2:
+        reason = "fewer than two frames have a pose (markers missing)"
+    # each axis drawn around its point nearest the mean axis, so the bundle overlays it
+    points = axes.point if mean is None else axes.closest_points(mean.point)
+    return {
+        "times": np.asarray(axes.times), "angle": angle, "angle_label": angle_label,
+        "pitch": np.asarray(axes.pitch), "translation": translation, "valid": valid,
+        "gap": np.asarray(axes.gap), "directions": axes.direction, "points": points,
+        "markers": _in_reference(poses, seg),
+        "reference_markers": None if ref is None else _in_reference(poses, ref),
+        "marker_frame": k0, "units": units,
+        "mean_direction": None if mean is None else mean.direction,
+        "mean_point": None if mean is None else mean.point,
+        "no_axis_reason": reason,
+        "reference_pose": not isa and axes.mode == "reference",
+    }
+
+
+def axes_figure(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
+                mean: Any = None, title: str | None = None, units: str | None = None,
+                figsize: tuple[float, float] = (14.0, 6.5), dpi: float = 100) -> Figure:
+    """The figure of a helical-axis analysis: what ``dualkin axes --plot out.png`` draws.
+
+    Parameters
+    ----------
+    axes : HelicalAxes or InstantaneousHelicalAxes
+        From :func:`~dualkin.finite_helical_axes` or
+        :func:`~dualkin.instantaneous_helical_axes`, shape (K,).
+    poses : RelativePoses
+        The poses the axes were computed from (:func:`~dualkin.segment_poses`):
+        they give the reference frame and carry the markers into the axes'
+        coordinates (the reference segment's frame).
+    segment, reference : MarkerData or array_like, shape (T, n, 3) / (T, m, 3)
+        The two clusters' markers in the laboratory, as given to
+        :func:`~dualkin.segment_poses` (``reference`` None: the laboratory).
+    mean : MeanAxis, optional
+        Drawn bold; each axis is then drawn around its point nearest the mean axis.
+    title : str, optional
+        Title; a figure without any valid axis says so, and why, below it.
+    units : str, optional
+        Length units of the labels (default ``segment.units``, else "mm").
+    figsize, dpi
+        As in :func:`helical_axes_figure`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Left: segment markers (grey paths, black dots at the reference frame),
+        reference markers (orange), axes coloured by frame, mean axis (red);
+        right: rotation from the reference pose (or angular speed), pitch and
+        translation of the valid frames, invalid frames shaded, gaps in red.
+
+    Examples
+    --------
+    >>> import dualkin as dk
+    >>> from dualkin.demo import simulate_joint
+    >>> demo = simulate_joint(n_frames=120)
+    >>> seg, ref = demo.markers.select("ForearmR*"), demo.markers.select("ArmR*")
+    >>> rel = dk.segment_poses(seg, ref, reference_frame=10)
+    >>> fha = dk.finite_helical_axes(rel, min_angle=np.radians(10))
+    >>> fig = axes_figure(fha, rel, seg, ref, mean=fha.mean())
+    >>> [a.get_ylabel() for a in fig.axes[2:]]  # 3D view, colour bar, then the panels
+    ['rotation from the\\nreference pose [deg]', 'pitch [mm/rad]', 'translation [mm]']
+    >>> "reference markers at frame 10" in [t.get_text() for t in fig.axes[0].get_legend().texts]
+    True
+    >>> [t.get_text() for t in fig.axes[2].get_legend().texts]
+    ['reference pose (frame 10)', 'invalid frames', 'marker gaps']
+    """
+    view = _axes_view(axes, poses, segment, reference, mean, units)
+    return helical_axes_figure(title=title, figsize=figsize, dpi=dpi, **view)
+
+
+def axes_html(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
+              mean: Any = None, title: str | None = None, units: str | None = None) -> str:
+    """An interactive page of a helical-axis analysis (plotly), self-contained.
+
+    The same content as :func:`axes_figure`, in a page that one can rotate and zoom:
+    the markers, the axis bundle coloured by frame, the mean axis and the time
+    series.  plotly.js is included inline, so the page opens without a network.
+
+    Parameters
+    ----------
+    axes, poses, segment, reference, mean, title, units
+        As in :func:`axes_figure`.
+
+    Returns
+    -------
+    str
+        A complete HTML document (about 5 MB, most of it plotly.js).
+
+    Raises
+    ------
+    ImportError
+        If plotly is not installed (``pip install 'dualkin[plot]'``).
+
+    Examples
+    --------
+    >>> import dualkin as dk
+    >>> from dualkin.demo import simulate_joint
+    >>> demo = simulate_joint(n_frames=60)
+    >>> seg, ref = demo.markers.select("ForearmR*"), demo.markers.select("ArmR*")
+    >>> rel = dk.segment_poses(seg, ref)
+    >>> fha = dk.finite_helical_axes(rel, min_angle=np.radians(10))
+    >>> page = axes_html(fha, rel, seg, ref, mean=fha.mean(), title="elbow")
+    >>> page.lstrip().lower().startswith("<!doctype html>"), "<script src=" in page
+    (True, False)
+    """
+    view = _axes_view(axes, poses, segment, reference, mean, units)
+    return _html_page(view, title)
+
+
+def _html_page(view: dict[str, Any], title: str | None) -> str:
+    try:
+        import plotly.graph_objects as go
+        from plotly.subplots import make_subplots
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ImportError("interactive pages need plotly: pip install 'dualkin[plot]'") from exc
+
+    units = view["units"]
+    t = np.asarray(view["times"], dtype=np.float64)
+    valid = np.asarray(view["valid"], dtype=bool)
+    series = [(np.asarray(view["angle"], dtype=np.float64), view["angle_label"], "#1f77b4")]
+    series.append((np.where(valid, view["pitch"], np.nan), f"pitch [{units}/rad]", "#ff7f0e"))
+    if view["translation"] is not None:
+        series.append((np.where(valid, view["translation"], np.nan), f"translation [{units}]",
+                       "#2ca02c"))
+    n = len(series)
+    specs: list[list[dict[str, Any] | None]] = [[{"type": "scene", "rowspan": n}, {"type": "xy"}]]
+    specs += [[None, {"type": "xy"}] for _ in range(n - 1)]
+    fig = make_subplots(rows=n, cols=2, column_widths=[0.56, 0.44], specs=specs,
+                        shared_xaxes=True, vertical_spacing=0.05, horizontal_spacing=0.04)
+
+    # ---- 3D: markers, axes, mean axis
+    mk, rk = view["markers"], view["reference_markers"]
+    u = np.asarray(view["directions"], dtype=np.float64)
+    p = np.asarray(view["points"], dtype=np.float64)
+    norms = np.linalg.norm(u, axis=1)
+    ok = np.isfinite(u).all(axis=1) & np.isfinite(p).all(axis=1) & valid & (norms > 0)
+    frames = np.flatnonzero(ok)
+    u, p = u[frames] / norms[frames, None], p[frames]
+    extent = [c.reshape(-1, 3) for c in (mk, rk) if c is not None]
+    if len(p):
+        extent.append(np.percentile(p, [5.0, 95.0], axis=0))
+    mu = mp = None
+    if view["mean_direction"] is not None:
+        mu = np.asarray(view["mean_direction"], dtype=np.float64)
+        mu = mu / np.linalg.norm(mu)
+        mp = np.asarray(view["mean_point"], dtype=np.float64)
+        extent.append(mp[None])
+    lo, hi, length = _view_box(extent, mu, mp, None)
+
+    def lines3d(a: np.ndarray, b: np.ndarray) -> tuple[list[float | None], ...]:
+        xyz: tuple[list[float | None], ...] = ([], [], [])
+        for s0, s1 in zip(a, b, strict=True):
+            for i in range(3):
+                xyz[i].extend([float(s0[i]), float(s1[i]), None])
+        return xyz
+
+    k = int(view["marker_frame"])
+    for cloud, name, colour, width in ((mk, "segment", "#8c8c8c", 2), (rk, "reference",
+                                                                          "#ff7f0e", 1)):
+        if cloud is None:
+            continue
+        stride = max(1, int(np.ceil(cloud.shape[0] / _MAX_MARKER_FRAMES)))
+        sub = cloud[::stride]
+        for j in range(cloud.shape[1]):
+            fig.add_trace(go.Scatter3d(
+                x=sub[:, j, 0], y=sub[:, j, 1], z=sub[:, j, 2], mode="lines",
+                line={"color": colour, "width": width}, opacity=0.6,
+                name=f"{name} marker paths", legendgroup=f"{name}-paths",
+                showlegend=j == 0, hoverinfo="skip"), row=1, col=1)
+        dots, when = _marker_dots(cloud, k)
+        fig.add_trace(go.Scatter3d(
+            x=dots[:, 0], y=dots[:, 1], z=dots[:, 2], mode="markers",
+            marker={"size": 4 if name == "segment" else 5,
+                    "color": "black" if name == "segment" else colour},
+            name=f"{name} markers {when}".rstrip()), row=1, col=1)
+    if len(u):
+        pick = (np.linspace(0, len(u) - 1, _MAX_AXES).round().astype(int)
+                if len(u) > _MAX_AXES else np.arange(len(u)))
+        a0, a1, keep = _clip_segments(p[pick] - 0.5 * length * u[pick],
+                                      p[pick] + 0.5 * length * u[pick], lo, hi)
+        x, y, z = lines3d(a0[keep], a1[keep])
+        by_frame = np.repeat(frames[pick][keep], 3).astype(float)
+        fig.add_trace(go.Scatter3d(
+            x=x, y=y, z=z, mode="lines",
+            line={"color": by_frame, "colorscale": "Viridis", "width": 3, "cmin": 0,
+                  "cmax": max(len(valid) - 1, 1), "showscale": True,
+                  "colorbar": {"title": {"text": "frame", "side": "top"},
+                               "orientation": "h", "x": 0.28, "xanchor": "center",
+                               "y": -0.02, "yanchor": "top", "len": 0.35,
+                               "thickness": 12}},
+            name=f"helical axes ({len(u)} frames)", hoverinfo="skip"), row=1, col=1)
+    if mu is not None and mp is not None:
+        x, y, z = lines3d((mp - 0.7 * length * mu)[None], (mp + 0.7 * length * mu)[None])
+        fig.add_trace(go.Scatter3d(x=x, y=y, z=z, mode="lines",
+                                   line={"color": "#d62728", "width": 9},
+                                   name="mean axis"), row=1, col=1)
+
+    # ---- time series
+    runs = _runs(~valid)
+    gaps = _runs(np.asarray(view["gap"], dtype=bool))
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    for row, (yv, label, colour) in enumerate(series, start=1):
+        fig.add_trace(go.Scatter(x=t, y=yv, mode="lines", line={"color": colour, "width": 1.5},
+                                 name=label.split(" [")[0].replace("\n", " "),
+                                 showlegend=False), row=row, col=2)
+        for start, stop in runs:
+            fig.add_vrect(x0=t[start] - dt / 2, x1=t[stop - 1] + dt / 2, fillcolor="grey",
+                          opacity=0.25, line_width=0, row=row, col=2)
+        if row == 1 and view.get("reference_pose") and len(t):
+            fig.add_vline(x=t[int(view["marker_frame"]) % len(t)], line_dash="dot",
+                          line_color="black", row=row, col=2,
+                          annotation_text=f"reference pose (frame {int(view['marker_frame'])})",
+                          annotation_position="top right")
+        if row == 1:
+            for start, stop in gaps:
+                fig.add_vrect(x0=t[start] - dt / 2, x1=t[stop - 1] + dt / 2, y0=0, y1=0.06,
+                              fillcolor="#d62728", opacity=0.8, line_width=0, row=row, col=2)
+        lim = _robust_limits(yv) if row > 1 else None
+        if lim is not None:
+            fig.update_yaxes(range=list(lim), row=row, col=2)
+            out = (yv > lim[1]) | (yv < lim[0])
+            edge = np.where(yv[out] > lim[1], lim[1], lim[0])
+            fig.add_trace(go.Scatter(
+                x=t[out], y=edge, mode="markers",
+                marker={"symbol": np.where(yv[out] > lim[1], "triangle-up", "triangle-down"),
+                        "color": "#d62728", "size": 8},
+                name=f"{int(out.sum())} beyond the range shown", showlegend=False,
+                customdata=yv[out], hovertemplate="%{x:.3f} s: %{customdata:.4g}"),
+                row=row, col=2)
+        fig.update_yaxes(title_text=label.replace("\n", "<br>"), row=row, col=2)
+    fig.update_xaxes(title_text="time [s]", row=n, col=2)
+    fig.update_layout(
+        title={"text": title or "helical axes"}, template="plotly_white", height=820,
+        margin={"l": 10, "r": 10, "t": 60, "b": 90},
+        legend={"x": 0.0, "y": 1.0, "bgcolor": "rgba(255,255,255,0.7)"},
+        scene={"xaxis": {"title": {"text": f"x [{units}]"}, "range": [lo[0], hi[0]]},
+               "yaxis": {"title": {"text": f"y [{units}]"}, "range": [lo[1], hi[1]]},
+               "zaxis": {"title": {"text": f"z [{units}]"}, "range": [lo[2], hi[2]]},
+               "aspectmode": "cube"},
+    )
+    if not len(u):
+        fig.update_layout(title={"text": f"{title or 'helical axes'}<br>no valid axis: "
+                                         f"{view['no_axis_reason']}"})
+    html: str = fig.to_html(include_plotlyjs=True, full_html=True,
+                            config={"displaylogo": False, "responsive": True})
+    return html
 
 
 def save_figure(fig: Figure | SubFigure, path: str | os.PathLike[str], *, force: bool = False,

@@ -69,7 +69,8 @@ def add_parser(sub: Any) -> None:
                     help="replicates of the parametric bootstrap of the mean axis' uncertainty "
                     "(default 20; 0 to skip)")
     pa.add_argument("-o", "--output", help="write the per-frame table (.csv or .json)")
-    pa.add_argument("--plot", help="save a figure (.png) of the markers, axes and angles")
+    pa.add_argument("--plot", help="save a figure of the markers, axes and angles: a .png, or "
+                    "an interactive, self-contained .html page (needs plotly)")
     pa.add_argument("--force", action="store_true", help="overwrite existing outputs")
     pa.set_defaults(func=_cmd_axes)
 
@@ -80,7 +81,7 @@ def _cmd_axes(args: argparse.Namespace) -> int:
     from ..io import atomic_write_bytes, read_markers
 
     out = check_output(args.output, [args.file], args.force)
-    plot = check_output(args.plot, [args.file], args.force, (".png",))
+    plot = check_output(args.plot, [args.file], args.force, (".png", ".html"))
     progress = Progress()
     progress(f"reading {args.file}")
     data = read_markers(args.file, units=args.units)
@@ -104,7 +105,8 @@ def _cmd_axes(args: argparse.Namespace) -> int:
         png = _render_axes(res.axes, res.rel, res.segment, res.mean, res.units,
                            res.kind == "isa",
                            title=f"{Path(args.file).name}: {' '.join(args.segment)} relative to "
-                           f"{' '.join(args.reference) if args.reference else 'the lab'}")
+                           f"{' '.join(args.reference) if args.reference else 'the lab'}",
+                           ref=ref, html=plot.suffix.lower() == ".html")
         progress.done()
     if out is not None:
         meta = res.meta()
@@ -118,40 +120,11 @@ def _cmd_axes(args: argparse.Namespace) -> int:
     return 0
 
 
-def _markers_in_reference(rel: Any, seg: Any) -> np.ndarray:
-    """Segment marker trajectories in the reference segment's frame at the reference frame."""
-    pts = np.asarray(seg.points)
-    if rel.reference is None:
-        return pts
-    P = rel.reference.displacement
-    out: np.ndarray = P.inv()[:, None].apply(pts)
-    return out
-
-
 def _render_axes(axes: Any, rel: Any, seg: Any, mean: Any, units: str, isa: bool,
-                 title: str) -> bytes:
-    """The PNG of the helical-axes figure (rendered in memory)."""
-    from ..plot import figure_png, helical_axes_figure
+                 title: str, ref: Any = None, html: bool = False) -> bytes:
+    """The PNG (or the interactive HTML page) of the helical-axes figure, in memory."""
+    from ..plot import axes_figure, axes_html, figure_png
 
-    markers = _markers_in_reference(rel, seg)
-    if isa:
-        angle = np.degrees(axes.angular_speed)
-        label = "angular speed [deg/s]"
-        translation = None
-    else:
-        angle = np.degrees(axes.angle)
-        label = "angle [deg]"
-        translation = axes.translation
-    # draw each axis around its point nearest the mean axis, so the bundle overlays it
-    points = axes.point if mean is None else axes.closest_points(mean.point)
-    fig = helical_axes_figure(
-        times=axes.times, angle=angle, directions=axes.direction, points=points,
-        markers=markers, pitch=axes.pitch, translation=translation, valid=axes.valid,
-        gap=axes.gap,
-        mean_direction=None if mean is None else mean.direction,
-        mean_point=None if mean is None else mean.point,
-        title=title, units=units, angle_label=label,
-    )
-    return figure_png(fig)
-
-
+    if html:
+        return axes_html(axes, rel, seg, ref, mean=mean, title=title, units=units).encode()
+    return figure_png(axes_figure(axes, rel, seg, ref, mean=mean, title=title, units=units))

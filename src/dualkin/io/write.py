@@ -138,7 +138,7 @@ def _c3d_bytes(md: MarkerData) -> bytes:
     struct.pack_into("<H", header, 2 * 149, 0x3039)  # the "4-character labels" key
 
     pts = np.asarray(md.points, dtype=np.float64)
-    missing = np.isnan(pts).any(axis=2)  # (T, n)
+    missing = np.asarray(np.isnan(pts).any(axis=2), dtype=bool)  # (T, n)
     frame = np.zeros((T, n, 4), dtype="<f4")
     frame[..., :3] = np.where(missing[..., None], 0.0, pts)
     frame[..., 3] = np.where(missing, -1.0, 0.0)  # residual: -1 = invalid, 0 = valid
