@@ -267,7 +267,7 @@ def reference_log(Qf: np.ndarray, rhof: np.ndarray, *, flip: bool = False) -> Re
 
 
 def psi_via_v_inverse(Qf: np.ndarray, rhof: np.ndarray) -> np.ndarray:
-    """The same ψ through ω + ε V⁻¹ρ (MATH.md), a cross-check of :func:`reference_log`."""
+    """The same ψ through ω + ε V⁻¹ρ (docs/theory.md), a cross-check of :func:`reference_log`."""
     Q = nearest_rotation(Qf)
     u, alpha, _ = log_rotation_mp(Q)
     rho = vec(rhof)

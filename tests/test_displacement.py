@@ -232,7 +232,7 @@ class TestGroup:
     @over_shapes
     @given(data=st.data())
     def test_exp_is_rodrigues(self, shape: tuple[int, ...], data: Any) -> None:
-        """Re exp(ω + ε v) is Rodrigues(ω) and ρ = V v (MATH.md, closed form)."""
+        """Re exp(ω + ε v) is Rodrigues(ω) and ρ = V v (docs/theory.md, closed form)."""
         psi = data.draw(psis(shape, below=10.0, kinds=("uniform", "special")))
         w, v = psi.real, psi.dual
         a = np.linalg.norm(w, axis=-1)

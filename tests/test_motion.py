@@ -1,4 +1,5 @@
-"""Motion: velocity/acceleration tensors, twists, ISA, twists from samples (MATH.md eq. 32–38).
+"""Motion: velocity/acceleration tensors, twists, ISA, twists from samples (docs/theory.md,
+seed eq. 32–38).
 
 Reference values come from analytic motions written with 4×4 matrices and
 ``scipy.linalg.expm``, from modern_robotics (spatial twist [Ṫ T⁻¹], body

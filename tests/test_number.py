@@ -1,4 +1,4 @@
-"""Dual numbers (MATH.md, "Dual numbers", seed eq. 1–2).
+"""Dual numbers (docs/theory.md, "Dual numbers", seed eq. 1–2).
 
 Every expected value is computed independently of the library: component
 formulas in plain numpy, and derivatives by the complex-step method

@@ -106,7 +106,7 @@ class TestReference:
 
     @pytest.mark.parametrize("name", NAMES)
     def test_two_formulas_agree(self, name: str) -> None:
-        """α u + ε(d u + α u0) (Theorem 5) equals ω + ε V⁻¹ρ (MATH.md)."""
+        """α u + ε(d u + α u0) (Theorem 5) equals ω + ε V⁻¹ρ (docs/theory.md)."""
         c = case(name)
         alt = mpref.psi_via_v_inverse(c.Q, c.rho)
         assert np.max(np.abs(alt - refs(name)[0].psi)) <= 2 * EPS * c.scale

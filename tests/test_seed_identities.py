@@ -86,7 +86,7 @@ def test_eq17_transpose_through_the_basis(shape, data):
 def test_eq18_vect_through_the_basis(shape, data):
     """vect T = ½ e^i × (T e_i).
 
-    The seed prints eq. 18 as ½ (T e_i) × e^i; with its own vect(a ⊗ b) = ½ b × a (MATH.md)
+    The seed prints eq. 18 as ½ (T e_i) × e^i; with its own vect(a ⊗ b) = ½ b × a (docs/theory.md)
     and T = (T e_i) ⊗ e^i the factors come in the order tested here (the printed order gives
     −vect T).
     """

@@ -1,4 +1,4 @@
-"""Dual bases and dual tensors (MATH.md, "Dual bases and tensors", Prop. 1, eq. 6–19, Thm 2).
+"""Dual bases and dual tensors (docs/theory.md, "Dual bases and tensors", Prop. 1, eq. 6–19, Thm 2).
 
 Independent references are dual matrices as pairs ``(A, A0)`` in plain numpy:
 product ``(AB, AB0 + A0B)``, inverse ``(A⁻¹, −A⁻¹A0A⁻¹)`` via ``np.linalg.inv``;

@@ -1,4 +1,4 @@
-"""Dual vectors and lines (MATH.md, "Dual vectors", seed eq. 3–4, Theorem 1).
+"""Dual vectors and lines (docs/theory.md, "Dual vectors and lines", seed eq. 3–4, Theorem 1).
 
 Expected values come from plain numpy (``np.cross``, ``np.linalg.det``,
 projections), never from the library's own kernels.

@@ -166,7 +166,7 @@ def log_coeff(x: np.ndarray) -> np.ndarray:
     """(1/x²)(1 − (x/2) cot(x/2)), 1/12 at 0: the ω̃² coefficient of V⁻¹.
 
     (x/2)cot(x/2) is written x sin x / (2(1 − cos x)) = (x/2) cos(x/2)/sin(x/2),
-    which is exact near π (MATH.md: never (1 + cos x)/sin x).  The difference
+    which is exact near π (never (1 + cos x)/sin x: docs/theory.md, "Numerics").  The difference
     1 − (x/2)cot(x/2) cancels near 0, so the series
     1/12 + x²/720 + x⁴/30240 + x⁶/1209600 is used below 0.05 in float64 (first
     omitted term x⁸/47900160 < 1e-18 relative), below 1.0 in float32 (2.5e-7).

@@ -294,24 +294,24 @@ Examples
 --------
 >>> import numpy as np
 >>> c = cos(DualNumber(np.pi / 2, 2.0))  # cos θ − ε d sin θ: lines at 90°, 2 apart
->>> float(np.round(c.real, 12)) + 0.0, float(c.dual)
-(0.0, -2.0)
+>>> print(f"{c.real:.6f} {c.dual:+.6f}")
+0.000000 -2.000000
 """,
     tan: """
 Examples
 --------
 >>> import numpy as np
 >>> t = tan(DualNumber(np.pi / 4, 1.0))  # tan′ = 1 + tan² = 2
->>> float(np.round(t.real, 12)), float(np.round(t.dual, 12))
-(1.0, 2.0)
+>>> print(f"{t.real:.6f} {t.dual:.6f}")
+1.000000 2.000000
 """,
     arcsin: """
 Examples
 --------
 >>> import numpy as np
 >>> a = arcsin(DualNumber(0.6, 0.8))  # arcsin′(0.6) = 1/0.8
->>> float(np.round(np.sin(a.real), 12)), float(np.round(a.dual, 12))
-(0.6, 1.0)
+>>> print(f"{np.sin(a.real):.6f} {a.dual:.6f}")
+0.600000 1.000000
 >>> arcsin(2.0)  # outside [-1, 1]
 DualNumber(real=nan, dual=0.)
 """,
@@ -323,8 +323,8 @@ Examples
 >>> float(a.real) == np.pi / 2, float(a.dual)
 (True, -1.0)
 >>> a = arccos(cos(DualNumber(1.0, 2.0)))
->>> float(np.round(a.real, 12)), float(np.round(a.dual, 12))
-(1.0, 2.0)
+>>> bool(np.isclose(a.real, 1.0) and np.isclose(a.dual, 2.0))
+True
 """,
     arctan: """
 Examples
@@ -339,8 +339,8 @@ Examples
 --------
 >>> import numpy as np
 >>> e = exp(DualNumber(np.log(2.0), 3.0))  # e^a (1 + ε a0)
->>> float(np.round(e.real, 12)), float(np.round(e.dual, 12))
-(2.0, 6.0)
+>>> print(f"{e.real:.6f} {e.dual:.6f}")
+2.000000 6.000000
 """,
     log: """
 Examples

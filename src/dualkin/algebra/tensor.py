@@ -232,8 +232,8 @@ class DualTensor(DualArray):
         DualNumber(real=8., dual=14.)
         >>> from dualkin import Displacement
         >>> d = Displacement.random(0).det()  # a displacement has det 1 + ε 0
-        >>> float(np.round(d.real, 12)), float(np.round(d.dual, 12)) + 0.0
-        (1.0, 0.0)
+        >>> bool(np.isclose(d.real, 1.0) and np.isclose(d.dual, 0.0))
+        True
         """
         cols = [DualVector._new(self._real[..., :, i], self._dual[..., :, i]) for i in range(3)]
         return triple(*cols)

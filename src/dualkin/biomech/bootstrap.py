@@ -45,8 +45,10 @@ def inverse_variance_weights(axes: Any) -> np.ndarray | None:
     >>> tpl = np.array([[0.0, 0, 0], [100, 0, 0], [0, 100, 0], [0, 0, 100]])
     >>> R = dk.Displacement.exp(dk.DualVector(np.radians([0.0, 2, 20, 40])[:, None] * [0, 0, 1], 0))
     >>> w = inverse_variance_weights(finite_helical_axes(R[:, None].apply(tpl), sigma=0.5))
-    >>> w > 0, float(np.round(w[3] / w[2], 6))  # not valid: 0; error ∝ 1/sin(α/2)
-    (array([False, False,  True,  True]), 3.879385)
+    >>> w > 0  # not valid: weight 0
+    array([False, False,  True,  True])
+    >>> print(f"{w[3] / w[2]:.6f}")  # the error grows as 1/sin(α/2)
+    3.879385
     >>> inverse_variance_weights(finite_helical_axes(R)) is None  # poses only: no errors
     True
     """

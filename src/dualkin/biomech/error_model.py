@@ -82,8 +82,8 @@ def fha_error(sigma: Any, n_markers: Any, spread: Any, angle: Any, *, distance: 
     Woltring, Huiskes, de Lange & Veldpaus (1985), *Finite centroid and helical
     axis estimation from noisy landmark measurements in the study of human joint
     kinematics*, J. Biomech. 18, 379–389: the errors grow as 1/α, and the
-    direction error is ≈ √6 σ/(√m r α) (MATH.md, "Estimation from noisy
-    measurements").  The formulas above are a first-order perturbation of the
+    direction error is ≈ √6 σ/(√m r α) (docs/theory.md, "Estimation from
+    noisy markers").  The formulas above are a first-order perturbation of the
     Kabsch fit, re-derived here, for an isotropic cluster (inertia ∝ I, e.g. a
     regular tetrahedron):
 

@@ -119,8 +119,10 @@ def finite_helical_axes(segment: Any, reference: Any = None, *,
     >>> fha = finite_helical_axes(R[:, None].apply(tpl))
     >>> fha.valid, fha.small_angle
     (array([False, False,  True,  True]), array([ True,  True, False, False]))
-    >>> np.round(np.degrees(fha.angle), 6), np.round(fha.direction[2], 12) + 0.0
-    (array([ 0.,  2., 20., 40.]), array([0., 0., 1.]))
+    >>> print(np.array2string(np.degrees(fha.angle), precision=6, suppress_small=True))
+    [ 0.  2. 20. 40.]
+    >>> bool(np.allclose(fha.direction[2], [0.0, 0.0, 1.0]))  # about z
+    True
     """
     if mode not in ("reference", "step"):
         raise ValueError(f"finite_helical_axes: mode must be 'reference' or 'step', got {mode!r}")

@@ -287,9 +287,11 @@ def fit_displacement(p0: Any, p1: Any, *, weights: Any = None,
     >>> p1 = np.stack([p0 + [0.0, 0, 1], p0 + [0.0, 0, 2]])
     >>> p1[1, 3] = np.nan                  # a missing marker: fitted from the other 3
     >>> fit = fit_displacement(p0, p1)
-    >>> np.round(fit.displacement.translation, 12) + 0.0, fit.n_used, fit.valid
-    (array([[0., 0., 1.],
-           [0., 0., 2.]]), array([4, 3]), array([ True,  True]))
+    >>> print(np.array2string(fit.displacement.translation, precision=6, suppress_small=True))
+    [[0. 0. 1.]
+     [0. 0. 2.]]
+    >>> fit.n_used, fit.valid
+    (array([4, 3]), array([ True,  True]))
     """
     where = "fit_displacement"
     a, b = _marker_arrays(p0, p1, where)

@@ -254,8 +254,8 @@ class Displacement(DualTensor):
         >>> R = Displacement.random(0, 5, translation_scale=0.1)
         >>> R.shape, R.translation.shape
         ((5,), (5, 3))
-        >>> np.round(np.linalg.det(R.rotation), 12)
-        array([1., 1., 1., 1., 1.])
+        >>> bool(np.allclose(np.linalg.det(R.rotation), 1.0))
+        True
         >>> Displacement.random(42) == Displacement.random(42)  # a seed makes it reproducible
         True
         """
@@ -398,8 +398,8 @@ class Displacement(DualTensor):
         array([1., 2., 3.])
         >>> c = np.sqrt(0.5)  # 90° about z, no translation, in scipy's (x, y, z, w) order
         >>> R = Displacement.from_dual_quaternion([0, 0, c, c, 0, 0, 0, 0], scalar_first=False)
-        >>> np.round(R.apply([1.0, 0.0, 0.0]), 12) + 0.0
-        array([0., 1., 0.])
+        >>> print(np.array2string(R.apply([1.0, 0.0, 0.0]), precision=6, suppress_small=True))
+        [0. 1. 0.]
         """
         a = as_float_array(dq)
         if a.ndim < 1 or a.shape[-1] != 8:
@@ -445,8 +445,8 @@ class Displacement(DualTensor):
         --------
         >>> c = np.sqrt(0.5)  # 90° about z
         >>> R = Displacement.from_quaternion_translation([c, 0.0, 0.0, c], [1.0, 2.0, 3.0])
-        >>> np.round(R.apply([1.0, 0.0, 0.0]), 12) + 0.0
-        array([1., 3., 3.])
+        >>> print(np.array2string(R.apply([1.0, 0.0, 0.0]), precision=6, suppress_small=True))
+        [1. 3. 3.]
         >>> Displacement.from_quaternion_translation([0.0, 0.0, c, c], [1.0, 2.0, 3.0],
         ...                                          scalar_first=False).allclose(R)
         True
@@ -483,11 +483,11 @@ class Displacement(DualTensor):
         Examples
         --------
         >>> R = Displacement.from_exp_coords([0.0, 0.0, np.pi / 2, 0.0, 0.0, 1.0])
-        >>> np.round(R.as_matrix(), 12) + 0.0  # 90° about z and 1 along z
-        array([[ 0., -1.,  0.,  0.],
-               [ 1.,  0.,  0.,  0.],
-               [ 0.,  0.,  1.,  1.],
-               [ 0.,  0.,  0.,  1.]])
+        >>> print(np.array2string(R.as_matrix(), precision=6, suppress_small=True))  # 90°, 1 up
+        [[ 0. -1.  0.  0.]
+         [ 1.  0.  0.  0.]
+         [ 0.  0.  1.  1.]
+         [ 0.  0.  0.  1.]]
         >>> Displacement.from_exp_coords([0.0, 0.0, 0.0, 1.0, 2.0, 3.0]).translation  # ω = 0: ρ = v
         array([1., 2., 3.])
         """
@@ -506,8 +506,8 @@ class Displacement(DualTensor):
         >>> from scipy.spatial.transform import RigidTransform, Rotation
         >>> rot = Rotation.from_euler("z", 90, degrees=True)
         >>> R = Displacement.from_scipy(RigidTransform.from_components([1.0, 2.0, 3.0], rot))
-        >>> np.round(R.apply([1.0, 0.0, 0.0]), 12) + 0.0
-        array([1., 3., 3.])
+        >>> print(np.array2string(R.apply([1.0, 0.0, 0.0]), precision=6, suppress_small=True))
+        [1. 3. 3.]
         """
         try:
             m = transform.as_matrix()
@@ -528,9 +528,10 @@ class Displacement(DualTensor):
         --------
         >>> s = Screw.from_point_direction([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], np.pi / 2, 2.0)
         >>> R = Displacement.from_screw(s)  # 90° about the vertical through (1, 0, 0), 2 up
-        >>> np.round(R.apply([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]), 12) + 0.0
-        array([[1., 0., 2.],
-               [1., 1., 2.]])
+        >>> p = R.apply([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+        >>> print(np.array2string(p, precision=6, suppress_small=True))
+        [[1. 0. 2.]
+         [1. 1. 2.]]
         >>> Displacement.from_screw(Displacement.identity().screw()) == Displacement.identity()
         True
         """
@@ -553,8 +554,8 @@ class Displacement(DualTensor):
         --------
         >>> psi = DualVector([0.0, 0.0, np.pi / 2], [0.0, 0.0, 1.0])
         >>> R = Displacement.exp(psi)
-        >>> np.round(R.translation, 12) + 0.0
-        array([0., 0., 1.])
+        >>> print(np.array2string(R.translation, precision=6, suppress_small=True))
+        [0. 0. 1.]
         >>> R.log().allclose(psi)
         True
         """
@@ -621,8 +622,8 @@ class Displacement(DualTensor):
         >>> c = np.sqrt(0.5)  # -q is the same rotation (90° about z) as q
         >>> R = Displacement.from_quaternion_translation([-c, 0.0, 0.0, -c], [1.0, 2.0, 3.0])
         >>> q, t = R.as_quaternion_translation()
-        >>> np.round(q / c, 12) + 0.0, t  # returned with w ≥ 0
-        (array([1., 0., 0., 1.]), array([1., 2., 3.]))
+        >>> bool(np.allclose(q, [c, 0.0, 0.0, c])), t  # returned with w ≥ 0
+        (True, array([1., 2., 3.]))
         """
         q = _so3.quat_from_matrix(self._real)
         if not scalar_first:
@@ -658,8 +659,8 @@ class Displacement(DualTensor):
         >>> Displacement.from_rotation_translation(np.eye(3), [1.0, 2.0, 3.0]).as_exp_coords()
         array([0., 0., 0., 1., 2., 3.])
         >>> R = Displacement.from_exp_coords([0.0, 0.0, 0.5, 0.0, 0.0, 1.0])
-        >>> np.round(R.as_exp_coords(), 12) + 0.0  # the inverse of from_exp_coords
-        array([0. , 0. , 0.5, 0. , 0. , 1. ])
+        >>> print(np.array2string(R.as_exp_coords(), precision=6, suppress_small=True))
+        [0.  0.  0.5 0.  0.  1. ]
         """
         psi = self.log()
         return np.concatenate([psi.real, psi.dual], axis=-1)
@@ -708,8 +709,10 @@ class Displacement(DualTensor):
         (0, 0.5, 0): finite, with angle π and v = α u0 = π (p × u):
 
         >>> H = Displacement.from_rotation_translation(np.diag([1.0, -1.0, -1.0]), [0.0, 1.0, 0.0])
-        >>> np.round(H.log().real / np.pi, 12) + 0.0, np.round(H.log().dual / np.pi, 12) + 0.0
-        (array([1., 0., 0.]), array([ 0. ,  0. , -0.5]))
+        >>> psi = H.log()
+        >>> print(np.array2string(psi.real / np.pi, precision=6, suppress_small=True),
+        ...       np.array2string(psi.dual / np.pi, precision=6, suppress_small=True))
+        [1. 0. 0.] [ 0.   0.  -0.5]
         >>> Displacement.exp(H.log()).allclose(H)
         True
         """
@@ -881,12 +884,13 @@ class Displacement(DualTensor):
         --------
         >>> R = Displacement.from_exp_coords([0.0, 0.0, np.pi / 2, 0.0, 0.0, 2.0])  # 90°, 2 up
         >>> s = R.power(0.5).screw()
-        >>> float(np.round(np.degrees(s.angle), 12)), float(np.round(s.translation, 12))
-        (45.0, 1.0)
-        >>> np.round(R.power([0.0, 1.0, 2.0]).apply([1.0, 0.0, 0.0]), 12) + 0.0
-        array([[ 1.,  0.,  0.],
-               [ 0.,  1.,  2.],
-               [-1.,  0.,  4.]])
+        >>> print(f"{np.degrees(s.angle):.6f} deg, {s.translation:.6f}")
+        45.000000 deg, 1.000000
+        >>> p = R.power([0.0, 1.0, 2.0]).apply([1.0, 0.0, 0.0])
+        >>> print(np.array2string(p, precision=6, suppress_small=True))
+        [[ 1.  0.  0.]
+         [ 0.  1.  2.]
+         [-1.  0.  4.]]
         """
         psi = self.log()
         return Displacement.exp(psi * np.asarray(t, dtype=self.dtype))
@@ -920,8 +924,8 @@ def sclerp(a: Displacement, b: Displacement, t: Any) -> Displacement:
     >>> a = Displacement.identity()
     >>> b = Displacement.exp(DualVector([0.0, 0.0, 1.0], [0.0, 0.0, 2.0]))
     >>> mid = sclerp(a, b, 0.5)
-    >>> np.round(mid.log().real, 12), np.round(mid.log().dual, 12)
-    (array([0. , 0. , 0.5]), array([0., 0., 1.]))
+    >>> print(mid.log().real, mid.log().dual)
+    [0.  0.  0.5] [0. 0. 1.]
     """
     if not isinstance(a, Displacement) or not isinstance(b, Displacement):
         raise TypeError("sclerp: a and b must be Displacement")

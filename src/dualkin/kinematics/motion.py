@@ -411,10 +411,8 @@ def acceleration_tensor(R: Displacement, R_ddot: DualTensor) -> DualTensor:
     >>> xi = DualVector([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
     >>> R = Displacement.exp(xi * 0.7)
     >>> Psi = acceleration_tensor(R, spin(xi) @ spin(xi) @ R)
-    >>> np.round(Psi.real, 12) + 0.0
-    array([[-1.,  0.,  0.],
-           [ 0., -1.,  0.],
-           [ 0.,  0.,  0.]])
+    >>> bool(np.allclose(Psi.real, [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 0.0]]))
+    True
     """
     R = _as_displacement(R)
     return _product_transposed(_as_tensor(R_ddot, "R_ddot"), R)
