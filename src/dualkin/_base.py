@@ -171,7 +171,15 @@ class DualArray:
         return type(self)._new(self._real[k], self._dual[k])
 
     def reshape(self: _T, *shape: Any) -> _T:
-        """Reshape the batch axes (numpy semantics, ``-1`` allowed)."""
+        """Reshape the batch axes (numpy semantics, ``-1`` allowed).
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> v = dk.DualVector(np.zeros((6, 3)), np.ones((6, 3)))
+        >>> v.reshape(2, 3).shape, v.reshape((3, -1)).shape
+        ((2, 3), (3, 2))
+        """
         if len(shape) == 1 and isinstance(shape[0], (tuple, list)):
             shape = tuple(shape[0])
         core = self._core_shape
@@ -180,7 +188,15 @@ class DualArray:
         )
 
     def broadcast_to(self: _T, shape: int | tuple[int, ...]) -> _T:
-        """Broadcast the batch axes to ``shape`` (an int or a tuple)."""
+        """Broadcast the batch axes to ``shape`` (an int or a tuple).
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> a = dk.DualNumber(1.0, 2.0)
+        >>> a.broadcast_to(3).shape, a.broadcast_to((2, 4)).dual.shape
+        ((3,), (2, 4))
+        """
         shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(shape)
         core = self._core_shape
         return type(self)._new(
@@ -189,20 +205,47 @@ class DualArray:
         )
 
     def astype(self: _T, dtype: Any) -> _T:
-        """Convert both parts to ``float32`` or ``float64``."""
+        """Convert both parts to ``float32`` or ``float64``.
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> dk.DualVector([1.0, 0.0, 0.0], [0.0, 0.0, 0.0]).astype(np.float32).dtype
+        dtype('float32')
+        >>> dk.DualNumber(1.0, 0.0).astype(int)
+        Traceback (most recent call last):
+        ...
+        TypeError: dual objects are float32 or float64, not int64
+        """
         dt = np.dtype(dtype)
         if dt not in (np.float32, np.float64):
             raise TypeError(f"dual objects are float32 or float64, not {dt}")
         return type(self)._new(self._real.astype(dt), self._dual.astype(dt))
 
     def isnan(self) -> np.ndarray:
-        """Boolean array of batch shape: True where any entry of either part is NaN."""
+        """Boolean array of batch shape: True where any entry of either part is NaN.
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> v = dk.DualVector([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[0.0, np.nan, 0.0], [0.0] * 3])
+        >>> v.isnan()
+        array([ True, False])
+        """
         ax = tuple(range(-len(self._core_shape), 0))
         m = np.isnan(self._real) | np.isnan(self._dual)
         return m.any(axis=ax) if ax else m
 
     def allclose(self, other: DualArray, rtol: float = 1e-9, atol: float = 1e-12) -> bool:
-        """True when both parts are close to ``other``'s (numpy ``allclose``)."""
+        """True when both parts are close to ``other``'s (numpy ``allclose``).
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> a = dk.DualNumber(1.0, 2.0)
+        >>> a.allclose(dk.DualNumber(1.0 + 1e-13, 2.0)), a.allclose(dk.DualNumber(1.0, 2.1))
+        (True, False)
+        """
         return bool(
             np.allclose(self._real, other.real, rtol=rtol, atol=atol)
             and np.allclose(self._dual, other.dual, rtol=rtol, atol=atol)

@@ -106,6 +106,13 @@ class MarkerData:
 
         ``factor`` scales the coordinates (unit conversion); ``frame0`` is the
         1-based frame number of the first row (None: 0-based first frame 0).
+
+        Examples
+        --------
+        >>> md = MarkerData.from_rows([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], ["A"], rate=10,
+        ...                           units="mm", factor=10.0, frame0=5)  # cm in the file
+        >>> md.units, md.first_frame, md.points[:, 0].tolist()
+        ('mm', 4, [[10.0, 20.0, 30.0], [40.0, 50.0, 60.0]])
         """
         n = len(labels)
         points = np.array(rows, dtype=np.float64).reshape(len(rows), n, 3)
@@ -312,6 +319,13 @@ class MarkerData:
         ------
         ValueError
             For other units.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> md = MarkerData(["A"], np.full((1, 1, 3), 1500.0), rate=100, units="mm")
+        >>> md.to_units("m").points[0, 0].tolist()
+        [1.5, 1.5, 1.5]
         """
         target, factor = unit_factor(units)
         if factor != 1.0:
@@ -329,6 +343,13 @@ class MarkerData:
         -------
         ndarray of int64, shape (n,)
             One count per marker, in label order.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> pts = np.zeros((5, 2, 3)); pts[1:4, 0] = np.nan
+        >>> MarkerData(["A", "B"], pts, rate=100, units="mm").gap_counts()
+        array([3, 0])
         """
         return np.isnan(self.points).any(axis=2).sum(axis=0).astype(np.int64)
 

@@ -234,6 +234,16 @@ def plot_axes_3d(
         If matplotlib is not installed.
     ValueError
         For arrays of the wrong shape.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 40)
+    >>> path = np.stack([np.cos(t), np.sin(t), 0 * t], axis=1)     # (40, 3)
+    >>> markers = np.stack([path, 2 * path], axis=1)                # two markers: (40, 2, 3)
+    >>> ax = plot_axes_3d(markers, np.tile([0.0, 0.0, 1.0], (40, 1)), np.zeros((40, 3)),
+    ...                   marker_frame=0, units="m")
+    >>> [t.get_text() for t in ax.get_legend().get_texts()]
+    ['marker paths', 'segment markers at frame 0', 'helical axes (40 frames)']
     """
     _require_matplotlib()
     from matplotlib import colormaps
@@ -475,6 +485,14 @@ def plot_axis_timeseries(
         If matplotlib is not installed.
     ValueError
         For arrays of different lengths, or the wrong number of axes.
+
+    Examples
+    --------
+    >>> t = np.arange(100) / 100.0
+    >>> pitch = np.ones(100); pitch[50] = 1e4          # a spike
+    >>> panels = plot_axis_timeseries(t, 90 * t, pitch, valid=t > 0.1)
+    >>> [p.get_ylabel() for p in panels], bool(panels[1].get_ylim()[1] < 10)
+    (['rotation from the\\nreference pose [deg]', 'pitch [mm/rad]'], True)
     """
     _require_matplotlib()
     from matplotlib.patches import Patch
@@ -964,6 +982,15 @@ def save_figure(fig: Figure | SubFigure, path: str | os.PathLike[str], *, force:
         The file cannot be written.
     TypeError
         ``fig`` is not a matplotlib figure.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> panels = plot_axis_timeseries([0.0, 0.5, 1.0], [0.0, 45.0, 90.0])
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "angle.png"
+    >>> save_figure(panels[0].figure, out, dpi=50)
+    >>> out.read_bytes()[:4]
+    b'\\x89PNG'
     """
     target = Path(path)
     if target.exists() and not force:
@@ -978,6 +1005,12 @@ def figure_png(fig: Figure | SubFigure, *, dpi: float | None = None) -> bytes:
     ------
     TypeError
         ``fig`` is not a matplotlib figure.
+
+    Examples
+    --------
+    >>> panels = plot_axis_timeseries([0.0, 1.0], [0.0, 90.0])
+    >>> figure_png(panels[0].figure, dpi=20)[:4]
+    b'\\x89PNG'
     """
     _require_matplotlib()
     from matplotlib.figure import Figure, SubFigure

@@ -57,7 +57,20 @@ class _AxesBase:
         return np.asarray(self.screws.pitch)
 
     def closest_points(self, point: Any) -> np.ndarray:
-        """The point of each axis closest to ``point`` (shape (3,) or (K, 3)), shape (K, 3)."""
+        """The point of each axis closest to ``point`` (shape (3,) or (K, 3)), shape (K, 3).
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> tpl = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+        >>> w = np.radians([0.0, 30, 60])[:, None] * [0.0, 0.0, 1.0]
+        >>> R = dk.Displacement.exp(dk.DualVector(w, 0.0))
+        >>> fha = dk.finite_helical_axes(R[:, None].apply(tpl))  # about the z axis
+        >>> print(np.array2string(fha.closest_points([0.0, 0.0, 5.0])[1:], precision=6,
+        ...                       suppress_small=True))
+        [[0. 0. 5.]
+         [0. 0. 5.]]
+        """
         x = np.asarray(point, dtype=np.float64)
         u = self.direction
         p = self.point
@@ -65,7 +78,18 @@ class _AxesBase:
 
     def mean(self, weights: Any = None, *, orient: Any = None, at: Any = None,
              robust: bool = False) -> MeanAxis:
-        """The mean axis of the ``valid`` axes (see :func:`mean_axis`)."""
+        """The mean axis of the ``valid`` axes (see :func:`mean_axis`).
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> tpl = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+        >>> w = np.radians([0.0, 30, 60])[:, None] * [0.0, 0.0, 1.0]
+        >>> R = dk.Displacement.exp(dk.DualVector(w, 0.0))
+        >>> m = dk.finite_helical_axes(R[:, None].apply(tpl)).mean()
+        >>> m.n, bool(np.allclose(abs(m.direction), [0.0, 0.0, 1.0]))
+        (2, True)
+        """
         w = self.valid.astype(np.float64)
         if weights is not None:
             w = w * np.broadcast_to(np.asarray(weights, dtype=np.float64), w.shape)

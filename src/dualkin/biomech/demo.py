@@ -170,6 +170,14 @@ class JointDemo:
         direction, point : ndarray, shape (3,) or (T, 3)
             Unit direction and a point of the axis (the image of ``axis_point``;
             not the point closest to the lab origin).
+
+        Examples
+        --------
+        >>> demo = simulate_joint(n_frames=50)
+        >>> u, p = demo.axis_in_lab(0)
+        >>> U, P = demo.axis_in_lab()
+        >>> U.shape, bool(np.allclose(U[0], u) and np.allclose(P[0], p))
+        ((50, 3), True)
         """
         poses = self.arm_poses if frame is None else self.arm_poses[frame]
         return poses.rotation @ self.axis_direction, poses.apply(self.axis_point)

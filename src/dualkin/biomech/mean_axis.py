@@ -78,7 +78,16 @@ class MeanAxis:
         return self.point - float(self.point @ u) * u
 
     def distance_to(self, point: Any) -> np.ndarray:
-        """Distance from ``point`` (shape (..., 3)) to the mean axis, shape (...)."""
+        """Distance from ``point`` (shape (..., 3)) to the mean axis, shape (...).
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> lines = dk.DualVector.from_line([[0.0, 0, 0], [0.0, 2, 0]], [[0.0, 0, 1], [0.0, 0, 1]])
+        >>> m = dk.mean_axis(lines)  # half-way between two parallel lines
+        >>> m.distance_to([[0.0, 1.0, 0.0], [3.0, 5.0, 9.0]])
+        array([0., 5.])
+        """
         p = np.asarray(point, dtype=np.float64) - self.point
         return K.norm(K.cross(p, np.broadcast_to(self.direction, p.shape)))
 

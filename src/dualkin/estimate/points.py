@@ -135,7 +135,17 @@ class PoseFit:
         return int(np.count_nonzero(~self.valid))
 
     def describe(self) -> str:
-        """One line: how many frames have no pose, and which ones for each reason."""
+        """One line: how many frames have no pose, and which ones for each reason.
+
+        Examples
+        --------
+        >>> p0 = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+        >>> p1 = np.stack([p0, p0, p0])
+        >>> p1[1, :2] = np.nan                   # frame 1 keeps a single marker
+        >>> print(fit_displacement(p0, p1).describe())
+        1 of 3 frames have no pose (at batch index (1,)): 1 with fewer than 3 usable markers \
+(at batch index (1,))
+        """
         n_bad = self.n_invalid
         total = int(self.valid.size)
         if n_bad == 0:

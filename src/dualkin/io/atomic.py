@@ -133,5 +133,13 @@ def atomic_write_text(path: PathLike, text: str, *, force: bool = False) -> None
     See Also
     --------
     atomic_write_bytes : the same for bytes.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "notes.txt"
+    >>> atomic_write_text(out, "elbow, trial 3\\n")
+    >>> out.read_text()
+    'elbow, trial 3\\n'
     """
     atomic_write_bytes(path, text.encode("utf-8"), force=force)

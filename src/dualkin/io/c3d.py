@@ -523,6 +523,16 @@ def read_c3d(path: PathLike) -> MarkerData:
         the bytes present; data that start past the end of the file; a truncated file
         (the message says how many frames are complete); no markers; an unusable rate or
         units; a coordinate beyond ±1e9 (corrupt data).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from dualkin.io import MarkerData, write_c3d
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "trial.c3d"
+    >>> write_c3d(path, MarkerData(["LASI", "RASI", "SACR"], np.ones((4, 3, 3)), 200, "mm"))
+    >>> md = read_c3d(path)
+    >>> md.labels, md.rate, md.points.shape
+    (('LASI', 'RASI', 'SACR'), 200.0, (4, 3, 3))
     """
     buf = read_bytes(path)
     r = _Reader(buf, path)

@@ -119,6 +119,18 @@ def read_trc(path: PathLike) -> MarkerData:
         ``PathFileType``; a missing rate, unknown units, no labels, no data rows, a
         non-numeric cell, or an infinite value or one beyond ±1e9 (the message gives its
         line).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "trial.trc"
+    >>> _ = path.write_text("PathFileType\\t4\\t(X/Y/Z)\\ttrial.trc\\n"
+    ...                     "DataRate\\tUnits\\tNumMarkers\\n100\\tmm\\t1\\n"
+    ...                     "Frame#\\tTime\\tRKNE\\n\\t\\tX1\\tY1\\tZ1\\n"
+    ...                     "1\\t0.00\\t1.0\\t2.0\\t3.0\\n2\\t0.01\\t\\t\\t\\n")
+    >>> md = read_trc(path)
+    >>> md.labels, md.points[:, 0].tolist()
+    (('RKNE',), [[1.0, 2.0, 3.0], [nan, nan, nan]])
     """
     name = show_path(path)
     text = read_text(path, "TRC")

@@ -52,6 +52,16 @@ def read_vicon_csv(path: PathLike) -> MarkerData:
     DataFileError
         Missing, empty or binary file; no ``Trajectories`` section (e.g. some other
         CSV); a malformed header; no data rows; a non-numeric cell (with its line).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "trial.csv"
+    >>> _ = path.write_text("Trajectories\\n100\\n,,S:LELB,,\\nFrame,Sub Frame,X,Y,Z\\n"
+    ...                     ",,mm,mm,mm\\n1,0,10.5,20.0,30.0\\n2,0,,,\\n")
+    >>> md = read_vicon_csv(path)
+    >>> md.labels, md.units, md.points[:, 0].tolist()
+    (('S:LELB',), 'mm', [[10.5, 20.0, 30.0], [nan, nan, nan]])
     """
     text = read_text(path, "Vicon CSV")
     where = f"cannot read '{show_path(path)}' as a Vicon CSV file"

@@ -104,7 +104,14 @@ class _ScrewBase:
         return DualVector._new(real.astype(self._u.dtype), dual.astype(self._u.dtype))
 
     def distance_to(self, point: Any) -> np.ndarray:
-        """Distance from ``point`` (shape (..., 3)) to the axis, shape (...)."""
+        """Distance from ``point`` (shape (..., 3)) to the axis, shape (...).
+
+        Examples
+        --------
+        >>> s = Screw.from_point_direction([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], np.pi / 2, 0.0)
+        >>> s.distance_to([[1.0, 0.0, 7.0], [4.0, 4.0, 0.0]])
+        array([0., 5.])
+        """
         p = as_float_array(point)
         return K.norm(K.cross(p, self._u) - self._u0)
 
@@ -272,5 +279,13 @@ class InstantaneousScrew(_ScrewBase):
         return (self._mag == 0) & (self._slide == 0)
 
     def as_twist(self) -> DualVector:
-        """The twist ω + ε v rebuilt from the axis and the speeds."""
+        """The twist ω + ε v rebuilt from the axis and the speeds.
+
+        Examples
+        --------
+        >>> from dualkin import DualVector, instantaneous_screw
+        >>> twist = DualVector([0.0, 0.0, 2.0], [0.0, 1.0, 0.5])
+        >>> instantaneous_screw(twist).as_twist().allclose(twist)
+        True
+        """
         return self._as_dual_vector()
