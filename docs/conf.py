@@ -39,8 +39,8 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
-exclude_patterns = ["_build", "_templates", "auto_examples/*.ipynb", "**/*.md5",
-                    "**/*.pickle", "auto_examples/*.zip", "auto_examples/*.py"]
+exclude_patterns = ["_build", "_templates", "sg_execution_times.rst", "auto_examples/*.ipynb",
+                    "**/*.md5", "**/*.pickle", "auto_examples/*.zip", "auto_examples/*.py"]
 templates_path = ["_templates"]
 
 # ---- API reference: one page per public name, from the numpydoc docstrings

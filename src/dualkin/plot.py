@@ -535,6 +535,9 @@ def plot_axis_timeseries(
             a.axvspan(t[start] - dt / 2, t[stop - 1] + dt / 2, color="0.6", alpha=0.3, lw=0)
         if k > 0 and _robust_ylim(a, y):
             a.legend(loc="upper right", fontsize="small")
+        if k > 0 and not np.isfinite(y).any():
+            a.text(0.5, 0.5, "no valid frame", transform=a.transAxes, ha="center",
+                   va="center", color="0.35")
         a.set_ylabel(label)
         a.grid(True, alpha=0.3)
         if k < len(axes) - 1:

@@ -185,7 +185,7 @@ class DualNumber(DualArray):
         return DualNumber._new(*np.broadcast_arrays(r, _chain(self._dual, fprime)))
 
     def __abs__(self) -> DualNumber:
-        """|a| with the sign of the real part: sign(a)(a + ε a0)."""
+        """abs(a): a with the sign of the real part, sign(a)(a + ε a0)."""
         s = np.where(self._real < 0, -1.0, 1.0).astype(self.dtype)
         return DualNumber._new(s * self._real, s * self._dual)
 

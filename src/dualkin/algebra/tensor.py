@@ -244,7 +244,7 @@ class DualTensor(DualArray):
         Raises
         ------
         ZeroDivisorError
-            Where the real part is singular: |det A| <= rtol · ‖A‖_F³.
+            Where the real part is singular: abs(det A) <= rtol · ‖A‖_F³.
 
         Examples
         --------
@@ -339,7 +339,7 @@ def reciprocal_basis(e1: Any, e2: Any, e3: Any, *,
         Batch shapes broadcast.
     tol : float
         Relative tolerance: the triple is degenerate where
-        |Re⟨e1,e2,e3⟩| <= tol · ‖Re e1‖‖Re e2‖‖Re e3‖.
+        abs(Re⟨e1,e2,e3⟩) <= tol · ‖Re e1‖‖Re e2‖‖Re e3‖.
 
     Raises
     ------

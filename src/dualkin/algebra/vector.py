@@ -134,7 +134,7 @@ class DualVector(DualArray):
         )
 
     def norm(self) -> DualNumber:
-        """The magnitude |a| with |a|·|a| = a·a (seed eq. 4).
+        """The magnitude ‖a‖ (a dual number) with ‖a‖·‖a‖ = a·a (seed eq. 4).
 
         ``‖a‖ + ε (a·a0)/‖a‖`` where a ≠ 0, and ``ε ‖a0‖`` where a = 0.
 
@@ -186,7 +186,7 @@ class DualVector(DualArray):
         return self.norm(), DualVector._new(u, u0.astype(u.dtype))
 
     def normalized(self) -> DualVector:
-        """The unit dual vector u of :meth:`decompose` (a / |a|).
+        """The unit dual vector u of :meth:`decompose` (a / ‖a‖).
 
         Examples
         --------
@@ -270,7 +270,7 @@ def line_dual_angle(l1: DualVector, l2: DualVector) -> DualNumber:
     θ ∈ [0, π] is the angle between the directions.  For skew or intersecting
     lines d is the signed distance from ``l1`` to ``l2`` along their common
     normal oriented as u1 × u2 (so that u1·u2 = cos(θ + ε d) holds exactly,
-    and |d| is the distance; d = 0 for intersecting lines).  For parallel or
+    and abs(d) is the distance; d = 0 for intersecting lines).  For parallel or
     antiparallel lines (θ = 0 or π) d is their distance, d ≥ 0.
 
     Both inputs are normalised first (Theorem 1), so labelled lines are accepted.

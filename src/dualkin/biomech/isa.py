@@ -22,7 +22,7 @@ def _derivative_kernel(dt: float, smoothing: float | None, T: int) -> tuple[floa
     (:func:`~dualkin.derivative_weights`): a slope estimated from independent
     per-frame noise has variance (per-frame variance)·Σ g²; for a finite difference
     over a span τ that is 2/τ², hence τ_eff = √(2/Σ g²) (= 2h for central
-    differences).  The half-support is the farthest frame with |g| > 1e-3 max |g|.
+    differences).  The half-support is the farthest frame with abs(g) > 1e-3 max abs(g).
     """
     L = min(T, 129)
     while True:

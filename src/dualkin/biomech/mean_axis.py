@@ -163,7 +163,7 @@ def mean_axis(axes: Any, weights: Any = None, *, orient: Any = None, at: Any = N
     any plane normal to e (``at``) lies on that same line: x is the "waist" of
     the bundle, where the axes come closest (for nearly parallel axes it is
     poorly located along e — use ``at``).  Angular spread: RMS of
-    atan2(|u × e|, |u · e|) ∈ [0, π/2]; distance spread: RMS distance from
+    atan2(‖u × e‖, abs(u · e)) ∈ [0, π/2]; distance spread: RMS distance from
     the reported point to each axis.
 
     Examples

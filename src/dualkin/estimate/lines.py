@@ -124,7 +124,7 @@ def displacement_from_lines(lines0: DualVector, lines1: DualVector, *, weights: 
     ValueError
         Fewer than 3 lines, shapes that do not fit, negative weights.
     DegenerateBasisError
-        n = 3: the directions do not form a basis (|⟨e1, e2, e3⟩| ≤ tol·|e1||e2||e3|,
+        n = 3: the directions do not form a basis (abs⟨e1, e2, e3⟩ ≤ tol·‖e1‖‖e2‖‖e3‖,
         the test of :func:`~dualkin.reciprocal_basis`).  n > 3 (least squares):
         all (weighted) directions parallel: λ₂ ≤ tol·λ₁ for the eigenvalues of
         Σ w d dᵀ in either set.  A line with zero direction.  The message names
@@ -132,7 +132,7 @@ def displacement_from_lines(lines0: DualVector, lines1: DualVector, *, weights: 
 
     Notes
     -----
-    n = 3 with positive weights: the exact construction R = **f**ᵢ ⊗ **e**ⁱ
+    n = 3 with positive weights: the exact construction R = fᵢ ⊗ eⁱ
     through :meth:`DualTensor.from_basis_images` (Theorem 2, eq. 8).  With
     noisy lines this tensor is not exactly orthogonal; it is projected: Q is the
     rotation nearest to its real part A (polar factor of the SVD A = U S Vᵀ,

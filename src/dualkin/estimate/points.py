@@ -3,7 +3,7 @@
 Two estimators, both batched over leading axes (one pose per frame):
 
 - :func:`displacement_from_lines` — the seed paper's construction: if lines
-  **e**ᵢ map to **f**ᵢ, then R = **f**ᵢ ⊗ **e**ⁱ (Theorem 2, eq. 8) for three
+  eᵢ map to fᵢ, then R = fᵢ ⊗ eⁱ (Theorem 2, eq. 8) for three
   lines, and a least-squares fit for more.
 - :func:`displacement_from_points` / :func:`fit_displacement` — marker sets,
   by Söderkvist–Wedin/Kabsch (``method="svd"``, the maximum-likelihood estimate
@@ -200,7 +200,7 @@ def _lines_through_markers(p0: np.ndarray, p1: np.ndarray,
 
     Per frame, P1 is the first usable marker; the lines are P1Pj for every
     other marker j, and the normal through P1 to the plane P1 Pa Pb of the
-    usable pair (a, b) that maximises |(Pa − P1) × (Pb − P1)| in the first set.
+    usable pair (a, b) that maximises ‖(Pa − P1) × (Pb − P1)‖ in the first set.
     Unusable markers get weight 0.  Returns d0, m0, d1, m1 (..., n, 3), w (..., n).
     """
     n = p0.shape[-2]

@@ -345,7 +345,7 @@ def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float |
     log(R_j R_k⁻¹) of its neighbours relative to R_k itself (so the angles
     stay small and never wrap) are fitted by a quartic in t_j − t_k, by
     least squares with Gaussian weights exp(−(t_j − t_k)²/(2σ²)),
-    σ = 0.2337/f_c, over |t_j − t_k| ≤ 4σ.  The twist is that of the fitted
+    σ = 0.2337/f_c, over abs(t_j − t_k) ≤ 4σ.  The twist is that of the fitted
     curve c(s) at s = 0, J_l(c(0)) c′(0) (J_l the SE(3) left Jacobian), so
     the result does not depend on the noise of R_k to first order (with
     ``frame="body"`` it is moved to the body by the fitted pose

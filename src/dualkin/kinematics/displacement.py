@@ -389,7 +389,7 @@ class Displacement(DualTensor):
         Raises
         ------
         NotOrthogonalError
-            If |q_r| differs from 1 or q_r · q_d from 0 by more than ``tol``.
+            If ‖q_r‖ differs from 1 or q_r · q_d from 0 by more than ``tol``.
 
         Examples
         --------

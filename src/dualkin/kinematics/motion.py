@@ -2,7 +2,7 @@
 
 Seed section 5, eq. 32–38, Theorem 7.  A motion is a time-dependent
 displacement R(t) = Q(t) + ε ρ̃(t) Q(t).  A line attached to the body moves
-as **h**(t) = R(t) **h0**, so d**h**/dt = Φ **h** with the *velocity dual
+as h(t) = R(t) h0, so dh/dt = Φ h with the *velocity dual
 tensor*
 
     Φ = Ṙ Rᵀ = ω̃ + ε ṽ,
