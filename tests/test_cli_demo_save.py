@@ -32,7 +32,6 @@ def saved(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_saved_recording_is_the_simulation(saved: Path) -> None:
-    pytest.importorskip("ezc3d")
     from dualkin.demo import simulate_joint
     from dualkin.io import read_markers
 
@@ -45,8 +44,6 @@ def test_saved_recording_is_the_simulation(saved: Path) -> None:
 
 @pytest.mark.parametrize("name", ["arm.c3d", "arm.trc"])
 def test_axes_runs_on_the_saved_recording(saved: Path, tmp_path: Path, name: str) -> None:
-    if name.endswith(".c3d"):
-        pytest.importorskip("ezc3d")
     pytest.importorskip("matplotlib")
     png = tmp_path / "arm.png"
     code, out, err = _call(["axes", saved / name, "--segment", "ForearmR*", "--reference",

@@ -106,9 +106,10 @@ def test_the_example_checker_can_fail(monkeypatch: pytest.MonkeyPatch) -> None:
         """No example here."""
         return x
 
+    before = _without_examples()
     monkeypatch.setattr(dualkin.demo, "undocumented", undocumented, raising=False)
     monkeypatch.setattr(dualkin.demo, "__all__", [*dualkin.demo.__all__, "undocumented"])
-    assert _without_examples() == ["dualkin.demo.undocumented"]
+    assert [m for m in _without_examples() if m not in before] == ["dualkin.demo.undocumented"]
 
 
 def test_nothing_cites_files_outside_the_repository() -> None:

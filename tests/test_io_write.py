@@ -51,7 +51,6 @@ def test_trc_refuses_bad_labels(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------ C3D
 @pytest.mark.parametrize("units", ["mm", "m"])
 def test_c3d_round_trip_through_dualkin(tmp_path: Path, units: str) -> None:
-    pytest.importorskip("ezc3d")
     md = _markers(units, first_frame=4)
     out = tmp_path / "t.c3d"
     write_c3d(out, md)
@@ -107,7 +106,6 @@ def test_c3d_read_by_the_c3d_package(tmp_path: Path) -> None:
 
 
 def test_c3d_more_than_255_markers(tmp_path: Path) -> None:
-    pytest.importorskip("ezc3d")
     rng = np.random.default_rng(0)
     labels = [f"M{i}" for i in range(300)]
     md = MarkerData(labels, rng.normal(size=(3, 300, 3)), rate=50.0, units="m")

@@ -40,7 +40,6 @@ def _blocks(section: str, lang: str) -> list[str]:
 
 def test_recording_example_runs_word_for_word(tmp_path: Path,
                                               monkeypatch: pytest.MonkeyPatch) -> None:
-    pytest.importorskip("ezc3d", reason="the example reads a C3D file")
     pytest.importorskip("matplotlib", reason="the example draws a figure")
     section = _section("A helical axis from a recording")
     commands = [line for line in _blocks(section, "bash")[0].splitlines() if line.strip()]

@@ -92,7 +92,15 @@ class MeanAxis:
         return K.norm(K.cross(p, np.broadcast_to(self.direction, p.shape)))
 
     def nearest_point(self, point: Any) -> np.ndarray:
-        """The point of the mean axis nearest to ``point`` (shape (..., 3)), shape (..., 3)."""
+        """The point of the mean axis nearest to ``point`` (shape (..., 3)), shape (..., 3).
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> lines = dk.DualVector.from_line([[0.0, 0, 0], [0.0, 2, 0]], [[0.0, 0, 1], [0.0, 0, 1]])
+        >>> dk.mean_axis(lines).nearest_point([3.0, 1.0, 7.0])  # the axis x = 0, y = 1
+        array([0., 1., 7.])
+        """
         x = np.asarray(point, dtype=np.float64)
         u = self.direction
         out: np.ndarray = self.point + K.dot(x - self.point, u)[..., None] * u
@@ -102,6 +110,13 @@ class MeanAxis:
         """Angle (radians, in [0, π/2]) between the mean axis and the line(s) along ``direction``.
 
         Axes have no sign here: a direction and its opposite are at angle 0.
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> m = dk.mean_axis(dk.DualVector.from_line([[0.0, 0, 0]], [[0.0, 0, 1]]))
+        >>> np.degrees(m.angle_to([[0.0, 0.0, -1.0], [1.0, 0.0, 1.0]]))
+        array([ 0., 45.])
         """
         d = np.asarray(direction, dtype=np.float64)
         d = d / K.norm(d)[..., None]

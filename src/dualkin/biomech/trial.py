@@ -137,7 +137,16 @@ class AxesAnalysis:
         return int(np.count_nonzero(self.axes.valid))
 
     def summary(self) -> str:
-        """The text report of ``dualkin axes``: recording, clusters, counts, mean axis, errors."""
+        """The text report of ``dualkin axes``: recording, clusters, counts, mean axis, errors.
+
+        Examples
+        --------
+        >>> from dualkin.demo import simulate_joint
+        >>> res = analyse_axes(simulate_joint(n_frames=120).markers, ["ForearmR*"], ["ArmR*"],
+        ...                    min_angle=np.radians(10), bootstrap=0)
+        >>> print(res.summary().splitlines()[1])
+        segment:   ForearmR1, ForearmR2, ForearmR3, ForearmR4
+        """
         axes, rel, units, isa = self.axes, self.rel, self.units, self.kind == "isa"
         what = "instantaneous screw axes" if isa else f"finite helical axes (mode {self.mode})"
         lines = [
@@ -204,7 +213,17 @@ class AxesAnalysis:
         return float(np.median(p)) if p.size else float("nan")
 
     def columns(self) -> dict[str, np.ndarray]:
-        """The per-frame table: one entry per column, each of length K (one row per axis)."""
+        """The per-frame table: one entry per column, each of length K (one row per axis).
+
+        Examples
+        --------
+        >>> from dualkin.demo import simulate_joint
+        >>> res = analyse_axes(simulate_joint(n_frames=120).markers, ["ForearmR*"], ["ArmR*"],
+        ...                    min_angle=np.radians(10), bootstrap=0)
+        >>> cols = res.columns()
+        >>> list(cols)[:5], len(cols["frame"])
+        (['frame', 'start_frame', 'time', 'angle_deg', 'translation'], 120)
+        """
         axes, mean = self.axes, self.mean
         d, p = axes.direction, axes.point
         cols: dict[str, np.ndarray] = {
@@ -237,7 +256,17 @@ class AxesAnalysis:
         return cols
 
     def meta(self) -> dict[str, Any]:
-        """Metadata of the table (JSON-ready): source, units, clusters, mean axis, uncertainty."""
+        """Metadata of the table (JSON-ready): source, units, clusters, mean axis, uncertainty.
+
+        Examples
+        --------
+        >>> from dualkin.demo import simulate_joint
+        >>> res = analyse_axes(simulate_joint(n_frames=120).markers, ["ForearmR*"], ["ArmR*"],
+        ...                    min_angle=np.radians(10), bootstrap=0)
+        >>> meta = res.meta()
+        >>> meta["units"], meta["method"], meta["reference"]
+        ('mm', 'fha', ['ArmR1', 'ArmR2', 'ArmR3', 'ArmR4'])
+        """
         meta: dict[str, Any] = {
             "source": self.source, "units": self.units, "method": self.kind,
             "segment": list(self.segment.labels),

@@ -106,7 +106,7 @@ def _cmd_axes(args: argparse.Namespace) -> int:
                            res.kind == "isa",
                            title=f"{Path(args.file).name}: {' '.join(args.segment)} relative to "
                            f"{' '.join(args.reference) if args.reference else 'the lab'}",
-                           ref=ref, html=plot.suffix.lower() == ".html")
+                           ref=res.reference, html=plot.suffix.lower() == ".html")
         progress.done()
     if out is not None:
         meta = res.meta()

@@ -167,7 +167,8 @@ def write_c3d(path: PathLike, markers: MarkerData, *, force: bool = False) -> No
     POINT:SCALE = −1 (floating point), POINT:DATA_START and POINT:USED are written;
     the header's first frame is ``markers.first_frame + 1`` (C3D counts from 1).
     Coordinates are stored as 32-bit floats (about 7 significant digits: 0.1 µm at
-    1.4 m).  No analog data.
+    1.4 m).  No analog data.  As in TRC files, a marker at exactly (0, 0, 0) reads back
+    as a gap.
 
     Raises
     ------
@@ -185,12 +186,12 @@ def write_c3d(path: PathLike, markers: MarkerData, *, force: bool = False) -> No
     --------
     >>> import tempfile, pathlib
     >>> from dualkin.io import MarkerData, read_markers
-    >>> pts = np.array([[[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]],
+    >>> pts = np.array([[[0.25, 0.0, 0.0], [1.0, 2.0, 3.0]],
     ...                 [[0.5, 0.0, 0.0], [np.nan, np.nan, np.nan]]])
     >>> md = MarkerData(["A", "B"], pts, rate=100.0, units="mm")
     >>> out = pathlib.Path(tempfile.mkdtemp()) / "trial.c3d"
     >>> write_c3d(out, md)
-    >>> back = read_markers(out)            # needs ezc3d (pip install 'dualkin[c3d]')
+    >>> back = read_markers(out)
     >>> back.labels, bool(np.array_equal(back.points, pts, equal_nan=True))
     (('A', 'B'), True)
     """
@@ -227,6 +228,8 @@ def write_trc(path: PathLike, markers: MarkerData, *, force: bool = False) -> No
     ``Frame#  Time  label…`` line and the ``X1 Y1 Z1…`` line), a blank line, then one
     row per frame: ``Frame#`` = ``first_frame + 1 + t`` (TRC counts from 1), the time
     in seconds and the coordinates (shortest exact decimal form: a lossless round trip).
+    A marker at exactly (0, 0, 0) is written as such, but dualkin's readers take three
+    exact zeros for a gap (as many capture systems write them; see docs/file-formats.md).
 
     Raises
     ------
@@ -243,7 +246,7 @@ def write_trc(path: PathLike, markers: MarkerData, *, force: bool = False) -> No
     --------
     >>> import tempfile, pathlib
     >>> from dualkin.io import MarkerData, read_markers
-    >>> pts = np.array([[[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]],
+    >>> pts = np.array([[[0.25, 0.0, 0.0], [1.0, 2.0, 3.0]],
     ...                 [[0.5, 0.0, 0.0], [np.nan, np.nan, np.nan]]])
     >>> md = MarkerData(["A", "B"], pts, rate=100.0, units="mm")
     >>> out = pathlib.Path(tempfile.mkdtemp()) / "trial.trc"
