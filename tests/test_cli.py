@@ -1247,3 +1247,11 @@ def test_robust_mean_leaves_out_and_flags_outliers(capsys, sim: Path, tmp_path: 
     assert n_out == len(flagged)
     assert b["meta"]["mean_axis"]["angular_spread_deg"] < a["meta"]["mean_axis"][
         "angular_spread_deg"]
+
+
+@pytest.mark.parametrize("n", ["0", "1"])
+def test_demo_bootstrap_needs_two_replicates(capsys, n) -> None:
+    r = _run(capsys, ["demo", "--no-plot", "--bootstrap", n])
+    assert r.code == 2
+    assert re.match(r"^dualkin: error: demo: argument --bootstrap: expected a whole number >= 2",
+                    r.err)

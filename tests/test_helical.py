@@ -385,3 +385,11 @@ def test_mean_axis_robust_leaves_out_outliers(rng):
     rc, pc = dk.mean_axis(clean, robust=True), dk.mean_axis(clean)
     assert rc.outliers.sum() <= 3
     assert _line_angle(rc.direction, pc.direction) < np.radians(0.1)
+
+
+def test_mean_axis_of_one_unbatched_line() -> None:
+    line = dk.DualVector.from_line([0.0, 2.0, 0.0], [1.0, 0.0, 0.0])
+    m = dk.mean_axis(line)
+    assert m.n == 1 and m.angular_spread_deg == 0.0
+    np.testing.assert_allclose(m.direction, [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(m.point, [0.0, 2.0, 0.0], atol=1e-15)

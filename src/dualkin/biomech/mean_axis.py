@@ -207,7 +207,7 @@ def mean_axis(axes: Any, weights: Any = None, *, orient: Any = None, at: Any = N
     shape = u.shape[:-1]
     u = u.reshape(-1, 3)
     p = p.reshape(-1, 3)
-    w = np.ones(u.shape[0]) if weights is None else np.asarray(weights, dtype=np.float64)
+    w = np.ones(shape) if weights is None else np.asarray(weights, dtype=np.float64)
     try:
         w = np.broadcast_to(w, shape).reshape(-1)
     except ValueError:

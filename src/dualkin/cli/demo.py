@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._common import CLIError, bootstrap_count, check_output, nonnegative_int
+from ._common import CLIError, check_output, nonnegative_int, number
 from .axes import _render_axes
 
 
@@ -18,8 +18,9 @@ def add_parser(sub: Any) -> None:
     pd.add_argument("--no-plot", action="store_true", help="do not save a figure")
     pd.add_argument("--seed", type=nonnegative_int, default=0,
                     help="seed of the marker noise (default 0)")
-    pd.add_argument("--bootstrap", type=bootstrap_count, default=30, metavar="N",
-                    help="replicates of the parametric bootstrap of the error (default 30)")
+    pd.add_argument("--bootstrap", type=number(int, 2, strict=False), default=30, metavar="N",
+                    help="replicates of the parametric bootstrap of the stated error (default "
+                    "30, at least 2: the demo compares the recovered axis with it)")
     pd.add_argument("--save", action="extend", nargs="+", default=[], metavar="FILE",
                     help="also write the simulated recording as a marker file (.c3d or .trc; "
                     "one or both), e.g. to try 'dualkin axes' on it")
