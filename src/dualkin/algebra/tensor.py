@@ -268,6 +268,34 @@ class DualTensor(DualArray):
         ai = np.linalg.inv(self._real)
         return DualTensor._new(ai, -K.matmul(ai, K.matmul(self._dual, ai)))
 
+    def as_block_matrix(self) -> np.ndarray:
+        """The real 6×6 matrix [[A, 0], [A0, A]] of T = A + ε A0, shape (..., 6, 6).
+
+        It acts on stacked (real, dual) parts: for a dual vector ω + ε v,
+        ``T.as_block_matrix() @ concat(ω, v)`` equals ``concat((T @ x).real,
+        (T @ x).dual)``.  The map is an algebra homomorphism (the block matrix of
+        ``T @ S`` is the product of the block matrices, of ``T.inv()`` the
+        inverse).  For a :class:`~dualkin.Displacement` it is the adjoint
+        matrix (``as_adjoint_matrix``); for the SE(3) Jacobians it is the 6×6
+        Jacobian acting on (ω, v).  Peers that order twists (v, ω) (Sophus,
+        manif, Barfoot) use the block-swapped [[A, A0], [0, A]].
+
+        Examples
+        --------
+        >>> T = DualTensor(np.eye(3), np.diag([1.0, 2.0, 3.0]))
+        >>> M = T.as_block_matrix()
+        >>> M.shape, M[3:, :3].diagonal()
+        ((6, 6), array([1., 2., 3.]))
+        >>> x = DualVector([1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+        >>> M @ np.concatenate([x.real, x.dual]), T @ x
+        (array([1., 0., 0., 1., 1., 0.]), DualVector(real=[1., 0., 0.], dual=[1., 1., 0.]))
+        """
+        out = np.zeros(self.shape + (6, 6), dtype=self.dtype)
+        out[..., :3, :3] = self._real
+        out[..., 3:, 3:] = self._real
+        out[..., 3:, :3] = self._dual
+        return out
+
     def components(self, basis: Basis, *, tol: float = BASIS_TOL) -> DualTensor:
         """Components Tⁱⱼ = e^i · (T e_j) in ``basis`` (eq. 12), as a (..., 3, 3) DualTensor.
 

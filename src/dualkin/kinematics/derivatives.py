@@ -7,7 +7,6 @@ polynomial smoother."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -15,6 +14,7 @@ import numpy as np
 from .. import _kernels as K
 from ..algebra.vector import DualVector
 from .displacement import Displacement
+from .jacobians import left_jacobian
 from .motion import Frame, _as_displacement, spatial_to_body
 
 __all__ = ["derivative_weights", "twists_from_displacements"]
@@ -34,9 +34,6 @@ _MIN_SAMPLES = _DEGREE + 2
 _MAX_WINDOW_ANGLE = 0.9 * np.pi
 #: Target number of relative logs per chunk of the smoothing (bounds memory).
 _CHUNK = 1 << 17
-#: Terms of the series of the SE(3) left Jacobian Σ adⁿ/(n+1)!: the first
-#: omitted term is |ψ|²¹/22! < 3e-11 |ψ| even at |ψ| = π (|ψ| is noise-sized here).
-_JACOBIAN_TERMS = 20
 
 
 def _check_times(times: Any, n: int) -> np.ndarray:
@@ -122,18 +119,13 @@ def _finite_difference(R: Displacement, t: np.ndarray) -> tuple[np.ndarray, np.n
 
 def _left_jacobian(pr: np.ndarray, pd: np.ndarray, xr: np.ndarray,
                    xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """J_l(ψ) x = Σ_{n≥0} (ψ×)ⁿ x/(n+1)! with the dual cross product (Horner form).
+    """J_l(ψ) x with ψ = pr + ε pd, x = xr + ε xd (:func:`~dualkin.left_jacobian`).
 
     (d/ds exp(c(s))) exp(c(s))⁻¹ = J_l(c) c′: the spatial twist of a curve
-    written in exponential coordinates.  The series is entire; see
-    ``_JACOBIAN_TERMS`` for its truncation.
+    written in exponential coordinates.
     """
-    f = 1.0 / math.factorial(_JACOBIAN_TERMS + 1)
-    yr, yd = xr * f, xd * f
-    for k in range(_JACOBIAN_TERMS, 0, -1):
-        f = 1.0 / math.factorial(k)
-        yr, yd = xr * f + K.cross(pr, yr), xd * f + K.cross(pr, yd) + K.cross(pd, yr)
-    return yr, yd
+    y = left_jacobian(DualVector._new(pr, pd)) @ DualVector._new(xr, xd)
+    return y.real, y.dual
 
 
 def _smoothed(R: Displacement, t: np.ndarray,
