@@ -14,6 +14,7 @@ __all__ = [
     "exp_rotation",
     "log_rotation",
     "matrix_from_quat",
+    "nearest_rotation",
     "quat_from_matrix",
     "quat_mul",
 ]
@@ -162,3 +163,34 @@ def matrix_from_quat(q: np.ndarray) -> np.ndarray:
         ],
         axis=-2,
     )
+
+
+#: Relative gap below which the nearest rotation of a matrix is not unique:
+#: σ₂ + det(UVᵀ) σ₃ ≤ NEAREST_ROTATION_GAP · σ₁.
+NEAREST_ROTATION_GAP = 1e-12
+
+
+def nearest_rotation(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rotation nearest to each 3×3 matrix in the Frobenius norm (the polar factor).
+
+    With M = U diag(σ) Vᵀ (σ₁ ≥ σ₂ ≥ σ₃ ≥ 0), the maximiser of trace(QᵀM) over
+    SO(3) is Q = U diag(1, 1, d) Vᵀ with d = det(U Vᵀ) = ±1 (the reflection is
+    moved to the smallest singular value).  It is unique iff σ₂ + d σ₃ > 0.
+
+    Returns ``(Q, unique)``: Q of shape (..., 3, 3) (NaN where M has a
+    non-finite entry) and a boolean array (...) that is False where
+    σ₂ + d σ₃ ≤ 1e-12 σ₁ (rank ≤ 1, or det < 0 with σ₂ = σ₃: the nearest
+    rotation is not determined).
+    """
+    finite = np.isfinite(M).all(axis=(-2, -1))
+    if not np.all(finite):
+        M = np.where(finite[..., None, None], M, np.eye(3, dtype=M.dtype))
+    U, s, Vt = np.linalg.svd(M)
+    d = np.where(np.linalg.det(np.matmul(U, Vt)) < 0, -1.0, 1.0).astype(M.dtype)
+    unique = (s[..., 1] + d * s[..., 2] > NEAREST_ROTATION_GAP * s[..., 0]) | ~finite
+    U = np.array(U)
+    U[..., :, 2] *= d[..., None]
+    Q = np.matmul(U, Vt)
+    if not np.all(finite):
+        Q = np.where(finite[..., None, None], Q, np.nan)
+    return Q, np.asarray(unique)

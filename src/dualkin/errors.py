@@ -19,6 +19,7 @@ __all__ = [
     "DegenerateMarkersError",
     "DualkinError",
     "LabelNotFoundError",
+    "NotConvergedError",
     "NotOrthogonalError",
     "ZeroDivisorError",
     "format_indices",
@@ -40,6 +41,10 @@ class DegenerateBasisError(DualkinError, ValueError):
 
 class NotOrthogonalError(DualkinError, ValueError):
     """A matrix or tensor that is not a proper rigid displacement within tolerance."""
+
+
+class NotConvergedError(DualkinError, ValueError):
+    """An iteration (a mean, a spline's rates) that did not converge for this input."""
 
 
 class DegenerateMarkersError(DualkinError, ValueError):

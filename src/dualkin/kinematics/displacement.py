@@ -11,6 +11,7 @@ on first use.  It is usable wherever a :class:`~dualkin.DualTensor` is.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -295,16 +296,36 @@ class Displacement(DualTensor):
         return cls._from_owned_qr(Q, rho)
 
     @classmethod
-    def from_matrix(cls, matrix: Any, *, tol: float | None = None) -> Displacement:
+    def from_matrix(cls, matrix: Any, *, tol: float | None = None,
+                    project: bool = False) -> Displacement:
         """From 4×4 homogeneous matrices ``[[Q, ρ], [0, 1]]``, shape (..., 4, 4).
+
+        Parameters
+        ----------
+        matrix : array_like, shape (..., 4, 4)
+        tol : float, optional
+            Tolerance of the checks (default :data:`DEFAULT_TOL`).
+        project : bool, default False
+            False: the 3×3 block must be a rotation within ``tol`` (it is used
+            as given).  True: the 3×3 block is replaced by the proper rotation
+            nearest to it in the Frobenius norm (the polar factor by SVD, with
+            the determinant fixed to +1: any reflection is moved to the smallest
+            singular direction), and the translation column is kept.  The
+            bottom row is then set to (0, 0, 0, 1); a bottom row that deviates
+            by more than ``tol`` gives a ``UserWarning`` (the matrix is not an
+            affine transform, so its projection is suspicious).  Non-finite
+            matrices give NaN poses.
 
         Raises
         ------
         ValueError
             For a shape other than (..., 4, 4).
         NotOrthogonalError
-            If the 3×3 block is not in SO(3), or the bottom row is not
-            (0, 0, 0, 1), within ``tol``; the message names the worst batch index.
+            If ``project`` is False and the 3×3 block is not in SO(3), or the
+            bottom row is not (0, 0, 0, 1), within ``tol``; if ``project`` is
+            True and the nearest rotation is not unique (a block of rank ≤ 1,
+            or det < 0 with equal two smallest singular values).  The message
+            names the worst batch index.
 
         Examples
         --------
@@ -316,6 +337,16 @@ class Displacement(DualTensor):
         Traceback (most recent call last):
             ...
         dualkin.errors.NotOrthogonalError: from_matrix: orthogonal but not proper (det Q = -1, ...
+
+        A noisy rotation block is projected to the nearest rotation:
+
+        >>> N = T.copy()
+        >>> N[:3, :3] += 1e-3 * np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 2.0]])
+        >>> R = Displacement.from_matrix(N, project=True)
+        >>> np.round(R.rotation, 12) + 0.0, R.translation
+        (array([[1., 0., 0.],
+               [0., 1., 0.],
+               [0., 0., 1.]]), array([1., 2., 3.]))
         """
         T = as_float_array(matrix)
         if T.ndim < 2 or T.shape[-2:] != (4, 4):
@@ -325,13 +356,25 @@ class Displacement(DualTensor):
         bad = bottom > t
         if np.any(bad):
             worst = _worst(bad, bottom)
-            raise NotOrthogonalError(
-                f"from_matrix: bottom row is not (0, 0, 0, 1) {format_indices(bad)}; worst at "
-                f"index {worst}: {T[worst + (3,)].tolist()}"
-            )
+            msg = (f"from_matrix: bottom row is not (0, 0, 0, 1) {format_indices(bad)}; worst at "
+                   f"index {worst}: {T[worst + (3,)].tolist()}")
+            if not project:
+                raise NotOrthogonalError(msg)
+            warnings.warn(msg + " (ignored by the projection)", UserWarning, stacklevel=2)
+        rho = np.ascontiguousarray(T[..., :3, 3])
+        if project:
+            Q, unique = _so3.nearest_rotation(T[..., :3, :3])
+            if not np.all(unique):
+                raise NotOrthogonalError(
+                    f"from_matrix: the nearest rotation is not unique {format_indices(~unique)} "
+                    "(the 3×3 block has rank ≤ 1, or a negative determinant with two equal "
+                    "smallest singular values)"
+                )
+            rho = np.where(np.isnan(Q[..., 0, :]).any(axis=-1, keepdims=True), np.nan, rho)
+            return cls._from_qr(Q, rho)
         Q = np.ascontiguousarray(T[..., :3, :3])
         _check_rotation(Q, t, "from_matrix")
-        return cls._from_qr(Q, np.ascontiguousarray(T[..., :3, 3]))
+        return cls._from_qr(Q, rho)
 
     @classmethod
     def from_tensor(cls, tensor: DualTensor, *, tol: float | None = None) -> Displacement:
@@ -890,6 +933,59 @@ class Displacement(DualTensor):
         """
         psi = self.log()
         return Displacement.exp(psi * np.asarray(t, dtype=self.dtype))
+
+    def mean(self, weights: Any = None, method: str = "bi-invariant") -> Displacement:
+        """The weighted mean of all batch elements, an unbatched Displacement.
+
+        Parameters
+        ----------
+        weights : array_like, optional
+            Non-negative weights broadcast to the batch shape (default: equal).
+            Elements with weight 0 are left out, and so are poses with a
+            non-finite entry (NaN poses, e.g. frames whose fit failed, are
+            skipped whatever their weight).  Weights need not sum to 1.
+        method : {"bi-invariant", "chordal"}
+            "bi-invariant" (default): the pose m with Σ wᵢ log(m⁻¹ Rᵢ) = 0 (the
+            group exponential barycentre), by Newton's method on dual tensors
+            from the chordal mean, until the step is below 1e-12 (rad, and
+            relative to the translations' scale).  It is invariant under left
+            and right multiplication: mean(A R B) = A mean(R) B.  Its rotation
+            is the bi-invariant (Karcher) mean on SO(3), which exists and is
+            unique when all rotations lie within an open ball of radius π/2
+            (e.g. all within π/2 of one of them); the translation then follows
+            uniquely (the condition is linear in it).  "chordal": the rotation
+            minimising Σ wᵢ ‖Q − Qᵢ‖²_F (the polar factor of Σ wᵢ Qᵢ; equal to
+            scipy's ``Rotation.mean``) and the weighted arithmetic mean of the
+            translations — invariant under left multiplication only.
+
+        Raises
+        ------
+        ValueError
+            For negative, non-finite or non-broadcastable weights; if no pose
+            has a positive weight and finite entries; if the chordal rotation
+            is not unique.
+        NotConvergedError
+            If the bi-invariant iteration does not converge (rotations spread
+            far beyond π/2).
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 1.0], [0.0, 0.0, 2.0])
+        >>> R = Displacement.exp(xi * np.array([0.1, 0.2, 0.6]))  # three poses on one screw
+        >>> m = R.mean()
+        >>> np.round(m.log().real, 12) + 0.0, np.round(m.log().dual, 12) + 0.0  # at 0.3 of it
+        (array([0. , 0. , 0.3]), array([0. , 0. , 0.6]))
+        >>> R.mean(weights=[1.0, 1.0, 0.0]).allclose(Displacement.exp(xi * 0.15))
+        True
+        >>> A, B = Displacement.random(1), Displacement.random(2)
+        >>> (A @ R @ B).mean().allclose(A @ m @ B)  # bi-invariant
+        True
+        >>> float(np.round(R.mean(method="chordal").log().real[2], 6))  # atan2(Σ sin, Σ cos)
+        0.298982
+        """
+        from .mean import displacement_mean
+
+        return displacement_mean(self, weights, method)  # type: ignore[arg-type]
 
     def magnitude(self) -> tuple[np.ndarray, np.ndarray]:
         """(rotation angle α ∈ [0, π], translation norm ‖ρ‖), each shape (...).

@@ -1,0 +1,151 @@
+"""Means of displacements: the bi-invariant mean (Newton on dual tensors) and the chordal mean.
+
+The bi-invariant mean of R_1 … R_n with weights w_i is the pose m with
+
+    Σ w_i log(m⁻¹ R_i) = 0
+
+(the group exponential barycentre).  Its rotation part is the bi-invariant
+(Karcher) mean on SO(3); given the rotation, the condition is linear in the
+translation.  Newton's method on the dual equation solves both at once: with
+ψ_i = log(m⁻¹ R_i), log(exp(−δ) exp(ψ_i)) = ψ_i − J_l(ψ_i)⁻¹ δ to first order,
+so the step δ = (Σ w_i J_l(ψ_i)⁻¹)⁻¹ Σ w_i ψ_i is the inverse of a sum of dual
+tensors applied to a dual vector (3×3 real algebra only), and m ← m exp(δ).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+
+from .. import _kernels as K
+from .. import _so3
+from .._base import as_float_array
+from ..algebra.tensor import DualTensor, spin
+from ..algebra.vector import DualVector
+from ..errors import NotConvergedError, format_indices
+from .displacement import Displacement
+from .jacobians import dual_factor
+
+__all__ = ["MEAN_TOL", "displacement_mean"]
+
+MeanMethod = Literal["bi-invariant", "chordal"]
+
+#: Convergence of the bi-invariant mean: the last Newton step is below this in
+#: rotation (rad) and below this times the translation scale of the data.
+MEAN_TOL = 1e-12
+#: Most Newton iterations before NotConvergedError (typically 3–6 are used).
+_MAX_ITER = 60
+#: Most step halvings of the backtracking line search in one iteration.
+_MAX_HALVINGS = 30
+
+
+def _weights(weights: Any, shape: tuple[int, ...]) -> np.ndarray:
+    if weights is None:
+        return np.ones(int(np.prod(shape, dtype=np.int64)))
+    try:
+        w = as_float_array(weights, np.dtype(np.float64))
+    except TypeError as exc:
+        raise TypeError(f"mean: weights must be real numbers ({exc})") from None
+    try:
+        w = np.broadcast_to(w, shape)
+    except ValueError:
+        raise ValueError(
+            f"mean: weights of shape {w.shape} do not broadcast to the batch shape {shape}"
+        ) from None
+    bad = ~np.isfinite(w)
+    if np.any(bad):
+        raise ValueError(f"mean: weights must be finite; not finite {format_indices(bad)}")
+    neg = w < 0
+    if np.any(neg):
+        raise ValueError(f"mean: weights must be >= 0; negative {format_indices(neg)}")
+    return w.reshape(-1)
+
+
+def _residual(m: Displacement, X: Displacement, w: np.ndarray) -> tuple[DualVector, DualVector]:
+    """(ψ_i = log(m⁻¹ X_i), r = Σ w_i ψ_i)."""
+    psi = (m.inv() @ X).log()
+    r = DualVector._new(w @ psi.real, w @ psi.dual)
+    return psi, r
+
+
+def _sum_left_jacobian_inv(psi: DualVector, w: np.ndarray) -> DualTensor:
+    """Σ w_i J_l(ψ_i)⁻¹ = I − ½ spin(Σ w_i ψ_i) + Σ u_i (ψ_i ⊗ ψ_i − (ψ_i·ψ_i) I).
+
+    J_l(ψ)⁻¹ = I − ½ψ̃ + c ψ̃² with ψ̃² = ψ ⊗ ψ − (ψ·ψ) I, so the sum is a sum of
+    dual dyads with dual weights u_i = w_i c(α̂_i) (two 3×n by n×3 products)
+    rather than n dual 3×3 products.  Weights sum to 1.
+    """
+    u = dual_factor(K.log_coeff, K.log_coeff_d1, psi) * w
+    om, v = psi.real, psi.dual
+    ur = u.real[:, None] * om
+    dd_real = ur.T @ om
+    dd_dual = ur.T @ v + (u.real[:, None] * v).T @ om + (u.dual[:, None] * om).T @ om
+    eye = np.eye(3)
+    sq = psi.dot(psi)
+    tr_real = float(u.real @ sq.real)
+    tr_dual = float(u.real @ sq.dual + u.dual @ sq.real)
+    half = spin(DualVector._new(0.5 * (w @ om), 0.5 * (w @ v)))
+    return DualTensor._new(eye - half.real + dd_real - tr_real * eye,
+                           -half.dual + dd_dual - tr_dual * eye)
+
+
+def displacement_mean(R: Displacement, weights: Any = None,
+                      method: MeanMethod = "bi-invariant") -> Displacement:
+    """The weighted mean of all batch elements of ``R``; see :meth:`Displacement.mean`."""
+    if method not in ("bi-invariant", "chordal"):
+        raise ValueError(f"mean: method must be 'bi-invariant' or 'chordal', got {method!r}")
+    dtype = R.dtype
+    w = _weights(weights, R.shape)
+    Q = R.rotation.reshape(-1, 3, 3).astype(np.float64)
+    rho = R.translation.reshape(-1, 3).astype(np.float64)
+    finite = np.isfinite(Q).all(axis=(-2, -1)) & np.isfinite(rho).all(axis=-1)
+    use = finite & (w > 0)
+    if not np.any(use):
+        raise ValueError(
+            f"mean: no pose to average ({R.size} poses, {int(finite.sum())} finite, "
+            f"{int((w > 0).sum())} with a positive weight)"
+        )
+    Q, rho, w = Q[use], rho[use], w[use] / w[use].sum()
+    # chordal mean: argmin Σ w‖Q − Q_i‖_F² is the polar factor of Σ w Q_i
+    Qm, unique = _so3.nearest_rotation((w @ Q.reshape(-1, 9)).reshape(3, 3))
+    if not unique:
+        raise ValueError(
+            "mean: the chordal mean rotation is not unique (the weighted sum of the rotation "
+            "matrices has rank ≤ 1, e.g. rotations spread symmetrically by π)"
+        )
+    m = Displacement._from_qr(Qm, w @ rho)
+    if method == "chordal":
+        return m.astype(dtype) if dtype != np.float64 else m
+    X = Displacement._from_qr(Q, rho)
+    scale = float(np.max(np.linalg.norm(rho - m.translation, axis=-1))
+                  + np.linalg.norm(m.translation))
+    scale = max(scale, np.finfo(np.float64).tiny)
+
+    def size(x: DualVector) -> float:
+        return float(np.linalg.norm(x.real) + np.linalg.norm(x.dual) / scale)
+
+    psi, r = _residual(m, X, w)
+    for _ in range(_MAX_ITER):
+        H = _sum_left_jacobian_inv(psi, w)
+        delta = H.inv() @ r
+        step = 1.0
+        for _ in range(_MAX_HALVINGS):  # backtracking: never let the residual grow
+            m_new = m @ Displacement.exp(delta * step)
+            psi_new, r_new = _residual(m_new, X, w)
+            if size(r_new) <= size(r) or size(delta * step) <= MEAN_TOL:
+                break
+            step *= 0.5
+        m, psi, r = m_new, psi_new, r_new
+        if (np.linalg.norm(delta.real) * step <= MEAN_TOL
+                and np.linalg.norm(delta.dual) * step <= MEAN_TOL * scale):
+            break
+    else:
+        raise NotConvergedError(
+            f"mean: the bi-invariant mean did not converge in {_MAX_ITER} Newton steps "
+            f"(residual {size(r):.3g}); the rotations are probably spread too widely (the "
+            "mean is unique when they lie within π/2 of one rotation); method='chordal' "
+            "always has an answer"
+        )
+    out = Displacement._from_qr(np.array(m.rotation), np.array(m.translation))
+    return out.astype(dtype) if dtype != np.float64 else out
