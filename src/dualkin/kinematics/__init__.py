@@ -6,8 +6,12 @@ Imports only :mod:`dualkin.algebra` and the private helpers at the package root.
 
 from __future__ import annotations
 
+from .covariance import compose_covariance, invert_covariance
 from .derivatives import derivative_weights, twists_from_displacements
 from .displacement import DEFAULT_TOL, Displacement, sclerp
+from .dualquat import DualQuaternion
+from .interpolate import ScrewInterpolator
+from .jacobians import left_jacobian, left_jacobian_inv, right_jacobian, right_jacobian_inv
 from .motion import (
     acceleration_tensor,
     acceleration_tensor_from_velocity,
@@ -27,18 +31,26 @@ from .screw import InstantaneousScrew, Screw
 __all__ = [
     "DEFAULT_TOL",
     "Displacement",
+    "DualQuaternion",
     "InstantaneousScrew",
     "Screw",
+    "ScrewInterpolator",
     "acceleration_tensor",
     "acceleration_tensor_from_velocity",
     "body_to_spatial",
     "body_twist",
+    "compose_covariance",
     "derivative_weights",
     "displacement_acceleration",
     "displacement_rate",
     "instantaneous_screw",
+    "invert_covariance",
+    "left_jacobian",
+    "left_jacobian_inv",
     "point_acceleration",
     "point_velocity",
+    "right_jacobian",
+    "right_jacobian_inv",
     "sclerp",
     "spatial_to_body",
     "spatial_twist",

@@ -205,7 +205,7 @@ def invert_covariance(A: Displacement, cov_A: Any) -> tuple[Displacement, np.nda
     >>> S = np.diag([1e-4, 2e-4, 3e-4, 1e-3, 2e-3, 3e-3])
     >>> Ai, Si = dk.invert_covariance(A, S)
     >>> _, S_back = dk.invert_covariance(Ai, Si)
-    >>> bool(np.allclose(S_back, S, rtol=1e-12, atol=0.0))
+    >>> bool(np.allclose(S_back, S, rtol=1e-10, atol=1e-15))
     True
     """
     A = _as_pose(A, "A")

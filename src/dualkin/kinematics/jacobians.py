@@ -104,8 +104,8 @@ def right_jacobian(psi: Any) -> DualTensor:
 
     exp(ψ + δ) = exp(ψ) exp(J_r(ψ) δ) to first order in δ;
     J_r(ψ) = I − (1 − cos α̂)/α̂² ψ̃ + (α̂ − sin α̂)/α̂³ ψ̃².  For a curve ψ(t)
-    the body twist of exp(ψ(t)) is J_r(ψ) ψ̇.  Also J_l(ψ) = R J_r(ψ) R⁻¹ with
-    R = exp(ψ) (as dual tensors: J_l = R @ J_r @ R.T).
+    the body twist of exp(ψ(t)) is J_r(ψ) ψ̇.  Also J_l(ψ) = Ad_R J_r(ψ) with
+    R = exp(ψ): as dual tensors, J_l = R @ J_r.
 
     Parameters
     ----------
@@ -120,7 +120,7 @@ def right_jacobian(psi: Any) -> DualTensor:
     >>> import dualkin as dk
     >>> psi = dk.DualVector([0.3, -0.2, 0.9], [0.1, 0.4, -0.3])
     >>> R = dk.Displacement.exp(psi)
-    >>> (R @ dk.right_jacobian(psi) @ R.T).allclose(dk.left_jacobian(psi))
+    >>> (R @ dk.right_jacobian(psi)).allclose(dk.left_jacobian(psi))
     True
     """
     psi = as_screw_vector(psi)
