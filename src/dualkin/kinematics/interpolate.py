@@ -167,7 +167,8 @@ class ScrewInterpolator:
     (3,)
     """
 
-    __slots__ = ("_c1", "_c2", "_c3", "_extrapolate", "_h", "_kind", "_poses", "_times")
+    __slots__ = ("_c1", "_c2", "_c3", "_dtype", "_extrapolate", "_h", "_kind", "_poses",
+                 "_times")
 
     _times: np.ndarray
     _h: np.ndarray
@@ -177,6 +178,7 @@ class ScrewInterpolator:
     _c1: DualVector
     _c2: DualVector
     _c3: DualVector
+    _dtype: np.dtype[Any]
 
     def __init__(self, times: Any, poses: Displacement, kind: Kind = "linear",
                  extrapolate: bool = False) -> None:
@@ -215,7 +217,7 @@ class ScrewInterpolator:
             c3 = (m0 + m1) * (1.0 / hb**2) - psi * (2.0 / hb**3)
         for name, value in (("_times", t), ("_h", h), ("_poses", R), ("_kind", kind),
                             ("_extrapolate", bool(extrapolate)), ("_c1", c1), ("_c2", c2),
-                            ("_c3", c3)):
+                            ("_c3", c3), ("_dtype", poses.dtype)):
             object.__setattr__(self, name, value)
         t.setflags(write=False)
 
@@ -249,6 +251,9 @@ class ScrewInterpolator:
                 f"{self._poses.shape[1:]}, extrapolate={self._extrapolate})")
 
     # -------------------------------------------------------- evaluation
+    def _out(self, x: Any) -> Any:
+        return x if self._dtype == np.float64 else x.astype(self._dtype)
+
     def _locate(self, t: Any, where: str) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
         tt = np.asarray(t)
         if tt.dtype.kind not in "fiu":
@@ -294,7 +299,7 @@ class ScrewInterpolator:
         segment exactly).
         """
         seg, p = self._curve(t, "__call__", 0)
-        return self._poses[seg] @ Displacement.exp(p)
+        return self._out(self._poses[seg] @ Displacement.exp(p))
 
     def twist(self, t: Any, frame: Frame = "spatial") -> DualVector:
         """The twist at times ``t``: spatial (default, dualkin's convention) or body.
@@ -306,10 +311,11 @@ class ScrewInterpolator:
         if frame not in ("spatial", "body"):
             raise ValueError(f"twist: frame must be 'spatial' or 'body', got {frame!r}")
         seg, p, pd = self._curve(t, "twist", 1)
-        body = right_jacobian(p) @ pd
+        # linear: ṗ ∥ p, so J_r(p) ṗ = ṗ exactly
+        body = pd if self._kind == "linear" else right_jacobian(p) @ pd
         if frame == "body":
-            return body
-        return (self._poses[seg] @ Displacement.exp(p)) @ body
+            return self._out(body)
+        return self._out((self._poses[seg] @ Displacement.exp(p)) @ body)
 
     def acceleration(self, t: Any, frame: Frame = "spatial") -> DualVector:
         """The time derivative of the twist at times ``t`` (α + ε v̇), spatial or body.
@@ -324,10 +330,12 @@ class ScrewInterpolator:
         if frame not in ("spatial", "body"):
             raise ValueError(f"acceleration: frame must be 'spatial' or 'body', got {frame!r}")
         seg, p, pd, pdd = self._curve(t, "acceleration", 2)
+        if self._kind == "linear":  # p̈ = 0 and ṗ ∥ p: exactly zero
+            return self._out(pdd)
         body = right_jacobian(p) @ pdd + body_acceleration_term(p, pd)
         if frame == "body":
-            return body
-        return (self._poses[seg] @ Displacement.exp(p)) @ body
+            return self._out(body)
+        return self._out((self._poses[seg] @ Displacement.exp(p)) @ body)
 
 
 def _knot_twists(psi: DualVector, h: np.ndarray, chord: DualVector) -> DualVector:
