@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 
 import dualkin as dk
-from dualkin.kinematics.covariance import _G, _ad_sandwich_mean, _ad_square_mean
+from dualkin.kinematics.covariance import (
+    _G,
+    _ad_sandwich_mean,
+    _ad_sandwich_mean_generators,
+    _ad_square_mean,
+)
 
 #: Monte Carlo samples in the tests (the benchmark uses 1e5); the sampling error of a
 #: covariance entry is about √(2/n) ≈ 1 %, well inside the 4 % criterion.
@@ -84,6 +89,16 @@ class TestMonteCarlo:
         M = random_cov(rng, 1.0)
         mc2 = np.einsum("nab,bc,ndc->ad", ad, M, ad, optimize=True) / x.shape[0]
         assert np.abs(_ad_sandwich_mean(S, M) - mc2).max() < 0.03 * np.abs(mc2).max()
+
+
+def test_sandwich_closed_form_equals_generators(rng: np.random.Generator) -> None:
+    S1 = np.stack([random_cov(rng, 1.0) for _ in range(4)])
+    S2 = rng.standard_normal((4, 6, 6))  # any matrix, not only covariances
+    assert np.allclose(
+        _ad_sandwich_mean(S1, S2), _ad_sandwich_mean_generators(S1, S2), rtol=0, atol=1e-14
+    )
+    ad2 = np.einsum("kl,kab,lbc->ac", S1[0], _G, _G)  # E[ad(ξ)²] = Σ S_kl G_k G_l
+    assert np.allclose(_ad_square_mean(S1[0]), ad2, rtol=0, atol=1e-15)
 
 
 class TestPeers:
@@ -205,3 +220,14 @@ class TestBadInput:
             dk.compose_covariance(np.eye(4), np.eye(6), dk.Displacement.identity(), np.eye(6))
         with pytest.raises(TypeError, match="Displacement"):
             dk.invert_covariance(np.eye(4), np.eye(6))
+
+
+def test_worked_example_in_the_docs() -> None:
+    """docs/se3-calculus.md: the camera-on-a-robot example runs and its Monte Carlo checks pass."""
+    import doctest
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "se3-calculus.md"
+    result = doctest.testfile(str(path), module_relative=False,
+                              optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
+    assert result.attempted > 20 and result.failed == 0

@@ -95,8 +95,46 @@ def _ad_square_mean(S: np.ndarray) -> np.ndarray:
     return out
 
 
+def _cross_sandwich(X: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """E[ã X b̃ᵀ] for zero-mean a, b with E[a bᵀ] = C (batched 3×3).
+
+    From ε_ijk ε_mln X_jl C_kn expanded by the δ-determinant identity:
+    (tr X tr C − tr(X C)) I − tr C Xᵀ − tr X Cᵀ + (C X)ᵀ + (X C)ᵀ.
+    """
+    tX = np.trace(X, axis1=-2, axis2=-1)[..., None, None]
+    tC = np.trace(C, axis1=-2, axis2=-1)[..., None, None]
+    tXC = np.einsum("...ij,...ji->...", X, C)[..., None, None]
+    XC = X @ C
+    CX = C @ X
+    T = np.swapaxes
+    return ((tX * tC - tXC) * np.eye(3) - tC * T(X, -1, -2) - tX * T(C, -1, -2)
+            + T(CX, -1, -2) + T(XC, -1, -2))
+
+
 def _ad_sandwich_mean(S1: np.ndarray, S2: np.ndarray) -> np.ndarray:
-    """E[ad(ξ) S2 ad(ξ)ᵀ] for ξ ~ N(0, S1): Σ_kl S1_kl G_k S2 G_lᵀ."""
+    """E[ad(ξ) S2 ad(ξ)ᵀ] for ξ = (ω, v) ~ N(0, S1), in 3×3 blocks.
+
+    With ad(ξ) = [[ω̃, 0], [ṽ, ω̃]] and S2 = [[M11, M12], [M21, M22]] (ω, v blocks),
+    every block is a sum of terms E[ã X b̃ᵀ] (:func:`_cross_sandwich`) with a, b ∈ {ω, v}.
+    """
+    F = _cross_sandwich
+    Cww, Cwv = S1[..., :3, :3], S1[..., :3, 3:]
+    Cvw, Cvv = S1[..., 3:, :3], S1[..., 3:, 3:]
+    M11, M12 = S2[..., :3, :3], S2[..., :3, 3:]
+    M21, M22 = S2[..., 3:, :3], S2[..., 3:, 3:]
+    b11 = F(M11, Cww)
+    b12 = F(M11, Cwv) + F(M12, Cww)
+    b21 = F(M11, Cvw) + F(M21, Cww)
+    b22 = F(M11, Cvv) + F(M21, Cwv) + F(M12, Cvw) + F(M22, Cww)
+    shape = np.broadcast_shapes(b11.shape, b12.shape, b21.shape, b22.shape)[:-2]
+    out = np.empty((*shape, 6, 6))
+    out[..., :3, :3], out[..., :3, 3:] = b11, b12
+    out[..., 3:, :3], out[..., 3:, 3:] = b21, b22
+    return out
+
+
+def _ad_sandwich_mean_generators(S1: np.ndarray, S2: np.ndarray) -> np.ndarray:
+    """The same as :func:`_ad_sandwich_mean` by Σ_kl S1_kl G_k S2 G_lᵀ (a check in the tests)."""
     return np.einsum("...kl,kab,...bc,ldc->...ad", S1, _G, S2, _G, optimize=True)
 
 

@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from .. import _kernels as K
-from .. import _so3
 from .._base import DualArray, as_float_array, result_dtype
 from ..algebra.number import DualNumber, _scalar_operand, scale
 from ..errors import NotOrthogonalError, ZeroDivisorError, format_indices
@@ -29,7 +28,15 @@ _CONJ = np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def _qmul(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    return _so3.quat_mul(p, q)
+    """Hamilton product of (w, x, y, z) quaternions, component by component (a hot path)."""
+    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(np.broadcast_shapes(p.shape, q.shape), dtype=np.result_type(p, q))
+    out[..., 0] = pw * qw - px * qx - py * qy - pz * qz
+    out[..., 1] = pw * qx + px * qw + py * qz - pz * qy
+    out[..., 2] = pw * qy - px * qz + py * qw + pz * qx
+    out[..., 3] = pw * qz + px * qy - py * qx + pz * qw
+    return out
 
 
 class DualQuaternion(DualArray):

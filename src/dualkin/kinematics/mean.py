@@ -62,10 +62,15 @@ def _weights(weights: Any, shape: tuple[int, ...]) -> np.ndarray:
     return w.reshape(-1)
 
 
+def _wsum(w: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Σ_n w_n x_n over the first axis (einsum: steadier than BLAS for these skinny shapes)."""
+    return np.einsum("n,n...->...", w, x)
+
+
 def _residual(m: Displacement, X: Displacement, w: np.ndarray) -> tuple[DualVector, DualVector]:
     """(ψ_i = log(m⁻¹ X_i), r = Σ w_i ψ_i)."""
     psi = (m.inv() @ X).log()
-    r = DualVector._new(w @ psi.real, w @ psi.dual)
+    r = DualVector._new(_wsum(w, psi.real), _wsum(w, psi.dual))
     return psi, r
 
 
@@ -78,14 +83,14 @@ def _sum_left_jacobian_inv(psi: DualVector, w: np.ndarray) -> DualTensor:
     """
     u = dual_factor(K.log_coeff, K.log_coeff_d1, psi) * w
     om, v = psi.real, psi.dual
-    ur = u.real[:, None] * om
-    dd_real = ur.T @ om
-    dd_dual = ur.T @ v + (u.real[:, None] * v).T @ om + (u.dual[:, None] * om).T @ om
+    dd_real = np.einsum("n,ni,nj->ij", u.real, om, om)
+    uv = np.einsum("n,ni,nj->ij", u.real, om, v)
+    dd_dual = uv + uv.T + np.einsum("n,ni,nj->ij", u.dual, om, om)
     eye = np.eye(3)
     sq = psi.dot(psi)
-    tr_real = float(u.real @ sq.real)
-    tr_dual = float(u.real @ sq.dual + u.dual @ sq.real)
-    half = spin(DualVector._new(0.5 * (w @ om), 0.5 * (w @ v)))
+    tr_real = float(_wsum(u.real, sq.real))
+    tr_dual = float(_wsum(u.real, sq.dual) + _wsum(u.dual, sq.real))
+    half = spin(DualVector._new(0.5 * _wsum(w, om), 0.5 * _wsum(w, v)))
     return DualTensor._new(eye - half.real + dd_real - tr_real * eye,
                            -half.dual + dd_dual - tr_dual * eye)
 
@@ -97,26 +102,37 @@ def displacement_mean(R: Displacement, weights: Any = None,
         raise ValueError(f"mean: method must be 'bi-invariant' or 'chordal', got {method!r}")
     dtype = R.dtype
     w = _weights(weights, R.shape)
-    Q = R.rotation.reshape(-1, 3, 3).astype(np.float64)
-    rho = R.translation.reshape(-1, 3).astype(np.float64)
-    finite = np.isfinite(Q).all(axis=(-2, -1)) & np.isfinite(rho).all(axis=-1)
-    use = finite & (w > 0)
-    if not np.any(use):
-        raise ValueError(
-            f"mean: no pose to average ({R.size} poses, {int(finite.sum())} finite, "
-            f"{int((w > 0).sum())} with a positive weight)"
-        )
-    Q, rho, w = Q[use], rho[use], w[use] / w[use].sum()
+    Q = R.rotation.reshape(-1, 3, 3).astype(np.float64, copy=False)
+    rho = R.translation.reshape(-1, 3).astype(np.float64, copy=False)
+    total = float(w.sum())
+    sQ = _wsum(w, Q) / total if total > 0 else np.full((3, 3), np.nan)
+    st = _wsum(w, rho) / total if total > 0 else np.full(3, np.nan)
+    # fast path: finite weighted sums mean that no pose with a positive weight has a
+    # non-finite entry and no zero weight meets one (0·NaN is NaN)
+    if not (np.isfinite(sQ).all() and np.isfinite(st).all()):
+        finite = np.isfinite(Q).all(axis=(-2, -1)) & np.isfinite(rho).all(axis=-1)
+        use = finite & (w > 0)
+        if not np.any(use):
+            raise ValueError(
+                f"mean: no pose to average ({R.size} poses, {int(finite.sum())} finite, "
+                f"{int((w > 0).sum())} with a positive weight)"
+            )
+        Q, rho, w = Q[use], rho[use], w[use]
+        total = float(w.sum())
+        sQ, st = _wsum(w, Q) / total, _wsum(w, rho) / total
+    w = w / total
     # chordal mean: argmin Σ w‖Q − Q_i‖_F² is the polar factor of Σ w Q_i
-    Qm, unique = _so3.nearest_rotation((w @ Q.reshape(-1, 9)).reshape(3, 3))
+    Qm, unique = _so3.nearest_rotation(sQ)
     if not unique:
         raise ValueError(
             "mean: the chordal mean rotation is not unique (the weighted sum of the rotation "
             "matrices has rank ≤ 1, e.g. rotations spread symmetrically by π)"
         )
-    m = Displacement._from_qr(Qm, w @ rho)
+    m = Displacement._from_qr(Qm, st)
     if method == "chordal":
         return m.astype(dtype) if dtype != np.float64 else m
+    if np.any(w == 0):  # zero weights: left out of the iterations
+        Q, rho, w = Q[w > 0], rho[w > 0], w[w > 0]
     X = Displacement._from_qr(Q, rho)
     scale = float(np.max(np.linalg.norm(rho - m.translation, axis=-1))
                   + np.linalg.norm(m.translation))
