@@ -3,9 +3,9 @@ quaternions) against scipy and pytransform3d, and check the covariances by Monte
 
 Usage::
 
-    python benchmarks/bench_se3.py                        # 1e3 and 1e5 poses, then 1e5 Monte Carlo samples
-    python benchmarks/bench_se3.py --sizes 1000 10000     # chosen sizes
-    python benchmarks/bench_se3.py --quick                # 1e3 and 1e4, 3 repeats, 2e4 samples
+    python benchmarks/bench_se3.py                     # 1e3 and 1e5 poses, 1e5 Monte Carlo samples
+    python benchmarks/bench_se3.py --sizes 1000 10000  # chosen sizes
+    python benchmarks/bench_se3.py --quick             # 1e3 and 1e4, 3 repeats, 2e4 samples
 
 What each row calls (outputs are checked against dualkin's on the first poses before timing;
 see benchmarks/README.md):
