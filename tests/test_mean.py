@@ -54,6 +54,18 @@ class TestBiInvariant:
         # and the inverse: mean(R⁻¹) = mean(R)⁻¹
         assert np.abs(R.inv().mean(w).as_matrix() - m.inv().as_matrix()).max() < 1e-10
 
+    @pytest.mark.parametrize("n", [5, 30, 300])
+    def test_widely_spread_data_reach_a_stationary_point(
+        self, rng: np.random.Generator, n: int
+    ) -> None:
+        """Uniformly random rotations (no uniqueness guarantee): descent steps, then Newton."""
+        R = dk.Displacement.random(rng, n, translation_scale=2.0)
+        m = R.mean()
+        assert residual(m, R) < 1e-10
+        A = dk.Displacement.random(rng, (), translation_scale=2.0)
+        B = dk.Displacement.random(rng, (), translation_scale=2.0)
+        assert np.abs((A @ R @ B).mean().as_matrix() - (A @ m @ B).as_matrix()).max() < 1e-10
+
     def test_two_poses_give_the_screw_midpoint(self, rng: np.random.Generator) -> None:
         R0 = dk.Displacement.random(rng, (), translation_scale=3.0)
         step = dk.DualVector([0.4, -1.2, 2.0], [1.0, 3.0, -2.0])  # a 2.4 rad screw

@@ -947,8 +947,9 @@ class Displacement(DualTensor):
         method : {"bi-invariant", "chordal"}
             "bi-invariant" (default): the pose m with Σ wᵢ log(m⁻¹ Rᵢ) = 0 (the
             group exponential barycentre), by Newton's method on dual tensors
-            from the chordal mean, until the step is below 1e-12 (rad, and
-            relative to the translations' scale).  It is invariant under left
+            from the chordal mean (with descent steps where Newton would not
+            descend), until the step is below 1e-12 (rad, and relative to the
+            translations' scale).  It is invariant under left
             and right multiplication: mean(A R B) = A mean(R) B.  Its rotation
             is the bi-invariant (Karcher) mean on SO(3), which exists and is
             unique when all rotations lie within an open ball of radius π/2
@@ -965,8 +966,7 @@ class Displacement(DualTensor):
             has a positive weight and finite entries; if the chordal rotation
             is not unique.
         NotConvergedError
-            If the bi-invariant iteration does not converge (rotations spread
-            far beyond π/2).
+            If the bi-invariant iteration does not converge in 200 steps.
 
         Examples
         --------

@@ -9,7 +9,10 @@ The bi-invariant mean of R_1 … R_n with weights w_i is the pose m with
 translation.  Newton's method on the dual equation solves both at once: with
 ψ_i = log(m⁻¹ R_i), log(exp(−δ) exp(ψ_i)) = ψ_i − J_l(ψ_i)⁻¹ δ to first order,
 so the step δ = (Σ w_i J_l(ψ_i)⁻¹)⁻¹ Σ w_i ψ_i is the inverse of a sum of dual
-tensors applied to a dual vector (3×3 real algebra only), and m ← m exp(δ).
+tensors applied to a dual vector (3×3 real algebra only), and m ← m exp(δ).  Far
+from the mean, where a Newton step could increase the rotational spread
+Σ w_i α_i², the fixed-point step m exp(Σ w_i ψ_i) (steepest descent of the
+spread) is taken instead, halved until it descends.
 """
 
 from __future__ import annotations
@@ -34,9 +37,10 @@ MeanMethod = Literal["bi-invariant", "chordal"]
 #: Convergence of the bi-invariant mean: the last Newton step is below this in
 #: rotation (rad) and below this times the translation scale of the data.
 MEAN_TOL = 1e-12
-#: Most Newton iterations before NotConvergedError (typically 3–6 are used).
-_MAX_ITER = 60
-#: Most step halvings of the backtracking line search in one iteration.
+#: Most iterations before NotConvergedError (Newton typically needs 2–4; the
+#: descent steps used far from the mean converge linearly).
+_MAX_ITER = 200
+#: Most step halvings of the descent step in one iteration.
 _MAX_HALVINGS = 30
 
 
@@ -138,30 +142,33 @@ def displacement_mean(R: Displacement, weights: Any = None,
                   + np.linalg.norm(m.translation))
     scale = max(scale, np.finfo(np.float64).tiny)
 
-    def size(x: DualVector) -> float:
-        return float(np.linalg.norm(x.real) + np.linalg.norm(x.dual) / scale)
+    def spread(p: DualVector) -> float:  # Σ w α², the merit of the rotation part (Karcher)
+        return float(_wsum(w, np.einsum("ni,ni->n", p.real, p.real)))
 
     psi, r = _residual(m, X, w)
+    f = spread(psi)
     for _ in range(_MAX_ITER):
-        H = _sum_left_jacobian_inv(psi, w)
-        delta = H.inv() @ r
-        step = 1.0
-        for _ in range(_MAX_HALVINGS):  # backtracking: never let the residual grow
-            m_new = m @ Displacement.exp(delta * step)
+        delta = _sum_left_jacobian_inv(psi, w).inv() @ r  # Newton
+        newton_done = (np.linalg.norm(delta.real) <= MEAN_TOL
+                       and np.linalg.norm(delta.dual) <= MEAN_TOL * scale)
+        # accept Newton if the rotational spread does not grow; else the fixed-point
+        # (steepest-descent) step m exp(Σ w ψ), halved until it descends
+        candidates = [delta] + [r * 0.5**k for k in range(_MAX_HALVINGS)]
+        for cand in candidates:
+            m_new = m @ Displacement.exp(cand)
             psi_new, r_new = _residual(m_new, X, w)
-            if size(r_new) <= size(r) or size(delta * step) <= MEAN_TOL:
+            f_new = spread(psi_new)
+            if f_new <= f * (1.0 + 1e-12) + 1e-300:
                 break
-            step *= 0.5
-        m, psi, r = m_new, psi_new, r_new
-        if (np.linalg.norm(delta.real) * step <= MEAN_TOL
-                and np.linalg.norm(delta.dual) * step <= MEAN_TOL * scale):
+        m, psi, r, f = m_new, psi_new, r_new, f_new
+        if newton_done:
             break
     else:
         raise NotConvergedError(
-            f"mean: the bi-invariant mean did not converge in {_MAX_ITER} Newton steps "
-            f"(residual {size(r):.3g}); the rotations are probably spread too widely (the "
-            "mean is unique when they lie within π/2 of one rotation); method='chordal' "
-            "always has an answer"
+            f"mean: the bi-invariant mean did not converge in {_MAX_ITER} steps (last "
+            f"residual {float(np.linalg.norm(r.real)):.3g} rad); the rotations are probably "
+            "spread too widely (the mean is unique when they lie within π/2 of one rotation); "
+            "method='chordal' always has an answer"
         )
     out = Displacement._from_qr(np.array(m.rotation), np.array(m.translation))
     return out.astype(dtype) if dtype != np.float64 else out
