@@ -37,7 +37,9 @@ def same_pose(a: dk.DualQuaternion, b: dk.DualQuaternion, tol: float = 1e-13) ->
 
 
 class TestPytransform3d:
-    pt = pytest.importorskip("pytransform3d.transformations")
+    @pytest.fixture(autouse=True)
+    def _pt(self) -> None:
+        self.pt = pytest.importorskip("pytransform3d.transformations")
 
     def test_product(self, rng: np.random.Generator) -> None:
         _, p = unit_dqs(rng, 40)

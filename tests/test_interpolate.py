@@ -29,7 +29,8 @@ def random_keyframes(
 
 
 def tight_rotation_spline() -> type:
-    from scipy.spatial.transform import RotationSpline
+    sst = pytest.importorskip("scipy.spatial.transform")
+    RotationSpline = sst.RotationSpline
 
     class Tight(RotationSpline):  # scipy's iteration run to convergence, for a strict comparison
         MAX_ITER = 500
@@ -89,7 +90,9 @@ class TestKeyframesAndScrews:
 
 class TestPeers:
     def test_linear_rotation_is_slerp(self, rng: np.random.Generator) -> None:
-        from scipy.spatial.transform import Rotation, Slerp
+        sst = pytest.importorskip("scipy.spatial.transform")
+        Rotation = sst.Rotation
+        Slerp = sst.Slerp
 
         t = uneven_times(rng, 15)
         R = random_keyframes(rng, 15, step=1.5)
@@ -99,7 +102,8 @@ class TestPeers:
 
     @pytest.mark.parametrize("step", [0.3, 1.2, 2.5])
     def test_cubic_rotation_is_rotation_spline(self, rng: np.random.Generator, step: float) -> None:
-        from scipy.spatial.transform import Rotation
+        sst = pytest.importorskip("scipy.spatial.transform")
+        Rotation = sst.Rotation
 
         t = uneven_times(rng, 14)
         R = random_keyframes(rng, 14, step=step)
@@ -112,7 +116,9 @@ class TestPeers:
         assert np.abs(s.acceleration(tt, frame="body").real - ref(tt, 2)).max() < 1e-8
 
     def test_cubic_rotation_against_default_scipy(self, rng: np.random.Generator) -> None:
-        from scipy.spatial.transform import Rotation, RotationSpline
+        sst = pytest.importorskip("scipy.spatial.transform")
+        Rotation = sst.Rotation
+        RotationSpline = sst.RotationSpline
 
         t = uneven_times(rng, 10)
         R = random_keyframes(rng, 10, step=0.5)
@@ -122,7 +128,7 @@ class TestPeers:
 
     def test_cubic_translation_is_a_clamped_cubic_spline(self, rng: np.random.Generator) -> None:
         """With Q = I at every keyframe the dual system is the Euclidean cubic spline."""
-        from scipy.interpolate import CubicSpline
+        CubicSpline = pytest.importorskip("scipy.interpolate").CubicSpline
 
         t = uneven_times(rng, 11)
         rho = np.cumsum(rng.standard_normal((11, 3)), axis=0)
@@ -187,6 +193,26 @@ class TestContinuity:
         assert s.acceleration(tt).allclose(
             s(tt) @ s.acceleration(tt, frame="body"), rtol=1e-12, atol=1e-12
         )
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 4, 5, 7, 8, 16, 33])
+def test_block_cyclic_reduction(rng: np.random.Generator, m: int) -> None:
+    """The spline's block-tridiagonal solver against a dense solve (2 systems at once)."""
+    from dualkin.kinematics.interpolate import _BlockTridiagonal
+
+    L, U = rng.standard_normal((2, m, 3, 3)), rng.standard_normal((2, m, 3, 3))
+    D = rng.standard_normal((2, m, 3, 3)) + 8.0 * np.eye(3)  # block diagonally dominant
+    b = rng.standard_normal((2, m, 3))
+    x = _BlockTridiagonal(L, D, U).solve(b)
+    for i in range(2):
+        A = np.zeros((3 * m, 3 * m))
+        for j in range(m):
+            A[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = D[i, j]
+            if j > 0:
+                A[3 * j : 3 * j + 3, 3 * j - 3 : 3 * j] = L[i, j]
+            if j < m - 1:
+                A[3 * j : 3 * j + 3, 3 * j + 3 : 3 * j + 6] = U[i, j]
+        assert np.allclose(x[i].ravel(), np.linalg.solve(A, b[i].ravel()), rtol=0, atol=1e-13)
 
 
 class TestApi:

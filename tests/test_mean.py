@@ -131,7 +131,8 @@ class TestBiInvariant:
 
 class TestChordal:
     def test_equals_scipy(self, rng: np.random.Generator) -> None:
-        from scipy.spatial.transform import Rotation
+        sst = pytest.importorskip("scipy.spatial.transform")
+        Rotation = sst.Rotation
 
         for spread in (0.1, 1.0, 3.0):
             R = cluster(rng, 200, spread)
@@ -144,7 +145,8 @@ class TestChordal:
                 assert np.allclose(m.translation, ww @ R.translation / ww.sum(), rtol=0, atol=1e-14)
 
     def test_uniformly_random_rotations(self, rng: np.random.Generator) -> None:
-        from scipy.spatial.transform import Rotation
+        sst = pytest.importorskip("scipy.spatial.transform")
+        Rotation = sst.Rotation
 
         R = dk.Displacement.random(rng, 500)
         ref = Rotation.from_matrix(R.rotation).mean().as_matrix()

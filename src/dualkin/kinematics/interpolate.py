@@ -18,10 +18,10 @@ so C² at knot k reads
 
 a block-tridiagonal system with dual-tensor blocks.  Its real part is exactly
 the system of scipy's ``RotationSpline`` (Sara's attitude spline); the dual part
-is linear, with the same matrix.  N is handled by fixed-point iteration (as
-scipy), to 1e-13.  End conditions (as scipy): the twists at the first and last
-keyframe are the constant twists of the first and last segment, so a
-constant-twist motion is reproduced exactly.
+is linear, with the same matrix (factored once by block cyclic reduction).  N is
+handled by fixed-point iteration (as scipy), to 1e-13.  End conditions (as
+scipy): the twists at the first and last keyframe are the constant twists of the
+first and last segment, so a constant-twist motion is reproduced exactly.
 """
 
 from __future__ import annotations
@@ -74,43 +74,72 @@ def _dv(real: np.ndarray, dual: np.ndarray) -> DualVector:
     return DualVector._new(real, dual)
 
 
-class _Banded:
-    """LU of the real block-tridiagonal matrix of the spline (3×3 blocks, nb independent chains)."""
+class _BlockTridiagonal:
+    """A factored block-tridiagonal system L_j x_{j−1} + D_j x_j + U_j x_{j+1} = b_j (3×3 blocks).
 
-    def __init__(self, lower: np.ndarray, diag: np.ndarray, upper: np.ndarray) -> None:
-        # lower[b, j]: row j+1, column j; upper[b, j]: row j, column j+1; (nb, m − 1, 3, 3)
-        from scipy.linalg import lapack
+    Block cyclic reduction, vectorised over the blocks and over a batch of independent
+    systems: each level eliminates the odd-numbered unknowns (batched 3×3 inverses), so there
+    are ⌈log₂ m⌉ levels of numpy calls and no per-block Python loop.  The factors are kept, so
+    that the real and dual right-hand sides of every iteration reuse them.  It is stable for
+    block diagonally dominant systems, which the spline's is (‖J_r‖ ≤ 1, ‖J_r⁻¹‖ ≤ π/2 for
+    angles ≤ π, against a diagonal of 4(1/h₋ + 1/h₊)).
 
-        nb, m = diag.shape[:2]
-        n = nb * m * 3
-        kl = ku = 5
-        ab = np.zeros((2 * kl + ku + 1, n))
-        base = (np.arange(nb)[:, None] * m + np.arange(m)[None, :]) * 3  # (nb, m)
-        c = np.arange(3)
+    Arrays have shape (nb, m, 3, 3); L[:, 0] and U[:, m − 1] are ignored.
+    """
 
-        def put(rows0: np.ndarray, cols0: np.ndarray, blocks: np.ndarray) -> None:
-            i = rows0[..., None, None] + c[:, None]
-            j = cols0[..., None, None] + c[None, :]
-            i, j = np.broadcast_arrays(i, j)
-            ab[kl + ku + i - j, j] = blocks
+    def __init__(self, L: np.ndarray, D: np.ndarray, U: np.ndarray) -> None:
+        L, D, U = np.array(L), np.array(D), np.array(U)
+        L[:, 0] = 0.0
+        U[:, -1] = 0.0
+        self.levels: list[tuple[np.ndarray, ...]] = []
+        while D.shape[1] > 1:
+            m = D.shape[1]
+            ne, no = (m + 1) // 2, m // 2
+            Dinv_o = np.linalg.inv(D[:, 1::2])
+            Lo, Uo = L[:, 1::2], U[:, 1::2]
+            Le, De, Ue = L[:, 0::2], D[:, 0::2], U[:, 0::2]
+            # neighbours of even row 2k: odd k − 1 (left) and odd k (right), zero-padded
+            z = np.zeros_like(Dinv_o[:, :1])
+            Dl = np.concatenate([z, Dinv_o], axis=1)[:, :ne]
+            Dr = np.concatenate([Dinv_o, z], axis=1)[:, :ne]
+            Ll = np.concatenate([z, Lo], axis=1)[:, :ne]
+            Ul = np.concatenate([z, Uo], axis=1)[:, :ne]
+            Lr = np.concatenate([Lo, z], axis=1)[:, :ne]
+            Ur = np.concatenate([Uo, z], axis=1)[:, :ne]
+            alpha = Le @ Dl  # multiplies row 2k − 1
+            gamma = Ue @ Dr  # multiplies row 2k + 1
+            self.levels.append((Dinv_o, Lo, Uo, alpha, gamma, np.array(ne), np.array(no)))
+            D = De - alpha @ Ul - gamma @ Lr
+            L = -(alpha @ Ll)
+            U = -(gamma @ Ur)
+        self.last = np.linalg.inv(D)
 
-        put(base, base, diag[..., None, None] * np.eye(3))
-        if m > 1:
-            put(base[:, 1:], base[:, :-1], lower)
-            put(base[:, :-1], base[:, 1:], upper)
-        lu, piv, info = lapack.dgbtrf(ab, kl, ku)
-        if info != 0:  # pragma: no cover - the matrix is diagonally dominant
-            raise np.linalg.LinAlgError(f"ScrewInterpolator: singular spline system (info {info})")
-        self._lu, self._piv, self._kl, self._ku = lu, piv, kl, ku
-        self._lapack = lapack
-        self.shape = (nb, m)
-
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """rhs (nb, m, 3) -> solution (nb, m, 3)."""
-        x, info = self._lapack.dgbtrs(self._lu, self._kl, self._ku, rhs.reshape(-1), self._piv)
-        if info != 0:  # pragma: no cover
-            raise np.linalg.LinAlgError(f"ScrewInterpolator: banded solve failed (info {info})")
-        return x.reshape(rhs.shape)
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """b (nb, m, 3) -> x (nb, m, 3)."""
+        saved = []
+        for _, _, _, alpha, gamma, ne_, _ in self.levels:
+            ne = int(ne_)
+            bo = b[:, 1::2]
+            z = np.zeros_like(bo[:, :1])
+            bl = np.concatenate([z, bo], axis=1)[:, :ne]
+            br = np.concatenate([bo, z], axis=1)[:, :ne]
+            saved.append(bo)
+            b = b[:, 0::2] - np.einsum("bjik,bjk->bji", alpha, bl) \
+                - np.einsum("bjik,bjk->bji", gamma, br)
+        x = np.einsum("bjik,bjk->bji", self.last, b)
+        for (Dinv_o, Lo, Uo, _, _, ne_, no_), bo in zip(reversed(self.levels), reversed(saved),
+                                                        strict=True):
+            ne, no = int(ne_), int(no_)
+            xl = x[:, :no]  # even k, left of odd k
+            xr = np.concatenate([x, np.zeros_like(x[:, :1])], axis=1)[:, 1:no + 1]
+            xo = np.einsum("bjik,bjk->bji", Dinv_o,
+                           bo - np.einsum("bjik,bjk->bji", Lo, xl)
+                           - np.einsum("bjik,bjk->bji", Uo, xr))
+            full = np.empty((x.shape[0], ne + no, 3), dtype=x.dtype)
+            full[:, 0::2] = x
+            full[:, 1::2] = xo
+            x = full
+        return x
 
 
 class ScrewInterpolator:
@@ -358,7 +387,8 @@ def _knot_twists(psi: DualVector, h: np.ndarray, chord: DualVector) -> DualVecto
                             Jr.dual[:, 1:-1] * (2.0 / hh[:, 1:-1, None, None]))
     upper = DualTensor._new(Jri.real[:, 1:-1] * (2.0 / hh[:, 1:-1, None, None]),
                             Jri.dual[:, 1:-1] * (2.0 / hh[:, 1:-1, None, None]))
-    diag = np.broadcast_to(4.0 * (1.0 / h[:-1] + 1.0 / h[1:]), (nb, m))
+    diag = np.broadcast_to((4.0 * (1.0 / h[:-1] + 1.0 / h[1:]))[:, None, None] * np.eye(3),
+                           (nb, m, 3, 3))
     first = flat(chord)[:, 0]
     last = flat(chord)[:, -1]
     b0 = P[:, :-1] * (6.0 / hh[:, :-1] ** 2) + P[:, 1:] * (6.0 / hh[:, 1:] ** 2)
@@ -369,7 +399,10 @@ def _knot_twists(psi: DualVector, h: np.ndarray, chord: DualVector) -> DualVecto
     b0d[:, 0] -= e0.dual
     b0r[:, -1] -= e1.real
     b0d[:, -1] -= e1.dual
-    lu = _Banded(lower.real, diag, upper.real)
+    # block rows j = 0..m−1: L_j couples ξ_j (unknown j − 1), U_j couples unknown j + 1
+    z = np.zeros((nb, 1, 3, 3))
+    lu = _BlockTridiagonal(np.concatenate([z, lower.real], axis=1), diag,
+                           np.concatenate([upper.real, z], axis=1))
 
     def dual_part_of_matrix(x: np.ndarray) -> np.ndarray:
         """(dual blocks) @ x for the unknowns x (nb, m, 3)."""
