@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from fractions import Fraction
+from functools import cache, lru_cache
 from math import comb, factorial
 
 import numpy as np
@@ -223,6 +224,7 @@ def _bernoulli(n: int) -> list[Fraction]:
     return b
 
 
+@lru_cache(maxsize=1)
 def _taylor() -> dict[str, list[Fraction]]:
     """Exact Taylor coefficients in x² of the even factors (enough for two D's)."""
     n = _N_TERMS + 2
@@ -239,22 +241,14 @@ def _taylor() -> dict[str, list[Fraction]]:
     }
 
 
+@cache
 def _d_series(name: str, order: int) -> tuple[float, ...]:
-    c = _TAYLOR[name]
+    """The first _N_TERMS coefficients (in x²) of D^order of a factor (computed on first use)."""
+    c = _taylor()[name]
     for _ in range(order):
         c = [2 * (k + 1) * c[k + 1] for k in range(len(c) - 1)]
     return tuple(float(a) for a in c[:_N_TERMS])
 
-
-_TAYLOR = _taylor()
-_S_SINC_D1 = _d_series("sinc", 1)
-_S_COSC_D1 = _d_series("cosc", 1)
-_S_COSC_D2 = _d_series("cosc", 2)
-_S_SINC3_D1 = _d_series("sinc3", 1)
-_S_SINC3_D2 = _d_series("sinc3", 2)
-_S_LOG_D1 = _d_series("log_coeff", 1)
-_S_ARC = _d_series("arc_ratio", 0)
-_S_ARC_D1 = _d_series("arc_ratio", 1)
 
 _WIDE = (2.5, 4.0)  # series range of the D factors (float64, float32)
 _WIDE_LOG = (2.0, 3.5)  # log_coeff family: its series converges for |x| < 2π only
@@ -271,35 +265,35 @@ def sinc_d1(x: np.ndarray) -> np.ndarray:
     """D sinc = (cos x − sin x/x)/x², −1/3 at 0 (sinc at a dual angle)."""
     x = np.asarray(x)
     return _patch(x, _WIDE, lambda y: (np.cos(y) - sinc(y)) / (y * y),
-                  lambda y2: _horner(_S_SINC_D1, y2))
+                  lambda y2: _horner(_d_series("sinc", 1), y2))
 
 
 def cosc_d1(x: np.ndarray) -> np.ndarray:
     """D cosc = (sinc x − 2 cosc x)/x², −1/12 at 0: (1 − cos α)/α² at a dual angle."""
     x = np.asarray(x)
     return _patch(x, _WIDE, lambda y: (sinc(y) - 2.0 * cosc(y)) / (y * y),
-                  lambda y2: _horner(_S_COSC_D1, y2))
+                  lambda y2: _horner(_d_series("cosc", 1), y2))
 
 
 def cosc_d2(x: np.ndarray) -> np.ndarray:
     """D² cosc = (D sinc − 4 D cosc)/x², 1/90 at 0."""
     x = np.asarray(x)
     return _patch(x, _WIDE, lambda y: (sinc_d1(y) - 4.0 * cosc_d1(y)) / (y * y),
-                  lambda y2: _horner(_S_COSC_D2, y2))
+                  lambda y2: _horner(_d_series("cosc", 2), y2))
 
 
 def sinc3_d1(x: np.ndarray) -> np.ndarray:
     """D sinc3 = (cosc x − 3 sinc3 x)/x², −1/60 at 0: (α − sin α)/α³ at a dual angle."""
     x = np.asarray(x)
     return _patch(x, _WIDE, lambda y: (cosc(y) - 3.0 * sinc3(y)) / (y * y),
-                  lambda y2: _horner(_S_SINC3_D1, y2))
+                  lambda y2: _horner(_d_series("sinc3", 1), y2))
 
 
 def sinc3_d2(x: np.ndarray) -> np.ndarray:
     """D² sinc3 = (D cosc − 5 D sinc3)/x², 1/630 at 0."""
     x = np.asarray(x)
     return _patch(x, _WIDE, lambda y: (cosc_d1(y) - 5.0 * sinc3_d1(y)) / (y * y),
-                  lambda y2: _horner(_S_SINC3_D2, y2))
+                  lambda y2: _horner(_d_series("sinc3", 2), y2))
 
 
 def log_coeff_d1(x: np.ndarray) -> np.ndarray:
@@ -311,7 +305,7 @@ def log_coeff_d1(x: np.ndarray) -> np.ndarray:
     x = np.asarray(x)
     return _patch(x, _WIDE_LOG,
                   lambda y: (0.5 * sinc3(y) / cosc(y) - 2.0 * log_coeff(y)) / (y * y),
-                  lambda y2: _horner(_S_LOG_D1, y2))
+                  lambda y2: _horner(_d_series("log_coeff", 1), y2))
 
 
 def arc_ratio(x: np.ndarray) -> np.ndarray:
@@ -320,7 +314,8 @@ def arc_ratio(x: np.ndarray) -> np.ndarray:
     The closed form does not cancel; the series only avoids 0/0 (below 2e-3).
     """
     x = np.asarray(x)
-    return _patch(x, _SMALL, lambda y: y / np.sin(y), lambda y2: _horner(_S_ARC[:4], y2))
+    return _patch(x, _SMALL, lambda y: y / np.sin(y),
+                  lambda y2: _horner(_d_series("arc_ratio", 0)[:4], y2))
 
 
 def arc_ratio_dcos(x: np.ndarray) -> np.ndarray:
@@ -339,7 +334,8 @@ def arc_ratio_dcos(x: np.ndarray) -> np.ndarray:
         return (y * np.cos(y) - s) / (s * s * s)
 
     return _patch(x, (0.5, 1.5), closed,
-                  lambda y2: -_horner(_S_ARC_D1, y2) * _horner(_S_ARC, y2))
+                  lambda y2: -_horner(_d_series("arc_ratio", 1), y2)
+                  * _horner(_d_series("arc_ratio", 0), y2))
 
 
 def dot4(a: np.ndarray, b: np.ndarray) -> np.ndarray:
