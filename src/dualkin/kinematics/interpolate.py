@@ -34,7 +34,12 @@ from ..algebra.tensor import DualTensor
 from ..algebra.vector import DualVector
 from ..errors import NotConvergedError
 from .displacement import Displacement
-from .jacobians import body_acceleration_term, right_jacobian, right_jacobian_inv
+from .jacobians import (
+    acceleration_term_factors,
+    body_acceleration_term,
+    right_jacobian,
+    right_jacobian_inv,
+)
 
 __all__ = ["ScrewInterpolator"]
 
@@ -416,9 +421,12 @@ def _knot_twists(psi: DualVector, h: np.ndarray, chord: DualVector) -> DualVecto
     xd = np.array(flat(chord).dual[:, :-1])
     scale_r = 1.0 + float(np.max(np.abs(flat(chord).real)))
     scale_d = max(float(np.max(np.abs(flat(chord).dual))), np.finfo(np.float64).tiny)
+    P0 = P[:, :-1]
+    Jri0 = Jri[:, :-1]
+    factors = acceleration_term_factors(P0)  # the same p = ψ_{k−1} at every iteration
     for _ in range(_SPLINE_MAX_ITER):
-        end_rate = Jri[:, :-1] @ _dv(xr, xd)  # ṗ_{k−1}(h) = J_r(ψ_{k−1})⁻¹ ξ_k
-        nl = body_acceleration_term(P[:, :-1], end_rate)
+        end_rate = Jri0 @ _dv(xr, xd)  # ṗ_{k−1}(h) = J_r(ψ_{k−1})⁻¹ ξ_k
+        nl = body_acceleration_term(P0, end_rate, factors)
         rr = lu.solve(b0r - nl.real)
         rd = lu.solve(b0d - nl.dual - dual_part_of_matrix(rr))
         dr = float(np.max(np.abs(rr - xr)))

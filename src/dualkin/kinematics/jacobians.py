@@ -179,16 +179,23 @@ def right_jacobian_inv(psi: Any) -> DualTensor:
     return _series2(psi, 0.5, dual_factor(K.log_coeff, K.log_coeff_d1, psi))
 
 
-def body_acceleration_term(p: DualVector, p_dot: DualVector) -> DualVector:
+def acceleration_term_factors(p: DualVector) -> tuple[DualNumber, DualNumber, DualNumber]:
+    """(D cosc(α̂), D sinc3(α̂), sinc3(α̂)) of p, for :func:`body_acceleration_term`."""
+    return (dual_factor(K.cosc_d1, K.cosc_d2, p), dual_factor(K.sinc3_d1, K.sinc3_d2, p),
+            dual_factor(K.sinc3, K.sinc3_d1, p))
+
+
+def body_acceleration_term(p: DualVector, p_dot: DualVector,
+                           factors: tuple[DualNumber, DualNumber, DualNumber] | None = None
+                           ) -> DualVector:
     """N(p, ṗ) with d/dt[J_r(p) ṗ] = J_r(p) p̈ + N(p, ṗ): the body acceleration of exp(p(t)).
 
     N = (p·ṗ) (−D cosc(α̂) p × ṗ + D sinc3(α̂) p × (p × ṗ)) + sinc3(α̂) ṗ × (p × ṗ),
     the SO(3) formula (the derivative of the Jacobian's factors along the
-    curve) in dual algebra; it vanishes when ṗ is parallel to p.
+    curve) in dual algebra; it vanishes when ṗ is parallel to p.  ``factors``
+    (from :func:`acceleration_term_factors`) may be passed when p is reused.
     """
-    a1 = dual_factor(K.cosc_d1, K.cosc_d2, p)
-    b1 = dual_factor(K.sinc3_d1, K.sinc3_d2, p)
-    b = dual_factor(K.sinc3, K.sinc3_d1, p)
+    a1, b1, b = acceleration_term_factors(p) if factors is None else factors
     c = p.cross(p_dot)
     pp = p.dot(p_dot)
     return (c * (-a1) + p.cross(c) * b1) * pp + p_dot.cross(c) * b
