@@ -9,11 +9,14 @@ threshold.
 from __future__ import annotations
 
 from collections.abc import Callable
-from fractions import Fraction
 from functools import cache, lru_cache
 from math import comb, factorial
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from fractions import Fraction
 
 __all__ = [
     "cross",
@@ -218,6 +221,8 @@ _N_TERMS = 20
 
 def _bernoulli(n: int) -> list[Fraction]:
     """B_0 … B_n (B_1 = −½), exact."""
+    from fractions import Fraction  # lazily: import dualkin stays light
+
     b = [Fraction(1)]
     for m in range(1, n + 1):
         b.append(-sum(comb(m + 1, k) * b[k] for k in range(m)) / Fraction(m + 1))
@@ -227,6 +232,8 @@ def _bernoulli(n: int) -> list[Fraction]:
 @lru_cache(maxsize=1)
 def _taylor() -> dict[str, list[Fraction]]:
     """Exact Taylor coefficients in x² of the even factors (enough for two D's)."""
+    from fractions import Fraction
+
     n = _N_TERMS + 2
     bern = _bernoulli(2 * n + 2)
     return {
