@@ -173,7 +173,7 @@ class DualQuaternion(DualArray):
         Raises
         ------
         NotOrthogonalError
-            If |q_r| differs from 1 or q_r·q_d from 0 by more than ``tol``
+            If ‖q_r‖ differs from 1 or q_r·q_d from 0 by more than ``tol``
             (default :data:`DEFAULT_TOL`); use :meth:`normalized` first.
 
         Examples
@@ -228,9 +228,9 @@ class DualQuaternion(DualArray):
         return DualQuaternion._new(self._real, -self._dual)
 
     def norm(self) -> DualNumber:
-        """The dual-number norm |q| = √(q q*) = |q_r| + ε (q_r·q_d)/|q_r|, shape (...).
+        """The dual-number norm ‖q‖ = √(q q*) = ‖q_r‖ + ε (q_r·q_d)/‖q_r‖, shape (...).
 
-        It is 1 exactly for unit dual quaternions (|q_r| = 1, q_r ⟂ q_d); a
+        It is 1 exactly for unit dual quaternions (‖q_r‖ = 1, q_r ⟂ q_d); a
         pure dual q_r = 0 has norm 0 (a zero divisor).
 
         Examples
@@ -271,7 +271,7 @@ class DualQuaternion(DualArray):
         return self.conjugate() / DualNumber._new(n2, n2d)
 
     def normalized(self) -> DualQuaternion:
-        """q / |q| with the dual-number norm: a unit dual quaternion (q_r·q_d = 0).
+        """q / ‖q‖ with the dual-number norm: a unit dual quaternion (q_r·q_d = 0).
 
         Raises
         ------
@@ -291,11 +291,11 @@ class DualQuaternion(DualArray):
 
     # ------------------------------------------------- exponential and log
     def exp(self) -> DualQuaternion:
-        """The exponential e^s (cos|v̂| + v̂ sinc|v̂|) of q = s + v̂ (dual scalar and vector parts).
+        """The exponential e^s (cos‖v̂‖ + v̂ sinc‖v̂‖) of q = s + v̂ (dual scalar and vector parts).
 
         For a pure q = (0, ψ/2) it is the unit dual quaternion of exp(ψ); the
-        factors are evaluated at the dual angle |v̂| with their series (no
-        singularity at |Re v̂| = 0).
+        factors are evaluated at the dual angle ‖v̂‖ with their series (no
+        singularity at ‖Re v̂‖ = 0).
 
         Examples
         --------
@@ -318,12 +318,12 @@ class DualQuaternion(DualArray):
         return DualQuaternion._new(e * real, e * (dual + sd * real))
 
     def log(self) -> DualQuaternion:
-        """The principal logarithm: (log|q|, v̂ φ̂/sin φ̂) with φ̂ = atan2(|v̂|, ŵ) ∈ [0, π].
+        """The principal logarithm: (log‖q‖, v̂ φ̂/sin φ̂) with φ̂ = atan2(‖v̂‖, ŵ) ∈ [0, π].
 
         For a unit dual quaternion it is the pure (0, ψ/2), ψ = θ̂ û the screw
         vector (ψ = log of the displacement when w_r ≥ 0; for w_r < 0 the half
         angle is above π/2, the rotation the long way round).  ``q.log().exp()``
-        gives back q.  Undefined (NaN) at q_r = −|q_r| (a full turn: every axis
+        gives back q.  Undefined (NaN) at q_r = −‖q_r‖ (a full turn: every axis
         is a logarithm).
 
         Raises
@@ -361,7 +361,7 @@ class DualQuaternion(DualArray):
     def __pow__(self, t: Any) -> DualQuaternion:
         """``q ** t``: the screw power, the displacement a fraction t along q's screw.
 
-        q^t = |q|^t exp(t log(±q/|q|)) with the sign that makes w_r ≥ 0: the
+        q^t = ‖q‖^t exp(t log(±q/‖q‖)) with the sign that makes w_r ≥ 0: the
         power of the displacement q represents, along its shortest screw
         (angle ≤ π), so that q and −q have the same powers (pytransform3d's
         ``dual_quaternion_power``).  For w_r ≥ 0 it is exp(t log q).  ``t``
@@ -470,12 +470,12 @@ class DualQuaternion(DualArray):
         Returns
         -------
         DualQuaternion, batch shape broadcast(dqs.shape[:-1], weights.shape[:-1])
-            The unit dual quaternion (Σ wᵢ sᵢ qᵢ)/|Σ wᵢ sᵢ qᵢ|, with the dual-number
-            norm |·| (so the result is exactly unit: q_r·q_d = 0).  Antipodal
+            The unit dual quaternion (Σ wᵢ sᵢ qᵢ)/‖Σ wᵢ sᵢ qᵢ‖, with the dual-number
+            norm ‖·‖ (so the result is exactly unit: q_r·q_d = 0).  Antipodal
             signs are aligned first: sᵢ = ±1 makes q_r,ᵢ · q_r,k ≥ 0 for the
             pivot k of largest weight.  For two unit dual quaternions and
             weights (½, ½) it is exactly their ScLERP midpoint
-            p (p* q)^½, because 1 + exp(x) = 2 cos(|x|/2) exp(x/2) for a pure x.
+            p (p* q)^½, because 1 + exp(x) = 2 cos(‖x‖/2) exp(x/2) for a pure x.
 
         Raises
         ------

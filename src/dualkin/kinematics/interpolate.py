@@ -341,6 +341,15 @@ class ScrewInterpolator:
         Spatial: ω + ε v of Ṙ R⁻¹ (v the velocity of the body point at the
         origin); body: R⁻¹ @ spatial.  For "linear" the twist is constant on
         each segment; at an interior keyframe the next segment's is returned.
+
+        Examples
+        --------
+        >>> xi = dk.DualVector([0.0, 0.0, 2.0], [0.0, 1.0, 0.0])
+        >>> times = np.array([0.0, 0.5, 1.0, 2.0])
+        >>> spline = dk.ScrewInterpolator(times, dk.Displacement.exp(xi * times), kind="cubic")
+        >>> tw = spline.twist([0.25, 1.5])
+        >>> bool(np.allclose(tw.real, xi.real) and np.allclose(tw.dual, xi.dual))
+        True
         """
         if frame not in ("spatial", "body"):
             raise ValueError(f"twist: frame must be 'spatial' or 'body', got {frame!r}")
@@ -360,6 +369,15 @@ class ScrewInterpolator:
         keyframes.  "linear": zero inside the segments (the twist jumps at the
         keyframes, where the acceleration is not defined; 0 is returned there
         too).
+
+        Examples
+        --------
+        >>> xi = dk.DualVector([0.0, 0.0, 2.0], [0.0, 1.0, 0.0])   # constant twist: no acceleration
+        >>> times = np.array([0.0, 0.5, 1.0, 2.0])
+        >>> spline = dk.ScrewInterpolator(times, dk.Displacement.exp(xi * times), kind="cubic")
+        >>> acc = spline.acceleration(0.75)
+        >>> bool(np.allclose(acc.real, 0.0, atol=1e-9) and np.allclose(acc.dual, 0.0, atol=1e-9))
+        True
         """
         if frame not in ("spatial", "body"):
             raise ValueError(f"acceleration: frame must be 'spatial' or 'body', got {frame!r}")
