@@ -17,6 +17,7 @@ __all__ = [
     "DataWarning",
     "DegenerateBasisError",
     "DegenerateMarkersError",
+    "DegenerateMotionWarning",
     "DualkinError",
     "LabelNotFoundError",
     "NotConvergedError",
@@ -49,6 +50,17 @@ class NotConvergedError(DualkinError, ValueError):
 
 class DegenerateMarkersError(DualkinError, ValueError):
     """Too few, collinear or missing markers to define a rigid pose."""
+
+
+class DegenerateMotionWarning(UserWarning):
+    """The motions of a calibration do not determine every unknown.
+
+    Emitted by :func:`~dualkin.calibrate_hand_eye` (and the lower-level solvers)
+    when some direction of the unknown transforms is not determined by the
+    stations — e.g. all rotations about parallel axes (planar motion) leave the
+    translation along that axis free.  The message says what is not determined,
+    why, and to what reference the estimate sets it.
+    """
 
 
 class DataFileError(DualkinError, ValueError):

@@ -1,10 +1,12 @@
-"""Estimation: rigid poses from measured points and lines.
+"""Estimation: rigid poses from measured points and lines; hand-eye calibration.
 
 Imports only :mod:`dualkin.algebra`, :mod:`dualkin.kinematics` and the private helpers at the root.
 """
 
 from __future__ import annotations
 
+from .align import AlignedStreams, align_streams
+from .handeye import HandEyeResult, calibrate_hand_eye, solve_ax_xb, solve_ax_zb
 from .lines import displacement_from_lines
 from .points import (
     COLLINEAR_TOL,
@@ -17,10 +19,16 @@ from .points import (
 
 __all__ = [
     "COLLINEAR_TOL",
+    "AlignedStreams",
     "DegenerateFramesWarning",
+    "HandEyeResult",
     "PoseFit",
     "PoseStatus",
+    "align_streams",
+    "calibrate_hand_eye",
     "displacement_from_lines",
     "displacement_from_points",
     "fit_displacement",
+    "solve_ax_xb",
+    "solve_ax_zb",
 ]
