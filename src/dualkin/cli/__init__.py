@@ -1,7 +1,7 @@
 """The ``dualkin`` command: argparse subcommands over the library (no maths in here).
 
 ``dualkin info FILE``, ``dualkin axes FILE --segment P --reference P``,
-``dualkin screw POSES``, ``dualkin demo``.  Errors print one line on stderr
+``dualkin screw POSES``, ``dualkin handeye ROBOT CAMERA``, ``dualkin demo``.  Errors print one line on stderr
 and exit with status 2 (bad input) or 1 (anything unexpected); outputs are
 written atomically and never overwrite a file without ``--force``.
 
@@ -15,7 +15,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from . import axes, demo, info, screw
+from . import axes, demo, handeye, info, screw
 from ._common import EXIT_BAD_INPUT, EXIT_FAILURE, CLIError, Parser
 
 __all__ = ["build_parser", "main"]
@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"dualkin {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
 
-    for command in (info, screw, axes, demo):
+    for command in (info, screw, axes, handeye, demo):
         command.add_parser(sub)
     return p
 

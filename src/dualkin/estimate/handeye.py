@@ -726,10 +726,14 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
 #: √STRUCTURAL_KAPPA times their noise (κ = λ(S)/(2σ²(N − 1)), S the scatter of
 #: the rotations' action on u): all rotation axes (nearly) parallel to u.
 STRUCTURAL_KAPPA = 4.0
-#: Precision: a 95 % half-width of X's rotation above this (deg) ...
-WEAK_ROTATION_DEG = 3.0
-#: ... or of its translation above this fraction of the camera–target distance.
-WEAK_TRANSLATION_FRACTION = 0.03
+#: Precision: a direction of X is poorly determined when the stations carry, per
+#: station, less than this fraction of the information of one loop (in noise units:
+#: the motions amplify the noise by more than 1/√(N · WEAK_INFORMATION)) ...
+WEAK_INFORMATION = 1e-2
+#: ... and its 95 % half-width is above this (deg) for a rotation ...
+WEAK_ROTATION_DEG = 1.5
+#: ... or above this fraction of the camera–target distance for a translation.
+WEAK_TRANSLATION_FRACTION = 0.015
 
 
 @dataclass
@@ -750,20 +754,52 @@ def _structural(p: _Problem, var_rot_robot: float) -> tuple[np.ndarray, np.ndarr
     D = R - Rm
     S = np.einsum("nji,njk->ik", D, D)       # Σ (Rᵢ − R̄)ᵀ(Rᵢ − R̄): |(Rᵢ − R̄) u|² summed
     lam, U = np.linalg.eigh(S)
-    noise = 2.0 * var_rot_robot * max(p.n - 1, 1)
+    noise = 2.0 * max(var_rot_robot, 1e-24) * max(p.n - 1, 1)   # 1e-12 rad: rounding
     kappa = np.clip(lam, 0.0, None) / noise
     return U.T, kappa, lam
 
 
-def _weak(C6: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Axes of X's rotation and translation whose 95 % half-width exceeds the thresholds."""
+def _robot_rotation_noise(fit: _Fit, estimate: np.ndarray, weights: np.ndarray | None
+                          ) -> float:
+    """The robot's rotation noise variance for the structural test: as given, or (estimated,
+    shared with the camera) from the median rotation residual, so that a few bad
+    stations cannot inflate it and make general motions look planar."""
+    if not estimate[0]:
+        return float(fit.var[0])
+    inl = np.ones(len(fit.r), dtype=bool) if weights is None else np.asarray(weights) > 0
+    rr = np.einsum("ni,ni->n", fit.r[inl, :3], fit.r[inl, :3])
+    robust = float(np.median(rr)) / 2.365973884375338 / 2.0   # χ²₃ median; robot = camera
+    return min(float(fit.var[0]), max(robust, 1e-24))
+
+
+def _weak(C6: np.ndarray, tX: np.ndarray, L: float, s_rot: float, s_tr: float, m: int
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Axes of X's rotation and translation that the stations determine poorly.
+
+    Both tests must hold: the information per station along the axis, in units of
+    one loop's noise (s_rot per rotation axis, s_tr per translation axis), is below
+    WEAK_INFORMATION (the motions, not the noise, are to blame), and the 95 %
+    half-width exceeds WEAK_ROTATION_DEG or WEAK_TRANSLATION_FRACTION · L (it matters).
+    """
     lr, Ur = np.linalg.eigh(C6[:3, :3])
-    lt, Ut = np.linalg.eigh(C6[3:, 3:])
-    br = _Z95 * np.sqrt(np.clip(lr, 0.0, None))
-    bt = _Z95 * np.sqrt(np.clip(lt, 0.0, None))
-    kr = br > np.radians(WEAK_ROTATION_DEG)
-    kt = bt > WEAK_TRANSLATION_FRACTION * L
+    lt, Ut = np.linalg.eigh(_translation_cov(C6, tX))
+    lr, lt = np.clip(lr, 1e-300, None), np.clip(lt, 1e-300, None)
+    br = _Z95 * np.sqrt(lr)
+    bt = _Z95 * np.sqrt(lt)
+    m = max(m, 1)
+    kr = (s_rot / (lr * m) < WEAK_INFORMATION) & (br > np.radians(WEAK_ROTATION_DEG))
+    kt = (s_tr / (lt * m) < WEAK_INFORMATION) & (bt > WEAK_TRANSLATION_FRACTION * L)
     return Ur.T[kr], br[kr], Ut.T[kt], bt[kt]
+
+
+def _loop_noise(p: _Problem, fit: _Fit, weights: np.ndarray | None) -> tuple[float, float]:
+    """Per-axis noise variance of one loop: rotation, and translation (mean over stations)."""
+    _, aux = _loop(p, fit.RX, fit.tX, fit.RZ, fit.tZ)
+    S = np.einsum("k,knij->nij", fit.var, _components(p, aux))
+    inl = np.ones(p.n, dtype=bool) if weights is None else np.asarray(weights) > 0
+    s_rot = float(np.mean(np.einsum("nii->n", S[inl, :3, :3]))) / 3.0
+    s_tr = float(np.mean(np.einsum("nii->n", S[inl, 3:, 3:]))) / 3.0
+    return s_rot, s_tr
 
 
 def _translation_cov(C6: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -1033,7 +1069,7 @@ def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np
     """
     fit = _solve(p, RX, tX, RZ, tZ, var, estimate, groups=_GROUPS, weights=weights)
     L, d = _scales(p, fit.RX, fit.tX)
-    U, kappa, _ = _structural(p, float(fit.var[0]))
+    U, kappa, _ = _structural(p, _robot_rotation_noise(fit, estimate, weights))
     reset = U[kappa < STRUCTURAL_KAPPA]
     null = None
     if len(reset):
@@ -1081,7 +1117,9 @@ def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np
         xs = (d[:6, None] * sing[:6]).T
         nrm = np.linalg.norm(xs, axis=1)
         singular = xs[nrm > 1e-8] / nrm[nrm > 1e-8, None]
-    wr, br, wt, bt = _weak(cov[:6, :6], L)
+    s_rot, s_tr = _loop_noise(p, fit, weights)
+    m = p.n if weights is None else int(np.count_nonzero(weights))
+    wr, br, wt, bt = _weak(cov[:6, :6], fit.tX, L, s_rot, s_tr, m)
     if len(reset) and len(wt):
         keep_t = np.abs(wt @ reset.T).max(axis=1) < 0.9
         wt, bt = wt[keep_t], bt[keep_t]
@@ -1253,8 +1291,10 @@ def _run(p: _Problem, *, method: str, robust: bool, var: np.ndarray, estimate: n
         L, d = _scales(p, RX, tX)
         Ht = d[:, None] * H * d[None, :]
         cov = d[:, None] * np.linalg.pinv(Ht, rcond=1e-10) * d[None, :]
-        U, kappa, _ = _structural(p, float(var[0]))
-        deg = _Degeneracy(U[kappa < STRUCTURAL_KAPPA], *_weak(cov[:6, :6], L),
+        U, kappa, _ = _structural(p, _robot_rotation_noise(fit0, estimate, weights))
+        s_rot, s_tr = _loop_noise(p, fit0, weights)
+        deg = _Degeneracy(U[kappa < STRUCTURAL_KAPPA],
+                          *_weak(cov[:6, :6], tX, L, s_rot, s_tr, int(weights.sum())),
                           np.zeros((0, 6)), kappa)
         fit = fit0
     else:

@@ -1,0 +1,437 @@
+"""Hand-eye calibration: conventions, exactness, invariances, noise, degeneracy, outliers.
+
+OpenCV (``cv2``) is a test-only oracle: its ``calibrateHandEye`` fixes which transform is
+which (gripper2base, target2cam → cam2gripper), and on noisy data the maximum-likelihood
+estimate must beat its best method.  The statistical tests are small and seeded; the
+50-trial figures are in ``benchmarks/bench_handeye.py``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import dualkin as dk
+from dualkin.demo import simulate_hand_eye
+from dualkin.estimate import handeye as he
+
+CHI2_6_95 = 12.591587243743977
+
+
+def xi_error(true: dk.Displacement, est: dk.Displacement) -> np.ndarray:
+    """ξ = log(true ∘ est⁻¹) as (ω, v), the coordinates of the covariances."""
+    return np.asarray((true @ est.inv()).as_exp_coords())
+
+
+def rot_deg(true: dk.Displacement, est: dk.Displacement) -> float:
+    return float(np.degrees(np.linalg.norm(xi_error(true, est)[:3])))
+
+
+def trans_err(true: dk.Displacement, est: dk.Displacement) -> float:
+    return float(np.linalg.norm(np.asarray(true.translation) - np.asarray(est.translation)))
+
+
+def quiet(**kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", dk.DegenerateMotionWarning)
+        return dk.calibrate_hand_eye(**kw)
+
+
+# ------------------------------------------------------------------ conventions
+def test_exports_and_warning_class() -> None:
+    assert issubclass(dk.DegenerateMotionWarning, UserWarning)
+    for name in ("calibrate_hand_eye", "solve_ax_xb", "solve_ax_zb", "HandEyeResult",
+                 "align_streams", "AlignedStreams", "DegenerateMotionWarning"):
+        assert name in dk.__all__ and hasattr(dk, name)
+
+
+def test_which_transform_is_which_eye_in_hand() -> None:
+    """base←target = Gᵢ X Cᵢ: X = cam2gripper, Z = target2base."""
+    d = simulate_hand_eye(8, rotation_sigma=0, translation_sigma=0, seed=4)
+    res = dk.calibrate_hand_eye(d.robot, d.camera)
+    assert res.X.allclose(d.X, atol=1e-9) and res.Z.allclose(d.Z, atol=1e-9)
+    loop = d.robot @ res.X @ d.camera
+    assert loop.allclose(res.Z.broadcast_to(8), atol=1e-9)
+
+
+def test_which_transform_is_which_eye_to_hand() -> None:
+    """Gᵢ Z = X Cᵢ: X = cam2base, Z = target2gripper."""
+    d = simulate_hand_eye(8, setup="eye-to-hand", rotation_sigma=0, translation_sigma=0,
+                          seed=5)
+    res = dk.calibrate_hand_eye(d.robot, d.camera, setup="eye-to-hand")
+    assert res.X.allclose(d.X, atol=1e-9) and res.Z.allclose(d.Z, atol=1e-9)
+    assert (d.robot @ res.Z).allclose(res.X @ d.camera, atol=1e-9)
+    assert res.setup == "eye-to-hand" and "cam2base" in res.summary()
+
+
+def test_matches_opencv_conventions() -> None:
+    cv2 = pytest.importorskip("cv2")
+    d = simulate_hand_eye(10, rotation_sigma=0, translation_sigma=0, seed=6)
+    G, C = d.robot.as_matrix(), d.camera.as_matrix()
+    R, t = cv2.calibrateHandEye(list(G[:, :3, :3]), list(G[:, :3, 3:]), list(C[:, :3, :3]),
+                                list(C[:, :3, 3:]), method=cv2.CALIB_HAND_EYE_PARK)
+    res = dk.calibrate_hand_eye(G, C)
+    np.testing.assert_allclose(np.asarray(res.X.rotation), R, atol=1e-8)
+    np.testing.assert_allclose(np.asarray(res.X.translation), t.ravel(), atol=1e-8)
+    # eye-to-hand: OpenCV's recipe passes base2gripper and returns cam2base
+    e = simulate_hand_eye(10, setup="eye-to-hand", rotation_sigma=0, translation_sigma=0,
+                          seed=7)
+    Gi, C2 = e.robot.inv().as_matrix(), e.camera.as_matrix()
+    R2, t2 = cv2.calibrateHandEye(list(Gi[:, :3, :3]), list(Gi[:, :3, 3:]),
+                                  list(C2[:, :3, :3]), list(C2[:, :3, 3:]))
+    res2 = dk.calibrate_hand_eye(e.robot, e.camera, setup="eye-to-hand")
+    np.testing.assert_allclose(np.asarray(res2.X.rotation), R2, atol=1e-8)
+    np.testing.assert_allclose(np.asarray(res2.X.translation), t2.ravel(), atol=1e-8)
+
+
+# ------------------------------------------------------------------ exactness
+@settings(max_examples=25)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(3, 12),
+       setup=st.sampled_from(["eye-in-hand", "eye-to-hand"]))
+def test_noise_free_general_stations_are_exact(seed: int, n: int, setup: str) -> None:
+    rng = np.random.default_rng(seed)
+    X, Z = dk.Displacement.random(rng), dk.Displacement.random(rng)
+    G = dk.Displacement.random(rng, (n,))
+    C = X.inv() @ G.inv() @ Z if setup == "eye-in-hand" else X.inv() @ G @ Z
+    res = dk.calibrate_hand_eye(G, C, setup=setup)
+    assert np.abs(xi_error(X, res.X)).max() < 1e-9
+    assert np.abs(xi_error(Z, res.Z)).max() < 1e-9
+    assert not res.degenerate
+
+
+def test_matrix_and_displacement_inputs_agree() -> None:
+    d = simulate_hand_eye(12, seed=8)
+    a = dk.calibrate_hand_eye(d.robot, d.camera)
+    b = dk.calibrate_hand_eye(d.robot.as_matrix(), d.camera.as_matrix())
+    assert np.abs(xi_error(a.X, b.X)).max() < 1e-12
+
+
+# ------------------------------------------------------------------ invariances
+def test_millimetres_and_metres_agree() -> None:
+    m = simulate_hand_eye(15, seed=9)
+    mm = simulate_hand_eye(15, seed=9, scale=1000.0)
+    a, b = dk.calibrate_hand_eye(m.robot, m.camera), dk.calibrate_hand_eye(mm.robot, mm.camera)
+    np.testing.assert_allclose(np.asarray(b.X.rotation), np.asarray(a.X.rotation), atol=1e-9)
+    np.testing.assert_allclose(np.asarray(b.Z.rotation), np.asarray(a.Z.rotation), atol=1e-9)
+    np.testing.assert_allclose(np.asarray(b.X.translation), 1000 * np.asarray(a.X.translation),
+                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(b.translation_sigma, 1000 * a.translation_sigma, rtol=1e-7)
+    np.testing.assert_allclose(b.X_covariance[:3, :3], a.X_covariance[:3, :3], rtol=1e-6,
+                               atol=1e-15)
+    assert a.degenerate == b.degenerate
+
+
+@pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
+def test_base_change_changes_only_z(setup: str) -> None:
+    """Noisy data: a new base frame B moves Z (eye-in-hand) or X (eye-to-hand) only."""
+    d = simulate_hand_eye(15, setup=setup, seed=10)
+    B = dk.Displacement.random(np.random.default_rng(1))
+    a = dk.calibrate_hand_eye(d.robot, d.camera, setup=setup)
+    b = dk.calibrate_hand_eye(B @ d.robot, d.camera, setup=setup)
+    if setup == "eye-in-hand":
+        assert np.abs(xi_error(a.X, b.X)).max() < 1e-9
+        assert np.abs(xi_error(B @ a.Z, b.Z)).max() < 1e-9
+    else:  # X is then cam2base: it moves with the base; Z (target on the gripper) does not
+        assert np.abs(xi_error(a.Z, b.Z)).max() < 1e-9
+        assert np.abs(xi_error(B @ a.X, b.X)).max() < 1e-9
+
+
+def test_target_frame_change_changes_only_z() -> None:
+    # a rotated target frame: exact on noisy data (the noise model is about the target origin)
+    d = simulate_hand_eye(15, seed=11)
+    Tr = dk.Displacement.from_rotation_translation(
+        np.asarray(dk.Displacement.random(np.random.default_rng(2)).rotation), np.zeros(3))
+    a = dk.calibrate_hand_eye(d.robot, d.camera)
+    b = dk.calibrate_hand_eye(d.robot, d.camera @ Tr)
+    assert np.abs(xi_error(a.X, b.X)).max() < 1e-9
+    assert np.abs(xi_error(a.Z @ Tr, b.Z)).max() < 1e-9
+    # any target frame on noise-free data
+    e = simulate_hand_eye(10, rotation_sigma=0, translation_sigma=0, seed=12)
+    T = dk.Displacement.random(np.random.default_rng(3))
+    c = dk.calibrate_hand_eye(e.robot, e.camera @ T)
+    assert np.abs(xi_error(e.X, c.X)).max() < 1e-9
+    assert np.abs(xi_error(e.Z @ T, c.Z)).max() < 1e-9
+
+
+# ------------------------------------------------------------------ accuracy and noise
+def test_noise_levels_are_estimated() -> None:
+    d = simulate_hand_eye(60, seed=13)
+    res = dk.calibrate_hand_eye(d.robot, d.camera)
+    assert res.noise_estimated == (True, True)
+    np.testing.assert_allclose(res.rotation_sigma, np.radians(0.5), rtol=0.2)
+    np.testing.assert_allclose(res.translation_sigma, 1e-3, rtol=0.3)
+    assert res.dof == 6 * 60 - 12
+
+
+def test_given_noise_levels_are_used() -> None:
+    d = simulate_hand_eye(20, seed=14)
+    a = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),
+                              translation_sigma=1e-3)
+    b = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=(np.radians(0.5),) * 2,
+                              translation_sigma=(1e-3, 1e-3))
+    assert a.noise_estimated == (False, False)
+    np.testing.assert_allclose(a.rotation_sigma, np.radians(0.5))
+    np.testing.assert_allclose(a.X_covariance, b.X_covariance, rtol=1e-12, atol=1e-20)
+    # doubling both noise levels doubles the standard deviations, same estimate
+    c = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(1.0),
+                              translation_sigma=2e-3)
+    assert np.abs(xi_error(a.X, c.X)).max() < 1e-9
+    np.testing.assert_allclose(c.X_covariance, 4 * a.X_covariance, rtol=1e-6, atol=1e-20)
+    # one given, the other estimated
+    e = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5))
+    assert e.noise_estimated == (False, True)
+
+
+def test_covariance_is_symmetric_positive_and_consistent() -> None:
+    d = simulate_hand_eye(20, seed=15)
+    res = dk.calibrate_hand_eye(d.robot, d.camera)
+    for C in (res.X_covariance, res.Z_covariance, res.covariance):
+        np.testing.assert_allclose(C, C.T, atol=1e-15)
+        assert np.linalg.eigvalsh(C).min() > 0
+    np.testing.assert_array_equal(res.covariance[:6, :6], res.X_covariance)
+    rot, trans = res.bounds()
+    np.testing.assert_allclose(rot, 1.959963984540054 * np.sqrt(np.diag(res.X_covariance)[:3]))
+    assert np.all(trans > 0)
+
+
+def test_statistics_accuracy_and_coverage() -> None:
+    """40 seeded trials, N = 20, 0.5° / 1 mm: the ML estimate beats OpenCV's best method, and
+    the 95 % ellipsoid covers the truth about 95 % of the time (loose bounds, failing-able)."""
+    cv2 = pytest.importorskip("cv2")
+    methods = [cv2.CALIB_HAND_EYE_TSAI, cv2.CALIB_HAND_EYE_PARK, cv2.CALIB_HAND_EYE_HORAUD,
+               cv2.CALIB_HAND_EYE_DANIILIDIS]
+    ours, ocv, cover_given, cover_est = [], [], [], []
+    for k in range(40):
+        d = simulate_hand_eye(20, seed=100 + k)
+        res = dk.calibrate_hand_eye(d.robot, d.camera)
+        giv = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),
+                                    translation_sigma=1e-3)
+        ours.append((rot_deg(d.X, res.X), trans_err(d.X, res.X)))
+        for cov, r in ((cover_est, res), (cover_given, giv)):
+            xi = xi_error(d.X, r.X)
+            cov.append(xi @ np.linalg.solve(r.X_covariance, xi) < CHI2_6_95)
+        G, C = d.robot.as_matrix(), d.camera.as_matrix()
+        row = []
+        for m in methods:
+            R, t = cv2.calibrateHandEye(list(G[:, :3, :3]), list(G[:, :3, 3:]),
+                                        list(C[:, :3, :3]), list(C[:, :3, 3:]), method=m)
+            Xo = dk.Displacement.from_rotation_translation(R, t.ravel())
+            row.append((rot_deg(d.X, Xo), trans_err(d.X, Xo)))
+        ocv.append(row)
+    ours_med = np.median(ours, axis=0)
+    ocv_best = np.median(np.array(ocv), axis=0).min(axis=0)
+    assert ours_med[0] < 0.97 * ocv_best[0]
+    assert ours_med[1] < 0.95 * ocv_best[1]
+    assert 0.85 <= np.mean(cover_given) <= 1.0
+    assert 0.85 <= np.mean(cover_est) <= 1.0
+
+
+def test_closed_form_method() -> None:
+    d = simulate_hand_eye(20, seed=16)
+    cf = dk.calibrate_hand_eye(d.robot, d.camera, method="dual-tensor")
+    ml = dk.calibrate_hand_eye(d.robot, d.camera)
+    assert cf.method == "dual-tensor" and ml.method == "ml"
+    assert rot_deg(d.X, cf.X) < 3.0 and trans_err(d.X, cf.X) < 0.03
+    e = simulate_hand_eye(6, rotation_sigma=0, translation_sigma=0, seed=17)
+    assert dk.calibrate_hand_eye(e.robot, e.camera, method="dual-tensor").X.allclose(
+        e.X, atol=1e-9)
+
+
+# ------------------------------------------------------------------ degeneracy
+def test_planar_motion_is_flagged_and_named() -> None:
+    d = simulate_hand_eye(20, kind="planar", seed=18)
+    with pytest.warns(dk.DegenerateMotionWarning, match="parallel") as rec:
+        res = dk.calibrate_hand_eye(d.robot, d.camera)
+    assert "not determined" in str(rec[0].message) and "gripper origin" in str(rec[0].message)
+    assert res.degenerate and res.unobservable.shape == (1, 6)
+    row = res.unobservable[0]
+    # the gripper turns about the base's vertical; the gripper's z axis is that vertical
+    np.testing.assert_allclose(np.abs(row), [0, 0, 0, 0, 0, 1], atol=0.02)
+    assert abs(float(row[3:] @ np.asarray(res.X.translation))) < 1e-12  # set to 0 (reference)
+    dt = np.asarray(res.X.translation) - np.asarray(d.X.translation)
+    assert np.linalg.norm(dt[:2]) < 0.006 and rot_deg(d.X, res.X) < 1.2
+    # the loops are unaffected by the choice
+    assert res.translation_residuals.max() < 0.05
+    assert any("parallel" in m for m in res.messages) and "degenerate motions" in res.summary()
+
+
+def test_planar_motion_in_mm_flags_the_same_direction() -> None:
+    a = quiet(**dict(zip(("robot", "camera"), (lambda d: (d.robot, d.camera))(
+        simulate_hand_eye(20, kind="planar", seed=19)))))
+    b = quiet(**dict(zip(("robot", "camera"), (lambda d: (d.robot, d.camera))(
+        simulate_hand_eye(20, kind="planar", seed=19, scale=1000.0)))))
+    np.testing.assert_allclose(a.unobservable, b.unobservable, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(b.X.rotation), np.asarray(a.X.rotation), atol=1e-9)
+
+
+def test_pure_translations_are_flagged() -> None:
+    rng = np.random.default_rng(20)
+    X, Z = dk.Displacement.random(rng), dk.Displacement.random(rng)
+    R0 = np.asarray(dk.Displacement.random(rng).rotation)
+    G = dk.Displacement.from_rotation_translation(np.broadcast_to(R0, (10, 3, 3)),
+                                                  rng.normal(size=(10, 3)))
+    C = X.inv() @ G.inv() @ Z
+    with pytest.warns(dk.DegenerateMotionWarning, match="does not rotate"):
+        res = dk.calibrate_hand_eye(G, C)
+    assert res.unobservable.shape == (3, 6)
+    np.testing.assert_allclose(np.asarray(res.X.rotation), np.asarray(X.rotation), atol=1e-9)
+    np.testing.assert_allclose(np.asarray(res.X.translation), 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [21, 22, 23])
+def test_small_rotations_are_never_wrong_without_a_flag(seed: int) -> None:
+    d = simulate_hand_eye(20, kind="small", seed=seed)
+    res = quiet(robot=d.robot, camera=d.camera)
+    if not res.degenerate:
+        assert rot_deg(d.X, res.X) < 1.0 and trans_err(d.X, res.X) < 0.01
+    else:
+        assert len(res.messages) >= 1 and res.unobservable.shape[0] >= 1
+
+
+@pytest.mark.parametrize("scale", [1.0, 1000.0])
+def test_general_and_translation_heavy_stations_are_not_flagged(scale: float) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", dk.DegenerateMotionWarning)
+        for seed in range(24, 30):
+            for kind, n in (("general", 10), ("general", 20), ("translations", 40)):
+                d = simulate_hand_eye(n, kind=kind, seed=seed, scale=scale)
+                res = dk.calibrate_hand_eye(d.robot, d.camera)
+                assert not res.degenerate and res.unobservable.shape == (0, 6)
+
+
+# ------------------------------------------------------------------ outliers
+def test_robust_masks_spoiled_stations() -> None:
+    errs = []
+    for seed in range(30, 36):
+        d = simulate_hand_eye(25, outliers=0.2, seed=seed)
+        clean = simulate_hand_eye(25, seed=seed)  # same geometry and noise draws are not
+        res = dk.calibrate_hand_eye(d.robot, d.camera, robust=True)
+        naive = dk.calibrate_hand_eye(d.robot, d.camera)
+        found = ~res.inliers
+        assert found[d.outliers].mean() >= 0.6
+        assert found[~d.outliers].mean() <= 0.1
+        errs.append((rot_deg(d.X, res.X), rot_deg(d.X, naive.X), trans_err(d.X, res.X),
+                     trans_err(d.X, naive.X)))
+        del clean
+    e = np.median(errs, axis=0)
+    assert e[0] < 0.5 * e[1] and e[2] < 0.5 * e[3]
+    assert e[0] < 1.0 and e[2] < 0.008
+
+
+def test_robust_on_clean_data_keeps_everything() -> None:
+    d = simulate_hand_eye(20, seed=37)
+    a = dk.calibrate_hand_eye(d.robot, d.camera, robust=True)
+    b = dk.calibrate_hand_eye(d.robot, d.camera)
+    assert a.inliers.sum() >= 19
+    if a.inliers.all():
+        assert np.abs(xi_error(a.X, b.X)).max() < 1e-8
+
+
+def test_screw_invariant_screen_scores_wrong_camera_poses() -> None:
+    """A camera pose from another image breaks "A and B turn by the same angle"."""
+    d = simulate_hand_eye(20, seed=38)
+    RG, tG = he._as_rt(d.robot, "r")
+    RC, tC = he._as_rt(d.camera, "c")
+    RC[[3, 11]], tC[[3, 11]] = RC[[15, 7]], tC[[15, 7]]
+    p = he._Problem(RG, tG, RC, tC, he._identity_maps(20), he._identity_maps(20))
+    score = he._screw_screen(p)
+    good = np.setdiff1d(np.arange(20), [3, 11])
+    assert score[[3, 11]].min() > 3.0 > score[good].max()
+
+
+# ------------------------------------------------------------------ lower level
+def test_solve_ax_xb_all_methods_exact() -> None:
+    rng = np.random.default_rng(40)
+    X = dk.Displacement.random(rng)
+    A = dk.Displacement.random(rng, (5,))
+    B = X.inv() @ A @ X
+    for method in ("ml", "dual-tensor", "lines"):
+        assert dk.solve_ax_xb(A, B, method=method).allclose(X, atol=1e-9), method
+    # two motions are enough when their axes are not parallel
+    assert dk.solve_ax_xb(A[:2], B[:2], method="lines").allclose(X, atol=1e-9)
+    assert dk.solve_ax_xb(A[:2], B[:2], method="dual-tensor").allclose(X, atol=1e-9)
+
+
+def test_solve_ax_xb_noisy_matches_opencv_order_of_accuracy() -> None:
+    d = simulate_hand_eye(20, seed=41)
+    i = np.arange(19)
+    A = d.robot[i + 1].inv() @ d.robot[i]
+    B = d.camera[i + 1] @ d.camera[i].inv()
+    for method in ("ml", "dual-tensor", "lines"):
+        X = dk.solve_ax_xb(A, B, method=method)
+        assert rot_deg(d.X, X) < 2.0 and trans_err(d.X, X) < 0.02, method
+
+
+def test_solve_ax_xb_planar_warns() -> None:
+    rng = np.random.default_rng(42)
+    X = dk.Displacement.random(rng)
+    A = dk.Displacement.from_rotation_translation(
+        np.asarray(dk.Displacement.exp(dk.DualVector(
+            np.stack([np.zeros(6), np.zeros(6), rng.uniform(0.3, 2, 6)], 1),
+            np.zeros((6, 3)))).rotation), rng.normal(size=(6, 3)) * [1, 1, 0])
+    B = X.inv() @ A @ X
+    with pytest.warns(dk.DegenerateMotionWarning):
+        dk.solve_ax_xb(A, B)
+
+
+def test_solve_ax_zb_exact_and_same_as_calibration() -> None:
+    d = simulate_hand_eye(10, rotation_sigma=0, translation_sigma=0, seed=43)
+    X, Z = dk.solve_ax_zb(d.robot, d.camera.inv())
+    assert X.allclose(d.X, atol=1e-9) and Z.allclose(d.Z, atol=1e-9)
+    Xc, Zc = dk.solve_ax_zb(d.robot, d.camera.inv(), method="dual-tensor")
+    assert Xc.allclose(d.X, atol=1e-9) and Zc.allclose(d.Z, atol=1e-9)
+
+
+# ------------------------------------------------------------------ result object, errors
+def test_result_is_frozen_and_reports() -> None:
+    d = simulate_hand_eye(12, seed=44)
+    res = dk.calibrate_hand_eye(d.robot, d.camera)
+    with pytest.raises(AttributeError):
+        res.degenerate = True  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        res.X_covariance[0, 0] = 1.0
+    assert res.rotation_residuals.shape == res.translation_residuals.shape == (12,)
+    assert res.inliers.dtype == bool and res.inliers.all()
+    text = res.summary("m")
+    for needle in ("cam2gripper", "target2base", "95 %", "loop residuals", "noise per axis",
+                   "every direction of X and Z is determined"):
+        assert needle in text
+    assert "HandEyeResult(" in repr(res)
+    with pytest.raises(ValueError):
+        res.bounds("Y")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(setup="eye-on-hand"), "setup"),
+    (dict(method="tsai"), "method"),
+    (dict(rotation_sigma=-1.0), "rotation_sigma"),
+    (dict(translation_sigma=(1.0, 2.0, 3.0)), "translation_sigma"),
+])
+def test_bad_options(kwargs: dict, match: str) -> None:
+    d = simulate_hand_eye(6, seed=45)
+    with pytest.raises(ValueError, match=match):
+        dk.calibrate_hand_eye(d.robot, d.camera, **kwargs)
+
+
+def test_bad_inputs() -> None:
+    d = simulate_hand_eye(6, seed=46)
+    with pytest.raises(ValueError, match="stations"):
+        dk.calibrate_hand_eye(d.robot, d.camera[:5])
+    with pytest.raises(ValueError, match="at least 3"):
+        dk.calibrate_hand_eye(d.robot[:2], d.camera[:2])
+    with pytest.raises(ValueError, match=r"\(N, 4, 4\)"):
+        dk.calibrate_hand_eye(np.zeros((6, 3, 3)), d.camera)
+    T = d.robot.as_matrix()
+    T[2, :3, :3] *= 1.1
+    with pytest.raises(dk.NotOrthogonalError):
+        dk.calibrate_hand_eye(T, d.camera)
+    T = d.robot.as_matrix()
+    T[3, 0, 3] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        dk.calibrate_hand_eye(T, d.camera)
+    with pytest.raises(ValueError, match="motions"):
+        dk.solve_ax_xb(d.robot[:1], d.camera[:1])
