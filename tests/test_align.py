@@ -164,7 +164,7 @@ def real_pair():
 
 
 def test_real_pair_offset(real_pair) -> None:
-    ta, H, tb, E, al = real_pair
+    *_, al = real_pair
     assert -0.03 < al.offset < -0.005
     assert al.correlation > 0.9 and al.offset_std < 0.01
     assert len(al.times) > 1500

@@ -260,10 +260,10 @@ def test_planar_motion_is_flagged_and_named() -> None:
 
 
 def test_planar_motion_in_mm_flags_the_same_direction() -> None:
-    a = quiet(**dict(zip(("robot", "camera"), (lambda d: (d.robot, d.camera))(
-        simulate_hand_eye(20, kind="planar", seed=19)))))
-    b = quiet(**dict(zip(("robot", "camera"), (lambda d: (d.robot, d.camera))(
-        simulate_hand_eye(20, kind="planar", seed=19, scale=1000.0)))))
+    m = simulate_hand_eye(20, kind="planar", seed=19)
+    mm = simulate_hand_eye(20, kind="planar", seed=19, scale=1000.0)
+    a = quiet(robot=m.robot, camera=m.camera)
+    b = quiet(robot=mm.robot, camera=mm.camera)
     np.testing.assert_allclose(a.unobservable, b.unobservable, atol=1e-9)
     np.testing.assert_allclose(np.asarray(b.X.rotation), np.asarray(a.X.rotation), atol=1e-9)
 

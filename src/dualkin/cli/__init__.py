@@ -1,9 +1,9 @@
 """The ``dualkin`` command: argparse subcommands over the library (no maths in here).
 
 ``dualkin info FILE``, ``dualkin axes FILE --segment P --reference P``,
-``dualkin screw POSES``, ``dualkin handeye ROBOT CAMERA``, ``dualkin demo``.  Errors print one line on stderr
-and exit with status 2 (bad input) or 1 (anything unexpected); outputs are
-written atomically and never overwrite a file without ``--force``.
+``dualkin screw POSES``, ``dualkin handeye ROBOT CAMERA``, ``dualkin demo``.  Errors print
+one line on stderr and exit with status 2 (bad input) or 1 (anything unexpected); outputs
+are written atomically and never overwrite a file without ``--force``.
 
 One module per subcommand; each registers its parser with ``add_parser(sub)``.
 """

@@ -11,7 +11,7 @@ t ← t + e on every robot and camera pose.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -56,7 +56,7 @@ class HandEyeData:
         freeze(self)
 
 
-def _rot(w: np.ndarray) -> np.ndarray:
+def _rot(w: Any) -> np.ndarray:
     return _so3.exp_rotation(np.asarray(w, dtype=np.float64))[0]
 
 
@@ -173,7 +173,8 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
             RG = np.repeat(R0[None], n, axis=0)
             k = max(4, n // 4)
             w = rng.normal(size=(k, 3))
-            w *= (rng.uniform(np.radians(10), np.radians(30), k) / np.linalg.norm(w, axis=1))[:, None]
+            turn = rng.uniform(np.radians(10), np.radians(30), k)
+            w *= (turn / np.linalg.norm(w, axis=1))[:, None]
             RG[:k] = _rot(w) @ RG[:k]
             tG = np.array([0.3, 0.0, 0.4]) + rng.normal(scale=0.1, size=(n, 3))
         if setup == "eye-in-hand":       # C = X⁻¹ G⁻¹ Z
@@ -195,7 +196,7 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
     tCn = tC + rng.normal(scale=translation_sigma, size=(n, 3)) if translation_sigma else tC
     RGn, RCn, tGn, tCn = (np.array(a, dtype=np.float64) for a in (RGn, RCn, tGn, tCn))
     bad = np.zeros(n, dtype=bool)
-    m = int(round(outliers * n))
+    m = round(outliers * n)
     if m:
         idx = rng.choice(n, m, replace=False)
         bad[idx] = True
