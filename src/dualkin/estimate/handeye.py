@@ -36,6 +36,7 @@ Imports only :mod:`dualkin.algebra`, :mod:`dualkin.kinematics` and the root help
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -141,10 +142,23 @@ def _inverse(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _left_update(R: np.ndarray, t: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """exp(ξ) ∘ (R, t) with ξ = (ω, v) in dualkin's exp coordinates."""
+    """exp(ξ) ∘ (R, t) with ξ = (ω, v) in dualkin's exp coordinates (one 6-vector)."""
     w, v = xi[:3], xi[3:]
-    E = _exp_so3(w)
-    return E @ R, E @ t + _V(w) @ v
+    a2 = float(w @ w)
+    a = math.sqrt(a2)
+    if a2 < 1e-8:  # series of sin a / a and (1 − cos a)/a² (error < 1e-24)
+        s1, s2 = 1.0 - a2 / 6.0, 0.5 - a2 / 24.0
+    else:
+        s1, s2 = math.sin(a) / a, 2.0 * (math.sin(0.5 * a) / a) ** 2
+    if a < 0.05:  # (a − sin a)/a³ cancels: its series (first omitted term < 1e-18 relative)
+        s3 = 1.0 / 6.0 - a2 / 120.0 + a2 * a2 / 5040.0 - a2 * a2 * a2 / 362880.0
+    else:
+        s3 = (a - math.sin(a)) / (a2 * a)
+    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    W2 = W @ W
+    E = np.eye(3) + s1 * W + s2 * W2
+    V = np.eye(3) + s2 * W + s3 * W2
+    return E @ R, E @ t + V @ v
 
 
 def _xi_between(R1: np.ndarray, t1: np.ndarray, R0: np.ndarray,
@@ -639,7 +653,7 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
                     var[k] = max(var[k], 1e-4 * tra / (L * L))
                 else:
                     var[k] = max(var[k], 1e-4 * rot * L * L)
-        if np.all(np.abs(var - old) <= 1e-10 * old):
+        if np.all(np.abs(var - old) <= 1e-7 * old):
             break
     return var, N[:, :m]
 
