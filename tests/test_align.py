@@ -183,6 +183,8 @@ def test_real_pair_halves_agree_within_the_bounds(real_pair) -> None:
         xi = np.asarray((half.X @ res.X.inv()).as_exp_coords())
         dt = np.abs(np.asarray(half.X.translation) - np.asarray(res.X.translation))
         assert np.all(np.abs(xi[:3]) <= rot) and np.all(dt <= trans)
+    # consecutive samples are not independent stations: the bounds know it
+    assert res.correlation_lag > 0 and res.effective_stations < 0.5 * res.n_stations
     # the loops close to a few mm and a fraction of a degree
     assert np.sqrt(np.mean(res.translation_residuals ** 2)) < 0.006
     assert np.degrees(np.sqrt(np.mean(res.rotation_residuals ** 2))) < 1.0

@@ -435,3 +435,23 @@ def test_bad_inputs() -> None:
         dk.calibrate_hand_eye(T, d.camera)
     with pytest.raises(ValueError, match="motions"):
         dk.solve_ax_xb(d.robot[:1], d.camera[:1])
+
+
+def test_serially_correlated_stations_widen_the_bounds() -> None:
+    """Stations repeated in runs (like consecutive samples of two streams) are not independent:
+    the covariance follows the residuals' autocorrelation instead of 1/N."""
+    d = simulate_hand_eye(20, seed=47)
+    assert dk.calibrate_hand_eye(d.robot, d.camera).correlation_lag == 0
+    idx = np.repeat(np.arange(20), 6)
+    rng = np.random.default_rng(0)
+    jitter = dk.Displacement.exp(dk.DualVector(rng.normal(scale=1e-4, size=(120, 3)),
+                                               rng.normal(scale=1e-5, size=(120, 3))))
+    res1 = dk.calibrate_hand_eye(d.robot, d.camera)
+    res6 = dk.calibrate_hand_eye(jitter @ d.robot[idx], d.camera[idx])
+    assert res6.correlation_lag >= 3 and res6.effective_stations < 40
+    # six copies of each station carry little more than one: the bounds barely shrink
+    r1 = np.sqrt(np.trace(res1.X_covariance[:3, :3]))
+    r6 = np.sqrt(np.trace(res6.X_covariance[:3, :3]))
+    assert r6 > 0.6 * r1
+    assert "correlated along the station sequence" in res6.summary()
+    assert res1.effective_stations == 20

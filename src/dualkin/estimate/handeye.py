@@ -881,6 +881,13 @@ class HandEyeResult:
         As requested.
     iterations : int
         Gauss–Newton iterations of the final fit.
+    effective_stations : float
+        The number of inliers, or, when the loop errors are correlated along the station
+        sequence (stations sampled from streams), the number of independent stations they
+        are worth (inliers / the integrated autocorrelation); the covariances then come
+        from the autocorrelation of the scores.
+    correlation_lag : int
+        0, or the window (in stations) of that autocorrelation.
     messages : tuple of str
         The plain-words degeneracy messages (also issued as
         :class:`~dualkin.errors.DegenerateMotionWarning`).
@@ -918,6 +925,8 @@ class HandEyeResult:
     setup: str
     method: str
     iterations: int
+    effective_stations: float = 0.0
+    correlation_lag: int = 0
     messages: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -1016,6 +1025,10 @@ class HandEyeResult:
         lines.append(f"noise per axis ({how}): rotation robot {sr[0]:.4f} / camera "
                      f"{sr[1]:.4f} deg, translation robot {self.translation_sigma[0]:.4g} / "
                      f"camera {self.translation_sigma[1]:.4g}{u}")
+        if self.correlation_lag:
+            lines.append(f"loop errors are correlated along the station sequence (over "
+                         f"{self.correlation_lag} stations): the bounds use that correlation, "
+                         f"worth about {self.effective_stations:.0f} independent stations")
         if not inl.all():
             out = np.flatnonzero(~inl)
             shown = ", ".join(str(int(i)) for i in out[:20]) + (" …" if len(out) > 20 else "")
@@ -1461,6 +1474,8 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         setup=setup,
         method=method,
         iterations=fit.iterations,
+        effective_stations=float(out["inliers"].sum() / (fit.serial[1] if fit.serial else 1.0)),
+        correlation_lag=int(fit.serial[0]) if fit.serial else 0,
         messages=tuple(out["messages"]),
     )
 
