@@ -1266,7 +1266,7 @@ def _robust_start(p: _Problem, var: np.ndarray, estimate: np.ndarray
 
 def _robust_fit(p: _Problem, var: np.ndarray, estimate: np.ndarray
                 ) -> tuple[tuple[np.ndarray, ...], np.ndarray, np.ndarray]:
-    """Iterative trimming of the loops: fit on the inliers, keep χ² ≤ χ²₆(0.999)."""
+    """Iterative trimming of the loops: fit on the inliers, keep the consistent stations."""
     start, inl = _robust_start(p, var, estimate)
     state = start
     v = var
