@@ -68,7 +68,8 @@ def opencv(G: dk.Displacement, C: dk.Displacement, name: str
 def errors(true: dk.Displacement, est: dk.Displacement, unit: float = 1e3) -> tuple[float, float]:
     xi = np.asarray((true @ est.inv()).as_exp_coords())
     return (float(np.degrees(np.linalg.norm(xi[:3]))),
-            unit * float(np.linalg.norm(np.asarray(true.translation) - np.asarray(est.translation))))
+            unit * float(np.linalg.norm(np.asarray(true.translation)
+                                        - np.asarray(est.translation))))
 
 
 def crb_median(d, rng: np.random.Generator) -> tuple[float, float]:
@@ -121,7 +122,8 @@ def table_accuracy(trials: int, sizes: list[int]) -> list[str]:
     cells = []
     for n in sizes:
         ml = np.median(rows[n]["dualkin (ML)"], axis=0)
-        cells.append(f"{100 * (1 - ml[0] / best[n][0]):.0f} % / {100 * (1 - ml[1] / best[n][1]):.0f} %")
+        gain = 100 * (1 - ml / best[n])
+        cells.append(f"{gain[0]:.0f} % / {gain[1]:.0f} %")
     out.append("| dualkin below OpenCV's best (per column) | " + " | ".join(cells) + " |")
     cells = []
     for n in sizes:
@@ -133,7 +135,8 @@ def table_accuracy(trials: int, sizes: list[int]) -> list[str]:
 
 
 def table_special(trials: int) -> list[str]:
-    out = ["| set | solver | flagged | rot (deg) | trans (mm) | outliers found | good ones dropped |",
+    out = ["| set | solver | flagged | rot (deg) | trans (mm) | outliers found "
+           "| good ones dropped |",
            "|---|---|---|---|---|---|---|"]
     # planar
     flags, ours, ocv = [], [], {m: [] for m in (*HE_METHODS, *RW_METHODS)}
@@ -160,7 +163,7 @@ def table_special(trials: int) -> list[str]:
         out.append(f"| planar N = 20 | {m}{note} | — | {med[0]:.2f} | {med[1]:.1f} (full) | | |")
     # outliers
     for n in (20, 50):
-        clean, rob, naive, found, dropped = [], [], [], [], []
+        clean, rob, naive, found, dropped, oracle = [], [], [], [], [], []
         ocvb = {m: [] for m in (*HE_METHODS, *RW_METHODS)}
         for k in range(trials):
             d = simulate_hand_eye(n, outliers=0.2, seed=7000 + k)
@@ -169,17 +172,22 @@ def table_special(trials: int) -> list[str]:
             r = quiet(dk.calibrate_hand_eye, d.robot, d.camera, robust=True)
             rob.append(errors(d.X, r.X))
             naive.append(errors(d.X, quiet(dk.calibrate_hand_eye, d.robot, d.camera).X))
+            good = ~d.outliers
+            oracle.append(errors(d.X, quiet(dk.calibrate_hand_eye, d.robot[good],
+                                            d.camera[good]).X))
             found.append(np.mean(~r.inliers[d.outliers]))
             dropped.append(np.mean(~r.inliers[~d.outliers]))
             for m in ocvb:
                 ocvb[m].append(errors(d.X, opencv(d.robot, d.camera, m)[0]))
-        mc, mr, mn = (np.median(x, axis=0) for x in (clean, rob, naive))
+        mc, mr, mn, mo = (np.median(x, axis=0) for x in (clean, rob, naive, oracle))
         out.append(f"| 20 % outliers N = {n} | dualkin, clean data | | {mc[0]:.3f} | {mc[1]:.2f} "
                    "| | |")
         out.append(f"| 20 % outliers N = {n} | dualkin robust=True | | {mr[0]:.3f} | {mr[1]:.2f} | "
                    f"{np.mean(found):.0%} | {np.mean(dropped):.1%} |")
         out.append(f"| 20 % outliers N = {n} | robust / clean | | {mr[0] / mc[0]:.2f}× | "
                    f"{mr[1] / mc[1]:.2f}× | | |")
+        out.append(f"| 20 % outliers N = {n} | only the good stations (oracle) / clean | | "
+                   f"{mo[0] / mc[0]:.2f}× | {mo[1] / mc[1]:.2f}× | | |")
         out.append(f"| 20 % outliers N = {n} | dualkin robust=False | | {mn[0]:.2f} | {mn[1]:.1f} "
                    "| | |")
         bm = min(ocvb, key=lambda m: float(np.median(ocvb[m], axis=0)[0]))
@@ -210,13 +218,14 @@ def table_timing(sizes: list[int], repeats: int) -> list[str]:
            "|---|---|---|---|---|---|---|"]
     for n in sizes:
         d = simulate_hand_eye(n, seed=11)
+        G, C = d.robot, d.camera
         fns = {
-            "ml": lambda: dk.calibrate_hand_eye(d.robot, d.camera),
-            "cf": lambda: dk.calibrate_hand_eye(d.robot, d.camera, method="dual-tensor"),
-            "PARK": lambda: opencv(d.robot, d.camera, "PARK"),
-            "TSAI": lambda: opencv(d.robot, d.camera, "TSAI"),
-            "DANIILIDIS": lambda: opencv(d.robot, d.camera, "DANIILIDIS"),
-            "SHAH": lambda: opencv(d.robot, d.camera, "SHAH"),
+            "ml": lambda G=G, C=C: dk.calibrate_hand_eye(G, C),
+            "cf": lambda G=G, C=C: dk.calibrate_hand_eye(G, C, method="dual-tensor"),
+            "PARK": lambda G=G, C=C: opencv(G, C, "PARK"),
+            "TSAI": lambda G=G, C=C: opencv(G, C, "TSAI"),
+            "DANIILIDIS": lambda G=G, C=C: opencv(G, C, "DANIILIDIS"),
+            "SHAH": lambda G=G, C=C: opencv(G, C, "SHAH"),
         }
         cells = []
         for f in fns.values():
@@ -252,7 +261,8 @@ def table_real() -> list[str]:
            "| solver | loop rotation RMS (deg) | loop translation RMS (mm) | X translation (mm) |",
            "|---|---|---|---|"]
 
-    def loops(X: dk.Displacement, Z: dk.Displacement | None) -> tuple[float, float, dk.Displacement]:
+    def loops(X: dk.Displacement, Z: dk.Displacement | None
+              ) -> tuple[float, float, dk.Displacement]:
         Zs = G @ X @ C
         if Z is None:  # the best Z for this X: chordal mean rotation, mean translation
             RZ = he._mean_rotation(np.asarray(Zs.rotation))
@@ -266,7 +276,7 @@ def table_real() -> list[str]:
     res = dk.calibrate_hand_eye(G, C)
     rows = {"dualkin (ML)": loops(res.X, res.Z)}
     rob = dk.calibrate_hand_eye(G, C, robust=True)
-    rows["dualkin robust (its inliers)"] = loops(rob.X, rob.Z)
+    rows["dualkin robust=True"] = loops(rob.X, rob.Z)
     for m in (*HE_METHODS, *RW_METHODS):
         X, Z = opencv(G, C, m)
         rows[m] = loops(X, Z)
