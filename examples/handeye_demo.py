@@ -1,7 +1,13 @@
-"""Hand-eye calibration on simulated stations: conventions, uncertainty, degeneracy, outliers.
+"""
+Hand-eye calibration: conventions, uncertainty, degeneracy, outliers
+====================================================================
 
-Run ``python examples/handeye_demo.py`` (a few seconds).  Everything it prints is checked
-against the known truth of the simulation (``dualkin.demo.simulate_hand_eye``).
+A camera on a gripper, simulated stations with a known answer
+(:func:`dualkin.demo.simulate_hand_eye`): the calibration and its 95 % bounds, the same
+stations in millimetres, a SCARA-like robot whose motions cannot determine the camera's
+height, spoiled stations left out by ``robust=True``, and the eye-to-hand set-up.  Run it with
+``python examples/handeye_demo.py`` (a few seconds); every number it prints is compared with
+the truth of the simulation.
 """
 
 from __future__ import annotations

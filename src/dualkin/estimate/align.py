@@ -183,7 +183,7 @@ def align_streams(t_a: Any, poses_a: Any, t_b: Any, poses_b: Any, *,
         The poses.  The frames do not matter (hand in base and camera in target,
         target in camera …): only the body's angular speed is compared.
     max_offset : float, optional
-        Largest |offset| searched (s); default: offsets that keep at least half of
+        Largest absolute offset searched (s); default: offsets that keep at least half of
         the shorter stream overlapping.
     times : array_like, optional
         Common times (on a's clock) to interpolate at; default the samples of the
