@@ -1,7 +1,7 @@
 """Validation and freezing helpers shared by every layer (private).
 
 One place for the things every result class and constructor does: make array
-fields read-only (:func:`freeze`), and name the worst batch element of a check.
+fields read-only (:func:`freeze`), check tolerances (:func:`tolerance`).
 """
 
 from __future__ import annotations
@@ -10,7 +10,40 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["freeze", "frozen_array"]
+__all__ = ["freeze", "frozen_array", "tolerance"]
+
+
+def tolerance(value: Any, name: str, where: str, *, allow_zero: bool = False) -> float:
+    """``float(value)``, refused unless a finite number > 0 (>= 0 with ``allow_zero``).
+
+    A NaN tolerance would turn every ``deviation > tol`` test False and so accept
+    anything; an infinite or negative one is as meaningless.
+
+    Raises
+    ------
+    ValueError
+        ``"from_matrix: tol must be a finite number > 0, got nan"``.
+
+    Examples
+    --------
+    >>> tolerance(1e-6, "tol", "from_matrix")
+    1e-06
+    >>> tolerance(float("nan"), "tol", "from_matrix")
+    Traceback (most recent call last):
+    ...
+    ValueError: from_matrix: tol must be a finite number > 0, got nan
+    """
+    try:
+        t = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: {name} must be a number, got {value!r}") from None
+    ok = np.isfinite(t) and (t >= 0 if allow_zero else t > 0)
+    if not ok:
+        raise ValueError(
+            f"{where}: {name} must be a finite number {'>=' if allow_zero else '>'} 0, "
+            f"got {value!r}"
+        )
+    return t
 
 
 def frozen_array(value: Any) -> np.ndarray:

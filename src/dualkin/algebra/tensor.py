@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import _kernels as K
 from .._base import DualArray, as_float_array
+from .._validate import tolerance as _tolerance
 from ..errors import DegenerateBasisError, ZeroDivisorError, format_indices
 from .number import DualNumber, divide, scale
 from .vector import DualVector, triple
@@ -258,6 +259,7 @@ class DualTensor(DualArray):
             ...
         dualkin.errors.ZeroDivisorError: cannot invert a dual tensor with singular real part ...
         """
+        rtol = _tolerance(rtol, "rtol", "DualTensor.inv", allow_zero=True)
         det = np.linalg.det(self._real)
         scale = np.linalg.norm(self._real, axis=(-2, -1)) ** 3
         sing = ~(np.abs(det) > rtol * scale) & ~np.isnan(det)
@@ -366,13 +368,23 @@ def reciprocal_basis(e1: Any, e2: Any, e3: Any, *,
     e1, e2, e3 : DualVector, shape (..., 3)
         Batch shapes broadcast.
     tol : float
-        Relative tolerance: the triple is degenerate where
+        Relative tolerance (finite, > 0): the triple is degenerate where
         abs(Re⟨e1,e2,e3⟩) <= tol · ‖Re e1‖‖Re e2‖‖Re e3‖.
+
+    Returns
+    -------
+    tuple of three DualVector, shape (...)
+        e^1, e^2, e^3.  NaN stays per element: a batch element with a NaN
+        entry has no known triple product, so it is not tested and its
+        reciprocal vectors are NaN (never a basis that looks valid); the other
+        elements are unaffected.
 
     Raises
     ------
     DegenerateBasisError
         Where the real parts do not span space, naming the batch indices.
+    ValueError
+        A ``tol`` that is not a finite number > 0.
 
     Examples
     --------
@@ -383,6 +395,7 @@ def reciprocal_basis(e1: Any, e2: Any, e3: Any, *,
     >>> [round(float(e1.dot(r[j]).real), 12) for j in range(3)]
     [1.0, 0.0, 0.0]
     """
+    tol = _tolerance(tol, "tol", "reciprocal_basis")
     e = [x if isinstance(x, DualVector) else DualVector(x) for x in (e1, e2, e3)]
     t = triple(*e)
     scale = K.norm(e[0].real) * K.norm(e[1].real) * K.norm(e[2].real)

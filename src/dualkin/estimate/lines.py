@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .. import _kernels as K
+from .._validate import tolerance as _tolerance
 from ..algebra.tensor import BASIS_TOL, DualTensor
 from ..algebra.vector import DualVector
 from ..errors import DegenerateBasisError, format_indices
@@ -156,6 +157,7 @@ def displacement_from_lines(lines0: DualVector, lines1: DualVector, *, weights: 
     """
     if not isinstance(lines0, DualVector) or not isinstance(lines1, DualVector):
         raise TypeError("displacement_from_lines: lines0 and lines1 must be DualVector")
+    tol = _tolerance(tol, "tol", "displacement_from_lines")
     if lines0.ndim < 1 or lines1.ndim < 1:
         raise ValueError(
             "displacement_from_lines: lines must have shape (..., n, 3), got batch shapes "

@@ -26,6 +26,7 @@ import numpy as np
 
 from .. import _kernels as K
 from .._validate import freeze
+from .._validate import tolerance as _tolerance
 from ..algebra.vector import DualVector
 from ..errors import DegenerateMarkersError, format_indices
 from ..kinematics.displacement import Displacement
@@ -310,6 +311,7 @@ def fit_displacement(p0: Any, p1: Any, *, weights: Any = None,
         raise DegenerateMarkersError(f"{where}: a rigid pose needs at least 3 markers, got {n}")
     if int(min_markers) < 3:
         raise ValueError(f"{where}: min_markers must be >= 3, got {min_markers}")
+    collinear_tol = _tolerance(collinear_tol, "collinear_tol", where)
     if n < int(min_markers):
         raise DegenerateMarkersError(
             f"{where}: {n} markers in all, fewer than min_markers = {min_markers}"

@@ -19,6 +19,7 @@ import numpy as np
 from .. import _kernels as K
 from .. import _so3
 from .._base import as_float_array, batch_key, result_dtype
+from .._validate import tolerance as _tolerance
 from ..algebra.tensor import DualTensor
 from ..algebra.vector import DualVector
 from ..errors import NotOrthogonalError, format_indices
@@ -33,8 +34,8 @@ __all__ = ["DEFAULT_TOL", "Displacement", "sclerp"]
 DEFAULT_TOL = 1e-6
 
 
-def _tol_for(dtype: np.dtype[Any], tol: float | None) -> float:
-    t = DEFAULT_TOL if tol is None else float(tol)
+def _tol_for(dtype: np.dtype[Any], tol: float | None, where: str) -> float:
+    t = DEFAULT_TOL if tol is None else _tolerance(tol, "tol", where)
     return max(t, 1e-4) if dtype == np.float32 else t
 
 
@@ -44,18 +45,47 @@ def _worst(bad: np.ndarray, dev: np.ndarray) -> tuple[int, ...]:
     return tuple(int(i) for i in np.unravel_index(flat, dev.shape))
 
 
+def _refuse_infinite(where: str, *parts: tuple[np.ndarray, int]) -> None:
+    """Raise NotOrthogonalError where a batch element has an infinite entry.
+
+    ``parts`` are (array, number of trailing non-batch axes), each checked in turn.
+    """
+    for a, core in parts:
+        inf = np.isinf(a)
+        bad = inf.any(axis=tuple(range(-core, 0))) if core and inf.ndim >= core else inf
+        if np.any(bad):
+            raise NotOrthogonalError(
+                f"{where}: infinite entries {format_indices(bad)}; a rigid displacement has "
+                "finite entries"
+            )
+
+
+def _max_ignoring_nan(parts: list[Any]) -> np.ndarray:
+    """Elementwise max of the arrays, ignoring NaN (NaN only where all are NaN)."""
+    out = np.array(parts[0], dtype=np.result_type(parts[0], np.float32), copy=True)
+    for p in parts[1:]:
+        np.fmax(out, p, out=out)
+    return out
+
+
 def _check_rotation(Q: np.ndarray, tol: float, where: str) -> None:
-    """Raise NotOrthogonalError unless Q is in SO(3) within tol (NaN elements pass)."""
+    """Raise NotOrthogonalError unless Q is in SO(3) within tol.
+
+    NaN stays per element: the entries of QᵀQ and det Q that involve a NaN are not
+    checked, every other entry is (so 2I with one NaN entry is still refused).
+    Infinite entries get their own message.
+    """
     if Q.ndim < 2 or Q.shape[-2:] != (3, 3):
         raise ValueError(f"{where}: rotation must have shape (..., 3, 3), got {Q.shape}")
+    _refuse_infinite(where, (Q, 2))
     c0, c1, c2 = Q[..., :, 0], Q[..., :, 1], Q[..., :, 2]
-    dev = np.array(np.abs(K.dot(c0, c0) - 1.0))
-    for g in (K.dot(c1, c1) - 1.0, K.dot(c2, c2) - 1.0, K.dot(c0, c1), K.dot(c0, c2),
-              K.dot(c1, c2)):
-        np.maximum(dev, np.abs(g), out=dev)
-    det = np.asarray(K.dot(c0, K.cross(c1, c2)))
-    bad_o = dev > tol
-    bad_d = ~bad_o & (np.abs(det - 1.0) > tol)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: dev = inf, refused
+        gram = [K.dot(c0, c0) - 1.0, K.dot(c1, c1) - 1.0, K.dot(c2, c2) - 1.0, K.dot(c0, c1),
+                K.dot(c0, c2), K.dot(c1, c2)]
+        dev = _max_ignoring_nan([np.abs(g) for g in gram])
+        det = np.asarray(K.dot(c0, K.cross(c1, c2)))
+        bad_o = dev > tol
+        bad_d = ~bad_o & (np.abs(det - 1.0) > tol)
     if np.any(bad_o):
         worst = _worst(bad_o, dev)
         raise NotOrthogonalError(
@@ -273,10 +303,15 @@ class Displacement(DualTensor):
                                   tol: float | None = None) -> Displacement:
         """From Q, shape (..., 3, 3), and ρ, shape (..., 3): x ↦ Q x + ρ.
 
+        NaN entries stay per element, as in :meth:`from_matrix`.
+
         Raises
         ------
         NotOrthogonalError
-            If Q is not in SO(3) within ``tol`` (default :data:`DEFAULT_TOL`).
+            If Q is not in SO(3) within ``tol`` (default :data:`DEFAULT_TOL`), or
+            an entry is infinite.
+        ValueError
+            Shapes, or a ``tol`` that is not a finite number > 0.
 
         Examples
         --------
@@ -292,13 +327,22 @@ class Displacement(DualTensor):
         rho = as_float_array(translation, dt)
         if rho.ndim < 1 or rho.shape[-1] != 3:
             raise ValueError(f"translation must have shape (..., 3), got {rho.shape}")
-        _check_rotation(Q, _tol_for(dt, tol), "from_rotation_translation")
+        where = "from_rotation_translation"
+        t = _tol_for(dt, tol, where)
+        if Q.ndim >= 2:
+            _refuse_infinite(where, (Q, 2), (rho, 1))
+        _check_rotation(Q, t, where)
         return cls._from_owned_qr(Q, rho)
 
     @classmethod
     def from_matrix(cls, matrix: Any, *, tol: float | None = None,
                     project: bool = False) -> Displacement:
         """From 4×4 homogeneous matrices ``[[Q, ρ], [0, 1]]``, shape (..., 4, 4).
+
+        NaN stays per element: a NaN entry is a missing value, never an error,
+        and makes what depends on it NaN (the pose's rotation, or only its
+        translation); the entries of QᵀQ, det Q and the bottom row that do not
+        involve a NaN are still checked, so a NaN never hides a wrong matrix.
 
         Parameters
         ----------
@@ -313,17 +357,18 @@ class Displacement(DualTensor):
             singular direction), and the translation column is kept.  The
             bottom row is then set to (0, 0, 0, 1); a bottom row that deviates
             by more than ``tol`` gives a ``UserWarning`` (the matrix is not an
-            affine transform, so its projection is suspicious).  Non-finite
-            matrices give NaN poses.
+            affine transform, so its projection is suspicious).  NaN
+            matrices give NaN poses; infinite entries are refused.
 
         Raises
         ------
         ValueError
-            For a shape other than (..., 4, 4).
+            For a shape other than (..., 4, 4), or a ``tol`` that is not a finite
+            number > 0.
         NotOrthogonalError
-            If ``project`` is False and the 3×3 block is not in SO(3), or the
-            bottom row is not (0, 0, 0, 1), within ``tol``; if ``project`` is
-            True and the nearest rotation is not unique (a block of rank ≤ 1,
+            If an entry is infinite; if ``project`` is False and the 3×3 block
+            is not in SO(3), or the bottom row is not (0, 0, 0, 1), within
+            ``tol``; if ``project`` is True and the nearest rotation is not unique (a block of rank ≤ 1,
             or det < 0 with equal two smallest singular values).  The message
             names the worst batch index.
 
@@ -351,8 +396,10 @@ class Displacement(DualTensor):
         T = as_float_array(matrix)
         if T.ndim < 2 or T.shape[-2:] != (4, 4):
             raise ValueError(f"from_matrix: expected shape (..., 4, 4), got {T.shape}")
-        t = _tol_for(T.dtype, tol)
-        bottom = np.abs(T[..., 3, :] - np.array([0, 0, 0, 1], dtype=T.dtype)).max(axis=-1)
+        t = _tol_for(T.dtype, tol, "from_matrix")
+        _refuse_infinite("from_matrix", (T, 2))
+        bottom = _max_ignoring_nan(
+            [np.abs(T[..., 3, j] - (1.0 if j == 3 else 0.0)) for j in range(4)])
         bad = bottom > t
         if np.any(bad):
             worst = _worst(bad, bottom)
@@ -380,11 +427,15 @@ class Displacement(DualTensor):
     def from_tensor(cls, tensor: DualTensor, *, tol: float | None = None) -> Displacement:
         """From a proper orthogonal :class:`DualTensor` (R Rᵀ = I, det R = 1).
 
+        NaN entries stay per element, as in :meth:`from_matrix`.
+
         Raises
         ------
         NotOrthogonalError
             If Re R is not in SO(3), or Du(R) Qᵀ is not skew (relative to
-            1 + ‖ρ‖), within ``tol``.
+            1 + ‖ρ‖), within ``tol``, or an entry is infinite.
+        ValueError
+            A ``tol`` that is not a finite number > 0.
 
         Examples
         --------
@@ -402,13 +453,16 @@ class Displacement(DualTensor):
         if not isinstance(tensor, DualTensor):
             raise TypeError(f"from_tensor: expected a DualTensor, got {type(tensor).__name__}")
         Q, D = tensor.real, tensor.dual
-        t = _tol_for(Q.dtype, tol)
+        t = _tol_for(Q.dtype, tol, "from_tensor")
+        _refuse_infinite("from_tensor", (Q, 2), (D, 2))
         _check_rotation(Q, t, "from_tensor")
-        M = K.matmul(D, np.swapaxes(Q, -1, -2))
-        rho = K.vee(M)
-        sym = 0.5 * (M + np.swapaxes(M, -1, -2))
-        dev = np.abs(sym).max(axis=(-2, -1)) / (1.0 + K.norm(rho))
-        bad = dev > t
+        with np.errstate(over="ignore", invalid="ignore"):
+            M = K.matmul(D, np.swapaxes(Q, -1, -2))
+            rho = K.vee(M)
+            sym = 0.5 * (M + np.swapaxes(M, -1, -2))
+            dev = _max_ignoring_nan([np.abs(sym[..., i, j]) for i in range(3)
+                                     for j in range(i, 3)]) / (1.0 + K.norm(rho))
+            bad = dev > t
         if np.any(bad):
             worst = _worst(bad, dev)
             raise NotOrthogonalError(
@@ -429,10 +483,15 @@ class Displacement(DualTensor):
         convention of scipy's ``RigidTransform.from_dual_quat`` and of
         pytransform3d's ``transform_from_dual_quaternion``.
 
+        NaN entries stay per element (the pose is NaN).
+
         Raises
         ------
         NotOrthogonalError
-            If ‖q_r‖ differs from 1 or q_r · q_d from 0 by more than ``tol``.
+            If ‖q_r‖ differs from 1 or q_r · q_d from 0 by more than ``tol``, or
+            an entry is infinite.
+        ValueError
+            A ``tol`` that is not a finite number > 0.
 
         Examples
         --------
@@ -451,12 +510,14 @@ class Displacement(DualTensor):
         if not scalar_first:
             qr = np.roll(qr, 1, axis=-1)
             qd = np.roll(qd, 1, axis=-1)
-        t = _tol_for(a.dtype, tol)
-        nr = np.sqrt(K.dot4(qr, qr))
-        dot = K.dot4(qr, qd)
-        ortho = np.abs(dot) / (1.0 + np.sqrt(K.dot4(qd, qd)))
-        dev = np.maximum(np.abs(nr - 1.0), ortho)
-        bad = dev > t
+        t = _tol_for(a.dtype, tol, "from_dual_quaternion")
+        _refuse_infinite("from_dual_quaternion", (a, 1))
+        with np.errstate(over="ignore", invalid="ignore"):  # huge entries: refused below
+            nr = np.sqrt(K.dot4(qr, qr))
+            dot = K.dot4(qr, qd)
+            ortho = np.abs(dot) / (1.0 + np.sqrt(K.dot4(qd, qd)))
+            dev = np.fmax(np.abs(nr - 1.0), ortho)
+            bad = dev > t
         if np.any(bad):
             worst = _worst(bad, dev)
             raise NotOrthogonalError(
@@ -479,10 +540,15 @@ class Displacement(DualTensor):
         ``scalar_first`` selects (w, x, y, z) (default; pytransform3d's "pq" order after
         the position) or (x, y, z, w) (scipy's default).
 
+        NaN entries stay per element.
+
         Raises
         ------
         NotOrthogonalError
-            If a quaternion's norm differs from 1 by more than ``tol``.
+            If a quaternion's norm differs from 1 by more than ``tol``, or an entry
+            is infinite.
+        ValueError
+            A ``tol`` that is not a finite number > 0.
 
         Examples
         --------
@@ -505,9 +571,11 @@ class Displacement(DualTensor):
                              f"got {rho.shape}")
         if not scalar_first:
             q = np.roll(q, 1, axis=-1)
-        t = _tol_for(dt, tol)
-        nq = np.sqrt(K.dot4(q, q))
-        bad = np.abs(nq - 1.0) > t
+        t = _tol_for(dt, tol, "from_quaternion_translation")
+        _refuse_infinite("from_quaternion_translation", (q, 1), (rho, 1))
+        with np.errstate(over="ignore", invalid="ignore"):
+            nq = np.sqrt(K.dot4(q, q))
+            bad = np.abs(nq - 1.0) > t
         if np.any(bad):
             worst = _worst(bad, np.abs(nq - 1.0))
             raise NotOrthogonalError(
