@@ -10,7 +10,14 @@ Examples
 True
 """
 
+# ruff: noqa: E402  (the interrupt handlers go in before any other import)
 from __future__ import annotations
+
+from . import _interrupt
+
+# first of all: when this process is the dualkin command, Ctrl-C during the imports
+# below must print one line, not a traceback (a no-op for programs importing dualkin)
+_interrupt.install_if_command()
 
 import numpy as np  # noqa: F401  (used by the doctest above)
 

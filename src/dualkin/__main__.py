@@ -1,4 +1,8 @@
-"""``python -m dualkin``: the dualkin command."""
+"""``python -m dualkin``: the dualkin command.
+
+Importing the package already installed the interrupt handlers (see
+:mod:`dualkin._interrupt`), before numpy was imported.
+"""
 
 from .cli import main
 

@@ -2,8 +2,11 @@
 
 ``dualkin info FILE``, ``dualkin axes FILE --segment P --reference P``,
 ``dualkin screw POSES``, ``dualkin demo``.  Errors print one line on stderr
-and exit with status 2 (bad input) or 1 (anything unexpected); outputs are
-written atomically and never overwrite a file without ``--force``.
+and exit with status 2 (bad input) or 1 (anything unexpected); Ctrl-C prints
+``dualkin: interrupted`` and exits with 130.  Every output of a command is checked
+before any work and all are written together or none (:class:`dualkin.io.OutputSet`),
+never over an existing file without ``--force``.  Labels and file names are printed
+with control characters escaped.
 
 One module per subcommand; each registers its parser with ``add_parser(sub)``.
 """
@@ -13,7 +16,9 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Sequence
+from typing import TextIO
 
 from . import axes, demo, info, screw
 from ._common import EXIT_BAD_INPUT, EXIT_FAILURE, CLIError, Parser
@@ -34,17 +39,50 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _show_warning(message: Warning | str, category: type[Warning], filename: str,
+                  lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
+    """Warnings as one line each: ``dualkin: warning: ...`` (no file names, no source)."""
+    from .._text import one_line, printable
+
+    try:
+        (file or sys.stderr).write(f"dualkin: warning: {printable(one_line(message, 500))}\n")
+    except (OSError, ValueError):
+        pass
+
+
+def _error_text(exc: BaseException) -> str:
+    from .._text import one_line, printable
+
+    lines = str(exc).strip().splitlines()
+    return printable(one_line(lines[0], 1000)) if lines else type(exc).__name__
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``dualkin`` command; returns the exit status."""
+    r"""Run the ``dualkin`` command; returns the exit status.
+
+    With ``argv`` None (the command line) Ctrl-C and SIGTERM are handled by
+    :mod:`dualkin._interrupt` from the first moment: one line, status 130 (143), no
+    partial output.  Called with an ``argv`` list (from Python) a ``KeyboardInterrupt``
+    gives the same line and status.  Numpy's floating-point ``RuntimeWarning``\ s are
+    not shown (the values they concern are validated, or reported as NaN); every other
+    warning is printed as one ``dualkin: warning:`` line.
+    """
     from ..errors import DualkinError
 
-    parser = build_parser()
+    if argv is None:
+        from .. import _interrupt
+
+        _interrupt.install()
     try:
-        args = parser.parse_args(list(argv) if argv is not None else None)
-    except SystemExit as exc:  # --help, --version and usage errors: return the status
-        return int(exc.code) if isinstance(exc.code, int) else EXIT_BAD_INPUT
-    try:
-        return int(args.func(args))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.showwarning = _show_warning
+            parser = build_parser()
+            try:
+                args = parser.parse_args(list(argv) if argv is not None else None)
+            except SystemExit as exc:  # --help, --version and usage errors: the status
+                return int(exc.code) if isinstance(exc.code, int) else EXIT_BAD_INPUT
+            return int(args.func(args))
     except BrokenPipeError:  # e.g. `dualkin info f.c3d | head`: the reader left; stay quiet
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)
@@ -53,15 +91,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             pass
         return EXIT_FAILURE
     except (CLIError, DualkinError, ValueError, OSError, ImportError) as exc:
-        msg = str(exc).strip().splitlines()
-        text = msg[0] if msg else type(exc).__name__
-        sys.stderr.write(f"dualkin: error: {text}\n")
+        sys.stderr.write(f"dualkin: error: {_error_text(exc)}\n")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         sys.stderr.write("dualkin: interrupted\n")
         return 130
+    except MemoryError:
+        sys.stderr.write("dualkin: error: out of memory\n")
+        return EXIT_FAILURE
     except Exception as exc:  # a bug: still one line, but say so
-        sys.stderr.write(f"dualkin: internal error: {type(exc).__name__}: {exc}\n")
         if os.environ.get("DUALKIN_DEBUG"):
             raise
+        sys.stderr.write(f"dualkin: internal error: {type(exc).__name__}: {_error_text(exc)}\n")
         return EXIT_FAILURE
