@@ -47,35 +47,58 @@ class Progress:
             sys.stderr.flush()
 
 
+def output_set(args: argparse.Namespace, inputs: Sequence[str | Path] = ()) -> Any:
+    """The :class:`~dualkin.io.OutputSet` of a command: ``--force`` and its input files.
+
+    Every subcommand that writes files does::
+
+        with output_set(args, [args.file]) as outputs:
+            table = outputs.add(args.output, suffixes=TABLE_SUFFIXES)   # checks, first
+            plot = outputs.add(args.plot, suffixes=(".png",))
+            ...                                                        # then the work
+            write_table(table, columns, meta, outputs)                 # into the set
+        print(...)                                                     # all committed
+    """
+    from ..io import OutputSet
+
+    return OutputSet(force=bool(getattr(args, "force", False)), inputs=inputs)
+
+
+#: Extensions of result tables.
+TABLE_SUFFIXES = (".csv", ".json")
+
+
 def check_output(path: str | None, inputs: Sequence[str], force: bool,
-                  suffixes: Sequence[str] = (".csv", ".json")) -> Path | None:
-    """Refuse outputs that are inputs, have the wrong extension, or exist without --force,
-    before any work."""
-    if path is None:
-        return None
-    out = Path(path)
-    if out.suffix.lower() not in suffixes:
-        raise CLIError(f"output '{out}': use a {' or '.join(suffixes)} file name")
-    for i in inputs:
-        try:
-            if out.exists() and Path(i).exists() and out.resolve() == Path(i).resolve():
-                raise CLIError(f"refusing to write output over the input file '{i}'")
-        except OSError:
-            pass
-    if out.exists() and not force:
-        raise CLIError(f"'{out}' exists; use --force to overwrite")
-    if out.parent and not out.parent.exists():
-        raise CLIError(f"cannot write '{out}': directory '{out.parent}' does not exist")
-    return out
+                 suffixes: Sequence[str] = TABLE_SUFFIXES) -> Path | None:
+    """Check one output path as :meth:`OutputSet.add` does, without reserving it.
+
+    Prefer :func:`output_set`, which also commits a command's outputs together.
+    """
+    from ..io import OutputSet
+
+    outputs = OutputSet(force=force, inputs=inputs)
+    try:
+        return outputs.add(path, suffixes=suffixes)
+    finally:
+        outputs.discard()
 
 
-def write_table(path: Path, columns: dict[str, np.ndarray], force: bool,
-                 meta: dict[str, Any] | None = None) -> None:
+def need_module(module: str, what: str, hint: str = "") -> None:
+    """Refuse ``what`` before any work when ``module`` (matplotlib, plotly) is not installed."""
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        raise CLIError(f"{what} needs {module}: pip install 'dualkin[plot]'{hint}")
+
+
+def write_table(path: Path, columns: dict[str, np.ndarray], force: bool = False,
+                meta: dict[str, Any] | None = None, outputs: Any = None) -> None:
+    """Write a result table (``.csv`` or ``.json``), into ``outputs`` when given."""
     from ..io.tables import write_table
 
-    if path.suffix.lower() not in (".csv", ".json"):
+    if path.suffix.lower() not in TABLE_SUFFIXES:
         raise CLIError(f"output '{path}': use a .csv or .json file name")
-    write_table(path, columns, force=force, meta=meta)
+    write_table(path, columns, force=force, meta=meta, outputs=outputs)
 
 
 def number(cast: type, low: float, *, strict: bool) -> Any:

@@ -9,12 +9,14 @@ from typing import Any
 import numpy as np
 
 from ._common import (
+    TABLE_SUFFIXES,
     CLIError,
     Progress,
     bootstrap_count,
-    check_output,
+    need_module,
     nonnegative_float,
     number,
+    output_set,
     positive_float,
     write_table,
 )
@@ -28,15 +30,21 @@ def add_parser(sub: Any) -> None:
         "cluster relative to the reference segment's, per frame, with their first-order errors, "
         "the mean axis of the trial, its dispersion and its uncertainty. Axes are expressed in "
         "the reference segment's frame, with the laboratory's coordinates at the reference "
-        "frame. Frames with marker gaps are reported, never filled.",
+        "frame. Frames with marker gaps are reported, never filled. The table has a row per "
+        "axis; its frame column counts the file's frames (0-based, like the time column), "
+        "and the fit residual of each cluster per frame, with frames beyond 5 x its median "
+        "flagged (residual_flag). All outputs are written together at the end, or none.",
         epilog="example: dualkin axes trial.c3d --segment 'ForearmR*' --reference 'ArmR*' "
         "--min-angle 10 -o elbow.csv --plot elbow.png",
     )
     pa.add_argument("file", help="a .c3d, .trc or Vicon .csv marker file")
     pa.add_argument("--segment", required=True, nargs="+", metavar="PATTERN",
-                    help="labels or globs of the moving segment's markers, e.g. 'ForearmR*'")
+                    help="labels or globs of the moving segment's markers, e.g. 'ForearmR*' "
+                    "(case-sensitive; a pattern that matches no label exactly is matched "
+                    "ignoring case, and the report says so)")
     pa.add_argument("--reference", nargs="+", metavar="PATTERN",
-                    help="labels or globs of the reference segment's markers (default: the lab)")
+                    help="labels or globs of the reference segment's markers (default: the "
+                    "lab); matched like --segment")
     pa.add_argument("--method", choices=("fha", "isa"), default="fha",
                     help="finite helical axes (default) or instantaneous screw axes")
     pa.add_argument("--mode", choices=("reference", "step"), default="reference",
@@ -53,7 +61,9 @@ def add_parser(sub: Any) -> None:
                     help="isa: cutoff frequency of the twist smoother (default 6 Hz, a common "
                     "choice for human movement; 0: plain central differences)")
     pa.add_argument("--reference-frame", type=int, default=0, metavar="K",
-                    help="frame (0-based, after --start) the poses are relative to (default 0)")
+                    help="frame (0-based, after --start) the poses are relative to (default 0; "
+                    "if a marker is missing there, the first complete frame, as the report "
+                    "says)")
     pa.add_argument("--units", choices=("mm", "m"), default=None,
                     help="length units of the results (default: the file's)")
     pa.add_argument("--start", type=int, default=None, help="first frame to use (0-based)")
@@ -77,45 +87,50 @@ def add_parser(sub: Any) -> None:
 
 
 def _cmd_axes(args: argparse.Namespace) -> int:
+    from .._text import printable
     from ..biomech.trial import analyse_axes
-    from ..io import atomic_write_bytes, read_markers
+    from ..io import read_markers
 
-    out = check_output(args.output, [args.file], args.force)
-    plot = check_output(args.plot, [args.file], args.force, (".png", ".html"))
-    progress = Progress()
-    progress(f"reading {args.file}")
-    data = read_markers(args.file, units=args.units)
-    if args.start is not None or args.stop is not None:
-        data = data.frames(args.start, args.stop)
-    if data.n_frames < 2:
-        raise CLIError(f"'{args.file}': {data.n_frames} frame(s) selected; need at least 2")
-    res = analyse_axes(
-        data, args.segment, args.reference, kind=args.method, mode=args.mode,
-        min_angle=float(np.radians(args.min_angle)), max_step=args.max_step,
-        min_speed=float(np.radians(args.min_speed)), smoothing=args.smoothing or None,
-        reference_frame=args.reference_frame, sigma=args.sigma, robust=args.robust,
-        bootstrap=args.bootstrap, progress=progress)
-    progress.done()
-    if res.source == "(in memory)":
-        object.__setattr__(res, "source", str(args.file))
-    lines = [res.summary()]
-    png = None
-    if plot is not None:  # render before writing anything: a failure leaves no output
-        progress("drawing")
-        png = _render_axes(res.axes, res.rel, res.segment, res.mean, res.units,
-                           res.kind == "isa",
-                           title=f"{Path(args.file).name}: {' '.join(args.segment)} relative to "
-                           f"{' '.join(args.reference) if args.reference else 'the lab'}",
-                           ref=res.reference, html=plot.suffix.lower() == ".html")
+    with output_set(args, [args.file]) as outputs:  # every output checked before any work
+        out = outputs.add(args.output, suffixes=TABLE_SUFFIXES)
+        plot = outputs.add(args.plot, suffixes=(".png", ".html"))
+        html = plot is not None and plot.suffix.lower() == ".html"
+        if plot is not None:
+            need_module("plotly" if html else "matplotlib", f"--plot {plot.suffix.lower()}")
+        progress = Progress()
+        progress(f"reading {printable(args.file)}")
+        data = read_markers(args.file, units=args.units)
+        if args.start is not None or args.stop is not None:
+            data = data.frames(args.start, args.stop)
+        if data.n_frames < 2:
+            raise CLIError(
+                f"'{printable(args.file)}': {data.n_frames} frame(s) selected; need at least 2")
+        res = analyse_axes(
+            data, args.segment, args.reference, kind=args.method, mode=args.mode,
+            min_angle=float(np.radians(args.min_angle)), max_step=args.max_step,
+            min_speed=float(np.radians(args.min_speed)), smoothing=args.smoothing or None,
+            reference_frame=args.reference_frame, sigma=args.sigma, robust=args.robust,
+            bootstrap=args.bootstrap, progress=progress)
         progress.done()
-    if out is not None:
-        meta = res.meta()
-        meta["source"] = str(args.file)
-        write_table(out, res.columns(), args.force, meta)
-        lines.append(f"wrote {out}")
-    if plot is not None and png is not None:
-        atomic_write_bytes(plot, png, force=args.force)
-        lines.append(f"wrote {plot}")
+        if res.source == "(in memory)":
+            object.__setattr__(res, "source", str(args.file))
+        lines = [res.summary()]
+        if plot is not None:
+            progress("drawing")
+            ref = " ".join(args.reference) if args.reference else "the lab"
+            png = _render_axes(res.axes, res.rel, res.segment, res.mean, res.units,
+                               res.kind == "isa",
+                               title=printable(f"{Path(args.file).name}: "
+                                               f"{' '.join(args.segment)} relative to {ref}"),
+                               ref=res.reference, html=html)
+            progress.done()
+            outputs.write_bytes(plot, png)
+        if out is not None:
+            meta = res.meta()
+            meta["source"] = str(args.file)
+            write_table(out, res.columns(), meta=meta, outputs=outputs)
+    # leaving the block committed the outputs: all are in place
+    lines += [f"wrote {printable(str(p))}" for p in (out, plot) if p is not None]
     print("\n".join(lines))
     return 0
 

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._common import CLIError, check_output, nonnegative_int, number
+from ._common import CLIError, need_module, nonnegative_int, number, output_set
 from .axes import _render_axes
 
 
@@ -41,34 +41,33 @@ def _free_name(path: Path) -> Path:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from .._text import printable
     from ..biomech.demo import ARM_LABELS, FOREARM_LABELS, run_demo
-    from ..io import atomic_write_bytes
-
-    plot: Path | None = None
-    if not args.no_plot:
-        plot = (check_output(args.plot, [], args.force, (".png",)) if args.plot
-                else _free_name(Path("dualkin-demo.png")))
-    saves = [check_output(f, [], args.force, (".c3d", ".trc")) for f in args.save]
-    names = [Path(f).resolve() for f in args.save] + ([plot.resolve()] if plot else [])
-    if len(set(names)) < len(names):
-        raise CLIError("--save and --plot name the same file twice")
-    run = run_demo(seed=args.seed, n_boot=args.bootstrap)
-    lines = [run.summary()]
-    data = run.demo.markers
-    if plot is not None:
-        forearm = data.select(list(FOREARM_LABELS))
-        arm = data.select(list(ARM_LABELS))
-        png = _render_axes(run.axes, run.rel, forearm, run.uncertainty.mean, "mm", False,
-                           title="dualkin demo: simulated elbow, forearm relative to the arm",
-                           ref=arm)
-        atomic_write_bytes(plot, png, force=args.force)
-        lines.append(f"plot: {plot}")
     from ..io import write_c3d, write_trc
 
-    for out in saves:
-        assert out is not None
-        (write_c3d if out.suffix.lower() == ".c3d" else write_trc)(out, data, force=args.force)
-        lines.append(f"recording: {out} ({data.n_markers} markers, {data.n_frames} frames, "
-                     f"{data.units})")
+    with output_set(args) as outputs:  # every output checked before any work
+        plot: Path | None = None
+        if not args.no_plot:
+            plot = outputs.add(args.plot if args.plot else _free_name(Path("dualkin-demo.png")),
+                               suffixes=(".png",))
+            need_module("matplotlib", "the demo's figure", " (or use --no-plot)")
+        saves = [outputs.add(f, suffixes=(".c3d", ".trc")) for f in args.save]
+        run = run_demo(seed=args.seed, n_boot=args.bootstrap)
+        lines = [run.summary()]
+        data = run.demo.markers
+        if plot is not None:
+            forearm = data.select(list(FOREARM_LABELS))
+            arm = data.select(list(ARM_LABELS))
+            png = _render_axes(run.axes, run.rel, forearm, run.uncertainty.mean, "mm", False,
+                               title="dualkin demo: simulated elbow, forearm relative to the arm",
+                               ref=arm)
+            outputs.write_bytes(plot, png)
+            lines.append(f"plot: {printable(str(plot))}")
+        for out in saves:
+            assert out is not None
+            writer = write_c3d if out.suffix.lower() == ".c3d" else write_trc
+            writer(out, data, outputs=outputs)
+            lines.append(f"recording: {printable(str(out))} ({data.n_markers} markers, "
+                         f"{data.n_frames} frames, {data.units})")
     print("\n".join(lines))
     return 0

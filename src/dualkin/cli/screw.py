@@ -8,12 +8,18 @@ from typing import Any
 
 import numpy as np
 
-from ._common import check_output, positive_float, write_table
+from ._common import TABLE_SUFFIXES, output_set, positive_float
 
 
 def add_parser(sub: Any) -> None:
     """Register ``dualkin screw``."""
-    ps = sub.add_parser("screw", help="screw parameters of each 4x4 pose in a file")
+    ps = sub.add_parser(
+        "screw", help="screw parameters of each 4x4 pose in a file",
+        description="The screw axis of each pose: angle, slide, pitch, direction and the axis "
+        "point closest to the origin. Printed as an aligned table on a terminal, as CSV when "
+        "the output is piped, or written to a .csv or .json file with -o. Poses with NaN "
+        "entries (missing) give rows of NaN and are counted on stderr.",
+    )
     ps.add_argument("poses", help="a .npy (T, 4, 4) or .csv/.txt file of 16 (or 12) numbers a row")
     ps.add_argument("-o", "--output", help="write a .csv or .json table instead of printing")
     ps.add_argument("--tol", type=positive_float, default=None,
@@ -22,10 +28,10 @@ def add_parser(sub: Any) -> None:
     ps.set_defaults(func=_cmd_screw)
 
 
-def _screw_columns(screws: Any) -> dict[str, np.ndarray]:
+def _screw_columns(screws: Any, first: int = 0) -> dict[str, np.ndarray]:
     d, p = screws.direction, screws.point
     return {
-        "index": np.arange(len(screws)),
+        "index": np.arange(first, first + len(screws)),
         "angle_deg": np.degrees(screws.angle),
         "translation": screws.translation,
         "pitch": screws.pitch,
@@ -36,22 +42,54 @@ def _screw_columns(screws: Any) -> dict[str, np.ndarray]:
     }
 
 
+class _BinaryOut:
+    """A binary ``write`` onto a text stream (its buffer when it has one)."""
+
+    def __init__(self, stream: Any) -> None:
+        self.stream = stream
+        self.buffer = getattr(stream, "buffer", None)
+
+    def write(self, data: bytes) -> int:
+        if self.buffer is not None:
+            return int(self.buffer.write(data))
+        return int(self.stream.write(data.decode("utf-8")))
+
+
+def _write_screws(fh: Any, R: Any, fmt: Any, meta: dict[str, Any] | None) -> None:
+    """Stream the screw table of the poses ``R`` (T,) in chunks (bounded memory)."""
+    from ..io.tables import CHUNK_ROWS, TableWriter
+
+    with TableWriter(fh, fmt, meta=meta) as w:
+        for lo in range(0, len(R), CHUNK_ROWS):
+            w.write(_screw_columns(R[lo: lo + CHUNK_ROWS].screw(), lo))
+
+
 def _cmd_screw(args: argparse.Namespace) -> int:
+    from .._text import printable
     from ..io import read_poses
     from ..kinematics import Displacement
 
-    out = check_output(args.output, [args.poses], args.force)
-    T = read_poses(args.poses)
-    R = Displacement.from_matrix(T, tol=args.tol)
-    s = R.screw()
-    cols = _screw_columns(s)
+    with output_set(args, [args.poses]) as outputs:  # checked before any work
+        out = outputs.add(args.output, suffixes=TABLE_SUFFIXES)
+        T = read_poses(args.poses)
+        R = Displacement.from_matrix(T, tol=args.tol)  # every pose validated before output
+        n = len(R)
+        missing = int(np.count_nonzero(np.isnan(T).any(axis=(-2, -1))))
+        del T
+        if out is not None:
+            meta = {"source": str(args.poses), "poses": n, "missing": missing}
+            fmt = "json" if out.suffix.lower() == ".json" else "csv"
+            with outputs.open(out) as fh:
+                _write_screws(fh, R, fmt, meta)
+        else:
+            stdout = sys.stdout
+            fmt = "text" if stdout.isatty() else "csv"
+            stdout.flush()
+            _write_screws(_BinaryOut(stdout), R, fmt, None)
+            stdout.flush()
+    if missing:
+        sys.stderr.write(f"dualkin: note: {missing} of {n} poses have NaN entries (missing); "
+                         "their rows are NaN\n")
     if out is not None:
-        write_table(out, cols, args.force, {"source": str(args.poses), "poses": len(s)})
-        print(f"wrote {len(s)} screws to {out}")
-    else:
-        from ..io.tables import table_text
-
-        sys.stdout.write(table_text(cols, "csv"))
+        print(f"wrote {n} screws to {printable(str(out))}")
     return 0
-
-

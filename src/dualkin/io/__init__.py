@@ -13,18 +13,21 @@ where a marker is missing, and raises :class:`~dualkin.errors.DataFileError` wit
 one-line message for a file it cannot use (only regular files are read, their size
 checked first; C3D files go through dualkin's own strict reader).  Suspicious but
 readable content gives a :class:`~dualkin.errors.DataWarning`.  Labels and file names
-from files are shown through :func:`printable`.  Writers go through
-:func:`atomic_write_bytes`, so an interrupted run never leaves a partial file.
+from files are shown through :func:`printable`.  Writers go through :class:`OutputSet`
+(:func:`atomic_write_bytes` for one file): every output of a command is checked before
+any work and all are committed together, so a failed or interrupted run never leaves a
+partial file.  :func:`write_table` writes result tables (CSV or JSON) in chunks.
 """
 
 from __future__ import annotations
 
 from .._markers import MarkerData
 from ._common import printable
-from .atomic import OutputExistsError, atomic_write_bytes, atomic_write_text
+from .atomic import OutputExistsError, OutputSet, atomic_write_bytes, atomic_write_text
 from .c3d import read_c3d
 from .poses import read_poses, write_poses
 from .read import read_markers
+from .tables import write_table
 from .trc import read_trc
 from .vicon import read_vicon_csv
 from .write import write_c3d, write_trc
@@ -32,6 +35,7 @@ from .write import write_c3d, write_trc
 __all__ = [
     "MarkerData",
     "OutputExistsError",
+    "OutputSet",
     "atomic_write_bytes",
     "atomic_write_text",
     "printable",
@@ -42,5 +46,6 @@ __all__ = [
     "read_vicon_csv",
     "write_c3d",
     "write_poses",
+    "write_table",
     "write_trc",
 ]

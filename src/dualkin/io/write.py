@@ -21,7 +21,7 @@ import numpy as np
 
 from .._markers import MarkerData
 from ._common import PathLike
-from .atomic import atomic_write_bytes, atomic_write_text
+from .atomic import OutputSet, atomic_write_bytes
 
 __all__ = ["write_c3d", "write_trc"]
 
@@ -147,7 +147,18 @@ def _c3d_bytes(md: MarkerData) -> bytes:
     return bytes(header) + params + data
 
 
-def write_c3d(path: PathLike, markers: MarkerData, *, force: bool = False) -> None:
+def _emit(path: PathLike, payload: bytes, force: bool, outputs: OutputSet | None) -> None:
+    """Write ``payload`` at once (atomically), or into ``outputs`` to commit with the rest."""
+    if outputs is None:
+        atomic_write_bytes(path, payload, force=force)
+        return
+    if path not in outputs:
+        outputs.add(path)
+    outputs.write_bytes(path, payload)
+
+
+def write_c3d(path: PathLike, markers: MarkerData, *, force: bool = False,
+              outputs: OutputSet | None = None) -> None:
     """Write marker trajectories as a C3D file (Intel floating-point format).
 
     Parameters
@@ -160,6 +171,9 @@ def write_c3d(path: PathLike, markers: MarkerData, *, force: bool = False) -> No
         65535 frames (the header's frame count is 16-bit).
     force : bool, default False
         Overwrite ``path`` if it exists.
+    outputs : OutputSet, optional
+        Write into this set of a command's outputs (``path`` added to it if need be),
+        committed with the others; ``force`` is then the set's.
 
     Notes
     -----
@@ -200,7 +214,7 @@ def write_c3d(path: PathLike, markers: MarkerData, *, force: bool = False) -> No
         payload = _c3d_bytes(md)
     except UnicodeEncodeError as exc:
         raise ValueError(f"write_c3d: a label is not ASCII ({exc.object!r})") from None
-    atomic_write_bytes(path, payload, force=force)
+    _emit(path, payload, force, outputs)
 
 
 # ------------------------------------------------------------------------ TRC
@@ -208,7 +222,8 @@ def _cell(v: float) -> str:
     return "" if math.isnan(v) else repr(v)
 
 
-def write_trc(path: PathLike, markers: MarkerData, *, force: bool = False) -> None:
+def write_trc(path: PathLike, markers: MarkerData, *, force: bool = False,
+              outputs: OutputSet | None = None) -> None:
     """Write marker trajectories as a TRC file (tab-separated, OpenSim's layout).
 
     Parameters
@@ -220,6 +235,9 @@ def write_trc(path: PathLike, markers: MarkerData, *, force: bool = False) -> No
         written as empty cells.
     force : bool, default False
         Overwrite ``path`` if it exists.
+    outputs : OutputSet, optional
+        Write into this set of a command's outputs (``path`` added to it if need be),
+        committed with the others; ``force`` is then the set's.
 
     Notes
     -----
@@ -277,4 +295,4 @@ def write_trc(path: PathLike, markers: MarkerData, *, force: bool = False) -> No
     for t in range(T):
         cells = [_cell(float(v)) for v in pts[t]]
         lines.append(f"{first + t}\t{float(times[t])!r}\t" + "\t".join(cells))
-    atomic_write_text(path, "\n".join(lines) + "\n", force=force)
+    _emit(path, ("\n".join(lines) + "\n").encode("utf-8"), force, outputs)
