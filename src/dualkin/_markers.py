@@ -184,7 +184,7 @@ class MarkerData:
         return max(self.n_frames - 1, 0) / self.rate
 
     # --------------------------------------------------------------- selection
-    def select(self, patterns: str | Sequence[str]) -> MarkerData:
+    def select(self, patterns: str | Sequence[str], *, ignore_case: bool = False) -> MarkerData:
         """Keep the markers whose label matches any of ``patterns``.
 
         Parameters
@@ -194,6 +194,8 @@ class MarkerData:
             ``"SWL:*"``, ``"Arm?1"``; case-sensitive).  A pattern is matched against the
             whole label and against the part after a ``"Subject:"`` prefix, so ``"RELB"``
             finds ``"Derrick:RELB"``.
+        ignore_case : bool, default False
+            Match ignoring case (``"rth*"`` finds ``"RTH1"``).
 
         Returns
         -------
@@ -220,14 +222,16 @@ class MarkerData:
 'ArmR1'); the data has 3 markers
         """
         pats = [patterns] if isinstance(patterns, str) else [str(p) for p in patterns]
-        shorts = [_short_name(lab) for lab in self.labels]
+        labels = [lab.casefold() for lab in self.labels] if ignore_case else list(self.labels)
+        shorts = [_short_name(lab) for lab in labels]
         keep = np.zeros(self.n_markers, dtype=bool)
         missing: list[str] = []
         for pat in pats:
+            key = pat.casefold() if ignore_case else pat
             hit = np.array(
                 [
-                    fnmatch.fnmatchcase(lab, pat) or fnmatch.fnmatchcase(short, pat)
-                    for lab, short in zip(self.labels, shorts, strict=True)
+                    fnmatch.fnmatchcase(lab, key) or fnmatch.fnmatchcase(short, key)
+                    for lab, short in zip(labels, shorts, strict=True)
                 ],
                 dtype=bool,
             ).reshape(self.n_markers)

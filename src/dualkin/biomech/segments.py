@@ -12,11 +12,19 @@ from typing import Any, Literal
 import numpy as np
 
 from .._validate import freeze as _freeze
+from .._validate import tolerance as _tolerance
 from ..errors import DegenerateMarkersError
 from ..estimate.points import COLLINEAR_TOL, PoseFit, fit_displacement
 from ..kinematics.displacement import Displacement
 
-__all__ = ["RelativePoses", "segment_poses"]
+__all__ = ["RESIDUAL_FACTOR", "RelativePoses", "segment_poses"]
+
+#: A frame's cluster fit residual above this many times its median flags the frame
+#: (:meth:`RelativePoses.residual_flag`).  With Gaussian marker noise the residual RMS
+#: of a cluster of n ≥ 3 markers stays below 3 × its median in 99.9 % of frames, while
+#: one marker displaced by d raises it to about d √(n − 1) / n (somewhat less where the
+#: rotation of the fit absorbs part of it): 20 mm for 47 mm in a cluster of 4.
+RESIDUAL_FACTOR = 5.0
 
 
 def _as_markers(x: Any, name: str) -> tuple[np.ndarray, np.ndarray | None]:
@@ -79,6 +87,81 @@ class RelativePoses:
     def __len__(self) -> int:
         return int(self.valid.shape[0])
 
+    @property
+    def segment_rms(self) -> np.ndarray:
+        """Fit residual of the segment cluster per frame, shape (T,).
+
+        The RMS distance of the cluster's markers (those present) from its rigid
+        template fitted onto them, in the units of the markers; NaN where the
+        cluster has no pose; 0 at the reference frame (the template itself).
+        """
+        return np.asarray(self.segment.rms)
+
+    @property
+    def reference_rms(self) -> np.ndarray | None:
+        """Fit residual of the reference cluster per frame, shape (T,); None for the lab."""
+        return None if self.reference is None else np.asarray(self.reference.rms)
+
+    def residual_threshold(self, factor: float = RESIDUAL_FACTOR
+                           ) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Median fit residual and flag threshold of each cluster.
+
+        Parameters
+        ----------
+        factor : float
+            A frame is flagged where a cluster's residual exceeds ``factor`` × its
+            median (over the frames with a pose, the reference frame left out).
+
+        Returns
+        -------
+        (segment_median, segment_threshold), (reference_median, reference_threshold)
+            The threshold is ``factor`` × median, but at least 1e-9 × the RMS radius
+            of the cluster's template (so that rounding noise of exact data is not
+            flagged); NaN for the reference when it is the lab, or when no frame has
+            a pose.
+        """
+        factor = _tolerance(factor, "factor", "residual_threshold")
+        out = []
+        for rms, tpl in ((self.segment_rms, self.segment_template),
+                         (self.reference_rms, self.reference_template)):
+            if rms is None or tpl is None:
+                out.append((float("nan"), float("nan")))
+                continue
+            r = np.array(rms, dtype=np.float64)
+            if 0 <= self.reference_frame < r.shape[0]:
+                r[self.reference_frame] = np.nan
+            r = r[np.isfinite(r)]
+            med = float(np.median(r)) if r.size else float("nan")
+            centred = tpl - np.nanmean(tpl, axis=0)
+            radius = float(np.sqrt(np.nanmean(np.sum(centred**2, axis=-1))))
+            out.append((med, max(factor * med, 1e-9 * radius)))
+        return out[0], out[1]
+
+    def residual_flag(self, factor: float = RESIDUAL_FACTOR) -> np.ndarray:
+        """Frames whose fit residual exceeds ``factor`` × its median, shape (T,) bool.
+
+        True where the segment's or the reference's residual (:attr:`segment_rms`,
+        :attr:`reference_rms`) is above its threshold (:meth:`residual_threshold`):
+        a marker displaced, swapped or mislabelled in those frames — the pose and
+        the axis of the frame are then suspect.  Frames without a pose are not
+        flagged (they are not valid anyway).
+
+        Examples
+        --------
+        >>> tpl = np.array([[0.0, 0, 0], [100, 0, 0], [0, 100, 0], [0, 0, 100]])
+        >>> rng = np.random.default_rng(0)
+        >>> pts = tpl + rng.normal(0, 0.5, (50, 4, 3))   # 0.5 mm of noise
+        >>> pts[20:24, 1] += [47.0, 0, 0]                # one marker displaced by 47 mm
+        >>> np.flatnonzero(segment_poses(pts).residual_flag()).tolist()
+        [20, 21, 22, 23]
+        """
+        (_, ts), (_, tr) = self.residual_threshold(factor)
+        with np.errstate(invalid="ignore"):
+            flag = np.asarray(self.segment_rms > ts)
+            if self.reference_rms is not None:
+                flag = flag | (self.reference_rms > tr)
+        return flag & self.valid
+
 
 def segment_poses(markers: Any, reference_markers: Any = None, *, reference_frame: int = 0,
                   method: Literal["svd", "lines"] = "svd", min_markers: int = 3,
@@ -123,6 +206,7 @@ def segment_poses(markers: Any, reference_markers: Any = None, *, reference_fram
     >>> bool(rel.poses.allclose(R))
     True
     """
+    collinear_tol = _tolerance(collinear_tol, "collinear_tol", "segment_poses")
     seg, _ = _as_markers(markers, "markers")
     T = seg.shape[0]
     ref = None

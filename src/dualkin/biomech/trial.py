@@ -11,24 +11,53 @@ table and the metadata that the command line writes — the CLI itself does no m
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
 
-from ..errors import DegenerateMarkersError
+from .._text import printable
+from ..errors import DegenerateMarkersError, LabelNotFoundError
 from .axes import HelicalAxes, InstantaneousHelicalAxes
 from .bootstrap import AxisUncertainty, inverse_variance_weights, mean_axis_uncertainty
 from .fha import finite_helical_axes
 from .isa import instantaneous_helical_axes
 from .mean_axis import MeanAxis
-from .segments import RelativePoses, segment_poses
+from .segments import RESIDUAL_FACTOR, RelativePoses, segment_poses
 
 __all__ = ["AxesAnalysis", "analyse_axes", "select_cluster"]
 
 
 def _fmt_vec(v: Any, prec: int = 4) -> str:
     return "(" + ", ".join(f"{float(x):.{prec}f}" for x in np.asarray(v)) + ")"
+
+
+def _take(data: Any, labels: Sequence[str]) -> Any:
+    """The markers ``labels`` (exact labels of ``data``), in file order."""
+    idx = [i for i, lab in enumerate(data.labels) if lab in set(labels)]
+    return replace(data, labels=tuple(data.labels[i] for i in idx), points=data.points[:, idx])
+
+
+def _select(data: Any, patterns: Sequence[str], role: str, notes: list[str] | None) -> Any:
+    """``data.select(patterns)``; a pattern matching no label exactly is matched ignoring case."""
+    try:
+        return data.select(list(patterns))
+    except LabelNotFoundError as exact_error:
+        labels: list[str] = []
+        folded: list[str] = []
+        for pat in patterns:
+            try:
+                hits = data.select([pat]).labels
+            except LabelNotFoundError:
+                try:
+                    hits = data.select([pat], ignore_case=True).labels
+                except LabelNotFoundError:
+                    raise exact_error from None
+                folded.append(f"'{printable(pat)}' -> {', '.join(map(printable, hits))}")
+            labels += [lab for lab in hits if lab not in labels]
+        if notes is not None:
+            notes.append(f"{role}: matched ignoring case (no exact match): {'; '.join(folded)}")
+        return _take(data, labels)
 
 
 def select_cluster(data: Any, patterns: Sequence[str], role: str,
@@ -39,16 +68,18 @@ def select_cluster(data: Any, patterns: Sequence[str], role: str,
     ----------
     data : MarkerData
     patterns : sequence of str
-        Labels or glob patterns (see :meth:`MarkerData.select`).
+        Labels or glob patterns (see :meth:`MarkerData.select`).  Matching is
+        case-sensitive; a pattern that matches no label exactly is matched ignoring
+        case (``'rth*'`` finds ``RTH1``…), and a line in ``notes`` says so.
     role : str
         Name of the cluster in messages (e.g. ``"--segment"``).
     notes : list of str, optional
-        Receives a line for markers left out.
+        Receives a line for markers left out and for patterns matched ignoring case.
 
     Raises
     ------
     LabelNotFoundError
-        A pattern matches no label.
+        A pattern matches no label, even ignoring case.
     DegenerateMarkersError
         Fewer than 3 usable markers, or none with data.
 
@@ -58,23 +89,31 @@ def select_cluster(data: Any, patterns: Sequence[str], role: str,
     >>> sel = select_cluster(simulate_joint(seed=0).markers, ["ArmR*"], "arm")
     >>> sel.labels
     ('ArmR1', 'ArmR2', 'ArmR3', 'ArmR4')
+    >>> notes = []
+    >>> select_cluster(simulate_joint(seed=0).markers, ["armr*"], "arm", notes).n_markers
+    4
+    >>> notes
+    ["arm: matched ignoring case (no exact match): 'armr*' -> ArmR1, ArmR2, ArmR3, ArmR4"]
     """
-    sel = data.select(list(patterns))
+    sel = _select(data, patterns, role, notes)
     present = ~np.isnan(sel.points).any(axis=-1)  # (T, n)
+    shown = [printable(lab) for lab in sel.labels]
     if not present.any():
         raise DegenerateMarkersError(
-            f"{role} markers {', '.join(sel.labels)} have no data in any frame (all NaN)"
+            f"{role} markers {', '.join(shown)} have no data in any frame (all NaN)"
         )
     empty = [lab for lab, p in zip(sel.labels, present.any(axis=0), strict=True) if not p]
+    empty_shown = [printable(lab) for lab in empty]
     if empty:
-        sel = sel.select([lab for lab in sel.labels if lab not in empty])
+        sel = _take(sel, [lab for lab in sel.labels if lab not in empty])
         if notes is not None:
-            notes.append(f"{role}: left out {', '.join(empty)} (no data in any frame)")
+            notes.append(f"{role}: left out {', '.join(empty_shown)} (no data in any frame)")
     if sel.n_markers < 3:
-        extra = f"; {', '.join(empty)} have no data" if empty else ""
+        extra = f"; {', '.join(empty_shown)} have no data" if empty else ""
         raise DegenerateMarkersError(
-            f"{role} {' '.join(patterns)} gives {sel.n_markers} usable marker(s) "
-            f"({', '.join(sel.labels)}{extra}); a rigid pose needs at least 3"
+            f"{role} {' '.join(map(printable, patterns))} gives {sel.n_markers} usable "
+            f"marker(s) ({', '.join(map(printable, sel.labels))}{extra}); a rigid pose needs "
+            "at least 3"
         )
     return sel
 
@@ -112,7 +151,15 @@ class AxesAnalysis:
     robust : bool
         Whether outlying axes were left out of the mean.
     notes : tuple of str
-        Lines the user must see (markers left out, reference frame moved …).
+        Lines the user must see (markers left out, patterns matched ignoring case,
+        reference frame moved …).
+    first_frame : int
+        Frame number, in the file, of the first frame analysed (``MarkerData.first_frame``):
+        the ``frame`` column and the frame numbers of the report count the file's frames
+        (0-based), like the ``time`` column.
+    residual_factor : float
+        Frames whose cluster fit residual exceeds this many times its median are
+        flagged (:meth:`RelativePoses.residual_flag`, default :data:`RESIDUAL_FACTOR`).
     """
 
     source: str
@@ -130,11 +177,35 @@ class AxesAnalysis:
     uncertainty_note: str | None
     robust: bool
     notes: tuple[str, ...] = field(default=())
+    first_frame: int = 0
+    residual_factor: float = RESIDUAL_FACTOR
 
     @property
     def n_valid(self) -> int:
         """Number of valid axes."""
         return int(np.count_nonzero(self.axes.valid))
+
+    @property
+    def residual_flag(self) -> np.ndarray:
+        """Frames (T,) whose segment or reference fit residual exceeds ``residual_factor`` ×
+        its median (:meth:`RelativePoses.residual_flag`)."""
+        return self.rel.residual_flag(self.residual_factor)
+
+    def _row_residual_flag(self) -> np.ndarray:
+        """Per axis (row): either frame of the axis is flagged."""
+        flag = self.residual_flag
+        return flag[np.asarray(self.axes.end)] | flag[np.asarray(self.axes.start)]
+
+    def residual_line(self) -> str:
+        """The report's line on the cluster fit residuals and the flagged frames."""
+        (ms, _), (mr, _) = self.rel.residual_threshold(self.residual_factor)
+        u = self.units
+        med = f"median {ms:.3g} {u} (segment)"
+        if self.reference is not None:
+            med += f", {mr:.3g} {u} (reference)"
+        n = int(np.count_nonzero(self.residual_flag))
+        return (f"fit residual: {med}; {n} frames above {self.residual_factor:g} x the median "
+                "flagged (residual_flag: a marker displaced or swapped?)")
 
     def summary(self) -> str:
         """The text report of ``dualkin axes``: recording, clusters, counts, mean axis, errors.
@@ -149,15 +220,17 @@ class AxesAnalysis:
         """
         axes, rel, units, isa = self.axes, self.rel, self.units, self.kind == "isa"
         what = "instantaneous screw axes" if isa else f"finite helical axes (mode {self.mode})"
+        word = "frame" if self.n_frames == 1 else "frames"
         lines = [
-            f"{self.source}: {self.n_frames} frames at {self.rate:g} Hz, units {units}",
-            f"segment:   {', '.join(self.segment.labels)}",
-            "reference: " + (", ".join(self.reference.labels) if self.reference is not None
-                             else "(laboratory)"),
+            f"{printable(self.source)}: {self.n_frames} {word} at {self.rate:g} Hz, units {units}",
+            f"segment:   {', '.join(map(printable, self.segment.labels))}",
+            "reference: " + (", ".join(map(printable, self.reference.labels))
+                             if self.reference is not None else "(laboratory)"),
             *self.notes,
             f"{what}: {self.n_valid} of {len(axes)} frames valid; "
             f"{int(np.count_nonzero(axes.gap))} frames with marker gaps (not filled); "
             f"{int(np.count_nonzero(~rel.valid))} frames without a pose",
+            self.residual_line(),
         ]
         mean = self.mean
         if mean is None:
@@ -165,8 +238,8 @@ class AxesAnalysis:
                          "(try a smaller --min-angle / --min-speed)")
             return "\n".join(lines)
         lines += [
-            f"mean axis (coordinates of the reference segment at frame {rel.reference_frame}, "
-            f"{units}):",
+            "mean axis (coordinates of the reference segment at frame "
+            f"{self.first_frame + rel.reference_frame}, {units}):",
             f"  direction        {_fmt_vec(mean.direction)}",
             f"  point            {_fmt_vec(mean.point, 5 if units == 'm' else 2)} "
             "(waist of the axis bundle)",
@@ -226,9 +299,10 @@ class AxesAnalysis:
         """
         axes, mean = self.axes, self.mean
         d, p = axes.direction, axes.point
+        ff = int(self.first_frame)
         cols: dict[str, np.ndarray] = {
-            "frame": np.asarray(axes.end),
-            "start_frame": np.asarray(axes.start),
+            "frame": ff + np.asarray(axes.end),
+            "start_frame": ff + np.asarray(axes.start),
             "time": np.asarray(axes.times),
         }
         if isinstance(axes, InstantaneousHelicalAxes):
@@ -253,6 +327,12 @@ class AxesAnalysis:
         cols["outlier"] = (np.zeros(len(axes), dtype=bool)
                            if mean is None or mean.outliers is None
                            else np.asarray(mean.outliers))
+        end = np.asarray(axes.end)
+        cols["segment_rms"] = self.rel.segment_rms[end]
+        ref_rms = self.rel.reference_rms
+        if ref_rms is not None:
+            cols["reference_rms"] = ref_rms[end]
+        cols["residual_flag"] = self._row_residual_flag()
         return cols
 
     def meta(self) -> dict[str, Any]:
@@ -271,7 +351,17 @@ class AxesAnalysis:
             "source": self.source, "units": self.units, "method": self.kind,
             "segment": list(self.segment.labels),
             "reference": list(self.reference.labels) if self.reference is not None else None,
-            "reference_frame": self.rel.reference_frame,
+            "first_frame": int(self.first_frame),
+            "reference_frame": int(self.first_frame + self.rel.reference_frame),
+        }
+        (ms, ts), (mr, tr) = self.rel.residual_threshold(self.residual_factor)
+        meta["fit_residual"] = {
+            "factor": self.residual_factor,
+            "segment_median": ms if np.isfinite(ms) else None,
+            "segment_threshold": ts if np.isfinite(ts) else None,
+            "reference_median": mr if np.isfinite(mr) else None,
+            "reference_threshold": tr if np.isfinite(tr) else None,
+            "flagged_frames": int(np.count_nonzero(self.residual_flag)),
         }
         mean, unc = self.mean, self.uncertainty
         if mean is not None:
@@ -296,6 +386,7 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
                  min_speed: float = float(np.radians(30.0)), smoothing: float | None = 6.0,
                  reference_frame: int = 0, sigma: float | None = None, robust: bool = False,
                  bootstrap: int = 20, seed: int | None = 0,
+                 residual_factor: float = RESIDUAL_FACTOR,
                  progress: Any = None) -> AxesAnalysis:
     """Helical axes of one trial: select the clusters, fit, compute axes, mean and uncertainty.
 
@@ -321,6 +412,9 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         Replicates of the parametric bootstrap of the mean axis (0: none).
     seed : int, optional
         Seed of the bootstrap.
+    residual_factor : float
+        Frames whose cluster fit residual exceeds this many times its median are
+        flagged (the ``residual_flag`` column; default 5).
     progress : callable, optional
         Called with a short message before each stage.
 
@@ -347,9 +441,13 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         raise ValueError(f"--segment and --reference share markers: {shared}")
     say(f"fitting {data.n_frames} poses")
     rel = segment_poses(seg, ref, reference_frame=reference_frame)
-    if rel.reference_frame != reference_frame:
-        notes.append(f"reference frame: {reference_frame} has no complete marker set; "
-                     f"using frame {rel.reference_frame}")
+    asked = int(reference_frame) % data.n_frames if -data.n_frames <= reference_frame < \
+        data.n_frames else int(reference_frame)
+    if rel.reference_frame != asked:
+        ff = int(data.first_frame)
+        notes.append(f"reference frame: frame {ff + asked} (--reference-frame {reference_frame})"
+                     " has no complete marker set; using frame "
+                     f"{ff + rel.reference_frame}, the first complete one")
     say("computing helical axes")
     smoothing = smoothing or None
     axes: HelicalAxes | InstantaneousHelicalAxes
@@ -379,5 +477,6 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         source=str(data.source or "(in memory)"), n_frames=int(data.n_frames),
         rate=float(data.rate), units=str(data.units), kind=kind, mode=mode, segment=seg,
         reference=ref, rel=rel, axes=axes, mean=mean, uncertainty=unc, uncertainty_note=note,
-        robust=bool(robust), notes=tuple(notes),
+        robust=bool(robust), notes=tuple(notes), first_frame=int(data.first_frame),
+        residual_factor=float(residual_factor),
     )
