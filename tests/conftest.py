@@ -11,6 +11,8 @@ Profiles (select with the environment variable ``HYPOTHESIS_PROFILE``):
 from __future__ import annotations
 
 import os
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -52,3 +54,29 @@ def rng() -> np.random.Generator:
 def batch_shape(request: pytest.FixtureRequest) -> tuple[int, ...]:
     """Each of the batch shapes (), (1,), (3, 1, 2) in turn."""
     return request.param
+
+
+# ------------------------------------------------------- the CLI's synthetic recording
+@pytest.fixture(scope="session")
+def synthetic_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The demo's arm and forearm (``Sim:ArmR1..4``, ``Sim:ForearmR1..4``) plus three
+    markers without any data (``Sim:Ghost1..3``), 120 frames at 100 Hz, as a Vicon CSV."""
+    from cli_helpers import _write_vicon_csv
+    from dualkin.demo import simulate_joint
+
+    demo = simulate_joint(n_frames=120, seed=1)
+    md = demo.markers
+    ghosts = np.full((md.n_frames, 3, 3), np.nan)
+    points = np.concatenate([np.asarray(md.points), ghosts], axis=1)
+    labels = [f"Sim:{lab}" for lab in md.labels] + ["Sim:Ghost1", "Sim:Ghost2", "Sim:Ghost3"]
+    path = tmp_path_factory.mktemp("synthetic") / "sim.csv"
+    _write_vicon_csv(path, labels, points, md.rate)
+    return path
+
+
+@pytest.fixture
+def sim(synthetic_csv: Path, tmp_path: Path) -> Path:
+    """A private copy of the synthetic recording in this test's tmp_path."""
+    dst = tmp_path / "sim.csv"
+    shutil.copyfile(synthetic_csv, dst)
+    return dst

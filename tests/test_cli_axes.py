@@ -1,0 +1,374 @@
+"""The ``dualkin axes`` command: helical axes of real and synthetic recordings, its report,
+tables and figure, and its input errors.
+
+The ``axes`` runs on the real recordings (``../shared/data``; skipped when absent) are the slow
+part and are done once per module.
+
+Shared helpers and fixtures: ``tests/cli_helpers.py`` and ``tests/conftest.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cli_helpers import (
+    BASKET,
+    FHA_COLUMNS,
+    FHA_COLUMNS_LAB,
+    FLAG_COLUMNS,
+    INT_COLUMNS,
+    ISA_COLUMNS,
+    PYOMECA_CSV,
+    PYOMECA_TRC,
+    RACING,
+    SIM_AXES,
+    TENNIS,
+    Run,
+    _assert_one_line_error,
+    _assert_png_readable,
+    _call,
+    _has_matplotlib,
+    _need,
+    _no_temp_files,
+    _read_csv_table,
+    _read_json_table,
+    _run,
+    _vec,
+    _write_vicon_csv,
+)
+
+
+@dataclass(frozen=True)
+class AxesCase:
+    path: Path
+    segment: tuple[str, ...]
+    reference: tuple[str, ...]
+    method: str = "fha"
+
+
+AXES_CASES = {
+    "racing-forearm-fha": AxesCase(RACING, ("ForearmR*",), ("ArmR*",)),
+    "racing-forearm-isa": AxesCase(RACING, ("ForearmR*",), ("ArmR*",), "isa"),
+    "basket-forearm": AxesCase(BASKET, ("ForearmL:*",), ("ArmL:*",)),
+    "basket-wheel": AxesCase(BASKET, ("SWL:*",), ("WheelchairL:*",)),
+    # Plug-in Gait: forearm (forearm marker, both wrist bars) relative to the upper arm
+    # (elbow, upper-arm wand, shoulder); the finger marker would add the wrist joint
+    "tennis-forearm": AxesCase(TENNIS, ("Derrick:RFRM", "Derrick:RWRA", "Derrick:RWRB"),
+                               ("Derrick:RELB", "Derrick:RUPA", "Derrick:RSHO")),
+    # pyomeca: forearm cluster LARM* relative to the arm cluster ARM*
+    "pyomeca-csv-forearm": AxesCase(PYOMECA_CSV, ("Daphnee:LARM*",), ("Daphnee:ARM*",)),
+    "pyomeca-trc-forearm": AxesCase(PYOMECA_TRC, ("LARM*",), ("ARM*",), "isa"),
+}
+
+
+@dataclass
+class AxesResult:
+    case: AxesCase
+    run: Run  # the run writing the CSV (and the plot)
+    json_run: Run  # the run writing the JSON
+    csv: Path
+    json: Path
+    png: Path | None
+    n_frames: int
+    rate: float
+    first_frame: int
+
+
+_AXES_CACHE: dict[str, AxesResult] = {}
+
+
+@pytest.fixture(scope="module")
+def axes_result(tmp_path_factory: pytest.TempPathFactory):
+    """``dualkin axes`` on a real recording, run once per case and module."""
+
+    def get(name: str) -> AxesResult:
+        case = AXES_CASES[name]
+        _need(case.path)
+        if name not in _AXES_CACHE:
+            from dualkin.io import read_markers
+
+            md = read_markers(case.path)
+            d = tmp_path_factory.mktemp(name)
+            csv_path, json_path = d / "axes.csv", d / "axes.json"
+            png = d / "axes.png" if _has_matplotlib() else None
+            base = ["axes", str(case.path), "--segment", *case.segment,
+                    "--reference", *case.reference, "--method", case.method]
+            run = _call([*base, "-o", str(csv_path),
+                         *(["--plot", str(png)] if png is not None else [])])
+            json_run = _call([*base, "-o", str(json_path)])
+            _AXES_CACHE[name] = AxesResult(case, run, json_run, csv_path, json_path, png,
+                                           md.n_frames, md.rate, md.first_frame)
+        return _AXES_CACHE[name]
+
+    return get
+
+
+def _mean_from_output(out: str) -> dict[str, object]:
+    """The mean-axis block of the ``axes`` report."""
+    head = re.search(r"^mean axis \(coordinates of the reference segment at frame (\d+), "
+                     r"(mm|m)\):$", out, re.M)
+    assert head, out
+    block = out[head.end():]
+
+    def field(pattern: str) -> re.Match[str]:
+        m = re.search(pattern, block, re.M)
+        assert m, (pattern, block)
+        return m
+
+    direction = field(r"^\s+direction\s+\(([^)]*)\)")
+    point = field(r"^\s+point\s+\(([^)]*)\)")
+    spread = field(r"^\s+angular spread\s+([0-9.]+) deg \(weighted RMS over (\d+) axes\)")
+    distance = field(r"^\s+distance spread\s+([0-9.eE+-]+) (mm|m) \(RMS\)")
+    return {"frame": int(head.group(1)), "units": head.group(2),
+            "direction": _vec(direction.group(1)), "point": _vec(point.group(1)),
+            "spread_deg": float(spread.group(1)), "n": int(spread.group(2)),
+            "distance_spread": float(distance.group(1))}
+
+
+AXES_IDS = list(AXES_CASES)
+
+
+@pytest.mark.parametrize("name", AXES_IDS)
+def test_axes_report(axes_result, name: str) -> None:
+    res = axes_result(name)
+    run = res.run
+    assert run.code == 0, run.err
+    assert run.err == "", "progress output although stderr is not a terminal"
+    assert res.json_run.code == 0 and res.json_run.err == ""
+    out = run.out
+    case = res.case
+    assert f"{res.n_frames} frames at {res.rate:g} Hz" in out
+    m = re.search(r": (\d+) of (\d+) frames valid", out)
+    assert m and int(m.group(2)) == res.n_frames and int(m.group(1)) > 0
+    mean = _mean_from_output(out)
+    assert mean["n"] == int(m.group(1))
+    assert abs(np.linalg.norm(mean["direction"]) - 1) < 1e-3
+    assert np.isfinite(mean["spread_deg"]) and np.isfinite(mean["distance_spread"])
+    assert "expected error" in out
+    assert f"wrote {res.csv}" in out
+    assert f"wrote {res.json}" in res.json_run.out
+    if res.png is not None:
+        assert f"wrote {res.png}" in out
+    # both runs print the same report
+    strip = [ln for ln in out.splitlines() if not ln.startswith("wrote ")]
+    strip_json = [ln for ln in res.json_run.out.splitlines() if not ln.startswith("wrote ")]
+    assert strip == strip_json
+    assert ("instantaneous screw axes" in out) == (case.method == "isa")
+
+
+@pytest.mark.parametrize("name", AXES_IDS)
+def test_axes_tables(axes_result, name: str) -> None:
+    res = axes_result(name)
+    assert res.run.code == 0 and res.json_run.code == 0
+    expected = ISA_COLUMNS if res.case.method == "isa" else FHA_COLUMNS
+    header, cols = _read_csv_table(res.csv)
+    meta, jheader, jcols = _read_json_table(res.json)
+    assert header == expected
+    assert jheader == expected
+    n = res.n_frames
+    assert all(len(v) == n for v in cols.values())
+    # CSV and JSON hold the same numbers
+    for k in expected:
+        np.testing.assert_array_equal(cols[k], jcols[k], err_msg=k)
+    # frames and times: both count the file's frames
+    np.testing.assert_array_equal(cols["frame"], res.first_frame + np.arange(n))
+    first = res.first_frame
+    assert np.all((cols["start_frame"] >= first) & (cols["start_frame"] < first + n))
+    np.testing.assert_allclose(cols["time"], cols["frame"] / res.rate, rtol=1e-9, atol=1e-9)
+    # the valid frames are finite and consistent
+    valid = cols["valid"]
+    assert valid.any()
+    value_cols = [k for k in expected if k not in FLAG_COLUMNS and k not in INT_COLUMNS]
+    for k in value_cols:
+        assert np.all(np.isfinite(cols[k][valid])), f"{k} not finite in a valid frame"
+    d = np.stack([cols["dir_x"], cols["dir_y"], cols["dir_z"]], axis=1)[valid]
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, atol=1e-9)
+    assert np.all(cols["dir_error_deg"][valid] > 0)
+    assert np.all(cols["pos_error"][valid] > 0)
+    if res.case.method == "isa":
+        assert not np.any(valid & cols["slow"])
+        assert np.all(cols["angular_speed_deg_s"][valid] >= 30.0 - 1e-9)
+    else:
+        assert not np.any(valid & cols["small_angle"])
+        ang = cols["angle_deg"][valid]
+        assert np.all((ang >= 5.0 - 1e-9) & (ang <= 180.0 + 1e-9))
+        pitch = cols["pitch"][valid]
+        np.testing.assert_allclose(cols["translation"][valid], pitch * np.radians(ang),
+                                   rtol=1e-6, atol=1e-9)
+    # the printed report and the JSON metadata agree
+    mean = _mean_from_output(res.run.out)
+    assert meta["source"] == str(res.case.path)
+    assert meta["method"] == res.case.method
+    assert meta["units"] == mean["units"]
+    assert meta["reference_frame"] == mean["frame"]
+    assert len(meta["segment"]) >= 3 and len(meta["reference"]) >= 3
+    assert not set(meta["segment"]) & set(meta["reference"])
+    ma = meta["mean_axis"]
+    assert ma["n"] == int(np.count_nonzero(valid)) == mean["n"]
+    np.testing.assert_allclose(ma["direction"], mean["direction"], atol=6e-5)
+    np.testing.assert_allclose(ma["point"], mean["point"], atol=6e-3)  # printed to 2 decimals
+    assert abs(ma["angular_spread_deg"] - mean["spread_deg"]) <= 6e-3
+
+
+@pytest.mark.parametrize("name", AXES_IDS)
+def test_axes_plot(axes_result, name: str) -> None:
+    pytest.importorskip("matplotlib")
+    res = axes_result(name)
+    assert res.run.code == 0, res.run.err
+    assert res.png is not None and res.png.is_file()
+    _assert_png_readable(res.png)
+    _no_temp_files(res.png.parent)
+
+
+def test_wheel_axle_is_a_hinge(axes_result) -> None:
+    """The wheel turns about its axle: the mean axis is tight, unlike the elbow's."""
+    wheel = _mean_from_output(axes_result("basket-wheel").run.out)
+    elbow = _mean_from_output(axes_result("basket-forearm").run.out)
+    assert wheel["spread_deg"] < 5.0, wheel
+    assert wheel["spread_deg"] < elbow["spread_deg"] / 4
+    assert wheel["n"] > 500
+    _, cols = _read_csv_table(axes_result("basket-wheel").csv)[0:2]
+    # the wheel turns by large angles (several revolutions in the sprint)
+    assert np.nanmax(cols["angle_deg"][cols["valid"]]) > 170
+
+
+def test_racing_fha_and_isa_agree_on_frames(axes_result) -> None:
+    fha = _read_csv_table(axes_result("racing-forearm-fha").csv)[1]
+    isa = _read_csv_table(axes_result("racing-forearm-isa").csv)[1]
+    np.testing.assert_array_equal(fha["time"], isa["time"])
+    assert np.count_nonzero(isa["valid"]) > 0.5 * len(isa["valid"])
+
+
+def test_axes_synthetic_without_reference_and_json(capsys, sim: Path, tmp_path: Path) -> None:
+    """No --reference: the segment relative to the laboratory."""
+    out = tmp_path / "lab.json"
+    r = _run(capsys, ["axes", sim, "--segment", "Sim:ForearmR*", "-o", out])
+    assert r.code == 0, r.err
+    assert "reference: (laboratory)" in r.out
+    meta, header, _ = _read_json_table(out)
+    assert meta["reference"] is None and header == FHA_COLUMNS_LAB
+
+
+def test_axes_no_valid_axis_is_not_an_error(capsys, sim: Path, tmp_path: Path) -> None:
+    out = tmp_path / "none.csv"
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--min-angle", "179", "-o", out])
+    assert r.code == 0, r.err
+    assert "no valid axis" in r.out and "mean axis" not in r.out
+    _, cols = _read_csv_table(out)
+    assert not cols["valid"].any()
+
+
+def test_label_not_found_names_closest(capsys, sim: Path) -> None:
+    r = _run(capsys, ["axes", sim, "--segment", "Sim:ForarmR*", "--reference", "Sim:ArmR*"])
+    err = _assert_one_line_error(r, "'Sim:ForarmR*'", "closest")
+    assert "ForearmR" in err
+    r2 = _run(capsys, ["axes", sim, "--segment", "Sim:ForearmR*", "--reference", "ArmQ*"])
+    _assert_one_line_error(r2, "'ArmQ*'")
+
+
+def test_label_not_found_real_file(capsys) -> None:
+    _need(RACING)
+    r = _run(capsys, ["axes", RACING, "--segment", "ForarmR*", "--reference", "ArmR*"])
+    _assert_one_line_error(r, "closest", "ForearmR1")
+
+
+def test_too_few_markers(capsys, sim: Path) -> None:
+    r = _run(capsys, ["axes", sim, "--segment", "Sim:ForearmR1", "Sim:ForearmR2",
+                      "--reference", "Sim:ArmR*"])
+    _assert_one_line_error(r, "2 usable marker", "at least 3")
+    r2 = _run(capsys, ["axes", sim, "--segment", "Sim:ForearmR*", "--reference", "Sim:ArmR1"])
+    _assert_one_line_error(r2, "--reference", "1 usable marker")
+
+
+def test_all_nan_segment(capsys, sim: Path) -> None:
+    r = _run(capsys, ["axes", sim, "--segment", "Sim:Ghost*", "--reference", "Sim:ArmR*"])
+    _assert_one_line_error(r, "Ghost1", "NaN")
+    r2 = _run(capsys, ["axes", sim, "--segment", "Sim:ForearmR*", "--reference", "Sim:Ghost*"])
+    _assert_one_line_error(r2, "--reference", "NaN")
+
+
+def test_all_nan_segment_real_file(capsys) -> None:
+    _need(RACING)
+    r = _run(capsys, ["axes", RACING, "--segment", "Probe*", "--reference", "ArmR*"])
+    _assert_one_line_error(r, "Probe1", "NaN")
+
+
+def test_partly_missing_segment(capsys, sim: Path) -> None:
+    """Three markers of which one never has data: no pose in any frame."""
+    r = _run(capsys, ["axes", sim, "--segment", "Sim:ForearmR1", "Sim:ForearmR3", "Sim:Ghost1",
+                      "--reference", "Sim:ArmR*"])
+    _assert_one_line_error(r)
+
+
+def test_shared_markers(capsys, sim: Path) -> None:
+    r = _run(capsys, ["axes", sim, "--segment", "Sim:ForearmR*",
+                      "--reference", "Sim:ArmR*", "Sim:ForearmR1"])
+    _assert_one_line_error(r, "share", "Sim:ForearmR1")
+
+
+@pytest.mark.parametrize("argv", [
+    ["--start", "50", "--stop", "51"],
+    ["--reference-frame", "100000"],
+    ["--method", "isa", "--smoothing", "-1"],
+])
+def test_bad_numeric_options(capsys, sim: Path, argv: list[str]) -> None:
+    _assert_one_line_error(_run(capsys, ["axes", sim, *SIM_AXES, *argv]))
+
+
+@pytest.mark.parametrize("sigma", ["-1", "nan"])
+def test_bad_sigma(capsys, sim: Path, sigma: str) -> None:
+    _assert_one_line_error(_run(capsys, ["axes", sim, *SIM_AXES, "--sigma", sigma]), "--sigma")
+
+
+def test_axes_units_option_converts_lengths(capsys, sim: Path, tmp_path: Path) -> None:
+    out_mm, out_m = tmp_path / "mm.json", tmp_path / "m.json"
+    r1 = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "-o", out_mm])
+    r2 = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--units", "m", "-o", out_m])
+    assert r1.code == 0 and r2.code == 0, (r1.err, r2.err)
+    a, b = (json.loads(p.read_text()) for p in (out_mm, out_m))
+    assert a["meta"]["units"] == "mm" and b["meta"]["units"] == "m"
+    ra, rb = a["rows"][10], b["rows"][10]
+    assert rb["translation"] == pytest.approx(ra["translation"] / 1000, rel=1e-9, abs=1e-12)
+    assert rb["point_x"] == pytest.approx(ra["point_x"] / 1000, rel=1e-9)
+    assert rb["angle_deg"] == pytest.approx(ra["angle_deg"], rel=1e-9)
+    assert "units m" in r2.out
+
+
+def test_axes_prints_bootstrap_uncertainty(capsys, sim: Path) -> None:
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "4"])
+    assert r.code == 0, r.err
+    line = next(x for x in r.out.splitlines() if x.strip().startswith("uncertainty"))
+    assert "95 %" in line and "4 replicates" in line
+
+
+def test_robust_mean_leaves_out_and_flags_outliers(capsys, sim: Path, tmp_path: Path) -> None:
+    """--robust: a few corrupted frames (a marker swapped) do not move the mean axis; they
+    are counted in the report and flagged in the table."""
+    from dualkin.io import read_markers
+
+    data = read_markers(sim)
+    pts = np.array(data.points)
+    i, j = data.labels.index("Sim:ForearmR1"), data.labels.index("Sim:ForearmR3")
+    pts[60:66, [i, j]] = pts[60:66, [j, i]]  # a label swap in 6 frames
+    bad = tmp_path / "swapped.csv"
+    _write_vicon_csv(bad, list(data.labels), pts, data.rate)
+    plain, robust = tmp_path / "plain.json", tmp_path / "robust.json"
+    r1 = _run(capsys, ["axes", bad, *SIM_AXES, "--bootstrap", "0", "--min-angle", "10",
+                       "-o", plain])
+    r2 = _run(capsys, ["axes", bad, *SIM_AXES, "--bootstrap", "0", "--min-angle", "10",
+                       "--robust", "-o", robust])
+    assert r1.code == 0 and r2.code == 0, (r1.err, r2.err)
+    a, b = (json.loads(p.read_text()) for p in (plain, robust))
+    flagged = [row["frame"] for row in b["rows"] if row["outlier"]]
+    assert set(range(60, 66)) <= set(flagged), flagged
+    assert not any(row["outlier"] for row in a["rows"])
+    n_out = int(re.search(r"outliers\s+(\d+) axes left out", r2.out).group(1))
+    assert n_out == len(flagged)
+    assert b["meta"]["mean_axis"]["angular_spread_deg"] < a["meta"]["mean_axis"][
+        "angular_spread_deg"]
