@@ -260,3 +260,12 @@ def test_mismatch_message_and_exact_example():
         v.dot(dk.DualVector(np.ones((4, 3))))
     with pytest.raises(ValueError):
         v * dk.DualNumber(np.ones(4))
+
+
+# ------------------------------------------- small behaviours (docstring examples)
+def test_broadcast_to_accepts_an_int():
+    assert dk.DualVector([1.0, 2.0, 3.0]).broadcast_to(4).shape == (4,)
+    assert dk.DualNumber(1.0, 2.0).broadcast_to((2, 3)).shape == (2, 3)
+    R = dk.Displacement.from_rotation_translation(np.eye(3), [1.0, 2.0, 3.0]).broadcast_to(3)
+    assert isinstance(R, dk.Displacement) and R.shape == (3,)
+    assert np.array_equal(R.translation[2], [1.0, 2.0, 3.0])

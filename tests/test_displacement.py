@@ -801,3 +801,47 @@ class TestBroadcast:
         assert R.power(0.5).shape == shape
         alpha, dist = R.magnitude()
         assert alpha.shape == shape and dist.shape == shape
+
+
+# ------------------------------------------- small behaviours (docstring examples)
+def test_magnitude_returns_arrays_for_a_single_pose():
+    a, t = dk.Displacement.identity().magnitude()
+    assert isinstance(a, np.ndarray) and isinstance(t, np.ndarray)
+    assert a.shape == () and t.shape == ()
+
+
+def test_apply_names_a_batch_mismatch():
+    R = dk.Displacement.random(0, (2,))
+    with pytest.raises(ValueError, match=r"batch shape \(3,\).*\(2,\).*R\[\.\.\., None\]"):
+        R.apply(np.zeros((3, 3)))
+    assert R[..., None].apply(np.zeros((3, 3))).shape == (2, 3, 3)
+
+
+@pytest.mark.parametrize("shape", [(1,), (7,), (16, 2), (5, 3, 1)])
+def test_accumulate_equals_the_running_product(shape):
+    R = dk.Displacement.random(np.random.default_rng(11), shape, translation_scale=2.0)
+    for axis in range(len(shape)):
+        got = R.accumulate(axis)
+        Rm = np.moveaxis(R.as_matrix(), axis, 0)
+        run = Rm.copy()
+        for k in range(1, Rm.shape[0]):
+            run[k] = run[k - 1] @ Rm[k]
+        want = np.moveaxis(run, 0, axis)
+        assert np.allclose(got.as_matrix(), want, atol=1e-12)
+    with pytest.raises(ValueError, match="unbatched"):
+        dk.Displacement.identity().accumulate()
+
+
+def test_float32_exp_log_round_trip():
+    R = dk.Displacement.random(np.random.default_rng(2), (2000,))
+    psi = R.log()
+    small = dk.DualVector(psi.real * np.geomspace(1e-6, 1, 2000)[:, None], psi.dual)
+    for v in (psi, small):
+        R32 = dk.Displacement.exp(v.astype(np.float32))
+        R64 = dk.Displacement.exp(v)
+        assert R32.dtype == np.float32
+        assert np.abs(R32.as_matrix() - R64.as_matrix()).max() < 2e-6
+        back = R32.log()
+        assert back.dtype == np.float32
+        assert np.abs(back.real - v.real).max() < 5e-6
+        assert np.abs(back.dual - v.dual).max() < 5e-5

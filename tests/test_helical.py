@@ -393,3 +393,14 @@ def test_mean_axis_of_one_unbatched_line() -> None:
     assert m.n == 1 and m.angular_spread_deg == 0.0
     np.testing.assert_allclose(m.direction, [1.0, 0.0, 0.0])
     np.testing.assert_allclose(m.point, [0.0, 2.0, 0.0], atol=1e-15)
+
+
+# ------------------------------------------- small behaviours (docstring examples)
+def test_reprs_are_short():
+    from dualkin.demo import simulate_joint
+
+    demo = simulate_joint(n_frames=150)
+    axes = dk.finite_helical_axes(demo.markers.select("ForearmR*"),
+                                  demo.markers.select("ArmR*"), min_angle=np.radians(10))
+    text = repr(axes.mean())
+    assert text.startswith("MeanAxis(") and "\n" not in text and len(text) < 300

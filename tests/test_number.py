@@ -567,3 +567,11 @@ def test_scalar_dual_part_broadcasts():
     b = dk.DualNumber(np.zeros((3, 1, 2)), np.ones((1, 2)))
     assert b.dual.shape == (3, 1, 2)
     assert a.size == 6 and a.ndim == 3
+
+
+# ------------------------------------------- small behaviours (docstring examples)
+@pytest.mark.parametrize(("name", "x"), [("log", -1.0), ("sqrt", -1.0), ("arcsin", 2.0),
+                                         ("arccos", -2.0)])
+def test_outside_the_domain_a_nonzero_dual_part_is_nan(name, x):
+    got = getattr(dk, name)(dk.DualNumber(x, 1.0))
+    assert np.isnan(got.real) and np.isnan(got.dual)
