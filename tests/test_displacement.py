@@ -845,3 +845,121 @@ def test_float32_exp_log_round_trip():
         assert back.dtype == np.float32
         assert np.abs(back.real - v.real).max() < 5e-6
         assert np.abs(back.dual - v.dual).max() < 5e-5
+
+
+# ------------------------------------------------ tolerances, infinities, NaN (issue 9)
+def _constructors() -> dict[str, Any]:
+    """Each validating constructor, called on a batch of 3 good poses with the ``tol`` given."""
+    Q, rho = _good_batch((3,))
+    T = _matrices(Q, rho)
+    R = D.from_matrix(T)
+    dq = R.as_dual_quaternion()
+    qt = R.as_quaternion_translation()
+    return {
+        "from_matrix": lambda **kw: D.from_matrix(T, **kw),
+        "from_rotation_translation": lambda **kw: D.from_rotation_translation(Q, rho, **kw),
+        "from_tensor": lambda **kw: D.from_tensor(dk.DualTensor(Q, np_skew(rho) @ Q), **kw),
+        "constructor": lambda **kw: D(Q, np_skew(rho) @ Q, **kw),
+        "from_dual_quaternion": lambda **kw: D.from_dual_quaternion(dq, **kw),
+        "from_quaternion_translation": lambda **kw: D.from_quaternion_translation(*qt, **kw),
+    }
+
+
+class TestTrust:
+    @pytest.mark.parametrize("ctor", list(_constructors()))
+    @pytest.mark.parametrize("tol", [float("nan"), float("inf"), -1e-6, 0.0, "abc"])
+    def test_bad_tolerance_is_refused(self, ctor: str, tol: Any) -> None:
+        with pytest.raises(ValueError, match="tol must be a"):
+            _constructors()[ctor](tol=tol)
+
+    def test_nan_tolerance_no_longer_accepts_2I(self) -> None:
+        with pytest.raises(ValueError, match="tol must be a finite number > 0, got nan"):
+            D.from_matrix(2 * np.eye(4), tol=float("nan"))
+        with pytest.raises(dk.NotOrthogonalError):
+            D.from_matrix(2 * np.eye(4), tol=1e-6)
+
+    @pytest.mark.parametrize("where", [(0, 0), (1, 2), (0, 3), (2, 3), (3, 0)])
+    @pytest.mark.parametrize("sign", [1.0, -1.0])
+    def test_infinite_entries_have_their_own_message(self, where: tuple[int, int],
+                                                     sign: float) -> None:
+        T = _matrices(*_good_batch((4,)))
+        T[2, where[0], where[1]] = sign * np.inf
+        with pytest.raises(dk.NotOrthogonalError) as ei:
+            D.from_matrix(T)
+        msg = str(ei.value)
+        assert "infinite entries at batch index (2,)" in msg, msg
+        assert "proper" not in msg and "reflection" not in msg
+
+    def test_infinite_entries_in_every_constructor(self) -> None:
+        Q, rho = _good_batch((2,))
+        Qi, rhoi = Q.copy(), rho.copy()
+        Qi[1, 0, 0] = np.inf
+        rhoi[0, 2] = -np.inf
+        dq = D.from_rotation_translation(Q, rho).as_dual_quaternion()
+        dq[1, 5] = np.inf
+        q, t = D.from_rotation_translation(Q, rho).as_quaternion_translation()
+        t[1, 0] = np.inf
+        calls = [lambda: D.from_rotation_translation(Qi, rho),
+                 lambda: D.from_rotation_translation(Q, rhoi),
+                 lambda: D.from_tensor(dk.DualTensor(Qi, np.zeros_like(Qi))),
+                 lambda: D.from_dual_quaternion(dq),
+                 lambda: D.from_quaternion_translation(q, t)]
+        for call in calls:
+            with pytest.raises(dk.NotOrthogonalError, match="infinite entries"):
+                call()
+
+    @pytest.mark.parametrize("value", [1e200, 1e300, -1e308])
+    def test_huge_entries_are_refused_without_a_warning(self, value: float) -> None:
+        """Overflow in QᵀQ is refused as 'not a rotation' (RuntimeWarnings are errors here)."""
+        T = _matrices(*_good_batch((3,)))
+        T[1, 1, 1] = value
+        with pytest.raises(dk.NotOrthogonalError, match="not a rotation at batch index"):
+            D.from_matrix(T)
+        dq = np.zeros(8)
+        dq[0] = value
+        with pytest.raises(dk.NotOrthogonalError, match="not a unit dual quaternion"):
+            D.from_dual_quaternion(dq)
+
+    def test_huge_translation_is_a_displacement(self) -> None:
+        T = np.eye(4)
+        T[:3, 3] = 1e300
+        assert D.from_matrix(T).translation.tolist() == [1e300] * 3
+
+    @pytest.mark.parametrize("nan_at", [(0, 0), (1, 1), (2, 0), (0, 2)])
+    def test_a_nan_entry_does_not_hide_a_wrong_matrix(self, nan_at: tuple[int, int]) -> None:
+        """2I (or a shear) with one NaN entry: the entries not touched by the NaN are checked."""
+        for Q in (2 * np.eye(3), np.array([[1.0, 0.5, 0], [0, 1, 0], [0, 0, 1]])):
+            T = np.eye(4)
+            T[:3, :3] = Q
+            T[nan_at] = np.nan
+            with pytest.raises(dk.NotOrthogonalError, match="not a rotation"):
+                D.from_matrix(T)
+            with pytest.raises(dk.NotOrthogonalError, match="not a rotation"):
+                D.from_rotation_translation(T[:3, :3], [0.0, 0.0, 0.0])
+
+    def test_a_nan_entry_in_the_bottom_row_does_not_hide_the_others(self) -> None:
+        T = np.eye(4)
+        T[3, 0], T[3, 1] = np.nan, 5.0
+        with pytest.raises(dk.NotOrthogonalError, match="bottom row"):
+            D.from_matrix(T)
+
+    def test_a_nan_pose_is_nan_and_never_valid(self) -> None:
+        """NaN stays per element: the pose is NaN; its screw is not an identity, not a
+        translation, and its axis and angle are NaN; the other poses are exact."""
+        T = _matrices(*_good_batch((3,)))
+        T[1, 0, 1] = np.nan
+        R = D.from_matrix(T)
+        assert R.isnan().tolist() == [False, True, False]
+        s = R.screw()
+        assert not s.is_identity[1] and not s.is_translation[1]
+        assert np.isnan(s.angle[1]) and np.isnan(s.direction[1]).all()
+        np.testing.assert_array_equal(R[[0, 2]].as_matrix(), D.from_matrix(T[[0, 2]]).as_matrix())
+
+    def test_a_nan_translation_is_not_a_pure_translation(self) -> None:
+        """Q = I exactly with a NaN in ρ: the slide is unknown, so it is not reported as a
+        translation (it used to be: NaN != 0 is True)."""
+        R = D.from_rotation_translation(np.eye(3), [np.nan, 2.0, 3.0])
+        s = R.screw()
+        assert np.isnan(s.translation) and not s.is_translation and not s.is_identity
+        twist = dk.DualVector([0.0, 0.0, 0.0], [np.nan, 0.0, 1.0])
+        assert not dk.instantaneous_screw(twist).is_translation

@@ -404,3 +404,15 @@ def test_rms_residual_matches_noise(rng):
     fit = dk.fit_displacement(a, b)
     want = np.sqrt(2 * sigma**2 * (3 * n - 6) / n)
     assert abs(np.sqrt(np.mean(fit.rms**2)) / want - 1.0) < 0.03
+
+
+@pytest.mark.parametrize("tol", [float("nan"), float("inf"), -1.0, 0.0])
+def test_fits_refuse_a_bad_tolerance(tol: float) -> None:
+    p0 = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    with pytest.raises(ValueError, match="collinear_tol must be a finite number > 0"):
+        dk.fit_displacement(p0, p0, collinear_tol=tol)
+    with pytest.raises(ValueError, match="collinear_tol must be"):
+        dk.segment_poses(np.stack([p0, p0]), collinear_tol=tol)
+    lines = dk.DualVector(np.eye(3), np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="displacement_from_lines: tol must be"):
+        dk.displacement_from_lines(lines, lines, tol=tol)

@@ -442,3 +442,39 @@ def test_tensor_indexing_batch_axes(data):
         assert np.array_equal(S.real, T.real[k]) and np.array_equal(S.dual, T.dual[k])
     with pytest.raises(IndexError):
         T[0, 0, 0, 0]
+
+
+# ---------------------------------------------------- NaN and tolerances (issue 9)
+def test_reciprocal_basis_nan_stays_per_element() -> None:
+    """A NaN vector: that element's reciprocal basis is NaN (not tested, never valid-looking),
+    the others are exact."""
+    rng = np.random.default_rng(5)
+    e = [dk.DualVector(rng.standard_normal((4, 3)), rng.standard_normal((4, 3)))
+         for _ in range(3)]
+    good = dk.reciprocal_basis(*e)
+    r1 = e[1].real.copy()
+    r1[2, 0] = np.nan
+    e_nan = [e[0], dk.DualVector(r1, e[1].dual), e[2]]
+    got = dk.reciprocal_basis(*e_nan)
+    for g, ref in zip(got, good, strict=True):
+        assert np.isnan(g.real[2]).all() and np.isnan(g.dual[2]).all()
+        np.testing.assert_array_equal(g.real[[0, 1, 3]], ref.real[[0, 1, 3]])
+        np.testing.assert_array_equal(g.dual[[0, 1, 3]], ref.dual[[0, 1, 3]])
+
+
+@pytest.mark.parametrize("tol", [float("nan"), float("inf"), -1.0, 0.0])
+def test_reciprocal_basis_refuses_a_bad_tolerance(tol: float) -> None:
+    e = [dk.DualVector(v) for v in np.eye(3)]
+    with pytest.raises(ValueError, match="reciprocal_basis: tol must be a finite number > 0"):
+        dk.reciprocal_basis(*e, tol=tol)
+    with pytest.raises(ValueError, match="tol must be"):
+        dk.DualTensor.from_basis_images(e, e, tol=tol)
+    with pytest.raises(ValueError, match="tol must be"):
+        dk.DualTensor.identity().components(e, tol=tol)
+
+
+def test_inverse_refuses_a_bad_tolerance() -> None:
+    A = dk.DualTensor(np.eye(3))
+    assert A.inv(rtol=0.0).allclose(A)
+    with pytest.raises(ValueError, match="rtol must be a finite number >= 0"):
+        A.inv(rtol=float("nan"))

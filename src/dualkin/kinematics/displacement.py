@@ -68,11 +68,18 @@ def _max_ignoring_nan(parts: list[Any]) -> np.ndarray:
     return out
 
 
+def _gram_deviations(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> list[np.ndarray]:
+    """|entries of GᵀG − I| for the three vectors a, b, c (NaN where a NaN is involved)."""
+    return [np.abs(g) for g in (K.dot(a, a) - 1.0, K.dot(b, b) - 1.0, K.dot(c, c) - 1.0,
+                                K.dot(a, b), K.dot(a, c), K.dot(b, c))]
+
+
 def _check_rotation(Q: np.ndarray, tol: float, where: str) -> None:
     """Raise NotOrthogonalError unless Q is in SO(3) within tol.
 
-    NaN stays per element: the entries of QᵀQ and det Q that involve a NaN are not
-    checked, every other entry is (so 2I with one NaN entry is still refused).
+    NaN stays per element: the entries of QᵀQ, QQᵀ and det Q that involve a NaN are
+    not checked, every other entry is (so 2I or a shear with one NaN entry is still
+    refused).
     Infinite entries get their own message.
     """
     if Q.ndim < 2 or Q.shape[-2:] != (3, 3):
@@ -80,9 +87,11 @@ def _check_rotation(Q: np.ndarray, tol: float, where: str) -> None:
     _refuse_infinite(where, (Q, 2))
     c0, c1, c2 = Q[..., :, 0], Q[..., :, 1], Q[..., :, 2]
     with np.errstate(over="ignore", invalid="ignore"):  # huge entries: dev = inf, refused
-        gram = [K.dot(c0, c0) - 1.0, K.dot(c1, c1) - 1.0, K.dot(c2, c2) - 1.0, K.dot(c0, c1),
-                K.dot(c0, c2), K.dot(c1, c2)]
-        dev = _max_ignoring_nan([np.abs(g) for g in gram])
+        dev = _max_ignoring_nan(_gram_deviations(c0, c1, c2))
+        partial = np.isnan(Q).any(axis=(-2, -1))
+        if np.any(partial):  # QQᵀ = I too: the rows check the entries the columns cannot
+            rows = _max_ignoring_nan(_gram_deviations(Q[..., 0, :], Q[..., 1, :], Q[..., 2, :]))
+            dev = np.where(partial, np.fmax(dev, rows), dev)
         det = np.asarray(K.dot(c0, K.cross(c1, c2)))
         bad_o = dev > tol
         bad_d = ~bad_o & (np.abs(det - 1.0) > tol)
@@ -341,8 +350,8 @@ class Displacement(DualTensor):
 
         NaN stays per element: a NaN entry is a missing value, never an error,
         and makes what depends on it NaN (the pose's rotation, or only its
-        translation); the entries of QᵀQ, det Q and the bottom row that do not
-        involve a NaN are still checked, so a NaN never hides a wrong matrix.
+        translation); the entries of QᵀQ, QQᵀ, det Q and the bottom row that do
+        not involve a NaN are still checked: a NaN hides no other entry.
 
         Parameters
         ----------

@@ -197,8 +197,11 @@ class Screw(_ScrewBase):
 
     @property
     def is_translation(self) -> np.ndarray:
-        """True where the angle is exactly 0 and the translation is not, shape (...)."""
-        return (self._mag == 0) & (self._slide != 0)
+        """True where the angle is exactly 0 and the translation is not, shape (...).
+
+        False where the translation is NaN (an unknown pose is never a translation).
+        """
+        return (self._mag == 0) & (np.abs(self._slide) > 0)
 
     def as_dual_vector(self) -> DualVector:
         """ψ = α u = αu + ε(d u + α u0), the logarithm of the displacement.
@@ -270,8 +273,11 @@ class InstantaneousScrew(_ScrewBase):
 
     @property
     def is_translation(self) -> np.ndarray:
-        """True where ω = 0 exactly (instantaneous translation or rest), shape (...)."""
-        return self._mag == 0
+        """True where ω = 0 exactly (instantaneous translation or rest), shape (...).
+
+        False where the sliding speed is NaN (an unknown twist).
+        """
+        return (self._mag == 0) & ~np.isnan(self._slide)
 
     @property
     def is_rest(self) -> np.ndarray:
