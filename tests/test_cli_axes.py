@@ -372,3 +372,90 @@ def test_robust_mean_leaves_out_and_flags_outliers(capsys, sim: Path, tmp_path: 
     assert n_out == len(flagged)
     assert b["meta"]["mean_axis"]["angular_spread_deg"] < a["meta"]["mean_axis"][
         "angular_spread_deg"]
+
+
+# ------------------------------------- fit residual, frames, label matching (issue 9)
+def _displaced(tmp_path: Path, frames: range, label: str = "Sim:ForearmR1",
+               shift: float = 47.0) -> Path:
+    from dualkin.io import read_markers
+
+    sim_csv = tmp_path / "sim.csv"
+    data = read_markers(sim_csv)
+    pts = np.array(data.points)
+    pts[frames.start:frames.stop, data.labels.index(label)] += [shift, 0.0, 0.0]
+    out = tmp_path / "displaced.csv"
+    _write_vicon_csv(out, list(data.labels), pts, data.rate)
+    return out
+
+
+def test_a_displaced_marker_is_flagged_by_the_fit_residual(capsys, sim: Path,
+                                                           tmp_path: Path) -> None:
+    """A marker displaced by 47 mm in 24 frames: invisible in the axes before, now the
+    frames have a large segment_rms, are flagged, and counted in the report."""
+    bad = _displaced(tmp_path, range(30, 54))
+    out = tmp_path / "axes.json"
+    r = _run(capsys, ["axes", bad, *SIM_AXES, "--bootstrap", "0", "-o", out])
+    assert r.code == 0, r.err
+    assert re.search(r"^fit residual: median [0-9.]+ mm \(segment\), [0-9.]+ mm \(reference\); "
+                     r"24 frames above 5 x the median flagged", r.out, re.M), r.out
+    meta, header, cols = _read_json_table(out)
+    assert header == FHA_COLUMNS
+    flagged = cols["frame"][cols["residual_flag"]]
+    assert flagged.tolist() == list(range(30, 54))
+    res = meta["fit_residual"]
+    assert res["factor"] == 5 and res["flagged_frames"] == 24
+    assert np.all(cols["segment_rms"][30:54] > 5 * res["segment_median"])
+    # about 47 √3 / 4 = 20 mm for one marker of four (less where the rotation absorbs some)
+    assert 10 < np.median(cols["segment_rms"][30:54]) < 25
+    assert np.all(cols["reference_rms"] < 5 * res["reference_median"])
+    # the clean recording: nothing flagged
+    clean = tmp_path / "clean.json"
+    r2 = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "-o", clean])
+    assert "; 0 frames above 5 x the median" in r2.out
+    assert not _read_json_table(clean)[2]["residual_flag"].any()
+
+
+def test_frame_numbers_are_the_files_after_start(capsys, sim: Path, tmp_path: Path) -> None:
+    """--start 30: the frame column and the report count the file's frames, like time."""
+    out = tmp_path / "axes.csv"
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "30", "-o", out])
+    assert r.code == 0, r.err
+    _, cols = _read_csv_table(out)
+    np.testing.assert_array_equal(cols["frame"], np.arange(30, 120))
+    np.testing.assert_array_equal(cols["start_frame"], 30)
+    np.testing.assert_allclose(cols["time"], cols["frame"] / 100.0, rtol=1e-12)
+    assert "reference segment at frame 30," in r.out
+    assert "90 frames at 100 Hz" in r.out
+
+
+def test_moved_reference_frame_is_said_in_the_first_lines(capsys, sim: Path,
+                                                          tmp_path: Path) -> None:
+    """ForearmR2 is missing in frames 50-69: --reference-frame 55 moves to the first
+    complete frame, and the report says so before the counts."""
+    out = tmp_path / "axes.json"
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "10",
+                      "--reference-frame", "45", "-o", out])
+    assert r.code == 0, r.err
+    lines = r.out.splitlines()
+    note = ("reference frame: frame 55 (--reference-frame 45) has no complete marker set; "
+            "using frame 10, the first complete one")
+    assert note in lines[:5], lines[:6]
+    assert "reference segment at frame 10," in r.out
+    assert _read_json_table(out)[0]["reference_frame"] == 10
+
+
+def test_a_pattern_without_exact_match_is_matched_ignoring_case(capsys, sim: Path) -> None:
+    r = _run(capsys, ["axes", sim, "--segment", "sim:forearmr*", "--reference", "Sim:ArmR*",
+                      "--bootstrap", "0"])
+    assert r.code == 0, r.err
+    lines = r.out.splitlines()
+    assert ("--segment: matched ignoring case (no exact match): 'sim:forearmr*' -> "
+            "Sim:ForearmR1, Sim:ForearmR2, Sim:ForearmR3, Sim:ForearmR4") in lines[:5]
+    exact = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0"])
+    assert [ln for ln in lines if "ignoring case" not in ln] == exact.out.splitlines()
+    # an exact match wins: no case folding then
+    r2 = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0"])
+    assert "ignoring case" not in r2.out
+    # nothing even ignoring case: the error names the closest labels
+    r3 = _run(capsys, ["axes", sim, "--segment", "forarm*", "--reference", "Sim:ArmR*"])
+    _assert_one_line_error(r3, "'forarm*'", "closest")

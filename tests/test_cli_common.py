@@ -15,6 +15,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cli_helpers import (
@@ -398,3 +399,100 @@ def test_closed_stdout_no_traceback(synthetic_csv: Path) -> None:
     p.stderr.close()
     assert "Traceback" not in err
     assert err.count("\n") <= 1
+
+
+# ============================================ outputs checked before any work (issue 9)
+def _no_reading(monkeypatch) -> None:
+    import dualkin.io
+
+    def fail(*args, **kwargs):
+        raise AssertionError("the input was read before every output was checked")
+
+    monkeypatch.setattr(dualkin.io, "read_markers", fail)
+    monkeypatch.setattr(dualkin.io, "read_poses", fail)
+
+
+@pytest.mark.parametrize("force", [False, True])
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["-o", "new.csv", "--plot", "DIR.png"], "DIR.png': it is a directory"),
+    (["-o", "DIR.png.csv"], "it is a directory"),
+    (["-o", "new.csv", "--plot", "no/such/dir/f.png"], "does not exist"),
+    (["-o", "new.csv", "--plot", "sim.csv.png"], "input"),
+])
+def test_outputs_are_checked_before_any_work(capsys, sim: Path, monkeypatch, argv, needle,
+                                             force: bool) -> None:
+    d = sim.parent
+    (d / "DIR.png").mkdir()
+    (d / "DIR.png.csv").mkdir()
+    (d / "sim.csv.png").symlink_to(sim)
+    monkeypatch.chdir(d)
+    before = sorted(os.listdir(d))
+    _no_reading(monkeypatch)
+    r = _run(capsys, ["axes", "sim.csv", *SIM_AXES, *argv, *(["--force"] if force else [])])
+    _assert_one_line_error(r, needle)
+    assert sorted(os.listdir(d)) == before
+
+
+def test_screw_output_checked_before_reading(capsys, tmp_path: Path, monkeypatch) -> None:
+    (tmp_path / "d.json").mkdir()
+    (tmp_path / "p.npy").write_bytes(b"whatever")
+    _no_reading(monkeypatch)
+    for extra in ([], ["--force"]):
+        r = _run(capsys, ["screw", tmp_path / "p.npy", "-o", tmp_path / "d.json", *extra])
+        _assert_one_line_error(r, "d.json': it is a directory")
+
+
+def test_plot_without_matplotlib_is_refused_before_any_work(capsys, sim: Path,
+                                                            monkeypatch) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    _no_reading(monkeypatch)
+    out, png = sim.parent / "t.csv", sim.parent / "f.png"
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "-o", out, "--plot", png])
+    _assert_one_line_error(r, "--plot needs matplotlib")
+    assert not out.exists() and not png.exists()
+    _no_temp_files(sim.parent)
+    r2 = _run(capsys, ["demo", "--plot", png])
+    _assert_one_line_error(r2, "needs matplotlib", "--no-plot")
+
+
+# ========================================================= messages (issue 9)
+def test_warnings_are_one_line_and_numpy_noise_is_not_shown(capsys, sim: Path,
+                                                            monkeypatch) -> None:
+    import warnings
+
+    import dualkin.biomech.trial as trial
+
+    def noisy(*args, **kwargs):
+        np.log(np.zeros(3))  # RuntimeWarning: divide by zero
+        warnings.warn("the file says\nsomething odd \x1b[31m", UserWarning, stacklevel=1)
+        raise ValueError("bad label 'A\x1b[2JB'\nsecond line")
+
+    monkeypatch.setattr(trial, "analyse_axes", noisy)
+    r = _run(capsys, ["axes", sim, *SIM_AXES])
+    assert r.code == 2
+    assert r.err == ("dualkin: warning: the file says something odd \\x1b[31m\n"
+                     "dualkin: error: bad label 'A\\x1b[2JB'\n"), r.err
+
+
+def test_out_of_memory_is_one_line(capsys, sim: Path, monkeypatch) -> None:
+    import dualkin.biomech.trial as trial
+
+    def hungry(*args, **kwargs):
+        raise MemoryError
+
+    monkeypatch.setattr(trial, "analyse_axes", hungry)
+    r = _run(capsys, ["axes", sim, *SIM_AXES])
+    assert (r.code, r.err, r.out) == (1, "dualkin: error: out of memory\n", "")
+
+
+def test_in_process_calls_keep_the_signal_handlers(capsys) -> None:
+    """main([...]) from Python leaves SIGINT alone (only the command installs handlers)."""
+    import signal
+
+    before = signal.getsignal(signal.SIGINT)
+    _run(capsys, ["--version"])
+    assert signal.getsignal(signal.SIGINT) is before

@@ -6,6 +6,7 @@ Shared helpers and fixtures: ``tests/cli_helpers.py`` and ``tests/conftest.py``.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -174,3 +175,67 @@ def test_screw_refuses_output_over_input(capsys, tmp_path: Path, poses: np.ndarr
         r = _run(capsys, ["screw", src, "-o", src, *extra])
         _assert_one_line_error(r, "input")
         assert src.read_bytes() == before
+
+
+# ------------------------------------------ streaming, terminal, hostile poses (issue 9)
+@pytest.mark.parametrize("ext", [".csv", ".json"])
+def test_screw_table_is_the_same_in_chunks(capsys, tmp_path: Path, monkeypatch,
+                                           ext: str) -> None:
+    """The table is written in chunks (bounded memory): chunk boundaries change nothing."""
+    import dualkin as dk
+    import dualkin.io.tables as tables
+
+    rng = np.random.default_rng(4)
+    T = dk.Displacement.random(rng, (20,)).as_matrix()
+    T[7] = np.eye(4)
+    np.save(tmp_path / "p.npy", T)
+    r1 = _run(capsys, ["screw", tmp_path / "p.npy", "-o", tmp_path / f"a{ext}"])
+    monkeypatch.setattr(tables, "CHUNK_ROWS", 3)
+    r2 = _run(capsys, ["screw", tmp_path / "p.npy", "-o", tmp_path / f"b{ext}"])
+    assert r1.code == r2.code == 0, (r1.err, r2.err)
+    assert (tmp_path / f"a{ext}").read_bytes() == (tmp_path / f"b{ext}").read_bytes()
+    r3 = _run(capsys, ["screw", tmp_path / "p.npy"])
+    (tmp_path / "printed.csv").write_text(r3.out)
+    assert _read_csv_table(tmp_path / "printed.csv")[1]["index"].tolist() == list(range(20))
+    if ext == ".csv":
+        assert r3.out == (tmp_path / "a.csv").read_text()
+
+
+def test_screw_prints_an_aligned_table_on_a_terminal(capsys, tmp_path: Path, poses: np.ndarray,
+                                                     monkeypatch) -> None:
+    np.save(tmp_path / "p.npy", poses)
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: True, raising=False)
+    r = _run(capsys, ["screw", tmp_path / "p.npy"])
+    assert r.code == 0, r.err
+    lines = r.out.splitlines()
+    assert lines[0].split() == SCREW_COLUMNS
+    assert len({len(ln) for ln in lines}) == 1, "columns not aligned"
+    assert lines[1].split()[-2:] == ["yes", "no"] and lines[2].split()[-2:] == ["no", "yes"]
+    assert "," not in r.out
+
+
+def test_screw_infinite_entry(capsys, tmp_path: Path, poses: np.ndarray) -> None:
+    bad = poses.copy()
+    bad[2, 1, 1] = np.inf
+    np.save(tmp_path / "p.npy", bad)
+    r = _run(capsys, ["screw", tmp_path / "p.npy", "-o", tmp_path / "out.csv"])
+    _assert_one_line_error(r, "inf")
+    assert "proper" not in r.err and "Warning" not in r.err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.npy"]
+
+
+def test_screw_nan_poses_are_counted(capsys, tmp_path: Path, poses: np.ndarray) -> None:
+    bad = poses.copy()
+    bad[1, 0, 3] = np.nan
+    np.save(tmp_path / "p.npy", bad)
+    r = _run(capsys, ["screw", tmp_path / "p.npy", "-o", tmp_path / "out.json"])
+    assert r.code == 0, r.err
+    assert r.err == "dualkin: note: 1 of 4 poses have NaN entries (missing); their rows are NaN\n"
+    meta, _, cols = _read_json_table(tmp_path / "out.json")
+    assert meta["missing"] == 1
+    assert np.isnan(cols["translation"][1]) and not cols["is_translation"][1]
+
+
+def test_screw_no_poses(capsys, tmp_path: Path) -> None:
+    np.save(tmp_path / "p.npy", np.zeros((0, 4, 4)))
+    _assert_one_line_error(_run(capsys, ["screw", tmp_path / "p.npy"]), "no poses")

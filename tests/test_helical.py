@@ -404,3 +404,54 @@ def test_reprs_are_short():
                                   demo.markers.select("ArmR*"), min_angle=np.radians(10))
     text = repr(axes.mean())
     assert text.startswith("MeanAxis(") and "\n" not in text and len(text) < 300
+
+
+# ------------------------------------------------------ cluster fit residual (issue 9)
+def test_fit_residual_flags_a_displaced_marker_in_either_cluster() -> None:
+    from dualkin.demo import simulate_joint
+
+    md = simulate_joint(n_frames=150, seed=3).markers
+    seg, ref = md.select("ForearmR*"), md.select("ArmR*")
+    pts_ref = np.array(ref.points)
+    pts_ref[100:110, 2] += [0.0, 30.0, 0.0]  # the reference cluster this time
+    rel = dk.segment_poses(seg, pts_ref)
+    assert rel.segment_rms.shape == rel.reference_rms.shape == (150,)
+    assert rel.segment_rms[rel.reference_frame] < 1e-9
+    flag = rel.residual_flag()
+    assert np.flatnonzero(flag).tolist() == list(range(100, 110))
+    (ms, ts), (mr, tr) = rel.residual_threshold()
+    assert ts == pytest.approx(5 * ms) and tr == pytest.approx(5 * mr)
+    assert 0.1 < ms < 1.0  # 0.5 mm of noise
+    # a looser factor flags fewer frames, never more
+    assert not (rel.residual_flag(100.0) & ~flag).any()
+    with pytest.raises(ValueError, match="factor must be a finite number > 0"):
+        rel.residual_flag(float("nan"))
+
+
+def test_fit_residual_of_exact_data_flags_nothing() -> None:
+    """Noise-free markers: residuals are rounding noise, the floor keeps them unflagged."""
+    from dualkin.demo import simulate_joint
+
+    md = simulate_joint(n_frames=80, seed=0, noise_mm=0.0).markers
+    rel = dk.segment_poses(md.select("ForearmR*"), md.select("ArmR*"))
+    assert np.nanmax(rel.segment_rms) < 1e-9
+    assert not rel.residual_flag().any()
+    lab = dk.segment_poses(md.select("ForearmR*"))
+    assert lab.reference_rms is None and not lab.residual_flag().any()
+    assert np.isnan(lab.residual_threshold()[1][0])
+
+
+def test_axes_analysis_reports_the_residual() -> None:
+    from dualkin.demo import simulate_joint
+
+    md = simulate_joint(n_frames=120, seed=2).markers
+    pts = np.array(md.points)
+    pts[40:50, md.labels.index("ForearmR3")] += [0.0, 0.0, 40.0]
+    data = dk.io.MarkerData(md.labels, pts, md.rate, md.units, first_frame=7)
+    res = dk.analyse_axes(data, ["ForearmR*"], ["ArmR*"], bootstrap=0)
+    cols = res.columns()
+    assert cols["frame"][cols["residual_flag"]].tolist() == list(range(47, 57))
+    np.testing.assert_array_equal(cols["segment_rms"], res.rel.segment_rms)
+    assert "10 frames above 5 x the median flagged" in res.summary()
+    assert res.meta()["fit_residual"]["flagged_frames"] == 10
+    assert res.meta()["first_frame"] == 7

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ._common import TABLE_SUFFIXES, output_set, positive_float
+from ._common import TABLE_SUFFIXES, CLIError, output_set, positive_float
 
 
 def add_parser(sub: Any) -> None:
@@ -72,6 +72,8 @@ def _cmd_screw(args: argparse.Namespace) -> int:
     with output_set(args, [args.poses]) as outputs:  # checked before any work
         out = outputs.add(args.output, suffixes=TABLE_SUFFIXES)
         T = read_poses(args.poses)
+        if len(T) == 0:
+            raise CLIError(f"'{printable(args.poses)}' holds no poses")
         R = Displacement.from_matrix(T, tol=args.tol)  # every pose validated before output
         n = len(R)
         missing = int(np.count_nonzero(np.isnan(T).any(axis=(-2, -1))))

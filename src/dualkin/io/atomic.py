@@ -320,6 +320,8 @@ class OutputSet:
                 else:
                     os.unlink(out.tmp)
                 out.existed = False
+        except OutputExistsError:
+            raise
         except OSError as exc:
             raise DataFileError(f"cannot write '{out.shown}': {describe_os_error(exc)}") from exc
         out.placed = True
