@@ -490,3 +490,30 @@ def test_sigterm(baseline: dict[str, float], tmp_path: Path) -> None:
     _sim(tmp_path)
     r = _interrupt(baseline, tmp_path, 0.3, signal.SIGTERM)
     assert (r.code, r.err, r.out) == (143, "dualkin: terminated\n", ""), r
+
+
+def test_ctrl_c_in_the_console_script(baseline: dict[str, float], tmp_path: Path) -> None:
+    """The installed ``dualkin`` script (pip's wrapper: ``from dualkin.cli import main``)
+    answers Ctrl-C the same way, from the start of ``import dualkin``."""
+    script = tmp_path / "bin" / "dualkin"
+    script.parent.mkdir()
+    script.write_text(f"#!{sys.executable}\nimport re\nimport sys\nfrom dualkin.cli import main\n"
+                      "if __name__ == '__main__':\n"
+                      "    sys.argv[0] = re.sub(r'(-script\\.pyw|\\.exe)?$', '', sys.argv[0])\n"
+                      "    sys.exit(main())\n")
+    script.chmod(0o755)
+    _sim(tmp_path)
+    before = _snapshot(tmp_path)
+    t0 = time.monotonic()
+    p = subprocess.Popen([str(script), "axes", "sim.csv", *AXES, "--bootstrap", "400", "-o",
+                          "t.json"], cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE,
+                         preexec_fn=_limits(int(baseline["address_space"])))
+    while not _handlers_installed(p.pid) and p.poll() is None:
+        if time.monotonic() - t0 > WALL_LIMIT_S:
+            break
+        time.sleep(0.002)
+    os.kill(p.pid, signal.SIGINT)
+    out, err = p.communicate(timeout=WALL_LIMIT_S)
+    assert (p.returncode, err, out) == (130, b"dualkin: interrupted\n", b"")
+    assert _snapshot(tmp_path) == before
