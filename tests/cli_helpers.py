@@ -82,9 +82,7 @@ USAGE_LINE = re.compile(r"^dualkin( [a-z]+)?: error: \S.*\n\Z")
 def _need(path: Path) -> Path:
     if not path.exists():
         pytest.skip(f"real data file {path} is not available (expected in ../shared/data)")
-    if path.suffix.lower() == ".c3d":
-        pytest.importorskip("ezc3d", reason="reading C3D files needs ezc3d")
-    return path
+    return path  # C3D files are read by dualkin's own reader (no ezc3d needed)
 
 
 def _has_matplotlib() -> bool:
@@ -227,3 +225,9 @@ def _env() -> dict[str, str]:
     env.pop("DUALKIN_DEBUG", None)
     env["MPLBACKEND"] = "Agg"
     return env
+
+
+def _only_warnings(err: str) -> bool:
+    """stderr holds nothing but one-line ``dualkin: warning:`` lines (e.g. the readers' notes
+    on a real file), and no progress output."""
+    return all(ln.startswith("dualkin: warning: ") for ln in err.splitlines()) and "\r" not in err

@@ -36,6 +36,7 @@ from cli_helpers import (
     _has_matplotlib,
     _need,
     _no_temp_files,
+    _only_warnings,
     _read_csv_table,
     _read_json_table,
     _run,
@@ -139,8 +140,8 @@ def test_axes_report(axes_result, name: str) -> None:
     res = axes_result(name)
     run = res.run
     assert run.code == 0, run.err
-    assert run.err == "", "progress output although stderr is not a terminal"
-    assert res.json_run.code == 0 and res.json_run.err == ""
+    assert _only_warnings(run.err), "progress output although stderr is not a terminal"
+    assert res.json_run.code == 0 and res.json_run.err == run.err
     out = run.out
     case = res.case
     assert f"{res.n_frames} frames at {res.rate:g} Hz" in out

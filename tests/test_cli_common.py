@@ -77,8 +77,6 @@ def test_unreadable_file(capsys, sim: Path) -> None:
     ],
 )
 def test_wrong_content(capsys, tmp_path: Path, name: str, content: bytes, needle: str) -> None:
-    if name.endswith(".c3d"):
-        pytest.importorskip("ezc3d")
     f = tmp_path / name
     f.write_bytes(content)
     for argv in (["info", f], ["axes", f, *SIM_AXES]):

@@ -18,6 +18,7 @@ from cli_helpers import (
     RACING,
     TENNIS,
     _need,
+    _only_warnings,
     _run,
     _write_vicon_csv,
 )
@@ -33,7 +34,7 @@ def test_info_real_files(capsys: pytest.CaptureFixture[str], path: Path) -> None
     md = read_markers(path)
     r = _run(capsys, ["info", path])
     assert r.code == 0, r.err
-    assert r.err == ""
+    assert _only_warnings(r.err), r.err
     out = r.out
     assert re.search(rf"^rate:\s+{md.rate:g} Hz$", out, re.M), out[:400]
     assert re.search(rf"^frames:\s+{md.n_frames}\b", out, re.M)

@@ -236,6 +236,12 @@ def test_screw_nan_poses_are_counted(capsys, tmp_path: Path, poses: np.ndarray) 
     assert np.isnan(cols["translation"][1]) and not cols["is_translation"][1]
 
 
-def test_screw_no_poses(capsys, tmp_path: Path) -> None:
-    np.save(tmp_path / "p.npy", np.zeros((0, 4, 4)))
-    _assert_one_line_error(_run(capsys, ["screw", tmp_path / "p.npy"]), "no poses")
+def test_screw_no_poses(capsys, tmp_path: Path, monkeypatch) -> None:
+    import dualkin.io
+
+    (tmp_path / "p.npy").write_bytes(b"")
+    monkeypatch.setattr(dualkin.io, "read_poses", lambda path: np.zeros((0, 4, 4)))
+    _assert_one_line_error(_run(capsys, ["screw", tmp_path / "p.npy"]), "holds no poses")
+    (tmp_path / "p.txt").write_text("# a header and nothing else\n")
+    monkeypatch.undo()
+    _assert_one_line_error(_run(capsys, ["screw", tmp_path / "p.txt"]), "no poses")
