@@ -140,3 +140,11 @@ def test_demo_bad_seed_names_option(capsys) -> None:
 
 def test_demo_bad_seed_is_one_line(capsys) -> None:
     _assert_one_line_error(_run(capsys, ["demo", "--no-plot", "--seed", "-1"]))
+
+
+@pytest.mark.parametrize("n", ["0", "1"])
+def test_demo_bootstrap_needs_two_replicates(capsys, n) -> None:
+    r = _run(capsys, ["demo", "--no-plot", "--bootstrap", n])
+    assert r.code == 2
+    assert re.match(r"^dualkin: error: demo: argument --bootstrap: expected a whole number >= 2",
+                    r.err)

@@ -64,7 +64,7 @@ def test_force_still_refuses_directories_specials_and_inputs(tmp_path: Path) -> 
 def test_an_output_given_twice(tmp_path: Path) -> None:
     outs = OutputSet()
     outs.add(tmp_path / "a.csv")
-    with pytest.raises(DataFileError, match="given as two outputs"):
+    with pytest.raises(DataFileError, match="same file as another output"):
         outs.add(tmp_path / "a.csv")
     outs.discard()
     assert _names(tmp_path) == []

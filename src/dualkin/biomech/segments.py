@@ -119,6 +119,14 @@ class RelativePoses:
             of the cluster's template (so that rounding noise of exact data is not
             flagged); NaN for the reference when it is the lab, or when no frame has
             a pose.
+
+        Examples
+        --------
+        >>> tpl = np.array([[0.0, 0, 0], [100, 0, 0], [0, 100, 0], [0, 0, 100]])
+        >>> pts = tpl + np.random.default_rng(1).normal(0, 0.5, (40, 4, 3))
+        >>> (median, threshold), reference = segment_poses(pts).residual_threshold()
+        >>> bool(0.5 < median < 1.2), bool(threshold == 5 * median), reference
+        (True, True, (nan, nan))
         """
         factor = _tolerance(factor, "factor", "residual_threshold")
         out = []

@@ -197,7 +197,16 @@ class AxesAnalysis:
         return flag[np.asarray(self.axes.end)] | flag[np.asarray(self.axes.start)]
 
     def residual_line(self) -> str:
-        """The report's line on the cluster fit residuals and the flagged frames."""
+        """The report's line on the cluster fit residuals and the flagged frames.
+
+        Examples
+        --------
+        >>> from dualkin.demo import simulate_joint
+        >>> res = analyse_axes(simulate_joint(seed=0).markers, ["ForearmR*"], ["ArmR*"],
+        ...                    bootstrap=0)
+        >>> res.residual_line()  # doctest: +ELLIPSIS
+        'fit residual: median 0.8... mm (segment), 0.8... mm (reference); 0 frames above 5 x ...'
+        """
         (ms, _), (mr, _) = self.rel.residual_threshold(self.residual_factor)
         u = self.units
         med = f"median {ms:.3g} {u} (segment)"

@@ -171,6 +171,19 @@ class OutputSet:
         -------
         Path or None
             ``Path(path)``, the key for the write methods.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> d = pathlib.Path(tempfile.mkdtemp())
+        >>> out = OutputSet()
+        >>> out.add(d / "a.csv", suffixes=(".csv",)).name, out.add(None)
+        ('a.csv', None)
+        >>> out.add(d / "a.txt", suffixes=(".csv",))
+        Traceback (most recent call last):
+        ...
+        dualkin.errors.DataFileError: output '...a.txt': use a .csv file name
+        >>> out.discard()
         """
         if path is None:
             return None
@@ -238,6 +251,18 @@ class OutputSet:
 
         The output counts as written when the block ends without an exception; the
         data are flushed to disk then.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> d = pathlib.Path(tempfile.mkdtemp())
+        >>> with OutputSet() as out:
+        ...     p = out.add(d / "big.txt")
+        ...     with out.open(p) as fh:
+        ...         for i in range(3):
+        ...             _ = fh.write(f"chunk {i}\\n".encode())
+        >>> (d / "big.txt").read_text().splitlines()
+        ['chunk 0', 'chunk 1', 'chunk 2']
         """
         out = self._get(path)
         try:
@@ -258,12 +283,32 @@ class OutputSet:
             out.written = ok
 
     def write_bytes(self, path: PathLike, data: bytes) -> None:
-        """The whole content of output ``path``."""
+        """The whole content of output ``path``.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> d = pathlib.Path(tempfile.mkdtemp())
+        >>> with OutputSet() as out:
+        ...     out.write_bytes(out.add(d / "a.bin"), b"\\x00\\x01")
+        >>> (d / "a.bin").read_bytes()
+        b'\\x00\\x01'
+        """
         with self.open(path) as fh:
             fh.write(bytes(data))
 
     def write_text(self, path: PathLike, text: str) -> None:
-        """The whole content of output ``path``, as UTF-8 (newlines as given)."""
+        """The whole content of output ``path``, as UTF-8 (newlines as given).
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> d = pathlib.Path(tempfile.mkdtemp())
+        >>> with OutputSet() as out:
+        ...     out.write_text(out.add(d / "a.txt"), "µm\\n")
+        >>> (d / "a.txt").read_text(encoding="utf-8")
+        'µm\\n'
+        """
         self.write_bytes(path, text.encode("utf-8"))
 
     # ------------------------------------------------------- commit / discard
@@ -271,6 +316,18 @@ class OutputSet:
         """Rename every written output into place (all, or none on failure).
 
         Interrupts are held back meanwhile.  Returns the paths written, in order.
+        (Leaving a ``with`` block normally calls it.)
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> d = pathlib.Path(tempfile.mkdtemp())
+        >>> out = OutputSet()
+        >>> out.write_text(out.add(d / "a.txt"), "a")
+        >>> sorted(p.name for p in d.iterdir() if not p.name.startswith("."))
+        []
+        >>> [p.name for p in out.commit()]
+        ['a.txt']
         """
         if self._closed:
             return [o.path for o in self._outputs.values() if o.placed]
@@ -346,7 +403,20 @@ class OutputSet:
                         os.unlink(p)
 
     def discard(self) -> None:
-        """Remove every temporary file (outputs already committed stay)."""
+        """Remove every temporary file (outputs already committed stay).
+
+        (Leaving a ``with`` block by an exception calls it.)
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> d = pathlib.Path(tempfile.mkdtemp())
+        >>> out = OutputSet()
+        >>> out.write_text(out.add(d / "a.txt"), "a")
+        >>> out.discard()
+        >>> list(d.iterdir())
+        []
+        """
         for out in self._outputs.values():
             if not out.placed:
                 with contextlib.suppress(OSError):

@@ -263,6 +263,21 @@ def write_table(path: PathLike, columns: Mapping[str, Any], *, force: bool = Fal
         Another extension.
     OutputExistsError
         ``path`` exists and ``force`` is False.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, json
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> cols = {"frame": np.arange(3), "angle": np.array([0.5, np.nan, 2.0])}
+    >>> write_table(d / "t.csv", cols)
+    >>> print((d / "t.csv").read_text(), end="")
+    frame,angle
+    0,0.5
+    1,nan
+    2,2.0
+    >>> write_table(d / "t.json", cols, meta={"units": "mm"})
+    >>> json.loads((d / "t.json").read_text())["rows"][1]
+    {'frame': 1, 'angle': None}
     """
     p = Path(path)
     ext = p.suffix.lower()

@@ -377,8 +377,9 @@ class Displacement(DualTensor):
         NotOrthogonalError
             If an entry is infinite; if ``project`` is False and the 3×3 block
             is not in SO(3), or the bottom row is not (0, 0, 0, 1), within
-            ``tol``; if ``project`` is True and the nearest rotation is not unique (a block of rank ≤ 1,
-            or det < 0 with equal two smallest singular values).  The message
+            ``tol``; if ``project`` is True and the nearest rotation is not
+            unique (a block of rank ≤ 1, or det < 0 with equal two smallest
+            singular values).  The message
             names the worst batch index.
 
         Examples

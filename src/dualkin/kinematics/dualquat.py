@@ -19,7 +19,7 @@ from .. import _kernels as K
 from .._base import DualArray, as_float_array, result_dtype
 from ..algebra.number import DualNumber, _scalar_operand, scale
 from ..errors import NotOrthogonalError, ZeroDivisorError, format_indices
-from .displacement import Displacement, _tol_for, _worst
+from .displacement import Displacement, _refuse_infinite, _tol_for, _worst
 from .screw import Screw
 
 __all__ = ["DualQuaternion"]
@@ -439,12 +439,14 @@ class DualQuaternion(DualArray):
         return rotated + t
 
     def _check_unit(self, tol: float | None, where: str) -> None:
-        t = _tol_for(self.dtype, tol)
-        nr = np.sqrt(K.dot4(self._real, self._real))
-        dot = K.dot4(self._real, self._dual)
-        dev = np.maximum(np.abs(nr - 1.0),
-                         np.abs(dot) / (1.0 + np.sqrt(K.dot4(self._dual, self._dual))))
-        bad = dev > t
+        t = _tol_for(self.dtype, tol, where)
+        _refuse_infinite(where, (self._real, 1), (self._dual, 1))
+        with np.errstate(over="ignore", invalid="ignore"):  # huge entries: refused below
+            nr = np.sqrt(K.dot4(self._real, self._real))
+            dot = K.dot4(self._real, self._dual)
+            dev = np.fmax(np.abs(nr - 1.0),
+                          np.abs(dot) / (1.0 + np.sqrt(K.dot4(self._dual, self._dual))))
+            bad = dev > t
         if np.any(bad):
             worst = _worst(bad, dev)
             raise NotOrthogonalError(
