@@ -450,11 +450,15 @@ def test_plot_without_matplotlib_is_refused_before_any_work(capsys, sim: Path,
     _no_reading(monkeypatch)
     out, png = sim.parent / "t.csv", sim.parent / "f.png"
     r = _run(capsys, ["axes", sim, *SIM_AXES, "-o", out, "--plot", png])
-    _assert_one_line_error(r, "--plot needs matplotlib")
+    _assert_one_line_error(r, "--plot .png needs matplotlib")
     assert not out.exists() and not png.exists()
     _no_temp_files(sim.parent)
     r2 = _run(capsys, ["demo", "--plot", png])
     _assert_one_line_error(r2, "needs matplotlib", "--no-plot")
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "plotly" else real(name, *a))
+    r3 = _run(capsys, ["axes", sim, *SIM_AXES, "--plot", sim.parent / "page.html"])
+    _assert_one_line_error(r3, "--plot .html needs plotly")
 
 
 # ========================================================= messages (issue 9)
