@@ -1,10 +1,9 @@
 """The ``dualkin`` command: argparse subcommands over the library (no maths in here).
 
 ``dualkin info FILE``, ``dualkin axes FILE --segment P --reference P``,
-``dualkin screw POSES``, ``dualkin handeye ROBOT CAMERA``, ``dualkin demo``.  Errors print one
-line on stderr
-and exit with status 2 (bad input) or 1 (anything unexpected); Ctrl-C prints
-``dualkin: interrupted`` and exits with 130.  Every output of a command is checked
+``dualkin screw POSES``, ``dualkin handeye ROBOT CAMERA``, ``dualkin demo``.  Errors print
+one line on stderr and exit with status 2 (bad input) or 1 (anything unexpected); Ctrl-C
+prints ``dualkin: interrupted`` and exits with 130.  Every output of a command is checked
 before any work and all are written together or none (:class:`dualkin.io.OutputSet`),
 never over an existing file without ``--force``.  Labels and file names are printed
 with control characters escaped.
