@@ -262,10 +262,6 @@ def test_bad_pose_file(run: Callable[..., Proc], tmp_path: Path, case: str) -> N
     _one_error(run("screw", src.name, "-o", "out.json"), *needles)
 
 
-@pytest.mark.xfail(IO_TRUST, strict=True,
-                   reason="dualkin.io.poses checks the values of an empty .npy with "
-                   "reshape(0, -1), which numpy refuses: 'cannot reshape array of size 0' "
-                   "instead of the CLI's 'holds no poses' (io/poses.py, not this branch's)")
 def test_npy_without_poses_message(run: Callable[..., Proc], tmp_path: Path) -> None:
     np.save(tmp_path / "p.npy", np.zeros((0, 4, 4)))
     _one_error(run("screw", "p.npy"), "no poses")

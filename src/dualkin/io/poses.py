@@ -62,6 +62,8 @@ def _read_npy(path: Path, name: str) -> np.ndarray:
             f"cannot read '{name}': expected an array of shape (T, 4, 4) or (4, 4), "
             f"got {shape}"
         )
+    if shape[0] == 0:
+        raise DataFileError(f"cannot read '{name}': the file holds no poses (shape {shape})")
     offset = buf.tell()
     need = shape[0] * 16 * dtype.itemsize  # checked against the bytes before any allocation
     if need > len(data) - offset:
