@@ -43,6 +43,7 @@ from .algebra import (
     tan,
     triple,
 )
+from .batch import BatchTable, batch_axes
 from .biomech import (
     AxesAnalysis,
     AxisUncertainty,
@@ -135,6 +136,7 @@ __all__ = [
     "AlignedStreams",
     "AxesAnalysis",
     "AxisUncertainty",
+    "BatchTable",
     "DataFileError",
     "DataWarning",
     "DegenerateBasisError",
@@ -171,6 +173,7 @@ __all__ = [
     "arctan",
     "arctan2",
     "as_dual_number",
+    "batch_axes",
     "body_to_spatial",
     "body_twist",
     "calibrate_hand_eye",

@@ -1,9 +1,10 @@
 """The ``dualkin`` command: argparse subcommands over the library (no maths in here).
 
 ``dualkin info FILE``, ``dualkin axes FILE --segment P --reference P``,
-``dualkin screw POSES``, ``dualkin handeye ROBOT CAMERA``, ``dualkin demo``.  Errors print
-one line on stderr and exit with status 2 (bad input) or 1 (anything unexpected); Ctrl-C
-prints ``dualkin: interrupted`` and exits with 130.  Every output of a command is checked
+``dualkin batch INPUTS… --segment P --reference P -o study.csv``, ``dualkin screw POSES``,
+``dualkin handeye ROBOT CAMERA``, ``dualkin demo``.  Errors print one line on stderr and exit
+with status 2 (bad input) or 1 (anything unexpected); Ctrl-C prints
+``dualkin: interrupted`` and exits with 130.  Every output of a command is checked
 before any work and all are written together or none (:class:`dualkin.io.OutputSet`),
 never over an existing file without ``--force``.  Labels and file names are printed
 with control characters escaped.
@@ -20,7 +21,7 @@ import warnings
 from collections.abc import Sequence
 from typing import TextIO
 
-from . import axes, demo, handeye, info, screw
+from . import axes, batch, demo, handeye, info, screw
 from ._common import EXIT_BAD_INPUT, EXIT_FAILURE, CLIError, Parser
 
 __all__ = ["build_parser", "main"]
@@ -34,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"dualkin {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
 
-    for command in (info, screw, axes, handeye, demo):
+    for command in (info, screw, axes, batch, handeye, demo):
         command.add_parser(sub)
     return p
 

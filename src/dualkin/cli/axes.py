@@ -15,6 +15,7 @@ from ._common import (
     bootstrap_count,
     need_module,
     nonnegative_float,
+    nonnegative_int,
     number,
     output_set,
     positive_float,
@@ -78,6 +79,9 @@ def add_parser(sub: Any) -> None:
     pa.add_argument("--bootstrap", type=bootstrap_count, default=20, metavar="N",
                     help="replicates of the parametric bootstrap of the mean axis' uncertainty "
                     "(default 20; 0 to skip)")
+    pa.add_argument("--seed", type=nonnegative_int, default=0,
+                    help="seed of the bootstrap (default 0); dualkin batch gives each trial "
+                    "its own (its seed column), so --seed SEED reproduces a batch row")
     pa.add_argument("-o", "--output", help="write the per-frame table (.csv or .json)")
     pa.add_argument("--plot", help="save a figure of the markers, axes and angles: a .png, or "
                     "an interactive, self-contained .html page (needs plotly)")
@@ -110,7 +114,7 @@ def _cmd_axes(args: argparse.Namespace) -> int:
             min_angle=float(np.radians(args.min_angle)), max_step=args.max_step,
             min_speed=float(np.radians(args.min_speed)), smoothing=args.smoothing or None,
             reference_frame=args.reference_frame, sigma=args.sigma, robust=args.robust,
-            bootstrap=args.bootstrap, progress=progress)
+            bootstrap=args.bootstrap, seed=args.seed, progress=progress)
         progress.done()
         if res.source == "(in memory)":
             object.__setattr__(res, "source", str(args.file))
