@@ -149,6 +149,12 @@ def test_table_metadata_states_units_and_frame(serial) -> None:
     assert side["runs"][-1]["computed"] == len(table) and side["runs"][-1]["complete"]
 
 
+def test_docs_describe_every_column() -> None:
+    text = (ROOT / "docs" / "batch.md").read_text()
+    missing = [c for c in B.COLUMNS if f"`{c}`" not in text]
+    assert not missing, missing
+
+
 def test_help_states_units_frame_and_columns(capsys) -> None:
     assert main(["batch", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
@@ -179,21 +185,53 @@ def test_order_of_inputs_does_not_matter(serial, study) -> None:
             assert r[c] == ref[c] or (math.isnan(r[c]) and math.isnan(ref[c]))
 
 
-def test_dask_local_cluster_gives_the_same_table(serial, study, tmp_path, capsys) -> None:
+@pytest.fixture(scope="module")
+def dask_cluster():
+    """A Dask LocalCluster in this process (2 workers of 1 thread: no ports, quick to start)."""
     distributed = pytest.importorskip("distributed", reason="the Dask tests need distributed")
-    root, _, _ = study
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+                                  dashboard_address=None) as cluster:
+        yield cluster
+
+
+def test_dask_local_cluster_gives_the_same_table(serial, study, dask_cluster, tmp_path,
+                                                 capsys) -> None:
+    import distributed
+
+    root, _, _ = study
+    with distributed.Client(dask_cluster) as client:
         t = dk.batch_axes(root / "data", "ForearmR*", "ArmR*", bootstrap=N_BOOT, client=client)
-        same_rows(serial[2], t)
-        assert t.meta["runs"][-1]["executor"] == "dask"
-        out = tmp_path / "dask.json"
-        code = main(["batch", str(root / "data"), *SEG, *REF, "--bootstrap", str(N_BOOT),
-                     "--scheduler", cluster.scheduler_address, "-o", str(out)])
-        assert code == 1
-        assert "dask" in capsys.readouterr().out
-        same_rows(serial[2], B.BatchTable.read(out))
+    same_rows(serial[2], t)
+    assert t.meta["runs"][-1]["executor"] == "dask"
+    out = tmp_path / "dask.json"
+    code = main(["batch", str(root / "data"), *SEG, *REF, "--bootstrap", str(N_BOOT),
+                 "--scheduler", dask_cluster.scheduler_address, "-o", str(out)])
+    assert code == 1
+    assert "dask" in capsys.readouterr().out
+    same_rows(serial[2], B.BatchTable.read(out))
+
+
+def test_a_failing_dask_task_is_an_error_row(study, dask_cluster, monkeypatch) -> None:
+    import distributed
+
+    def boom(trial, opts):
+        raise RuntimeError("the worker fell over\nsecond line")
+
+    monkeypatch.setattr(B, "_run_trial", boom)
+    root, _, _ = study
+    with distributed.Client(dask_cluster) as client:
+        t = dk.batch_axes(root / "data" / "S01", "ForearmR*", "ArmR*", client=client)
+    assert t.n_failed == len(t) == 6
+    assert {r["error"] for r in t} == {"dask worker failed: RuntimeError: the worker fell over"}
+
+
+def test_a_dead_worker_process_message() -> None:
+    from concurrent.futures.process import BrokenProcessPool
+
+    rec = B._failure(BrokenProcessPool("A child process terminated abruptly"), "worker process")
+    assert rec["status"] == "error"
+    assert rec["error"] == ("worker process failed: BrokenProcessPool: A child process "
+                            "terminated abruptly")
 
 
 def test_scheduler_without_distributed(study, tmp_path, capsys, monkeypatch) -> None:

@@ -478,9 +478,10 @@ def _run_trial(trial: _Trial, opts: _Options) -> dict[str, Any]:
 
 def _failure(exc: BaseException, where: str) -> dict[str, Any]:
     """The row of a trial whose worker failed (the trial itself never ran to its end)."""
-    return {"status": "error", "error": f"{where} failed: {type(exc).__name__}: "
-            f"{_error_line(exc) if str(exc) else 'no message'}".splitlines()[0],
-            "elapsed_s": float("nan")}
+    lines = str(exc).strip().splitlines()
+    return {"status": "error", "elapsed_s": float("nan"),
+            "error": f"{where} failed: {type(exc).__name__}: "
+            f"{lines[0] if lines else 'no message'}"}
 
 
 # ------------------------------------------------------------------------------ executors
@@ -781,13 +782,13 @@ class BatchTable(Sequence[Mapping[str, Any]]):
         return np.array([np.nan if v is None else v for v in vals], dtype=np.float64)
 
     def to_pandas(self) -> Any:
-        """The table as a :class:`pandas.DataFrame` (pandas needed: ``pip install pandas``);
-        integer columns with missing values are pandas' nullable ``Int64``; the metadata is in
-        ``df.attrs["dualkin"]``."""
+        """The table as a :class:`pandas.DataFrame` (needs pandas: ``dualkin[pandas]``); integer
+        columns are pandas' nullable ``Int64``; the metadata is in ``df.attrs["dualkin"]``."""
         try:
             import pandas as pd
         except ImportError:
-            raise ImportError("BatchTable.to_pandas needs pandas: pip install pandas") from None
+            raise ImportError("BatchTable.to_pandas needs pandas: "
+                              "pip install 'dualkin[pandas]'") from None
         data: dict[str, Any] = {}
         for c in self._columns:
             vals = [r[c] for r in self._records]
@@ -949,8 +950,8 @@ def _group_summary(by: str | None, value: Any, rows: list[Mapping[str, Any]]) ->
     ok = [r for r in rows if r.get("status") == "ok"]
     dirs = np.array([[r.get(f"direction_{c}", np.nan) for c in "xyz"] for r in ok],
                     dtype=np.float64).reshape(-1, 3)
-    has: np.ndarray = np.isfinite(dirs).all(axis=1)
-    names = tuple(str(r.get("trial", r.get("file", ""))) for r, h in zip(ok, list(has),
+    has = np.asarray(np.isfinite(dirs).all(axis=1), dtype=bool)
+    names = tuple(str(r.get("trial", r.get("file", ""))) for r, h in zip(ok, has.tolist(),
                                                                           strict=True) if h)
     nan3 = np.full(3, np.nan)
     if not has.any():
