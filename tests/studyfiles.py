@@ -1,4 +1,4 @@
-"""Test-side writers of simulated recordings (TRC; C3D through ezc3d) for the batch tests.
+"""Test-side writers of simulated recordings (TRC; C3D through ``c3dgen``) for the batch tests.
 
 A tiny TRC writer (tab separated, five header lines, NaN as empty cells, every number with
 ``repr`` so that it reads back exactly) and a study generator: ``make_study(folder)`` writes
@@ -41,20 +41,20 @@ def write_trc(path: Path, markers) -> None:
                              path.name))
 
 
-def write_c3d(path: Path, markers) -> None:
-    """Write a :class:`~dualkin.io.MarkerData` as a C3D file (needs ezc3d)."""
-    import ezc3d
+def c3d_bytes(markers) -> bytes:
+    """The bytes of a C3D file (float storage, Intel) of a :class:`~dualkin.io.MarkerData`,
+    built by the test-side writer ``c3dgen`` (gaps as invalid samples)."""
+    from c3dgen import Spec
 
-    c = ezc3d.c3d()
-    c["parameters"]["POINT"]["RATE"]["value"] = [float(markers.rate)]
-    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(markers.labels)
-    c["parameters"]["POINT"]["UNITS"]["value"] = [markers.units]
-    pts = np.transpose(np.asarray(markers.points), (2, 1, 0))  # (3, n, T)
-    data = np.ones((4, *pts.shape[1:]))
-    data[:3] = pts
-    data[:, np.isnan(pts).any(axis=0)] = np.nan
-    c["data"]["points"] = data
-    c.write(str(path))
+    pts = np.asarray(markers.points, dtype=np.float64)
+    gap = np.isnan(pts).any(axis=-1)
+    return Spec(points=np.where(gap[..., None], 0.0, pts), labels=list(markers.labels),
+                rate=float(markers.rate), units=markers.units, invalid=gap).build()
+
+
+def write_c3d(path: Path, markers) -> None:
+    """Write a :class:`~dualkin.io.MarkerData` as a C3D file."""
+    path.write_bytes(c3d_bytes(markers))
 
 
 #: One hinge axis per subject, in the arm frame (directions about +z, tilted differently).
@@ -76,8 +76,9 @@ class Good:
 
 
 def make_study(folder: Path, *, per_subject: int = 6, n_frames: int = 120,
-               noise_mm: float = 0.3, c3d: bool = False) -> list[Good]:
-    """Write ``per_subject`` simulated trials for each of the subjects in ``SUBJECT_AXES``.
+               noise_mm: float = 0.3, c3d: bool = True) -> list[Good]:
+    """Write ``per_subject`` simulated trials for each of the subjects in ``SUBJECT_AXES``
+    (the first of each as a C3D file when ``c3d``, the others as TRC).
 
     Returns the trials and their true axis directions in lab coordinates at frame 0 (the
     coordinates of the batch table: the arm frame with the lab's coordinates at frame 0).
@@ -97,7 +98,8 @@ def make_study(folder: Path, *, per_subject: int = 6, n_frames: int = 120,
 
 
 def write_bad_files(folder: Path) -> dict[str, Path]:
-    """Files that no analysis can use: truncated, empty, label-less, one frame, wrong labels."""
+    """Files that no analysis can use: truncated (TRC and C3D), empty, label-less, one frame,
+    wrong labels, binary."""
     folder.mkdir(parents=True, exist_ok=True)
     demo = simulate_joint(n_frames=40, seed=7)
     text = trc_text(demo.markers.labels, demo.markers.points, 100.0)
@@ -109,12 +111,15 @@ def write_bad_files(folder: Path) -> dict[str, Path]:
         "one_frame": folder / "one_frame.trc",
         "wrong_labels": folder / "wrong_labels.trc",
         "garbage": folder / "garbage.trc",
+        "truncated_c3d": folder / "truncated.c3d",
     }
+    raw = c3d_bytes(demo.markers)
+    bad["truncated_c3d"].write_bytes(raw[: len(raw) // 2])
     bad["truncated"].write_text("".join(lines[:3]))  # the header cut short
     bad["empty"].write_text("")
     label_less = lines[:3] + ["Frame#\tTime\t\n"] + lines[4:]
     bad["labelless"].write_text("".join(label_less).replace("\t8\tmm", "\t0\tmm", 1))
-    bad["one_frame"].write_text("".join(lines[:7]))
+    bad["one_frame"].write_text("".join(lines[:7]).replace("\t40\t8\tmm", "\t1\t8\tmm", 1))
     bad["wrong_labels"].write_text(text.replace("ForearmR", "HandR"))
     bad["garbage"].write_bytes(b"\x00\x01\x02 not a marker file")
     return bad

@@ -1,8 +1,8 @@
 """``dualkin batch`` and :func:`dualkin.batch_axes`: a study at once.
 
 The study is generated here (``studyfiles.make_study``): 24 simulated elbows with known axes (one
-axis per subject, in S01..S04 sub-folders, TRC files and — with ezc3d — one C3D per subject) plus
-truncated, empty, label-less, one-frame, wrong-label and binary files.  Recordings are short
+axis per subject, in S01..S04 sub-folders, TRC files and one C3D per subject) plus truncated (TRC
+and C3D), empty, label-less, one-frame, wrong-label and binary files.  Recordings are short
 (120 frames) and the bootstrap small (3 replicates), so the whole module runs in seconds.
 """
 
@@ -39,9 +39,6 @@ def _has(module: str) -> bool:
     return True
 
 
-HAS_EZC3D = _has("ezc3d")
-
-
 def same_rows(a, b, skip=("elapsed_s",)) -> None:
     """Two tables have the same rows (NaN equals NaN), except the ``skip`` columns."""
     assert a.columns == b.columns
@@ -61,7 +58,7 @@ def same_rows(a, b, skip=("elapsed_s",)) -> None:
 def study(tmp_path_factory):
     """The study folder, its good trials (with true axes) and its bad files."""
     root = tmp_path_factory.mktemp("study")
-    good = make_study(root / "data", c3d=HAS_EZC3D)
+    good = make_study(root / "data")
     bad = write_bad_files(root / "data" / "bad")
     return root, good, bad
 
@@ -85,7 +82,7 @@ def test_every_row_equals_dualkin_axes(serial, study, tmp_path, capsys) -> None:
     _, good, bad = study
     capsys.readouterr()
     assert code == 1
-    assert len(table) == len(good) + len(bad) >= 20 + 6
+    assert len(table) == len(good) + len(bad) >= 20 + 7
     assert table.n_ok == len(good) and table.n_failed == len(bad)
     for k, row in enumerate(table):
         out = tmp_path / f"t{k}.json"
@@ -117,7 +114,7 @@ def test_bad_files_have_error_rows(serial, study) -> None:
     by_file = {Path(r["file"]).name: r for r in table}
     needles = {"truncated": "cut short", "empty": "empty", "labelless": "names no markers",
                "one_frame": "1 frame(s) selected", "wrong_labels": "ForearmR*",
-               "garbage": "binary"}
+               "garbage": "binary", "truncated_c3d": "c3d"}
     for key, path in bad.items():
         r = by_file[path.name]
         assert r["status"] == "error" and needles[key] in r["error"], (key, r["error"])
@@ -677,3 +674,15 @@ def test_a_file_written_by_the_test_writer_reads_back(tmp_path) -> None:
     back = dk.io.read_markers(tmp_path / "x.trc")
     np.testing.assert_array_equal(back.points, demo.markers.points)
     assert back.labels == demo.markers.labels and back.rate == demo.markers.rate
+
+
+def test_warnings_go_into_the_notes(study, tmp_path) -> None:
+    """A reader's warning (here: the header's NumFrames disagrees with the rows) is noted in
+    the row, not printed in the middle of a progress bar."""
+    _, good, _ = study
+    text = good[1].path.read_text().replace("\t120\t8\tmm", "\t999\t8\tmm", 1)
+    f = tmp_path / "miscounted.trc"
+    f.write_text(text)
+    (r,) = dk.batch_axes(f, "ForearmR*", "ArmR*", workers=1)
+    assert r["status"] == "ok"
+    assert "warning: " in r["notes"] and "NumFrames" in r["notes"], r["notes"]
