@@ -8,19 +8,20 @@ temporary folder, then times, on the same files:
 * ``batch_axes(workers=1)``: the batch in this process;
 * ``batch_axes(workers=2)``: two worker processes (forkserver), pool start-up included.
 
-Each figure is the best of ``--repeats`` runs.  The overhead per trial is measured within a
-run, so that the load of the machine cancels: (wall time × workers − Σ elapsed_s) / trials,
-where ``elapsed_s`` is each trial's own read-and-analyse time.  The pool's start-up alone is
-timed on two trials of 50 frames: the first pool of a process (it starts the forkserver,
-which imports dualkin once) and a later one.  Usage::
+Each figure is the best of ``--repeats`` interleaved runs.  The overhead per trial is
+measured within a run, so that the load of the machine cancels: (wall time × workers −
+Σ elapsed_s) / trials, where ``elapsed_s`` is each trial's own read-and-analyse time.  The
+pool's start-up alone is timed on two trials of 50 frames: the first pool of a process (it
+starts the forkserver, which imports dualkin once) and a later one.  Usage::
 
-    python benchmarks/bench_batch.py                 # 40 files x 5000 frames (~2 min)
+    python benchmarks/bench_batch.py                 # 40 files x 5000 frames (~4 min)
     python benchmarks/bench_batch.py --files 8 --frames 1000 --repeats 1   # quick look
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import sys
@@ -65,7 +66,7 @@ def main() -> None:
     ap.add_argument("--files", type=int, default=40)
     ap.add_argument("--frames", type=int, default=5000)
     ap.add_argument("--bootstrap", type=int, default=0)
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -92,7 +93,6 @@ def main() -> None:
         cold = time.perf_counter() - t0
         ref = batch(1)
         assert ref.n_ok == n, ref.failed[:1]
-        t_direct = best(direct, args.repeats)
         runs: dict[int, list[tuple[float, float]]] = {1: [], 2: []}
 
         def timed(workers: int) -> None:
@@ -101,8 +101,13 @@ def main() -> None:
             wall = time.perf_counter() - t0
             runs[workers].append((wall, float(np.sum(t.column("elapsed_s")))))
 
-        t1 = best(lambda: timed(1), args.repeats)
-        t2 = best(lambda: timed(2), args.repeats)
+        # interleaved (direct, 1, 2, direct, 1, 2 ...), so that a change in the load of a shared
+        # machine hits all three alike; the best of each
+        t_direct = t1 = t2 = math.inf
+        for _ in range(args.repeats):
+            t_direct = min(t_direct, best(direct, 1))
+            t1 = min(t1, best(lambda: timed(1), 1))
+            t2 = min(t2, best(lambda: timed(2), 1))
         two = batch(2)
         # in the same run: wall time x workers minus the trials' own time (elapsed_s)
         over1 = min((w - e) / n for w, e in runs[1])

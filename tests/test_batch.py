@@ -499,6 +499,20 @@ def test_nothing_to_analyse(tmp_path, capsys) -> None:
     assert not (tmp_path / "o.csv").exists()
 
 
+def test_a_directory_scan_leaves_out_the_table_and_the_manifest(study, tmp_path) -> None:
+    """With --ext csv the table, its sidecar and the manifest in the scanned folder are not
+    taken for (Vicon CSV) recordings."""
+    root, _, _ = study
+    d = tmp_path / "d"
+    _copy_subjects(root / "data", d, ["S02"])
+    (d / "trials.csv").write_text("file\nS02/elbow_2.trc\n")
+    kw = {"extensions": ("trc", "csv"), "output": d / "study.csv", "workers": 1}
+    t = dk.batch_axes(d, "ForearmR*", "ArmR*", manifest=d / "trials.csv", **kw)
+    assert len(t) == 5 and t.n_failed == 0  # the manifest's trial, then the other 4 .trc
+    t = dk.batch_axes(d, "ForearmR*", "ArmR*", manifest=d / "trials.csv", resume=True, **kw)
+    assert len(t) == 5 and t.computed == 0
+
+
 def test_table_not_written_over_an_input(tmp_path, capsys) -> None:
     f = tmp_path / "t.csv"
     f.write_text("x")

@@ -235,22 +235,32 @@ def _scan_directory(root: str, extensions: Sequence[str]) -> list[str]:
     return found
 
 
-def _expand_inputs(inputs: Iterable[PathLike],
-                   extensions: Sequence[str]) -> list[tuple[str, str]]:
-    """(file, trial name) of every input: files, directories (recursive) and glob patterns."""
+def _expand_inputs(inputs: Iterable[PathLike], extensions: Sequence[str],
+                   exclude: Iterable[PathLike] = ()) -> list[tuple[str, str]]:
+    """(file, trial name) of every input: files, directories (recursive) and glob patterns.
+
+    Files in ``exclude`` (the output table, its sidecar, the manifest) are left out of what
+    directories and patterns give.
+    """
+    skip = {os.path.normcase(os.path.abspath(os.fspath(e))) for e in exclude}
+
+    def keep(f: str) -> bool:
+        return os.path.normcase(os.path.abspath(f)) not in skip
+
     out: list[tuple[str, str]] = []
     for item in inputs:
         text = os.fspath(item)
         if _MAGIC.search(text):
             import glob
 
-            matches = sorted(m for m in glob.glob(text, recursive=True) if os.path.isfile(m))
+            matches = sorted(m for m in glob.glob(text, recursive=True)
+                             if os.path.isfile(m) and keep(m))
             if not matches:
                 raise ValueError(f"no file matches the pattern {text!r}")
             root = _glob_root(text)
             out += [(m, _posix(os.path.relpath(m, root))) for m in matches]
         elif os.path.isdir(text):
-            files = _scan_directory(text, extensions)
+            files = [f for f in _scan_directory(text, extensions) if keep(f)]
             if not files:
                 raise ValueError(f"directory '{text}' holds no {' or '.join(extensions)} file")
             out += [(f, _posix(os.path.relpath(f, text))) for f in files]
@@ -325,7 +335,8 @@ def _manifest_columns(path: PathLike) -> list[str]:
 
 def _collect_trials(inputs: Iterable[PathLike], manifest: PathLike | None,
                     segment: tuple[str, ...] | None, reference: tuple[str, ...] | None,
-                    extensions: Sequence[str], base_seed: int) -> tuple[list[_Trial], list[str]]:
+                    extensions: Sequence[str], base_seed: int,
+                    exclude: Iterable[PathLike] = ()) -> tuple[list[_Trial], list[str]]:
     """Every trial to analyse, in input order, and the manifest's extra column names."""
     trials: list[_Trial] = []
     extras: list[str] = []
@@ -351,7 +362,8 @@ def _collect_trials(inputs: Iterable[PathLike], manifest: PathLike | None,
                                     f"{seen[t.identity]} (same file, segment and reference)")
             seen[t.identity] = lineno
             trials.append(t)
-    files = _expand_inputs(inputs, extensions)
+    excluded = [*exclude, *([manifest] if manifest is not None else [])]
+    files = _expand_inputs(inputs, extensions, excluded)
     if files and segment is None:
         raise ValueError("no segment: give the moving segment's label patterns (--segment)")
     known = {os.path.normcase(os.path.abspath(t.file)) for t in trials}
@@ -1120,8 +1132,9 @@ def batch_axes(
                     reference_frame=int(reference_frame), sigma=sigma, robust=bool(robust),
                     bootstrap=int(bootstrap), units=units, start=start, stop=stop,
                     plots=plots is not None)
+    own = [] if output is None else [Path(output), _sidecar(Path(output))]
     trials, extras = _collect_trials(inputs, manifest, _patterns(segment, "segment"),
-                                     _patterns(reference, "reference"), exts, int(seed))
+                                     _patterns(reference, "reference"), exts, int(seed), own)
     columns = [*_HEAD, *extras, *_IDENTITY, *_RESULTS,
                *(_UNCERTAINTY if bootstrap else ()), "notes",
                *(("plot",) if plots is not None else ()), "seed", "run", "elapsed_s"]
