@@ -70,7 +70,7 @@ _S, _I, _F = "str", "int", "float"
 #: The output columns: name → (type, unit, description).  ``L`` stands for the length units of
 #: the table (``meta["units"]``).  Manifest columns come after ``trial``; the uncertainty columns
 #: only with a bootstrap, ``plot`` only with plots.
-COLUMNS: dict[str, tuple[str, str, str]] = {
+COLUMNS: Mapping[str, tuple[str, str, str]] = MappingProxyType({
     "file": (_S, "", "the recording, as given to the reader"),
     "trial": (_S, "", "the file's path relative to its input root (the directory or glob "
               "prefix it was found under, the manifest's folder, or its own folder); gives the "
@@ -109,7 +109,7 @@ COLUMNS: dict[str, tuple[str, str, str]] = {
     "run": (_I, "", "the batch run that computed the row: 1, then 2, 3 ... with resume"),
     "elapsed_s": (_F, "s", "time to read and analyse the trial (the one column that differs "
                   "between identical runs)"),
-}
+})
 _HEAD = ("file", "trial")
 _IDENTITY = ("segment", "reference", "status", "error")
 _RESULTS = ("frames", "rate", "reference_frame", "valid_axes", "axes_in_mean", "n_outliers",
@@ -1032,7 +1032,7 @@ def batch_axes(
     output: PathLike | None = None,
     force: bool = False,
     resume: bool = False,
-    chunk: int = 10,
+    chunk: int | None = None,
     plots: PathLike | None = None,
     progress: Callable[[int, int, int], None] | None = None,
 ) -> BatchTable:
@@ -1078,8 +1078,10 @@ def batch_axes(
     resume : bool
         Reuse the rows of an existing ``output`` whose status is ok (matched by file, segment and
         reference); compute the others.  Refused if its options differ.
-    chunk : int, default 10
-        Completed trials between two rewrites of ``output``.
+    chunk : int, optional
+        Completed trials between two rewrites of ``output`` (default: 10, or 1 % of the trials
+        to compute when there are more than 1000, so that rewriting the table stays a small
+        part of the work).
     plots : path, optional
         Directory for each ok trial's figure (``trial`` with ``/`` → ``__``, .png; needs
         matplotlib); created if missing.
@@ -1120,7 +1122,7 @@ def batch_axes(
         raise ValueError(f"units must be 'mm' or 'm', got {units!r}")
     if bootstrap == 1 or bootstrap < 0:
         raise ValueError("bootstrap: 0 (off) or at least 2 replicates")
-    if int(chunk) < 1:
+    if chunk is not None and int(chunk) < 1:
         raise ValueError(f"chunk must be at least 1, got {chunk}")
     if workers is not None and client is not None:
         raise ValueError("give workers (local processes) or client (Dask), not both")
@@ -1203,6 +1205,7 @@ def batch_axes(
 
                 raise OutputExistsError(f"'{t.plot}' exists; use --force to overwrite")
 
+    every = int(chunk) if chunk is not None else max(10, math.ceil(len(todo) / 100))
     n_workers = _available_cpus() if workers is None else int(workers)
     n_workers = max(1, min(n_workers, len(todo)))
     where = "dask" if client is not None else ("in-process" if n_workers == 1 else "processes")
@@ -1254,7 +1257,7 @@ def batch_axes(
                 since += 1
                 if progress is not None:
                     progress(len(records) - (len(trials) - len(todo)), len(todo), failed)
-                if since >= chunk:
+                if since >= every:
                     write()
                     since = 0
         write()

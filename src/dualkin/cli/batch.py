@@ -143,8 +143,9 @@ def add_parser(sub: Any) -> None:
                     help="run the trials on a running dask.distributed cluster "
                     "(e.g. tcp://host:8786; pip install 'dualkin[dask]'); its workers need "
                     "dualkin and the files at the same paths")
-    pb.add_argument("--chunk", type=positive_int, default=10, metavar="N",
-                    help="rewrite the table after every N completed trials (default 10)")
+    pb.add_argument("--chunk", type=positive_int, default=None, metavar="N",
+                    help="rewrite the table after every N completed trials (default 10, or 1 %% "
+                    "of the trials when there are more than 1000)")
     pb.add_argument("--plots", metavar="DIR",
                     help="write each ok trial's figure there (TRIAL.png, '/' -> '__'; needs "
                     "matplotlib)")
