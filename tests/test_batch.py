@@ -700,3 +700,33 @@ def test_warnings_go_into_the_notes(study, tmp_path) -> None:
     (r,) = dk.batch_axes(f, "ForearmR*", "ArmR*", workers=1)
     assert r["status"] == "ok"
     assert "warning: " in r["notes"] and "NumFrames" in r["notes"], r["notes"]
+
+
+def _dirs_table(ys, subject="S1"):
+    return B.BatchTable([{"trial": f"t{k}", "subject": subject, "status": "ok",
+                          "direction_x": 0.0, "direction_y": y, "direction_z": 1.0}
+                         for k, y in enumerate(ys)])
+
+
+@pytest.mark.parametrize(("ys", "outliers"), [
+    ([0.01, -0.01, 0.0, 0.02, 0.5], ["t4"]),  # one wild trial drags a plain mean: caught
+    ([0.01, -0.01, 0.0, 0.02, 0.5, -0.6], ["t4", "t5"]),  # two of six
+    ([0.0] * 5, []),  # identical directions: no outlier from rounding
+    ([0.0, 0.3], []),  # two trials: no outlier test
+    ([0.01, -0.01, 0.0, 0.02, 0.015, -0.005], []),  # plain scatter
+])
+def test_group_outliers(ys, outliers) -> None:
+    (g,) = _dirs_table(ys).groups("subject")
+    assert [n for n, _ in g.outliers] == outliers
+    assert g.n_used == len(ys) - len(outliers)
+    if len(ys) > 2:  # the inliers' direction
+        assert np.degrees(np.arccos(abs(g.direction @ np.array([0.0, 0.0, 1.0])))) < 1.5
+
+
+def test_group_directions_have_no_sign() -> None:
+    """A flipped trial (u and -u are one axis) is no outlier."""
+    t = B.BatchTable([{"trial": f"t{k}", "subject": "S", "status": "ok", "direction_x": 0.0,
+                       "direction_y": y, "direction_z": z}
+                      for k, (y, z) in enumerate([(0.01, 1.0), (0.0, -1.0), (-0.01, 1.0)])])
+    (g,) = t.groups("subject")
+    assert not g.outliers and g.angular_dispersion_deg < 1.0

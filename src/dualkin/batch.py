@@ -643,9 +643,9 @@ class GroupSummary:
     angles_deg : ndarray, shape (len(trials),)
         Angle of each of them to the group mean direction, degrees (in [0, 90]).
     outliers : tuple of (str, float)
-        Trials whose direction is an outlier within the group — beyond 3 robust standard
-        deviations (3 × 1.4826 × the median angle, iterated) of the group mean — with their
-        angle to it in degrees; they are left out of the mean and the dispersion.
+        Trials whose direction is an outlier within the group (see :meth:`BatchTable.groups`),
+        with their angle to the group mean in degrees; they are left out of the mean and the
+        dispersion.
     """
 
     by: str | None
@@ -939,8 +939,22 @@ class BatchTable(Sequence[Mapping[str, Any]]):
         -----
         Within a group, the ok trials with a mean axis are averaged as undirected lines through
         the origin (directions only: points are in each trial's own reference frame) by
-        :func:`dualkin.mean_axis` with ``robust=True``, so trials beyond 3 robust standard
-        deviations of the group are left out and reported.
+        :func:`dualkin.mean_axis`.  Outliers (with 3 trials or more): starting from the medoid
+        (the trial with the smallest median angle to the others, so that one wild trial cannot
+        drag the start), a trial farther than 3 robust standard deviations — 3 × 1.4826 × the
+        median angle of the kept trials — is left out and the mean recomputed, until the set is
+        stable.
+
+        Examples
+        --------
+        >>> rows = [{"trial": f"t{k}", "subject": "S1", "status": "ok", "direction_x": 0.0,
+        ...          "direction_y": y, "direction_z": 1.0}
+        ...         for k, y in enumerate([0.01, -0.01, 0.0, 0.02, 0.5])]
+        >>> (g,) = BatchTable(rows).groups("subject")
+        >>> g.n_used, [(name, round(angle)) for name, angle in g.outliers]
+        (4, [('t4', 26)])
+        >>> round(g.angular_dispersion_deg, 2), g.line().splitlines()[1]
+        (0.64, '  outlier: t4 (26.28 deg from the group mean)')
         """
         if by is not None and by not in self._columns:
             raise KeyError(f"no column {by!r} to group by; the table has "
@@ -955,7 +969,21 @@ class BatchTable(Sequence[Mapping[str, Any]]):
         return "\n".join(g.line() for g in self.groups(by))
 
 
+#: Outliers of a group: beyond this many robust standard deviations (1.4826 × the median angle).
+_GROUP_K = 3.0
+
+
+def _undirected_angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angles in [0, π/2] between the lines along unit vectors ``a`` and ``b`` (atan2)."""
+    from . import _kernels as K
+
+    a, b = np.broadcast_arrays(a, b)
+    out: np.ndarray = np.arctan2(K.norm(K.cross(a, b)), np.abs(K.dot(a, b)))
+    return out
+
+
 def _group_summary(by: str | None, value: Any, rows: list[Mapping[str, Any]]) -> GroupSummary:
+    """Robust mean direction of a group of trials; see :meth:`BatchTable.groups`."""
     from .algebra.vector import DualVector
     from .biomech.mean_axis import mean_axis
 
@@ -965,15 +993,32 @@ def _group_summary(by: str | None, value: Any, rows: list[Mapping[str, Any]]) ->
     has = np.asarray(np.isfinite(dirs).all(axis=1), dtype=bool)
     names = tuple(str(r.get("trial", r.get("file", ""))) for r, h in zip(ok, has.tolist(),
                                                                           strict=True) if h)
-    nan3 = np.full(3, np.nan)
     if not has.any():
-        return GroupSummary(by, value, len(rows), len(ok), 0, nan3, float("nan"), (),
-                            np.zeros(0), ())
-    u = dirs[has]
-    m = mean_axis(DualVector.from_line(np.zeros_like(u), u), robust=True)
+        return GroupSummary(by, value, len(rows), len(ok), 0, np.full(3, np.nan),
+                            float("nan"), (), np.zeros(0), ())
+    u = dirs[has] / np.linalg.norm(dirs[has], axis=1, keepdims=True)
+    k = len(u)
+    lines = DualVector.from_line(np.zeros_like(u), u)
+    keep = np.ones(k, dtype=bool)
+    if k >= 3:
+        # a robust start (the medoid: the trial with the smallest median angle to the others),
+        # then 3 robust standard deviations about the mean of the kept trials, until stable
+        pair = _undirected_angles(u[:, None, :], u[None, :, :])
+        np.fill_diagonal(pair, np.nan)
+        ang = pair[int(np.argmin(np.nanmedian(pair, axis=1)))]
+        ang = np.nan_to_num(ang, nan=0.0)
+        for _ in range(10):
+            limit = _GROUP_K * 1.4826 * float(np.median(ang[keep]))
+            new = (ang <= limit) | (ang <= 1e-12)
+            if np.count_nonzero(new) < 2 or np.array_equal(new, keep):
+                break
+            keep = new
+            m = mean_axis(lines, weights=keep.astype(np.float64))
+            ang = np.asarray(m.angle_to(u))
+    m = mean_axis(lines, weights=keep.astype(np.float64))
     angles = np.degrees(m.angle_to(u))
-    out = np.asarray(m.outliers, dtype=bool).tolist()
-    outliers = tuple((n, float(a)) for n, a, o in zip(names, angles, out, strict=True) if o)
+    outliers = tuple((n, float(a)) for n, a, o in zip(names, angles, (~keep).tolist(),
+                                                     strict=True) if o)
     return GroupSummary(by, value, len(rows), len(ok), int(m.n), m.direction,
                         float(m.angular_spread_deg), names, angles, outliers)
 

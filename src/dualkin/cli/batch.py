@@ -54,12 +54,12 @@ def _epilog() -> str:
         "still written); 0 when every trial is ok.",
         "examples:\n"
         "  dualkin batch data/ --segment 'ForearmR*' --reference 'ArmR*' -o study.csv\n"
-        "  dualkin batch 'data/**/*.c3d' --segment 'ForearmR*' --reference 'ArmR*' "
-        "--bootstrap 20 -o study.parquet --resume\n"
-        "  dualkin batch --manifest trials.csv --segment 'ForearmR*' --reference 'ArmR*' "
-        "-o study.csv --summary --group-by subject\n"
-        "  dualkin batch data/ --segment 'ForearmR*' --reference 'ArmR*' -o study.csv "
-        "--scheduler tcp://scheduler-host:8786",
+        "  dualkin batch 'data/**/*.c3d' --segment 'ForearmR*' --reference 'ArmR*' \\\n"
+        "      --bootstrap 20 -o study.parquet --resume\n"
+        "  dualkin batch --manifest trials.csv --segment 'ForearmR*' --reference 'ArmR*' \\\n"
+        "      -o study.csv --summary --group-by subject\n"
+        "  dualkin batch data/ --segment 'ForearmR*' --reference 'ArmR*' -o study.csv \\\n"
+        "      --scheduler tcp://scheduler-host:8786",
         "see docs/batch.md",
     )
 
