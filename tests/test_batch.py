@@ -730,3 +730,15 @@ def test_group_directions_have_no_sign() -> None:
                       for k, (y, z) in enumerate([(0.01, 1.0), (0.0, -1.0), (-0.01, 1.0)])])
     (g,) = t.groups("subject")
     assert not g.outliers and g.angular_dispersion_deg < 1.0
+
+
+@pytest.mark.skipif(not _has("matplotlib"), reason="plots need matplotlib")
+def test_batch_figure_is_the_axes_figure(study, tmp_path, capsys) -> None:
+    """The figure of --plots is the one dualkin axes --plot draws (same pixels)."""
+    _, good, _ = study
+    f = good[1].path
+    assert main(["axes", str(f), *SEG, *REF, "--bootstrap", "0", "--plot",
+                 str(tmp_path / "a.png")]) == 0
+    assert main(["batch", str(f), *SEG, *REF, "-o", str(tmp_path / "t.csv"), "--plots",
+                 str(tmp_path / "p")]) == 0
+    assert (tmp_path / "p" / f"{f.stem}.png").read_bytes() == (tmp_path / "a.png").read_bytes()

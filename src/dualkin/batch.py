@@ -412,12 +412,12 @@ def _analyse(trial: _Trial, opts: _Options) -> tuple[Any, bytes | None]:
         robust=opts.robust, bootstrap=opts.bootstrap, seed=trial.seed)
     png = None
     if opts.plots:
-        from .cli.axes import _render_axes
+        from .plot import axes_figure, figure_png
 
-        png = _render_axes(
-            res.axes, res.rel, res.segment, res.mean, res.units, res.kind == "isa",
+        png = figure_png(axes_figure(
+            res.axes, res.rel, res.segment, res.reference, mean=res.mean, units=res.units,
             title=f"{Path(trial.file).name}: {' '.join(trial.segment)} relative to "
-            f"{' '.join(trial.reference) if trial.reference else 'the lab'}")
+            f"{' '.join(trial.reference) if trial.reference else 'the lab'}"))
     return res, png
 
 
