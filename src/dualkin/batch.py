@@ -556,6 +556,9 @@ class _Pool:
                 rec = fut.result()
             except Exception as exc:  # the worker process died (BrokenProcessPool …)
                 rec = _failure(exc, "worker process")
+                if type(exc).__name__ == "BrokenProcessPool":
+                    rec["error"] += (" (killed, out of memory, or started from a script "
+                                     "without 'if __name__ == \"__main__\":')")
             yield self.futures[fut], rec
 
     def close(self, interrupted: bool) -> None:
