@@ -103,7 +103,7 @@ COLUMNS: Mapping[str, tuple[str, str, str]] = MappingProxyType({
     "position_95": (_F, "L", "bootstrap: 95 % bound of the position error"),
     "replicates": (_I, "", "bootstrap replicates"),
     "notes": (_S, "", "what the user must know (markers left out, reference frame moved, no "
-              "valid axis, warnings), separated by '; '"),
+              "valid axis, warnings — not recorded by threaded Dask workers), separated by '; '"),
     "plot": (_S, "", "the trial's figure (with plots)"),
     "seed": (_I, "", "bootstrap seed of the trial (dualkin axes --seed SEED reproduces the row)"),
     "run": (_I, "", "the batch run that computed the row: 1, then 2, 3 ... with resume"),
