@@ -1,6 +1,6 @@
 """Throughput of ``dk.batch_axes``: trials per second with 1 and 2 local worker processes.
 
-Writes ``--files`` simulated elbows of ``--frames`` frames (TRC, the test suite's writer) to a
+Writes ``--files`` simulated elbows of ``--frames`` frames (TRC, ``dualkin.io.write_trc``) to a
 temporary folder, then times, on the same files:
 
 * ``direct``: a plain loop of ``read_markers`` + ``analyse_axes`` in this process — the work
@@ -31,13 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
 import dualkin as dk
 from dualkin.biomech.trial import analyse_axes
 from dualkin.demo import simulate_joint
-from dualkin.io import read_markers
-from studyfiles import write_trc
+from dualkin.io import read_markers, write_trc
 
 SEG, REF = "ForearmR*", "ArmR*"
 

@@ -1,9 +1,8 @@
-"""Test-side writers of simulated recordings (TRC; C3D through ``c3dgen``) for the batch tests.
+"""A simulated study for the batch tests, written with dualkin's own TRC and C3D writers.
 
-A tiny TRC writer (tab separated, five header lines, NaN as empty cells, every number with
-``repr`` so that it reads back exactly) and a study generator: ``make_study(folder)`` writes
-simulated elbows with known axes (:func:`dualkin.demo.simulate_joint`), one axis per subject,
-in ``S01/…``, ``S02/…`` sub-folders.  Also used by ``benchmarks/bench_batch.py``.
+``make_study(folder)`` writes simulated elbows with known axes
+(:func:`dualkin.demo.simulate_joint`), one axis per subject, in ``S01/…``, ``S02/…``
+sub-folders; ``write_bad_files(folder)`` writes files no analysis can use.
 """
 
 from __future__ import annotations
@@ -14,48 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from dualkin.demo import simulate_joint
-
-
-def trc_text(labels, points, rate: float, units: str = "mm", name: str = "trial.trc") -> str:
-    """The text of a TRC file with ``points`` of shape (T, n, 3) (NaN: empty cells)."""
-    points = np.asarray(points, dtype=np.float64)
-    T, n = points.shape[:2]
-    head = [
-        f"PathFileType\t4\t(X/Y/Z)\t{name}",
-        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
-        "OrigDataStartFrame\tOrigNumFrames",
-        f"{rate:g}\t{rate:g}\t{T}\t{n}\t{units}\t{rate:g}\t1\t{T}",
-        "Frame#\tTime\t" + "\t".join(f"{lab}\t\t" for lab in labels),
-        "\t\t" + "\t".join(f"X{i + 1}\tY{i + 1}\tZ{i + 1}" for i in range(n)),
-        "",
-    ]
-    flat = points.reshape(T, 3 * n)
-    cells = np.where(np.isnan(flat), "", np.vectorize(repr)(flat.tolist()).astype(str))
-    body = [f"{k + 1}\t{k / rate!r}\t" + "\t".join(row) for k, row in enumerate(cells)]
-    return "\n".join(head + body) + "\n"
-
-
-def write_trc(path: Path, markers) -> None:
-    """Write a :class:`~dualkin.io.MarkerData` as a TRC file."""
-    path.write_text(trc_text(markers.labels, markers.points, markers.rate, markers.units,
-                             path.name))
-
-
-def c3d_bytes(markers) -> bytes:
-    """The bytes of a C3D file (float storage, Intel) of a :class:`~dualkin.io.MarkerData`,
-    built by the test-side writer ``c3dgen`` (gaps as invalid samples)."""
-    from c3dgen import Spec
-
-    pts = np.asarray(markers.points, dtype=np.float64)
-    gap = np.isnan(pts).any(axis=-1)
-    return Spec(points=np.where(gap[..., None], 0.0, pts), labels=list(markers.labels),
-                rate=float(markers.rate), units=markers.units, invalid=gap).build()
-
-
-def write_c3d(path: Path, markers) -> None:
-    """Write a :class:`~dualkin.io.MarkerData` as a C3D file."""
-    path.write_bytes(c3d_bytes(markers))
-
+from dualkin.io import write_c3d, write_trc
 
 #: One hinge axis per subject, in the arm frame (directions about +z, tilted differently).
 SUBJECT_AXES = {
@@ -102,7 +60,12 @@ def write_bad_files(folder: Path) -> dict[str, Path]:
     wrong labels, binary."""
     folder.mkdir(parents=True, exist_ok=True)
     demo = simulate_joint(n_frames=40, seed=7)
-    text = trc_text(demo.markers.labels, demo.markers.points, 100.0)
+    good_trc, good_c3d = folder / "_good.trc", folder / "_good.c3d"
+    write_trc(good_trc, demo.markers)
+    write_c3d(good_c3d, demo.markers)
+    text, raw = good_trc.read_text(), good_c3d.read_bytes()
+    good_trc.unlink()
+    good_c3d.unlink()
     lines = text.splitlines(keepends=True)
     bad = {
         "truncated": folder / "truncated.trc",
@@ -113,7 +76,6 @@ def write_bad_files(folder: Path) -> dict[str, Path]:
         "garbage": folder / "garbage.trc",
         "truncated_c3d": folder / "truncated.c3d",
     }
-    raw = c3d_bytes(demo.markers)
     bad["truncated_c3d"].write_bytes(raw[: len(raw) // 2])
     bad["truncated"].write_text("".join(lines[:3]))  # the header cut short
     bad["empty"].write_text("")

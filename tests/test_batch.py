@@ -1,8 +1,9 @@
 """``dualkin batch`` and :func:`dualkin.batch_axes`: a study at once.
 
 The study is generated here (``studyfiles.make_study``): 24 simulated elbows with known axes (one
-axis per subject, in S01..S04 sub-folders, TRC files and one C3D per subject) plus truncated (TRC
-and C3D), empty, label-less, one-frame, wrong-label and binary files.  Recordings are short
+axis per subject, in S01..S04 sub-folders, TRC files and one C3D per subject, written by
+``dualkin.io.write_trc``/``write_c3d``) plus truncated (TRC and C3D), empty, label-less,
+one-frame, wrong-label and binary files.  Recordings are short
 (120 frames) and the bootstrap small (3 replicates), so the whole module runs in seconds.
 """
 
@@ -24,7 +25,7 @@ import pytest
 import dualkin as dk
 from dualkin import batch as B
 from dualkin.cli import main
-from studyfiles import SUBJECT_AXES, make_study, trc_text, write_bad_files, write_trc
+from studyfiles import SUBJECT_AXES, make_study, write_bad_files
 
 SEG, REF = ["--segment", "ForearmR*"], ["--reference", "ArmR*"]
 N_BOOT = 3
@@ -259,7 +260,8 @@ def test_resume_recomputes_only_new_and_failed(study, tmp_path, capsys) -> None:
     assert (first.n_ok, first.n_failed) == (12, 1)
     _copy_subjects(root / "data", data, ["S03"])
     (data / "S02" / "broken.trc").unlink()
-    (data / "S02" / "broken.trc").write_text(trc_text(["ArmR1"], np.zeros((3, 1, 3)), 100.0))
+    dk.io.write_trc(data / "S02" / "broken.trc",
+                    dk.io.MarkerData(["ArmR1"], np.ones((3, 1, 3)), 100.0, "mm"))
     capsys.readouterr()
     assert main([*argv, "--resume"]) == 1  # broken.trc is still bad (one marker only)
     text = capsys.readouterr().out
@@ -678,16 +680,6 @@ def test_units_m_converts_every_length(study, serial) -> None:
         assert r["point_x"] == pytest.approx(ref["point_x"] / 1000, rel=1e-9)
         assert r["direction_x"] == pytest.approx(ref["direction_x"], abs=1e-12)
     assert t.meta["units"] == "m" and t.meta["columns"]["point_x"]["unit"] == "m"
-
-
-def test_a_file_written_by_the_test_writer_reads_back(tmp_path) -> None:
-    from dualkin.demo import simulate_joint
-
-    demo = simulate_joint(n_frames=10, seed=3)
-    write_trc(tmp_path / "x.trc", demo.markers)
-    back = dk.io.read_markers(tmp_path / "x.trc")
-    np.testing.assert_array_equal(back.points, demo.markers.points)
-    assert back.labels == demo.markers.labels and back.rate == demo.markers.rate
 
 
 def test_warnings_go_into_the_notes(study, tmp_path) -> None:
