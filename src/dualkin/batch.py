@@ -669,7 +669,7 @@ class GroupSummary:
             object.__setattr__(self, name, a)
 
     def line(self) -> str:
-        """The group's line(s) of the text summary."""
+        """The group's line(s) of the text summary (see :meth:`BatchTable.summary`)."""
         label = "all trials" if self.by is None else f"{self.by} = {self.value}"
         head = f"{label}: {self.n_trials} trials, {self.n_ok} ok"
         if not np.isfinite(self.direction).all():
@@ -779,12 +779,18 @@ class BatchTable(Sequence[Mapping[str, Any]]):
 
     def column(self, name: str) -> np.ndarray:
         """One column as an array, shape (len(self),): float64 for numbers (NaN where missing),
-        object for text.
+        int64 for whole numbers without a missing one, object for text.
 
         Raises
         ------
         KeyError
             No such column.
+
+        Examples
+        --------
+        >>> t = BatchTable([{"file": "a.trc", "frames": 120}, {"file": "b.trc", "frames": None}])
+        >>> t.column("frames"), t.column("file")
+        (array([120.,  nan]), array(['a.trc', 'b.trc'], dtype=object))
         """
         if name not in self._columns:
             raise KeyError(f"no column {name!r}; the table has {', '.join(self._columns)}")
@@ -798,7 +804,16 @@ class BatchTable(Sequence[Mapping[str, Any]]):
 
     def to_pandas(self) -> Any:
         """The table as a :class:`pandas.DataFrame` (needs pandas: ``dualkin[pandas]``); integer
-        columns are pandas' nullable ``Int64``; the metadata is in ``df.attrs["dualkin"]``."""
+        columns are pandas' nullable ``Int64``; the metadata is in ``df.attrs["dualkin"]``.
+
+        Examples
+        --------
+        >>> t = BatchTable([{"file": "a.trc", "frames": 120}, {"file": "b.trc", "frames": None}],
+        ...                meta={"units": "mm"})
+        >>> df = t.to_pandas()  # doctest: +SKIP
+        >>> df["frames"].tolist(), df.attrs["dualkin"]["units"]  # doctest: +SKIP
+        ([120, <NA>], 'mm')
+        """
         try:
             import pandas as pd
         except ImportError:
@@ -830,6 +845,19 @@ class BatchTable(Sequence[Mapping[str, Any]]):
             Another extension.
         OutputExistsError
             ``path`` exists and ``force`` is False.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> out = pathlib.Path(tempfile.mkdtemp()) / "study.csv"
+        >>> t = BatchTable([{"file": "a.trc", "status": "ok", "direction_x": 0.5}],
+        ...                meta={"format": "dualkin batch table", "units": "mm"})
+        >>> t.write(out)
+        >>> print(out.read_text(), end="")
+        file,status,direction_x
+        a.trc,ok,0.5
+        >>> sorted(p.name for p in out.parent.iterdir())
+        ['study.csv', 'study.csv.json']
         """
         from .io import atomic_write_bytes, atomic_write_text
 
@@ -874,6 +902,15 @@ class BatchTable(Sequence[Mapping[str, Any]]):
         ------
         DataFileError
             Missing or unreadable file, not a dualkin batch table, missing CSV sidecar.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> out = pathlib.Path(tempfile.mkdtemp()) / "study.json"
+        >>> BatchTable([{"file": "a.trc", "frames": 120}],
+        ...            meta={"format": "dualkin batch table"}).write(out)
+        >>> BatchTable.read(out)[0]
+        mappingproxy({'file': 'a.trc', 'frames': 120})
         """
         from .io._common import read_bytes, read_text
 
@@ -968,7 +1005,16 @@ class BatchTable(Sequence[Mapping[str, Any]]):
         return tuple(_group_summary(by, value, rows) for value, rows in order.items())
 
     def summary(self, by: str | None = None) -> str:
-        """The text of :meth:`groups`: a line per group, one per outlier trial."""
+        """The text of :meth:`groups`: a line per group, one per outlier trial.
+
+        Examples
+        --------
+        >>> t = BatchTable([{"trial": "t1", "status": "ok", "direction_x": 0.0,
+        ...                  "direction_y": 0.0, "direction_z": 1.0}])
+        >>> print(t.summary())
+        all trials: 1 trials, 1 ok; mean direction (0.0000, 0.0000, 1.0000),
+        angular dispersion 0.00 deg (RMS over 1 trials)
+        """
         return "\n".join(g.line() for g in self.groups(by))
 
 
