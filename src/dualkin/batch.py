@@ -386,16 +386,28 @@ class _TrialError(ValueError):
     """A trial's data cannot be analysed (the message is the row's error)."""
 
 
+def _error_text(exc: object) -> str:
+    """The first line of an error's message, as the command line prints it (control
+    characters escaped, at most 1000 characters)."""
+    from ._text import one_line, printable
+
+    lines = str(exc).strip().splitlines()
+    return printable(one_line(lines[0], 1000)) if lines else type(exc).__name__
+
+
 def _error_line(exc: BaseException) -> str:
-    """The one line ``dualkin axes`` prints after ``dualkin: error: `` for ``exc``."""
+    """The one line ``dualkin axes`` prints after ``dualkin: error: `` for ``exc`` (after
+    ``dualkin: `` for an internal error)."""
     if isinstance(exc, (DualkinError, ValueError, OSError, ImportError)):
-        lines = str(exc).strip().splitlines()
-        return lines[0] if lines else type(exc).__name__
-    return f"internal error: {type(exc).__name__}: {exc}"
+        return _error_text(exc)
+    if isinstance(exc, MemoryError):
+        return "out of memory"
+    return f"internal error: {type(exc).__name__}: {_error_text(exc)}"
 
 
 def _analyse(trial: _Trial, opts: _Options) -> tuple[Any, bytes | None]:
     """Read and analyse one trial exactly as ``dualkin axes`` does; the figure if asked."""
+    from ._text import printable
     from .biomech.trial import analyse_axes
     from .io import read_markers
 
@@ -403,7 +415,8 @@ def _analyse(trial: _Trial, opts: _Options) -> tuple[Any, bytes | None]:
     if opts.start is not None or opts.stop is not None:
         data = data.frames(opts.start, opts.stop)
     if data.n_frames < 2:
-        raise _TrialError(f"'{trial.file}': {data.n_frames} frame(s) selected; need at least 2")
+        raise _TrialError(f"'{printable(trial.file)}': {data.n_frames} frame(s) selected; "
+                          "need at least 2")
     res = analyse_axes(
         data, trial.segment, trial.reference, kind=opts.kind,  # type: ignore[arg-type]
         mode=opts.mode,  # type: ignore[arg-type]
@@ -414,10 +427,11 @@ def _analyse(trial: _Trial, opts: _Options) -> tuple[Any, bytes | None]:
     if opts.plots:
         from .plot import axes_figure, figure_png
 
+        ref = " ".join(trial.reference) if trial.reference else "the lab"
         png = figure_png(axes_figure(
             res.axes, res.rel, res.segment, res.reference, mean=res.mean, units=res.units,
-            title=f"{Path(trial.file).name}: {' '.join(trial.segment)} relative to "
-            f"{' '.join(trial.reference) if trial.reference else 'the lab'}"))
+            title=printable(f"{Path(trial.file).name}: {' '.join(trial.segment)} relative to "
+                            f"{ref}")))
     return res, png
 
 
@@ -467,6 +481,8 @@ def _run_trial(trial: _Trial, opts: _Options) -> dict[str, Any]:
     Runs in the workers.  Warnings are recorded into the row's notes when the trial runs in the
     main thread of its process (in-process and process-pool runs); in a threaded worker (Dask)
     they are left to the worker's own handling, since recording them is not thread-safe.
+    Numpy's floating-point ``RuntimeWarning`` s are left out, as ``dualkin axes`` leaves them
+    out of its report (the values they concern are validated, or NaN).
     """
     t0 = time.perf_counter()
     record: dict[str, Any]
@@ -479,8 +495,9 @@ def _run_trial(trial: _Trial, opts: _Options) -> dict[str, Any]:
         else:
             res, png = _analyse(trial, opts)
         record = {"status": "ok", "error": "", **_result_columns(res, opts), "_png": png}
+        caught = [w for w in caught if not issubclass(w.category, RuntimeWarning)]
         if caught:
-            seen = dict.fromkeys(f"warning: {w.message}".splitlines()[0] for w in caught)
+            seen = dict.fromkeys(f"warning: {_error_text(w.message)}" for w in caught)
             record["notes"] = "; ".join(filter(None, [record["notes"], *seen]))
     except Exception as exc:
         record = {"status": "error", "error": _error_line(exc)}
@@ -490,10 +507,9 @@ def _run_trial(trial: _Trial, opts: _Options) -> dict[str, Any]:
 
 def _failure(exc: BaseException, where: str) -> dict[str, Any]:
     """The row of a trial whose worker failed (the trial itself never ran to its end)."""
-    lines = str(exc).strip().splitlines()
     return {"status": "error", "elapsed_s": float("nan"),
             "error": f"{where} failed: {type(exc).__name__}: "
-            f"{lines[0] if lines else 'no message'}"}
+            f"{_error_text(exc) if str(exc).strip() else 'no message'}"}
 
 
 # ------------------------------------------------------------------------------ executors

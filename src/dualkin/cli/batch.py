@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import textwrap
 import time
@@ -12,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _interrupt
 from ._common import (
     CLIError,
     bootstrap_count,
@@ -187,6 +189,12 @@ class _Bar:
             sys.stderr.flush()
 
 
+def _in_main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
 def _connect(address: str) -> Any:
     try:
         from distributed import Client
@@ -201,6 +209,7 @@ def _connect(address: str) -> Any:
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
+    from .._text import printable
     from ..batch import OUTPUT_FORMATS, BatchInterrupted, _manifest_columns, batch_axes
 
     if not args.inputs and not args.manifest:
@@ -230,6 +239,13 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     client = _connect(args.scheduler) if args.scheduler else None
     bar = _Bar()
     t0 = time.perf_counter()
+    # Ctrl-C: the command's handler (dualkin._interrupt) would end the process at once; during
+    # the batch it raises KeyboardInterrupt instead, so that the table of the trials done is
+    # written before the command exits with 130
+    previous = signal.getsignal(signal.SIGINT)
+    own_sigint = _interrupt.installed() and _in_main_thread()
+    if own_sigint:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         table = batch_axes(
             args.inputs, args.segment, args.reference, manifest=args.manifest,
@@ -244,9 +260,11 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         bar.done()
         t = exc.table
         sys.stderr.write(f"dualkin: interrupted: wrote {len(t)} of {t.meta['runs'][-1]['trials']} "
-                         f"trials to {out}; run again with --resume to finish\n")
+                         f"trials to {printable(str(out))}; run again with --resume to finish\n")
         return 130
     finally:
+        if own_sigint:
+            signal.signal(signal.SIGINT, previous)
         bar.done()
         if client is not None:
             client.close()
@@ -264,11 +282,11 @@ def _cmd_batch(args: argparse.Namespace) -> int:
                      "among the inputs")
     failures = table.failed
     for r in failures[:20]:
-        lines.append(f"  failed: {r['file']}: {r['error']}")
+        lines.append(f"  failed: {printable(r['file'])}: {r['error']}")
     if len(failures) > 20:
         lines.append(f"  ... and {len(failures) - 20} more (status 'error' in the table)")
     side = " and its metadata " + out.name + ".json" if out.suffix.lower() == ".csv" else ""
-    lines.append(f"wrote {out}{side}")
+    lines.append(f"wrote {printable(str(out))}{side}")
     if args.summary or args.group_by:
         lines.append("summary (directions in each trial's reference frame; outliers: beyond 3 "
                      "robust standard deviations within their group):")
