@@ -450,6 +450,7 @@ class _Fit:
     redundancy: float = 0.0
     vce_n: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     serial: tuple[int, float] | None = None
+    blocks: tuple[np.ndarray, float] | None = None
 
 
 def _f_ratio(nu: np.ndarray) -> np.ndarray:
@@ -533,6 +534,70 @@ def _serial(p: _Problem, fit: _Fit, weights: np.ndarray | None
         c = g[:-k].T @ g[k:]
         omega += (1.0 - k / (K + 1)) * (c + c.T)
     return omega, K, tau
+
+
+#: Block dispersion (stations from continuous streams): the inlier sequence is cut into
+#: BLOCK_COUNTS contiguous blocks of equal length; used when serial correlation is found
+#: and every block of the finest cut holds at least BLOCK_MIN_STATIONS stations.
+BLOCK_COUNTS = (4, 8, 16)
+BLOCK_MIN_STATIONS = 10
+
+
+def _block_dispersion(p: _Problem, fit: _Fit, weights: np.ndarray | None,
+                      null: np.ndarray | None) -> tuple[float, np.ndarray, float] | None:
+    """How much more the stations' blocks disagree than the noise model says.
+
+    For B contiguous blocks of the (inlier) station sequence, each block's score
+    g_b = Σ_{i∈b} Jᵢᵀ Wᵢ rᵢ and information H_b = Σ_{i∈b} Jᵢᵀ Wᵢ Jᵢ at the joint
+    estimate give φ_B = Σ_b g_bᵀ H_b⁺ g_b / (Σ_b rank H_b − rank H): the scatter of the
+    blocks' own (one-step) estimates about the joint one in units of their
+    model covariances (a Birge ratio; ≈ 1 for independent stations under the noise
+    model).  When the errors do not average out within a block (correlated over time,
+    geometry-dependent), φ grows with the block length ℓ like ℓ^β; β is fitted over
+    the cuts in BLOCK_COUNTS (log–log least squares, clipped to [0, 1]) and φ is
+    extrapolated from the coarsest cut (B₀ blocks) to the whole sequence:
+    φ = max(1, φ_{B₀} B₀^β).  Returns (φ, the φ_B, β), or None when the blocks would
+    be too short.
+    """
+    inl = np.ones(p.n, dtype=bool) if weights is None else np.asarray(weights) > 0
+    m = int(inl.sum())
+    if m < max(BLOCK_COUNTS) * BLOCK_MIN_STATIONS:
+        return None
+    _, d = _scales(p, fit.RX, fit.tX)
+    r, aux = _loop(p, fit.RX, fit.tX, fit.RZ, fit.tZ)
+    W = np.linalg.inv(np.einsum("k,knij->nij", fit.var, _components(p, aux)))[inl]
+    J = (_jacobian(p, aux, fit.tZ) * d)[inl]
+    P = np.eye(p.n_par) if null is None or not len(null) else np.eye(p.n_par) - null.T @ null
+    JW = _T(J) @ W
+    g = np.einsum("nij,nj->ni", JW, r[inl]) @ P
+    Hn = JW @ J
+    cg = np.concatenate([np.zeros((1, p.n_par)), np.cumsum(g, axis=0)])
+    cH = np.concatenate([np.zeros((1, p.n_par, p.n_par)), np.cumsum(Hn, axis=0)])
+
+    def rank_solve(H: np.ndarray, v: np.ndarray) -> tuple[float, int]:
+        lam, V = np.linalg.eigh(P @ H @ P)
+        keep = lam > 1e-9 * max(float(lam[-1]), 1e-300)
+        return float(np.sum((V[:, keep].T @ v) ** 2 / lam[keep])), int(keep.sum())
+
+    _, rank_all = rank_solve(cH[-1], np.zeros(p.n_par))
+    phis = []
+    for B in BLOCK_COUNTS:
+        e = np.linspace(0, m, B + 1).round().astype(int)
+        q, rank = 0.0, 0
+        for b in range(B):
+            qb, kb = rank_solve(cH[e[b + 1]] - cH[e[b]], cg[e[b + 1]] - cg[e[b]])
+            q, rank = q + qb, rank + kb
+        if rank <= rank_all:
+            return None
+        phis.append(q / (rank - rank_all))
+    ph = np.array(phis)
+    if not np.all(np.isfinite(ph)) or np.any(ph <= 0):
+        return None
+    x = -np.log(np.asarray(BLOCK_COUNTS, dtype=np.float64))   # log block length + const
+    beta = float(np.polyfit(x, np.log(ph), 1)[0])
+    beta_c = min(max(beta, 0.0), 1.0)
+    phi = max(1.0, float(ph[0]) * float(BLOCK_COUNTS[0]) ** beta_c)
+    return phi, ph, beta
 
 
 def _information(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray,
@@ -888,6 +953,18 @@ class HandEyeResult:
         from the autocorrelation of the scores.
     correlation_lag : int
         0, or the window (in stations) of that autocorrelation.
+    covariance_method : str
+        How ``X_covariance`` and ``Z_covariance`` were obtained: ``"information"``
+        (independent stations: the inverse information matrix of the noise model,
+        widened for estimated noise levels), ``"autocorrelation"`` (stations in
+        sequence with correlated loop errors: a sandwich with the scores'
+        autocorrelation) or ``"block-dispersion"`` (many stations from continuous
+        streams, at least 160 inliers: the information covariance scaled by how much
+        contiguous blocks of the sequence disagree beyond the noise model, extrapolated
+        to the whole sequence; see docs/hand-eye.md).
+    block_dispersion : ndarray, shape (3,)
+        For ``"block-dispersion"``: the dispersion ratios φ_B of the sequence cut into
+        4, 8 and 16 blocks (≈ 1 for independent stations); empty otherwise.
     messages : tuple of str
         The plain-words degeneracy messages (also issued as
         :class:`~dualkin.errors.DegenerateMotionWarning`).
@@ -928,6 +1005,8 @@ class HandEyeResult:
     effective_stations: float = 0.0
     correlation_lag: int = 0
     messages: tuple[str, ...] = ()
+    covariance_method: str = "information"
+    block_dispersion: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         freeze(self)
@@ -1025,10 +1104,19 @@ class HandEyeResult:
         lines.append(f"noise per axis ({how}): rotation robot {sr[0]:.4f} / camera "
                      f"{sr[1]:.4f} deg, translation robot {self.translation_sigma[0]:.4g} / "
                      f"camera {self.translation_sigma[1]:.4g}{u}")
-        if self.correlation_lag:
+        if self.covariance_method == "block-dispersion":
+            ph = ", ".join(f"{float(v):.3g}" for v in self.block_dispersion)
             lines.append(f"loop errors are correlated along the station sequence (over "
-                         f"{self.correlation_lag} stations): the bounds use that correlation, "
-                         f"worth about {self.effective_stations:.0f} independent stations")
+                         f"{self.correlation_lag} stations) and do not average out: blocks of "
+                         f"the sequence disagree {ph} times more than the noise model says "
+                         f"(4, 8, 16 blocks); the bounds use that dispersion, extrapolated to "
+                         f"the whole sequence (covariance: block-dispersion), worth about "
+                         f"{self.effective_stations:.0f} independent stations")
+        elif self.correlation_lag:
+            lines.append(f"loop errors are correlated along the station sequence (over "
+                         f"{self.correlation_lag} stations): the bounds use that correlation "
+                         f"(covariance: autocorrelation), worth about "
+                         f"{self.effective_stations:.0f} independent stations")
         if not inl.all():
             out = np.flatnonzero(~inl)
             shown = ", ".join(str(int(i)) for i in out[:20]) + (" …" if len(out) > 20 else "")
@@ -1130,7 +1218,18 @@ def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np
     widen = _widening(fit, estimate)
     cov, sing = det_pinv(fit.H)
     serial = _serial(p, fit, weights)
-    if serial is not None:
+    blocks = None if serial is None else _block_dispersion(p, fit, weights, null)
+    if serial is not None and blocks is not None:
+        # many stations from continuous streams whose errors do not average out (correlated
+        # over time, geometry-dependent): the model covariance scaled by the blocks'
+        # dispersion, extrapolated to the whole sequence; widened for the B₀ − 1 blocks'
+        # worth of degrees of freedom of that scale
+        phi, phis, beta = blocks
+        nu = float(p.n_par * (BLOCK_COUNTS[0] - 1))
+        cov = cov * phi * float(_f_ratio(np.array(nu)))
+        fit.serial = (serial[1], phi)
+        fit.blocks = (phis, beta)
+    elif serial is not None:
         # stations in sequence with correlated loop errors (e.g. samples of two streams):
         # a sandwich covariance with the score autocorrelation (Bartlett window)
         omega, lag, tau = serial
@@ -1477,6 +1576,10 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         effective_stations=float(out["inliers"].sum() / (fit.serial[1] if fit.serial else 1.0)),
         correlation_lag=int(fit.serial[0]) if fit.serial else 0,
         messages=tuple(out["messages"]),
+        covariance_method=("block-dispersion" if fit.blocks is not None else
+                           "autocorrelation" if fit.serial else "information"),
+        block_dispersion=(np.array(fit.blocks[0], dtype=np.float64) if fit.blocks is not None
+                          else np.zeros(0)),
     )
 
 
