@@ -17,6 +17,7 @@ import pytest
 import dualkin as dk
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "handeye"
+CHI2_6_95 = 12.591587243743977  # χ²₆ 95 % quantile
 REAL_ROBOT = DATA / "robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv"
 REAL_CAMERA = DATA / "robot_arm_complete_bag_color_and_ir_target_ir.csv"
 
@@ -185,6 +186,34 @@ def test_real_pair_halves_agree_within_the_bounds(real_pair) -> None:
         assert np.all(np.abs(xi[:3]) <= rot) and np.all(dt <= trans)
     # consecutive samples are not independent stations: the bounds know it
     assert res.correlation_lag > 0 and res.effective_stations < 0.5 * res.n_stations
+    assert res.covariance_method == "block-dispersion"
     # the loops close to a few mm and a fraction of a degree
     assert np.sqrt(np.mean(res.translation_residuals ** 2)) < 0.006
     assert np.degrees(np.sqrt(np.mean(res.rotation_residuals ** 2))) < 1.0
+
+
+def test_real_pair_time_halves_agree_within_their_own_bounds(real_pair) -> None:
+    """The first and the second half of the recording (and the even and odd stations), each
+    calibrated alone, agree with all the stations within the half's own 95 % bounds: the
+    camera errors are correlated over time and depend on the viewing geometry, and the
+    block-dispersion covariance accounts for it (the white-noise and autocorrelation ones
+    put the second half 0.33° and 5 mm outside)."""
+    *_, al = real_pair
+    robot, camera = al.a, al.b.inv()
+    res = dk.calibrate_hand_eye(robot, camera)
+    n = res.n_stations
+    for sl in (slice(0, n // 2), slice(n // 2, None), slice(0, None, 2), slice(1, None, 2)):
+        half = dk.calibrate_hand_eye(robot[sl], camera[sl])
+        assert half.covariance_method == "block-dispersion"
+        rot, trans = half.bounds()
+        xi = np.asarray((half.X @ res.X.inv()).as_exp_coords())
+        dt = np.abs(np.asarray(half.X.translation) - np.asarray(res.X.translation))
+        assert np.all(np.abs(xi[:3]) <= rot) and np.all(dt <= trans)
+        assert float(xi @ np.linalg.solve(half.X_covariance, xi)) < CHI2_6_95
+    # the second half really is off by more than its white-noise precision
+    second = dk.calibrate_hand_eye(robot[n // 2:], camera[n // 2:])
+    xi = np.asarray((second.X @ res.X.inv()).as_exp_coords())
+    assert np.degrees(np.abs(xi[0])) > 0.2
+    # and the bounds stay useful: well under a degree and a centimetre
+    rot, trans = res.bounds()
+    assert np.all(np.degrees(rot) < 1.0) and np.all(trans < 0.01)
