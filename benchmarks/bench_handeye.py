@@ -246,6 +246,65 @@ def _load(path: Path) -> tuple[np.ndarray, dk.Displacement]:
                                                                   scalar_first=False)
 
 
+def correlated_stream(seed: int, m: int = 200, rho: float = 0.97
+                      ) -> tuple[dk.Displacement, dk.Displacement, dk.Displacement]:
+    """A continuous sweep of m stations; the camera errors follow an AR(1) process along the
+    sequence (ρ per station; 0.3° / 2 mm marginal) plus white noise (robot 0.05° / 0.2 mm,
+    camera 0.1° / 0.5 mm).  Returns (X, robot, camera)."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 20.0, m)
+    ph = rng.uniform(0.0, 2 * np.pi, 3)
+    w = 0.7 * np.stack([np.sin(t + ph[0]), np.sin(1.3 * t + ph[1]), np.sin(0.7 * t + ph[2])], 1)
+    v = np.stack([0.5 + 0.1 * np.sin(0.9 * t), 0.1 * np.cos(1.1 * t),
+                  0.3 + 0.05 * np.sin(0.5 * t)], 1)
+    zero = np.zeros((m, 3))
+    G = dk.Displacement.from_rotation_translation(
+        dk.Displacement.exp(dk.DualVector(w, zero)).rotation, v)
+    X = dk.Displacement.exp(dk.DualVector([0.3, -0.2, 0.5], [0.02, -0.05, 0.08]))
+    Z = dk.Displacement.exp(dk.DualVector([0.0, 0.1, 1.2], [0.8, 0.1, -0.2]))
+    C = X.inv() @ G.inv() @ Z
+    e = np.zeros((m, 6))
+    e[0] = rng.normal(size=6)
+    for i in range(1, m):
+        e[i] = rho * e[i - 1] + np.sqrt(1 - rho ** 2) * rng.normal(size=6)
+    e[:, :3] *= np.radians(0.3)
+    e[:, 3:] *= 0.002
+    drift = dk.Displacement.from_rotation_translation(
+        dk.Displacement.exp(dk.DualVector(e[:, :3], zero)).rotation, e[:, 3:])
+
+    def white(sr: float, st: float) -> dk.Displacement:
+        return dk.Displacement.exp(dk.DualVector(rng.normal(scale=sr, size=(m, 3)),
+                                                 rng.normal(scale=st, size=(m, 3))))
+
+    return X, white(np.radians(0.05), 2e-4) @ G, white(np.radians(0.1), 5e-4) @ drift @ C
+
+
+def table_stream_coverage(trials: int) -> list[str]:
+    """Coverage of the 95 % ellipsoid for stations from a stream with correlated errors."""
+    out = ["| ρ (per station) | block-dispersion (default) | autocorrelation sandwich alone |",
+           "|---|---|---|"]
+    for rho in (0.9, 0.97):
+        cols = []
+        for block in (True, False):
+            old = he.BLOCK_MIN_STATIONS
+            if not block:
+                he.BLOCK_MIN_STATIONS = 10 ** 9
+            hits = []
+            try:
+                for k in range(trials):
+                    X, G, C = correlated_stream(k, rho=rho)
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        r = dk.calibrate_hand_eye(G, C)
+                    xi = np.asarray((X @ r.X.inv()).as_exp_coords())
+                    hits.append(float(xi @ np.linalg.solve(r.X_covariance, xi)) < he._CHI2_6_95)
+            finally:
+                he.BLOCK_MIN_STATIONS = old
+            cols.append(f"{100 * np.mean(hits):.0f} %")
+        out.append(f"| {rho} | {cols[0]} | {cols[1]} |")
+    return out
+
+
 def table_real() -> list[str]:
     r = DATA / "robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv"
     c = DATA / "robot_arm_complete_bag_color_and_ir_target_ir.csv"
@@ -287,7 +346,9 @@ def table_real() -> list[str]:
     t = 1e3 * np.asarray(res.X.translation)
     out += ["", f"X (cam2gripper) translation ({t[0]:.2f}, {t[1]:.2f}, {t[2]:.2f}) mm ± "
             f"({', '.join(f'{1e3 * b:.2f}' for b in trans)}) mm (95 %), rotation ± "
-            f"({', '.join(f'{np.degrees(b):.3f}' for b in rot)}) deg (95 %)"]
+            f"({', '.join(f'{np.degrees(b):.3f}' for b in rot)}) deg (95 %); covariance: "
+            f"{res.covariance_method} (block dispersion "
+            f"{', '.join(f'{v:.1f}' for v in res.block_dispersion)} for 4, 8, 16 blocks)"]
     n = len(G)
     for label, sl in (("even stations", slice(0, n, 2)), ("odd stations", slice(1, n, 2)),
                       ("first half", slice(0, n // 2)), ("second half", slice(n // 2, n))):
@@ -295,9 +356,14 @@ def table_real() -> list[str]:
         xi = np.asarray((h.X @ res.X.inv()).as_exp_coords())
         dt = 1e3 * (np.asarray(h.X.translation) - np.asarray(res.X.translation))
         ok = np.all(np.abs(xi[:3]) <= rot) and np.all(np.abs(dt) <= 1e3 * trans)
+        hr, ht = h.bounds()
+        own = np.all(np.abs(xi[:3]) <= hr) and np.all(np.abs(dt) <= 1e3 * ht)
         out.append(f"* {label}: ΔX rotation ({', '.join(f'{np.degrees(v):.3f}' for v in xi[:3])})"
-                   f" deg, translation ({', '.join(f'{v:.2f}' for v in dt)}) mm — "
-                   f"{'within' if ok else 'outside'} the 95 % bounds of all stations")
+                   f" deg, translation ({', '.join(f'{v:.2f}' for v in dt)}) mm; its own bounds "
+                   f"± ({', '.join(f'{np.degrees(b):.3f}' for b in hr)}) deg, "
+                   f"({', '.join(f'{1e3 * b:.2f}' for b in ht)}) mm — "
+                   f"{'within' if own else 'outside'} its own 95 % bounds, "
+                   f"{'within' if ok else 'outside'} those of all stations")
     return out
 
 
@@ -317,6 +383,8 @@ def main(argv: list[str] | None = None) -> None:
     print("### Coverage of the 95 % ellipsoid of X_covariance\n")
     print("\n".join(table_coverage(max(trials, 100) if not args.quick else 20, [10, 20, 50]))
           + "\n")
+    print("### Coverage for stations from a stream with correlated errors (N = 200)\n")
+    print("\n".join(table_stream_coverage(20 if args.quick else 100)) + "\n")
     print("### Timing (median of repeated calls)\n")
     print("\n".join(table_timing([10, 20, 50, 200], 5 if args.quick else 15)) + "\n")
     print("### Real robot arm + camera (ETH ASL), all common times as stations\n")

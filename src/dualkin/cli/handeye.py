@@ -243,6 +243,8 @@ def _as_json(res: Any, unit: str, align: Any, args: argparse.Namespace) -> dict[
         "degenerate": bool(res.degenerate),
         "unobservable": np.asarray(res.unobservable).tolist(),
         "messages": list(res.messages),
+        "covariance_method": res.covariance_method,
+        "block_dispersion": np.asarray(res.block_dispersion).tolist(),
     }
     if align is not None:
         doc["time_offset_s"] = float(align.offset)

@@ -600,6 +600,15 @@ def _block_dispersion(p: _Problem, fit: _Fit, weights: np.ndarray | None,
     return phi, ph, beta
 
 
+def _misfit(phi0: float, n_par: int) -> bool:
+    """Whether the coarsest cut's dispersion ratio φ rejects the noise model: ν φ above
+    the 99.9 % quantile of χ²_ν, ν = n_par (B₀ − 1) (Wilson–Hilferty)."""
+    nu = float(n_par * (BLOCK_COUNTS[0] - 1))
+    a = 2.0 / (9.0 * nu)
+    q = nu * (1.0 - a + 3.090232306167813 * np.sqrt(a)) ** 3
+    return bool(nu * phi0 > q)
+
+
 def _information(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray,
                  tZ: np.ndarray, var: np.ndarray, weights: np.ndarray | None) -> np.ndarray:
     """Σ Jᵢᵀ Σᵢ⁻¹ Jᵢ at (X, Z) for the variances ``var`` (unscaled coordinates)."""
@@ -851,7 +860,8 @@ def _robot_rotation_noise(fit: _Fit, estimate: np.ndarray, weights: np.ndarray |
     return min(float(fit.var[0]), max(robust, 1e-24))
 
 
-def _weak(C6: np.ndarray, tX: np.ndarray, L: float, s_rot: float, s_tr: float, m: int
+def _weak(C6: np.ndarray, tX: np.ndarray, L: float, s_rot: float, s_tr: float, m: int,
+          C6_model: np.ndarray | None = None
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Axes of X's rotation and translation that the stations determine poorly.
 
@@ -859,15 +869,25 @@ def _weak(C6: np.ndarray, tX: np.ndarray, L: float, s_rot: float, s_tr: float, m
     one loop's noise (s_rot per rotation axis, s_tr per translation axis), is below
     WEAK_INFORMATION (the motions, not the noise, are to blame), and the 95 %
     half-width exceeds WEAK_ROTATION_DEG or WEAK_TRANSLATION_FRACTION · L (it matters).
+    ``C6_model``: the noise model's covariance for the information test, when ``C6``
+    (the bounds) also carries correlated or misfitting errors (those are not the
+    motions' fault).
     """
     lr, Ur = np.linalg.eigh(C6[:3, :3])
-    lt, Ut = np.linalg.eigh(_translation_cov(C6, tX))
+    Ct = _translation_cov(C6, tX)
+    lt, Ut = np.linalg.eigh(Ct)
     lr, lt = np.clip(lr, 1e-300, None), np.clip(lt, 1e-300, None)
     br = _Z95 * np.sqrt(lr)
     bt = _Z95 * np.sqrt(lt)
+    if C6_model is None:
+        ir, it = lr, lt
+    else:
+        ir = np.clip(np.einsum("ij,ik,kj->j", Ur, C6_model[:3, :3], Ur), 1e-300, None)
+        it = np.clip(np.einsum("ij,ik,kj->j", Ut, _translation_cov(C6_model, tX), Ut),
+                     1e-300, None)
     m = max(m, 1)
-    kr = (s_rot / (lr * m) < WEAK_INFORMATION) & (br > np.radians(WEAK_ROTATION_DEG))
-    kt = (s_tr / (lt * m) < WEAK_INFORMATION) & (bt > WEAK_TRANSLATION_FRACTION * L)
+    kr = (s_rot / (ir * m) < WEAK_INFORMATION) & (br > np.radians(WEAK_ROTATION_DEG))
+    kt = (s_tr / (it * m) < WEAK_INFORMATION) & (bt > WEAK_TRANSLATION_FRACTION * L)
     return Ur.T[kr], br[kr], Ut.T[kt], bt[kt]
 
 
@@ -1217,9 +1237,12 @@ def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np
 
     widen = _widening(fit, estimate)
     cov, sing = det_pinv(fit.H)
+    cov_model = cov
     serial = _serial(p, fit, weights)
-    blocks = None if serial is None else _block_dispersion(p, fit, weights, null)
-    if serial is not None and blocks is not None:
+    blocks = _block_dispersion(p, fit, weights, null)
+    if blocks is not None and serial is None and not _misfit(blocks[1][0], p.n_par):
+        blocks = None
+    if blocks is not None:
         # many stations from continuous streams whose errors do not average out (correlated
         # over time, geometry-dependent): the model covariance scaled by the blocks'
         # dispersion, extrapolated to the whole sequence; widened for the B₀ − 1 blocks'
@@ -1227,7 +1250,7 @@ def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np
         phi, phis, beta = blocks
         nu = float(p.n_par * (BLOCK_COUNTS[0] - 1))
         cov = cov * phi * float(_f_ratio(np.array(nu)))
-        fit.serial = (serial[1], phi)
+        fit.serial = (0 if serial is None else serial[1], phi)
         fit.blocks = (phis, beta)
     elif serial is not None:
         # stations in sequence with correlated loop errors (e.g. samples of two streams):
@@ -1245,7 +1268,8 @@ def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np
         singular = xs[nrm > 1e-8] / nrm[nrm > 1e-8, None]
     s_rot, s_tr = _loop_noise(p, fit, weights)
     m = p.n if weights is None else int(np.count_nonzero(weights))
-    wr, br, wt, bt = _weak(cov[:6, :6], fit.tX, L, s_rot, s_tr, m)
+    wr, br, wt, bt = _weak(cov[:6, :6], fit.tX, L, s_rot, s_tr, m,
+                           None if fit.serial is None else cov_model[:6, :6])
     if len(reset) and len(wt):
         keep_t = np.abs(wt @ reset.T).max(axis=1) < 0.9
         wt, bt = wt[keep_t], bt[keep_t]
