@@ -978,10 +978,11 @@ class HandEyeResult:
         (independent stations: the inverse information matrix of the noise model,
         widened for estimated noise levels), ``"autocorrelation"`` (stations in
         sequence with correlated loop errors: a sandwich with the scores'
-        autocorrelation) or ``"block-dispersion"`` (many stations from continuous
-        streams, at least 160 inliers: the information covariance scaled by how much
-        contiguous blocks of the sequence disagree beyond the noise model, extrapolated
-        to the whole sequence; see docs/hand-eye.md).
+        autocorrelation) or ``"block-dispersion"`` (at least 160 inliers in sequence,
+        e.g. samples of continuous streams, whose loop errors are serially correlated or
+        whose contiguous blocks disagree beyond the noise model: the information
+        covariance scaled by that disagreement, extrapolated to the whole sequence;
+        see docs/hand-eye.md).
     block_dispersion : ndarray, shape (3,)
         For ``"block-dispersion"``: the dispersion ratios φ_B of the sequence cut into
         4, 8 and 16 blocks (≈ 1 for independent stations); empty otherwise.
