@@ -498,3 +498,26 @@ def test_in_process_calls_keep_the_signal_handlers(capsys) -> None:
     before = signal.getsignal(signal.SIGINT)
     _run(capsys, ["--version"])
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_every_command_has_typed_options_matching_its_parser() -> None:
+    """Each subcommand's frozen options class lists exactly the parser's options."""
+    import argparse
+    import dataclasses
+
+    from dualkin import cli
+    from dualkin.cli import axes, batch, demo, handeye, info, screw
+
+    classes = {"info": info.InfoArgs, "screw": screw.ScrewArgs, "axes": axes.AxesArgs,
+               "batch": batch.BatchArgs, "handeye": handeye.HandEyeArgs, "demo": demo.DemoArgs}
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(sub.choices) == set(classes)
+    for name, sp in sub.choices.items():
+        dests = {a.dest for a in sp._actions if a.dest != "help"}
+        fields = {f.name for f in dataclasses.fields(classes[name])}
+        assert fields == dests, (name, fields ^ dests)
+        assert classes[name].__dataclass_params__.frozen
+    ns = argparse.Namespace(file="x.c3d", func=None, command="info", extra=1)
+    with pytest.raises(AssertionError, match="extra"):
+        cli._common.typed(info.InfoArgs, ns)

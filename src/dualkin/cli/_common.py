@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
@@ -47,7 +48,7 @@ class Progress:
             sys.stderr.flush()
 
 
-def output_set(args: argparse.Namespace, inputs: Sequence[str | Path] = ()) -> Any:
+def output_set(args: Any, inputs: Sequence[str | Path] = ()) -> Any:
     """The :class:`~dualkin.io.OutputSet` of a command: ``--force`` and its input files.
 
     Every subcommand that writes files does::
@@ -134,3 +135,21 @@ def bootstrap_count(text: str) -> int:
 def fmt_vec(v: np.ndarray, prec: int = 4) -> str:
     """A vector as ``(x, y, z)`` with ``prec`` decimals."""
     return "(" + ", ".join(f"{float(x):.{prec}f}" for x in v) + ")"
+
+
+_T = TypeVar("_T")
+
+
+def typed(cls: type[_T], ns: argparse.Namespace) -> _T:
+    """The typed, frozen options of a subcommand from argparse's namespace.
+
+    ``cls`` is a frozen dataclass whose fields are the subcommand's option names; every
+    option the parser defines must be a field and every field an option (so the commands use
+    checked attributes, not a bag of strings).
+    """
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    given = set(vars(ns)) - {"func", "command"}
+    if names != given:
+        raise AssertionError(f"{cls.__name__}: fields {sorted(names ^ given)} do not match the "
+                             "parser's options")
+    return cls(**{k: getattr(ns, k) for k in names})

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from ._common import (
     number,
     output_set,
     positive_float,
+    typed,
     write_table,
 )
 
@@ -90,7 +92,34 @@ def add_parser(sub: Any) -> None:
 
 
 
-def _cmd_axes(args: argparse.Namespace) -> int:
+@dataclass(frozen=True)
+class AxesArgs:
+    """The options of ``dualkin axes``."""
+
+    file: str
+    segment: list[str]
+    reference: list[str] | None
+    method: Literal["fha", "isa"]
+    mode: Literal["reference", "step"]
+    min_angle: float
+    max_step: int | None
+    min_speed: float
+    smoothing: float
+    reference_frame: int
+    units: str | None
+    start: int | None
+    stop: int | None
+    sigma: float | None
+    robust: bool
+    bootstrap: int
+    seed: int
+    output: str | None
+    plot: str | None
+    force: bool
+
+
+def _cmd_axes(ns: argparse.Namespace) -> int:
+    args = typed(AxesArgs, ns)
     from .._text import printable
     from ..biomech.trial import analyse_axes
     from ..io import read_markers

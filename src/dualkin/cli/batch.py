@@ -8,8 +8,9 @@ import signal
 import sys
 import textwrap
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from ._common import (
     nonnegative_int,
     number,
     positive_float,
+    typed,
 )
 
 positive_int = number(int, 1, strict=False)
@@ -208,7 +210,42 @@ def _connect(address: str) -> Any:
                        f"{text[0] if text else type(exc).__name__}") from None
 
 
-def _cmd_batch(args: argparse.Namespace) -> int:
+@dataclass(frozen=True)
+class BatchArgs:
+    """The options of ``dualkin batch``."""
+
+    inputs: list[str]
+    manifest: str | None
+    segment: list[str] | None
+    reference: list[str] | None
+    method: Literal["fha", "isa"]
+    mode: Literal["reference", "step"]
+    min_angle: float
+    max_step: int | None
+    min_speed: float
+    smoothing: float
+    reference_frame: int
+    units: Literal["mm", "m"]
+    start: int | None
+    stop: int | None
+    sigma: float | None
+    robust: bool
+    bootstrap: int
+    seed: int
+    ext: list[str]
+    output: str
+    force: bool
+    resume: bool
+    workers: int | None
+    scheduler: str | None
+    chunk: int | None
+    plots: str | None
+    summary: bool
+    group_by: str | None
+
+
+def _cmd_batch(ns: argparse.Namespace) -> int:
+    args = typed(BatchArgs, ns)
     from .._text import printable
     from ..batch import OUTPUT_FORMATS, BatchInterrupted, _manifest_columns, batch_axes
 

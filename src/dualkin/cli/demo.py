@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ._common import CLIError, need_module, nonnegative_int, number, output_set
+from ._common import CLIError, need_module, nonnegative_int, number, output_set, typed
 from .axes import _render_axes
 
 
@@ -40,7 +41,20 @@ def _free_name(path: Path) -> Path:
     raise CLIError(f"no free file name like '{path}'")
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
+@dataclass(frozen=True)
+class DemoArgs:
+    """The options of ``dualkin demo``."""
+
+    plot: str | None
+    no_plot: bool
+    seed: int
+    bootstrap: int
+    save: list[str]
+    force: bool
+
+
+def _cmd_demo(ns: argparse.Namespace) -> int:
+    args = typed(DemoArgs, ns)
     from .._text import printable
     from ..biomech.demo import ARM_LABELS, FOREARM_LABELS, run_demo
     from ..io import write_c3d, write_trc

@@ -15,12 +15,13 @@ import json
 import math
 import re
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-from ._common import CLIError, check_output, nonnegative_float, number, positive_float
+from ._common import CLIError, check_output, nonnegative_float, number, positive_float, typed
 
 _SEP = re.compile(r"[\s,;]+")
 
@@ -155,7 +156,30 @@ def _read(path_s: str, fmt: str, name: str) -> tuple[np.ndarray | None, Any]:
 
 
 # ---------------------------------------------------------------- command
-def _cmd_handeye(args: argparse.Namespace) -> int:
+@dataclass(frozen=True)
+class HandEyeArgs:
+    """The options of ``dualkin handeye``."""
+
+    robot: str
+    camera: str
+    setup: Literal["eye-in-hand", "eye-to-hand"]
+    robot_format: str
+    camera_format: str
+    robot_pose: str
+    camera_pose: str
+    units: str
+    robust: bool
+    method: Literal["ml", "dual-tensor"]
+    rotation_sigma: float | None
+    translation_sigma: float | None
+    max_offset: float | None
+    every: int
+    output: str | None
+    force: bool
+
+
+def _cmd_handeye(ns: argparse.Namespace) -> int:
+    args = typed(HandEyeArgs, ns)
     from ..errors import DegenerateMotionWarning
     from ..estimate import align_streams, calibrate_hand_eye
     from ..io import atomic_write_text
@@ -209,7 +233,7 @@ def _cmd_handeye(args: argparse.Namespace) -> int:
     return 0
 
 
-def _as_json(res: Any, unit: str, align: Any, args: argparse.Namespace) -> dict[str, Any]:
+def _as_json(res: Any, unit: str, align: Any, args: Any) -> dict[str, Any]:
     def tf(T: Any, cov: np.ndarray, which: str) -> dict[str, Any]:
         q, t = T.as_quaternion_translation(scalar_first=False)
         rot, trans = res.bounds(which)

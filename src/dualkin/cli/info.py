@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 from typing import Any
+
+from ._common import typed
 
 
 def add_parser(sub: Any) -> None:
@@ -13,8 +16,15 @@ def add_parser(sub: Any) -> None:
     pi.set_defaults(func=_cmd_info)
 
 
+@dataclass(frozen=True)
+class InfoArgs:
+    """The options of ``dualkin info``."""
 
-def _cmd_info(args: argparse.Namespace) -> int:
+    file: str
+
+
+def _cmd_info(ns: argparse.Namespace) -> int:
+    args = typed(InfoArgs, ns)
     from ..io import read_markers
 
     data = read_markers(args.file)

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ._common import TABLE_SUFFIXES, CLIError, output_set, positive_float
+from ._common import TABLE_SUFFIXES, CLIError, output_set, positive_float, typed
 
 
 def add_parser(sub: Any) -> None:
@@ -64,7 +65,18 @@ def _write_screws(fh: Any, R: Any, fmt: Any, meta: dict[str, Any] | None) -> Non
             w.write(_screw_columns(R[lo: lo + CHUNK_ROWS].screw(), lo))
 
 
-def _cmd_screw(args: argparse.Namespace) -> int:
+@dataclass(frozen=True)
+class ScrewArgs:
+    """The options of ``dualkin screw``."""
+
+    poses: str
+    output: str | None
+    tol: float | None
+    force: bool
+
+
+def _cmd_screw(ns: argparse.Namespace) -> int:
+    args = typed(ScrewArgs, ns)
     from .._text import printable
     from ..io import read_poses
     from ..kinematics import Displacement
