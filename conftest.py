@@ -1,9 +1,17 @@
-"""Doctest namespace for the examples in docstrings and the README: ``np`` and ``dk``."""
+"""Doctest namespace for the examples in docstrings and the README: ``np`` and ``dk``.
+
+Also: modules of optional extras that are not installed are not collected."""
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pytest
+
+# The compiled kernels need numba (the optional ``fast`` extra): without it, their module is
+# not collected for its doctests (tests/test_backend.py skips instead).
+collect_ignore = [] if importlib.util.find_spec("numba") else ["src/dualkin/_numba.py"]
 
 
 @pytest.fixture(autouse=True)

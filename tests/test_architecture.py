@@ -104,3 +104,19 @@ def test_import_dualkin_loads_no_heavy_dependency(heavy: str) -> None:
     code = f"import sys, dualkin, dualkin.io, dualkin.cli; assert {heavy!r} not in sys.modules"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_import_and_help_never_load_numba(backend: str) -> None:
+    """Not even with DUALKIN_BACKEND=numba: the kernels are imported on first use only."""
+    import os
+
+    code = ("import sys, runpy\nimport dualkin, dualkin.io, dualkin.cli\n"
+            "assert 'numba' not in sys.modules, 'import dualkin loaded numba'\n"
+            "sys.argv = ['dualkin', '--help']\n"
+            "try:\n    runpy.run_module('dualkin', run_name='__main__')\n"
+            "except SystemExit:\n    pass\n"
+            "assert 'numba' not in sys.modules, 'dualkin --help loaded numba'\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       env={**os.environ, "DUALKIN_BACKEND": backend})
+    assert r.returncode == 0, r.stderr

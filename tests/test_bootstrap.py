@@ -96,3 +96,50 @@ def test_method_is_a_deprecated_alias_of_kind() -> None:
     assert np.array_equal(new.mean.direction, old.mean.direction)
     with pytest.raises(ValueError, match="kind must be"):
         dk.mean_axis_uncertainty(seg, ref, kind="svd", **kw)
+
+
+def test_relative_poses_route_equals_the_marker_route_and_fits_less():
+    """mean_axis_uncertainty(segment_poses(...)) is the marker route's result, without fitting
+    the data again nor re-estimating the noise in the replicates."""
+    import dualkin.biomech.segments as segments
+
+    _, seg, ref = _clusters(3, n_frames=120)
+    kw = dict(n_boot=3, seed=7, min_angle=np.radians(10))
+    by_markers = dk.mean_axis_uncertainty(seg, ref, times=seg.times, **kw)
+    rel = dk.segment_poses(seg, ref)
+    calls = []
+    real = segments.fit_displacement
+
+    def counting(p0, p1, **k):
+        calls.append(np.shape(p1))
+        return real(p0, p1, **k)
+
+    segments.fit_displacement = counting
+    try:
+        by_poses = dk.mean_axis_uncertainty(rel, times=seg.times, **kw)
+    finally:
+        segments.fit_displacement = real
+    assert by_poses.direction_rms == by_markers.direction_rms
+    assert by_poses.position_rms == by_markers.position_rms
+    np.testing.assert_array_equal(by_poses.directions, by_markers.directions)
+    assert by_poses.sigma == rel.sigma
+    # two clusters × 3 replicates; no refit of the data or of its noise-free copy, no
+    # frame-to-frame noise fits (T − 1 frames)
+    assert len(calls) == 2 * 3
+    assert all(c[0] == 120 for c in calls)
+
+
+def test_relative_poses_route_keeps_gaps_and_checks_its_arguments():
+    _, seg, ref = _clusters(4, n_frames=100)
+    pts = np.array(seg.points)
+    pts[40:45, 1] = np.nan
+    rel = dk.segment_poses(pts, ref)
+    assert rel.segment_present is not None and not rel.segment_present[42, 1]
+    u = dk.mean_axis_uncertainty(rel, n_boot=2, min_angle=np.radians(10))
+    assert u.n == 2
+    with pytest.raises(ValueError, match="reference"):
+        dk.mean_axis_uncertainty(rel, ref, n_boot=2)
+    old = dk.RelativePoses(**{**{f: getattr(rel, f) for f in rel.__dataclass_fields__},
+                              "segment_present": None})
+    with pytest.raises(ValueError, match="present"):
+        dk.mean_axis_uncertainty(old, n_boot=2)

@@ -963,3 +963,36 @@ class TestTrust:
         assert np.isnan(s.translation) and not s.is_translation and not s.is_identity
         twist = dk.DualVector([0.0, 0.0, 0.0], [np.nan, 0.0, 1.0])
         assert not dk.instantaneous_screw(twist).is_translation
+
+
+def test_one_private_constructor_broadcasts_copies_and_freezes():
+    from dualkin import Displacement as D
+
+    Q = np.eye(3)
+    rho = np.zeros((4, 3))
+    R = D._new(Q, rho, copy=True)
+    assert R.shape == (4,) and not R.rotation.flags.writeable
+    rho[0] = 5.0  # copy=True: the caller's array is not aliased
+    assert R.translation[0, 0] == 0.0
+    with pytest.raises(ValueError, match=r"batch shape \(2,\) .* batch shape \(4,\)"):
+        D._new(np.broadcast_to(Q, (2, 3, 3)), rho)
+    R32 = R.astype(np.float32)
+    assert type(R32) is D and R32.dtype == np.float32 and R32.translation.dtype == np.float32
+    assert type(R + R) is dk.DualTensor and type(-R) is dk.DualTensor
+    assert type(2.0 * R) is dk.DualTensor
+
+
+def test_raise_at_worst_names_the_worst_element():
+    from dualkin._validate import check_core_shape, raise_at_worst
+
+    dev = np.array([[0.0, 3.0], [5.0, 1.0]])
+    with pytest.raises(dk.NotOrthogonalError, match=r"worst \(1, 0\) at batch indices"):
+        raise_at_worst(dev > 0.5, dev, lambda w, at: f"worst {w} {at}")
+    raise_at_worst(dev > 10, dev, lambda w, at: "never")
+    with pytest.raises(ValueError, match=r"x must have shape \(\.\.\., 3\), got \(2, 4\)"):
+        check_core_shape(np.zeros((2, 4)), (3,), "x")
+    bad = np.tile(np.eye(4), (3, 1, 1))
+    bad[2, 3, 0] = 0.5
+    bad[1, 3, 0] = 0.1
+    with pytest.raises(dk.NotOrthogonalError, match=r"worst at index \(2,\)"):
+        dk.Displacement.from_matrix(bad)

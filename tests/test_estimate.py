@@ -416,3 +416,74 @@ def test_fits_refuse_a_bad_tolerance(tol: float) -> None:
     lines = dk.DualVector(np.eye(3), np.zeros((3, 3)))
     with pytest.raises(ValueError, match="displacement_from_lines: tol must be"):
         dk.displacement_from_lines(lines, lines, tol=tol)
+
+
+# ----------------------------------------------------- the QCP solver itself
+@pytest.mark.parametrize("n_markers", [3, 4, 8])
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-4, 1.0, np.pi - 1e-8, np.pi])
+@pytest.mark.parametrize("noise", [0.0, 1e-3, 30.0])
+def test_qcp_equals_kabsch(n_markers: int, angle: float, noise: float,
+                           rng: np.random.Generator) -> None:
+    """The QCP rotation is the SVD's (to rounding, scaled by the conditioning s₂/s₁) at the edge
+    angles, with 3 markers and with noise as large as the cluster."""
+    tpl = rng.standard_normal((n_markers, 3)) * 30.0
+    axis = np.array([0.3, -0.8, 0.52]) / np.linalg.norm([0.3, -0.8, 0.52])
+    R = dk.Displacement.exp(dk.DualVector(axis * angle, [5.0, -3.0, 2.0]))
+    p1 = R.apply(tpl) + noise * rng.standard_normal(tpl.shape)
+    fit = dk.fit_displacement(tpl, p1)
+    Qk, rk = _reference_kabsch(tpl, p1)
+    assert bool(fit.valid)
+    s = np.linalg.svd(tpl - tpl.mean(0), compute_uv=False)
+    tol = 1e-13 * s[0] / s[1]
+    np.testing.assert_allclose(fit.displacement.rotation, Qk, atol=tol)
+    np.testing.assert_allclose(fit.displacement.translation, rk, atol=tol * 100)
+    if noise == 0.0:
+        np.testing.assert_allclose(fit.displacement.rotation, R.rotation, atol=1e-12)
+
+
+def test_qcp_batch_matches_per_frame_kabsch(rng: np.random.Generator) -> None:
+    R = dk.Displacement.random(rng, 300, translation_scale=50.0)
+    tpl = rng.standard_normal((5, 3)) * 40.0
+    p1 = R[:, None].apply(tpl) + rng.uniform(0, 5) * rng.standard_normal((300, 5, 3))
+    fit = dk.fit_displacement(tpl, p1)
+    for k in range(0, 300, 17):
+        Qk, rk = _reference_kabsch(tpl, p1[k])
+        np.testing.assert_allclose(fit.displacement.rotation[k], Qk, atol=1e-12)
+        np.testing.assert_allclose(fit.displacement.translation[k], rk, atol=1e-10)
+
+
+def test_double_top_eigenvalue_goes_to_the_svd() -> None:
+    """A mirrored regular tetrahedron: Horn's top eigenvalue is double (no unique best rotation);
+    the frame falls back to the SVD, whose answer is proper and the reference's."""
+    from dualkin.estimate.lines import _proper_svd_rotation
+
+    tet = np.array([[1.0, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]])
+    mirrored = tet * [1.0, 1.0, -1.0]
+    fit = dk.fit_displacement(tet, mirrored)
+    assert bool(fit.valid)
+    H = tet.T @ mirrored
+    np.testing.assert_array_equal(fit.displacement.rotation, _proper_svd_rotation(H))
+    assert np.linalg.det(fit.displacement.rotation) == pytest.approx(1.0)
+
+
+def test_fit_is_chunked_and_chunking_changes_nothing(monkeypatch: pytest.MonkeyPatch,
+                                                     rng: np.random.Generator) -> None:
+    from dualkin import _backend
+
+    R = dk.Displacement.random(rng, 1000)
+    tpl = rng.standard_normal((4, 3))
+    p1 = R[:, None].apply(tpl) + 0.01 * rng.standard_normal((1000, 4, 3))
+    p1[::9, 1] = np.nan
+    whole = dk.fit_displacement(tpl, p1)
+    monkeypatch.setattr(_backend, "CHUNK", 64)
+    chunked = dk.fit_displacement(tpl, p1)
+    np.testing.assert_array_equal(whole.displacement.rotation, chunked.displacement.rotation)
+    np.testing.assert_array_equal(whole.rms, chunked.rms)
+    np.testing.assert_array_equal(whole.reason, chunked.reason)
+    psi = R.log()
+    monkeypatch.setattr(_backend, "CHUNK", 100000)
+    a = (R.log().dual, dk.Displacement.exp(psi).rotation)
+    monkeypatch.setattr(_backend, "CHUNK", 7)
+    b = (R.log().dual, dk.Displacement.exp(psi).rotation)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)

@@ -455,3 +455,29 @@ def test_axes_analysis_reports_the_residual() -> None:
     assert "10 frames above 5 x the median flagged" in res.summary()
     assert res.meta()["fit_residual"]["flagged_frames"] == 10
     assert res.meta()["first_frame"] == 7
+
+
+def test_segment_poses_checks_only_the_template_frame(rng, monkeypatch):
+    """A usable reference frame is the only frame checked as a template (no pass over all)."""
+    import dualkin.biomech.segments as segments
+
+    tpl = rng.standard_normal((4, 3)) * 50
+    R = dk.Displacement.random(rng, 500)
+    markers = R[:, None].apply(tpl)
+    checked = []
+    real = segments._usable
+
+    def spy(seg, ref, frames, tol):
+        out = real(seg, ref, frames, tol)
+        checked.append(len(out))
+        return out
+
+    monkeypatch.setattr(segments, "_usable", spy)
+    rel = dk.segment_poses(markers, markers[:, ::-1] * 1.0, reference_frame=17)
+    assert rel.reference_frame == 17 and checked == [1]
+    checked.clear()
+    markers[17, 2] = np.nan  # unusable: the first usable frame is taken
+    markers[:5, 0] = np.nan
+    rel = dk.segment_poses(markers, reference_frame=17)
+    assert rel.reference_frame == 5
+    assert checked[0] == 1 and sum(checked) < 500

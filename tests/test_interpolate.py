@@ -263,7 +263,7 @@ class TestApi:
         rho = np.array(R.translation)
         rho[2, 0] = np.nan
         with pytest.raises(ValueError, match="finite"):
-            dk.ScrewInterpolator([0, 1, 2, 3], dk.Displacement._from_qr(np.array(R.rotation), rho))
+            dk.ScrewInterpolator([0, 1, 2, 3], dk.Displacement._new(np.array(R.rotation), rho))
 
     @pytest.mark.parametrize("kind", KINDS)
     def test_outside_the_range(self, rng: np.random.Generator, kind: str) -> None:

@@ -163,7 +163,7 @@ class TestChordal:
 
     def test_not_unique(self) -> None:
         half = dk.Displacement.from_rotation_translation(np.diag([-1.0, -1.0, 1.0]), np.zeros(3))
-        R = dk.Displacement._from_qr(np.stack([np.eye(3), half.rotation]), np.zeros((2, 3)))
+        R = dk.Displacement._new(np.stack([np.eye(3), half.rotation]), np.zeros((2, 3)))
         with pytest.raises(ValueError, match="not unique"):
             R.mean(method="chordal")
         with pytest.raises(ValueError, match="not unique"):
@@ -197,12 +197,12 @@ class TestWeightsAndData:
         rho = np.array(R.translation)
         Q[3] = np.nan
         rho[7, 1] = np.nan
-        Rn = dk.Displacement._from_qr(Q, rho)
+        Rn = dk.Displacement._new(Q, rho)
         keep = np.ones(10, bool)
         keep[[3, 7]] = False
         for method in ("bi-invariant", "chordal"):
             assert Rn.mean(method=method).allclose(R[keep].mean(method=method), rtol=0, atol=1e-14)
-        all_nan = dk.Displacement._from_qr(np.full((2, 3, 3), np.nan), np.zeros((2, 3)))
+        all_nan = dk.Displacement._new(np.full((2, 3, 3), np.nan), np.zeros((2, 3)))
         with pytest.raises(ValueError, match="no pose"):
             all_nan.mean()
 

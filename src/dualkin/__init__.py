@@ -22,6 +22,7 @@ _interrupt.install_if_command()
 import numpy as np  # noqa: F401  (used by the doctest above)
 
 from . import dual
+from ._backend import get_backend, set_backend
 from .algebra import (
     DualNumber,
     DualTensor,
@@ -190,6 +191,7 @@ __all__ = [
     "fha_error",
     "finite_helical_axes",
     "fit_displacement",
+    "get_backend",
     "instantaneous_helical_axes",
     "instantaneous_screw",
     "inverse_variance_weights",
@@ -209,6 +211,7 @@ __all__ = [
     "right_jacobian_inv",
     "sclerp",
     "segment_poses",
+    "set_backend",
     "sin",
     "solve_ax_xb",
     "solve_ax_zb",

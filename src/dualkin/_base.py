@@ -60,6 +60,8 @@ class DualArray:
     __array_priority__ = 1000.0
     __array_ufunc__: Any = None  # ndarray (op) dual object defers to our reflected operators
     __hash__ = None  # type: ignore[assignment]
+    #: The class of sums, differences, negatives and scalings (None: this class).
+    _algebra_type: ClassVar[type[DualArray] | None] = None
 
     _real: np.ndarray
     _dual: np.ndarray
@@ -322,11 +324,12 @@ def batch_key(key: Any, batch_shape: tuple[int, ...], name: str,
 
 
 def _plain(a: DualArray) -> type[Any]:
-    """The plain algebraic class of ``a`` (a Displacement plus anything is a DualTensor)."""
-    for klass in type(a).__mro__:
-        if klass.__dict__.get("_plain_class", False):
-            return klass
-    return type(a)
+    """The class of algebraic results (sums, negation, scaling) of ``a``.
+
+    A class states it as ``_algebra_type`` when it is not closed under the
+    algebra (a Displacement plus anything is a DualTensor); otherwise its own.
+    """
+    return a._algebra_type or type(a)
 
 
 def _linear_result(a: DualArray, b: DualArray) -> type[Any]:

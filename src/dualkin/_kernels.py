@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from functools import cache, lru_cache
 from math import comb, factorial
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -349,3 +349,282 @@ def dot4(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Dot product of 4-vectors (quaternions) over the last axis, shape (...)."""
     return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
             + a[..., 2] * b[..., 2] + a[..., 3] * b[..., 3])
+
+
+# ----------------------------------------------------------------------------
+# Shared constants and formulas of the numpy path and the compiled kernels
+# (dualkin._numba).  The formulas below are plain arithmetic on arrays or
+# scalars (no branches), so the numpy code calls them on whole arrays and the
+# numba kernels compile the very same functions for one pose at a time; the
+# branch rules (which formula where) use the thresholds named here, in both.
+# ----------------------------------------------------------------------------
+
+#: Series threshold of sinc, cosc and half_cot_half (float64).
+SMALL = _SMALL
+#: Series threshold of sinc3 and log_coeff in float64 (their closed forms cancel).
+SMALL_CANCEL = 0.05
+#: The same in float32.
+SMALL_CANCEL_F32 = 1.0
+#: Below this sin α the rotation is π within rounding (the sign rule of the log applies).
+PI_NOISE = 4 * float(np.finfo(np.float64).eps)
+
+#: Marker fit (QCP): Newton on the characteristic quartic stops after a step
+#: smaller than this × λ (quadratic convergence: the next step would be ~1e-20).
+QCP_NEWTON_RTOL = 1e-10
+#: Marker fit (QCP): most Newton steps (a frame still moving then goes to the SVD).
+QCP_MAX_ITER = 60
+#: Marker fit (QCP): the pivot of the adjugate, relative to λ₀³, below which the
+#: top eigenvalue of Horn's matrix is (nearly) double and the frame goes to the SVD.
+QCP_FALLBACK = 1e-10
+
+
+def sinc_series(y2: Any) -> Any:
+    """sin x / x from x², below :data:`SMALL`."""
+    return 1.0 - y2 / 6.0 + y2 * y2 / 120.0
+
+
+def cosc_closed(y: Any) -> Any:
+    """(1 − cos x)/x² as 2 sin²(x/2)/x²."""
+    h = np.sin(0.5 * y) / y
+    return 2.0 * h * h
+
+
+def cosc_series(y2: Any) -> Any:
+    """(1 − cos x)/x² from x², below :data:`SMALL`."""
+    return 0.5 - y2 / 24.0 + y2 * y2 / 720.0
+
+
+def sinc3_closed(y: Any) -> Any:
+    """(x − sin x)/x³ (closed form; cancels below :data:`SMALL_CANCEL`)."""
+    return (y - np.sin(y)) / (y * y * y)
+
+
+def sinc3_series(y2: Any) -> Any:
+    """(x − sin x)/x³ from x², below :data:`SMALL_CANCEL`."""
+    return 1.0 / 6.0 - y2 / 120.0 + y2 * y2 / 5040.0 - y2 * y2 * y2 / 362880.0
+
+
+def log_coeff_closed(y: Any) -> Any:
+    """(1/x²)(1 − (x/2)cot(x/2)) (closed form; cancels below :data:`SMALL_CANCEL`)."""
+    h = 0.5 * y
+    return (1.0 - h * np.cos(h) / np.sin(h)) / (y * y)
+
+
+def log_coeff_series(y2: Any) -> Any:
+    """(1/x²)(1 − (x/2)cot(x/2)) from x², below :data:`SMALL_CANCEL`."""
+    return 1.0 / 12.0 + y2 / 720.0 + y2 * y2 / 30240.0 + y2 * y2 * y2 / 1209600.0
+
+
+def sym3_top_eigenvalues(c00: Any, c11: Any, c22: Any, c01: Any, c02: Any,
+                         c12: Any) -> tuple[Any, Any, Any]:
+    """(p, l1, l2): mean eigenvalue and the two largest eigenvalues of a symmetric 3×3.
+
+    Closed form (trigonometric): with B = (C − p I)/q, q = √(tr (C − pI)²/6),
+    λ = p + 2q cos(φ + 2πk/3), φ = acos(det B / 2)/3.  Valid where q > 0 (the
+    caller sets l1 = l2 = p where q = 0).  The absolute error of each λ is
+    ~ eps · λ₁, enough for the ratio test s₂/s₁ ≥ collinear_tol.
+    """
+    p = (c00 + c11 + c22) / 3.0
+    d0, d1, d2 = c00 - p, c11 - p, c22 - p
+    q = np.sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * (c01 * c01 + c02 * c02 + c12 * c12)) / 6.0)
+    det = (d0 * (d1 * d2 - c12 * c12) - c01 * (c01 * d2 - c12 * c02)
+           + c02 * (c01 * c12 - d1 * c02))
+    r = 0.5 * det / (q * q * q)
+    r = np.minimum(np.maximum(r, -1.0), 1.0)
+    phi = np.arccos(r) / 3.0
+    l1 = p + 2.0 * q * np.cos(phi)
+    l3 = p + 2.0 * q * np.cos(phi + 2.0943951023931953)  # + 2π/3
+    l2 = 3.0 * p - l1 - l3
+    return p, l1, l2
+
+
+def horn_quartic(sxx: Any, sxy: Any, sxz: Any, syx: Any, syy: Any, syz: Any, szx: Any,
+                 szy: Any, szz: Any) -> tuple[Any, Any, Any]:
+    """(c2, c1, c0) of det(λI − N) = λ⁴ + c2 λ² + c1 λ + c0, N Horn's matrix of S.
+
+    S = Σ w x0 x1ᵀ (S_ab = Σ w x0_a x1_b); c2 = −2‖S‖², c1 = −8 det S,
+    c0 = det N (written, as in the QCP method, through the 2×2 minors of S).
+    """
+    sxx2, syy2, szz2 = sxx * sxx, syy * syy, szz * szz
+    sxy2, syz2, sxz2 = sxy * sxy, syz * syz, sxz * sxz
+    syx2, szy2, szx2 = syx * syx, szy * szy, szx * szx
+    c2 = -2.0 * (sxx2 + syy2 + szz2 + sxy2 + syx2 + sxz2 + szx2 + syz2 + szy2)
+    c1 = 8.0 * (sxx * syz * szy + syy * szx * sxz + szz * sxy * syx
+                - sxx * syy * szz - syz * szx * sxy - szy * syx * sxz)
+    syzszymsyyszz2 = 2.0 * (syz * szy - syy * szz)
+    sxx2syy2szz2syz2szy2 = syy2 + szz2 - sxx2 + syz2 + szy2
+    sxzpszx = sxz + szx
+    syzpszy = syz + szy
+    sxypsyx = sxy + syx
+    syzmszy = syz - szy
+    sxzmszx = sxz - szx
+    sxymsyx = sxy - syx
+    sxxpsyy = sxx + syy
+    sxxmsyy = sxx - syy
+    sxy2sxz2syx2szx2 = sxy2 + sxz2 - syx2 - szx2
+    c0 = (sxy2sxz2syx2szx2 * sxy2sxz2syx2szx2
+          + (sxx2syy2szz2syz2szy2 + syzszymsyyszz2) * (sxx2syy2szz2syz2szy2 - syzszymsyyszz2)
+          + (-(sxzpszx) * (syzmszy) + (sxymsyx) * (sxxmsyy - szz))
+          * (-(sxzmszx) * (syzpszy) + (sxymsyx) * (sxxmsyy + szz))
+          + (-(sxzpszx) * (syzpszy) - (sxypsyx) * (sxxpsyy - szz))
+          * (-(sxzmszx) * (syzmszy) - (sxypsyx) * (sxxpsyy + szz))
+          + (+(sxypsyx) * (syzpszy) + (sxzpszx) * (sxxmsyy + szz))
+          * (-(sxymsyx) * (syzmszy) + (sxzpszx) * (sxxpsyy + szz))
+          + (+(sxypsyx) * (syzmszy) + (sxzmszx) * (sxxmsyy - szz))
+          * (-(sxymsyx) * (syzpszy) + (sxzmszx) * (sxxpsyy - szz)))
+    return c2, c1, c0
+
+
+def newton_step(lam: Any, c2: Any, c1: Any, c0: Any) -> Any:
+    """One Newton step on λ⁴ + c2 λ² + c1 λ + c0 (the step to subtract)."""
+    a = lam * lam
+    b = (a + c2) * lam
+    f = a * a + c2 * a + c1 * lam + c0
+    fp = 2.0 * (b + a * lam) + c1  # 4λ³ + 2 c2 λ + c1
+    return f / fp
+
+
+def horn_adjugate_diagonal(a00: Any, a01: Any, a02: Any, a03: Any, a11: Any, a12: Any,
+                           a13: Any, a22: Any, a23: Any, a33: Any) -> tuple[Any, Any, Any, Any]:
+    """The diagonal cofactors of the symmetric 4×4 A = N − λI (the adjugate's diagonal)."""
+    m23 = a22 * a33 - a23 * a23
+    m13 = a12 * a33 - a13 * a23
+    m12 = a12 * a23 - a13 * a22
+    m03 = a02 * a33 - a03 * a23
+    m02 = a02 * a23 - a03 * a22
+    d0 = a11 * m23 - a12 * m13 + a13 * m12
+    d1 = a00 * m23 - a02 * m03 + a03 * m02
+    n13 = a11 * a33 - a13 * a13
+    n01 = a01 * a33 - a03 * a13
+    n03 = a01 * a13 - a03 * a11
+    d2 = a00 * n13 - a01 * n01 + a03 * n03
+    p12 = a11 * a22 - a12 * a12
+    p01 = a01 * a22 - a02 * a12
+    p02 = a01 * a12 - a02 * a11
+    d3 = a00 * p12 - a01 * p01 + a02 * p02
+    return d0, d1, d2, d3
+
+
+def quat_to_matrix_entries(w: Any, x: Any, y: Any, z: Any) -> tuple[Any, ...]:
+    """The 9 entries (row major) of the rotation of the quaternion (w, x, y, z) / |q|²."""
+    n = 2.0 / (w * w + x * x + y * y + z * z)
+    xx, yy, zz = x * x * n, y * y * n, z * z * n
+    xy, xz, yz = x * y * n, x * z * n, y * z * n
+    wx, wy, wz = w * x * n, w * y * n, w * z * n
+    return (1.0 - (yy + zz), xy - wz, xz + wy,
+            xy + wz, 1.0 - (xx + zz), yz - wx,
+            xz - wy, yz + wx, 1.0 - (xx + yy))
+
+
+def cross4(a0: Any, a1: Any, a2: Any, a3: Any, b0: Any, b1: Any, b2: Any, b3: Any,
+           c0: Any, c1: Any, c2: Any, c3: Any) -> tuple[Any, Any, Any, Any]:
+    """The 4-vector orthogonal to a, b, c (their generalised cross product).
+
+    For the three rows of A = N − λI other than the pivot row, this is the
+    pivot row of adj A (up to sign): the top eigenvector of Horn's matrix.
+    """
+    m01 = a0 * b1 - a1 * b0
+    m02 = a0 * b2 - a2 * b0
+    m03 = a0 * b3 - a3 * b0
+    m12 = a1 * b2 - a2 * b1
+    m13 = a1 * b3 - a3 * b1
+    m23 = a2 * b3 - a3 * b2
+    return (c1 * m23 - c2 * m13 + c3 * m12,
+            -(c0 * m23 - c2 * m03 + c3 * m02),
+            c0 * m13 - c1 * m03 + c3 * m01,
+            -(c0 * m12 - c1 * m02 + c2 * m01))
+
+
+def horn_matrix(sxx: Any, sxy: Any, sxz: Any, syx: Any, syy: Any, syz: Any, szx: Any,
+                szy: Any, szz: Any) -> tuple[Any, ...]:
+    """The 10 entries n00, n01, n02, n03, n11, n12, n13, n22, n23, n33 of Horn's matrix N.
+
+    The top eigenvector of N is the quaternion (w, x, y, z) of the rotation Q
+    maximising Σ w x1ᵀ Q x0, for S_ab = Σ w x0_a x1_b.
+    """
+    return (sxx + syy + szz, syz - szy, szx - sxz, sxy - syx,
+            sxx - syy - szz, sxy + syx, szx + sxz,
+            syy - sxx - szz, syz + szy,
+            szz - sxx - syy)
+
+
+#: Below this cos α the rotation axis is taken from the symmetric part of Q
+#: (vect Q = sin α u has lost too much of it: relative error ~ eps / sin α,
+#: here ≤ 2.3 eps); above it, ω = vect Q · α / sin α.
+NEAR_PI_COS = -0.9
+
+
+def exp_factors(alpha: Any, t: Any) -> tuple[Any, Any, Any, Any]:
+    """(sin α/α, (1 − cos α)/α², cos α, (α − sin α)/α³) from t = tan(α/4).
+
+    One transcendental call per pose (tan is a vectorised numpy loop; sin and
+    cos are not): h = sin(α/2) = 2t/(1 + t²), k = cos(α/2) = (1 − t²)/(1 + t²),
+    sin α = 2hk, cos α = 1 − 2h², 1 − cos α = 2h² (no cancellation).  For
+    α ≤ π, t ∈ [0, 1]: h is accurate to a few ulp relative, k and sin α to a
+    few ulp absolute.  The first two factors need their series below
+    :data:`SMALL`, the last below :data:`SMALL_CANCEL`.
+    """
+    u = 1.0 + t * t
+    h = 2.0 * t / u
+    k = (1.0 - t * t) / u
+    s = 2.0 * h * k
+    r = h / alpha
+    return s / alpha, 2.0 * r * r, 1.0 - 2.0 * h * h, (alpha - s) / (alpha * alpha * alpha)
+
+
+def log_half_cot_pos(alpha: Any, s: Any, c: Any, r: Any) -> Any:
+    """(α/2) cot(α/2) = (α/2)(r + c)/s, for c > 0 (r = √(s² + c²)).
+
+    From s = ‖vect Q‖ ∝ sin α and c = ½(tr Q − 1) ∝ cos α, with no
+    transcendental call: cot(α/2) = (r + c)/s = s/(r − c).  The rule: this
+    form where c > 0 (both terms add), :func:`log_half_cot_neg` where c ≤ 0.
+    """
+    return 0.5 * alpha * (r + c) / s
+
+
+def log_half_cot_neg(alpha: Any, s: Any, c: Any, r: Any) -> Any:
+    """(α/2) cot(α/2) = (α/2) s/(r − c), for c ≤ 0 (see :func:`log_half_cot_pos`)."""
+    return 0.5 * alpha * s / (r - c)
+
+
+def log_coeff_from_half_cot(alpha: Any, hch: Any) -> Any:
+    """(1/α²)(1 − (α/2)cot(α/2)) (closed form for α ≥ :data:`SMALL_CANCEL`)."""
+    return (1.0 - hch) / (alpha * alpha)
+
+
+def near_pi_omega(q00: Any, q01: Any, q02: Any, q10: Any, q11: Any, q12: Any, q20: Any,
+                  q21: Any, q22: Any, c: Any, alpha: Any, x0: Any, x1: Any, x2: Any,
+                  signed: Any, pick: Callable[..., Any]) -> tuple[Any, Any, Any]:
+    """ω near π from the symmetric part ½(Q + Qᵀ) − cos α I = (1 − cos α) u uᵀ.
+
+    The column of the largest diagonal pivot gives ±u (first of equal pivots);
+    its sign follows vect Q = (x0, x1, x2) where ``signed`` (sin α above
+    :data:`PI_NOISE`), else the largest-magnitude component of u is made
+    positive (the column's pivot is positive, which is that rule).
+    ``pick(k0, k1, a, b, c)`` selects a where k0, else b where k1, else c.
+    """
+    d0, d1, d2 = q00 - c, q11 - c, q22 - c
+    s01, s02, s12 = 0.5 * (q01 + q10), 0.5 * (q02 + q20), 0.5 * (q12 + q21)
+    k0 = np.logical_and(d0 >= d1, d0 >= d2)
+    k1 = np.logical_and(np.logical_not(k0), d1 >= d2)
+    c0 = pick(k0, d0, k1, s01, s02)
+    c1 = pick(k0, s01, k1, d1, s12)
+    c2 = pick(k0, s02, k1, s12, d2)
+    f = alpha / np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    flip = np.logical_and(c0 * x0 + c1 * x1 + c2 * x2 < 0, signed)
+    f = f * (1.0 - 2.0 * flip)
+    return c0 * f, c1 * f, c2 * f
+
+
+def cloud_surely_spread(c00: Any, c11: Any, c22: Any, c01: Any, c02: Any, c12: Any,
+                        tol: Any) -> Any:
+    """True where a covariance's λ₂/λ₁ ≥ tol² is certain without its eigenvalues.
+
+    With p₁ = tr C = Σλ and p₂ = Σ of the principal 2×2 minors = λ₁λ₂ + λ₃(λ₁ + λ₂)
+    ≤ 3λ₁λ₂ and p₁² ≥ λ₁², p₂ ≥ 3 tol² p₁² implies λ₂/λ₁ ≥ tol².  The rule, in both
+    backends: the closed-form eigenvalues (:func:`sym3_top_eigenvalues`) only where this
+    is False.
+    """
+    p1 = c00 + c11 + c22
+    p2 = (c00 * c11 - c01 * c01) + (c00 * c22 - c02 * c02) + (c11 * c22 - c12 * c12)
+    return p2 >= 3.0 * tol * tol * (p1 * p1)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _kernels as K
+from . import _se3
 
 __all__ = [
     "exp_rotation",
@@ -24,31 +25,18 @@ def exp_rotation(omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rodrigues: Q = cos α I + sinc(α) ω̃ + cosc(α) ω ωᵀ, α = ‖ω‖.
 
     Returns ``(Q, alpha)`` with Q of shape (..., 3, 3) and alpha of shape (...).
-    Written component by component (no batched 3×3 products): this is a hot path.
+    The rotation part of :func:`dualkin._se3.exp` (one formula for both).
     """
-    w0, w1, w2 = omega[..., 0], omega[..., 1], omega[..., 2]
-    alpha = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-    a = K.sinc(alpha)
-    b = K.cosc(alpha)
-    c = np.cos(alpha)
-    Q = np.empty(omega.shape[:-1] + (3, 3), dtype=omega.dtype)
-    bw0, bw1, bw2 = b * w0, b * w1, b * w2
-    aw0, aw1, aw2 = a * w0, a * w1, a * w2
-    Q[..., 0, 0] = c + bw0 * w0
-    Q[..., 1, 1] = c + bw1 * w1
-    Q[..., 2, 2] = c + bw2 * w2
-    Q[..., 0, 1] = bw0 * w1 - aw2
-    Q[..., 1, 0] = bw0 * w1 + aw2
-    Q[..., 0, 2] = bw0 * w2 + aw1
-    Q[..., 2, 0] = bw0 * w2 - aw1
-    Q[..., 1, 2] = bw1 * w2 - aw0
-    Q[..., 2, 1] = bw1 * w2 + aw0
-    return Q, alpha
+    shape = omega.shape[:-1]
+    w = omega.reshape(-1, 3)
+    Q, _ = _se3.exp(w, np.zeros_like(w))
+    alpha = np.sqrt(w[:, 0] * w[:, 0] + w[:, 1] * w[:, 1] + w[:, 2] * w[:, 2])
+    return Q.reshape(shape + (3, 3)), alpha.reshape(shape)
 
 
 #: Below this sin α (≈ 4 ulp of the entries of Q), vect Q is rounding noise:
 #: the rotation is π within rounding and the sign rule of log_rotation applies.
-_PI_NOISE = 4 * np.finfo(np.float64).eps
+_PI_NOISE = K.PI_NOISE
 
 
 def log_rotation(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -58,10 +46,12 @@ def log_rotation(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     α = 0), angle α ∈ [0, π] (shape (...)) and ω = α u (zero where α = 0).
 
     Method.  α = atan2(‖vect Q‖, ½(trace Q − 1)), accurate on the whole range
-    (never acos).  For α < π/2 (cos α > 0), ω = vect Q · α/sin α, well
-    conditioned.  For α ≥ π/2, vect Q = sin α u loses the axis as α → π, so u
-    is taken from the symmetric part, ½(Q + Qᵀ) − cos α I = (1 − cos α) u uᵀ,
-    through its largest diagonal pivot, and its sign from vect Q (u · vect Q ≥ 0).
+    (never acos).  Where cos α ≥ ``NEAR_PI_COS`` (−0.9, i.e. α ≲ 154°),
+    ω = vect Q · α/sin α, well conditioned (sin α ≥ 0.43).  Nearer π,
+    vect Q = sin α u loses the axis, so u is taken from the symmetric part,
+    ½(Q + Qᵀ) − cos α I = (1 − cos α) u uᵀ, through its largest diagonal pivot,
+    and its sign from vect Q (u · vect Q ≥ 0); this branch runs only on those
+    poses (:func:`dualkin._kernels.near_pi_omega`).
 
     Sign rule at π: where ‖vect Q‖ is at rounding level (≤ 4 eps, so α is π
     within rounding and vect Q carries no sign), u is the one of ±u whose
@@ -70,42 +60,7 @@ def log_rotation(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ``Displacement.screw`` everywhere.
     """
     batch = Q.shape[:-2]
-    Q = Q.reshape(-1, 3, 3)
-    q00, q01, q02 = Q[..., 0, 0], Q[..., 0, 1], Q[..., 0, 2]
-    q10, q11, q12 = Q[..., 1, 0], Q[..., 1, 1], Q[..., 1, 2]
-    q20, q21, q22 = Q[..., 2, 0], Q[..., 2, 1], Q[..., 2, 2]
-    c = 0.5 * (q00 + q11 + q22 - 1.0)
-    np.clip(c, -1.0, 1.0, out=c)
-    x0 = 0.5 * (q21 - q12)
-    x1 = 0.5 * (q02 - q20)
-    x2 = 0.5 * (q10 - q01)
-    s = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-    alpha = np.arctan2(s, c)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = alpha / s
-    ratio[(s == 0) & ~np.isnan(alpha)] = 1.0  # α = 0: ω = 0; NaN input stays NaN
-    omega = np.empty(Q.shape[:-1], dtype=Q.dtype)
-    omega[..., 0] = x0 * ratio
-    omega[..., 1] = x1 * ratio
-    omega[..., 2] = x2 * ratio
-    near_pi = c < 0
-    if np.any(near_pi):
-        # symmetric part minus cos α on the diagonal: (1 − cos α) u uᵀ
-        d0, d1, d2 = q00 - c, q11 - c, q22 - c
-        s01, s02, s12 = 0.5 * (q01 + q10), 0.5 * (q02 + q20), 0.5 * (q12 + q21)
-        k0 = (d0 >= d1) & (d0 >= d2)
-        k1 = ~k0 & (d1 >= d2)
-        c0 = np.where(k0, d0, np.where(k1, s01, s02))
-        c1 = np.where(k0, s01, np.where(k1, d1, s12))
-        c2 = np.where(k0, s02, np.where(k1, s12, d2))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            f = alpha / np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-        flip = (c0 * x0 + c1 * x1 + c2 * x2 < 0) & (s > _PI_NOISE)
-        f[flip] = -f[flip]
-        with np.errstate(invalid="ignore"):  # inf · 0 off the near-π elements, discarded
-            omega[near_pi, 0] = (c0 * f)[near_pi]
-            omega[near_pi, 1] = (c1 * f)[near_pi]
-            omega[near_pi, 2] = (c2 * f)[near_pi]
+    omega, alpha, _, _ = _se3.log_rotation_flat(Q.reshape(-1, 3, 3))
     with np.errstate(invalid="ignore", divide="ignore"):
         u = omega / alpha[..., None]
     return u.reshape(batch + (3,)), alpha.reshape(batch), omega.reshape(batch + (3,))

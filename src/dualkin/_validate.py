@@ -1,16 +1,28 @@
 """Validation and freezing helpers shared by every layer (private).
 
 One place for the things every result class and constructor does: make array
-fields read-only (:func:`freeze`), check tolerances (:func:`tolerance`).
+fields read-only (:func:`freeze`), check tolerances (:func:`tolerance`), check the
+core shape of an input (:func:`check_core_shape`), and raise naming the worst batch
+element of a check (:func:`raise_at_worst`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-__all__ = ["freeze", "frozen_array", "tolerance"]
+from .errors import NotOrthogonalError, format_indices
+
+__all__ = [
+    "check_core_shape",
+    "freeze",
+    "frozen_array",
+    "raise_at_worst",
+    "tolerance",
+    "worst_index",
+]
 
 
 def tolerance(value: Any, name: str, where: str, *, allow_zero: bool = False) -> float:
@@ -63,3 +75,30 @@ def freeze(obj: Any) -> None:
     for name, value in vars(obj).items():
         if isinstance(value, np.ndarray):
             object.__setattr__(obj, name, frozen_array(value))
+
+
+def check_core_shape(a: np.ndarray, core: tuple[int, ...], what: str) -> None:
+    """Raise ValueError unless ``a`` has shape ``(..., *core)``: "{what} must have shape …"."""
+    n = len(core)
+    if a.ndim < n or a.shape[a.ndim - n:] != core:
+        raise ValueError(f"{what} must have shape (..., {', '.join(map(str, core))}), "
+                         f"got {a.shape}")
+
+
+def worst_index(bad: np.ndarray, dev: np.ndarray) -> tuple[int, ...]:
+    """The batch index of the largest ``dev`` among the ``bad`` elements."""
+    flat = int(np.argmax(np.where(bad, dev, -np.inf)))
+    return tuple(int(i) for i in np.unravel_index(flat, dev.shape))
+
+
+def raise_at_worst(bad: np.ndarray, dev: np.ndarray,
+                   message: Callable[[tuple[int, ...], str], str],
+                   exc: type[Exception] = NotOrthogonalError) -> None:
+    """Raise ``exc(message(worst, where))`` if any element is ``bad``.
+
+    ``worst`` is the batch index of the largest deviation ``dev`` among the bad
+    elements, ``where`` the text of :func:`~dualkin.errors.format_indices` for
+    all of them ("at batch indices (1,), (4,) and 3 more").
+    """
+    if np.any(bad):
+        raise exc(message(worst_index(bad, dev), format_indices(bad)))

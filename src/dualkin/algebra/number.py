@@ -80,7 +80,6 @@ class DualNumber(DualArray):
     __slots__ = ()
     _core_shape = ()
     _kind = "dual number"
-    _plain_class = True
 
     @property
     def is_zero_divisor(self) -> np.ndarray:

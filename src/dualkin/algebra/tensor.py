@@ -55,7 +55,6 @@ class DualTensor(DualArray):
     __slots__ = ()
     _core_shape = (3, 3)
     _kind = "dual tensor"
-    _plain_class = True
 
     # ---------------------------------------------------------- constructors
     @classmethod

@@ -42,7 +42,6 @@ class DualVector(DualArray):
     __slots__ = ()
     _core_shape = (3,)
     _kind = "dual vector"
-    _plain_class = True
 
     # ---------------------------------------------------------- constructors
     @classmethod

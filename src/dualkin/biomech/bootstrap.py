@@ -21,10 +21,11 @@ import numpy as np
 
 from .. import _kernels as K
 from .._validate import freeze
+from ..estimate.points import COLLINEAR_TOL as _COLLINEAR
 from .fha import finite_helical_axes
 from .isa import instantaneous_helical_axes
 from .mean_axis import MeanAxis
-from .segments import RelativePoses, _as_markers, segment_poses
+from .segments import RelativePoses, _as_markers, _relative_poses, segment_poses
 
 __all__ = ["AxisUncertainty", "inverse_variance_weights", "mean_axis_uncertainty"]
 
@@ -132,16 +133,24 @@ class AxisUncertainty:
         return float(np.degrees(self.direction_95))
 
 
-def _noise_free(rel: RelativePoses, seg: np.ndarray, ref: np.ndarray | None
-                ) -> tuple[np.ndarray, np.ndarray | None]:
+def _noise_free(rel: RelativePoses) -> tuple[np.ndarray, np.ndarray | None]:
     """Marker trajectories rebuilt from the fitted cluster poses; NaN where the data are."""
     s = rel.segment.displacement[:, None].apply(rel.segment_template)
-    s = np.where(np.isnan(seg), np.nan, s)
+    if rel.segment_present is not None:
+        s[~rel.segment_present] = np.nan
     r = None
-    if ref is not None and rel.reference is not None and rel.reference_template is not None:
+    if rel.reference is not None and rel.reference_template is not None:
         r = rel.reference.displacement[:, None].apply(rel.reference_template)
-        r = np.where(np.isnan(ref), np.nan, r)
+        if rel.reference_present is not None:
+            r[~rel.reference_present] = np.nan
     return s, r
+
+
+def _replicate(rel: RelativePoses, s: np.ndarray, r: np.ndarray | None) -> RelativePoses:
+    """The relative poses of replicate markers, at the data's template frame, no noise fit."""
+    method: Any = "svd"
+    return _relative_poses(s, r, rel.reference_frame, method, rel.segment.min_markers,
+                           _COLLINEAR, noise=False, sigma=rel.sigma)
 
 
 def _analyse(rel: RelativePoses, kind: str, times: np.ndarray, sigma: float | None,
@@ -166,9 +175,11 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
 
     Parameters
     ----------
-    segment, reference : array_like (T, n, 3) / (T, m, 3) or MarkerData
+    segment, reference : array_like (T, n, 3) / (T, m, 3) or MarkerData, or RelativePoses
         Marker trajectories of the moving and the reference segment
-        (reference None: the laboratory).
+        (reference None: the laboratory); or the already fitted poses of
+        :func:`~dualkin.segment_poses` (then ``reference`` is None, and their
+        fits, template frame and noise estimate are reused, not recomputed).
     kind : {"fha", "isa"}
         Finite (:func:`~dualkin.finite_helical_axes`) or instantaneous
         (:func:`~dualkin.instantaneous_helical_axes`) helical axes.
@@ -180,7 +191,7 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
         Marker noise per coordinate; default: the one estimated from the fits
         (for each cluster).
     reference_frame : int
-        As in :func:`~dualkin.segment_poses`.
+        As in :func:`~dualkin.segment_poses` (ignored with RelativePoses: theirs is used).
     times : array_like (T,), optional
         Frame times (default: the MarkerData's, else frame numbers).
     robust : bool
@@ -225,31 +236,42 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
         raise ValueError(f"mean_axis_uncertainty: kind must be 'fha' or 'isa', got {kind!r}")
     if sigma is not None and not (np.isfinite(sigma) and sigma >= 0):
         raise ValueError(f"mean_axis_uncertainty: sigma must be finite and >= 0, got {sigma}")
-    seg, seg_times = _as_markers(segment, "segment")
-    ref = None if reference is None else _as_markers(reference, "reference")[0]
-    if times is None:
-        times = seg_times if seg_times is not None else np.arange(seg.shape[0], dtype=float)
+    if isinstance(segment, RelativePoses):
+        if reference is not None:
+            raise ValueError("mean_axis_uncertainty: the reference is part of the RelativePoses; "
+                             "pass reference=None with them")
+        if segment.segment_present is None or (
+                segment.reference is not None and segment.reference_present is None):
+            raise ValueError("mean_axis_uncertainty: these RelativePoses do not record which "
+                             "markers are present; pass the marker trajectories instead")
+        rel = segment
+        if times is None:
+            times = np.arange(len(rel), dtype=float)
+    else:
+        seg, seg_times = _as_markers(segment, "segment")
+        ref = None if reference is None else _as_markers(reference, "reference")[0]
+        if times is None:
+            times = seg_times if seg_times is not None else np.arange(seg.shape[0], dtype=float)
+        rel = segment_poses(seg, ref, reference_frame=reference_frame)
     times = np.asarray(times, dtype=np.float64)
-    rel = segment_poses(seg, ref, reference_frame=reference_frame)
-    k0 = rel.reference_frame
-    sig = (float(sigma), float(sigma) if ref is not None else 0.0) if sigma is not None \
+    has_ref = rel.reference is not None
+    sig = (float(sigma), float(sigma) if has_ref else 0.0) if sigma is not None \
         else (float(rel.sigma[0]), float(rel.sigma[1]))
     mean = _analyse(rel, kind, times, sigma, axes_kwargs, robust)
     if mean is None:
         raise ValueError("mean_axis_uncertainty: no valid axis in the data")
-    s_hat, r_hat = _noise_free(rel, seg, ref)
-    centre = _analyse(segment_poses(s_hat, r_hat, reference_frame=k0), kind, times, sigma,
-                      axes_kwargs, robust)
-    if centre is None:
-        centre = mean
+    s_hat, r_hat = _noise_free(rel)
+    # The noise-free trajectories are rigid images of the templates by the fitted poses, so
+    # their fits return those poses (to rounding, ~1e-12 relative): their mean axis is the
+    # data's, and is not computed again.
+    centre = mean
     rng = np.random.default_rng(seed)
     dirs, pts, ang, dist = [], [], [], []
     for _ in range(int(n_boot)):
         s_b = s_hat + sig[0] * rng.standard_normal(s_hat.shape)
         r_b = None if r_hat is None else r_hat + sig[1] * rng.standard_normal(r_hat.shape)
         try:
-            m = _analyse(segment_poses(s_b, r_b, reference_frame=k0), kind, times, sigma,
-                         axes_kwargs, robust)
+            m = _analyse(_replicate(rel, s_b, r_b), kind, times, sigma, axes_kwargs, robust)
         except ValueError:  # a replicate without a reference frame or valid axes
             m = None
         if m is None:

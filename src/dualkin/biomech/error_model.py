@@ -148,7 +148,8 @@ def _errors(rel: RelativePoses | None, poses: Displacement, start: np.ndarray, e
         r = float(marker_spread(tpl))
         c0 = tpl.mean(axis=0)
         # the cluster's centroid at the start frame, in the reference segment's frame
-        c = poses[start].apply(c0) if moving else np.broadcast_to(c0, (K_, 3))
+        # (the centroid's trajectory once, then picked: no copy of the poses per axis)
+        c = poses.apply(c0)[start] if moving else np.broadcast_to(c0, (K_, 3))
         D = screws.distance_to(c)
         de, pe = fha_error(s, m, r, effective_angle, distance=D, translation=slide)
         de2 += de**2

@@ -152,7 +152,7 @@ def finite_helical_axes(segment: Any, reference: Any = None, *,
         if np.any(nope):
             Q = np.where(nope[:, None, None], np.nan, D.rotation)
             rho = np.where(nope[:, None], np.nan, D.translation)
-            D = Displacement._from_qr(Q, rho)
+            D = Displacement._new(Q, rho)
     se = np.clip(end, 0, None)
     pair_ok = (end >= 0) & pvalid[start] & pvalid[se]
     screws = D.screw()

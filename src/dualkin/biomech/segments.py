@@ -11,6 +11,9 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .. import _kernels as K
+from .. import _se3
+from .._backend import CHUNK as _CHUNK
 from .._validate import freeze as _freeze
 from .._validate import tolerance as _tolerance
 from ..errors import DegenerateMarkersError
@@ -69,6 +72,10 @@ class RelativePoses:
         Marker noise (per coordinate) of the segment and the reference
         clusters, estimated from rigid fits of consecutive frames
         (σ² = Σ n rms² / Σ 2(3n − 6)); 0 for the laboratory.
+    segment_present, reference_present : ndarray of bool, shape (T, n) / (T, m)
+        Which markers are present (finite) in each frame; what the bootstrap
+        keeps as gaps (:func:`~dualkin.mean_axis_uncertainty`).  None when not
+        recorded; ``reference_present`` is None without a reference segment.
     """
 
     poses: Displacement
@@ -80,6 +87,8 @@ class RelativePoses:
     segment_template: np.ndarray
     reference_template: np.ndarray | None
     sigma: tuple[float, float]
+    segment_present: np.ndarray | None = None
+    reference_present: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         _freeze(self)
@@ -186,7 +195,8 @@ def segment_poses(markers: Any, reference_markers: Any = None, *, reference_fram
         The frame k0 whose marker positions are the templates (negative counts
         from the end).  If some marker of either cluster is missing there (or
         the cluster is collinear), the first frame where all markers of both
-        clusters are present is used instead; the result records the frame used.
+        clusters are present (and not collinear) is used instead; the result
+        records the frame used.  Only k0 is checked unless it is unusable.
     method, min_markers, collinear_tol
         As in :func:`~dualkin.fit_displacement`.
 
@@ -232,58 +242,93 @@ def segment_poses(markers: Any, reference_markers: Any = None, *, reference_fram
             )
     if T == 0:
         raise DegenerateMarkersError("segment_poses: no frames")
-    full = np.isfinite(seg).all(axis=(1, 2))
-    gap = ~full
-    if ref is not None:
-        ref_full = np.isfinite(ref).all(axis=(1, 2))
-        full &= ref_full
-        gap |= ~ref_full
-    # frames usable as templates: all markers present, clusters not collinear
-    ok = full.copy()
-    for p in (seg, ref):
-        if p is not None and np.any(ok):
-            q = np.where(ok[:, None, None], p, 0.0)
-            x = q - q.mean(axis=1, keepdims=True)
-            s = np.linalg.svd(x, compute_uv=False)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                ok &= s[:, 1] >= collinear_tol * s[:, 0]
-    if not np.any(ok):
-        raise DegenerateMarkersError(
-            "segment_poses: no frame has all markers of the cluster(s) present (and not "
-            "collinear), so there is no reference frame"
-        )
     k0 = int(reference_frame)
     if not -T <= k0 < T:
         raise ValueError(f"segment_poses: reference_frame {k0} is out of range for {T} frames")
-    k0 %= T
-    if not ok[k0]:
-        k0 = int(np.argmax(ok))
-    tpl = seg[k0]
+    k0 = _template_frame(seg, ref, k0 % T, collinear_tol)
+    return _relative_poses(seg, ref, k0, method, min_markers, collinear_tol, noise=True)
+
+
+def _usable(seg: np.ndarray, ref: np.ndarray | None, frames: slice | np.ndarray,
+            collinear_tol: float) -> np.ndarray:
+    """Which of ``frames`` can be the template: all markers present, clusters not collinear."""
+    ok: np.ndarray | None = None
+    for p in (seg, ref):
+        if p is None:
+            continue
+        q = p[frames]
+        full = np.isfinite(q).all(axis=(1, 2))
+        q = np.where(full[:, None, None], q, 0.0)
+        x = q - q.mean(axis=1, keepdims=True)
+        sv = np.linalg.svd(x, compute_uv=False)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            good = full & (sv[:, 1] >= collinear_tol * sv[:, 0])
+        ok = good if ok is None else ok & good
+    assert ok is not None
+    return ok
+
+
+def _template_frame(seg: np.ndarray, ref: np.ndarray | None, k0: int,
+                    collinear_tol: float) -> int:
+    """k0 if it is usable as the template, else the first usable frame (searched in chunks)."""
+    if _usable(seg, ref, slice(k0, k0 + 1), collinear_tol)[0]:
+        return k0
+    T = seg.shape[0]
+    step = 256
+    for s in range(0, T, step):
+        ok = _usable(seg, ref, slice(s, min(T, s + step)), collinear_tol)
+        if np.any(ok):
+            return s + int(np.argmax(ok))
+        step = min(4 * step, 65536)
+    raise DegenerateMarkersError(
+        "segment_poses: no frame has all markers of the cluster(s) present (and not "
+        "collinear), so there is no reference frame"
+    )
+
+
+def _relative_poses(seg: np.ndarray, ref: np.ndarray | None, k0: int,
+                    method: Literal["svd", "lines"], min_markers: int, collinear_tol: float,
+                    *, noise: bool, sigma: tuple[float, float] | None = None) -> RelativePoses:
+    """The fits and relative poses for a known template frame k0 (with the noise estimate
+    when ``noise``, else ``sigma`` or NaN)."""
+    seg_present = np.isfinite(seg).all(axis=2)
+    gap = ~seg_present.all(axis=1)
+    ref_present = None
+    if ref is not None:
+        ref_present = np.isfinite(ref).all(axis=2)
+        gap |= ~ref_present.all(axis=1)
+    tpl = seg[k0].copy()
     sfit = fit_displacement(tpl, seg, method=method, min_markers=min_markers,
                             collinear_tol=collinear_tol)
-    poses = sfit.displacement
+    P = sfit.displacement
     valid = sfit.valid
     rfit = None
     rtpl = None
     if ref is not None:
-        rtpl = ref[k0]
+        rtpl = ref[k0].copy()
         rfit = fit_displacement(rtpl, ref, method=method, min_markers=min_markers,
                                 collinear_tol=collinear_tol)
-        poses = rfit.displacement.inv() @ poses
+        # P_ref⁻¹ P_seg = (Q_refᵀ Q_seg, Q_refᵀ ρ_seg − Q_refᵀ ρ_ref), Q_refᵀ as a view
+        Qi = np.swapaxes(rfit.displacement.rotation, -1, -2)
+        ri = -K.matvec(Qi, rfit.displacement.translation)
+        Q, rho = _se3.compose(Qi, ri, P.rotation, P.translation)
+        del Qi, ri
         valid = valid & rfit.valid
+    else:
+        Q, rho = np.array(P.rotation), np.array(P.translation)
     # the reference frame is the identity exactly (not a fit of noise to itself)
-    Q = np.array(poses.rotation)
-    rho = np.array(poses.translation)
     Q[k0] = np.eye(3)
     rho[k0] = 0.0
-    sigma = (_noise_sigma(seg, method, min_markers),
-             0.0 if ref is None else _noise_sigma(ref, method, min_markers))
+    if noise:
+        sigma = (_noise_sigma(seg, method, min_markers),
+                 0.0 if ref is None else _noise_sigma(ref, method, min_markers))
+    elif sigma is None:
+        sigma = (float("nan"), 0.0 if ref is None else float("nan"))
     return RelativePoses(
-        poses=Displacement._from_qr(Q, rho), valid=valid, gap=gap, reference_frame=k0,
+        poses=Displacement._new(Q, rho), valid=valid, gap=gap, reference_frame=k0,
         segment=sfit, reference=rfit, segment_template=tpl, reference_template=rtpl,
-        sigma=sigma,
+        sigma=sigma, segment_present=seg_present, reference_present=ref_present,
     )
-
 
 
 def _noise_sigma(markers: np.ndarray, method: Literal["svd", "lines"],
@@ -298,14 +343,20 @@ def _noise_sigma(markers: np.ndarray, method: Literal["svd", "lines"],
     """
     if markers.shape[0] < 2:
         return float("nan")
-    fit = fit_displacement(markers[:-1], markers[1:], method=method, min_markers=min_markers)
-    n = fit.n_used[fit.valid].astype(np.float64)
-    if n.size == 0:
+    ss = 0.0
+    dof = 0.0
+    T = markers.shape[0] - 1
+    step = 4 * _CHUNK  # in pieces: only n_used and rms are kept
+    for s in range(0, T, step):
+        e = min(T, s + step)
+        fit = fit_displacement(markers[s:e], markers[s + 1:e + 1], method=method,
+                               min_markers=min_markers)
+        n = fit.n_used[fit.valid].astype(np.float64)
+        ss += float((n * fit.rms[fit.valid] ** 2).sum())
+        dof += float((2.0 * (3.0 * n - 6.0)).sum())
+    if dof == 0.0:
         return float("nan")
-    ss = (n * fit.rms[fit.valid] ** 2).sum()
-    return float(np.sqrt(ss / (2.0 * (3.0 * n - 6.0)).sum()))
-
-
+    return float(np.sqrt(ss / dof))
 
 
 def _inputs(segment: Any, reference: Any, reference_frame: int, times: Any, rate: Any,

@@ -476,10 +476,9 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         if bootstrap:
             say(f"bootstrap ({bootstrap} replicates)")
             try:
-                unc = mean_axis_uncertainty(
-                    seg, ref, kind=kind, n_boot=bootstrap, sigma=sigma,
-                    reference_frame=reference_frame, times=data.times, robust=robust,
-                    seed=seed, **kw)
+                unc = mean_axis_uncertainty(  # the fitted poses: no second fit of the data
+                    rel, kind=kind, n_boot=bootstrap, sigma=sigma, times=data.times,
+                    robust=robust, seed=seed, **kw)
             except ValueError as exc:
                 note = str(exc)
     return AxesAnalysis(

@@ -1580,8 +1580,8 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
     rows = _unobservable_rows(deg)
     var_f = fit.var
     return HandEyeResult(
-        X=Displacement._from_qr(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX)),
-        Z=Displacement._from_qr(np.ascontiguousarray(fit.RZ), np.ascontiguousarray(fit.tZ)),
+        X=Displacement._new(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX)),
+        Z=Displacement._new(np.ascontiguousarray(fit.RZ), np.ascontiguousarray(fit.tZ)),
         X_covariance=cov[:6, :6].copy(),
         Z_covariance=cov[6:, 6:].copy(),
         covariance=cov,
@@ -1665,14 +1665,14 @@ def solve_ax_xb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor", "lines"]
                          f"got {method!r}")
     if method == "dual-tensor":
         Q, t, _ = _dual_polar_axxb(RA, tA, RB, tB)
-        return Displacement._from_qr(np.ascontiguousarray(Q), np.ascontiguousarray(t))
+        return Displacement._new(np.ascontiguousarray(Q), np.ascontiguousarray(t))
     var, estimate = _noise_setup(rotation_sigma, translation_sigma)
     RBi, tBi = _inverse(RB, tB)
     p = _Problem(RA, tA, RBi, tBi, _identity_maps(len(RA)), _inversion_map(RB, tB), tied=True)
     out = _run(p, method="ml", robust=False, var=var, estimate=estimate,
                frame="frame of A", origin="origin of A's frame", where="solve_ax_xb")
     fit: _Fit = out["fit"]
-    return Displacement._from_qr(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX))
+    return Displacement._new(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX))
 
 
 def _solve_lines(RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndarray
@@ -1680,8 +1680,8 @@ def _solve_lines(RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndarray
     from ..algebra.vector import DualVector
     from .lines import displacement_from_lines
 
-    sA = Displacement._from_qr(RA, tA).screw()
-    sB = Displacement._from_qr(RB, tB).screw()
+    sA = Displacement._new(RA, tA).screw()
+    sB = Displacement._new(RB, tB).screw()
     alpha = np.asarray(sA.angle)
     use = (alpha > 1e-9) & ~np.asarray(sA.is_translation) & ~np.asarray(sB.is_translation)
     if use.sum() < 2:
@@ -1764,5 +1764,5 @@ def solve_ax_zb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor"] = "ml",
                frame="frame of A's moving body", origin="origin of A's moving frame",
                where="solve_ax_zb")
     fit: _Fit = out["fit"]
-    return (Displacement._from_qr(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX)),
-            Displacement._from_qr(np.ascontiguousarray(fit.RZ), np.ascontiguousarray(fit.tZ)))
+    return (Displacement._new(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX)),
+            Displacement._new(np.ascontiguousarray(fit.RZ), np.ascontiguousarray(fit.tZ)))

@@ -187,8 +187,8 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
             RC = RX.T @ RG @ RZ
             tC = RX.T @ (np.einsum("nij,j->ni", RG, tZ) + tG - tX).T
             tC = tC.T
-    robot_true = Displacement._from_qr(np.ascontiguousarray(RG), tG * scale)
-    camera_true = Displacement._from_qr(np.ascontiguousarray(RC), tC * scale)
+    robot_true = Displacement._new(np.ascontiguousarray(RG), tG * scale)
+    camera_true = Displacement._new(np.ascontiguousarray(RC), tC * scale)
     # noise
     RGn = _rot(rng.normal(scale=rotation_sigma, size=(n, 3))) @ RG if rotation_sigma else RG
     RCn = _rot(rng.normal(scale=rotation_sigma, size=(n, 3))) @ RC if rotation_sigma else RC
@@ -211,9 +211,9 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
                 u = rng.normal(size=3)
                 RCn[i] = _rot(u / np.linalg.norm(u) * np.radians(rng.uniform(2, 5))) @ RCn[i]
     return HandEyeData(
-        robot=Displacement._from_qr(RGn, tGn * scale),
-        camera=Displacement._from_qr(RCn, tCn * scale),
+        robot=Displacement._new(RGn, tGn * scale),
+        camera=Displacement._new(RCn, tCn * scale),
         robot_true=robot_true, camera_true=camera_true,
-        X=Displacement._from_qr(np.ascontiguousarray(RX), np.asarray(tX, dtype=float) * scale),
-        Z=Displacement._from_qr(np.ascontiguousarray(RZ), np.asarray(tZ, dtype=float) * scale),
+        X=Displacement._new(np.ascontiguousarray(RX), np.asarray(tX, dtype=float) * scale),
+        Z=Displacement._new(np.ascontiguousarray(RZ), np.asarray(tZ, dtype=float) * scale),
         outliers=bad, setup=setup)

@@ -211,7 +211,7 @@ def displacement_from_lines(lines0: DualVector, lines1: DualVector, *, weights: 
         if np.any(nan):
             Q = np.where(nan[..., None, None], np.nan, Q)
             rho = np.where(nan[..., None], np.nan, rho)
-    return Displacement._from_qr(np.ascontiguousarray(Q), np.ascontiguousarray(rho))
+    return Displacement._new(np.ascontiguousarray(Q), np.ascontiguousarray(rho))
 
 
 # ------------------------------------------------------------------ markers

@@ -11,8 +11,15 @@ Two estimators, both batched over leading axes (one pose per frame):
   through the markers (``method="lines"``).  Missing markers (NaN) are dropped
   frame by frame; frames that cannot give a pose get a NaN pose and are reported.
 
-Everything is written with whole-batch numpy operations (batched
-``np.linalg.svd``/``eigh``/``solve``); there are no per-frame Python loops.
+Everything is written with whole-batch numpy operations; there are no
+per-frame Python loops.  The least-squares fit solves Horn's quaternion
+eigenproblem by the QCP method (Newton on the characteristic quartic of the
+4×4 Horn matrix, then the top eigenvector as a pivoted adjugate row), with the
+collinearity test from the closed-form eigenvalues of the 3×3 cloud
+covariances; the rare frames whose top eigenvalue is (nearly) double go to the
+batched SVD.  Long batches are evaluated in chunks of ``CHUNK`` frames (see
+docs/performance.md), and with ``dk.set_backend("numba")`` by a compiled kernel
+of the same formulas.
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .. import _backend
 from .. import _kernels as K
 from .._validate import freeze
 from .._validate import tolerance as _tolerance
@@ -32,7 +40,6 @@ from ..errors import DegenerateMarkersError, format_indices
 from ..kinematics.displacement import Displacement
 from .lines import (
     _check_weights,
-    _eig_ratio,
     _proper_svd_rotation,
     displacement_from_lines,
 )
@@ -183,16 +190,179 @@ def _marker_arrays(p0: Any, p1: Any, where: str) -> tuple[np.ndarray, np.ndarray
     return np.broadcast_to(a, shape), np.broadcast_to(b, shape)
 
 
-def _kabsch(p0: np.ndarray, p1: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Weighted Söderkvist–Wedin/Kabsch fit p1 ≈ Q p0 + ρ (p finite, w ≥ 0 with Σ w > 0)."""
-    W = w.sum(axis=-1)[..., None]
-    c0 = (w[..., None] * p0).sum(axis=-2) / W
-    c1 = (w[..., None] * p1).sum(axis=-2) / W
-    x0 = p0 - c0[..., None, :]
-    x1 = p1 - c1[..., None, :]
-    H = np.swapaxes(w[..., None] * x0, -1, -2) @ x1  # Σ w x0 x1ᵀ
-    Q = _proper_svd_rotation(H)
-    return Q, c1 - K.matvec(Q, c0)
+def _flat(x: np.ndarray, shape: tuple[int, ...], core: int) -> np.ndarray:
+    """``x`` broadcast to ``shape`` with the batch axes flattened (a view where numpy can)."""
+    return np.broadcast_to(x, shape).reshape((-1,) + shape[len(shape) - core:])
+
+
+def _block_status(a: np.ndarray, b: np.ndarray, w: np.ndarray, min_markers: int,
+                  collinear_tol: float, unit_weights: bool) -> tuple[Any, ...]:
+    """Usable markers, centred clouds and the frame status of a block of frames.
+
+    a, b: (m, n, 3); w: (m, n).  Works marker-major — every array is (n, m),
+    so the sums over markers are n − 1 adds of contiguous rows.  With unit
+    weights and no missing marker, the products by w (exactly 1) are skipped.
+    Returns the weights wt (n, m) (0 where unusable) or None for unit weights,
+    W = Σ w, the centroids c0, c1 (m, 3), the six centred coordinate arrays
+    (n, m), the diagonals of both clouds' covariances, n_used and reason.
+    """
+    at = np.ascontiguousarray(a.transpose(2, 1, 0))  # (3, n, m): contiguous rows
+    bt = np.ascontiguousarray(b.transpose(2, 1, 0))
+    present = np.isfinite(at[0])
+    for x in (at[1], at[2], bt[0], bt[1], bt[2]):
+        present &= np.isfinite(x)
+    absent = ~present
+    gaps = bool(absent.any())
+    wt = np.where(present, w.T, 0.0)
+    n_used = np.count_nonzero(wt > 0, axis=0)
+    m = wt.shape[1]
+    reason = np.zeros(m, dtype=np.int8)
+    reason[n_used < min_markers] = PoseStatus.TOO_FEW_MARKERS
+    reason[n_used == 0] = PoseStatus.NO_MARKERS
+    W = wt.sum(axis=0)
+    Ws = np.where(W > 0, W, 1.0)
+    unit = unit_weights and not gaps
+    wu = None if unit else wt
+
+    def mul(x: np.ndarray) -> np.ndarray:
+        return x if wu is None else wu * x
+
+    xs = []
+    cs = []
+    for pt in (at, bt):
+        c = np.empty((m, 3))
+        for i in range(3):
+            pi = pt[i]
+            if gaps:
+                pi[absent] = 0.0
+            c[:, i] = mul(pi).sum(axis=0) / Ws
+            pi -= c[:, i]
+            if gaps:
+                pi[absent] = 0.0
+            xs.append(pi)
+        cs.append(c)
+    collinear = np.zeros(m, dtype=bool)
+    diag = []
+    for x, y, z in (xs[:3], xs[3:]):
+        wx, wy = mul(x), mul(y)
+        C = ((wx * x).sum(0), (wy * y).sum(0), (mul(z) * z).sum(0), (wx * y).sum(0),
+             (wx * z).sum(0), (wy * z).sum(0))
+        diag.append(C[:3])
+        check = np.flatnonzero(~K.cloud_surely_spread(*C, collinear_tol))
+        if check.size:  # the closed-form eigenvalues only where the cheap test cannot tell
+            _, l1, l2 = K.sym3_top_eigenvalues(*(c[check] for c in C))
+            collinear[check[~(_cloud_ratio(l1, l2) >= collinear_tol)]] = True
+    reason[(reason == 0) & collinear] = PoseStatus.COLLINEAR
+    return wu, W, cs[0], cs[1], xs, diag, n_used, reason, wt
+
+
+def _cloud_ratio(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
+    """s₂/s₁ = √(λ₂/λ₁) of a cloud from its two top covariance eigenvalues (NaN → isotropic)."""
+    iso = np.isnan(l1)  # q = 0 in the closed form: all eigenvalues equal
+    l2 = np.where(iso, 1.0, np.maximum(l2, 0.0))
+    l1 = np.where(iso, 1.0, l1)
+    r = np.sqrt(l2 / np.where(l1 > 0, l1, 1.0))
+    return np.where(l1 > 0, r, 0.0)
+
+
+def _qcp_block(S: tuple[np.ndarray, ...], lam0: np.ndarray, todo: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (m, 3, 3) of the frames ``todo`` by QCP, and the frames left for the SVD.
+
+    S: the 9 entries of S = Σ w x0 x1ᵀ, each (m,); lam0: an upper bound of the
+    top eigenvalue of Horn's matrix.  Newton on the characteristic quartic from
+    lam0 (monotone from above), then the top eigenvector as the pivot row of
+    adj(N − λI): the generalised cross product of the three other rows.
+    """
+    m = len(lam0)
+    c2, c1, c0 = K.horn_quartic(*S)
+    lam = lam0.copy()
+    active = todo.copy()
+    for _ in range(K.QCP_MAX_ITER):  # on whole arrays; settled frames take no more steps
+        if not active.any():
+            break
+        d = K.newton_step(lam, c2, c1, c0)
+        d[~active] = 0.0
+        lam -= d
+        active &= np.abs(d) > K.QCP_NEWTON_RTOL * np.abs(lam)
+    stuck = active
+    n00, n01, n02, n03, n11, n12, n13, n22, n23, n33 = K.horn_matrix(*S)
+    n00 = n00 - lam
+    n11 = n11 - lam
+    n22 = n22 - lam
+    n33 = n33 - lam
+    diag = K.horn_adjugate_diagonal(n00, n01, n02, n03, n11, n12, n13, n22, n23, n33)
+    dabs = np.abs(np.stack(diag))
+    k = np.argmax(dabs, axis=0)
+    pivot = np.max(dabs, axis=0)
+    r0, r1, r2, r3 = ((n00, n01, n02, n03), (n01, n11, n12, n13), (n02, n12, n22, n23),
+                      (n03, n13, n23, n33))
+    k0, k1, k2 = k == 0, k <= 1, k <= 2
+    slots = (*(np.where(k0, x, y) for x, y in zip(r1, r0, strict=True)),
+             *(np.where(k1, x, y) for x, y in zip(r2, r1, strict=True)),
+             *(np.where(k2, x, y) for x, y in zip(r3, r2, strict=True)))
+    q = K.cross4(*slots)
+    Q = np.stack(K.quat_to_matrix_entries(*q), axis=-1).reshape(m, 3, 3)
+    svd = todo & (stuck | ~(pivot > K.QCP_FALLBACK * lam0 * lam0 * lam0))
+    return Q, svd
+
+
+_UPPER4 = ((0, 0), (0, 1), (0, 2), (0, 3), (1, 1), (1, 2), (1, 3), (2, 2), (2, 3), (3, 3))
+_OTHER_ROWS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
+
+
+def _fit_block(a: np.ndarray, b: np.ndarray, w: np.ndarray, method: str, min_markers: int,
+               collinear_tol: float, unit_weights: bool = False) -> tuple[np.ndarray, ...]:
+    """Q (m, 3, 3), ρ (m, 3), rms, n_used, reason of a block of m frames (numpy path)."""
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        wu, W, c0, c1, xs, diag, n_used, reason, w = _block_status(
+            a, b, w, min_markers, collinear_tol, unit_weights)
+    valid = reason == 0
+    m = w.shape[1]  # w is marker-major (n, m)
+    if method == "svd":
+        wx0 = xs[:3] if wu is None else [wu * x for x in xs[:3]]
+        S = tuple((wx0[i] * xs[3 + j]).sum(axis=0) for i in range(3) for j in range(3))
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            # Σ w x0ᵢ² + Σ w x1ᵢ²: the diagonals of the clouds' covariances
+            g = 0.5 * sum(diag[0][i] + diag[1][i] for i in range(3))
+            frob = np.sqrt(3.0 * sum(s * s for s in S))
+            lam0 = np.minimum(g, frob)
+            Q, svd = _qcp_block(S, lam0, valid)
+        if np.any(svd):
+            H = np.stack(S, axis=-1).reshape(m, 3, 3)[svd]
+            Q[svd] = _proper_svd_rotation(H)
+        rho = c1 - K.matvec(Q, c0)
+        r2 = np.zeros_like(xs[0])
+        for i in range(3):
+            ri = Q[:, i, 0] * xs[0] + Q[:, i, 1] * xs[1] + Q[:, i, 2] * xs[2]
+            ri -= xs[3 + i]
+            r2 += ri * ri
+        wsum = (r2 if wu is None else wu * r2).sum(axis=0)
+    else:
+        w = np.ascontiguousarray(w.T)
+        a = np.where(np.isfinite(a), a, 0.0)
+        b = np.where(np.isfinite(b), b, 0.0)
+        if not np.all(valid):  # invalid frames get a harmless stand-in so the kernels run
+            stand = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+            a[~valid, :3] = stand
+            b[~valid, :3] = stand
+            w = w.copy()
+            w[~valid] = 0.0
+            w[~valid, :3] = 1.0
+        d0, m0, d1, m1, wl = _lines_through_markers(a, b, w)
+        D0, D1 = DualVector._new(d0, m0), DualVector._new(d1, m1)
+        R = (displacement_from_lines(D0, D1) if a.shape[-2] == 3
+             else displacement_from_lines(D0, D1, weights=wl))
+        Q, rho = np.array(R.rotation), np.array(R.translation)
+        resid = np.einsum("...ij,...nj->...ni", Q, a) + rho[..., None, :] - b
+        wsum = (w * K.dot(resid, resid)).sum(axis=-1)
+        W = np.where(valid, w.sum(axis=-1), 1.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rms = np.sqrt(wsum / np.where(W > 0, W, 1.0))
+    Q[~valid] = np.nan
+    rho[~valid] = np.nan
+    rms[~valid] = np.nan
+    return Q, rho, rms, n_used, reason
 
 
 def _lines_through_markers(p0: np.ndarray, p1: np.ndarray,
@@ -319,58 +489,34 @@ def fit_displacement(p0: Any, p1: Any, *, weights: Any = None,
     if method not in ("svd", "lines"):
         raise ValueError(f"{where}: method must be 'svd' or 'lines', got {method!r}")
     batch = a.shape[:-2]
-    w = np.ones(batch + (n,)) if weights is None else _check_weights(
+    w = np.broadcast_to(1.0, batch + (n,)) if weights is None else _check_weights(
         weights, batch + (n,), where)
-    present = np.isfinite(a).all(axis=-1) & np.isfinite(b).all(axis=-1)
-    w = np.where(present, w, 0.0)
-    a = np.where(present[..., None], a, 0.0)
-    b = np.where(present[..., None], b, 0.0)
-    n_used = np.count_nonzero(w > 0, axis=-1)
-
-    reason = np.zeros(batch, dtype=np.int8)
-    reason[n_used < int(min_markers)] = PoseStatus.TOO_FEW_MARKERS
-    reason[n_used == 0] = PoseStatus.NO_MARKERS
-    enough = reason == 0
-    # collinearity: s2/s1 of the weighted centred clouds (frames with enough markers)
-    W = np.where(enough, w.sum(axis=-1), 1.0)[..., None]
-    ratio = np.full(batch, np.inf)
-    for p in (a, b):
-        c = (w[..., None] * p).sum(axis=-2) / W
-        x = p - c[..., None, :]
-        C = np.swapaxes(w[..., None] * x, -1, -2) @ x
-        ratio = np.minimum(ratio, _eig_ratio(C))
-    reason[enough & ~(ratio >= collinear_tol)] = PoseStatus.COLLINEAR
-    valid = reason == 0
-
-    # invalid frames get a harmless stand-in (identity) so the batched kernels run
-    if not np.all(valid):
-        stand = np.broadcast_to(np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), (3, 3))
-        a = a.copy()
-        b = b.copy()
-        a[~valid, :3] = stand
-        b[~valid, :3] = stand
-        w = w.copy()
-        w[~valid] = 0.0
-        w[~valid, :3] = 1.0
-    if method == "svd":
-        Q, rho = _kabsch(a, b, w)
+    shape = a.shape
+    N = int(np.prod(batch, dtype=np.int64))
+    af, bf = _flat(a, shape, 2), _flat(b, shape, 2)
+    wf = _flat(w, batch + (n,), 1)
+    mm = int(min_markers)
+    Q = np.empty((N, 3, 3))
+    rho = np.empty((N, 3))
+    rms = np.empty(N)
+    n_used = np.empty(N, dtype=np.int64)
+    reason = np.empty(N, dtype=np.int8)
+    if method == "svd" and _backend.use_numba(N):
+        svd = _backend.numba_kernels().fit_points(
+            af, bf, wf, mm, float(collinear_tol), Q, rho, rms, n_used, reason)
+        for i in np.flatnonzero(svd):  # the rare frames with a double top eigenvalue
+            Q[i], rho[i], rms[i], n_used[i], reason[i] = (
+                x[0] for x in _fit_block(af[i:i + 1], bf[i:i + 1], wf[i:i + 1], method, mm,
+                                         collinear_tol))
     else:
-        d0, m0, d1, m1, wl = _lines_through_markers(a, b, w)
-        if n == 3:
-            R = displacement_from_lines(DualVector._new(d0, m0), DualVector._new(d1, m1))
-        else:
-            R = displacement_from_lines(DualVector._new(d0, m0), DualVector._new(d1, m1),
-                                        weights=wl)
-        Q, rho = np.array(R.rotation), np.array(R.translation)
-    resid = np.einsum("...ij,...nj->...ni", Q, a) + rho[..., None, :] - b
-    Wv = np.where(valid, w.sum(axis=-1), 1.0)
-    rms = np.sqrt((w * K.dot(resid, resid)).sum(axis=-1) / Wv)
-    Q = np.where(valid[..., None, None], Q, np.nan)
-    rho = np.where(valid[..., None], rho, np.nan)
-    rms = np.where(valid, rms, np.nan)
+        for s in range(0, N, _backend.CHUNK):
+            e = min(N, s + _backend.CHUNK)
+            Q[s:e], rho[s:e], rms[s:e], n_used[s:e], reason[s:e] = _fit_block(
+                af[s:e], bf[s:e], wf[s:e], method, mm, collinear_tol, weights is None)
     return PoseFit(
-        displacement=Displacement._from_qr(np.ascontiguousarray(Q), np.ascontiguousarray(rho)),
-        rms=rms, n_used=n_used, valid=valid, reason=reason, min_markers=int(min_markers),
+        displacement=Displacement._new(Q.reshape(batch + (3, 3)), rho.reshape(batch + (3,))),
+        rms=rms.reshape(batch), n_used=n_used.reshape(batch), valid=(reason == 0).reshape(batch),
+        reason=reason.reshape(batch), min_markers=mm,
     )
 
 

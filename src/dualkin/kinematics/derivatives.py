@@ -67,7 +67,7 @@ def _check_times(times: Any, n: int) -> np.ndarray:
 
 
 def _concat(parts: list[Displacement]) -> Displacement:
-    return Displacement._from_qr(np.concatenate([p.rotation for p in parts]),
+    return Displacement._new(np.concatenate([p.rotation for p in parts]),
                                  np.concatenate([p.translation for p in parts]))
 
 

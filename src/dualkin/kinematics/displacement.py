@@ -17,12 +17,12 @@ from typing import Any
 import numpy as np
 
 from .. import _kernels as K
-from .. import _so3
+from .. import _se3, _so3
 from .._base import as_float_array, batch_key, result_dtype
+from .._validate import check_core_shape, raise_at_worst, worst_index
 from .._validate import tolerance as _tolerance
 from ..algebra.tensor import DualTensor
 from ..algebra.vector import DualVector
-from ..errors import NotOrthogonalError, format_indices
 from .screw import Screw
 
 __all__ = ["DEFAULT_TOL", "Displacement", "sclerp"]
@@ -37,12 +37,6 @@ DEFAULT_TOL = 1e-6
 def _tol_for(dtype: np.dtype[Any], tol: float | None, where: str) -> float:
     t = DEFAULT_TOL if tol is None else _tolerance(tol, "tol", where)
     return max(t, 1e-4) if dtype == np.float32 else t
-
-
-def _worst(bad: np.ndarray, dev: np.ndarray) -> tuple[int, ...]:
-    """The batch index of the largest ``dev`` among the ``bad`` elements."""
-    flat = int(np.argmax(np.where(bad, dev, -np.inf)))
-    return tuple(int(i) for i in np.unravel_index(flat, dev.shape))
 
 
 def _refuse_infinite(where: str, *parts: tuple[np.ndarray, int]) -> None:
@@ -82,8 +76,7 @@ def _check_rotation(Q: np.ndarray, tol: float, where: str) -> None:
     refused).
     Infinite entries get their own message.
     """
-    if Q.ndim < 2 or Q.shape[-2:] != (3, 3):
-        raise ValueError(f"{where}: rotation must have shape (..., 3, 3), got {Q.shape}")
+    check_core_shape(Q, (3, 3), f"{where}: rotation")
     _refuse_infinite(where, (Q, 2))
     c0, c1, c2 = Q[..., :, 0], Q[..., :, 1], Q[..., :, 2]
     with np.errstate(over="ignore", invalid="ignore"):  # huge entries: dev = inf, refused
@@ -95,18 +88,11 @@ def _check_rotation(Q: np.ndarray, tol: float, where: str) -> None:
         det = np.asarray(K.dot(c0, K.cross(c1, c2)))
         bad_o = dev > tol
         bad_d = ~bad_o & (np.abs(det - 1.0) > tol)
-    if np.any(bad_o):
-        worst = _worst(bad_o, dev)
-        raise NotOrthogonalError(
-            f"{where}: not a rotation {format_indices(bad_o)}; worst at index "
-            f"{worst}: max|QᵀQ − I| = {float(dev[worst]):.3g} > tol {tol:g}"
-        )
-    if np.any(bad_d):
-        worst = _worst(bad_d, np.abs(det - 1))
-        raise NotOrthogonalError(
-            f"{where}: orthogonal but not proper (det Q = {float(det[worst]):.6g}, a reflection?) "
-            f"{format_indices(bad_d)}"
-        )
+    raise_at_worst(bad_o, dev, lambda w, at: (
+        f"{where}: not a rotation {at}; worst at index {w}: "
+        f"max|QᵀQ − I| = {float(dev[w]):.3g} > tol {tol:g}"))
+    raise_at_worst(bad_d, np.abs(det - 1), lambda w, at: (
+        f"{where}: orthogonal but not proper (det Q = {float(det[w]):.6g}, a reflection?) {at}"))
 
 
 class Displacement(DualTensor):
@@ -139,7 +125,9 @@ class Displacement(DualTensor):
     __slots__ = ("_dual_cache", "_rho")
 
     _dual_cache: np.ndarray | None
-    _rho: np.ndarray | None
+    _rho: np.ndarray
+    #: Sums, differences, negation and scaling of displacements are plain dual tensors.
+    _algebra_type = DualTensor
 
     def __init__(self, real: Any, dual: Any = 0.0, *, tol: float | None = None) -> None:
         R = Displacement.from_tensor(DualTensor(real, dual), tol=tol)
@@ -148,48 +136,38 @@ class Displacement(DualTensor):
 
     # ----------------------------------------------------------- internals
     @classmethod
-    def _from_qr(cls, Q: np.ndarray, rho: np.ndarray) -> Displacement:
-        obj = object.__new__(cls)
+    def _new(cls, Q: np.ndarray, rho: np.ndarray,
+             *, copy: bool = False) -> Displacement:
+        """The one private constructor: from float arrays Q (..., 3, 3) and ρ (..., 3), unchecked.
+
+        Batch shapes broadcast (or a ValueError naming both), dtypes are unified
+        (float32 only if both are).  ``copy=True`` for arrays the caller may still
+        hold (the result must never alias mutable user data); internal results
+        are wrapped as read-only views without a copy.
+        """
         if Q.shape[:-2] != rho.shape[:-1]:
-            shape = np.broadcast_shapes(Q.shape[:-2], rho.shape[:-1])
+            try:
+                shape = np.broadcast_shapes(Q.shape[:-2], rho.shape[:-1])
+            except ValueError:
+                raise ValueError(
+                    f"rotation batch shape {Q.shape[:-2]} and translation batch shape "
+                    f"{rho.shape[:-1]} do not broadcast"
+                ) from None
             Q = np.broadcast_to(Q, shape + (3, 3))
             rho = np.broadcast_to(rho, shape + (3,))
         if Q.dtype != rho.dtype:
             dt = result_dtype(Q, rho)
             Q, rho = Q.astype(dt), rho.astype(dt)
-        Q = Q.view()
-        rho = rho.view()
+        if copy:
+            Q, rho = np.array(Q), np.array(rho)
+        else:
+            Q, rho = Q.view(), rho.view()
         Q.setflags(write=False)
         rho.setflags(write=False)
+        obj = object.__new__(cls)
         object.__setattr__(obj, "_real", Q)
         object.__setattr__(obj, "_rho", rho)
         object.__setattr__(obj, "_dual_cache", None)
-        return obj
-
-    @classmethod
-    def _from_owned_qr(cls, Q: np.ndarray, rho: np.ndarray) -> Displacement:
-        """From a caller's Q and ρ: batch shapes broadcast (or a clear error), data copied."""
-        try:
-            shape = np.broadcast_shapes(Q.shape[:-2], rho.shape[:-1])
-        except ValueError:
-            raise ValueError(
-                f"rotation batch shape {Q.shape[:-2]} and translation batch shape "
-                f"{rho.shape[:-1]} do not broadcast"
-            ) from None
-        return cls._from_qr(np.broadcast_to(Q, shape + (3, 3)).copy(),
-                            np.broadcast_to(rho, shape + (3,)).copy())
-
-    @classmethod
-    def _new(cls, real: np.ndarray, dual: np.ndarray) -> Displacement:
-        if real.shape != dual.shape:
-            real, dual = np.broadcast_arrays(real, dual)
-        obj = object.__new__(cls)
-        real, dual = real.view(), dual.view()
-        real.setflags(write=False)
-        dual.setflags(write=False)
-        object.__setattr__(obj, "_real", real)
-        object.__setattr__(obj, "_rho", None)
-        object.__setattr__(obj, "_dual_cache", dual)
         return obj
 
     @property
@@ -202,7 +180,14 @@ class Displacement(DualTensor):
         return d
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (Displacement._from_qr, (np.array(self._real), np.array(self.translation)))
+        return (Displacement._new, (np.array(self._real), np.array(self.translation)))
+
+    def astype(self, dtype: Any) -> Displacement:
+        """Convert Q and ρ to ``float32`` or ``float64``; still a Displacement."""
+        dt = np.dtype(dtype)
+        if dt not in (np.float32, np.float64):
+            raise TypeError(f"dual objects are float32 or float64, not {dt}")
+        return Displacement._new(self._real.astype(dt), self._rho.astype(dt))
 
     # ------------------------------------------------------------- access
     @property
@@ -213,16 +198,11 @@ class Displacement(DualTensor):
     @property
     def translation(self) -> np.ndarray:
         """ρ, with ρ̃ = Du(R) Qᵀ, shape (..., 3)."""
-        r = self._rho
-        if r is None:
-            r = K.vee(K.matmul(self._dual_cache, np.swapaxes(self._real, -1, -2)))  # type: ignore[arg-type]
-            r.setflags(write=False)
-            object.__setattr__(self, "_rho", r)
-        return r
+        return self._rho
 
     def __getitem__(self, key: Any) -> Displacement:
         k = batch_key(key, self.shape, "Displacement", 0)
-        return Displacement._from_qr(
+        return Displacement._new(
             self._real[k + (slice(None), slice(None))], self.translation[k + (slice(None),)]
         )
 
@@ -239,7 +219,7 @@ class Displacement(DualTensor):
         """
         if len(shape) == 1 and isinstance(shape[0], (tuple, list)):
             shape = tuple(shape[0])
-        return Displacement._from_qr(
+        return Displacement._new(
             self._real.reshape(tuple(shape) + (3, 3)), self.translation.reshape(tuple(shape) + (3,))
         )
 
@@ -254,7 +234,7 @@ class Displacement(DualTensor):
         ((4,), array([1., 2., 3.]))
         """
         shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(shape)
-        return Displacement._from_qr(
+        return Displacement._new(
             np.broadcast_to(self._real, tuple(shape) + (3, 3)),
             np.broadcast_to(self.translation, tuple(shape) + (3,)),
         )
@@ -276,7 +256,7 @@ class Displacement(DualTensor):
         """
         shape = (shape,) if isinstance(shape, int) else tuple(shape)
         Q = np.broadcast_to(np.eye(3, dtype=dtype), shape + (3, 3))
-        return cls._from_qr(Q, np.zeros(shape + (3,), dtype=dtype))
+        return cls._new(Q, np.zeros(shape + (3,), dtype=dtype))
 
     @classmethod
     def random(cls, rng: Any = None, shape: int | tuple[int, ...] = (), *,
@@ -303,7 +283,7 @@ class Displacement(DualTensor):
         shape = (shape,) if isinstance(shape, int) else tuple(shape)
         q = rng.standard_normal(shape + (4,))
         q /= np.sqrt(K.dot4(q, q))[..., None]
-        return cls._from_qr(
+        return cls._new(
             _so3.matrix_from_quat(q), translation_scale * rng.standard_normal(shape + (3,))
         )
 
@@ -334,14 +314,13 @@ class Displacement(DualTensor):
         dt = result_dtype(rotation, translation)
         Q = as_float_array(rotation, dt)
         rho = as_float_array(translation, dt)
-        if rho.ndim < 1 or rho.shape[-1] != 3:
-            raise ValueError(f"translation must have shape (..., 3), got {rho.shape}")
+        check_core_shape(rho, (3,), "translation")
         where = "from_rotation_translation"
         t = _tol_for(dt, tol, where)
         if Q.ndim >= 2:
             _refuse_infinite(where, (Q, 2), (rho, 1))
         _check_rotation(Q, t, where)
-        return cls._from_owned_qr(Q, rho)
+        return cls._new(Q, rho, copy=True)
 
     @classmethod
     def from_matrix(cls, matrix: Any, *, tol: float | None = None,
@@ -410,14 +389,17 @@ class Displacement(DualTensor):
         _refuse_infinite("from_matrix", (T, 2))
         bottom = _max_ignoring_nan(
             [np.abs(T[..., 3, j] - (1.0 if j == 3 else 0.0)) for j in range(4)])
+
+        def bottom_message(w: tuple[int, ...], at: str) -> str:
+            return (f"from_matrix: bottom row is not (0, 0, 0, 1) {at}; worst at index {w}: "
+                    f"{T[w + (3,)].tolist()}")
+
         bad = bottom > t
-        if np.any(bad):
-            worst = _worst(bad, bottom)
-            msg = (f"from_matrix: bottom row is not (0, 0, 0, 1) {format_indices(bad)}; worst at "
-                   f"index {worst}: {T[worst + (3,)].tolist()}")
-            if not project:
-                raise NotOrthogonalError(msg)
-            warnings.warn(msg + " (ignored by the projection)", UserWarning, stacklevel=2)
+        if not project:
+            raise_at_worst(bad, bottom, bottom_message)
+        elif np.any(bad):
+            warnings.warn(bottom_message(worst_index(bad, bottom), format_indices(bad))
+                          + " (ignored by the projection)", UserWarning, stacklevel=2)
         rho = np.ascontiguousarray(T[..., :3, 3])
         if project:
             Q, unique = _so3.nearest_rotation(T[..., :3, :3])
@@ -428,10 +410,10 @@ class Displacement(DualTensor):
                     "smallest singular values)"
                 )
             rho = np.where(np.isnan(Q[..., 0, :]).any(axis=-1, keepdims=True), np.nan, rho)
-            return cls._from_qr(Q, rho)
+            return cls._new(Q, rho)
         Q = np.ascontiguousarray(T[..., :3, :3])
         _check_rotation(Q, t, "from_matrix")
-        return cls._from_qr(Q, rho)
+        return cls._new(Q, rho)
 
     @classmethod
     def from_tensor(cls, tensor: DualTensor, *, tol: float | None = None) -> Displacement:
@@ -473,14 +455,10 @@ class Displacement(DualTensor):
             dev = _max_ignoring_nan([np.abs(sym[..., i, j]) for i in range(3)
                                      for j in range(i, 3)]) / (1.0 + K.norm(rho))
             bad = dev > t
-        if np.any(bad):
-            worst = _worst(bad, dev)
-            raise NotOrthogonalError(
-                f"from_tensor: dual part is not ρ̃Q (Du(R)Qᵀ not skew) {format_indices(bad)}; "
-                f"worst at index {worst}: "
-                f"|sym|/(1+|ρ|) = {float(dev[worst]):.3g} > tol {t:g}"
-            )
-        return cls._from_qr(np.array(Q), rho)
+        raise_at_worst(bad, dev, lambda w, at: (
+            f"from_tensor: dual part is not ρ̃Q (Du(R)Qᵀ not skew) {at}; worst at index {w}: "
+            f"|sym|/(1+|ρ|) = {float(dev[w]):.3g} > tol {t:g}"))
+        return cls._new(np.array(Q), rho)
 
     @classmethod
     def from_dual_quaternion(cls, dq: Any, *, scalar_first: bool = True,
@@ -528,18 +506,14 @@ class Displacement(DualTensor):
             ortho = np.abs(dot) / (1.0 + np.sqrt(K.dot4(qd, qd)))
             dev = np.fmax(np.abs(nr - 1.0), ortho)
             bad = dev > t
-        if np.any(bad):
-            worst = _worst(bad, dev)
-            raise NotOrthogonalError(
-                f"from_dual_quaternion: not a unit dual quaternion {format_indices(bad)}; worst "
-                f"at index {worst}: |q_r| = {float(nr[worst]):.6g}, "
-                f"q_r·q_d = {float(dot[worst]):.3g} (need |q_r| = 1, q_r·q_d = 0 "
-                f"within tol {t:g})"
-            )
+        raise_at_worst(bad, dev, lambda w, at: (
+            f"from_dual_quaternion: not a unit dual quaternion {at}; worst at index {w}: "
+            f"|q_r| = {float(nr[w]):.6g}, q_r·q_d = {float(dot[w]):.3g} (need |q_r| = 1, "
+            f"q_r·q_d = 0 within tol {t:g})"))
         qr = qr / nr[..., None]
         conj = qr * np.array([1, -1, -1, -1], dtype=qr.dtype)
         rho = 2.0 * _so3.quat_mul(qd, conj)[..., 1:]
-        return cls._from_qr(_so3.matrix_from_quat(qr), rho)
+        return cls._new(_so3.matrix_from_quat(qr), rho)
 
     @classmethod
     def from_quaternion_translation(cls, quaternion: Any, translation: Any, *,
@@ -573,26 +547,20 @@ class Displacement(DualTensor):
         dt = result_dtype(quaternion, translation)
         q = as_float_array(quaternion, dt)
         rho = as_float_array(translation, dt)
-        if q.ndim < 1 or q.shape[-1] != 4:
-            raise ValueError(f"from_quaternion_translation: quaternion must have shape (..., 4), "
-                             f"got {q.shape}")
-        if rho.ndim < 1 or rho.shape[-1] != 3:
-            raise ValueError(f"from_quaternion_translation: translation must have shape (..., 3), "
-                             f"got {rho.shape}")
+        check_core_shape(q, (4,), "from_quaternion_translation: quaternion")
+        check_core_shape(rho, (3,), "from_quaternion_translation: translation")
         if not scalar_first:
             q = np.roll(q, 1, axis=-1)
         t = _tol_for(dt, tol, "from_quaternion_translation")
         _refuse_infinite("from_quaternion_translation", (q, 1), (rho, 1))
         with np.errstate(over="ignore", invalid="ignore"):
             nq = np.sqrt(K.dot4(q, q))
-            bad = np.abs(nq - 1.0) > t
-        if np.any(bad):
-            worst = _worst(bad, np.abs(nq - 1.0))
-            raise NotOrthogonalError(
-                f"from_quaternion_translation: not a unit quaternion {format_indices(bad)}; "
-                f"worst at index {worst}: |q| = {float(nq[worst]):.6g} (tol {t:g})"
-            )
-        return cls._from_owned_qr(_so3.matrix_from_quat(q / nq[..., None]), rho)
+            dq = np.abs(nq - 1.0)
+            bad = dq > t
+        raise_at_worst(bad, dq, lambda w, at: (
+            f"from_quaternion_translation: not a unit quaternion {at}; worst at index {w}: "
+            f"|q| = {float(nq[w]):.6g} (tol {t:g})"))
+        return cls._new(_so3.matrix_from_quat(q / nq[..., None]), rho, copy=True)
 
     @classmethod
     def from_exp_coords(cls, coords: Any) -> Displacement:
@@ -683,12 +651,9 @@ class Displacement(DualTensor):
         if not isinstance(psi, DualVector):
             psi = DualVector(psi)
         w, v = psi.real, psi.dual
-        Q, alpha = _so3.exp_rotation(w)
-        b = K.cosc(alpha)[..., None]
-        c = K.sinc3(alpha)[..., None]
-        wv = K.cross(w, v)
-        rho = v + b * wv + c * K.cross(w, wv)
-        return cls._from_qr(Q, rho)
+        shape = w.shape[:-1]
+        Q, rho = _se3.exp(w.reshape(-1, 3), v.reshape(-1, 3))
+        return cls._new(Q.reshape(shape + (3, 3)), rho.reshape(shape + (3,)))
 
     # ------------------------------------------------------------ exports
     def as_matrix(self) -> np.ndarray:
@@ -805,12 +770,12 @@ class Displacement(DualTensor):
 
     def _log_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(u, alpha, omega, v): axis (NaN at α = 0), angle, ω = αu, v = V⁻¹ρ."""
-        u, alpha, omega = _so3.log_rotation(self._real)
-        rho = self.translation
-        k = K.log_coeff(alpha)[..., None]
-        wr = K.cross(omega, rho)
-        v = rho - 0.5 * wr + k * K.cross(omega, wr)
-        return u, alpha, omega, v
+        shape = self.shape
+        omega, v, alpha = _se3.log(self._real.reshape(-1, 3, 3), self._rho.reshape(-1, 3))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = omega / alpha[:, None]
+        return (u.reshape(shape + (3,)), alpha.reshape(shape), omega.reshape(shape + (3,)),
+                v.reshape(shape + (3,)))
 
     def log(self) -> DualVector:
         """The logarithm ψ = α u = ω + ε v, shape (..., 3) (Theorem 6, eq. 30).
@@ -837,8 +802,9 @@ class Displacement(DualTensor):
         >>> Displacement.exp(H.log()).allclose(H)
         True
         """
-        _, _, omega, v = self._log_parts()
-        return DualVector._new(omega, v)
+        shape = self.shape
+        omega, v, _ = _se3.log(self._real.reshape(-1, 3, 3), self._rho.reshape(-1, 3))
+        return DualVector._new(omega.reshape(shape + (3,)), v.reshape(shape + (3,)))
 
     def screw(self) -> Screw:
         """The screw (Mozzi–Chasles) parameters: axis, angle α ∈ [0, π], slide d.
@@ -868,10 +834,14 @@ class Displacement(DualTensor):
             d = np.where(trans, n, K.dot(u, v))
         else:
             d = K.dot(u, v)
+        u0 = d[..., None] * u  # u0 = (v − d u)/α, in place
+        np.subtract(v, u0, out=u0)
         with np.errstate(invalid="ignore", divide="ignore"):
-            u0 = (v - d[..., None] * u) / alpha[..., None]
-        u0 = np.where(trans[..., None], np.where(np.isnan(u), np.nan, 0.0), u0)
-        return Screw._new(u, u0.astype(u.dtype), alpha, d)
+            u0 /= alpha[..., None]
+        if np.any(trans):
+            ut = u[trans]
+            u0[trans] = np.where(np.isnan(ut), np.nan, 0.0)
+        return Screw._new(u, u0.astype(u.dtype, copy=False), alpha, d)
 
     # ------------------------------------------------------------ algebra
     @property
@@ -891,13 +861,19 @@ class Displacement(DualTensor):
         >>> R.inv().translation + 0.0  # −Qᵀρ
         array([ 0.,  1., -2.])
         """
-        Qt = np.swapaxes(self._real, -1, -2)
-        return Displacement._from_qr(Qt, -K.matvec(Qt, self.translation))
+        shape = self.shape
+        Qt, r = _se3.inverse(self._real.reshape(-1, 3, 3), self._rho.reshape(-1, 3))
+        return Displacement._new(Qt.reshape(shape + (3, 3)), r.reshape(shape + (3,)))
 
     def __matmul__(self, other: Any) -> Any:
         """``A @ B`` composes (B first); ``R @ line`` moves a line or a twist."""
         if isinstance(other, Displacement):
-            return Displacement._from_qr(
+            if other.shape == self.shape and other.dtype == self.dtype:
+                shape = self.shape
+                Q, rho = _se3.compose(self._real.reshape(-1, 3, 3), self._rho.reshape(-1, 3),
+                                      other._real.reshape(-1, 3, 3), other._rho.reshape(-1, 3))
+                return Displacement._new(Q.reshape(shape + (3, 3)), rho.reshape(shape + (3,)))
+            return Displacement._new(
                 K.matmul(self._real, other._real),
                 self.translation + K.matvec(self._real, other.translation),
             )
@@ -958,7 +934,7 @@ class Displacement(DualTensor):
         Q = K.matmul(PQ[:, None], Q)
         Q = Q.reshape(m * b, *rest, 3, 3)[:n]
         rho = rho.reshape(m * b, *rest, 3)[:n]
-        return Displacement._from_qr(np.moveaxis(Q, 0, ax), np.moveaxis(rho, 0, ax))
+        return Displacement._new(np.moveaxis(Q, 0, ax), np.moveaxis(rho, 0, ax))
 
     def apply(self, points: Any) -> np.ndarray:
         """Move points: Q p + ρ, shape (..., 3) broadcast with the batch shape.
@@ -994,6 +970,10 @@ class Displacement(DualTensor):
                 ) from None
         if p.ndim < 1 or p.shape[-1] != 3:
             raise ValueError(f"apply: points must have shape (..., 3), got {p.shape}")
+        if p.shape[:-1] == self.shape and p.dtype == self.dtype:  # one point per pose
+            out = _se3.apply(self._real.reshape(-1, 3, 3), self._rho.reshape(-1, 3),
+                             p.reshape(-1, 3))
+            return out.reshape(p.shape)
         return K.matvec(self._real, p) + self.translation
 
     def power(self, t: Any) -> Displacement:
@@ -1081,8 +1061,8 @@ class Displacement(DualTensor):
         >>> Displacement.identity(2).magnitude()
         (array([0., 0.]), array([0., 0.]))
         """
-        _, alpha, _ = _so3.log_rotation(self._real)
-        return np.asarray(alpha), np.asarray(K.norm(self.translation))
+        _, alpha, _, _ = _se3.log_rotation_flat(self._real.reshape(-1, 3, 3))
+        return alpha.reshape(self.shape), np.asarray(K.norm(self.translation))
 
 
 def sclerp(a: Displacement, b: Displacement, t: Any) -> Displacement:

@@ -76,7 +76,6 @@ class DualQuaternion(DualArray):
     __slots__ = ()
     _core_shape = (4,)
     _kind = "dual quaternion"
-    _plain_class = True
 
     # -------------------------------------------------------- constructors
     @classmethod

@@ -233,7 +233,7 @@ class ScrewInterpolator:
         if np.any(bad):
             k = tuple(int(i) for i in np.argwhere(bad)[0])
             raise ValueError(f"ScrewInterpolator: keyframes must be finite; keyframe {k} is not")
-        R = Displacement._from_qr(Q, rho)
+        R = Displacement._new(Q, rho)
         h = np.diff(t)
         hb = h.reshape((-1,) + (1,) * (R.ndim - 1))
         psi = (R[:-1].inv() @ R[1:]).log()  # (N−1, ...)

@@ -132,12 +132,12 @@ def displacement_mean(R: Displacement, weights: Any = None,
             "mean: the chordal mean rotation is not unique (the weighted sum of the rotation "
             "matrices has rank ≤ 1, e.g. rotations spread symmetrically by π)"
         )
-    m = Displacement._from_qr(Qm, st)
+    m = Displacement._new(Qm, st)
     if method == "chordal":
         return m.astype(dtype) if dtype != np.float64 else m
     if np.any(w == 0):  # zero weights: left out of the iterations
         Q, rho, w = Q[w > 0], rho[w > 0], w[w > 0]
-    X = Displacement._from_qr(Q, rho)
+    X = Displacement._new(Q, rho)
     scale = float(np.max(np.linalg.norm(rho - m.translation, axis=-1))
                   + np.linalg.norm(m.translation))
     scale = max(scale, np.finfo(np.float64).tiny)
@@ -170,5 +170,5 @@ def displacement_mean(R: Displacement, weights: Any = None,
             "spread too widely (the mean is unique when they lie within π/2 of one rotation); "
             "method='chordal' always has an answer"
         )
-    out = Displacement._from_qr(np.array(m.rotation), np.array(m.translation))
+    out = Displacement._new(np.array(m.rotation), np.array(m.translation))
     return out.astype(dtype) if dtype != np.float64 else out
