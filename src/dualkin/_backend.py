@@ -77,7 +77,14 @@ def set_backend(name: Literal["numpy", "numba"]) -> None:
 
 
 def get_backend() -> str:
-    """The name of the current compute backend ("numpy" or "numba")."""
+    """The name of the current compute backend ("numpy" or "numba").
+
+    Examples
+    --------
+    >>> import dualkin as dk
+    >>> dk.get_backend() in ("numpy", "numba")  # "numpy" unless DUALKIN_BACKEND says otherwise
+    True
+    """
     return str(_state["backend"])
 
 

@@ -23,6 +23,7 @@ from .._validate import check_core_shape, raise_at_worst, worst_index
 from .._validate import tolerance as _tolerance
 from ..algebra.tensor import DualTensor
 from ..algebra.vector import DualVector
+from ..errors import NotOrthogonalError, format_indices
 from .screw import Screw
 
 __all__ = ["DEFAULT_TOL", "Displacement", "sclerp"]
@@ -183,7 +184,14 @@ class Displacement(DualTensor):
         return (Displacement._new, (np.array(self._real), np.array(self.translation)))
 
     def astype(self, dtype: Any) -> Displacement:
-        """Convert Q and ρ to ``float32`` or ``float64``; still a Displacement."""
+        """Convert Q and ρ to ``float32`` or ``float64``; still a Displacement.
+
+        Examples
+        --------
+        >>> R = Displacement.random(0, 3).astype(np.float32)
+        >>> type(R).__name__, R.rotation.dtype, R.translation.dtype
+        ('Displacement', dtype('float32'), dtype('float32'))
+        """
         dt = np.dtype(dtype)
         if dt not in (np.float32, np.float64):
             raise TypeError(f"dual objects are float32 or float64, not {dt}")

@@ -17,9 +17,10 @@ import numpy as np
 
 from .. import _kernels as K
 from .._base import DualArray, as_float_array, result_dtype
+from .._validate import raise_at_worst
 from ..algebra.number import DualNumber, _scalar_operand, scale
-from ..errors import NotOrthogonalError, ZeroDivisorError, format_indices
-from .displacement import Displacement, _refuse_infinite, _tol_for, _worst
+from ..errors import ZeroDivisorError, format_indices
+from .displacement import Displacement, _refuse_infinite, _tol_for
 from .screw import Screw
 
 __all__ = ["DualQuaternion"]
@@ -334,8 +335,9 @@ class DualQuaternion(DualArray):
         --------
         >>> import dualkin as dk
         >>> R = Displacement.exp(dk.DualVector([0.0, 0.0, 1.0], [0.0, 2.0, 0.5]))
-        >>> DualQuaternion.from_displacement(R).log()  # ψ/2
-        DualQuaternion(real=[0. , 0. , 0. , 0.5], dual=[0.  , 0.  , 1.  , 0.25])
+        >>> L = DualQuaternion.from_displacement(R).log()  # ψ/2
+        >>> bool(np.allclose(L.real, [0, 0, 0, 0.5])), bool(np.allclose(L.dual, [0, 0, 1, 0.25]))
+        (True, True)
         """
         self._check_invertible("take the logarithm of")
         n = self.norm()
@@ -446,13 +448,10 @@ class DualQuaternion(DualArray):
             dev = np.fmax(np.abs(nr - 1.0),
                           np.abs(dot) / (1.0 + np.sqrt(K.dot4(self._dual, self._dual))))
             bad = dev > t
-        if np.any(bad):
-            worst = _worst(bad, dev)
-            raise NotOrthogonalError(
-                f"{where}: not a unit dual quaternion {format_indices(bad)}; worst at index "
-                f"{worst}: |q_r| = {float(nr[worst]):.6g}, q_r·q_d = {float(dot[worst]):.3g} "
-                f"(tol {t:g}); use normalized()"
-            )
+        raise_at_worst(bad, dev, lambda w, at: (
+            f"{where}: not a unit dual quaternion {at}; worst at index {w}: "
+            f"|q_r| = {float(nr[w]):.6g}, q_r·q_d = {float(dot[w]):.3g} (tol {t:g}); "
+            "use normalized()"))
 
     @classmethod
     def blend(cls, dqs: DualQuaternion | Sequence[DualQuaternion],
