@@ -470,7 +470,9 @@ def _handlers_installed(pid: int) -> bool:
 def _interrupt(baseline: dict[str, float], d: Path, delay: float, sig: int) -> Proc:
     before = _snapshot(d)
     t0 = time.monotonic()
-    p, logs = _spawn(["axes", "sim.csv", *AXES, "--bootstrap", "400", "-o", "t.json",
+    # enough replicates that the analysis is still running at the last delay (1.5 s): the
+    # bootstrap reuses the fitted poses, so 400 replicates of 120 frames take under a second
+    p, logs = _spawn(["axes", "sim.csv", *AXES, "--bootstrap", "20000", "-o", "t.json",
                       "--plot", "f.png"], d, int(baseline["address_space"]))
     while not _handlers_installed(p.pid):
         if p.poll() is not None or time.monotonic() - t0 > WALL_LIMIT_S:
@@ -511,7 +513,7 @@ def test_ctrl_c_in_the_console_script(baseline: dict[str, float], tmp_path: Path
     _sim(tmp_path)
     before = _snapshot(tmp_path)
     t0 = time.monotonic()
-    p = subprocess.Popen([str(script), "axes", "sim.csv", *AXES, "--bootstrap", "400", "-o",
+    p = subprocess.Popen([str(script), "axes", "sim.csv", *AXES, "--bootstrap", "20000", "-o",
                           "t.json"], cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE,
                          preexec_fn=_limits(int(baseline["address_space"])))
