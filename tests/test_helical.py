@@ -6,6 +6,8 @@ trials as frame pairs of one long (vectorised) recording.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -476,8 +478,41 @@ def test_segment_poses_checks_only_the_template_frame(rng, monkeypatch):
     rel = dk.segment_poses(markers, markers[:, ::-1] * 1.0, reference_frame=17)
     assert rel.reference_frame == 17 and checked == [1]
     checked.clear()
-    markers[17, 2] = np.nan  # unusable: the first usable frame is taken
+    markers[17, 2] = np.nan  # unusable: the template falls forward to the next usable frame
     markers[:5, 0] = np.nan
     rel = dk.segment_poses(markers, reference_frame=17)
-    assert rel.reference_frame == 5
+    assert rel.reference_frame == 18
     assert checked[0] == 1 and sum(checked) < 500
+    markers[400:, 1] = np.nan  # none usable after k0 = 450: the first usable frame of the trial
+    rel = dk.segment_poses(markers, reference_frame=450)
+    assert rel.reference_frame == 5
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_coincident_markers_are_never_a_template(backend) -> None:
+    """All markers at one point (zeros for missing markers): degenerate, never the template."""
+    if backend == "numba":
+        pytest.importorskip("numba")
+    rng = np.random.default_rng(5)
+    tpl = rng.normal(size=(4, 3)) * 50
+    R = dk.Displacement.exp(dk.DualVector(np.linspace(0, 1, 40)[:, None] * [0, 0, 1.0], 0.0))
+    m = R[:, None].apply(tpl).copy()
+    m[0] = 0.0
+    m[5] = 7.0
+    old = dk.get_backend()
+    try:
+        dk.set_backend(backend)
+        fit = dk.fit_displacement(np.zeros((3000, 4, 3)), m[1:2].repeat(3000, 0))
+        assert not fit.valid.any()
+        assert (fit.reason == dk.PoseStatus.COLLINEAR).all()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", dk.DegenerateFramesWarning)
+            rel = dk.segment_poses(m, reference_frame=0)
+        assert rel.reference_frame == 1  # falls forward to the next usable frame
+        assert rel.valid[1:5].all() and not rel.valid[0] and not rel.valid[5]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", dk.DegenerateFramesWarning)
+            rel = dk.segment_poses(m, reference_frame=5)
+        assert rel.reference_frame == 6
+    finally:
+        dk.set_backend(old)

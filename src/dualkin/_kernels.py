@@ -627,4 +627,6 @@ def cloud_surely_spread(c00: Any, c11: Any, c22: Any, c01: Any, c02: Any, c12: A
     """
     p1 = c00 + c11 + c22
     p2 = (c00 * c11 - c01 * c01) + (c00 * c22 - c02 * c02) + (c11 * c22 - c12 * c12)
-    return p2 >= 3.0 * tol * tol * (p1 * p1)
+    # p1 > 0: a cloud of coincident markers (all at one point, e.g. zeros written for missing
+    # markers) has no spread at all; 0 >= 0 must not pass it as spread.
+    return (p2 >= 3.0 * tol * tol * (p1 * p1)) & (p1 > 0.0)

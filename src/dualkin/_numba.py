@@ -194,9 +194,9 @@ def inverse(Q: Any, rho: Any, Qt: Any, r: Any) -> None:  # pragma: no cover
 
 # --------------------------------------------------------------- marker fit
 @_jit
-def _cloud_ratio(l1: float, l2: float) -> float:
-    if math.isnan(l1):
-        l1, l2 = 1.0, 1.0
+def _cloud_ratio(p: float, l1: float, l2: float) -> float:
+    if math.isnan(l1):  # isotropic (q = 0): ratio 1, or 0 when all markers coincide (p = 0)
+        l1, l2 = 1.0, (1.0 if p > 0.0 else 0.0)
     else:
         l2 = max(l2, 0.0)
     if l1 > 0:
@@ -282,8 +282,8 @@ def fit_points(a: Any, b: Any, w: Any, min_markers: int, collinear_tol: float, Q
             c00, c11, c22 = C[6 * o], C[6 * o + 1], C[6 * o + 2]
             c01, c02, c12 = C[6 * o + 3], C[6 * o + 4], C[6 * o + 5]
             if not _surely_spread(c00, c11, c22, c01, c02, c12, collinear_tol):
-                _, l1, l2 = _sym3_top(c00, c11, c22, c01, c02, c12)
-                if not _cloud_ratio(l1, l2) >= collinear_tol:
+                pm, l1, l2 = _sym3_top(c00, c11, c22, c01, c02, c12)
+                if not _cloud_ratio(pm, l1, l2) >= collinear_tol:
                     collinear = True
         if code == _OK and collinear:
             code = _COLLINEAR

@@ -193,10 +193,12 @@ def segment_poses(markers: Any, reference_markers: Any = None, *, reference_fram
         Trajectories of the reference segment's markers; None: the laboratory.
     reference_frame : int
         The frame k0 whose marker positions are the templates (negative counts
-        from the end).  If some marker of either cluster is missing there (or
-        the cluster is collinear), the first frame where all markers of both
-        clusters are present (and not collinear) is used instead; the result
-        records the frame used.  Only k0 is checked unless it is unusable.
+        from the end).  If some marker of either cluster is missing there, or a
+        cluster is collinear or all its markers coincide (zeros written for
+        missing markers), the template falls forward: the next frame where all
+        markers of both clusters are present and spread is used (or, if there
+        is none after k0, the first such frame of the trial); the result records the frame used.  Only k0 is checked unless
+        it is unusable.
     method, min_markers, collinear_tol
         As in :func:`~dualkin.fit_displacement`.
 
@@ -262,7 +264,9 @@ def _usable(seg: np.ndarray, ref: np.ndarray | None, frames: slice | np.ndarray,
         x = q - q.mean(axis=1, keepdims=True)
         sv = np.linalg.svd(x, compute_uv=False)
         with np.errstate(invalid="ignore", divide="ignore"):
-            good = full & (sv[:, 1] >= collinear_tol * sv[:, 0])
+            # sv[:, 0] > 0: markers that all coincide (e.g. zeros for missing markers) are no
+            # template; 0 >= tol * 0 must not pass them
+            good = full & (sv[:, 1] >= collinear_tol * sv[:, 0]) & (sv[:, 0] > 0)
         ok = good if ok is None else ok & good
     assert ok is not None
     return ok
@@ -270,16 +274,20 @@ def _usable(seg: np.ndarray, ref: np.ndarray | None, frames: slice | np.ndarray,
 
 def _template_frame(seg: np.ndarray, ref: np.ndarray | None, k0: int,
                     collinear_tol: float) -> int:
-    """k0 if it is usable as the template, else the first usable frame (searched in chunks)."""
+    """k0 if it is usable as the template, else the first usable frame after k0, else the first
+    usable one before it (searched in growing chunks, so a usable k0 costs one frame)."""
     if _usable(seg, ref, slice(k0, k0 + 1), collinear_tol)[0]:
         return k0
     T = seg.shape[0]
-    step = 256
-    for s in range(0, T, step):
-        ok = _usable(seg, ref, slice(s, min(T, s + step)), collinear_tol)
-        if np.any(ok):
-            return s + int(np.argmax(ok))
-        step = min(4 * step, 65536)
+    for lo, hi in ((k0 + 1, T), (0, k0)):
+        step = 256
+        s = lo
+        while s < hi:
+            e = min(hi, s + step)
+            ok = _usable(seg, ref, slice(s, e), collinear_tol)
+            if np.any(ok):
+                return s + int(np.argmax(ok))
+            s, step = e, min(4 * step, 65536)
     raise DegenerateMarkersError(
         "segment_poses: no frame has all markers of the cluster(s) present (and not "
         "collinear), so there is no reference frame"

@@ -65,7 +65,7 @@ def add_parser(sub: Any) -> None:
                     "choice for human movement; 0: plain central differences)")
     pa.add_argument("--reference-frame", type=int, default=0, metavar="K",
                     help="frame (0-based, after --start) the poses are relative to (default 0; "
-                    "if a marker is missing there, the first complete frame, as the report "
+                    "if a marker is missing there, the next complete frame, as the report "
                     "says)")
     pa.add_argument("--units", choices=("mm", "m"), default=None,
                     help="length units of the results (default: the file's)")

@@ -250,16 +250,20 @@ def _block_status(a: np.ndarray, b: np.ndarray, w: np.ndarray, min_markers: int,
         diag.append(C[:3])
         check = np.flatnonzero(~K.cloud_surely_spread(*C, collinear_tol))
         if check.size:  # the closed-form eigenvalues only where the cheap test cannot tell
-            _, l1, l2 = K.sym3_top_eigenvalues(*(c[check] for c in C))
-            collinear[check[~(_cloud_ratio(l1, l2) >= collinear_tol)]] = True
+            pm, l1, l2 = K.sym3_top_eigenvalues(*(c[check] for c in C))
+            collinear[check[~(_cloud_ratio(pm, l1, l2) >= collinear_tol)]] = True
     reason[(reason == 0) & collinear] = PoseStatus.COLLINEAR
     return wu, W, cs[0], cs[1], xs, diag, n_used, reason, wt
 
 
-def _cloud_ratio(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
-    """s₂/s₁ = √(λ₂/λ₁) of a cloud from its two top covariance eigenvalues (NaN → isotropic)."""
-    iso = np.isnan(l1)  # q = 0 in the closed form: all eigenvalues equal
-    l2 = np.where(iso, 1.0, np.maximum(l2, 0.0))
+def _cloud_ratio(p: np.ndarray, l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
+    """s₂/s₁ = √(λ₂/λ₁) of a cloud from its mean and two top covariance eigenvalues.
+
+    NaN eigenvalues mean q = 0 in the closed form: all three eigenvalues equal p, an
+    isotropic cloud (ratio 1) — unless p = 0, markers that all coincide (ratio 0).
+    """
+    iso = np.isnan(l1)
+    l2 = np.where(iso, np.where(p > 0, 1.0, 0.0), np.maximum(l2, 0.0))
     l1 = np.where(iso, 1.0, l1)
     r = np.sqrt(l2 / np.where(l1 > 0, l1, 1.0))
     return np.where(l1 > 0, r, 0.0)
