@@ -197,8 +197,8 @@ def segment_poses(markers: Any, reference_markers: Any = None, *, reference_fram
         cluster is collinear or all its markers coincide (zeros written for
         missing markers), the template falls forward: the next frame where all
         markers of both clusters are present and spread is used (or, if there
-        is none after k0, the first such frame of the trial); the result records the frame used.  Only k0 is checked unless
-        it is unusable.
+        is none after k0, the first such frame of the trial); the result
+        records the frame used.  Only k0 is checked unless it is unusable.
     method, min_markers, collinear_tol
         As in :func:`~dualkin.fit_displacement`.
 
