@@ -431,18 +431,18 @@ def test_frame_numbers_are_the_files_after_start(capsys, sim: Path, tmp_path: Pa
 
 def test_moved_reference_frame_is_said_in_the_first_lines(capsys, sim: Path,
                                                           tmp_path: Path) -> None:
-    """ForearmR2 is missing in frames 50-69: --reference-frame 55 moves to the first
-    complete frame, and the report says so before the counts."""
+    """ForearmR2 is missing in frames 50-69: --reference-frame 45 (file frame 55) moves to
+    the next complete frame, 70, and the report says so before the counts."""
     out = tmp_path / "axes.json"
     r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "10",
                       "--reference-frame", "45", "-o", out])
     assert r.code == 0, r.err
     lines = r.out.splitlines()
     note = ("reference frame: frame 55 (--reference-frame 45) has no complete marker set; "
-            "using frame 10, the first complete one")
+            "using frame 70, the next complete one")
     assert note in lines[:5], lines[:6]
-    assert "reference segment at frame 10," in r.out
-    assert _read_json_table(out)[0]["reference_frame"] == 10
+    assert "reference segment at frame 70," in r.out
+    assert _read_json_table(out)[0]["reference_frame"] == 70
 
 
 def test_a_pattern_without_exact_match_is_matched_ignoring_case(capsys, sim: Path) -> None:

@@ -454,9 +454,11 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         data.n_frames else int(reference_frame)
     if rel.reference_frame != asked:
         ff = int(data.first_frame)
+        which = ("the next complete one" if rel.reference_frame > asked
+                 else "the first complete one (none after it)")
         notes.append(f"reference frame: frame {ff + asked} (--reference-frame {reference_frame})"
                      " has no complete marker set; using frame "
-                     f"{ff + rel.reference_frame}, the first complete one")
+                     f"{ff + rel.reference_frame}, {which}")
     say("computing helical axes")
     smoothing = smoothing or None
     axes: HelicalAxes | InstantaneousHelicalAxes
