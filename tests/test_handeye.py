@@ -518,3 +518,20 @@ def test_time_correlated_streams_get_block_dispersion_bounds(monkeypatch) -> Non
     d = simulate_hand_eye(200, seed=3)
     res = dk.calibrate_hand_eye(d.robot, d.camera)
     assert res.covariance_method == "information" and res.block_dispersion.size == 0
+
+
+def test_loops_that_do_not_close_are_said_and_the_convention_named() -> None:
+    """A wrong pose convention is never a silent, trustworthy-looking result."""
+    from dualkin.demo import simulate_hand_eye
+
+    d = simulate_hand_eye(20, seed=1)
+    with pytest.warns(dk.LoopClosureWarning, match="camera poses inverted"):
+        res = dk.calibrate_hand_eye(d.robot, d.camera.inv())
+    assert any("do not close" in m for m in res.messages)
+    assert "do not close" in res.summary()
+    with pytest.warns(dk.LoopClosureWarning, match="robot poses inverted"):
+        dk.calibrate_hand_eye(d.robot.inv(), d.camera)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", dk.LoopClosureWarning)
+        good = dk.calibrate_hand_eye(d.robot, d.camera)  # right conventions: no warning
+    assert not good.messages

@@ -44,7 +44,6 @@ from .algebra import (
     tan,
     triple,
 )
-from .batch import BatchTable, batch_axes
 from .biomech import (
     AxesAnalysis,
     AxisUncertainty,
@@ -70,6 +69,7 @@ from .errors import (
     DegenerateMotionWarning,
     DualkinError,
     LabelNotFoundError,
+    LoopClosureWarning,
     NotConvergedError,
     NotOrthogonalError,
     ZeroDivisorError,
@@ -123,12 +123,15 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str) -> object:
-    # ``dk.io`` is imported on first use: readers and writers pull in pathlib, csv and friends,
-    # which the maths does not need (``import dualkin`` stays light).
-    if name == "io":
-        import importlib
+    # Imported on first use: the file readers and writers (``dk.io``), the batch runner
+    # (``dk.batch_axes``, ``dk.BatchTable``), the demo data and the figures pull in pathlib,
+    # csv, json, hashlib … which the maths does not need (``import dualkin`` stays light).
+    import importlib
 
-        return importlib.import_module(".io", __name__)
+    if name in ("io", "batch", "demo", "plot"):
+        return importlib.import_module(f".{name}", __name__)
+    if name in ("batch_axes", "BatchTable"):
+        return getattr(importlib.import_module(".batch", __name__), name)
     raise AttributeError(f"module 'dualkin' has no attribute {name!r}")
 
 __all__ = [
@@ -155,6 +158,7 @@ __all__ = [
     "InstantaneousHelicalAxes",
     "InstantaneousScrew",
     "LabelNotFoundError",
+    "LoopClosureWarning",
     "MeanAxis",
     "NotConvergedError",
     "NotOrthogonalError",

@@ -20,6 +20,7 @@ __all__ = [
     "DegenerateMotionWarning",
     "DualkinError",
     "LabelNotFoundError",
+    "LoopClosureWarning",
     "NotConvergedError",
     "NotOrthogonalError",
     "ZeroDivisorError",
@@ -50,6 +51,17 @@ class NotConvergedError(DualkinError, ValueError):
 
 class DegenerateMarkersError(DualkinError, ValueError):
     """Too few, collinear or missing markers to define a rigid pose."""
+
+
+class LoopClosureWarning(UserWarning):
+    """The station loops of a hand-eye calibration do not close.
+
+    Emitted by :func:`~dualkin.calibrate_hand_eye` when the loop residuals are far above
+    what pose noise gives (RMS rotation above 5°, or RMS translation above 10 % of the
+    typical camera–target distance): the poses probably follow another convention (an
+    inverted robot or camera pose, the other setup) or contain outliers.  The message names
+    the convention that closes the loops, when one of the alternatives does.
+    """
 
 
 class DegenerateMotionWarning(UserWarning):

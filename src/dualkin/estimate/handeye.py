@@ -46,7 +46,7 @@ import numpy as np
 from .. import _kernels as K
 from .. import _so3
 from .._validate import freeze
-from ..errors import DegenerateMotionWarning
+from ..errors import DegenerateMotionWarning, LoopClosureWarning
 from ..kinematics.displacement import Displacement
 
 __all__ = [
@@ -1469,10 +1469,61 @@ def _identity_maps(n: int) -> np.ndarray:
 
 
 # ============================================================== public API
+#: Loop residuals beyond which the stations are said not to close (pose noise of real set-ups
+#: gives well under 1°; a wrong convention or gross outliers give tens of degrees).
+LOOP_ROTATION_LIMIT = float(np.radians(5.0))
+#: … or translation residuals (RMS) beyond this fraction of the median camera–target distance.
+LOOP_TRANSLATION_FRACTION = 0.1
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+
+
+def _loop_closure(robot: Any, camera: Any, setup: str, robust: bool, method: str,
+                  rot: np.ndarray, tr: np.ndarray, tC: np.ndarray,
+                  inliers: np.ndarray) -> str | None:
+    """A plain-words note when the loops do not close, naming a convention that closes them."""
+    use = inliers if np.any(inliers) else np.ones_like(inliers)
+    scale = float(np.median(np.linalg.norm(tC, axis=-1)))
+    r_rot, r_tr = _rms(rot[use]), _rms(tr[use])
+    bad_tr = scale > 0 and r_tr > LOOP_TRANSLATION_FRACTION * scale
+    if not (r_rot > LOOP_ROTATION_LIMIT or bad_tr):
+        return None
+    R = robot if isinstance(robot, Displacement) else Displacement.from_matrix(robot)
+    C = camera if isinstance(camera, Displacement) else Displacement.from_matrix(camera)
+    other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
+    tries = [("the camera poses inverted (cam2target instead of target2cam)", R, C.inv(), setup),
+             ("the robot poses inverted (base2gripper instead of gripper2base)", R.inv(), C,
+              setup),
+             ("both inverted", R.inv(), C.inv(), setup),
+             (f"setup={other!r}", R, C, other)]
+    best = None
+    for label, Ri, Ci, su in tries:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                alt = calibrate_hand_eye(Ri, Ci, setup=su, robust=robust,  # type: ignore[arg-type]
+                                         method="dual-tensor", _check_loops=False)
+        except (ValueError, ArithmeticError):
+            continue
+        a_rot = _rms(alt.rotation_residuals)
+        if a_rot < LOOP_ROTATION_LIMIT and (best is None or a_rot < best[1]):
+            best = (label, a_rot, _rms(alt.translation_residuals))
+    text = (f"the station loops do not close: RMS residuals {np.degrees(r_rot):.3g} deg and "
+            f"{r_tr:.3g} (length unit), far above what pose noise gives")
+    if best is not None:
+        return text + (f"; with {best[0]} they close ({np.degrees(best[1]):.3g} deg, "
+                       f"{best[2]:.3g}): check the pose conventions")
+    return text + ("; check the pose conventions (robot: gripper2base, camera: target2cam, "
+                   "the setup) and look for outliers (robust=True)")
+
+
 def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
                        robust: bool = False, rotation_sigma: Any = None,
                        translation_sigma: Any = None,
-                       method: Literal["ml", "dual-tensor"] = "ml") -> HandEyeResult:
+                       method: Literal["ml", "dual-tensor"] = "ml",
+                       _check_loops: bool = True) -> HandEyeResult:
     """Hand-eye calibration from robot and camera poses at N stations.
 
     Parameters
@@ -1579,14 +1630,23 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
     deg: _Degeneracy = out["deg"]
     rows = _unobservable_rows(deg)
     var_f = fit.var
+    rot_res = np.sqrt(np.einsum("ni,ni->n", r[:, :3], r[:, :3]))
+    tr_res = np.sqrt(np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]))
+    msgs = tuple(out["messages"])
+    if _check_loops:
+        note = _loop_closure(robot, camera, setup, robust, method, rot_res, tr_res, tC,
+                             out["inliers"])
+        if note:
+            warnings.warn(f"calibrate_hand_eye: {note}", LoopClosureWarning, stacklevel=2)
+            msgs = (*msgs, note)
     return HandEyeResult(
         X=Displacement._new(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX)),
         Z=Displacement._new(np.ascontiguousarray(fit.RZ), np.ascontiguousarray(fit.tZ)),
         X_covariance=cov[:6, :6].copy(),
         Z_covariance=cov[6:, 6:].copy(),
         covariance=cov,
-        rotation_residuals=np.sqrt(np.einsum("ni,ni->n", r[:, :3], r[:, :3])),
-        translation_residuals=np.sqrt(np.einsum("ni,ni->n", r[:, 3:], r[:, 3:])),
+        rotation_residuals=rot_res,
+        translation_residuals=tr_res,
         station_chi2=fit.chi2,
         inliers=out["inliers"],
         degenerate=bool(len(rows)),
@@ -1600,7 +1660,7 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         iterations=fit.iterations,
         effective_stations=float(out["inliers"].sum() / (fit.serial[1] if fit.serial else 1.0)),
         correlation_lag=int(fit.serial[0]) if fit.serial else 0,
-        messages=tuple(out["messages"]),
+        messages=msgs,
         covariance_method=("block-dispersion" if fit.blocks is not None else
                            "autocorrelation" if fit.serial else "information"),
         block_dispersion=(np.array(fit.blocks[0], dtype=np.float64) if fit.blocks is not None
