@@ -181,3 +181,31 @@ def test_other_errors(capsys, stations, tmp_path: Path) -> None:
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
         assert ERROR_LINE.match(err) and needle in err, err
+
+
+def test_replayed_rows_are_sorted_and_exact_duplicates_dropped(capsys, tmp_path: Path) -> None:
+    """Streams replayed from a bag repeat earlier rows: sorted, duplicates dropped, said."""
+    rng = np.random.default_rng(9)
+    X, Z = dk.Displacement.random(rng), dk.Displacement.random(rng)
+    ta = np.arange(0.0, 20.0, 0.02)
+    tb = np.arange(0.1, 19.0, 1 / 30)
+
+    def motion(t: np.ndarray) -> dk.Displacement:
+        w = np.stack([0.6 * np.sin(0.5 * t), 0.5 * np.sin(0.9 * t + 1), 0.4 * np.cos(0.3 * t)], 1)
+        return dk.Displacement.exp(dk.DualVector(w, 0.2 * w))
+
+    order = np.r_[np.arange(500), np.arange(480, 500), np.arange(500, ta.size)]  # 20 repeated
+    rf = write_quat(tmp_path / "robot.csv", motion(ta[order]), ta[order])
+    cf = write_quat(tmp_path / "camera.csv", X.inv() @ motion(tb).inv() @ Z, tb)
+    assert main(["handeye", str(rf), str(cf), "--every", "5"]) == 0
+    text = capsys.readouterr().out
+    assert "1 time step(s) go backwards; rows sorted by time and 20 exact duplicate row(s) " \
+           "dropped" in text
+    assert "do not close" not in text
+
+
+def test_stream_options_need_time_stamps(capsys, stations) -> None:
+    _, r, c = stations
+    assert main(["handeye", str(r), str(c), "--every", "3"]) == 2
+    err = capsys.readouterr().err
+    assert ERROR_LINE.match(err) and "time-stamped" in err

@@ -34,15 +34,19 @@ def add_parser(sub: Any) -> None:
         "handeye", help="hand-eye calibration (AX = XB / AX = ZB) from robot and camera poses",
         description="Hand-eye calibration: the camera's pose on the gripper (eye-in-hand) or in "
         "the robot base (eye-to-hand), and the target's pose, from the robot's and the "
-        "camera's poses at N stations, with 95 %% bounds, loop residuals, outliers and any "
+        "camera's poses at N stations, with 95 % bounds, loop residuals, outliers and any "
         "degeneracy of the motions in plain words. Eye-in-hand: X = cam2gripper, Z = "
         "target2base (base<-target = G X C); eye-to-hand: X = cam2base, Z = target2gripper "
         "(G Z = X C). Time-stamped files (t x y z qx qy qz qw) are aligned in time first.",
         epilog="example: dualkin handeye robot.csv camera.csv --camera-pose cam2target "
         "--units m --robust -o calib.json",
     )
-    ph.add_argument("robot", help="gripper poses in the base frame (.npy, .csv, .txt)")
-    ph.add_argument("camera", help="target poses in the camera frame (.npy, .csv, .txt)")
+    ph.add_argument("robot", help="gripper poses in the base frame, base<-gripper: they map "
+                    "gripper coordinates to base coordinates (.npy, .csv, .txt)")
+    ph.add_argument("camera", help="target poses in the camera frame, camera<-target: they map "
+                    "target coordinates to camera coordinates, as solvePnP gives (.npy, .csv, "
+                    ".txt); a file of camera poses in the target/world frame (world<-camera) "
+                    "needs --camera-pose cam2target")
     ph.add_argument("--setup", choices=("eye-in-hand", "eye-to-hand"), default="eye-in-hand",
                     help="camera on the gripper (default) or fixed, looking at a target "
                     "held by the gripper")
@@ -56,7 +60,9 @@ def add_parser(sub: Any) -> None:
                     "gripper2base: gripper coordinates to base coordinates)")
     ph.add_argument("--camera-pose", choices=("target2cam", "cam2target"),
                     default="target2cam", help="what the camera file holds (default "
-                    "target2cam, as from solvePnP)")
+                    "target2cam = camera<-target, as from solvePnP; cam2target = "
+                    "target<-camera, e.g. a camera trajectory in the world frame). Loops that "
+                    "do not close are reported with the convention that closes them")
     ph.add_argument("--units", default="m", metavar="UNIT",
                     help="name of the length unit of both files, for the report (default m)")
     ph.add_argument("--robust", action="store_true",
@@ -113,6 +119,10 @@ def _numeric_rows(path: Path, name: str) -> np.ndarray:
     return np.array(rows, dtype=np.float64)
 
 
+#: Notes of the readers (sorted or dropped rows), printed with the report.
+_NOTES: list[str] = []
+
+
 def _read(path_s: str, fmt: str, name: str) -> tuple[np.ndarray | None, Any]:
     """(times or None, Displacement batch) from a pose file."""
     from ..io import read_poses
@@ -143,6 +153,16 @@ def _read(path_s: str, fmt: str, name: str) -> tuple[np.ndarray | None, Any]:
         raise CLIError(f"{name} '{path}': --{name}-format {fmt} needs {need} numbers a row, the "
                        f"file has {width}")
     t = rows[:, 0] if fmt == "tum" else None
+    if t is not None and np.any(np.diff(t) < 0):
+        # recordings replayed from bags repeat rows: sort by time, drop exact duplicates
+        order = np.argsort(t, kind="stable")
+        rows = rows[order]
+        same = np.concatenate([[False], (rows[1:] == rows[:-1]).all(axis=1)])
+        n_back = int((np.diff(t) < 0).sum())
+        rows = rows[~same]
+        t = rows[:, 0]
+        _NOTES.append(f"{name} '{path}': {n_back} time step(s) go backwards; rows sorted by "
+                      f"time and {int(same.sum())} exact duplicate row(s) dropped")
     xyz = rows[:, width - 7: width - 4]
     q = rows[:, width - 4:]
     norm = np.linalg.norm(q, axis=1)
@@ -201,10 +221,16 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
         al = align_streams(t_r, robot, t_c, camera, max_offset=args.max_offset)
         robot, camera = al.a[:: args.every], al.b[:: args.every]
         align = al
-        print(f"time alignment: the camera's clock + {al.offset:.4f} s = the robot's clock "
+        for note in _NOTES:
+            print(note)
+        _NOTES.clear()
+        print(f"time alignment: the camera's clock {al.offset:+.4f} s = the robot's clock "
               f"(± {al.offset_std:.4f} s, correlation of the angular speeds "
               f"{al.correlation:.3f}); {robot.shape[0]} stations at common times")
     else:
+        if args.every != 1 or args.max_offset is not None:
+            raise CLIError("--every and --max-offset apply to time-stamped streams "
+                           "(t x y z qx qy qz qw rows); these files have no times")
         if robot.shape[0] != camera.shape[0]:
             raise CLIError(f"the robot file has {robot.shape[0]} poses but the camera file has "
                            f"{camera.shape[0]}; they must be the same stations")

@@ -103,8 +103,9 @@ def _stream(t: Any, poses: Any, name: str) -> tuple[np.ndarray, Displacement, in
     dt = np.diff(t)
     if np.any(dt < 0):
         k = int(np.flatnonzero(dt < 0)[0])
-        raise ValueError(f"align_streams: {name} times decrease at sample {k + 1} "
-                         f"({t[k]!r} then {t[k + 1]!r}); sort the stream first")
+        raise ValueError(f"align_streams: {name} times decrease at sample {k + 1} (0-based: "
+                         f"{float(t[k]):.9g} then {float(t[k + 1]):.9g}); sort the stream "
+                         "first")
     keep = np.concatenate([[True], dt > 0])
     dropped = int((~keep).sum())
     if dropped:

@@ -1498,7 +1498,7 @@ def _loop_closure(robot: Any, camera: Any, setup: str, robust: bool, method: str
               setup),
              ("both inverted", R.inv(), C.inv(), setup),
              (f"setup={other!r}", R, C, other)]
-    best = None
+    closing = []
     for label, Ri, Ci, su in tries:
         try:
             with warnings.catch_warnings():
@@ -1507,14 +1507,23 @@ def _loop_closure(robot: Any, camera: Any, setup: str, robust: bool, method: str
                                          method="dual-tensor", _check_loops=False)
         except (ValueError, ArithmeticError):
             continue
-        a_rot = _rms(alt.rotation_residuals)
-        if a_rot < LOOP_ROTATION_LIMIT and (best is None or a_rot < best[1]):
-            best = (label, a_rot, _rms(alt.translation_residuals))
+        a_rot, a_tr = _rms(alt.rotation_residuals), _rms(alt.translation_residuals)
+        if a_rot < LOOP_ROTATION_LIMIT and not (scale > 0 and
+                                                a_tr > LOOP_TRANSLATION_FRACTION * scale):
+            # rotation residuals alone often cannot tell an inverted robot from an inverted
+            # camera: rank by rotation plus translation relative to the camera distance
+            score = a_rot + (a_tr / scale if scale > 0 else 0.0)
+            closing.append((score, label, a_rot, a_tr))
+    closing.sort()
     text = (f"the station loops do not close: RMS residuals {np.degrees(r_rot):.3g} deg and "
             f"{r_tr:.3g} (length unit), far above what pose noise gives")
-    if best is not None:
-        return text + (f"; with {best[0]} they close ({np.degrees(best[1]):.3g} deg, "
-                       f"{best[2]:.3g}): check the pose conventions")
+    if closing:
+        _, label, a_rot, a_tr = closing[0]
+        text += (f"; with {label} they close best ({np.degrees(a_rot):.3g} deg, {a_tr:.3g})")
+        if len(closing) > 1:
+            text += "; also, less well, with " + ", ".join(
+                f"{lab} ({np.degrees(ar):.3g} deg, {at:.3g})" for _, lab, ar, at in closing[1:])
+        return text + ": check the pose conventions"
     return text + ("; check the pose conventions (robot: gripper2base, camera: target2cam, "
                    "the setup) and look for outliers (robust=True)")
 
