@@ -594,3 +594,26 @@ def test_real_c3d_truncated_copy(tmp_path):
     cut.write_bytes(data[:200_000])  # ezc3d alone would return 472 frames without a word
     with pytest.raises(DataFileError, match=r"truncated.*3678 frames"):
         read_c3d(cut)
+
+
+def test_trc_cut_inside_its_last_row_drops_it(tmp_path) -> None:
+    """A TRC cut mid-row (no final newline, cells missing) never yields a cut value."""
+    import dualkin.io as _io
+    from dualkin.demo import simulate_joint
+
+    data = simulate_joint(seed=0).markers.frames(0, 40)
+    path = tmp_path / "arm.trc"
+    _io.write_trc(path, data)
+    text = path.read_text()
+    cut = text.rstrip("\n")
+    cut = cut[: cut.rindex("\t") - 30]  # inside the last row, a few cells short
+    bad = tmp_path / "cut.trc"
+    bad.write_text(cut)
+    with pytest.warns(DataWarning, match="ends inside its last row"):
+        got = _io.read_markers(bad)
+    assert got.n_frames == data.n_frames - 1
+    np.testing.assert_allclose(got.points, data.points[:-1], atol=1e-4, equal_nan=True)
+    whole = tmp_path / "nolf.trc"
+    whole.write_text(text.rstrip("\n"))  # complete, only the final newline missing
+    with pytest.warns(DataWarning, match="does not end with a newline"):
+        assert _io.read_markers(whole).n_frames == data.n_frames

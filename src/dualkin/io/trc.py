@@ -97,6 +97,8 @@ def read_trc(path: PathLike) -> MarkerData:
     - when the ``Time`` column contradicts ``DataRate`` (by more than 0.5 % and 1.5 ms
       over the recording), the Time column's rate is used, with a
       :class:`~dualkin.errors.DataWarning`;
+    - a last row that the file ends inside (no final newline, cells missing) is dropped
+      with a DataWarning (a truncated file), never read with NaN or cut values;
     - a ``NumFrames`` different from the rows present gives a DataWarning; the rows are
       read.
 
@@ -135,6 +137,7 @@ def read_trc(path: PathLike) -> MarkerData:
     name = show_path(path)
     text = read_text(path, "TRC")
     where = f"cannot read '{name}' as a TRC file"
+    unterminated = bool(text) and not text.endswith(("\n", "\r"))
     lines = text.splitlines()
     del text
     if not lines or not lines[0].lstrip().lower().startswith("pathfiletype"):
@@ -211,6 +214,18 @@ def read_trc(path: PathLike) -> MarkerData:
         rows.append(row)
         linenos.append(lineno)
     del lines
+    if rows and unterminated:  # the file ends inside its last row: it may have been cut
+        cells = [c for c in rows[-1] if c.strip()]
+        if len(cells) < width:
+            warnings.warn(f"{where}: the file ends inside its last row (line {linenos[-1]}, "
+                          f"{len(cells)} of {width} cells): the row is dropped (a truncated "
+                          "file?)", DataWarning, stacklevel=2)
+            rows.pop()
+            linenos.pop()
+        else:
+            warnings.warn(f"{where}: the file does not end with a newline; its last row "
+                          f"(line {linenos[-1]}) is read as it is — check that the file was "
+                          "not cut", DataWarning, stacklevel=2)
     if not rows:
         raise DataFileError(f"{where}: it holds no data rows")
     first_cell = rows[0][0].strip()
