@@ -264,6 +264,8 @@ def _expand_inputs(inputs: Iterable[PathLike], extensions: Sequence[str],
             if not files:
                 raise ValueError(f"directory '{text}' holds no {' or '.join(extensions)} file")
             out += [(f, _posix(os.path.relpath(f, text))) for f in files]
+        elif text.endswith(("/", os.sep)):  # meant as a directory: a typo, not a trial
+            raise ValueError(f"directory '{text}' does not exist")
         else:  # a file (an unreadable or missing one gets an error row, as in dualkin axes)
             out.append((text, os.path.basename(text) or text))
     return out
