@@ -469,7 +469,7 @@ def test_inputs_directories_globs_and_files(study, tmp_path) -> None:
     assert len(trials) == 7 and trials[-1].trial == "nope.trc"
     with pytest.raises(ValueError, match="no file matches"):
         B._collect_trials([str(d / "*.c3d")], None, ("F*",), None, B.KNOWN_EXTENSIONS, 0)
-    with pytest.raises(ValueError, match="directory .*nodir/' does not exist"):
+    with pytest.raises(ValueError, match=r"directory .*nodir/' does not exist"):
         B._collect_trials([str(tmp_path / "nodir") + "/"], None, ("F*",), None,
                           B.KNOWN_EXTENSIONS, 0)
     (tmp_path / "empty").mkdir()
