@@ -7,6 +7,8 @@ numpy, with no scipy, matplotlib, plotly, ezc3d, numba, pandas or dask loaded.
 
 from __future__ import annotations
 
+import compileall
+import os
 import subprocess
 import sys
 import time
@@ -15,16 +17,24 @@ N = 20
 HEAVY = ("scipy", "matplotlib", "plotly", "ezc3d", "numba", "pandas", "dask", "cv2")
 
 
+#: Bytecode caches as a user's installation has them (a session may set PYTHONDONTWRITEBYTECODE,
+#: which would time the compiler instead of the import).
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def best(code: str, n: int = N) -> float:
     out = float("inf")
     for _ in range(n):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", code], check=True)
+        subprocess.run([sys.executable, "-c", code], check=True, env=ENV)
         out = min(out, time.perf_counter() - t0)
     return out
 
 
 def main() -> None:
+    import dualkin
+
+    compileall.compile_dir(os.path.dirname(dualkin.__file__), quiet=1)
     base = best("pass")
     np_only = best("import numpy")
     for what in ("dualkin", "dualkin.io", "dualkin.cli"):
