@@ -303,7 +303,7 @@ class ScrewInterpolator:
                 bad = float(tt[out].flat[0])
                 raise ValueError(
                     f"ScrewInterpolator.{where}: time {bad!r} is outside the keyframes' range "
-                    f"[{t0!r}, {t1!r}] ({int(out.sum())} such times); pass extrapolate=True to "
+                    f"[{float(t0)!r}, {float(t1)!r}] ({int(out.sum())} such times); pass extrapolate=True to "
                     "continue the end segments"
                 )
         seg = np.searchsorted(self._times, tt, side="right") - 1

@@ -43,8 +43,8 @@ def as_screw_vector(psi: Any, name: str = "psi") -> DualVector:
     if x.ndim >= 1 and x.shape[-1] == 3:
         return DualVector._new(np.array(x), np.zeros_like(x))
     raise ValueError(
-        f"{name} must be a DualVector or exponential coordinates (ω, v) of shape (..., 6), "
-        f"got an array of shape {x.shape}"
+        f"{name} must be a DualVector, exponential coordinates (ω, v) of shape (..., 6) or a "
+        f"rotation vector of shape (..., 3), got an array of shape {x.shape}"
     )
 
 
@@ -72,8 +72,9 @@ def left_jacobian(psi: Any) -> DualTensor:
 
     Parameters
     ----------
-    psi : DualVector, shape (..., 3), or array_like, shape (..., 6)
-        The screw vector ω + ε v (exponential coordinates (ω, v)).
+    psi : DualVector, shape (..., 3), or array_like, shape (..., 6) or (..., 3)
+        The screw vector ω + ε v: a DualVector, exponential coordinates (ω, v) stacked
+        in the last axis (6), or a rotation vector ω alone (3; the dual part is 0).
 
     Returns
     -------
@@ -109,7 +110,8 @@ def right_jacobian(psi: Any) -> DualTensor:
 
     Parameters
     ----------
-    psi : DualVector, shape (..., 3), or array_like, shape (..., 6)
+    psi : DualVector, shape (..., 3), or array_like, shape (..., 6) or (..., 3)
+        As in :func:`left_jacobian` (a rotation vector alone when the last axis is 3).
 
     Returns
     -------
@@ -137,7 +139,8 @@ def left_jacobian_inv(psi: Any) -> DualTensor:
 
     Parameters
     ----------
-    psi : DualVector, shape (..., 3), or array_like, shape (..., 6)
+    psi : DualVector, shape (..., 3), or array_like, shape (..., 6) or (..., 3)
+        As in :func:`left_jacobian` (a rotation vector alone when the last axis is 3).
 
     Returns
     -------
@@ -161,7 +164,8 @@ def right_jacobian_inv(psi: Any) -> DualTensor:
 
     Parameters
     ----------
-    psi : DualVector, shape (..., 3), or array_like, shape (..., 6)
+    psi : DualVector, shape (..., 3), or array_like, shape (..., 6) or (..., 3)
+        As in :func:`left_jacobian` (a rotation vector alone when the last axis is 3).
 
     Returns
     -------
