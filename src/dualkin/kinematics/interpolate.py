@@ -303,8 +303,8 @@ class ScrewInterpolator:
                 bad = float(tt[out].flat[0])
                 raise ValueError(
                     f"ScrewInterpolator.{where}: time {bad!r} is outside the keyframes' range "
-                    f"[{float(t0)!r}, {float(t1)!r}] ({int(out.sum())} such times); pass extrapolate=True to "
-                    "continue the end segments"
+                    f"[{float(t0)!r}, {float(t1)!r}] ({int(out.sum())} such times); pass "
+                    "extrapolate=True to continue the end segments"
                 )
         seg = np.searchsorted(self._times, tt, side="right") - 1
         seg = np.clip(seg, 0, self._times.shape[0] - 2)
