@@ -27,7 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +41,7 @@ if sys.platform != "linux":  # pragma: no cover
     pytest.skip("the hostile-input suite uses /proc, wait4 and rlimits (Linux)",
                 allow_module_level=True)
 
+import itertools
 import resource  # POSIX only
 
 CPU_LIMIT_S = 5.0
@@ -127,10 +128,22 @@ def _reap(p: subprocess.Popen, logs: Path, t0: float) -> Proc:
     return Proc(code, out, err, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024, wall)
 
 
+def _needs_plot_backend(argv: Sequence[object]) -> None:
+    """Skip a case that draws (``--plot``) when the plotting extra is not installed."""
+    args = [str(a) for a in argv]
+    for flag, value in itertools.pairwise(args):
+        if flag == "--plot":
+            pytest.importorskip("plotly" if value.lower().endswith(".html") else "matplotlib")
+
+
 @pytest.fixture(scope="module")
 def baseline() -> dict[str, float]:
     """Peak RSS of ``dualkin --version``, and the address-space limit of the children."""
-    probe = ("import dualkin, matplotlib.figure, matplotlib.backends.backend_agg\n"
+    probe = ("import dualkin\n"
+             "try:\n"
+             "    import matplotlib.figure, matplotlib.backends.backend_agg\n"
+             "except ImportError:\n"
+             "    pass  # a minimal installation: the plotting cases skip\n"
              "print([l.split()[1] for l in open('/proc/self/status') "
              "if l.startswith('VmPeak')][0])")
     vm_kb = float(subprocess.run([sys.executable, "-c", probe], env=_env(), check=True,
@@ -147,6 +160,7 @@ def run(baseline: dict[str, float], tmp_path: Path) -> Callable[..., Proc]:
     """Run the CLI in ``tmp_path``; check the cost, and that nothing appeared or changed there."""
 
     def go(*argv: object, files_may_change: bool = False) -> Proc:
+        _needs_plot_backend(argv)
         before = _snapshot(tmp_path)
         t0 = time.monotonic()
         p, logs = _spawn([str(a) for a in argv], tmp_path, int(baseline["address_space"]))
@@ -468,6 +482,7 @@ def _handlers_installed(pid: int) -> bool:
 
 
 def _interrupt(baseline: dict[str, float], d: Path, delay: float, sig: int) -> Proc:
+    _needs_plot_backend(["--plot", "f.png"])
     before = _snapshot(d)
     t0 = time.monotonic()
     # enough replicates that the analysis is still running at the last delay (1.5 s): the
