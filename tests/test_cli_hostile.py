@@ -459,7 +459,7 @@ def test_all_outputs_or_none_when_the_work_fails(run: Callable[..., Proc],
     _sim(tmp_path)
     r = run("axes", "sim.csv", "--segment", "ForearmR*", "--reference", "ArmR*",
             "--reference-frame", "100000", "-o", "t.json", "--plot", "f.png")
-    _one_error(r, "reference_frame")
+    _one_error(r, "--reference-frame 100000 is outside")
 
 
 def test_all_outputs_on_success(run: Callable[..., Proc], tmp_path: Path) -> None:

@@ -138,6 +138,9 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
         if data.n_frames < 2:
             raise CLIError(
                 f"'{printable(args.file)}': {data.n_frames} frame(s) selected; need at least 2")
+        if not -data.n_frames <= args.reference_frame < data.n_frames:
+            raise CLIError(f"--reference-frame {args.reference_frame} is outside the "
+                           f"{data.n_frames} frames selected (0 to {data.n_frames - 1})")
         res = analyse_axes(
             data, args.segment, args.reference, kind=args.method, mode=args.mode,
             min_angle=float(np.radians(args.min_angle)), max_step=args.max_step,

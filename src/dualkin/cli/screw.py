@@ -78,6 +78,7 @@ class ScrewArgs:
 def _cmd_screw(ns: argparse.Namespace) -> int:
     args = typed(ScrewArgs, ns)
     from .._text import printable
+    from ..errors import NotOrthogonalError
     from ..io import read_poses
     from ..kinematics import Displacement
 
@@ -86,7 +87,10 @@ def _cmd_screw(ns: argparse.Namespace) -> int:
         T = read_poses(args.poses)
         if len(T) == 0:
             raise CLIError(f"'{printable(args.poses)}' holds no poses")
-        R = Displacement.from_matrix(T, tol=args.tol)  # every pose validated before output
+        try:  # every pose validated before output
+            R = Displacement.from_matrix(T, tol=args.tol)
+        except NotOrthogonalError as exc:
+            raise CLIError(f"'{printable(args.poses)}': {exc}") from None
         n = len(R)
         missing = int(np.count_nonzero(np.isnan(T).any(axis=(-2, -1))))
         del T
