@@ -458,34 +458,10 @@ def test_serially_correlated_stations_widen_the_bounds() -> None:
 
 
 def _correlated_stream(seed: int, m: int = 200, rho: float = 0.97):
-    """A continuous sweep of m stations whose camera errors follow an AR(1) process over the
-    sequence (correlation ρ per station: 0.3° / 2 mm marginal), plus small white noise."""
-    rng = np.random.default_rng(seed)
-    t = np.linspace(0.0, 20.0, m)
-    ph = rng.uniform(0.0, 2 * np.pi, 3)
-    w = 0.7 * np.stack([np.sin(t + ph[0]), np.sin(1.3 * t + ph[1]), np.sin(0.7 * t + ph[2])], 1)
-    v = np.stack([0.5 + 0.1 * np.sin(0.9 * t), 0.1 * np.cos(1.1 * t),
-                  0.3 + 0.05 * np.sin(0.5 * t)], 1)
-    zero = np.zeros((m, 3))
-    G = dk.Displacement.from_rotation_translation(
-        dk.Displacement.exp(dk.DualVector(w, zero)).rotation, v)
-    X = dk.Displacement.exp(dk.DualVector([0.3, -0.2, 0.5], [0.02, -0.05, 0.08]))
-    Z = dk.Displacement.exp(dk.DualVector([0.0, 0.1, 1.2], [0.8, 0.1, -0.2]))
-    C = X.inv() @ G.inv() @ Z
-    e = np.zeros((m, 6))
-    e[0] = rng.normal(size=6)
-    for i in range(1, m):
-        e[i] = rho * e[i - 1] + np.sqrt(1 - rho ** 2) * rng.normal(size=6)
-    e[:, :3] *= np.radians(0.3)
-    e[:, 3:] *= 0.002
-    drift = dk.Displacement.from_rotation_translation(
-        dk.Displacement.exp(dk.DualVector(e[:, :3], zero)).rotation, e[:, 3:])
+    """The simulated stream of :func:`simulate_correlated_stream` (time-correlated errors)."""
+    from dualkin.estimate.handeye_demo import simulate_correlated_stream
 
-    def white(sr: float, stt: float) -> dk.Displacement:
-        return dk.Displacement.exp(dk.DualVector(rng.normal(scale=sr, size=(m, 3)),
-                                                 rng.normal(scale=stt, size=(m, 3))))
-
-    return X, white(np.radians(0.05), 2e-4) @ G, white(np.radians(0.1), 5e-4) @ drift @ C
+    return simulate_correlated_stream(seed, m, rho)
 
 
 def test_time_correlated_streams_get_block_dispersion_bounds(monkeypatch) -> None:

@@ -19,7 +19,7 @@ from .. import _so3
 from .._validate import freeze
 from ..kinematics.displacement import Displacement
 
-__all__ = ["HandEyeData", "simulate_hand_eye"]
+__all__ = ["HandEyeData", "simulate_correlated_stream", "simulate_hand_eye"]
 
 Kind = Literal["general", "planar", "small", "translations"]
 
@@ -217,3 +217,53 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
         X=Displacement._new(np.ascontiguousarray(RX), np.asarray(tX, dtype=float) * scale),
         Z=Displacement._new(np.ascontiguousarray(RZ), np.asarray(tZ, dtype=float) * scale),
         outliers=bad, setup=setup)
+
+
+def simulate_correlated_stream(seed: int = 0, m: int = 200, rho: float = 0.97
+                               ) -> tuple[Displacement, Displacement, Displacement]:
+    """A continuous eye-in-hand sweep of m stations with time-correlated camera errors.
+
+    The camera errors follow an AR(1) process along the sequence (correlation ρ per station;
+    0.3° / 2 mm marginal) plus white noise (robot 0.05° / 0.2 mm, camera 0.1° / 0.5 mm):
+    what the stations of an aligned stream look like, where the analytic covariance of
+    independent stations is too optimistic.
+
+    Returns
+    -------
+    X, robot, camera : Displacement
+        The true cam2gripper, and the robot (gripper2base) and camera (target2cam) poses,
+        batch shape (m,).
+
+    Examples
+    --------
+    >>> X, robot, camera = simulate_correlated_stream(seed=1, m=50)
+    >>> robot.shape, camera.shape
+    ((50,), (50,))
+    """
+    from ..algebra.vector import DualVector
+
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 20.0, m)
+    ph = rng.uniform(0.0, 2 * np.pi, 3)
+    w = 0.7 * np.stack([np.sin(t + ph[0]), np.sin(1.3 * t + ph[1]), np.sin(0.7 * t + ph[2])], 1)
+    v = np.stack([0.5 + 0.1 * np.sin(0.9 * t), 0.1 * np.cos(1.1 * t),
+                  0.3 + 0.05 * np.sin(0.5 * t)], 1)
+    zero = np.zeros((m, 3))
+    G = Displacement.from_rotation_translation(Displacement.exp(DualVector(w, zero)).rotation, v)
+    X = Displacement.exp(DualVector([0.3, -0.2, 0.5], [0.02, -0.05, 0.08]))
+    Z = Displacement.exp(DualVector([0.0, 0.1, 1.2], [0.8, 0.1, -0.2]))
+    C = X.inv() @ G.inv() @ Z
+    e = np.zeros((m, 6))
+    e[0] = rng.normal(size=6)
+    for i in range(1, m):
+        e[i] = rho * e[i - 1] + np.sqrt(1 - rho ** 2) * rng.normal(size=6)
+    e[:, :3] *= np.radians(0.3)
+    e[:, 3:] *= 0.002
+    drift = Displacement.from_rotation_translation(
+        Displacement.exp(DualVector(e[:, :3], zero)).rotation, e[:, 3:])
+
+    def white(sr: float, st: float) -> Displacement:
+        return Displacement.exp(DualVector(rng.normal(scale=sr, size=(m, 3)),
+                                           rng.normal(scale=st, size=(m, 3))))
+
+    return X, white(np.radians(0.05), 2e-4) @ G, white(np.radians(0.1), 5e-4) @ drift @ C
