@@ -25,6 +25,29 @@ from ._common import (
 )
 
 
+def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str) -> None:
+    """The options of the helical-axis analysis shared by ``dualkin axes`` and ``batch``."""
+    p.add_argument("--method", choices=("fha", "isa"), default="fha",
+                   help="finite helical axes (default) or instantaneous screw axes")
+    p.add_argument("--mode", choices=("reference", "step"), default="reference",
+                   help="fha: each frame relative to the reference frame (default), or frame "
+                   "pairs at least --min-angle apart")
+    p.add_argument("--min-angle", type=nonnegative_float, default=5.0, metavar="DEG",
+                   help="fha: smallest rotation for a meaningful axis (default 5 degrees)")
+    p.add_argument("--max-step", type=number(int, 1, strict=False), default=None,
+                   metavar="FRAMES",
+                   help="fha --mode step: largest frame step searched (default: no limit)")
+    p.add_argument("--min-speed", type=nonnegative_float, default=30.0, metavar="DEG_PER_S",
+                   help="isa: smallest angular speed for a meaningful axis (default 30 deg/s)")
+    p.add_argument("--smoothing", type=nonnegative_float, default=6.0, metavar="HZ",
+                   help="isa: cutoff frequency of the twist smoother (default 6 Hz, a common "
+                   "choice for human movement; 0: plain central differences)")
+    p.add_argument("--reference-frame", type=int, default=0, metavar="K",
+                   help=reference_frame_help)
+    p.add_argument("--start", type=int, default=None, help="first frame to use (0-based)")
+    p.add_argument("--stop", type=int, default=None, help="frame to stop before (0-based)")
+
+
 def add_parser(sub: Any) -> None:
     """Register ``dualkin axes``."""
     pa = sub.add_parser(
@@ -48,29 +71,11 @@ def add_parser(sub: Any) -> None:
     pa.add_argument("--reference", nargs="+", metavar="PATTERN",
                     help="labels or globs of the reference segment's markers (default: the "
                     "lab); matched like --segment")
-    pa.add_argument("--method", choices=("fha", "isa"), default="fha",
-                    help="finite helical axes (default) or instantaneous screw axes")
-    pa.add_argument("--mode", choices=("reference", "step"), default="reference",
-                    help="fha: each frame relative to the reference frame (default), or frame "
-                    "pairs at least --min-angle apart")
-    pa.add_argument("--min-angle", type=nonnegative_float, default=5.0, metavar="DEG",
-                    help="fha: smallest rotation for a meaningful axis (default 5 degrees)")
-    pa.add_argument("--max-step", type=number(int, 1, strict=False), default=None,
-                    metavar="FRAMES",
-                    help="fha --mode step: largest frame step searched (default: no limit)")
-    pa.add_argument("--min-speed", type=nonnegative_float, default=30.0, metavar="DEG_PER_S",
-                    help="isa: smallest angular speed for a meaningful axis (default 30 deg/s)")
-    pa.add_argument("--smoothing", type=nonnegative_float, default=6.0, metavar="HZ",
-                    help="isa: cutoff frequency of the twist smoother (default 6 Hz, a common "
-                    "choice for human movement; 0: plain central differences)")
-    pa.add_argument("--reference-frame", type=int, default=0, metavar="K",
-                    help="frame (0-based, after --start) the poses are relative to (default 0; "
-                    "if a marker is missing there, the next complete frame, as the report "
-                    "says)")
+    add_analysis_options(pa, "frame (0-based, after --start) the poses are relative to (default 0; "
+                         "if a marker is missing there, the next complete frame, as the report "
+                         "says)")
     pa.add_argument("--units", choices=("mm", "m"), default=None,
                     help="length units of the results (default: the file's)")
-    pa.add_argument("--start", type=int, default=None, help="first frame to use (0-based)")
-    pa.add_argument("--stop", type=int, default=None, help="frame to stop before (0-based)")
     pa.add_argument("--sigma", type=positive_float, default=None,
                     help="marker noise per coordinate, in the result units (default: estimated "
                     "from the fits)")

@@ -18,12 +18,12 @@ from .. import _interrupt
 from ._common import (
     CLIError,
     bootstrap_count,
-    nonnegative_float,
     nonnegative_int,
     number,
     positive_float,
     typed,
 )
+from .axes import add_analysis_options
 
 positive_int = number(int, 1, strict=False)
 
@@ -96,25 +96,10 @@ def add_parser(sub: Any) -> None:
                     help="labels or globs of the moving segment's markers, e.g. 'ForearmR*'")
     pb.add_argument("--reference", nargs="+", metavar="PATTERN",
                     help="labels or globs of the reference segment's markers (default: the lab)")
-    pb.add_argument("--method", choices=("fha", "isa"), default="fha",
-                    help="finite helical axes (default) or instantaneous screw axes")
-    pb.add_argument("--mode", choices=("reference", "step"), default="reference",
-                    help="fha: each frame relative to the reference frame (default), or frame "
-                    "pairs at least --min-angle apart")
-    pb.add_argument("--min-angle", type=nonnegative_float, default=5.0, metavar="DEG",
-                    help="fha: smallest rotation for a meaningful axis (default 5 degrees)")
-    pb.add_argument("--max-step", type=positive_int, default=None, metavar="FRAMES",
-                    help="fha --mode step: largest frame step searched (default: no limit)")
-    pb.add_argument("--min-speed", type=nonnegative_float, default=30.0, metavar="DEG_PER_S",
-                    help="isa: smallest angular speed for a meaningful axis (default 30 deg/s)")
-    pb.add_argument("--smoothing", type=nonnegative_float, default=6.0, metavar="HZ",
-                    help="isa: cutoff frequency of the twist smoother (default 6 Hz; 0: none)")
-    pb.add_argument("--reference-frame", type=int, default=0, metavar="K",
-                    help="frame (0-based, after --start) the poses are relative to (default 0)")
+    add_analysis_options(pb, "frame (0-based, after --start) the poses are relative to "
+                         "(default 0; if a marker is missing there, the next complete frame)")
     pb.add_argument("--units", choices=("mm", "m"), default="mm",
                     help="length units of the table; every file is converted (default mm)")
-    pb.add_argument("--start", type=int, default=None, help="first frame to use (0-based)")
-    pb.add_argument("--stop", type=int, default=None, help="frame to stop before (0-based)")
     pb.add_argument("--sigma", type=positive_float, default=None,
                     help="marker noise per coordinate, in --units (default: estimated from "
                     "each trial's fits)")
