@@ -289,3 +289,22 @@ def test_write_table_in_chunks(tmp_path: Path, monkeypatch) -> None:
         write_table(tmp_path / "a.csv", cols)
     with pytest.raises(ValueError, match=r"\.csv or \.json"):
         write_table(tmp_path / "a.txt", cols)
+
+
+def test_an_output_may_override_the_sets_force(tmp_path) -> None:
+    """A sidecar that always follows its table: overwritten while the table is protected."""
+    from dualkin.io import OutputSet
+    from dualkin.io.atomic import OutputExistsError
+
+    side = tmp_path / "t.csv.json"
+    side.write_text("old")
+    with OutputSet() as out:
+        out.add(tmp_path / "t.csv")
+        out.add(side, force=True)
+        out.write_text(tmp_path / "t.csv", "a\n")
+        out.write_text(side, "new")
+    assert side.read_text() == "new" and (tmp_path / "t.csv").read_text() == "a\n"
+    with pytest.raises(OutputExistsError), OutputSet() as out:
+        out.add(side, force=True)
+        out.add(tmp_path / "t.csv")  # exists, not forced
+    assert side.read_text() == "new"

@@ -877,7 +877,7 @@ class BatchTable(Sequence[Mapping[str, Any]]):
         >>> sorted(p.name for p in out.parent.iterdir())
         ['study.csv', 'study.csv.json']
         """
-        from .io import atomic_write_bytes, atomic_write_text
+        from .io import OutputSet, atomic_write_bytes, atomic_write_text
 
         p = Path(path)
         ext = p.suffix.lower()
@@ -888,8 +888,11 @@ class BatchTable(Sequence[Mapping[str, Any]]):
             for r in self._records:
                 w.writerow(["" if r[c] is None else (repr(r[c]) if isinstance(r[c], float)
                                                      else r[c]) for c in self._columns])
-            atomic_write_text(p, buf.getvalue(), force=force)
-            atomic_write_text(_sidecar(p), json.dumps(self._meta, indent=1) + "\n", force=True)
+            with OutputSet(force=force) as outputs:  # the table and its sidecar, both or none
+                outputs.add(p)
+                outputs.add(_sidecar(p), force=True)
+                outputs.write_text(p, buf.getvalue())
+                outputs.write_text(_sidecar(p), json.dumps(self._meta, indent=1) + "\n")
         elif ext == ".json":
             rows = [{c: _json_value(r[c]) for c in self._columns} for r in self._records]
             atomic_write_text(p, json.dumps({"meta": self._meta, "rows": rows}, indent=1)

@@ -85,9 +85,10 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 class _Output:
-    __slots__ = ("backup", "existed", "path", "placed", "shown", "tmp", "written")
+    __slots__ = ("backup", "existed", "force", "path", "placed", "shown", "tmp", "written")
 
-    def __init__(self, path: Path, tmp: Path, existed: bool) -> None:
+    def __init__(self, path: Path, tmp: Path, existed: bool, force: bool) -> None:
+        self.force = force
         self.path = path
         self.tmp = tmp
         self.existed = existed
@@ -157,7 +158,8 @@ class OutputSet:
         self._closed = False
 
     # ----------------------------------------------------------------- checks
-    def add(self, path: PathLike | None, *, suffixes: Sequence[str] | None = None) -> Path | None:
+    def add(self, path: PathLike | None, *, suffixes: Sequence[str] | None = None,
+            force: bool | None = None) -> Path | None:
         """Check ``path`` as an output and reserve its temporary file; None passes through.
 
         Parameters
@@ -166,6 +168,9 @@ class OutputSet:
             The output file (None: this output was not asked for; returns None).
         suffixes : sequence of str, optional
             Allowed extensions, lower case with the dot (``(".csv", ".json")``).
+        force : bool, optional
+            Overwrite this output if it exists (default: the set's ``force``), e.g. a
+            metadata sidecar that always follows its table.
 
         Returns
         -------
@@ -211,7 +216,7 @@ class OutputSet:
                 if _same_file(target, i):
                     raise DataFileError(
                         f"refusing to write output over the input file '{printable(str(i))}'")
-            if not self.force:
+            if not (self.force if force is None else force):
                 raise OutputExistsError(f"'{shown}' exists; use --force to overwrite")
         for other in self._outputs.values():
             if other.path == target or (info is not None and _same_file(other.path, target)):
@@ -225,7 +230,8 @@ class OutputSet:
             tmp = _create_temp(target)
         except OSError as exc:
             raise DataFileError(f"cannot write '{shown}': {describe_os_error(exc)}") from exc
-        self._outputs[target] = _Output(target, tmp, info is not None)
+        self._outputs[target] = _Output(target, tmp, info is not None,
+                                        self.force if force is None else force)
         if self._token is None:
             self._token = _interrupt.register(self._remove_temps)
         return target
@@ -352,7 +358,7 @@ class OutputSet:
 
     def _place(self, out: _Output) -> None:
         try:
-            if self.force:
+            if out.force:
                 if out.path.exists():  # keep the old file until every output is in place
                     backup = _temp_name(out.path)
                     try:
