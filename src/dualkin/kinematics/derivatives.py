@@ -82,6 +82,23 @@ def _logs(X: Displacement) -> tuple[np.ndarray, np.ndarray]:
     return psi.real, psi.dual
 
 
+def _difference_coefficients(h: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                     tuple[float, float], tuple[float, float]]:
+    """Coefficients of the second-order (non-uniform) differences, from the steps h = diff(t).
+
+    Interior k: slope = a₊ (x_{k+1} − x_k) + a₋ (x_k − x_{k−1}); first sample:
+    a0 (x1 − x0) + b0 (x2 − x0); last: a1 (x_{n−1} − x_{n−2}) − b1 (x_{n−3} − x_{n−1}).
+    Returns (a₊ (n−2,), a₋ (n−2,), (a0, b0), (a1, b1)).
+    """
+    hm, hp = h[:-1], h[1:]  # interior k = 1 … n−2: h₋ = t_k − t_{k−1}, h₊ = t_{k+1} − t_k
+    a_plus = hm / (hp * (hp + hm))
+    a_minus = hp / (hm * (hp + hm))
+    h1, h2 = h[0], h[1]
+    g1, g2 = h[-1], h[-2]
+    return (a_plus, a_minus, ((h1 + h2) / (h1 * h2), -h1 / ((h1 + h2) * h2)),
+            ((g1 + g2) / (g1 * g2), -g1 / ((g1 + g2) * g2)))
+
+
 def _finite_difference(R: Displacement, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Second-order group differences; returns spatial (ω, v), each shape R.shape + (3,)."""
     n = t.shape[0]
@@ -93,13 +110,9 @@ def _finite_difference(R: Displacement, t: np.ndarray) -> tuple[np.ndarray, np.n
     L02 = (lr[n - 1], ld[n - 1])  # log(R_2 R_0⁻¹)
     Lend = (lr[n], ld[n])  # log(R_{n−3} R_{n−1}⁻¹)
     extra = (1,) * (R.ndim - 1) + (1,)
-    hm, hp = h[:-1], h[1:]  # interior k = 1 … n−2: h₋ = t_k − t_{k−1}, h₊ = t_{k+1} − t_k
-    a_plus = (hm / (hp * (hp + hm))).reshape((-1,) + extra)
-    a_minus = (hp / (hm * (hp + hm))).reshape((-1,) + extra)
-    h1, h2 = h[0], h[1]
-    a0, b0 = (h1 + h2) / (h1 * h2), -h1 / ((h1 + h2) * h2)
-    g1, g2 = h[-1], h[-2]
-    a1, b1 = (g1 + g2) / (g1 * g2), -g1 / ((g1 + g2) * g2)
+    a_plus, a_minus, (a0, b0), (a1, b1) = _difference_coefficients(h)
+    a_plus = a_plus.reshape((-1,) + extra)
+    a_minus = a_minus.reshape((-1,) + extra)
     out = []
     for part in (0, 1):
         Lp = L[part]
@@ -243,19 +256,12 @@ def derivative_weights(times: Any, index: int, *,
         raise IndexError(f"derivative_weights: index {index} is out of range for {n} samples")
     k %= n
     if smoothing is None or smoothing == 0:
-        h = np.diff(t)
+        a_plus, a_minus, (a0, b0), (a1, b1) = _difference_coefficients(np.diff(t))
         if k == 0:
-            h1, h2 = h[0], h[1]
-            a0, b0 = (h1 + h2) / (h1 * h2), -h1 / ((h1 + h2) * h2)
-            # slope = a0 (x1 − x0) + b0 (x2 − x0)
             return np.array([0, 1, 2]), np.array([-(a0 + b0), a0, b0])
         if k == n - 1:
-            g1, g2 = h[-1], h[-2]
-            a1, b1 = (g1 + g2) / (g1 * g2), -g1 / ((g1 + g2) * g2)
-            # slope = a1 (x_{n−1} − x_{n−2}) − b1 (x_{n−3} − x_{n−1})
             return np.array([n - 3, n - 2, n - 1]), np.array([-b1, -a1, a1 + b1])
-        hm, hp = h[k - 1], h[k]
-        ap, am = hm / (hp * (hp + hm)), hp / (hm * (hp + hm))
+        ap, am = a_plus[k - 1], a_minus[k - 1]
         return np.array([k - 1, k, k + 1]), np.array([-am, am - ap, ap])
     fc = float(smoothing)
     if not (np.isfinite(fc) and fc > 0):
