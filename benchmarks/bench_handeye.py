@@ -95,42 +95,72 @@ def quiet(fn, *a, **k):
         return fn(*a, **k)
 
 
-def table_accuracy(trials: int, sizes: list[int]) -> list[str]:
-    names = ["dualkin (ML)", "dualkin closed form", *HE_METHODS, *RW_METHODS, "Cramér–Rao bound"]
-    rows = {n: {k: [] for k in names} for n in sizes}
+def accuracy_medians(trials: int, n: int, closed_form: bool = True, **geometry
+                     ) -> dict[str, np.ndarray]:
+    """Median (rotation deg, translation mm) errors of X per solver over seeded trials."""
+    names = ["dualkin (ML)", *(["dualkin closed form"] if closed_form else []), *HE_METHODS,
+             *RW_METHODS, "Cramér–Rao bound"]
+    rows: dict[str, list] = {k: [] for k in names}
     rng = np.random.default_rng(0)
-    for n in sizes:
-        for k in range(trials):
-            d = simulate_hand_eye(n, seed=1000 * n + k)
-            res = quiet(dk.calibrate_hand_eye, d.robot, d.camera)
-            rows[n]["dualkin (ML)"].append(errors(d.X, res.X))
+    for k in range(trials):
+        d = simulate_hand_eye(n, seed=1000 * n + k, **geometry)
+        res = quiet(dk.calibrate_hand_eye, d.robot, d.camera)
+        rows["dualkin (ML)"].append(errors(d.X, res.X))
+        if closed_form:
             cf = quiet(dk.calibrate_hand_eye, d.robot, d.camera, method="dual-tensor")
-            rows[n]["dualkin closed form"].append(errors(d.X, cf.X))
-            for m in (*HE_METHODS, *RW_METHODS):
-                rows[n][m].append(errors(d.X, opencv(d.robot, d.camera, m)[0]))
-            rows[n]["Cramér–Rao bound"].append(crb_median(d, rng))
+            rows["dualkin closed form"].append(errors(d.X, cf.X))
+        for m in (*HE_METHODS, *RW_METHODS):
+            rows[m].append(errors(d.X, opencv(d.robot, d.camera, m)[0]))
+        rows["Cramér–Rao bound"].append(crb_median(d, rng))
+    return {k: np.median(v, axis=0) for k, v in rows.items()}
+
+
+def table_accuracy(trials: int, sizes: list[int]) -> list[str]:
+    med = {n: accuracy_medians(trials, n) for n in sizes}
+    names = list(med[sizes[0]])
     out = ["| method | " + " | ".join(f"N = {n}: rot (deg) / trans (mm)" for n in sizes) + " |",
            "|---|" + "---|" * len(sizes)]
-    best = {n: np.min([np.median(rows[n][m], axis=0) for m in (*HE_METHODS, *RW_METHODS)],
-                      axis=0) for n in sizes}
+    best = {n: np.min([med[n][m] for m in (*HE_METHODS, *RW_METHODS)], axis=0) for n in sizes}
     for name in names:
-        cells = []
-        for n in sizes:
-            med = np.median(rows[n][name], axis=0)
-            cells.append(f"{med[0]:.3f} / {med[1]:.2f}")
+        cells = [f"{med[n][name][0]:.3f} / {med[n][name][1]:.2f}" for n in sizes]
         out.append(f"| {name} | " + " | ".join(cells) + " |")
     cells = []
     for n in sizes:
-        ml = np.median(rows[n]["dualkin (ML)"], axis=0)
-        gain = 100 * (1 - ml / best[n])
+        gain = 100 * (1 - med[n]["dualkin (ML)"] / best[n])
         cells.append(f"{gain[0]:.0f} % / {gain[1]:.0f} %")
     out.append("| dualkin below OpenCV's best (per column) | " + " | ".join(cells) + " |")
     cells = []
     for n in sizes:
-        ml = np.median(rows[n]["dualkin (ML)"], axis=0)
-        cr = np.median(rows[n]["Cramér–Rao bound"], axis=0)
+        ml, cr = med[n]["dualkin (ML)"], med[n]["Cramér–Rao bound"]
         cells.append(f"{ml[0] / cr[0]:.2f} / {ml[1] / cr[1]:.2f}")
     out.append("| dualkin / Cramér–Rao bound | " + " | ".join(cells) + " |")
+    return out
+
+
+#: Station geometries of the sweep: (viewpoint spread, camera–target distance range in m).
+GEOMETRIES = [(0.25, (0.4, 0.8)), (0.5, (0.4, 0.8)), (1.0, (0.4, 0.8)), (0.5, (1.0, 2.0))]
+
+
+def table_geometry(trials: int, sizes: list[int]) -> list[str]:
+    """How far below OpenCV's best an efficient estimator lands depends on the stations."""
+    out = ["| viewpoint spread (median tilt) | distance (m) | N "
+           "| OpenCV best: rot (deg) / trans (mm) | dualkin | Cramér–Rao bound "
+           "| dualkin below OpenCV's best | OpenCV's best / bound |",
+           "|---|---|---|---|---|---|---|---|"]
+    for spread, dist in GEOMETRIES:
+        tilt = np.degrees(np.arctan(spread * np.sqrt(2 * np.log(2))))
+        for n in sizes:
+            med = accuracy_medians(trials, n, closed_form=False, spread=spread, distance=dist)
+            cv = {m: med[m] for m in (*HE_METHODS, *RW_METHODS)}
+            best = np.min(list(cv.values()), axis=0)
+            who = [min(cv, key=lambda m, i=i: cv[m][i]) for i in (0, 1)]
+            ml, cr = med["dualkin (ML)"], med["Cramér–Rao bound"]
+            gain = 100 * (1 - ml / best)
+            out.append(f"| {spread} ({tilt:.0f}°) | {dist[0]}–{dist[1]} | {n} | "
+                       f"{best[0]:.3f} ({who[0]}) / {best[1]:.2f} ({who[1]}) | "
+                       f"{ml[0]:.3f} / {ml[1]:.2f} | {cr[0]:.3f} / {cr[1]:.2f} | "
+                       f"{gain[0]:.0f} % / {gain[1]:.0f} % | "
+                       f"{best[0] / cr[0]:.2f} / {best[1] / cr[1]:.2f} |")
     return out
 
 
@@ -165,7 +195,7 @@ def table_special(trials: int) -> list[str]:
     for n in (20, 50):
         clean, rob, naive, found, dropped, oracle = [], [], [], [], [], []
         ocvb = {m: [] for m in (*HE_METHODS, *RW_METHODS)}
-        for k in range(trials):
+        for k in range(4 * trials):  # a ratio of two medians needs more trials
             d = simulate_hand_eye(n, outliers=0.2, seed=7000 + k)
             c = simulate_hand_eye(n, seed=7000 + k)  # the same stations before spoiling
             clean.append(errors(c.X, quiet(dk.calibrate_hand_eye, c.robot, c.camera).X))
@@ -353,6 +383,8 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     print("### Accuracy (median errors of X; 0.5° / 1 mm per axis on every pose)\n")
     print("\n".join(table_accuracy(trials, [10, 20, 50])) + "\n")
+    print("### Accuracy over station geometries (median errors of X)\n")
+    print("\n".join(table_geometry(trials, [10, 20, 50])) + "\n")
     print("### Degenerate motions and outliers\n")
     print("\n".join(table_special(trials)) + "\n")
     print("### Coverage of the 95 % ellipsoid of X_covariance\n")

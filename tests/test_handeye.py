@@ -198,6 +198,93 @@ def test_covariance_is_symmetric_positive_and_consistent() -> None:
     assert np.all(trans > 0)
 
 
+def test_simulated_geometry_follows_spread_and_distance() -> None:
+    """The simulator's camera–target distance and viewpoint spread are what they say."""
+    def geometry(**kw):
+        d = simulate_hand_eye(400, **kw)
+        C = d.camera_true.inv()                    # target←cam: where the camera is
+        eye = np.asarray(C.translation)
+        r = np.linalg.norm(eye, axis=1)
+        tilt = np.degrees(np.arccos(np.clip(eye[:, 2] / r, -1, 1)))
+        return r, tilt
+    r, tilt = geometry()
+    assert 0.4 <= r.min() and r.max() <= 0.8
+    r2, tilt2 = geometry(spread=1.0, distance=(1.0, 2.0))
+    assert 1.0 <= r2.min() and r2.max() <= 2.0
+    assert 10 < np.median(tilt) < 25 and 40 < np.median(tilt2) < 70
+    with pytest.raises(ValueError, match="spread"):
+        simulate_hand_eye(5, spread=float("nan"))
+    with pytest.raises(ValueError, match="distance"):
+        simulate_hand_eye(5, distance=(0.8, 0.4))
+
+
+def _rodrigues(w: np.ndarray) -> np.ndarray:
+    """exp of a rotation vector, written out here (independent of dualkin)."""
+    th = float(np.linalg.norm(w))
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if th < 1e-12:
+        return np.eye(3) + K
+    return np.eye(3) + np.sin(th) / th * K + (1 - np.cos(th)) / th ** 2 * K @ K
+
+
+def _vee_log(R: np.ndarray) -> np.ndarray:
+    """log of a rotation close to the identity (first order is all a Jacobian needs)."""
+    return 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+
+
+@pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
+def test_covariance_is_the_cramer_rao_bound_of_the_full_model(setup: str) -> None:
+    """An independent Cramér–Rao bound: the errors-in-variables model written out here
+    (unknowns X, Z and every true robot pose; measured: every robot and camera pose, each
+    with R <- exp(w)R, t <- t + e), its Jacobian by central differences, its Fisher
+    information inverted.  The X block must equal ``X_covariance`` (noise levels given)."""
+    n, sr, st_ = 8, np.radians(0.5), 1e-3
+    d = simulate_hand_eye(n, setup=setup, seed=21)
+    res = dk.calibrate_hand_eye(d.robot_true, d.camera_true, setup=setup,
+                                rotation_sigma=sr, translation_sigma=st_)
+    RG, tG = np.asarray(d.robot_true.rotation), np.asarray(d.robot_true.translation)
+    RX, tX = np.asarray(d.X.rotation), np.asarray(d.X.translation)
+    RZ, tZ = np.asarray(d.Z.rotation), np.asarray(d.Z.translation)
+
+    def measured(th: np.ndarray) -> np.ndarray:
+        # left perturbations of the rotations, additive ones of the translations
+        RXp, tXp = _rodrigues(th[:3]) @ RX, tX + th[3:6]
+        RZp, tZp = _rodrigues(th[6:9]) @ RZ, tZ + th[9:12]
+        out = []
+        for i in range(n):
+            di = th[12 + 6 * i:18 + 6 * i]
+            RGi, tGi = _rodrigues(di[:3]) @ RG[i], tG[i] + di[3:]
+            if setup == "eye-in-hand":       # C = X^-1 G^-1 Z
+                RGX, tGX = RGi @ RXp, RGi @ tXp + tGi
+                RC, tC = RGX.T @ RZp, RGX.T @ (tZp - tGX)
+            else:                            # C = X^-1 G Z
+                RC, tC = RXp.T @ RGi @ RZp, RXp.T @ (RGi @ tZp + tGi - tXp)
+            out.append((RGi, tGi, RC, tC))
+        return out
+
+    base = measured(np.zeros(12 + 6 * n))
+
+    def whitened(th: np.ndarray) -> np.ndarray:
+        v = []
+        for (RGi, tGi, RC, tC), (RG0, tG0, RC0, tC0) in zip(measured(th), base, strict=True):
+            v += [_vee_log(RGi @ RG0.T) / sr, (tGi - tG0) / st_,
+                  _vee_log(RC @ RC0.T) / sr, (tC - tC0) / st_]
+        return np.concatenate(v)
+
+    m, h = 12 + 6 * n, 1e-6
+    J = np.empty((12 * n, m))
+    for k in range(m):
+        e = np.zeros(m)
+        e[k] = h
+        J[:, k] = (whitened(e) - whitened(-e)) / (2 * h)
+    C = np.linalg.inv(J.T @ J)[:6, :6]               # of (w, dt) of X
+    # dualkin's xi = (w, v) of a left perturbation: dt = v + w x t, so v = dt - w x t
+    M = np.eye(6)
+    M[3:, :3] = np.array([[0.0, -tX[2], tX[1]], [tX[2], 0.0, -tX[0]], [-tX[1], tX[0], 0.0]])
+    np.testing.assert_allclose(res.X_covariance, M @ C @ M.T, rtol=1e-5,
+                               atol=1e-7 * np.abs(C).max())
+
+
 def test_statistics_accuracy_and_coverage() -> None:
     """40 seeded trials, N = 20, 0.5° / 1 mm: the ML estimate beats OpenCV's best method, and
     the 95 % ellipsoid covers the truth about 95 % of the time (loose bounds, failing-able)."""

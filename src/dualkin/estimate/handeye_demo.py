@@ -83,6 +83,7 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
                       setup: Literal["eye-in-hand", "eye-to-hand"] = "eye-in-hand",
                       rotation_sigma: float = np.radians(0.5), translation_sigma: float = 1e-3,
                       outliers: float = 0.0, scale: float = 1.0,
+                      spread: float = 0.25, distance: tuple[float, float] = (0.4, 0.8),
                       seed: int | np.random.Generator | None = 0) -> HandEyeData:
     """Stations of a hand-eye calibration with a known X and Z.
 
@@ -107,6 +108,14 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
         off by 2–5° (a mis-detected target).
     scale : float
         Length unit: 1 for metres, 1000 for millimetres.
+    spread : float
+        ``kind="general"`` only: how widely the viewpoints spread, as the standard
+        deviation of each sideways component of the unit viewing direction before it is
+        normalised (0.25 ≈ 14° of tilt; 0.5 ≈ 27°, 1.0 ≈ 45°).  Wider spreads give
+        larger rotations between stations, which determine X better.
+    distance : (float, float)
+        ``kind="general"`` only: the camera's distance from the target is uniform in
+        this range (metres before ``scale``).
     seed : int, Generator or None
 
     Returns
@@ -125,6 +134,11 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
     """
     if n < 1:
         raise ValueError(f"simulate_hand_eye: n must be >= 1, got {n}")
+    if not (np.isfinite(spread) and spread >= 0):
+        raise ValueError(f"simulate_hand_eye: spread must be finite and >= 0, got {spread}")
+    if not (len(distance) == 2 and 0 < distance[0] <= distance[1] < np.inf):
+        raise ValueError(f"simulate_hand_eye: distance must be (low, high) with "
+                         f"0 < low <= high, got {distance}")
     if kind not in ("general", "planar", "small", "translations"):
         raise ValueError(f"simulate_hand_eye: unknown kind {kind!r}")
     if setup not in ("eye-in-hand", "eye-to-hand"):
@@ -132,9 +146,9 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     # the camera–target geometry: C_i = target2cam (cam←target)
     if kind == "general":
-        d = rng.normal(size=(n, 3)) * np.array([0.25, 0.25, 0.0]) + np.array([0.0, 0.0, 1.0])
+        d = rng.normal(size=(n, 3)) * np.array([spread, spread, 0.0]) + np.array([0.0, 0.0, 1.0])
         d /= np.linalg.norm(d, axis=1, keepdims=True)
-        eye = d * rng.uniform(0.4, 0.8, n)[:, None]
+        eye = d * rng.uniform(distance[0], distance[1], n)[:, None]
         Rtc = _look_at(eye, rng.uniform(-np.pi / 4, np.pi / 4, n), rng)   # target←cam
         RC = np.swapaxes(Rtc, -1, -2)
         tC = -np.einsum("nij,nj->ni", RC, eye)
