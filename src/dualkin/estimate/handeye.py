@@ -36,7 +36,6 @@ Imports only :mod:`dualkin.algebra`, :mod:`dualkin.kinematics` and the root help
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -44,7 +43,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .. import _kernels as K
-from .. import _so3
+from .. import _se3, _so3
 from .._validate import freeze
 from ..errors import DegenerateMotionWarning, LoopClosureWarning
 from ..kinematics.displacement import Displacement
@@ -71,17 +70,9 @@ DEGENERACY_TOL = 1e-6
 
 
 # ============================================================== small kernels
-def _skew(v: np.ndarray) -> np.ndarray:
-    v = np.asarray(v, dtype=np.float64)
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    out[..., 0, 1] = -z
-    out[..., 0, 2] = y
-    out[..., 1, 0] = z
-    out[..., 1, 2] = -x
-    out[..., 2, 0] = -y
-    out[..., 2, 1] = x
-    return out
+# The SO(3)/SE(3) arithmetic is the library's own (_kernels, _so3, _se3): one set of
+# series factors and thresholds for every module.
+_skew = K.skew
 
 
 def _T(a: np.ndarray) -> np.ndarray:
@@ -100,8 +91,8 @@ def _jl_inv(r: np.ndarray) -> np.ndarray:
     """Inverse left Jacobian of SO(3): d log(exp(δ) M)/dδ at δ = 0, log M = r."""
     a2 = np.einsum("...i,...i->...", r, r)
     S = _skew(r)
-    if np.all(a2 < 2.5e-3):  # |r| < 0.05: the series of (1 − (a/2) cot(a/2))/a² (loop residuals)
-        c = (1.0 / 12.0 + a2 * (1.0 / 720.0 + a2 / 30240.0))[..., None, None]
+    if np.all(a2 < K.SMALL_CANCEL ** 2):  # all on the series branch (small loop residuals)
+        c = np.asarray(K.log_coeff_series(a2))[..., None, None]
     else:
         c = np.asarray(K.log_coeff(np.sqrt(a2)))[..., None, None]
     return np.eye(3) - 0.5 * S + c * (S @ S)
@@ -118,12 +109,7 @@ def _V(w: np.ndarray) -> np.ndarray:
 
 def _polar(M: np.ndarray) -> np.ndarray:
     """The rotation nearest to M (polar factor with the determinant fix)."""
-    U, _, Vt = np.linalg.svd(M)
-    d = np.sign(np.linalg.det(U @ Vt))
-    d = np.where(d == 0, 1.0, d)
-    U = U.copy()
-    U[..., :, 2] *= d[..., None]
-    return U @ Vt
+    return _so3.nearest_rotation(np.asarray(M, dtype=np.float64))[0]
 
 
 def _mean_rotation(R: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
@@ -143,22 +129,9 @@ def _inverse(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _left_update(R: np.ndarray, t: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """exp(ξ) ∘ (R, t) with ξ = (ω, v) in dualkin's exp coordinates (one 6-vector)."""
-    w, v = xi[:3], xi[3:]
-    a2 = float(w @ w)
-    a = math.sqrt(a2)
-    if a2 < 1e-8:  # series of sin a / a and (1 − cos a)/a² (error < 1e-24)
-        s1, s2 = 1.0 - a2 / 6.0, 0.5 - a2 / 24.0
-    else:
-        s1, s2 = math.sin(a) / a, 2.0 * (math.sin(0.5 * a) / a) ** 2
-    if a < 0.05:  # (a − sin a)/a³ cancels: its series (first omitted term < 1e-18 relative)
-        s3 = 1.0 / 6.0 - a2 / 120.0 + a2 * a2 / 5040.0 - a2 * a2 * a2 / 362880.0
-    else:
-        s3 = (a - math.sin(a)) / (a2 * a)
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    W2 = W @ W
-    E = np.eye(3) + s1 * W + s2 * W2
-    V = np.eye(3) + s2 * W + s3 * W2
-    return E @ R, E @ t + V @ v
+    xi = np.asarray(xi, dtype=np.float64)
+    E, rho = _se3.exp(np.ascontiguousarray(xi[None, :3]), np.ascontiguousarray(xi[None, 3:]))
+    return E[0] @ R, E[0] @ t + rho[0]
 
 
 def _xi_between(R1: np.ndarray, t1: np.ndarray, R0: np.ndarray,
@@ -166,9 +139,9 @@ def _xi_between(R1: np.ndarray, t1: np.ndarray, R0: np.ndarray,
     """ξ = log((R1, t1) ∘ (R0, t0)⁻¹) as (ω, v), shape (6,)."""
     Rd = R1 @ R0.T
     td = t1 - Rd @ t0
-    w = _log_so3(Rd)
-    v = np.linalg.solve(_V(w), td)
-    return np.concatenate([w, v])
+    w, v, _ = _se3.log(np.ascontiguousarray(Rd[None], dtype=np.float64),
+                       np.ascontiguousarray(td[None], dtype=np.float64))
+    return np.concatenate([w[0], v[0]])
 
 
 # ============================================================== inputs
