@@ -167,6 +167,31 @@ def test_noise_levels_are_estimated() -> None:
     assert res.dof == 6 * 60 - 12
 
 
+def test_precise_robot_and_noisy_camera_are_told_apart() -> None:
+    """Real robots are far more precise than the camera: the rotation noise of each is
+    estimated on its own (the robot's swings the target through the lever arm), which
+    makes the estimate better and keeps the 95 % ellipsoid honest.  Sharing one value
+    between robot and camera (the old model, fixed here as given noise levels) is worse."""
+    sr, st_ = (np.radians(0.02), np.radians(0.5)), (1e-4, 1e-3)
+    est, shared, cover = [], [], []
+    for k in range(30):
+        d = simulate_hand_eye(20, rotation_sigma=sr, translation_sigma=st_, seed=400 + k)
+        res = dk.calibrate_hand_eye(d.robot, d.camera)
+        if k == 0:
+            assert res.noise_estimated == (True, True)
+            assert res.rotation_sigma[0] < 0.3 * res.rotation_sigma[1]
+            np.testing.assert_allclose(res.rotation_sigma[1], sr[1], rtol=0.3)
+        xi = xi_error(d.X, res.X)
+        cover.append(xi @ np.linalg.solve(res.X_covariance, xi) < CHI2_6_95)
+        one = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.35),
+                                    translation_sigma=7e-4)
+        est.append((rot_deg(d.X, res.X), trans_err(d.X, res.X)))
+        shared.append((rot_deg(d.X, one.X), trans_err(d.X, one.X)))
+    me, ms = np.median(est, axis=0), np.median(shared, axis=0)
+    assert me[0] < 0.8 * ms[0] and me[1] < 0.8 * ms[1]
+    assert np.mean(cover) >= 0.85
+
+
 def test_given_noise_levels_are_used() -> None:
     d = simulate_hand_eye(20, seed=14)
     a = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),

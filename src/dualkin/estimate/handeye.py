@@ -822,9 +822,10 @@ def _structural(p: _Problem, var_rot_robot: float) -> tuple[np.ndarray, np.ndarr
 
 def _robot_rotation_noise(fit: _Fit, estimate: np.ndarray, weights: np.ndarray | None
                           ) -> float:
-    """The robot's rotation noise variance for the structural test: as given, or (estimated,
-    shared with the camera) from the median rotation residual, so that a few bad
-    stations cannot inflate it and make general motions look planar."""
+    """The robot's rotation noise variance for the structural test: as given, or as
+    estimated but at most what the median rotation residual allows (robot and camera
+    alike), so that a few bad stations cannot inflate it and make general motions look
+    planar."""
     if not estimate[0]:
         return float(fit.var[0])
     inl = np.ones(len(fit.r), dtype=bool) if weights is None else np.asarray(weights) > 0
@@ -1130,7 +1131,22 @@ class HandEyeResult:
 
 
 # ============================================================== driver
-_GROUPS = [[0, 2], [1, 3]]
+#: The estimated variance groups (indices into robot rotation, robot translation, camera
+#: rotation, camera translation).  The rotation noise of robot and camera is estimated
+#: separately: a robot rotation error swings the target about the gripper (the lever
+#: arm shows in the loops' translations) and a camera rotation error does not, so the
+#: loops tell them apart, and real robots are usually far more precise than the camera.
+#: The translation noise of robot and camera enters every loop alike (an isotropic
+#: offset) and cannot be told apart: one value for both.
+_GROUPS = [[0], [2], [1, 3]]
+
+
+def _component_mask(estimate: np.ndarray) -> np.ndarray:
+    """(4,) bool: which variance components belong to an estimated group."""
+    mask = np.zeros(4, dtype=bool)
+    for gi, g in enumerate(_GROUPS):
+        mask[g] = bool(estimate[gi])
+    return mask
 
 
 def _noise_setup(rotation_sigma: Any, translation_sigma: Any
@@ -1142,7 +1158,7 @@ def _noise_setup(rotation_sigma: Any, translation_sigma: Any
         var[0], var[2] = rs[0] ** 2, rs[1] ** 2
     if ts is not None:
         var[1], var[3] = ts[0] ** 2, ts[1] ** 2
-    return var, np.array([rs is None, ts is None])
+    return var, np.array([rs is None, rs is None, ts is None])
 
 
 def _constraint_rows(dirs: np.ndarray, tX: np.ndarray, L: float, n_par: int) -> np.ndarray:
@@ -1395,7 +1411,7 @@ def _run(p: _Problem, *, method: str, robust: bool, var: np.ndarray, estimate: n
     inl = np.ones(p.n, dtype=bool)
     if robust:
         (RX, tX, RZ, tZ), inl, var_r = _robust_fit(p, var, estimate)
-        var = np.where(np.repeat(estimate, 2)[[0, 2, 1, 3]], var_r, var)
+        var = np.where(_component_mask(estimate), var_r, var)
     weights = inl.astype(float)
     if method == "dual-tensor":
         # the closed form as it is; noise levels and covariances evaluated there
@@ -1408,7 +1424,8 @@ def _run(p: _Problem, *, method: str, robust: bool, var: np.ndarray, estimate: n
                                                               estimate, _GROUPS),
                            estimate, _GROUPS, weights, np.eye(p.n_par),
                            np.array([1e-24, 1e-24 * L * L, 1e-24, 1e-24 * L * L]), L)
-        fit0 = _solve(p, RX, tX, RZ, tZ, var, np.array([False, False]), groups=_GROUPS,
+        fit0 = _solve(p, RX, tX, RZ, tZ, var, np.zeros(len(_GROUPS), dtype=bool),
+                      groups=_GROUPS,
                       weights=weights, max_iter=0)
         fit0.RX, fit0.tX, fit0.RZ, fit0.tZ = RX, tX, RZ, tZ
         H = fit0.H
@@ -1530,8 +1547,11 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         Noise per axis of the rotations (rad) and translations (length unit) of
         the poses, one value for robot and camera alike or a (robot, camera) pair.
         Each one not given is estimated from the loop residuals (variance-component
-        estimation with the degrees-of-freedom correction; robot and camera then
-        share one value).
+        estimation with the degrees-of-freedom correction): the rotation noise of
+        robot and camera separately (a robot rotation error swings the target about
+        the gripper, a camera rotation error does not, so the loops tell them
+        apart), the translation noise as one value for both (it enters the loops
+        alike).
     method : {"ml", "dual-tensor"}
         ``"ml"`` (default, the most accurate): the closed form refined by maximum
         likelihood over the station loops, each loop weighted by its own
@@ -1635,7 +1655,7 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         unobservable=rows,
         rotation_sigma=np.sqrt(var_f[[0, 2]]),
         translation_sigma=np.sqrt(var_f[[1, 3]]),
-        noise_estimated=(bool(estimate[0]), bool(estimate[1])),
+        noise_estimated=(bool(estimate[0]), bool(estimate[2])),
         dof=fit.redundancy,
         setup=setup,
         method=method,

@@ -81,7 +81,8 @@ def _look_at(eye: np.ndarray, roll: np.ndarray, rng: np.random.Generator) -> np.
 
 def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
                       setup: Literal["eye-in-hand", "eye-to-hand"] = "eye-in-hand",
-                      rotation_sigma: float = np.radians(0.5), translation_sigma: float = 1e-3,
+                      rotation_sigma: float | tuple[float, float] = np.radians(0.5),
+                      translation_sigma: float | tuple[float, float] = 1e-3,
                       outliers: float = 0.0, scale: float = 1.0,
                       spread: float = 0.25, distance: tuple[float, float] = (0.4, 0.8),
                       seed: int | np.random.Generator | None = 0) -> HandEyeData:
@@ -100,8 +101,9 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
         one gripper orientation, the others rotated by 10–30°.
     setup : {"eye-in-hand", "eye-to-hand"}
         Which loop (see :func:`~dualkin.calibrate_hand_eye`).
-    rotation_sigma, translation_sigma : float
-        Noise per axis (rad, metres before ``scale``) on every robot and camera pose.
+    rotation_sigma, translation_sigma : float or (float, float)
+        Noise per axis (rad, metres before ``scale``) on every robot and camera pose:
+        one value for both, or a (robot, camera) pair.
     outliers : float
         Fraction of stations to spoil, in turn: the camera pose of another station,
         the robot translation off by 1–5 cm (a late robot pose), the camera rotation
@@ -204,10 +206,12 @@ def simulate_hand_eye(n: int = 20, *, kind: Kind = "general",
     robot_true = Displacement._new(np.ascontiguousarray(RG), tG * scale)
     camera_true = Displacement._new(np.ascontiguousarray(RC), tC * scale)
     # noise
-    RGn = _rot(rng.normal(scale=rotation_sigma, size=(n, 3))) @ RG if rotation_sigma else RG
-    RCn = _rot(rng.normal(scale=rotation_sigma, size=(n, 3))) @ RC if rotation_sigma else RC
-    tGn = tG + rng.normal(scale=translation_sigma, size=(n, 3)) if translation_sigma else tG
-    tCn = tC + rng.normal(scale=translation_sigma, size=(n, 3)) if translation_sigma else tC
+    (srG, srC), (stG, stC) = (np.broadcast_to(np.asarray(v, dtype=float), (2,))
+                              for v in (rotation_sigma, translation_sigma))
+    RGn = _rot(rng.normal(scale=srG, size=(n, 3))) @ RG if srG else RG
+    RCn = _rot(rng.normal(scale=srC, size=(n, 3))) @ RC if srC else RC
+    tGn = tG + rng.normal(scale=stG, size=(n, 3)) if stG else tG
+    tCn = tC + rng.normal(scale=stC, size=(n, 3)) if stC else tC
     RGn, RCn, tGn, tCn = (np.array(a, dtype=np.float64) for a in (RGn, RCn, tGn, tCn))
     bad = np.zeros(n, dtype=bool)
     m = round(outliers * n)
