@@ -192,6 +192,47 @@ def test_precise_robot_and_noisy_camera_are_told_apart() -> None:
     assert np.mean(cover) >= 0.85
 
 
+def _loop_rms(G: dk.Displacement, C: dk.Displacement, X: dk.Displacement,
+              Z: dk.Displacement | None) -> tuple[float, float]:
+    """RMS rotation (rad) and translation of the loops Z⁻¹GᵢXCᵢ; without a Z, the one that
+    closes them best for this X (chordal mean rotation, mean translation)."""
+    Zs = G @ X @ C
+    if Z is None:
+        U, _, Vt = np.linalg.svd(np.asarray(Zs.rotation).sum(axis=0))
+        Rz = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+        Z = dk.Displacement.from_rotation_translation(Rz, np.asarray(Zs.translation).mean(0))
+    E = Z.inv() @ Zs
+    w = np.asarray(E.as_exp_coords())[:, :3]
+    return (float(np.sqrt(np.mean(np.sum(w ** 2, axis=1)))),
+            float(np.sqrt(np.mean(np.sum(np.asarray(E.translation) ** 2, axis=1)))))
+
+
+@pytest.mark.parametrize("kind", ["general", "translations"])
+def test_no_opencv_solver_closes_the_loops_better_on_both(kind: str) -> None:
+    """A precise robot and a noisy camera in millimetres (what real set-ups look like, many
+    pure translations among them): no OpenCV solver has both loop residuals (RMS rotation
+    and translation) below dualkin's, and the stations are not flagged."""
+    cv2 = pytest.importorskip("cv2")
+    methods = [cv2.CALIB_HAND_EYE_TSAI, cv2.CALIB_HAND_EYE_PARK, cv2.CALIB_HAND_EYE_HORAUD,
+               cv2.CALIB_HAND_EYE_ANDREFF, cv2.CALIB_HAND_EYE_DANIILIDIS]
+    for k in range(8):
+        d = simulate_hand_eye(30, kind=kind, scale=1000, seed=500 + k,
+                              rotation_sigma=(np.radians(0.02), np.radians(0.3)),
+                              translation_sigma=(1e-4, 1e-3))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", dk.DegenerateMotionWarning)
+            res = dk.calibrate_hand_eye(d.robot, d.camera)
+        assert not res.degenerate
+        ours = _loop_rms(d.robot, d.camera, res.X, res.Z)
+        G, C = d.robot.as_matrix(), d.camera.as_matrix()
+        for m in methods:
+            R, t = cv2.calibrateHandEye(list(G[:, :3, :3]), list(G[:, :3, 3:]),
+                                        list(C[:, :3, :3]), list(C[:, :3, 3:]), method=m)
+            Xo = dk.Displacement.from_rotation_translation(R, t.ravel(), tol=1e-4)
+            theirs = _loop_rms(d.robot, d.camera, Xo, None)
+            assert not (theirs[0] < ours[0] and theirs[1] < ours[1]), (k, m, ours, theirs)
+
+
 def test_given_noise_levels_are_used() -> None:
     d = simulate_hand_eye(20, seed=14)
     a = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),
