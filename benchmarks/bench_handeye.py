@@ -40,6 +40,8 @@ except ImportError:  # pragma: no cover
     sys.exit("bench_handeye.py needs OpenCV: pip install opencv-python-headless")
 
 SIGMA_R, SIGMA_T = np.radians(0.5), 1e-3
+#: robot rotation, robot translation, camera rotation, camera translation (rad, m)
+PRECISE_ROBOT = (np.radians(0.02), 1e-4, np.radians(0.5), 1e-3)
 HE_METHODS = {"TSAI": cv2.CALIB_HAND_EYE_TSAI, "PARK": cv2.CALIB_HAND_EYE_PARK,
               "HORAUD": cv2.CALIB_HAND_EYE_HORAUD, "ANDREFF": cv2.CALIB_HAND_EYE_ANDREFF,
               "DANIILIDIS": cv2.CALIB_HAND_EYE_DANIILIDIS}
@@ -72,13 +74,15 @@ def errors(true: dk.Displacement, est: dk.Displacement, unit: float = 1e3) -> tu
                                         - np.asarray(est.translation))))
 
 
-def crb_median(d, rng: np.random.Generator) -> tuple[float, float]:
+def crb_median(d, rng: np.random.Generator, sigmas: tuple[float, ...] | None = None
+               ) -> tuple[float, float]:
     """Median errors of an efficient estimator: the inverse Fisher information at the truth."""
     RG, tG = he._as_rt(d.robot_true, "robot")
     RC, tC = he._as_rt(d.camera_true, "camera")
     n = len(RG)
     p = he._Problem(RG, tG, RC, tC, he._identity_maps(n), he._identity_maps(n))
-    var = np.array([SIGMA_R ** 2, SIGMA_T ** 2, SIGMA_R ** 2, SIGMA_T ** 2])
+    # robot rotation, robot translation, camera rotation, camera translation
+    var = np.square(sigmas if sigmas is not None else (SIGMA_R, SIGMA_T, SIGMA_R, SIGMA_T))
     RX, tX = np.asarray(d.X.rotation), np.asarray(d.X.translation)
     H = he._information(p, RX, tX, np.asarray(d.Z.rotation), np.asarray(d.Z.translation), var,
                         None)
@@ -95,7 +99,8 @@ def quiet(fn, *a, **k):
         return fn(*a, **k)
 
 
-def accuracy_medians(trials: int, n: int, closed_form: bool = True, **geometry
+def accuracy_medians(trials: int, n: int, closed_form: bool = True,
+                     sigmas: tuple[float, ...] | None = None, **geometry
                      ) -> dict[str, np.ndarray]:
     """Median (rotation deg, translation mm) errors of X per solver over seeded trials."""
     names = ["dualkin (ML)", *(["dualkin closed form"] if closed_form else []), *HE_METHODS,
@@ -103,7 +108,9 @@ def accuracy_medians(trials: int, n: int, closed_form: bool = True, **geometry
     rows: dict[str, list] = {k: [] for k in names}
     rng = np.random.default_rng(0)
     for k in range(trials):
-        d = simulate_hand_eye(n, seed=1000 * n + k, **geometry)
+        noise = {} if sigmas is None else {"rotation_sigma": (sigmas[0], sigmas[2]),
+                                           "translation_sigma": (sigmas[1], sigmas[3])}
+        d = simulate_hand_eye(n, seed=1000 * n + k, **noise, **geometry)
         res = quiet(dk.calibrate_hand_eye, d.robot, d.camera)
         rows["dualkin (ML)"].append(errors(d.X, res.X))
         if closed_form:
@@ -111,12 +118,13 @@ def accuracy_medians(trials: int, n: int, closed_form: bool = True, **geometry
             rows["dualkin closed form"].append(errors(d.X, cf.X))
         for m in (*HE_METHODS, *RW_METHODS):
             rows[m].append(errors(d.X, opencv(d.robot, d.camera, m)[0]))
-        rows["Cramér–Rao bound"].append(crb_median(d, rng))
+        rows["Cramér–Rao bound"].append(crb_median(d, rng, sigmas))
     return {k: np.median(v, axis=0) for k, v in rows.items()}
 
 
-def table_accuracy(trials: int, sizes: list[int]) -> list[str]:
-    med = {n: accuracy_medians(trials, n) for n in sizes}
+def table_accuracy(trials: int, sizes: list[int], sigmas: tuple[float, ...] | None = None
+                   ) -> list[str]:
+    med = {n: accuracy_medians(trials, n, sigmas=sigmas) for n in sizes}
     names = list(med[sizes[0]])
     out = ["| method | " + " | ".join(f"N = {n}: rot (deg) / trans (mm)" for n in sizes) + " |",
            "|---|" + "---|" * len(sizes)]
@@ -383,6 +391,9 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     print("### Accuracy (median errors of X; 0.5° / 1 mm per axis on every pose)\n")
     print("\n".join(table_accuracy(trials, [10, 20, 50])) + "\n")
+    print("### Accuracy with a precise robot (0.02° / 0.1 mm) and a noisy camera "
+          "(0.5° / 1 mm)\n")
+    print("\n".join(table_accuracy(trials, [10, 20, 50], PRECISE_ROBOT)) + "\n")
     print("### Accuracy over station geometries (median errors of X)\n")
     print("\n".join(table_geometry(trials, [10, 20, 50])) + "\n")
     print("### Degenerate motions and outliers\n")
