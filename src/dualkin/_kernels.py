@@ -71,16 +71,15 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def skew(a: np.ndarray) -> np.ndarray:
     """The skew matrix ã with ã b = a × b, shape (..., 3, 3)."""
-    z = np.zeros_like(a[..., 0])
+    out = np.zeros(a.shape[:-1] + (3, 3), dtype=a.dtype)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    return np.stack(
-        [
-            np.stack([z, -a2, a1], axis=-1),
-            np.stack([a2, z, -a0], axis=-1),
-            np.stack([-a1, a0, z], axis=-1),
-        ],
-        axis=-2,
-    )
+    out[..., 0, 1] = -a2
+    out[..., 0, 2] = a1
+    out[..., 1, 0] = a2
+    out[..., 1, 2] = -a0
+    out[..., 2, 0] = -a1
+    out[..., 2, 1] = a0
+    return out
 
 
 def vee(m: np.ndarray) -> np.ndarray:
