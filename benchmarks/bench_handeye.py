@@ -371,12 +371,14 @@ def table_real() -> list[str]:
         ok = np.all(np.abs(xi[:3]) <= rot) and np.all(np.abs(dt) <= 1e3 * trans)
         hr, ht = h.bounds()
         own = np.all(np.abs(xi[:3]) <= hr) and np.all(np.abs(dt) <= 1e3 * ht)
+        maha = float(xi @ np.linalg.solve(res.X_covariance, xi))  # 95 %: <= 12.59
         out.append(f"* {label}: ΔX rotation ({', '.join(f'{np.degrees(v):.3f}' for v in xi[:3])})"
                    f" deg, translation ({', '.join(f'{v:.2f}' for v in dt)}) mm; its own bounds "
                    f"± ({', '.join(f'{np.degrees(b):.3f}' for b in hr)}) deg, "
                    f"({', '.join(f'{1e3 * b:.2f}' for b in ht)}) mm — "
                    f"{'within' if own else 'outside'} its own 95 % bounds, "
-                   f"{'within' if ok else 'outside'} those of all stations")
+                   f"{'within' if ok else 'outside'} those of all stations (per axis), "
+                   f"ellipsoid of all stations ξᵀC⁻¹ξ = {maha:.2f}")
     return out
 
 
