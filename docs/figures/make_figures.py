@@ -7,6 +7,8 @@ axes-png.png       dualkin axes --plot out.png on the simulated recording (finit
 axes-isa.png       the same with --method isa (instantaneous axes)
 axes-none.png      a figure without any valid axis (its title says why)
 axes-html.png      dualkin axes --plot out.html, screenshot of headless Chromium
+handeye-real.png   the real robot arm + camera pair (../shared/data/handeye, not part of the
+                   repository: skipped without it): clock offset, loop residuals, X with bounds
 """
 
 from __future__ import annotations
@@ -94,8 +96,85 @@ def cli_figures(tmp: Path) -> None:
                    check=True, capture_output=True, timeout=120)
 
 
+def handeye_real(out: Path) -> None:
+    """Clock alignment, loop residuals and X with 95 % bounds on the ETH ASL pair."""
+    import warnings
+
+    from matplotlib.figure import Figure
+
+    data = HERE.parents[2] / "shared" / "data" / "handeye"
+    names = ("robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv",
+             "robot_arm_complete_bag_color_and_ir_target_ir.csv")
+    if not all((data / n).exists() for n in names):
+        print(f"no {data}: handeye-real.png not regenerated")
+        return
+
+    def load(path: Path) -> tuple[np.ndarray, dk.Displacement]:
+        rows = np.loadtxt(path, delimiter=",")   # t x y z qx qy qz qw
+        return rows[:, 0], dk.Displacement.from_quaternion_translation(
+            rows[:, 4:8], rows[:, 1:4], scalar_first=False)
+
+    ta, H = load(data / names[0])
+    tb, E = load(data / names[1])
+    al = dk.align_streams(ta, H, tb, E)
+    G, C = al.a, al.b.inv()                      # the camera file holds cam2target
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = dk.calibrate_hand_eye(G, C, robust=True)
+        n = len(G)
+        parts = {"all (robust=True)": res}
+        for label, sl in (("first half", slice(0, n // 2)), ("second half", slice(n // 2, n)),
+                          ("even", slice(0, n, 2)), ("odd", slice(1, n, 2))):
+            parts[label] = dk.calibrate_hand_eye(G[sl], C[sl])
+
+    def speed(t: np.ndarray, P: dk.Displacement) -> tuple[np.ndarray, np.ndarray]:
+        k = max(1, round(0.1 / float(np.median(np.diff(t)))))   # over about 0.1 s
+        rel = P[:-k].inv() @ P[k:]
+        w = np.linalg.norm(np.asarray(rel.as_exp_coords())[:, :3], axis=1) / (t[k:] - t[:-k])
+        return 0.5 * (t[k:] + t[:-k]), np.degrees(w)
+
+    fig = Figure(figsize=(9.0, 9.0), dpi=100)
+    t0 = ta[0]
+    ax = fig.add_subplot(3, 1, 1)
+    x, y = speed(ta, H)
+    ax.plot(x - t0, y, lw=0.8, label="robot (hand in base, 50 Hz)")
+    x, y = speed(tb + al.offset, E)
+    ax.plot(x - t0, y, lw=0.8, alpha=0.8, label=f"camera (≈30 Hz), its stamps {1e3 * al.offset:+.1f} ms")
+    ax.set_ylabel("angular speed (deg/s)")
+    ax.set_title(f"clock offset {1e3 * al.offset:.1f} ± {1e3 * al.offset_std:.1f} ms "
+                 f"(angular-speed correlation {al.correlation:.3f})")
+    ax.legend(loc="upper right", fontsize=8)
+    ax = fig.add_subplot(3, 1, 2)
+    tt = al.times - t0
+    inl = res.inliers
+    ax.plot(tt[inl], np.degrees(res.rotation_residuals[inl]), ".", ms=2, label="rotation (deg)")
+    ax.plot(tt[inl], 1e3 * res.translation_residuals[inl] / 10, ".", ms=2,
+            label="translation (cm)")
+    ax.plot(tt[~inl], np.degrees(res.rotation_residuals[~inl]), "x", ms=4, color="C3",
+            label=f"left out by robust=True ({int((~inl).sum())} of {n})")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("loop residual")
+    ax.set_title("station loop residuals Z⁻¹ Gᵢ X Cᵢ")
+    ax.legend(loc="upper right", fontsize=8)
+    ax = fig.add_subplot(3, 1, 3)
+    labels = list(parts)
+    for k in range(3):
+        for j, label in enumerate(labels):
+            r = parts[label]
+            _, tb95 = r.bounds()
+            ax.errorbar(4 * k + j * 0.6, 1e3 * np.asarray(r.X.translation)[k], 1e3 * tb95[k],
+                        fmt="o", color=f"C{j}", capsize=3, label=label if k == 0 else None)
+    ax.set_xticks([4 * k + 1.2 for k in range(3)], ["x", "y", "z"])
+    ax.set_ylabel("X translation (mm)")
+    ax.set_title("X (cam2gripper) with 95 % bounds: all stations and parts calibrated alone")
+    ax.legend(loc="upper right", fontsize=8, ncol=5)
+    fig.tight_layout()
+    fig.savefig(out)
+
+
 if __name__ == "__main__":
     helical_axis(HERE / "helical-axis.png")
+    handeye_real(HERE / "handeye-real.png")
     with tempfile.TemporaryDirectory() as d:
         cli_figures(Path(d))
     print("figures written to", HERE)
