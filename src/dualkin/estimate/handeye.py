@@ -1551,7 +1551,7 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         robot and camera separately (a robot rotation error swings the target about
         the gripper, a camera rotation error does not, so the loops tell them
         apart), the translation noise as one value for both (it enters the loops
-        alike).
+        alike; the value is the root mean square of the two levels).
     method : {"ml", "dual-tensor"}
         ``"ml"`` (default, the most accurate): the closed form refined by maximum
         likelihood over the station loops, each loop weighted by its own
