@@ -1096,9 +1096,13 @@ class HandEyeResult:
                (True, False): "rotation estimated, translation given",
                (False, True): "rotation given, translation estimated"}[self.noise_estimated]
         sr = np.degrees(self.rotation_sigma)
+        ts = self.translation_sigma
+        if self.noise_estimated[1]:  # one level for both: the loops cannot tell them apart
+            tr_text = f"translation {ts[0]:.4g}{u} (robot and camera alike: one level)"
+        else:
+            tr_text = f"translation robot {ts[0]:.4g} / camera {ts[1]:.4g}{u}"
         lines.append(f"noise per axis ({how}): rotation robot {sr[0]:.4f} / camera "
-                     f"{sr[1]:.4f} deg, translation robot {self.translation_sigma[0]:.4g} / "
-                     f"camera {self.translation_sigma[1]:.4g}{u}")
+                     f"{sr[1]:.4f} deg, {tr_text}")
         if self.covariance_method == "block-dispersion":
             ph = ", ".join(f"{float(v):.3g}" for v in self.block_dispersion)
             lines.append(f"loop errors are correlated along the station sequence (over "
