@@ -233,6 +233,39 @@ def test_no_opencv_solver_closes_the_loops_better_on_both(kind: str) -> None:
             assert not (theirs[0] < ours[0] and theirs[1] < ours[1]), (k, m, ours, theirs)
 
 
+def test_robot_and_camera_rotation_noise_tied_when_the_lever_arm_vanishes() -> None:
+    """Eye-to-hand with the target at the gripper origin: a robot rotation error no longer
+    moves the target, so nothing tells it from a camera rotation error.  The two are then
+    estimated as one value (not an arbitrary split), and the estimate stays right."""
+    rng = np.random.default_rng(1)
+    n = 30
+    G = dk.Displacement.exp(dk.DualVector(rng.normal(scale=1.0, size=(n, 3)),
+                                          rng.normal(scale=0.2, size=(n, 3))))
+    X = dk.Displacement.exp(dk.DualVector([0.3, -0.2, 0.1], [0.0, 0.1, 1.2]))
+    Z = dk.Displacement.from_rotation_translation(
+        dk.Displacement.exp(dk.DualVector([1.0, 0.5, -0.3], [0.0, 0.0, 0.0])).rotation,
+        [0.0, 0.0, 0.0])
+    C = X.inv() @ G @ Z
+
+    def noisy(P: dk.Displacement) -> dk.Displacement:
+        E = dk.Displacement.exp(dk.DualVector(rng.normal(scale=np.radians(0.5), size=(n, 3)),
+                                              np.zeros((n, 3))))
+        return dk.Displacement.from_rotation_translation(
+            np.asarray((E @ P).rotation), np.asarray(P.translation)
+            + rng.normal(scale=1e-3, size=(n, 3)))
+
+    res = dk.calibrate_hand_eye(noisy(G), noisy(C), setup="eye-to-hand")
+    assert res.rotation_sigma[0] == pytest.approx(res.rotation_sigma[1], rel=1e-12)
+    assert res.rotation_sigma[0] == pytest.approx(np.radians(0.5), rel=0.25)
+    xi = xi_error(X, res.X)
+    assert np.all(np.isfinite(res.X_covariance))
+    assert xi @ np.linalg.solve(res.X_covariance, xi) < 22.46       # 99.9 %
+    # eye-in-hand stations tell them apart: well separated (split not tied)
+    d = simulate_hand_eye(20, seed=3)
+    r = dk.calibrate_hand_eye(d.robot, d.camera)
+    assert r.rotation_sigma[0] != r.rotation_sigma[1]
+
+
 def test_given_noise_levels_are_used() -> None:
     d = simulate_hand_eye(20, seed=14)
     a = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),

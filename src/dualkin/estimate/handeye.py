@@ -421,7 +421,7 @@ class _Fit:
     converged: bool
     null: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
     redundancy: float = 0.0
-    vce_n: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    vce_cov: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     serial: tuple[int, float] | None = None
     blocks: tuple[np.ndarray, float] | None = None
 
@@ -437,22 +437,27 @@ def _widening(fit: _Fit, estimate: np.ndarray) -> np.ndarray:
     """Per-component factors (4,) for the covariance when noise levels were estimated.
 
     Each estimated variance ŝ has Satterthwaite degrees of freedom ν = 2ŝ²/Var(ŝ),
-    with Var(ŝ) = 2 (Helmert matrix)⁻¹; its components are widened by the F/χ²
-    quantile ratio so that 95 % ellipsoids keep their coverage.
+    with Var(ŝ) from the Helmert equations (``_Fit.vce_cov``); its components are
+    widened by the F/χ² quantile ratio so that 95 % ellipsoids keep their coverage.
     """
     c = np.ones(4)
     est = [gi for gi in range(len(_GROUPS)) if estimate[gi]]
-    if not est or fit.vce_n.size == 0 or not np.all(np.isfinite(fit.vce_n)):
+    cov_s = fit.vce_cov
+    if not est or cov_s.size == 0 or not np.all(np.isfinite(cov_s)):
         return c
-    try:
-        cov_s = 2.0 * np.linalg.inv(fit.vce_n)
-    except np.linalg.LinAlgError:
-        return c
-    for k, gi in enumerate(est):
-        s = fit.var[_GROUPS[gi][0]]
-        v = cov_s[k, k]
+    # the rotation groups (robot, camera) together: their split can be poorly determined
+    # (strongly anti-correlated estimates) while their total, which is what the
+    # covariance of X mostly depends on, is well determined
+    kinds = [[k for k, gi in enumerate(est) if set(_GROUPS[gi]) <= {0, 2}],
+             [k for k, gi in enumerate(est) if not set(_GROUPS[gi]) <= {0, 2}]]
+    for ks in kinds:
+        if not ks:
+            continue
+        s = sum(float(fit.var[_GROUPS[est[k]][0]]) for k in ks)
+        v = float(cov_s[np.ix_(ks, ks)].sum())
         nu = 2.0 * s * s / v if v > 0 else np.inf
-        c[_GROUPS[gi]] = float(_f_ratio(np.array(nu)))
+        for k in ks:
+            c[_GROUPS[est[k]]] = float(_f_ratio(np.array(nu)))
     return c
 
 
@@ -636,6 +641,34 @@ def _initial_variances(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarr
     return var
 
 
+#: Above this correlation of their rows of the Helmert matrix, the robot's and the camera's
+#: rotation noise are estimated as one value (the stations cannot tell them apart).
+ROTATION_SPLIT_CORRELATION = 0.95
+
+
+def _split_map(N: np.ndarray, members: list[set[int]]) -> np.ndarray:
+    """(m, m') map from the variance unknowns solved for to the m estimated groups: the
+    identity, or with the robot's and the camera's rotation groups tied together when
+    the Helmert matrix N cannot tell them apart."""
+    m = len(members)
+    A = np.eye(m)
+    a = next((k for k, g in enumerate(members) if 0 in g and 2 not in g), None)
+    b = next((k for k, g in enumerate(members) if 2 in g and 0 not in g), None)
+    if a is None or b is None:
+        return A
+    den = float(np.sqrt(N[a, a] * N[b, b]))
+    c = float(N[a, b]) / den if den > 0 else 1.0
+    if _DEBUG is not None:
+        _DEBUG.append(c)
+    if not c < ROTATION_SPLIT_CORRELATION:
+        A[b, a] = 1.0
+        A = np.delete(A, b, axis=1)
+    return A
+
+
+_DEBUG: list[float] | None = None
+
+
 def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
              estimate: np.ndarray, groups: list[list[int]], w_st: np.ndarray,
              proj: np.ndarray, floor: np.ndarray, L: float,
@@ -646,12 +679,18 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
     solve Σ_h tr(P T_g P T_h) s_h = r̂ᵀ W T_g W r̂ − tr(P T_g P Σ_fixed) for the
     groups g being estimated (the REML estimate, iterated because W depends on s;
     it holds the degrees-of-freedom correction).  Every trace is a sum over stations.
-    Returns the variances and the Helmert matrix of the estimated groups (its inverse
-    times 2 is the covariance of the estimates).
+    The robot's and the camera's rotation noise are told apart only through the lever
+    arm (a robot rotation error swings the target about the gripper); where the stations
+    cannot tell them apart — their rows of the Helmert matrix correlate above
+    ``ROTATION_SPLIT_CORRELATION``, e.g. eye-to-hand with the target close to the gripper
+    origin — the two are estimated as one value.
+    Returns the variances and the covariance of the estimates of the estimated groups
+    (2 × the inverse Helmert matrix).
     """
     var = np.array(var, dtype=np.float64)
     est = [gi for gi in range(len(groups)) if estimate[gi]]
     mats = [comps[groups[gi]].sum(axis=0) for gi in est]
+    cov_s = np.full((len(est), len(est)), np.nan)
     fixed_idx = [k for k in range(4) if not any(k in groups[gi] for gi in est)]
     m = len(est)
     N = np.full((m, m), np.nan)
@@ -683,10 +722,13 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
         q = np.array([float(np.einsum("ni,nij,nj->", Wr, allm[gi], Wr)) for gi in range(m)])
         if fixed_idx:
             q = q - N[:, m]
+        A = _split_map(N[:, :m], [set(groups[gi]) for gi in est])
         try:
-            s_new = np.linalg.solve(N[:, :m], q)
+            Nr_inv = np.linalg.inv(A.T @ N[:, :m] @ A)
         except np.linalg.LinAlgError:
-            return var, N[:, :m]
+            return var, np.full((m, m), np.nan)
+        s_new = A @ (Nr_inv @ (A.T @ q))
+        cov_s = 2.0 * A @ Nr_inv @ A.T
         old = var.copy()
         for k, gi in enumerate(est):
             idx = groups[gi]
@@ -702,7 +744,7 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
                     var[k] = max(var[k], 1e-4 * rot * L * L)
         if np.all(np.abs(var - old) <= 1e-7 * old):
             break
-    return var, N[:, :m]
+    return var, cov_s
 
 
 def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.ndarray,
@@ -764,9 +806,9 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
         r, aux = _loop(p, RX, tX, RZ, tZ)
         comps = _components(p, aux)
         J = _jacobian(p, aux, tZ) * d
-        var, vce_n = _helmert(J, comps, r, var, estimate, groups, w_st, proj, floor, L)
+        var, vce_cov = _helmert(J, comps, r, var, estimate, groups, w_st, proj, floor, L)
     else:
-        vce_n = np.zeros((0, 0))
+        vce_cov = np.zeros((0, 0))
     r, aux = _loop(p, RX, tX, RZ, tZ)
     comps = _components(p, aux)
     S = np.einsum("k,knij->nij", var, comps)
@@ -778,7 +820,7 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
     rank = n_par - (0 if null is None else len(null))
     red = float(6 * np.count_nonzero(w_st > 0) - rank)
     return _Fit(RX, tX, RZ, tZ, var, H, r, chi2, it, converged,
-                np.zeros((0, n_par)) if null is None else null, red, vce_n)
+                np.zeros((0, n_par)) if null is None else null, red, vce_cov)
 
 
 # ============================================================== degeneracy
