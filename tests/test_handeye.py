@@ -266,6 +266,52 @@ def test_robot_and_camera_rotation_noise_tied_when_the_lever_arm_vanishes() -> N
     assert r.rotation_sigma[0] != r.rotation_sigma[1]
 
 
+def test_stations_that_do_not_move_are_an_error_not_a_zero_bound() -> None:
+    d = simulate_hand_eye(6, seed=2)
+    G = d.robot[np.zeros(6, dtype=int)]
+    C = d.camera[np.zeros(6, dtype=int)]
+    with pytest.raises(dk.DegenerateMotionError, match="all 6 robot poses are the same"):
+        dk.calibrate_hand_eye(G, C)
+    with pytest.raises(dk.DegenerateMotionError, match="motions A are the identity"):
+        dk.solve_ax_xb(dk.Displacement.identity((3,)), dk.Displacement.identity((3,)))
+    with pytest.raises(dk.DegenerateMotionError, match="poses A are the same"):
+        dk.solve_ax_zb(G, C.inv())
+
+
+def test_absurd_translations_are_refused_by_name() -> None:
+    d = simulate_hand_eye(8, seed=2)
+    G = d.robot.as_matrix()
+    G[:, :3, 3] *= 1e150
+    with pytest.raises(ValueError, match=r"robot: a translation of .* too large"):
+        dk.calibrate_hand_eye(G, d.camera)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_two_motions_about_different_axes_determine_x_without_a_warning(seed: int) -> None:
+    """AX = XB from two motions (the minimum): exact with every method, and not mistaken for
+    planar motion (two motions share no axis; two *stations* would)."""
+    X = dk.Displacement.exp(dk.DualVector([0.3, -0.1, 0.2], [0.1, 0.0, -0.05]))
+    A = dk.Displacement.random(np.random.default_rng(seed), (2,))
+    B = X.inv() @ A @ X
+    for method in ("ml", "dual-tensor", "lines"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", dk.DegenerateMotionWarning)
+            Xh = dk.solve_ax_xb(A, B, method=method)
+        assert np.abs(xi_error(X, Xh)).max() < 1e-9, method
+
+
+def test_ax_xb_warnings_speak_of_motions_not_of_a_robot() -> None:
+    X = dk.Displacement.exp(dk.DualVector([0.3, -0.1, 0.2], [0.1, 0.0, -0.05]))
+    w = np.zeros((4, 3))
+    w[:, 2] = [0.3, 0.7, -0.5, 1.1]                        # all about one axis
+    A = dk.Displacement.exp(dk.DualVector(w, np.random.default_rng(0).normal(size=(4, 3))))
+    B = X.inv() @ A @ X
+    with pytest.warns(dk.DegenerateMotionWarning) as rec:
+        dk.solve_ax_xb(A, B)
+    text = " ".join(str(r.message) for r in rec)
+    assert "motions A" in text and "robot" not in text and "Z" not in text
+
+
 def test_given_noise_levels_are_used() -> None:
     d = simulate_hand_eye(20, seed=14)
     a = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),

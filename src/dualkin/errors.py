@@ -17,6 +17,7 @@ __all__ = [
     "DataWarning",
     "DegenerateBasisError",
     "DegenerateMarkersError",
+    "DegenerateMotionError",
     "DegenerateMotionWarning",
     "DualkinError",
     "LabelNotFoundError",
@@ -72,6 +73,15 @@ class DegenerateMotionWarning(UserWarning):
     stations — e.g. all rotations about parallel axes (planar motion) leave the
     translation along that axis free.  The message says what is not determined,
     why, and to what reference the estimate sets it.
+    """
+
+
+class DegenerateMotionError(DualkinError, ValueError):
+    """A calibration whose stations do not move at all: nothing can be determined.
+
+    Raised by :func:`~dualkin.calibrate_hand_eye` and the lower-level solvers when every
+    robot pose (or every motion) is the same, to rounding.  Stations that move too little
+    to determine some directions get a :class:`DegenerateMotionWarning` instead.
     """
 
 

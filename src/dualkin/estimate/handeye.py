@@ -45,7 +45,12 @@ import numpy as np
 from .. import _kernels as K
 from .. import _se3, _so3
 from .._validate import freeze
-from ..errors import DegenerateMotionWarning, LoopClosureWarning
+from ..errors import (
+    DegenerateMotionError,
+    DegenerateMotionWarning,
+    LoopClosureWarning,
+    NotConvergedError,
+)
 from ..kinematics.displacement import Displacement
 
 __all__ = [
@@ -167,7 +172,32 @@ def _as_rt(poses: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
         shown = ", ".join(str(i) for i in idx[:8]) + (" …" if len(idx) > 8 else "")
         raise ValueError(f"{name}: {len(idx)} station(s) hold NaN or inf poses (index {shown}); "
                          "drop those stations first")
+    big = float(np.max(np.abs(t))) if t.size else 0.0
+    if big > _MAX_TRANSLATION:
+        raise ValueError(f"{name}: a translation of {big:.3g} is too large to calibrate in "
+                         f"float64 (above {_MAX_TRANSLATION:.0e}; its squares and products "
+                         "overflow); express the poses in a larger length unit")
     return R, t
+
+
+#: Largest translation magnitude accepted (the solver squares and multiplies lengths).
+_MAX_TRANSLATION = 1e100
+
+
+def _require_motion(R: np.ndarray, t: np.ndarray, where: str, what: str,
+                    from_identity: bool = False) -> None:
+    """Raise DegenerateMotionError when the poses (or motions) do not move at all."""
+    R0 = np.eye(3) if from_identity else R[0]
+    t0 = np.zeros(3) if from_identity else t[0]
+    scale = max(1.0, float(np.max(np.abs(t))))
+    turn = float(np.max(np.abs(R - R0)))
+    shift = float(np.max(np.abs(t - t0)))
+    if turn <= 1e-12 and shift <= 1e-12 * scale:
+        how = "the identity" if from_identity else "the same"
+        raise DegenerateMotionError(
+            f"{where}: all {len(R)} {what} are {how} (no motion to rounding): nothing about X "
+            f"can be determined; the robot must move between stations, rotating about at "
+            f"least two different axes")
 
 
 def _sigma_pair(value: Any, name: str) -> tuple[float, float] | None:
@@ -851,13 +881,17 @@ class _Degeneracy:
 
 
 def _structural(p: _Problem, var_rot_robot: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Principal directions u (X's parent frame) of the orientation scatter and κ_u."""
-    R = p.RG
+    """Principal directions u (X's parent frame) of the orientation scatter and κ_u.
+
+    For stations the orientations are the robot poses Gᵢ; for the motions Aᵢ of the
+    AX = XB problem (``p.tied``) they are the identity and the Aᵢ (each motion starts from
+    the identity: two motions about different axes determine X, two stations do not)."""
+    R = np.concatenate([np.eye(3)[None], p.RG]) if p.tied else p.RG
     Rm = R.mean(axis=0)
     D = R - Rm
     S = np.einsum("nji,njk->ik", D, D)       # Σ (Rᵢ − R̄)ᵀ(Rᵢ − R̄): |(Rᵢ − R̄) u|² summed
     lam, U = np.linalg.eigh(S)
-    noise = 2.0 * max(var_rot_robot, 1e-24) * max(p.n - 1, 1)   # 1e-12 rad: rounding
+    noise = 2.0 * max(var_rot_robot, 1e-24) * max(len(R) - 1, 1)   # 1e-12 rad: rounding
     kappa = np.clip(lam, 0.0, None) / noise
     return U.T, kappa, lam
 
@@ -1314,46 +1348,50 @@ def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np
     return fit, deg, cov
 
 
-def _messages(deg: _Degeneracy, frame: str, origin: str, L: float, unit_hint: str = ""
-              ) -> list[str]:
+def _messages(deg: _Degeneracy, frame: str, origin: str, L: float, unit_hint: str = "",
+              tied: bool = False) -> list[str]:
+    """The degeneracy in words; ``tied``: for the motions of AX = XB (no robot, no Z)."""
+    robot, robots, moves_z = ("the motions A", "the motions A's", "") if tied else \
+        ("the robot", "the robot's", " and moves Z with it")
+    stations = "motions" if tied else "stations"
     msgs = []
     k = len(deg.reset)
     if k == 1:
         u = _orient(deg.reset[0])
         msgs.append(
-            f"all rotations of the robot are about axes parallel to {_fmt(u)} ({frame}) "
+            f"all rotations of {robot} are about axes parallel to {_fmt(u)} ({frame}) "
             f"(planar or single-axis motion: orientation spread about it only "
             f"{np.sqrt(max(float(np.min(deg.kappa)), 0.0)):.1f} × the noise): the "
             f"translation of X along {_fmt(u)} is not determined; the estimate sets it to 0 "
             f"relative to the {origin} (X's origin is put in the plane through the {origin} "
-            f"normal to that direction) and moves Z with it; add stations that rotate about "
+            f"normal to that direction){moves_z}; add {stations} that rotate about "
             f"another axis to determine it")
     elif k == 2:
         msgs.append(
-            f"the robot's orientation varies beyond the noise about one direction only: the "
+            f"{robots} orientation varies beyond the noise about one direction only: the "
             f"translation of X in the plane spanned by {_fmt(_orient(deg.reset[0]))} and "
             f"{_fmt(_orient(deg.reset[1]))} ({frame}) is not determined; the estimate sets it "
-            f"to 0 relative to the {origin} and moves Z with it")
+            f"to 0 relative to the {origin}{moves_z}")
     elif k == 3:
         msgs.append(
-            f"the robot does not rotate beyond the noise (pure translations): the "
-            f"translation of X is not determined in any direction; the estimate sets it to 0 "
-            f"(X's origin at the {origin}) and moves Z with it; the rotation of X comes from "
-            f"the directions of the translations")
+            f"{robot} do{'' if tied else 'es'} not rotate beyond the noise (pure "
+            f"translations): the translation of X is not determined in any direction; the "
+            f"estimate sets it to 0 (X's origin at the {origin}){moves_z}; the rotation of X "
+            f"comes from the directions of the translations")
     for u, b in zip(deg.weak_rot, deg.weak_rot_bound, strict=True):
         msgs.append(
             f"the rotation of X about {_fmt(_orient(u))} ({frame}) is poorly determined: "
-            f"± {np.degrees(b):.2f} deg (95 %) — the rotations between stations are small for "
+            f"± {np.degrees(b):.2f} deg (95 %) — the rotations between {stations} are small for "
             f"the noise; kept at the data's estimate")
     for u, b in zip(deg.weak_trans, deg.weak_trans_bound, strict=True):
         msgs.append(
             f"the translation of X along {_fmt(_orient(u))} ({frame}) is poorly determined: "
             f"± {b:.4g}{unit_hint} (95 %, {100 * b / L:.0f} % of the camera–target distance) — "
-            f"the rotations between stations are small for the noise; kept at the data's "
+            f"the rotations between {stations} are small for the noise; kept at the data's "
             f"estimate")
     for row in deg.singular:
         msgs.append(
-            f"the stations carry no information on the direction ξ = {_fmt(row)} of X; it is "
+            f"the {stations} carry no information on the direction ξ = {_fmt(row)} of X; it is "
             f"left at the closed-form value")
     return msgs
 
@@ -1447,6 +1485,17 @@ def _robust_fit(p: _Problem, var: np.ndarray, estimate: np.ndarray
 # ---------------------------------------------------------------- common entry
 def _run(p: _Problem, *, method: str, robust: bool, var: np.ndarray, estimate: np.ndarray,
          frame: str, origin: str, where: str) -> dict[str, Any]:
+    try:
+        return _run_checked(p, method=method, robust=robust, var=var, estimate=estimate,
+                            frame=frame, origin=origin, where=where)
+    except np.linalg.LinAlgError as e:
+        raise NotConvergedError(
+            f"{where}: the least-squares problem is numerically singular ({e}); check the "
+            "poses (units, conventions, outliers: robust=True)") from e
+
+
+def _run_checked(p: _Problem, *, method: str, robust: bool, var: np.ndarray,
+                 estimate: np.ndarray, frame: str, origin: str, where: str) -> dict[str, Any]:
     if method not in ("ml", "dual-tensor"):
         raise ValueError(f"{where}: method must be 'ml' or 'dual-tensor', got {method!r}")
     if p.tied:
@@ -1487,9 +1536,9 @@ def _run(p: _Problem, *, method: str, robust: bool, var: np.ndarray, estimate: n
     else:
         fit, deg, cov = _analyse(p, RX, tX, RZ, tZ, var, estimate, weights, origin)
     L, _ = _scales(p, fit.RX, fit.tX)
-    msgs = _messages(deg, frame, origin, L)
+    msgs = _messages(deg, frame, origin, L, tied=p.tied)
     if msgs:
-        warnings.warn(f"{where}: " + "; ".join(msgs), DegenerateMotionWarning, stacklevel=3)
+        warnings.warn(f"{where}: " + "; ".join(msgs), DegenerateMotionWarning, stacklevel=4)
     return {"fit": fit, "deg": deg, "cov": cov, "inliers": inl, "messages": msgs,
             "closed_form": how}
 
@@ -1618,6 +1667,10 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         poses, bad ``setup``/``method``/noise values.
     NotOrthogonalError
         A 4×4 input that is not a rigid displacement.
+    DegenerateMotionError
+        The robot poses are all the same (no motion): nothing can be determined.
+    NotConvergedError
+        The least-squares problem is numerically singular.
 
     Warns
     -----
@@ -1661,6 +1714,7 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
                          f"{len(RC)}")
     if len(RG) < 3:
         raise ValueError(f"calibrate_hand_eye: need at least 3 stations, got {len(RG)}")
+    _require_motion(RG, tG, "calibrate_hand_eye", "robot poses")
     var, estimate = _noise_setup(rotation_sigma, translation_sigma)
     n = len(RG)
     if setup == "eye-in-hand":
@@ -1766,6 +1820,7 @@ def solve_ax_xb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor", "lines"]
         raise ValueError(f"solve_ax_xb: A has {len(RA)} motions but B has {len(RB)}")
     if len(RA) < 2:
         raise ValueError(f"solve_ax_xb: need at least 2 motions, got {len(RA)}")
+    _require_motion(RA, tA, "solve_ax_xb", "motions A", from_identity=True)
     if method == "lines":
         return _solve_lines(RA, tA, RB, tB)
     if method not in ("ml", "dual-tensor"):
@@ -1865,6 +1920,7 @@ def solve_ax_zb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor"] = "ml",
         raise ValueError(f"solve_ax_zb: A has {len(RA)} poses but B has {len(RB)}")
     if len(RA) < 3:
         raise ValueError(f"solve_ax_zb: need at least 3 poses, got {len(RA)}")
+    _require_motion(RA, tA, "solve_ax_zb", "poses A")
     var, estimate = _noise_setup(rotation_sigma, translation_sigma)
     RBi, tBi = _inverse(RB, tB)
     p = _Problem(RA, tA, RBi, tBi, _identity_maps(len(RA)), _inversion_map(RB, tB))
