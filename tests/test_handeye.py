@@ -312,6 +312,21 @@ def test_ax_xb_warnings_speak_of_motions_not_of_a_robot() -> None:
     assert "motions A" in text and "robot" not in text and "Z" not in text
 
 
+def test_given_noise_levels_that_do_not_fit_are_said() -> None:
+    """0.5 meant as degrees but read as radians (28.6°), or levels far too small: a
+    DataWarning says the loops disagree with them; levels that fit say nothing."""
+    d = simulate_hand_eye(20, seed=1)
+    with pytest.warns(dk.DataWarning, match="rotations .* × what they predict.*radians"):
+        quiet(robot=d.robot, camera=d.camera, rotation_sigma=0.5, translation_sigma=1e-3)
+    with pytest.warns(dk.DataWarning, match="translations"):
+        quiet(robot=d.robot, camera=d.camera, rotation_sigma=np.radians(0.5),
+              translation_sigma=1e-6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),
+                              translation_sigma=1e-3)
+
+
 def test_given_noise_levels_are_used() -> None:
     d = simulate_hand_eye(20, seed=14)
     a = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),

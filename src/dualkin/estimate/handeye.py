@@ -46,6 +46,7 @@ from .. import _kernels as K
 from .. import _se3, _so3
 from .._validate import freeze
 from ..errors import (
+    DataWarning,
     DegenerateMotionError,
     DegenerateMotionWarning,
     LoopClosureWarning,
@@ -1483,6 +1484,39 @@ def _robust_fit(p: _Problem, var: np.ndarray, estimate: np.ndarray
 
 
 # ---------------------------------------------------------------- common entry
+#: Given noise levels more than this factor away from what the loops show are said.
+GIVEN_NOISE_FACTOR = 5.0
+
+
+def _given_noise_note(p: _Problem, fit: _Fit, weights: np.ndarray) -> str:
+    """A note when given noise levels disagree grossly with the loop residuals: the
+    rotation and the translation parts of the loops, each in units of its own marginal
+    covariance, against their degrees of freedom."""
+    used = np.asarray(weights) > 0
+    n = int(np.count_nonzero(used))
+    if n * 3 <= fit.H.shape[0] // 2:
+        return ""
+    r, aux = _loop(p, fit.RX, fit.tX, fit.RZ, fit.tZ)
+    S = np.einsum("k,knij->nij", fit.var, _components(p, aux))[used]
+    r = r[used]
+    dof = 3 * n - fit.H.shape[0] // 2
+    parts = []
+    for name, sl in (("rotation", slice(0, 3)), ("translation", slice(3, 6))):
+        chi = float(np.einsum("ni,nij,nj->", r[:, sl], np.linalg.inv(S[:, sl, sl]), r[:, sl]))
+        ratio = float(np.sqrt(chi / dof))
+        if np.isfinite(ratio) and not 1 / GIVEN_NOISE_FACTOR <= ratio <= GIVEN_NOISE_FACTOR:
+            parts.append(f"the {name}s {ratio:.3g} ×")
+    if not parts:
+        return ""
+    sr = np.degrees(np.sqrt(fit.var[[0, 2]]))
+    st = np.sqrt(fit.var[[1, 3]])
+    return (f"the loops scatter unlike the given noise levels ({' and '.join(parts)} what "
+            f"they predict; given: rotation {sr[0]:.3g} / {sr[1]:.3g} deg, translation "
+            f"{st[0]:.3g} / {st[1]:.3g} per axis for robot / camera — rotation_sigma is in "
+            f"radians); the weights and the degeneracy tests rely on them: give levels that "
+            f"fit, or leave them out to have them estimated")
+
+
 def _run(p: _Problem, *, method: str, robust: bool, var: np.ndarray, estimate: np.ndarray,
          frame: str, origin: str, where: str) -> dict[str, Any]:
     try:
@@ -1536,6 +1570,10 @@ def _run_checked(p: _Problem, *, method: str, robust: bool, var: np.ndarray,
     else:
         fit, deg, cov = _analyse(p, RX, tX, RZ, tZ, var, estimate, weights, origin)
     L, _ = _scales(p, fit.RX, fit.tX)
+    if not np.any(estimate):
+        note = _given_noise_note(p, fit, weights)
+        if note:
+            warnings.warn(f"{where}: {note}", DataWarning, stacklevel=4)
     msgs = _messages(deg, frame, origin, L, tied=p.tied)
     if msgs:
         warnings.warn(f"{where}: " + "; ".join(msgs), DegenerateMotionWarning, stacklevel=4)
