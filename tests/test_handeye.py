@@ -327,6 +327,13 @@ def test_given_noise_levels_that_do_not_fit_are_said() -> None:
                               translation_sigma=1e-3)
 
 
+def test_too_many_stations_are_refused_before_any_work(monkeypatch) -> None:
+    monkeypatch.setattr(he, "MAX_STATIONS", 10)
+    d = simulate_hand_eye(25, seed=2)
+    with pytest.raises(ValueError, match=r"25 stations is more than the 10.*keep one in 3"):
+        dk.calibrate_hand_eye(d.robot, d.camera)
+
+
 def test_given_noise_levels_are_used() -> None:
     d = simulate_hand_eye(20, seed=14)
     a = dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),

@@ -185,6 +185,21 @@ def _as_rt(poses: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
 _MAX_TRANSLATION = 1e100
 
 
+#: Most stations (or motions) one call takes: the solver holds about 10 kB per station
+#: (1 GB at this count, ~20 s); stations sampled from streams are strongly correlated, so
+#: thinning them loses little (the block-dispersion bounds say what is left).
+MAX_STATIONS = 100_000
+
+
+def _require_count(n: int, where: str, what: str) -> None:
+    if n > MAX_STATIONS:
+        k = -(-n // MAX_STATIONS)
+        raise ValueError(
+            f"{where}: {n} {what} is more than the {MAX_STATIONS} one calibration takes "
+            f"(about {n * 10 / 1e6:.1f} GB of working memory); thin them, e.g. keep one in "
+            f"{k} (`--every {k}` in `dualkin handeye`)")
+
+
 def _require_motion(R: np.ndarray, t: np.ndarray, where: str, what: str,
                     from_identity: bool = False) -> None:
     """Raise DegenerateMotionError when the poses (or motions) do not move at all."""
@@ -1752,6 +1767,7 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
                          f"{len(RC)}")
     if len(RG) < 3:
         raise ValueError(f"calibrate_hand_eye: need at least 3 stations, got {len(RG)}")
+    _require_count(len(RG), "calibrate_hand_eye", "stations")
     _require_motion(RG, tG, "calibrate_hand_eye", "robot poses")
     var, estimate = _noise_setup(rotation_sigma, translation_sigma)
     n = len(RG)
@@ -1858,6 +1874,7 @@ def solve_ax_xb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor", "lines"]
         raise ValueError(f"solve_ax_xb: A has {len(RA)} motions but B has {len(RB)}")
     if len(RA) < 2:
         raise ValueError(f"solve_ax_xb: need at least 2 motions, got {len(RA)}")
+    _require_count(len(RA), "solve_ax_xb", "motions")
     _require_motion(RA, tA, "solve_ax_xb", "motions A", from_identity=True)
     if method == "lines":
         return _solve_lines(RA, tA, RB, tB)
@@ -1958,6 +1975,7 @@ def solve_ax_zb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor"] = "ml",
         raise ValueError(f"solve_ax_zb: A has {len(RA)} poses but B has {len(RB)}")
     if len(RA) < 3:
         raise ValueError(f"solve_ax_zb: need at least 3 poses, got {len(RA)}")
+    _require_count(len(RA), "solve_ax_zb", "poses")
     _require_motion(RA, tA, "solve_ax_zb", "poses A")
     var, estimate = _noise_setup(rotation_sigma, translation_sigma)
     RBi, tBi = _inverse(RB, tB)
