@@ -759,6 +759,9 @@ def test_loops_that_do_not_close_are_said_and_the_convention_named() -> None:
         res = dk.calibrate_hand_eye(d.robot, d.camera.inv())
     assert any("do not close" in m for m in res.messages)
     assert "do not close" in res.summary()
+    # what the degeneracy analysis says under the wrong convention carries the caveat
+    if res.degenerate:
+        assert all("wrong pose convention" in m for m in res.messages[:-1])
     with pytest.warns(dk.LoopClosureWarning, match="robot poses inverted"):
         dk.calibrate_hand_eye(d.robot.inv(), d.camera)
     with warnings.catch_warnings():

@@ -1172,6 +1172,9 @@ class HandEyeResult:
             axis = _so3.log_rotation(np.asarray(T.rotation))[0]
             lines.append(f"{key} = {desc}:")
             lines.append(f"  translation     {_fmt(t, 5)}{u}  ± {_fmt(trans, 5)}{u} (95 %)")
+            if self.degenerate and np.any(self.unobservable[:, 3:]):
+                lines.append("                  (along the directions that the motions do not "
+                             "determine it is set by convention, with no bound: see below)")
             ax = "—" if not np.all(np.isfinite(axis)) else _fmt(axis, 4)
             lines.append(f"  rotation        {float(ang):.4f} deg about {ax}  "
                          f"± {_fmt(np.degrees(rot), 4)} deg (95 %, about the axes)")
@@ -1778,8 +1781,9 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         RGi, tGi = _inverse(RG, tG)
         p = _Problem(RGi, tGi, RC, tC, _inversion_map(RG, tG), _identity_maps(n))
         frame, origin = "base frame", "base origin"
-    out = _run(p, method=method, robust=robust, var=var, estimate=estimate, frame=frame,
-               origin=origin, where="calibrate_hand_eye")
+    with warnings.catch_warnings(record=True) as said:  # re-said below, after the loop test
+        out = _run(p, method=method, robust=robust, var=var, estimate=estimate, frame=frame,
+                   origin=origin, where="calibrate_hand_eye")
     fit: _Fit = out["fit"]
     cov = out["cov"]
     r, _ = _loop(p, fit.RX, fit.tX, fit.RZ, fit.tZ)
@@ -1789,12 +1793,20 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
     rot_res = np.sqrt(np.einsum("ni,ni->n", r[:, :3], r[:, :3]))
     tr_res = np.sqrt(np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]))
     msgs = tuple(out["messages"])
-    if _check_loops:
-        note = _loop_closure(robot, camera, setup, robust, method, rot_res, tr_res, tC,
-                             out["inliers"])
-        if note:
-            warnings.warn(f"calibrate_hand_eye: {note}", LoopClosureWarning, stacklevel=2)
-            msgs = (*msgs, note)
+    note = (_loop_closure(robot, camera, setup, robust, method, rot_res, tr_res, tC,
+                          out["inliers"]) or "") if _check_loops else ""
+    if note:  # under a wrong convention the noise looks huge and the motions small
+        caveat = ("(the loops do not close, so this may only be an effect of a wrong pose "
+                  "convention) ")
+        msgs = tuple(caveat + m for m in msgs)
+    for w in said:
+        text = str(w.message)
+        if note and issubclass(w.category, DegenerateMotionWarning):
+            text = text.replace("calibrate_hand_eye: ", "calibrate_hand_eye: " + caveat, 1)
+        warnings.warn(text, w.category, stacklevel=2)
+    if note:
+        warnings.warn(f"calibrate_hand_eye: {note}", LoopClosureWarning, stacklevel=2)
+        msgs = (*msgs, note)
     return HandEyeResult(
         X=Displacement._new(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX)),
         Z=Displacement._new(np.ascontiguousarray(fit.RZ), np.ascontiguousarray(fit.tZ)),
