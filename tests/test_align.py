@@ -8,6 +8,7 @@ stamps run on another clock.  The real pair is ETH ASL's robot arm + camera reco
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 
@@ -217,3 +218,67 @@ def test_real_pair_time_halves_agree_within_their_own_bounds(real_pair) -> None:
     # and the bounds stay useful: well under a degree and a centimetre
     rot, trans = res.bounds()
     assert np.all(np.degrees(rot) < 1.0) and np.all(trans < 0.01)
+
+
+# ------------------------------------------------------------ max_offset is a bound
+@pytest.mark.parametrize("max_offset", [0.1, 0.3, 0.39])
+def test_an_offset_beyond_max_offset_is_an_error_not_a_number(max_offset: float) -> None:
+    """The true offset (0.4 s) lies outside ±max_offset: the best offset inside sits at the
+    bound, which is refused, never returned (it came back as 0.31 ± 0.015 s, 0.4 and 0.11)."""
+    ta, a, tb, b = streams(13, 0.4)
+    with pytest.raises(ValueError, match=r"at the bound.*probably outside.*larger max_offset"):
+        dk.align_streams(ta, a, tb, b, max_offset=max_offset)
+
+
+@pytest.mark.parametrize("max_offset", [0.405, 0.5, 2.0])
+def test_the_offset_and_its_refinement_stay_within_max_offset(max_offset: float) -> None:
+    ta, a, tb, b = streams(13, 0.4)
+    al = dk.align_streams(ta, a, tb, b, max_offset=max_offset)
+    assert abs(al.offset) <= max_offset
+    assert abs(al.offset - 0.4) < 1e-3
+
+
+def test_a_tiny_max_offset_searches_between_the_lags() -> None:
+    """A bound below the lag step still searches (continuously) inside it."""
+    ta, a, tb, b = streams(14, 0.0005)
+    al = dk.align_streams(ta, a, tb, b, max_offset=0.002)
+    assert abs(al.offset - 0.0005) < 2e-4 and abs(al.offset) <= 0.002
+    ta, a, tb, b = streams(14, -0.0177)  # the real pair's offset, bound 1 ms
+    with pytest.raises(ValueError, match="at the bound"):
+        dk.align_streams(ta, a, tb, b, max_offset=0.001)
+
+
+def test_max_offset_zero_means_the_clocks_agree() -> None:
+    ta, a, tb, b = streams(15, 0.0)
+    al = dk.align_streams(ta, a, tb, b, max_offset=0)
+    assert al.offset == 0.0 and al.offset_std == 0.0
+    assert al.correlation > 0.99
+    np.testing.assert_array_equal(al.times, tb[(tb >= ta[0]) & (tb <= ta[-1])])
+    # nothing is searched: streams that are too short for the speed window still pair up
+    al = dk.align_streams(ta[:8], a[:8], ta[:8], a[:8], max_offset=0.0)
+    assert al.offset == 0.0 and np.isnan(al.correlation) and al.times.size == 8
+
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"max_offset": np.nan}, "max_offset must be a number >= 0 (seconds), got nan"),
+    ({"max_offset": -1.0}, "max_offset must be a number >= 0 (seconds), got -1"),
+    ({"max_offset": "soon"}, "max_offset must be a number of seconds, got 'soon'"),
+    ({"max_gap": -1.0}, "max_gap must be a number > 0 (seconds), got -1"),
+    ({"max_gap": 0.0}, "max_gap must be a number > 0"),
+    ({"window": np.nan}, "window must be a finite number > 0 (seconds), got nan"),
+    ({"window": np.inf}, "window must be a finite number > 0"),
+])
+def test_bad_parameters_are_named(kw: dict, needle: str) -> None:
+    ta, a, tb, b = streams(16, 0.1)
+    with pytest.raises(ValueError, match=re.escape(needle)):
+        dk.align_streams(ta, a, tb, b, **kw)
+
+
+def test_constant_times_do_not_increase() -> None:
+    ta, a, tb, b = streams(17, 0.1)
+    with pytest.raises(ValueError, match=r"stream b times do not increase: all \d+ samples are "
+                       r"stamped 5"):
+        dk.align_streams(ta, a, np.full(len(tb), 5.0), b)
+    t3 = np.repeat([1.0, 2.0, 3.0], [10, 10, len(tb) - 20])
+    with pytest.raises(ValueError, match="at least 4 distinct time stamps, got 3"):
+        dk.align_streams(ta, a, t3, b)

@@ -14,6 +14,7 @@ Imports only :mod:`dualkin.algebra`, :mod:`dualkin.kinematics` and the root help
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,7 +35,7 @@ class AlignedStreams:
     ----------
     offset : float
         The clock offset (s): a sample of stream b stamped t_b happened at
-        t_b + offset on stream a's clock.
+        t_b + offset on stream a's clock (exactly 0 with ``max_offset=0``).
     times : ndarray, shape (M,)
         Common times on a's clock, inside both streams' ranges and away from gaps
         (by default the samples of the slower stream).
@@ -43,10 +44,12 @@ class AlignedStreams:
         on its own clock).
     correlation : float
         Normalised cross-correlation of the two angular-speed signals at the
-        offset (1 = identical shapes).
+        offset (1 = identical shapes); NaN with ``max_offset=0`` when the speeds
+        cannot be compared (a stream shorter than the window, or not rotating).
     offset_std : float
         A first-order standard error of the offset (s) from the misfit of the speed
-        signals and the curvature of the misfit at the minimum.
+        signals and the curvature of the misfit at the minimum (inf when the misfit
+        has no curvature there; 0 with ``max_offset=0``: the offset is given).
     dropped : tuple of int
         Samples left out of (a, b): repeated time stamps.
 
@@ -110,7 +113,30 @@ def _stream(t: Any, poses: Any, name: str) -> tuple[np.ndarray, Displacement, in
     dropped = int((~keep).sum())
     if dropped:
         t, P = t[keep], P[keep]
+    if len(t) == 1:
+        raise ValueError(f"align_streams: {name} times do not increase: all {dropped + 1} "
+                         f"samples are stamped {float(t[0]):.9g}")
+    if len(t) < 4:
+        raise ValueError(f"align_streams: {name} needs at least 4 distinct time stamps, got "
+                         f"{len(t)} (of {len(t) + dropped} samples)")
     return t, P, dropped
+
+
+def _parameter(value: Any, name: str, *, zero: bool, inf: bool) -> float | None:
+    """A time parameter (s): None, or a number > 0 (≥ 0 when ``zero``), inf allowed when ``inf``."""
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"align_streams: {name} must be a number of seconds, got "
+                         f"{value!r}") from None
+    ok = (v >= 0.0 if zero else v > 0.0) and (inf or math.isfinite(v))
+    if not ok:
+        need = ">= 0" if zero else "> 0"
+        raise ValueError(f"align_streams: {name} must be a{'' if inf else ' finite'} number "
+                         f"{need} (seconds), got {v:g}")
+    return v
 
 
 def _grid_speed(t: np.ndarray, P: Displacement, h: float, window: float, max_gap: float
@@ -184,17 +210,21 @@ def align_streams(t_a: Any, poses_a: Any, t_b: Any, poses_b: Any, *,
         The poses.  The frames do not matter (hand in base and camera in target,
         target in camera …): only the body's angular speed is compared.
     max_offset : float, optional
-        Largest absolute offset searched (s); default: offsets that keep at least half of
-        the shorter stream overlapping.
+        Largest absolute offset searched (s, ≥ 0): the search and its sub-sample
+        refinement stay inside [−max_offset, max_offset], and an offset found *at* the
+        bound is an error (the true offset is then probably outside).  ``0`` means the
+        clocks agree: the offset is exactly 0, nothing is searched (``offset_std`` is
+        0).  Default: offsets that keep at least half of the shorter stream
+        overlapping.
     times : array_like, optional
         Common times (on a's clock) to interpolate at; default the samples of the
         slower stream (mapped to a's clock) inside both ranges.
     max_gap : float, optional
-        Sampling intervals longer than this (s) are gaps: no interpolation across
-        them.  Default 3 × each stream's median interval.
+        Sampling intervals longer than this (s, > 0; inf: no gaps) are gaps: no
+        interpolation across them.  Default 3 × each stream's median interval.
     window : float, optional
-        The angular speed is measured over this time window (s), which keeps pose
-        jitter from dominating it; default 10 × the slower stream's median
+        The angular speed is measured over this time window (s, finite, > 0), which
+        keeps pose jitter from dominating it; default 10 × the slower stream's median
         interval.
 
     Returns
@@ -205,9 +235,11 @@ def align_streams(t_a: Any, poses_a: Any, t_b: Any, poses_b: Any, *,
     Raises
     ------
     ValueError
-        Bad shapes, unsorted or NaN times, too few samples, streams that do not
-        overlap for any admissible offset, or that do not rotate (no angular speed
-        to compare).
+        Bad shapes, unsorted, constant or NaN times, too few samples, a negative or
+        NaN ``max_offset``, ``max_gap`` or ``window``; streams that do not overlap for
+        any admissible offset, or that do not rotate (no angular speed to compare);
+        a best offset at the bound of the search (the message says which bound, and
+        suggests a larger ``max_offset``).
 
     Notes
     -----
@@ -233,83 +265,21 @@ def align_streams(t_a: Any, poses_a: Any, t_b: Any, poses_b: Any, *,
     >>> round(al.offset, 3), al.times.shape == al.a.shape == al.b.shape
     (0.4, True)
     """
+    max_off = _parameter(max_offset, "max_offset", zero=True, inf=True)
+    max_gap_v = _parameter(max_gap, "max_gap", zero=False, inf=True)
+    window_v = _parameter(window, "window", zero=False, inf=False)
     ta, A, da = _stream(t_a, poses_a, "stream a")
     tb, B, db = _stream(t_b, poses_b, "stream b")
     med_a, med_b = float(np.median(np.diff(ta))), float(np.median(np.diff(tb)))
-    gap_a = 3.0 * med_a if max_gap is None else float(max_gap)
-    gap_b = 3.0 * med_b if max_gap is None else float(max_gap)
+    gap_a = 3.0 * med_a if max_gap_v is None else max_gap_v
+    gap_b = 3.0 * med_b if max_gap_v is None else max_gap_v
     h = 0.5 * min(med_a, med_b)
-    win = 10.0 * max(med_a, med_b) if window is None else float(window)
-    if not win > 0:
-        raise ValueError(f"align_streams: window must be > 0, got {window}")
-    ga, sa, va = _grid_speed(ta, A, h, win, gap_a)
-    gb, sb, vb = _grid_speed(tb, B, h, win, gap_b)
-    if not (np.std(sa[va]) > 0 and np.std(sb[vb]) > 0):
-        raise ValueError("align_streams: a stream does not rotate (constant angular speed); "
-                         "the clocks cannot be aligned by angular speed")
-    dur_a, dur_b = ta[-1] - ta[0], tb[-1] - tb[0]
-    if max_offset is None:
-        lo = ta[0] - tb[-1] + 0.5 * min(dur_a, dur_b)
-        hi = ta[-1] - tb[0] - 0.5 * min(dur_a, dur_b)
+    win = 10.0 * max(med_a, med_b) if window_v is None else window_v
+    if max_off == 0.0:  # the clocks agree: nothing to search
+        offset, offset_std = 0.0, 0.0
+        peak = _correlation_at_zero(ta, A, tb, B, h, win, gap_a, gap_b)
     else:
-        lo, hi = -float(max_offset), float(max_offset)
-    if lo > hi:
-        raise ValueError("align_streams: the streams cannot overlap by half the shorter one "
-                         "for any offset; give max_offset")
-    r, info = _xcorr(np.where(va, sa, 0.0), va, np.where(vb, sb, 0.0), vb)
-    lags = info[:, 0]
-    off = ga[0] - gb[0] + lags * h     # a[i + k] ↔ b[i]: b's time + offset = a's time
-    admissible = (off >= lo) & (off <= hi) & (info[:, 1] >= 0.25 * min(len(ga), len(gb)))
-    if not np.any(admissible & np.isfinite(r)):
-        raise ValueError("align_streams: no admissible offset overlaps the streams enough")
-    r = np.where(admissible, r, -np.inf)
-    k = int(np.argmax(r))
-    peak = float(r[k])
-    est = float(off[k])
-    if 0 < k < len(r) - 1 and np.isfinite(r[k - 1]) and np.isfinite(r[k + 1]):
-        den = r[k - 1] - 2 * r[k] + r[k + 1]
-        if den < 0:
-            est += float(0.5 * (r[k - 1] - r[k + 1]) / den) * h
-
-    # continuous refinement: maximise the correlation of ω_b(gᵢ) with ω_a(gᵢ + δ)
-    def misfit(delta: float) -> tuple[float, int]:
-        tt = gb + delta
-        inside = vb & (tt >= ga[0]) & (tt <= ga[-1])
-        ka = np.clip(np.searchsorted(ga, tt) - 1, 0, len(ga) - 2)
-        inside &= va[ka] & va[ka + 1]
-        x = np.interp(tt[inside], ga, sa)
-        y = sb[inside]
-        if y.size < 3:
-            return np.inf, 0
-        x = x - x.mean()
-        y = y - y.mean()
-        den = float(np.sqrt((x @ x) * (y @ y)))
-        rr = float(x @ y) / den if den > 0 else 0.0
-        return 1.0 - rr * rr if rr > 0 else 1.0 + rr * rr, int(y.size)
-
-    lo_s, hi_s = est - 2 * h, est + 2 * h
-    g = 0.5 * (np.sqrt(5.0) - 1.0)
-    x1, x2 = hi_s - g * (hi_s - lo_s), lo_s + g * (hi_s - lo_s)
-    f1, f2 = misfit(x1)[0], misfit(x2)[0]
-    for _ in range(80):
-        if f1 < f2:
-            hi_s, x2, f2 = x2, x1, f1
-            x1 = hi_s - g * (hi_s - lo_s)
-            f1 = misfit(x1)[0]
-        else:
-            lo_s, x1, f1 = x1, x2, f2
-            x2 = lo_s + g * (hi_s - lo_s)
-            f2 = misfit(x2)[0]
-        if hi_s - lo_s < 1e-8 * max(h, 1e-12):
-            break
-    offset = 0.5 * (lo_s + hi_s)
-    # standard error: independent samples per window; misfit / curvature
-    f0, m = misfit(offset)
-    eps = 0.5 * h
-    curv = (misfit(offset + eps)[0] - 2 * f0 + misfit(offset - eps)[0]) / (eps * eps)
-    m_eff = m * h / win
-    offset_std = float(np.sqrt(2.0 * f0 / (m_eff * curv))) if curv > 0 and m_eff > 0 else np.inf
-    peak = float(np.sqrt(max(1.0 - f0, 0.0))) if f0 <= 1 else peak
+        offset, offset_std, peak = _search(ta, A, tb, B, h, win, gap_a, gap_b, max_off)
     # common times
     if times is None:
         slow_is_b = med_b >= med_a
@@ -326,6 +296,128 @@ def align_streams(t_a: Any, poses_a: Any, t_b: Any, poses_b: Any, *,
                          "gaps)")
     return AlignedStreams(offset=float(offset), times=cand[ok], a=Ai[ok], b=Bi[ok],
                           correlation=peak, offset_std=offset_std, dropped=(da, db))
+
+
+def _speeds(ta: np.ndarray, A: Displacement, tb: np.ndarray, B: Displacement, h: float,
+            win: float, gap_a: float, gap_b: float) -> tuple[np.ndarray, ...]:
+    """Both streams' angular speeds on grids of step h; refuses streams that do not rotate."""
+    ga, sa, va = _grid_speed(ta, A, h, win, gap_a)
+    gb, sb, vb = _grid_speed(tb, B, h, win, gap_b)
+    if not (np.std(sa[va]) > 0 and np.std(sb[vb]) > 0):
+        raise ValueError("align_streams: a stream does not rotate (constant angular speed); "
+                         "the clocks cannot be aligned by angular speed")
+    return ga, sa, va, gb, sb, vb
+
+
+def _misfit(delta: float, ga: np.ndarray, sa: np.ndarray, va: np.ndarray, gb: np.ndarray,
+            sb: np.ndarray, vb: np.ndarray) -> tuple[float, int]:
+    """1 − r² (r > 0) of ω_b(gᵢ) against ω_a(gᵢ + δ) over the valid overlap, and its size."""
+    tt = gb + delta
+    inside = vb & (tt >= ga[0]) & (tt <= ga[-1])
+    ka = np.clip(np.searchsorted(ga, tt) - 1, 0, len(ga) - 2)
+    inside &= va[ka] & va[ka + 1]
+    x = np.interp(tt[inside], ga, sa)
+    y = sb[inside]
+    if y.size < 3:
+        return np.inf, 0
+    x = x - x.mean()
+    y = y - y.mean()
+    den = float(np.sqrt((x @ x) * (y @ y)))
+    rr = float(x @ y) / den if den > 0 else 0.0
+    return 1.0 - rr * rr if rr > 0 else 1.0 + rr * rr, int(y.size)
+
+
+def _correlation_at_zero(ta: np.ndarray, A: Displacement, tb: np.ndarray, B: Displacement,
+                         h: float, win: float, gap_a: float, gap_b: float) -> float:
+    """The speed correlation at offset 0 (NaN when the speeds cannot be compared)."""
+    try:
+        sp = _speeds(ta, A, tb, B, h, win, gap_a, gap_b)
+    except ValueError:  # too short for the window, or no rotation: nothing to compare
+        return float("nan")
+    f0 = _misfit(0.0, *sp)[0]
+    return float(np.sqrt(1.0 - f0)) if f0 <= 1 else float("nan")
+
+
+def _search(ta: np.ndarray, A: Displacement, tb: np.ndarray, B: Displacement, h: float,
+            win: float, gap_a: float, gap_b: float, max_off: float | None
+            ) -> tuple[float, float, float]:
+    """(offset, its standard error, correlation): the cross-correlation peak within the
+    admissible offsets, refined continuously without leaving them."""
+    ga, sa, va, gb, sb, vb = _speeds(ta, A, tb, B, h, win, gap_a, gap_b)
+    dur_a, dur_b = ta[-1] - ta[0], tb[-1] - tb[0]
+    if max_off is None:
+        lo = ta[0] - tb[-1] + 0.5 * min(dur_a, dur_b)
+        hi = ta[-1] - tb[0] - 0.5 * min(dur_a, dur_b)
+        if lo > hi:
+            raise ValueError("align_streams: the streams cannot overlap by half the shorter "
+                             "one for any offset; give max_offset")
+    else:
+        lo, hi = -max_off, max_off
+    r, info = _xcorr(np.where(va, sa, 0.0), va, np.where(vb, sb, 0.0), vb)
+    lags = info[:, 0]
+    off = ga[0] - gb[0] + lags * h     # a[i + k] ↔ b[i]: b's time + offset = a's time
+    enough = (info[:, 1] >= 0.25 * min(len(ga), len(gb))) & np.isfinite(r)
+    # the lags bracketing [lo, hi] (one step beyond each bound) serve the refinement
+    near = enough & (off >= lo - h) & (off <= hi + h)
+    if not np.any(near):
+        within = "" if max_off is None else f" within ±{max_off:g} s (max_offset)"
+        raise ValueError(f"align_streams: no offset{within} overlaps the streams enough (a "
+                         "quarter of the shorter one)")
+    # the continuous search stays inside the bound and inside the overlapping offsets
+    lo_e = max(lo, float(off[enough].min()))
+    hi_e = min(hi, float(off[enough].max()))
+    if lo_e > hi_e:  # pragma: no cover - `near` is then empty
+        raise ValueError("align_streams: no admissible offset overlaps the streams enough")
+    r = np.where(near, r, -np.inf)
+    k = int(np.argmax(r))
+    peak = float(r[k])
+    est = float(off[k])
+    if 0 < k < len(r) - 1 and np.isfinite(r[k - 1]) and np.isfinite(r[k + 1]):
+        den = r[k - 1] - 2 * r[k] + r[k + 1]
+        if den < 0:
+            est += float(0.5 * (r[k - 1] - r[k + 1]) / den) * h
+    est = min(max(est, lo_e), hi_e)
+
+    def f(delta: float) -> float:
+        return _misfit(delta, ga, sa, va, gb, sb, vb)[0]
+
+    lo_s, hi_s = max(est - 2 * h, lo_e), min(est + 2 * h, hi_e)
+    g = 0.5 * (np.sqrt(5.0) - 1.0)
+    x1, x2 = hi_s - g * (hi_s - lo_s), lo_s + g * (hi_s - lo_s)
+    f1, f2 = f(x1), f(x2)
+    for _ in range(80):
+        if hi_s - lo_s < 1e-8 * max(h, 1e-12):
+            break
+        if f1 < f2:
+            hi_s, x2, f2 = x2, x1, f1
+            x1 = hi_s - g * (hi_s - lo_s)
+            f1 = f(x1)
+        else:
+            lo_s, x1, f1 = x1, x2, f2
+            x2 = lo_s + g * (hi_s - lo_s)
+            f2 = f(x2)
+    offset = 0.5 * (lo_s + hi_s)
+    tol = 1e-3 * h
+    for bound, edge in ((lo, lo_e), (hi, hi_e)):
+        if abs(offset - edge) > tol:
+            continue
+        if max_off is not None and edge == bound:
+            raise ValueError(
+                f"align_streams: the best clock offset lies at the bound of the search "
+                f"({offset:+.6g} s, max_offset = {max_off:g} s): the true offset is probably "
+                f"outside [{-max_off:g}, {max_off:g}] s; give a larger max_offset (or none)")
+        raise ValueError(
+            f"align_streams: the best clock offset lies at the edge of the offsets searched "
+            f"({offset:+.6g} s; the offsets in [{lo_e:.6g}, {hi_e:.6g}] s keep the streams "
+            f"overlapping): the streams may not record the same motion, or overlap too little")
+    # standard error: independent samples per window; misfit / curvature
+    f0, m = _misfit(offset, ga, sa, va, gb, sb, vb)
+    eps = 0.5 * h
+    curv = (f(offset + eps) - 2 * f0 + f(offset - eps)) / (eps * eps)
+    m_eff = m * h / win
+    offset_std = float(np.sqrt(2.0 * f0 / (m_eff * curv))) if curv > 0 and m_eff > 0 else np.inf
+    peak = float(np.sqrt(max(1.0 - f0, 0.0))) if f0 <= 1 else peak
+    return float(offset), offset_std, peak
 
 
 def _interp(t: np.ndarray, P: Displacement, tq: np.ndarray, max_gap: float
