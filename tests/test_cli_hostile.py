@@ -311,6 +311,40 @@ def test_nan_poses_are_missing_rows(run: Callable[..., Proc], tmp_path: Path) ->
     assert len(rows) == 4 and rows[2].startswith("1,0.0,nan,")
 
 
+def _sparse(name: str, size: int, head: bytes = b"") -> Callable[[Path], Path]:
+    """A sparse file of ``size`` bytes (no disk used beyond ``head``)."""
+    def make(d: Path) -> Path:
+        with open(d / name, "wb") as f:
+            f.write(head)
+            f.truncate(size)
+        return d / name
+
+    return make
+
+
+_QUAT_ROW = b"0.1,0.2,0.3,0,0,0,1\n"
+
+
+@pytest.mark.parametrize("make, needle", [
+    (_sparse("sparse.csv", 1 << 30), "more than the"),  # over the text pose limit
+    (_sparse("sparse.txt", 200 << 20), "binary"),  # under it: NUL in the first bytes
+    (_sparse("rows.csv", (256 << 20) + 1, _QUAT_ROW * 1000), "store long pose sequences as .npy"),
+    (_sparse("rows.txt", 200 << 20, _QUAT_ROW * 1000), "binary"),  # NUL after 19 KB of rows
+], ids=["1GiB-sparse", "200MiB-sparse", "text-over-limit", "text-then-NUL"])
+@pytest.mark.parametrize("command", ["handeye", "screw"])
+def test_huge_pose_file_is_refused_before_it_is_read(run: Callable[..., Proc], tmp_path: Path,
+                                                     make: Callable[[Path], Path], needle: str,
+                                                     command: str) -> None:
+    """A 1 GB sparse file as a pose file cost 5–12 s and 2.1 GB before being refused: binary
+    content is seen in the first bytes, and text pose files have a size limit."""
+    src = make(tmp_path)
+    np.save(tmp_path / "c.npy", _poses())
+    argv = ["handeye", src.name, "c.npy"] if command == "handeye" else ["screw", src.name]
+    r = run(*argv)
+    _one_error(r, src.name, needle)
+    assert r.cpu < 1.5, f"{r.cpu:.2f} s of CPU"
+
+
 # ------------------------------------------------------------ marker files
 def _sim(d: Path, n_frames: int = 120, labels: list[str] | None = None) -> Path:
     from dualkin.demo import simulate_joint

@@ -11,7 +11,7 @@ import errno
 import math
 import os
 import stat
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +20,7 @@ from .._text import UNIT_ALIASES, one_line, printable, unit_factor
 from ..errors import DataFileError
 
 __all__ = [
+    "HEAD_BYTES",
     "MAX_ABS_VALUE",
     "MAX_FILE_BYTES",
     "UNIT_ALIASES",
@@ -42,6 +43,9 @@ PathLike = str | os.PathLike[str]
 
 #: Largest input file read (bytes): a bigger one is refused before anything is read.
 MAX_FILE_BYTES = 2**31
+
+#: How much of a text file is looked at for binary content before the rest is read.
+HEAD_BYTES = 65536
 
 #: Largest magnitude accepted for a coordinate or pose entry, in the file's units; a
 #: larger (or infinite) value marks a corrupt file and is refused with a clear error
@@ -133,7 +137,8 @@ def check_readable(path: PathLike) -> Path:
     return p
 
 
-def read_bytes(path: PathLike, limit: int = MAX_FILE_BYTES) -> bytes:
+def read_bytes(path: PathLike, limit: int = MAX_FILE_BYTES, *,
+               check_head: Callable[[bytes], None] | None = None) -> bytes:
     """Read a whole regular file, its size checked first.
 
     The file is opened without blocking (a FIFO substituted after the check cannot
@@ -146,6 +151,9 @@ def read_bytes(path: PathLike, limit: int = MAX_FILE_BYTES) -> bytes:
         File to read.
     limit : int
         Largest size accepted, in bytes.
+    check_head : callable, optional
+        Called with the first ``HEAD_BYTES`` of the file before the rest is read; it
+        raises to refuse the file (e.g. binary content) without reading all of it.
 
     Returns
     -------
@@ -176,6 +184,13 @@ def read_bytes(path: PathLike, limit: int = MAX_FILE_BYTES) -> bytes:
             )
         chunks = []
         remaining = size
+        if check_head is not None and remaining > 0:
+            head = os.read(fd, min(remaining, HEAD_BYTES))
+            check_head(head)
+            chunks.append(head)
+            remaining -= len(head)
+            if not head:
+                remaining = 0
         while remaining > 0:
             chunk = os.read(fd, min(remaining, 1 << 24))
             if not chunk:
@@ -189,8 +204,11 @@ def read_bytes(path: PathLike, limit: int = MAX_FILE_BYTES) -> bytes:
         os.close(fd)
 
 
-def read_text(path: PathLike, kind: str) -> str:
+def read_text(path: PathLike, kind: str, *, limit: int | None = None) -> str:
     """Read a text file (UTF-8 with or without BOM, else Latin-1).
+
+    Binary content (a NUL byte in the first ``HEAD_BYTES``) is refused before the
+    rest of the file is read.
 
     Parameters
     ----------
@@ -198,6 +216,8 @@ def read_text(path: PathLike, kind: str) -> str:
         File to read.
     kind : str
         What the file should be, for messages (``"TRC"``, ``"Vicon CSV"``).
+    limit : int, optional
+        Largest size accepted, in bytes (default: that of :func:`read_bytes`).
 
     Returns
     -------
@@ -209,14 +229,18 @@ def read_text(path: PathLike, kind: str) -> str:
     DataFileError
         Missing, empty or not a regular file, or binary content (NUL bytes).
     """
-    data = read_bytes(path)
+    def no_nul(head: bytes) -> None:
+        if b"\x00" in head:
+            raise DataFileError(
+                f"cannot read '{show_path(path)}' as a {kind} file: it holds binary data, "
+                "not text"
+            )
+
+    data = (read_bytes(path, check_head=no_nul) if limit is None
+            else read_bytes(path, limit, check_head=no_nul))
     if not data.strip():
         raise DataFileError(
             f"cannot read '{show_path(path)}' as a {kind} file: the file is empty"
-        )
-    if b"\x00" in data[:65536]:
-        raise DataFileError(
-            f"cannot read '{show_path(path)}' as a {kind} file: it holds binary data, not text"
         )
     try:
         return data.decode("utf-8-sig")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import re
 from io import BytesIO
 from pathlib import Path
@@ -13,16 +12,18 @@ from numpy.typing import ArrayLike
 from ..errors import DataFileError
 from ._common import (
     PathLike,
+    bad_cell,
     check_readable,
     check_values,
     one_line,
+    parse_row,
     read_bytes,
     read_text,
     show_path,
 )
 from .atomic import atomic_write_bytes, atomic_write_text
 
-__all__ = ["POSE_COLUMNS", "read_poses", "write_poses"]
+__all__ = ["MAX_POSE_TEXT_BYTES", "POSE_COLUMNS", "read_poses", "write_poses"]
 
 #: Header written by :func:`write_poses` for CSV files: the 16 entries, row-major.
 POSE_COLUMNS: tuple[str, ...] = tuple(f"T{i}{j}" for i in range(4) for j in range(4))
@@ -79,50 +80,162 @@ def _read_npy(path: Path, name: str) -> np.ndarray:
     return out
 
 
-def _read_text_poses(path: Path, name: str) -> np.ndarray:
-    text = read_text(path, "pose")
-    where = f"cannot read '{name}' as poses"
-    rows: list[list[float]] = []
+#: Largest text pose file read (bytes).  Text rows cost far more to parse than a binary
+#: ``.npy`` of the same poses; longer sequences belong in ``.npy`` (up to
+#: :data:`~dualkin.io._common.MAX_FILE_BYTES`).
+MAX_POSE_TEXT_BYTES = 2**28
+
+#: Data rows converted to numbers at a time (bounds the memory of the parse).
+_CHUNK_ROWS = 1 << 16
+
+
+def _looks_like_names(cells: list[str]) -> bool:
+    """A header line: no cell is a number, and the cells hold letters (names)."""
+    names = [c for c in cells if c]
+    if not names:
+        return False
+    for c in names:
+        try:
+            float(c)
+        except ValueError:
+            continue
+        return False
+    return any(ch.isalpha() for c in names for ch in c)
+
+
+def _to_array(rows: list[list[str]], width: int, where: str, lines: list[int]) -> np.ndarray:
+    """Cells (every row ``width`` long) to float64 in one numpy call, empty cells NaN."""
+    flat = [c for cells in rows for c in cells]
+    try:
+        values = np.array(flat, dtype=np.float64)
+    except ValueError:
+        try:
+            values = np.array([c if c.strip() else "nan" for c in flat], dtype=np.float64)
+        except ValueError:
+            for k, cells in enumerate(rows):
+                if parse_row(cells, width) is None:
+                    raise DataFileError(
+                        f"{where}: line {lines[k]}: {bad_cell(cells, width)}"
+                    ) from None
+            raise DataFileError(f"{where}: a value is not a number") from None
+    return values.reshape(len(rows), width)
+
+
+def read_number_rows(path: PathLike, kind: str = "pose") -> tuple[np.ndarray, np.ndarray]:
+    """Rows of numbers from a text pose file, every row as wide as the first.
+
+    The reader behind :func:`read_poses` (text files) and ``dualkin handeye``.  Cells
+    are separated by commas (a line with a comma) or else by spaces, tabs or
+    semicolons; empty cells and ``nan`` are NaN.  ``#`` lines and blank lines are
+    skipped, and so is the first other line when it is a header: names only (no cell
+    is a number, letters present); any other line that does not parse is an error
+    naming it.  The file is refused before it is read when it is larger than
+    :data:`MAX_POSE_TEXT_BYTES`, and when its first bytes are binary (NUL); the
+    numbers are parsed in vectorised chunks.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ``.csv`` or ``.txt`` file.
+    kind : str
+        What the file holds, for messages (``"pose"``).
+
+    Returns
+    -------
+    rows : ndarray, shape (R, W)
+        float64 values, NaN for empty cells (not checked for size: a time column of
+        epoch stamps exceeds what a coordinate may be; the callers check).
+    lines : ndarray of int, shape (R,)
+        The 1-based line number of each row.
+
+    Raises
+    ------
+    DataFileError
+        Missing, empty, binary or too large a file; a line that is not numbers (with
+        its number), rows of different widths, no rows.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "p.csv"
+    >>> _ = f.write_text("t,x,y\\n# a comment\\n0.0,1,2\\n0.1,,3\\n")
+    >>> rows, lines = read_number_rows(f)
+    >>> rows, lines
+    (array([[0. , 1. , 2. ],
+           [0.1, nan, 3. ]]), array([3, 4]))
+    """
+    p = check_readable(path)
+    name = show_path(path)
+    where = f"cannot read '{name}' as {kind}s"
+    size = p.stat().st_size
+    if size > MAX_POSE_TEXT_BYTES:
+        raise DataFileError(
+            f"{where}: it is {size:,} bytes, more than the {MAX_POSE_TEXT_BYTES:,} bytes "
+            "accepted for a text pose file; store long pose sequences as .npy"
+        )
+    text = read_text(p, kind, limit=MAX_POSE_TEXT_BYTES)
+    blocks: list[np.ndarray] = []
+    numbers: list[int] = []
+    rows: list[list[str]] = []
     linenos: list[int] = []
     width: int | None = None
-    seen_content = False
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if not stripped or stripped.startswith("#"):
-            continue
-        cells = _split(stripped)
-        if cells and not cells[-1]:
-            cells = cells[:-1]  # trailing separator
-        try:
-            vals = [float(c) if c else math.nan for c in cells]
-        except ValueError:
-            if not seen_content:  # a header line
-                seen_content = True
+    first = True
+    lineno = 0
+    pos, n = 0, len(text)
+    while pos < n:  # pieces of about 4 MB cut at line ends: no list of every line at once
+        cut = text.find("\n", min(pos + (1 << 22), n))
+        stop = n if cut < 0 else cut + 1
+        for line in text[pos:stop].splitlines():
+            lineno += 1
+            stripped = line.strip()
+            if not stripped or stripped.startswith("#"):
                 continue
-            raise DataFileError(
-                f"{where}: line {lineno} holds something that is not a number"
-            ) from None
-        seen_content = True
-        if len(vals) not in (12, 16):
-            raise DataFileError(
-                f"{where}: line {lineno} has {len(vals)} numbers; expected 16 (a 4x4 "
-                "matrix, row-major) or 12 (its top three rows)"
-            )
-        if width is None:
-            width = len(vals)
-        elif len(vals) != width:
-            raise DataFileError(
-                f"{where}: line {lineno} has {len(vals)} numbers but earlier lines have {width}"
-            )
-        rows.append(vals)
-        linenos.append(lineno)
-    if not rows:
-        raise DataFileError(f"{where}: it holds no poses")
-    arr = np.array(rows, dtype=np.float64)
-    check_values(arr, where, linenos)
+            cells = _split(stripped)
+            if cells and not cells[-1]:
+                cells = cells[:-1]  # trailing separator
+            if first:
+                first = False
+                if _looks_like_names(cells):
+                    continue
+            if width is None:
+                width = len(cells)
+            elif len(cells) != width:
+                raise DataFileError(
+                    f"{where}: line {lineno} has {len(cells)} numbers but earlier lines have "
+                    f"{width}"
+                )
+            rows.append(cells)
+            linenos.append(lineno)
+            if len(rows) >= _CHUNK_ROWS:
+                blocks.append(_to_array(rows, width, where, linenos))
+                numbers.extend(linenos)
+                rows, linenos = [], []
+        pos = stop
+    if rows and width is not None:
+        blocks.append(_to_array(rows, width, where, linenos))
+        numbers.extend(linenos)
+    if not blocks:
+        raise DataFileError(f"{where}: it holds no {kind}s")
+    return np.concatenate(blocks), np.array(numbers, dtype=np.int64)
+
+
+def matrix_rows(rows: np.ndarray, lines: np.ndarray, where: str) -> np.ndarray:
+    """(T, 4, 4) poses from rows of 16 numbers (row-major) or 12 (the top three rows)."""
+    check_values(rows, where, lines.tolist())
+    width = rows.shape[1]
+    if width not in (12, 16):
+        raise DataFileError(
+            f"{where}: line {int(lines[0])} has {width} numbers; expected 16 (a 4x4 "
+            "matrix, row-major) or 12 (its top three rows)"
+        )
     if width == 12:
-        arr = np.concatenate([arr, np.broadcast_to(_BOTTOM_ROW, (len(rows), 4))], axis=1)
-    return arr.reshape(-1, 4, 4)
+        rows = np.concatenate([rows, np.broadcast_to(_BOTTOM_ROW, (len(rows), 4))], axis=1)
+    return np.ascontiguousarray(rows).reshape(-1, 4, 4)
+
+
+def _read_text_poses(path: Path, name: str) -> np.ndarray:
+    rows, lines = read_number_rows(path)
+    return matrix_rows(rows, lines, f"cannot read '{name}' as poses")
 
 
 def read_poses(path: PathLike) -> np.ndarray:
@@ -134,8 +247,9 @@ def read_poses(path: PathLike) -> np.ndarray:
         ``.npy`` holding an array of shape (T, 4, 4) or (4, 4); or ``.csv`` / ``.txt``
         with one pose per line: 16 numbers (the matrix row-major) or 12 (its top three
         rows, the bottom row ``0 0 0 1`` is added), separated by commas, spaces, tabs
-        or semicolons.  A first non-numeric line (header) and ``#`` comments are
-        skipped; empty cells and ``nan`` are NaN.
+        or semicolons.  A first line of names (a header: no cell is a number) and
+        ``#`` comments are skipped; empty cells and ``nan`` are NaN.  Text files
+        over :data:`MAX_POSE_TEXT_BYTES` (256 MiB) are refused before they are read.
 
     Returns
     -------
@@ -146,7 +260,7 @@ def read_poses(path: PathLike) -> np.ndarray:
     ------
     DataFileError
         Missing file, unknown extension, wrong shape or row length, non-numeric
-        content, empty or binary file.
+        content (the line is named), empty, binary or too large a file.
 
     Examples
     --------
