@@ -209,3 +209,200 @@ def test_stream_options_need_time_stamps(capsys, stations) -> None:
     assert main(["handeye", str(r), str(c), "--every", "3"]) == 2
     err = capsys.readouterr().err
     assert ERROR_LINE.match(err) and "time-stamped" in err
+
+
+# ------------------------------------------------------------ review fixes
+def _streams(tmp_path: Path, offset: float = 0.25, scale: float = 1.0, epoch: float = 0.0
+             ) -> tuple[Path, Path, dk.Displacement]:
+    """Robot (50 Hz) and camera (30 Hz, cam2target) streams; camera stamps ``offset`` early;
+    stamps written as ``(epoch + t) * scale`` (scale 1e9: nanoseconds)."""
+    rng = np.random.default_rng(8)
+    X, Z = dk.Displacement.random(rng), dk.Displacement.random(rng)
+    ta = np.arange(0.0, 30.0, 0.02)
+    tb = np.arange(0.1, 29.0, 1 / 30)
+
+    def motion(t: np.ndarray) -> dk.Displacement:
+        w = np.stack([0.6 * np.sin(0.5 * t), 0.5 * np.sin(0.9 * t + 1), 0.4 * np.cos(0.3 * t)], 1)
+        return dk.Displacement.exp(dk.DualVector(w, 0.2 * w))
+
+    C = X.inv() @ motion(tb).inv() @ Z
+    rf = write_quat(tmp_path / "robot.csv", motion(ta), (epoch + ta) * scale)
+    cf = write_quat(tmp_path / "camera.csv", C.inv(), (epoch + tb - offset) * scale)
+    return rf, cf, X
+
+
+def test_max_offset_is_a_bound(capsys, tmp_path: Path) -> None:
+    """An offset outside --max-offset is an error (it came back as a number at the bound)."""
+    rf, cf, _ = _streams(tmp_path, 0.25)
+    assert main(["handeye", str(rf), str(cf), "--camera-pose", "cam2target",
+                 "--max-offset", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert ERROR_LINE.match(err), err
+    assert "at the bound" in err and "larger --max-offset" in err and "max_offset" not in err
+    assert main(["handeye", str(rf), str(cf), "--camera-pose", "cam2target", "--every", "5",
+                 "--max-offset", "0.3"]) == 0
+    assert "+0.2500 s = the robot's clock" in capsys.readouterr().out
+
+
+def test_max_offset_zero_means_the_clocks_agree(capsys, tmp_path: Path) -> None:
+    rf, cf, X = _streams(tmp_path, 0.0)
+    out = tmp_path / "c.json"
+    assert main(["handeye", str(rf), str(cf), "--camera-pose", "cam2target", "--every", "5",
+                 "--max-offset", "0", "-o", str(out)]) == 0
+    assert "time alignment: none (--max-offset 0: the clocks agree" in capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    assert doc["time_offset_s"] == 0.0 and doc["time_offset_std_s"] == 0.0
+    Xh = dk.Displacement.from_matrix(np.array(doc["X"]["matrix"]))
+    assert np.abs((Xh @ X.inv()).as_exp_coords()).max() < 1e-4
+
+
+@pytest.mark.skipif(not (DATA / "robot_arm_complete_bag_color_and_ir_target_ir.csv").exists(),
+                    reason="real hand-eye streams not found in ../shared/data/handeye")
+def test_real_streams_max_offset(capsys) -> None:
+    r = DATA / "robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv"
+    c = DATA / "robot_arm_complete_bag_color_and_ir_target_ir.csv"
+    base = ["handeye", str(r), str(c), "--camera-pose", "cam2target", "--every", "8"]
+    assert main([*base, "--max-offset", "0.001"]) == 2  # the offset is -0.0177 s
+    assert "at the bound" in capsys.readouterr().err
+    assert main([*base, "--max-offset", "0"]) == 0
+    assert "the clocks agree" in capsys.readouterr().out
+
+
+def test_constant_time_column(capsys, tmp_path: Path) -> None:
+    rf, cf, _ = _streams(tmp_path)
+    lines = cf.read_text().splitlines()
+    cf.write_text("\n".join([lines[0]] + ["5," + ln.split(",", 1)[1] for ln in lines[1:]]) + "\n")
+    assert main(["handeye", str(rf), str(cf)]) == 2
+    err = capsys.readouterr().err
+    assert ERROR_LINE.match(err) and "the camera stream times do not increase" in err, err
+
+
+def test_json_is_strict_and_labels_the_noise_pairs(capsys, tmp_path: Path, monkeypatch) -> None:
+    """Non-finite numbers are null (``Infinity`` is not JSON); (robot, camera) pairs are named."""
+    import dualkin.estimate as estimate
+
+    real = estimate.align_streams
+
+    def no_std(*a, **k):  # an offset whose standard error is unknown (inf)
+        al = real(*a, **k)
+        return estimate.AlignedStreams(al.offset, al.times, al.a, al.b, al.correlation,
+                                       np.inf, al.dropped)
+
+    monkeypatch.setattr(estimate, "align_streams", no_std)
+    rf, cf, _ = _streams(tmp_path)
+    out = tmp_path / "c.json"
+    assert main(["handeye", str(rf), str(cf), "--camera-pose", "cam2target", "--every", "5",
+                 "-o", str(out)]) == 0
+    capsys.readouterr()
+
+    def refuse(name: str) -> None:
+        raise AssertionError(f"{name} is not JSON")
+
+    doc = json.loads(out.read_text(), parse_constant=refuse)
+    assert doc["time_offset_std_s"] is None
+    assert set(doc["rotation_sigma_deg"]) == {"robot", "camera"}
+    assert set(doc["translation_sigma"]) == {"robot", "camera"}
+    assert doc["noise_estimated"] == {"rotation": True, "translation": True}
+
+
+def test_json_ready() -> None:
+    from dualkin.cli.handeye import json_ready
+
+    doc = json_ready({"a": np.array([[1.0, np.nan]]), "b": (np.float64(np.inf), -np.inf, 2),
+                      "c": np.int64(3), "d": [True, "x"]})
+    assert doc == {"a": [[1.0, None]], "b": [None, None, 2], "c": 3, "d": [True, "x"]}
+    json.dumps(doc, allow_nan=False)
+
+
+def test_hints_use_command_line_words() -> None:
+    from dualkin.cli.handeye import cli_hints
+
+    text = ("check the pose conventions (robot: gripper2base, camera: target2cam, the setup) "
+            "and look for outliers (robust=True); with setup='eye-to-hand' they close")
+    assert cli_hints(text) == ("check the pose conventions (--robot-pose, --camera-pose, "
+                               "--setup) and look for outliers (--robust); with --setup "
+                               "eye-to-hand they close")
+    inv = ("with the camera poses inverted (cam2target instead of target2cam) they close best; "
+           "also, less well, with the robot poses inverted (base2gripper instead of "
+           "gripper2base), both inverted")
+    assert cli_hints(inv) == ("with --camera-pose cam2target they close best; also, less "
+                              "well, with --robot-pose base2gripper, --robot-pose base2gripper "
+                              "--camera-pose cam2target")
+    # relative to the options in use: the other convention is suggested
+    assert "--camera-pose target2cam" in cli_hints(inv, "base2gripper", "cam2target")
+    assert "--robot-pose gripper2base" in cli_hints(inv, "base2gripper", "cam2target")
+
+
+def test_loop_closure_hint_in_command_line_words(capsys, tmp_path: Path) -> None:
+    d = simulate_hand_eye(15, seed=3)
+    r, c = tmp_path / "r.npy", tmp_path / "c.npy"
+    np.save(r, d.robot.as_matrix())
+    np.save(c, d.camera.inv().as_matrix())  # cam2target given as target2cam
+    assert main(["handeye", str(r), str(c)]) == 0
+    err = capsys.readouterr().err
+    assert "do not close" in err and "--camera-pose cam2target" in err, err
+    assert "=" not in err.replace("= ", ""), err  # no API syntax (name=value)
+    assert main(["handeye", str(r), str(c), "--camera-pose", "cam2target"]) == 0
+    assert "do not close" not in capsys.readouterr().err
+
+
+def test_nanosecond_stamps(capsys, tmp_path: Path) -> None:
+    """Epoch nanoseconds read as seconds are refused with the option that reads them."""
+    rf, cf, X = _streams(tmp_path, 0.25, scale=1e9, epoch=1.7e9)
+    assert main(["handeye", str(rf), str(cf), "--camera-pose", "cam2target"]) == 2
+    err = capsys.readouterr().err
+    assert ERROR_LINE.match(err), err
+    assert "do not look like seconds" in err and "give --time-unit ns" in err
+    out = tmp_path / "ns.json"
+    assert main(["handeye", str(rf), str(cf), "--camera-pose", "cam2target", "--time-unit",
+                 "ns", "--every", "5", "-o", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert abs(doc["time_offset_s"] - 0.25) < 2e-3
+    Xh = dk.Displacement.from_matrix(np.array(doc["X"]["matrix"]))
+    assert np.abs((Xh @ X.inv()).as_exp_coords()).max() < 1e-3
+
+
+@pytest.mark.parametrize("scale, unit", [(1e3, "ms"), (1e6, "us")])
+def test_other_time_units_are_suggested(capsys, tmp_path: Path, scale: float, unit: str) -> None:
+    rf, cf, _ = _streams(tmp_path, 0.25, scale=scale, epoch=1.7e9)
+    assert main(["handeye", str(rf), str(cf), "--camera-pose", "cam2target"]) == 2
+    assert f"give --time-unit {unit}" in capsys.readouterr().err
+    assert main(["handeye", str(rf), str(cf), "--camera-pose", "cam2target", "--every", "5",
+                 "--time-unit", unit]) == 0
+    assert "+0.2500 s = the robot's clock" in capsys.readouterr().out
+
+
+def test_time_unit_needs_time_stamps(capsys, stations) -> None:
+    _, r, c = stations
+    assert main(["handeye", str(r), str(c), "--time-unit", "ns"]) == 2
+    assert "--time-unit" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("first", ["x0.8,-0.29,0.012,0.93,0.018,0.0099,0.354",
+                                   "0.8,-0.29,0.012,0.93,0.018,0.0099,0.354x",
+                                   "1 2 3 x y z w"])
+def test_a_broken_first_line_is_not_a_header(capsys, tmp_path: Path, stations,
+                                             first: str) -> None:
+    """Only a line of names is a header; a broken data line is reported with its number."""
+    d, r, _ = stations
+    good = write_quat(tmp_path / "cam.csv", d.camera, header=False).read_text()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("# comment\n" + first + "\n" + good)
+    assert main(["handeye", str(r), str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert ERROR_LINE.match(err) and "line 2" in err and "not a number" in err, err
+    named = tmp_path / "named.csv"
+    named.write_text("# comment\nx y z qx qy qz qw\n" + good)
+    assert main(["handeye", str(r), str(named)]) == 0
+    assert "15 stations" in capsys.readouterr().out
+
+
+def test_read_poses_takes_only_names_as_a_header(tmp_path: Path) -> None:
+    """The same rule in dualkin.io.read_poses (matrix rows), which the CLI uses too."""
+    eye = ",".join(str(v) for v in np.eye(4).ravel())
+    f = tmp_path / "p.csv"
+    f.write_text("x" + eye + "\n" + eye + "\n")
+    with pytest.raises(dk.DataFileError, match=r"line 1: value 1 is 'x1\.0', not a number"):
+        dk.io.read_poses(f)
+    f.write_text(",".join(dk.io.poses.POSE_COLUMNS) + "\n" + eye + "\n" + eye + "\n")
+    assert dk.io.read_poses(f).shape == (2, 4, 4)

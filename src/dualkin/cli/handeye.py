@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,8 +21,6 @@ from typing import Any, Literal
 import numpy as np
 
 from ._common import CLIError, check_output, nonnegative_float, number, positive_float, typed
-
-_SEP = re.compile(r"[\s,;]+")
 
 FORMATS = ("auto", "matrix", "tum", "quat")
 
@@ -76,7 +73,11 @@ def add_parser(sub: Any) -> None:
                     help="translation noise per axis of every pose, in --units (default: "
                     "estimated)")
     ph.add_argument("--max-offset", type=nonnegative_float, default=None, metavar="S",
-                    help="time-stamped files: largest clock offset searched (seconds)")
+                    help="time-stamped files: largest clock offset searched (seconds); an "
+                    "offset found at this bound is an error; 0: the clocks agree (no search)")
+    ph.add_argument("--time-unit", choices=tuple(TIME_UNITS), default="s",
+                    help="time-stamped files: the unit of the time column of both files "
+                    "(default s; ROS/epoch nanosecond stamps: ns)")
     ph.add_argument("--every", type=number(int, 1, strict=False), default=1, metavar="K",
                     help="time-stamped files: use every K-th common time as a station "
                     "(default 1)")
@@ -86,46 +87,58 @@ def add_parser(sub: Any) -> None:
 
 
 # ---------------------------------------------------------------- reading
-def _numeric_rows(path: Path, name: str) -> np.ndarray:
-    from ..io._common import check_readable, read_text
+#: The time units of ``--time-unit``, in seconds.
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 
-    check_readable(path)
-    text = read_text(path, "pose")
-    rows: list[list[float]] = []
-    width = None
-    seen = False
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
-        cells = [c for c in _SEP.split(s) if c]
-        try:
-            vals = [float(c) for c in cells]
-        except ValueError:
-            if not seen:  # a header
-                seen = True
-                continue
-            raise CLIError(f"{name} '{path}': line {lineno} holds something that is not a "
-                           "number") from None
-        seen = True
-        if width is None:
-            width = len(vals)
-        elif len(vals) != width:
-            raise CLIError(f"{name} '{path}': line {lineno} has {len(vals)} numbers but earlier "
-                           f"lines have {width}")
-        rows.append(vals)
-    if not rows:
-        raise CLIError(f"{name} '{path}': the file holds no poses")
-    return np.array(rows, dtype=np.float64)
+#: Time stamps (in seconds) beyond this, or a median step beyond MAX_STEP_S, are not seconds:
+#: 1e11 s is 3000 years (epoch milliseconds are about 1.7e12), 1e6 s is 11 days.
+MAX_TIME_S = 1e11
+MAX_STEP_S = 1e6
+
+
+def _plausible(t_s: np.ndarray) -> tuple[bool, float, float]:
+    big = float(np.max(np.abs(t_s))) if t_s.size else 0.0
+    d = np.diff(t_s)
+    d = d[d > 0]
+    step = float(np.median(d)) if d.size else 0.0
+    return big <= MAX_TIME_S and step <= MAX_STEP_S, big, step
+
+
+def check_time_unit(t_raw: np.ndarray, unit: str, what: str) -> np.ndarray:
+    """Time stamps in seconds; a CLIError when they cannot be seconds (ns read as s …).
+
+    The message names the unit that makes them plausible whose median step is
+    nearest 30 ms (a pose stream's).
+    """
+    t_s = t_raw * TIME_UNITS[unit]
+    ok, big, step = _plausible(t_s)
+    if ok:
+        return t_s
+    fits = []
+    for u, f in TIME_UNITS.items():
+        good, _, st = _plausible(t_raw * f)
+        if good:
+            fits.append((abs(math.log10(st / 0.03)) if st > 0 else math.inf, u))
+    hint = (f"; if they are {_UNIT_NAMES[min(fits)[1]]}, give --time-unit {min(fits)[1]}"
+            if fits else "")
+    raise CLIError(f"{what}: the time stamps do not look like {_UNIT_NAMES[unit]} "
+                   f"(--time-unit {unit}): they reach {big:.3g} s, median step {step:.3g} s"
+                   f"{hint}")
+
+
+_UNIT_NAMES = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "ns": "nanoseconds"}
 
 
 #: Notes of the readers (sorted or dropped rows), printed with the report.
 _NOTES: list[str] = []
 
 
-def _read(path_s: str, fmt: str, name: str) -> tuple[np.ndarray | None, Any]:
-    """(times or None, Displacement batch) from a pose file."""
+def _read(path_s: str, fmt: str, name: str, time_unit: str = "s"
+          ) -> tuple[np.ndarray | None, Any]:
+    """(times in seconds or None, Displacement batch) from a pose file."""
     from ..io import read_poses
+    from ..io._common import check_values
+    from ..io.poses import matrix_rows, read_number_rows
     from ..kinematics import Displacement
 
     path = Path(path_s)
@@ -133,12 +146,11 @@ def _read(path_s: str, fmt: str, name: str) -> tuple[np.ndarray | None, Any]:
     if suffix not in (".npy", ".csv", ".txt"):
         raise CLIError(f"{name} '{path}': unknown pose file type {suffix or '(none)'!r}; "
                        "use .npy, .csv or .txt")
-    if suffix == ".npy" or fmt == "matrix":
-        if fmt in ("tum", "quat") and suffix == ".npy":
+    if suffix == ".npy":
+        if fmt in ("tum", "quat"):
             raise CLIError(f"{name} '{path}': a .npy file holds 4x4 matrices, not {fmt} rows")
-        T = read_poses(path)
-        return None, Displacement.from_matrix(T)
-    rows = _numeric_rows(path, name)
+        return None, Displacement.from_matrix(read_poses(path))
+    rows, lines = read_number_rows(path)
     width = rows.shape[1]
     if fmt == "auto":
         fmt = {16: "matrix", 12: "matrix", 8: "tum", 7: "quat"}.get(width, "")
@@ -146,8 +158,8 @@ def _read(path_s: str, fmt: str, name: str) -> tuple[np.ndarray | None, Any]:
             raise CLIError(f"{name} '{path}': rows of {width} numbers; expected 16 or 12 (4x4 "
                            "matrix), 8 (t x y z qx qy qz qw) or 7 (x y z qx qy qz qw)")
     if fmt == "matrix":
-        T = read_poses(path)
-        return None, Displacement.from_matrix(T)
+        return None, Displacement.from_matrix(matrix_rows(rows, lines,
+                                                          f"cannot read '{path}' as poses"))
     need = 8 if fmt == "tum" else 7
     if width != need:
         raise CLIError(f"{name} '{path}': --{name}-format {fmt} needs {need} numbers a row, the "
@@ -156,23 +168,106 @@ def _read(path_s: str, fmt: str, name: str) -> tuple[np.ndarray | None, Any]:
     if t is not None and np.any(np.diff(t) < 0):
         # recordings replayed from bags repeat rows: sort by time, drop exact duplicates
         order = np.argsort(t, kind="stable")
-        rows = rows[order]
+        rows, lines = rows[order], lines[order]
         same = np.concatenate([[False], (rows[1:] == rows[:-1]).all(axis=1)])
         n_back = int((np.diff(t) < 0).sum())
-        rows = rows[~same]
+        rows, lines = rows[~same], lines[~same]
         t = rows[:, 0]
         _NOTES.append(f"{name} '{path}': {n_back} time step(s) go backwards; rows sorted by "
                       f"time and {int(same.sum())} exact duplicate row(s) dropped")
+    check_values(rows[:, width - 7:], f"cannot read '{path}' as poses", lines.tolist())
+    if t is not None:
+        if not np.all(np.isfinite(t)):
+            k = int(np.flatnonzero(~np.isfinite(t))[0])
+            raise CLIError(f"{name} '{path}': line {int(lines[k])} has no finite time "
+                           f"({t[k]})")
+        t = check_time_unit(t, time_unit, f"{name} '{path}'")
     xyz = rows[:, width - 7: width - 4]
     q = rows[:, width - 4:]
     norm = np.linalg.norm(q, axis=1)
     bad = ~(np.isfinite(norm) & (norm > 0.5) & (norm < 1.5))
     if np.any(bad):
         k = int(np.flatnonzero(bad)[0])
-        raise CLIError(f"{name} '{path}': row {k + 1} does not hold a unit quaternion "
+        raise CLIError(f"{name} '{path}': line {int(lines[k])} does not hold a unit quaternion "
                        f"(norm {norm[k]:.3g})")
     return t, Displacement.from_quaternion_translation(q / norm[:, None], xyz,
                                                        scalar_first=False)
+
+
+# ---------------------------------------------------------------- messages
+def cli_hints(text: str, robot_pose: str = "gripper2base", camera_pose: str = "target2cam"
+              ) -> str:
+    """The library's hints in command-line words: ``robust=True`` → ``--robust`` …
+
+    The inverted conventions the library suggests are relative to the poses it was
+    given, i.e. to the ``--robot-pose`` / ``--camera-pose`` in use: "the camera poses
+    inverted" is the other ``--camera-pose``.
+
+    Examples
+    --------
+    >>> cli_hints("check the setup (setup='eye-to-hand') and look for outliers (robust=True)")
+    'check the setup (--setup eye-to-hand) and look for outliers (--robust)'
+    >>> cli_hints("with the camera poses inverted (cam2target instead of target2cam) they "
+    ...           "close best", camera_pose="cam2target")
+    'with --camera-pose target2cam they close best'
+    """
+    other_r = "base2gripper" if robot_pose == "gripper2base" else "gripper2base"
+    other_c = "cam2target" if camera_pose == "target2cam" else "target2cam"
+    for old, new in (
+        ("the camera poses inverted (cam2target instead of target2cam)",
+         f"--camera-pose {other_c}"),
+        ("the robot poses inverted (base2gripper instead of gripper2base)",
+         f"--robot-pose {other_r}"),
+        ("both inverted", f"--robot-pose {other_r} --camera-pose {other_c}"),
+        ("(robot: gripper2base, camera: target2cam, the setup)",
+         "(--robot-pose, --camera-pose, --setup)"),
+        ("setup='eye-to-hand'", "--setup eye-to-hand"),
+        ("setup='eye-in-hand'", "--setup eye-in-hand"),
+        ("robust=True", "--robust"),
+        ("method='dual-tensor'", "--method dual-tensor"),
+        ("rotation_sigma=", "--rotation-sigma"),
+        ("translation_sigma=", "--translation-sigma"),
+    ):
+        text = text.replace(old, new)
+    return text
+
+
+def align_words(text: str) -> str:
+    """An :func:`~dualkin.align_streams` message in command-line words.
+
+    Examples
+    --------
+    >>> align_words("align_streams: stream b times do not increase; give a larger "
+    ...             "max_offset (max_offset = 0.1 s)")
+    'time alignment: the camera stream times do not increase; give a larger --max-offset \
+(--max-offset 0.1 s)'
+    """
+    for old, new in (("align_streams:", "time alignment:"), ("stream a", "the robot stream"),
+                     ("stream b", "the camera stream"), ("max_offset = ", "--max-offset "),
+                     ("max_offset", "--max-offset")):
+        text = text.replace(old, new)
+    return text
+
+
+def json_ready(obj: Any) -> Any:
+    """Plain JSON values: arrays as lists, every non-finite number as None (null).
+
+    Examples
+    --------
+    >>> json_ready({"a": np.array([1.0, np.inf]), "b": (float("nan"), 2)})
+    {'a': [1.0, None], 'b': [None, 2]}
+    """
+    if isinstance(obj, dict):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return json_ready(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 # ---------------------------------------------------------------- command
@@ -193,6 +288,7 @@ class HandEyeArgs:
     rotation_sigma: float | None
     translation_sigma: float | None
     max_offset: float | None
+    time_unit: str
     every: int
     output: str | None
     force: bool
@@ -206,8 +302,8 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
 
     out = check_output(args.output, [args.robot, args.camera], args.force,
                        suffixes=(".json",))
-    t_r, robot = _read(args.robot, args.robot_format, "robot")
-    t_c, camera = _read(args.camera, args.camera_format, "camera")
+    t_r, robot = _read(args.robot, args.robot_format, "robot", args.time_unit)
+    t_c, camera = _read(args.camera, args.camera_format, "camera", args.time_unit)
     if args.robot_pose == "base2gripper":
         robot = robot.inv()
     if args.camera_pose == "cam2target":
@@ -218,19 +314,27 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
         raise CLIError("one file is time-stamped and the other is not; give both with times "
                        "(t x y z qx qy qz qw) or neither")
     if t_r is not None:
-        al = align_streams(t_r, robot, t_c, camera, max_offset=args.max_offset)
+        try:
+            al = align_streams(t_r, robot, t_c, camera, max_offset=args.max_offset)
+        except ValueError as exc:
+            raise CLIError(align_words(str(exc))) from None
         robot, camera = al.a[:: args.every], al.b[:: args.every]
         align = al
         for note in _NOTES:
             print(note)
         _NOTES.clear()
-        print(f"time alignment: the camera's clock {al.offset:+.4f} s = the robot's clock "
-              f"(± {al.offset_std:.4f} s, correlation of the angular speeds "
-              f"{al.correlation:.3f}); {robot.shape[0]} stations at common times")
+        if args.max_offset == 0:
+            print(f"time alignment: none (--max-offset 0: the clocks agree; correlation of "
+                  f"the angular speeds {al.correlation:.3f}); {robot.shape[0]} stations at "
+                  "common times")
+        else:
+            print(f"time alignment: the camera's clock {al.offset:+.4f} s = the robot's clock "
+                  f"(± {al.offset_std:.4f} s, correlation of the angular speeds "
+                  f"{al.correlation:.3f}); {robot.shape[0]} stations at common times")
     else:
-        if args.every != 1 or args.max_offset is not None:
-            raise CLIError("--every and --max-offset apply to time-stamped streams "
-                           "(t x y z qx qy qz qw rows); these files have no times")
+        if args.every != 1 or args.max_offset is not None or args.time_unit != "s":
+            raise CLIError("--every, --max-offset and --time-unit apply to time-stamped "
+                           "streams (t x y z qx qy qz qw rows); these files have no times")
         if robot.shape[0] != camera.shape[0]:
             raise CLIError(f"the robot file has {robot.shape[0]} poses but the camera file has "
                            f"{camera.shape[0]}; they must be the same stations")
@@ -248,32 +352,43 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
                                  rotation_sigma=rot_sigma,
                                  translation_sigma=args.translation_sigma,
                                  method=args.method)
+    def hints(text: str) -> str:
+        return cli_hints(text, args.robot_pose, args.camera_pose)
+
     for w in caught:  # the degeneracy is reported in the summary; other warnings pass on
         if not issubclass(w.category, DegenerateMotionWarning):
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    print(res.summary(unit))
+            warnings.warn_explicit(hints(str(w.message)), w.category, w.filename, w.lineno)
+    print(hints(res.summary(unit)))
     if out is not None:
-        atomic_write_text(out, json.dumps(_as_json(res, unit, align, args), indent=1) + "\n",
+        doc = json_ready(_as_json(res, unit, align, args, hints))
+        atomic_write_text(out, json.dumps(doc, indent=1, allow_nan=False) + "\n",
                           force=args.force)
         print(f"wrote {out}")
     return 0
 
 
-def _as_json(res: Any, unit: str, align: Any, args: Any) -> dict[str, Any]:
+def _as_json(res: Any, unit: str, align: Any, args: Any,
+             hints: Any = None) -> dict[str, Any]:
+    """The calibration as a JSON document (keys described in docs/hand-eye.md)."""
     def tf(T: Any, cov: np.ndarray, which: str) -> dict[str, Any]:
         q, t = T.as_quaternion_translation(scalar_first=False)
         rot, trans = res.bounds(which)
         return {
-            "matrix": np.asarray(T.as_matrix()).tolist(),
-            "translation": np.asarray(t).tolist(),
-            "quaternion_xyzw": np.asarray(q).tolist(),
-            "covariance": np.asarray(cov).tolist(),
-            "rotation_bound_95_deg": np.degrees(rot).tolist(),
-            "translation_bound_95": np.asarray(trans).tolist(),
+            "matrix": np.asarray(T.as_matrix()),
+            "translation": np.asarray(t),
+            "quaternion_xyzw": np.asarray(q),
+            "covariance": np.asarray(cov),
+            "rotation_bound_95_deg": np.degrees(rot),
+            "translation_bound_95": np.asarray(trans),
         }
+
+    def pair(v: Any) -> dict[str, float]:
+        r, c = np.asarray(v, dtype=np.float64).tolist()
+        return {"robot": r, "camera": c}
 
     names = (("cam2gripper", "target2base") if res.setup == "eye-in-hand"
              else ("cam2base", "target2gripper"))
+    text = hints or (lambda m: m)
     doc: dict[str, Any] = {
         "setup": res.setup,
         "units": unit,
@@ -284,20 +399,23 @@ def _as_json(res: Any, unit: str, align: Any, args: Any) -> dict[str, Any]:
         "covariance_coordinates": "xi = log(T_true T_est^-1) as (rotation rad, dual part "
                                   "length); left perturbation",
         "stations": res.n_stations,
-        "inliers": res.inliers.astype(bool).tolist(),
-        "rotation_residuals_deg": np.degrees(res.rotation_residuals).tolist(),
-        "translation_residuals": np.asarray(res.translation_residuals).tolist(),
-        "rotation_sigma_deg": np.degrees(res.rotation_sigma).tolist(),
-        "translation_sigma": np.asarray(res.translation_sigma).tolist(),
-        "noise_estimated": list(res.noise_estimated),
+        "inliers": res.inliers.astype(bool),
+        "rotation_residuals_deg": np.degrees(res.rotation_residuals),
+        "translation_residuals": np.asarray(res.translation_residuals),
+        "rotation_sigma_deg": pair(np.degrees(res.rotation_sigma)),
+        "translation_sigma": pair(res.translation_sigma),
+        "noise_estimated": {"rotation": bool(res.noise_estimated[0]),
+                            "translation": bool(res.noise_estimated[1])},
         "degenerate": bool(res.degenerate),
-        "unobservable": np.asarray(res.unobservable).tolist(),
-        "messages": list(res.messages),
+        "unobservable": np.asarray(res.unobservable),
+        "messages": [text(m) for m in res.messages],
         "covariance_method": res.covariance_method,
-        "block_dispersion": np.asarray(res.block_dispersion).tolist(),
+        "block_dispersion": np.asarray(res.block_dispersion),
+        "effective_stations": float(res.effective_stations),
     }
     if align is not None:
         doc["time_offset_s"] = float(align.offset)
         doc["time_offset_std_s"] = float(align.offset_std)
-        doc["times"] = np.asarray(align.times[:: args.every]).tolist()
+        doc["time_correlation"] = float(align.correlation)
+        doc["times"] = np.asarray(align.times[:: args.every])
     return doc
