@@ -5,7 +5,10 @@ CAMERA the calibration target's pose in the camera frame (target2cam); ``--robot
 and ``--camera-pose`` accept the inverse conventions.  Files are 4×4 matrices (``.npy``
 (N, 4, 4), or text with 16 or 12 numbers a row) or quaternion rows ``x y z qx qy qz qw``,
 optionally time-stamped ``t x y z qx qy qz qw``; two time-stamped streams are aligned
-first (:func:`dualkin.align_streams`) and calibrated at their common times.
+first (:func:`dualkin.align_streams`; ``--time-unit`` for stamps not in seconds,
+``--max-offset`` to bound the search) and calibrated at their common times.  The library's
+hints are printed in option syntax (:func:`cli_hints`); the JSON output is strict
+(:func:`json_ready`: null for non-finite numbers).
 """
 
 from __future__ import annotations
