@@ -406,3 +406,16 @@ def test_read_poses_takes_only_names_as_a_header(tmp_path: Path) -> None:
         dk.io.read_poses(f)
     f.write_text(",".join(dk.io.poses.POSE_COLUMNS) + "\n" + eye + "\n" + eye + "\n")
     assert dk.io.read_poses(f).shape == (2, 4, 4)
+
+
+def test_noise_level_hint_speaks_of_the_option(capsys, tmp_path: Path) -> None:
+    """--rotation-sigma is in degrees: the library's "rotation_sigma is in radians" would
+    mislead on the command line."""
+    d = simulate_hand_eye(20, seed=0)
+    r, c = tmp_path / "r.npy", tmp_path / "c.npy"
+    np.save(r, d.robot.as_matrix())
+    np.save(c, d.camera.as_matrix())
+    assert main(["handeye", str(r), str(c), "--rotation-sigma", "20",
+                 "--translation-sigma", "0.001"]) == 0
+    err = capsys.readouterr().err
+    assert "--rotation-sigma is in degrees" in err and "radians" not in err, err

@@ -227,6 +227,7 @@ def cli_hints(text: str, robot_pose: str = "gripper2base", camera_pose: str = "t
         ("setup='eye-to-hand'", "--setup eye-to-hand"),
         ("setup='eye-in-hand'", "--setup eye-in-hand"),
         ("robust=True", "--robust"),
+        ("rotation_sigma is in radians", "--rotation-sigma is in degrees"),
         ("method='dual-tensor'", "--method dual-tensor"),
         ("rotation_sigma=", "--rotation-sigma"),
         ("translation_sigma=", "--translation-sigma"),
@@ -349,15 +350,19 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
             print(f"left out {int((~finite).sum())} station(s) with NaN poses")
             robot, camera = robot[finite], camera[finite]
     rot_sigma = None if args.rotation_sigma is None else math.radians(args.rotation_sigma)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", DegenerateMotionWarning)
-        res = calibrate_hand_eye(robot, camera, setup=args.setup, robust=args.robust,
-                                 rotation_sigma=rot_sigma,
-                                 translation_sigma=args.translation_sigma,
-                                 method=args.method)
+
     def hints(text: str) -> str:
         return cli_hints(text, args.robot_pose, args.camera_pose)
 
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DegenerateMotionWarning)
+        try:
+            res = calibrate_hand_eye(robot, camera, setup=args.setup, robust=args.robust,
+                                     rotation_sigma=rot_sigma,
+                                     translation_sigma=args.translation_sigma,
+                                     method=args.method)
+        except ValueError as exc:  # the library's errors, in option syntax
+            raise CLIError(hints(str(exc))) from None
     for w in caught:  # the degeneracy is reported in the summary; other warnings pass on
         if not issubclass(w.category, DegenerateMotionWarning):
             warnings.warn_explicit(hints(str(w.message)), w.category, w.filename, w.lineno)
