@@ -419,3 +419,24 @@ def test_noise_level_hint_speaks_of_the_option(capsys, tmp_path: Path) -> None:
                  "--translation-sigma", "0.001"]) == 0
     err = capsys.readouterr().err
     assert "--rotation-sigma is in degrees" in err and "radians" not in err, err
+
+
+def test_matrices_rounded_in_the_file_are_projected_with_a_note(capsys, tmp_path: Path) -> None:
+    """4x4 rows printed with 4 or 6 decimals are rotations only to ~1e-4: they are projected
+    to the nearest rotation, and the report says so; a matrix that is no rotation at all is
+    an error naming the file and the pose."""
+    d = simulate_hand_eye(12, seed=4)
+    r, c = tmp_path / "r.txt", tmp_path / "c.txt"
+    np.savetxt(r, d.robot.as_matrix().reshape(-1, 16), fmt="%.4f")
+    np.savetxt(c, d.camera.as_matrix().reshape(-1, 16), fmt="%.6f")
+    assert main(["handeye", str(r), str(c)]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"robot '.*r\.txt': 12 rotation block\(s\) orthogonal only to", out)
+    assert "projected to the nearest rotations" in out
+    M = d.robot.as_matrix()
+    M[3, :3, :3] *= 1.01
+    np.savetxt(r, M.reshape(-1, 16))
+    assert main(["handeye", str(r), str(c)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "robot" in err and "r.txt" in err and "pose 4 is not a rigid displacement" in err

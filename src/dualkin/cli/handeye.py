@@ -136,6 +136,38 @@ _UNIT_NAMES = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "ns":
 _NOTES: list[str] = []
 
 
+#: Rotation blocks of pose files that are orthogonal only to this (numbers printed with
+#: few decimals) are projected to the nearest rotation, with a note; worse ones are errors.
+TEXT_ROTATION_TOL = 1e-3
+
+
+def _from_matrices(M: np.ndarray, name: str, path: Path) -> Any:
+    """Displacements from 4x4 matrices of a pose file: exact rotations as they are,
+    rounded ones (printed with a few decimals) projected to the nearest rotation."""
+    from ..errors import NotOrthogonalError
+    from ..kinematics import Displacement
+
+    try:
+        return Displacement.from_matrix(M)
+    except NotOrthogonalError as e:
+        exact = e
+    M = np.asarray(M, dtype=np.float64)
+    Q = M[..., :3, :3]
+    dev = np.abs(np.swapaxes(Q, -1, -2) @ Q - np.eye(3)).max(axis=(-2, -1))
+    det = np.linalg.det(Q)
+    bottom = np.abs(M[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=-1)
+    ok = (dev <= TEXT_ROTATION_TOL) & (det > 0) & (bottom <= TEXT_ROTATION_TOL)
+    if not np.all(ok):
+        k = int(np.flatnonzero(~ok)[0])
+        raise CLIError(f"{name} '{path}': pose {k + 1} is not a rigid displacement "
+                       f"(max|QᵀQ − I| = {dev[k]:.3g}, det Q = {det[k]:.3g}, bottom row off by "
+                       f"{bottom[k]:.3g}; {exact})") from exact
+    _NOTES.append(f"{name} '{path}': {int((dev > 1e-6).sum())} rotation block(s) orthogonal "
+                  f"only to {float(dev.max()):.2g} (numbers rounded in the file): projected to "
+                  "the nearest rotations")
+    return Displacement.from_matrix(np.where(np.isfinite(M), M, np.nan), project=True)
+
+
 def _read(path_s: str, fmt: str, name: str, time_unit: str = "s"
           ) -> tuple[np.ndarray | None, Any]:
     """(times in seconds or None, Displacement batch) from a pose file."""
@@ -152,7 +184,7 @@ def _read(path_s: str, fmt: str, name: str, time_unit: str = "s"
     if suffix == ".npy":
         if fmt in ("tum", "quat"):
             raise CLIError(f"{name} '{path}': a .npy file holds 4x4 matrices, not {fmt} rows")
-        return None, Displacement.from_matrix(read_poses(path))
+        return None, _from_matrices(read_poses(path), name, path)
     rows, lines = read_number_rows(path)
     width = rows.shape[1]
     if fmt == "auto":
@@ -161,8 +193,8 @@ def _read(path_s: str, fmt: str, name: str, time_unit: str = "s"
             raise CLIError(f"{name} '{path}': rows of {width} numbers; expected 16 or 12 (4x4 "
                            "matrix), 8 (t x y z qx qy qz qw) or 7 (x y z qx qy qz qw)")
     if fmt == "matrix":
-        return None, Displacement.from_matrix(matrix_rows(rows, lines,
-                                                          f"cannot read '{path}' as poses"))
+        return None, _from_matrices(matrix_rows(rows, lines, f"cannot read '{path}' as poses"),
+                                    name, path)
     need = 8 if fmt == "tum" else 7
     if width != need:
         raise CLIError(f"{name} '{path}': --{name}-format {fmt} needs {need} numbers a row, the "
@@ -308,6 +340,9 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
                        suffixes=(".json",))
     t_r, robot = _read(args.robot, args.robot_format, "robot", args.time_unit)
     t_c, camera = _read(args.camera, args.camera_format, "camera", args.time_unit)
+    for note in _NOTES:
+        print(note)
+    _NOTES.clear()
     if args.robot_pose == "base2gripper":
         robot = robot.inv()
     if args.camera_pose == "cam2target":
@@ -324,9 +359,6 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
             raise CLIError(align_words(str(exc))) from None
         robot, camera = al.a[:: args.every], al.b[:: args.every]
         align = al
-        for note in _NOTES:
-            print(note)
-        _NOTES.clear()
         if args.max_offset == 0:
             print(f"time alignment: none (--max-offset 0: the clocks agree; correlation of "
                   f"the angular speeds {al.correlation:.3f}); {robot.shape[0]} stations at "
