@@ -317,7 +317,8 @@ def test_given_noise_levels_that_do_not_fit_are_said() -> None:
     DataWarning says the loops disagree with them; levels that fit say nothing."""
     d = simulate_hand_eye(20, seed=1)
     with pytest.warns(dk.DataWarning, match="rotations .* × what they predict.*radians"):
-        quiet(robot=d.robot, camera=d.camera, rotation_sigma=0.5, translation_sigma=1e-3)
+        with pytest.warns(dk.LoopClosureWarning, match="with the noise levels estimated"):
+            quiet(robot=d.robot, camera=d.camera, rotation_sigma=0.5, translation_sigma=1e-3)
     with pytest.warns(dk.DataWarning, match="translations"):
         quiet(robot=d.robot, camera=d.camera, rotation_sigma=np.radians(0.5),
               translation_sigma=1e-6)

@@ -1623,8 +1623,9 @@ def _rms(x: np.ndarray) -> float:
 
 def _loop_closure(robot: Any, camera: Any, setup: str, robust: bool, method: str,
                   rot: np.ndarray, tr: np.ndarray, tC: np.ndarray,
-                  inliers: np.ndarray) -> str | None:
-    """A plain-words note when the loops do not close, naming a convention that closes them."""
+                  inliers: np.ndarray, noise_given: bool = False) -> str | None:
+    """A plain-words note when the loops do not close, naming a convention that closes them
+    (or, with noise levels given, saying that the given levels are what breaks the fit)."""
     use = inliers if np.any(inliers) else np.ones_like(inliers)
     scale = float(np.median(np.linalg.norm(tC, axis=-1)))
     r_rot, r_tr = _rms(rot[use]), _rms(tr[use])
@@ -1634,7 +1635,8 @@ def _loop_closure(robot: Any, camera: Any, setup: str, robust: bool, method: str
     R = robot if isinstance(robot, Displacement) else Displacement.from_matrix(robot)
     C = camera if isinstance(camera, Displacement) else Displacement.from_matrix(camera)
     other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
-    tries = [("the camera poses inverted (cam2target instead of target2cam)", R, C.inv(), setup),
+    tries = [("the noise levels estimated instead of given", R, C, setup)] if noise_given else []
+    tries += [("the camera poses inverted (cam2target instead of target2cam)", R, C.inv(), setup),
              ("the robot poses inverted (base2gripper instead of gripper2base)", R.inv(), C,
               setup),
              ("both inverted", R.inv(), C.inv(), setup),
@@ -1658,6 +1660,12 @@ def _loop_closure(robot: Any, camera: Any, setup: str, robust: bool, method: str
     closing.sort()
     text = (f"the station loops do not close: RMS residuals {np.degrees(r_rot):.3g} deg and "
             f"{r_tr:.3g} (length unit), far above what pose noise gives")
+    same = [c for c in closing if c[1].startswith("the noise levels estimated")]
+    if same:
+        _, _, a_rot, a_tr = same[0]
+        return text + (f"; with the noise levels estimated instead of given they close "
+                       f"({np.degrees(a_rot):.3g} deg, {a_tr:.3g}): the given noise levels "
+                       "do not fit the poses (rotation_sigma is in radians)")
     if closing:
         _, label, a_rot, a_tr = closing[0]
         text += (f"; with {label} they close best ({np.degrees(a_rot):.3g} deg, {a_tr:.3g})")
@@ -1794,10 +1802,11 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
     tr_res = np.sqrt(np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]))
     msgs = tuple(out["messages"])
     note = (_loop_closure(robot, camera, setup, robust, method, rot_res, tr_res, tC,
-                          out["inliers"]) or "") if _check_loops else ""
+                          out["inliers"], noise_given=not bool(np.all(estimate))) or ""
+            ) if _check_loops else ""
     if note:  # under a wrong convention the noise looks huge and the motions small
         caveat = ("(the loops do not close, so this may only be an effect of a wrong pose "
-                  "convention) ")
+                  "convention or of wrong noise levels) ")
         msgs = tuple(caveat + m for m in msgs)
     for w in said:
         text = str(w.message)
