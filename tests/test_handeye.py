@@ -769,3 +769,16 @@ def test_loops_that_do_not_close_are_said_and_the_convention_named() -> None:
         warnings.simplefilter("error", dk.LoopClosureWarning)
         good = dk.calibrate_hand_eye(d.robot, d.camera)  # right conventions: no warning
     assert not good.messages
+
+
+def test_warnings_said_before_an_error_are_not_lost(monkeypatch) -> None:
+    def boom(*args, **kwargs):
+        warnings.warn("calibrate_hand_eye: something said first", dk.DegenerateMotionWarning,
+                      stacklevel=2)
+        raise dk.NotConvergedError("calibrate_hand_eye: then it failed")
+
+    monkeypatch.setattr(he, "_run", boom)
+    d = simulate_hand_eye(8, seed=2)
+    with pytest.warns(dk.DegenerateMotionWarning, match="said first"):
+        with pytest.raises(dk.NotConvergedError, match="then it failed"):
+            dk.calibrate_hand_eye(d.robot, d.camera)

@@ -1789,9 +1789,17 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         RGi, tGi = _inverse(RG, tG)
         p = _Problem(RGi, tGi, RC, tC, _inversion_map(RG, tG), _identity_maps(n))
         frame, origin = "base frame", "base origin"
+    error: Exception | None = None
     with warnings.catch_warnings(record=True) as said:  # re-said below, after the loop test
-        out = _run(p, method=method, robust=robust, var=var, estimate=estimate, frame=frame,
-                   origin=origin, where="calibrate_hand_eye")
+        try:
+            out = _run(p, method=method, robust=robust, var=var, estimate=estimate,
+                       frame=frame, origin=origin, where="calibrate_hand_eye")
+        except Exception as e:
+            error = e
+    if error is not None:  # what was said before the error is not lost
+        for w in said:
+            warnings.warn(str(w.message), w.category, stacklevel=2)
+        raise error
     fit: _Fit = out["fit"]
     cov = out["cov"]
     r, _ = _loop(p, fit.RX, fit.tX, fit.RZ, fit.tZ)
