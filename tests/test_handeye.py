@@ -126,12 +126,17 @@ def test_millimetres_and_metres_agree() -> None:
 
 
 @pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
-def test_base_change_changes_only_z(setup: str) -> None:
-    """Noisy data: a new base frame B moves Z (eye-in-hand) or X (eye-to-hand) only."""
-    d = simulate_hand_eye(15, setup=setup, seed=10)
-    B = dk.Displacement.random(np.random.default_rng(1))
-    a = dk.calibrate_hand_eye(d.robot, d.camera, setup=setup)
-    b = dk.calibrate_hand_eye(B @ d.robot, d.camera, setup=setup)
+@pytest.mark.parametrize("robust, seed", [(False, 10), (False, 11), (True, 12), (True, 13)])
+def test_base_change_changes_only_z(setup: str, robust: bool, seed: int) -> None:
+    """Noisy data (with outliers for robust=True): a new base frame B moves Z (eye-in-hand)
+    or X (eye-to-hand) only — the noise levels are estimated too, and the estimate is a
+    function of the data, not of where the iterations stopped."""
+    d = simulate_hand_eye(15 if not robust else 25, setup=setup, seed=seed,
+                          outliers=0.2 if robust else 0.0)
+    B = dk.Displacement.exp(dk.DualVector([0.3, 1.0, -0.4], [2.0, -1.0, 0.5]))
+    a = quiet(robot=d.robot, camera=d.camera, setup=setup, robust=robust)
+    b = quiet(robot=B @ d.robot, camera=d.camera, setup=setup, robust=robust)
+    np.testing.assert_array_equal(a.inliers, b.inliers)
     if setup == "eye-in-hand":
         assert np.abs(xi_error(a.X, b.X)).max() < 1e-9
         assert np.abs(xi_error(B @ a.Z, b.Z)).max() < 1e-9

@@ -36,6 +36,7 @@ Imports only :mod:`dualkin.algebra`, :mod:`dualkin.kinematics` and the root help
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -134,10 +135,23 @@ def _inverse(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _left_update(R: np.ndarray, t: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """exp(ξ) ∘ (R, t) with ξ = (ω, v) in dualkin's exp coordinates (one 6-vector)."""
-    xi = np.asarray(xi, dtype=np.float64)
-    E, rho = _se3.exp(np.ascontiguousarray(xi[None, :3]), np.ascontiguousarray(xi[None, 3:]))
-    return E[0] @ R, E[0] @ t + rho[0]
+    """exp(ξ) ∘ (R, t) with ξ = (ω, v) in dualkin's exp coordinates (one 6-vector).
+
+    One pose, so scalar arithmetic with the library's factors and thresholds (the batch
+    kernels' per-call overhead is 10× the work here)."""
+    w, v = xi[:3], xi[3:]
+    a2 = float(w @ w)
+    a = math.sqrt(a2)
+    if a < K.SMALL:
+        s1, s2 = K.sinc_series(a2), K.cosc_series(a2)
+    else:
+        s1, s2 = math.sin(a) / a, float(K.cosc_closed(a))
+    s3 = K.sinc3_series(a2) if a < K.SMALL_CANCEL else float(K.sinc3_closed(a))
+    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    W2 = W @ W
+    E = np.eye(3) + s1 * W + s2 * W2
+    V = np.eye(3) + s2 * W + s3 * W2
+    return E @ R, E @ t + V @ v
 
 
 def _xi_between(R1: np.ndarray, t1: np.ndarray, R0: np.ndarray,
@@ -718,7 +732,7 @@ _DEBUG: list[float] | None = None
 def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
              estimate: np.ndarray, groups: list[list[int]], w_st: np.ndarray,
              proj: np.ndarray, floor: np.ndarray, L: float,
-             max_iter: int = 20) -> tuple[np.ndarray, np.ndarray]:
+             max_iter: int = 20, tol: float = 1e-7) -> tuple[np.ndarray, np.ndarray]:
     """Variance components at fixed (X, Z) by Helmert's equations, iterated.
 
     With W = Σ⁻¹ and P = W − W J H⁻¹ Jᵀ W (the residual projector), the estimates
@@ -755,17 +769,15 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
         Hinv = (Ui / lam[keep]) @ Ui.T
         B = WJ @ Hinv @ JW                                # W J H⁻¹ Jᵀ W per station
         Wr = _apply(W, r)
-        WT = [W @ T for T in allm]
-        BT = [B @ T for T in allm]
-        HA = [Hinv @ (JW @ T @ WJ).sum(axis=0) for T in allm]
-        N = np.empty((m, len(allm)))
-        for gi in range(m):
-            for hi in range(len(allm)):
-                t1 = float(np.einsum("nab,nba->", WT[gi], WT[hi]))
-                t2 = float(np.einsum("nab,nba->", BT[gi], WT[hi]))
-                t3 = float(np.einsum("ab,ba->", HA[gi], HA[hi]))
-                N[gi, hi] = t1 - 2.0 * t2 + t3
-        q = np.array([float(np.einsum("ni,nij,nj->", Wr, allm[gi], Wr)) for gi in range(m)])
+        Ts = np.stack(allm)                               # (groups, N, 6, 6)
+        WT = W[None] @ Ts
+        BT = B[None] @ Ts
+        HA = Hinv[None] @ (JW[None] @ Ts @ WJ[None]).sum(axis=1)
+        # tr(A_g A_h) summed over the stations, for every pair of groups at once
+        WTt = np.swapaxes(WT, -1, -2).reshape(len(allm), -1)
+        N = ((WT[:m].reshape(m, -1) - 2.0 * BT[:m].reshape(m, -1)) @ WTt.T
+             + HA[:m].reshape(m, -1) @ np.swapaxes(HA, -1, -2).reshape(len(allm), -1).T)
+        q = np.einsum("ni,gnij,nj->g", Wr, Ts[:m], Wr)
         if fixed_idx:
             q = q - N[:, m]
         A = _split_map(N[:, :m], [set(groups[gi]) for gi in est])
@@ -788,7 +800,7 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
                     var[k] = max(var[k], 1e-4 * tra / (L * L))
                 else:
                     var[k] = max(var[k], 1e-4 * rot * L * L)
-        if np.all(np.abs(var - old) <= 1e-7 * old):
+        if np.all(np.abs(var - old) <= tol * old):
             break
     return var, cov_s
 
@@ -820,6 +832,8 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
     it = 0
     estimating = bool(np.any(estimate))
     rounds = 0
+    joint = 0
+    vce_cov: np.ndarray | None = None
     final = not estimating
     while it < max_iter:
         it += 1
@@ -837,6 +851,19 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
         step = -(Ui / lam[keep]) @ (Ui.T @ g)
         size = float(np.max(np.abs(step)))
         if size < (1e-12 if final else 1e-5):
+            if final and estimating and joint < 12:
+                # the joint fixed point of levels and estimate, converged tightly: levels
+                # at this (X, Z), then (X, Z) at exactly those levels, until the levels stop
+                # moving.  The estimate is then a function of the data alone, not of where
+                # the alternation stopped (a change of the base frame, which changes nothing
+                # in the model, changes X by ~1e-13 instead of ~1e-9).
+                var_new, vce_cov = _helmert(J, comps, r, var, estimate, groups, w_st, proj,
+                                            floor, L, max_iter=2, tol=1e-7)
+                joint += 1
+                moved = not bool(np.all(np.abs(var_new - var) <= 1e-6 * var))
+                var = var_new
+                if moved:
+                    continue
             if final:
                 converged = True
                 break
@@ -848,12 +875,12 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
             var = var_new
             continue
         RX, tX, RZ, tZ = _state_update(p, RX, tX, RZ, tZ, d * step)
-    if estimating:  # the reported noise levels: converged components at the final (X, Z)
+    if estimating and vce_cov is None:  # (iterations ran out) levels at the final (X, Z)
         r, aux = _loop(p, RX, tX, RZ, tZ)
         comps = _components(p, aux)
         J = _jacobian(p, aux, tZ) * d
         var, vce_cov = _helmert(J, comps, r, var, estimate, groups, w_st, proj, floor, L)
-    else:
+    if vce_cov is None:
         vce_cov = np.zeros((0, 0))
     r, aux = _loop(p, RX, tX, RZ, tZ)
     comps = _components(p, aux)
