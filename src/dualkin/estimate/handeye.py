@@ -850,7 +850,7 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
         Ui = U[:, keep]
         step = -(Ui / lam[keep]) @ (Ui.T @ g)
         size = float(np.max(np.abs(step)))
-        if size < (1e-12 if final else 1e-5):
+        if size < (1e-10 if final else 1e-5):
             if final and estimating and joint < 12:
                 # the joint fixed point of levels and estimate, converged tightly: levels
                 # at this (X, Z), then (X, Z) at exactly those levels, until the levels stop
