@@ -732,7 +732,8 @@ _DEBUG: list[float] | None = None
 def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
              estimate: np.ndarray, groups: list[list[int]], w_st: np.ndarray,
              proj: np.ndarray, floor: np.ndarray, L: float,
-             max_iter: int = 20, tol: float = 1e-7) -> tuple[np.ndarray, np.ndarray]:
+             max_iter: int = 20, tol: float = 1e-7,
+             start: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Variance components at fixed (X, Z) by Helmert's equations, iterated.
 
     With W = Σ⁻¹ and P = W − W J H⁻¹ Jᵀ W (the residual projector), the estimates
@@ -744,6 +745,8 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
     cannot tell them apart — their rows of the Helmert matrix correlate above
     ``ROTATION_SPLIT_CORRELATION``, e.g. eye-to-hand with the target close to the gripper
     origin — the two are estimated as one value.
+    ``start``: (W, JW, eigenvalues, eigenvectors of H) at ``var``, when the caller has
+    them (the Gauss–Newton iteration does): the first iteration reuses them.
     Returns the variances and the covariance of the estimates of the estimated groups
     (2 × the inverse Helmert matrix).
     """
@@ -758,12 +761,16 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
         allm = list(mats)
         if fixed_idx:
             allm.append(np.einsum("k,knij->nij", var[fixed_idx], comps[fixed_idx]))
-        S = np.einsum("k,knij->nij", var, comps)
-        W = np.linalg.inv(S) * w_st[:, None, None]
-        JW = _T(J) @ W
+        if start is not None:
+            W, JW, lam, U = start
+            start = None
+        else:
+            S = np.einsum("k,knij->nij", var, comps)
+            W = np.linalg.inv(S) * w_st[:, None, None]
+            JW = _T(J) @ W
+            H = proj @ (JW @ J).sum(axis=0) @ proj
+            lam, U = np.linalg.eigh(H)
         WJ = _T(JW)
-        H = proj @ (JW @ J).sum(axis=0) @ proj
-        lam, U = np.linalg.eigh(H)
         keep = lam > 1e-12 * max(float(lam[-1]), 1e-300)
         Ui = U[:, keep]
         Hinv = (Ui / lam[keep]) @ Ui.T
@@ -858,7 +865,8 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
                 # the alternation stopped (a change of the base frame, which changes nothing
                 # in the model, changes X by ~1e-13 instead of ~1e-9).
                 var_new, vce_cov = _helmert(J, comps, r, var, estimate, groups, w_st, proj,
-                                            floor, L, max_iter=2, tol=1e-7)
+                                            floor, L, max_iter=2, tol=1e-7,
+                                            start=(W, JW, lam, U))
                 joint += 1
                 moved = not bool(np.all(np.abs(var_new - var) <= 1e-6 * var))
                 var = var_new
