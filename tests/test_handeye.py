@@ -265,10 +265,14 @@ def test_robot_and_camera_rotation_noise_tied_when_the_lever_arm_vanishes() -> N
     xi = xi_error(X, res.X)
     assert np.all(np.isfinite(res.X_covariance))
     assert xi @ np.linalg.solve(res.X_covariance, xi) < 22.46       # 99.9 %
-    # eye-in-hand stations tell them apart: well separated (split not tied)
+    # eye-in-hand stations tell them apart, and two levels are kept only when the data show
+    # them to differ: equal noise gives one value, a precise robot two
     d = simulate_hand_eye(20, seed=3)
     r = dk.calibrate_hand_eye(d.robot, d.camera)
-    assert r.rotation_sigma[0] != r.rotation_sigma[1]
+    assert r.rotation_sigma[0] == pytest.approx(r.rotation_sigma[1], rel=1e-12)
+    d = simulate_hand_eye(20, seed=3, rotation_sigma=(np.radians(0.02), np.radians(0.5)))
+    r = dk.calibrate_hand_eye(d.robot, d.camera)
+    assert r.rotation_sigma[0] < 0.3 * r.rotation_sigma[1]
 
 
 def test_stations_that_do_not_move_are_an_error_not_a_zero_bound() -> None:
@@ -331,6 +335,19 @@ def test_given_noise_levels_that_do_not_fit_are_said() -> None:
         warnings.simplefilter("error")
         dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),
                               translation_sigma=1e-3)
+    # one level given, the other estimated: the given one is still tested
+    with pytest.warns(dk.DataWarning, match="translations"):
+        quiet(robot=d.robot, camera=d.camera, translation_sigma=1e-5)
+    with pytest.warns(dk.DataWarning, match="rotations"):
+        quiet(robot=d.robot, camera=d.camera, rotation_sigma=np.radians(0.05))
+
+
+@pytest.mark.parametrize("n", [3, 4, 5])
+def test_robust_keeps_at_least_three_stations(n: int) -> None:
+    for seed in range(6):
+        d = simulate_hand_eye(n, seed=seed)
+        res = quiet(robot=d.robot, camera=d.camera, robust=True)
+        assert res.inliers.sum() >= 3
 
 
 def test_too_many_stations_are_refused_before_any_work(monkeypatch) -> None:
@@ -787,3 +804,15 @@ def test_warnings_said_before_an_error_are_not_lost(monkeypatch) -> None:
     with pytest.warns(dk.DegenerateMotionWarning, match="said first"):
         with pytest.raises(dk.NotConvergedError, match="then it failed"):
             dk.calibrate_hand_eye(d.robot, d.camera)
+
+
+@pytest.mark.parametrize("n", [6, 10])
+def test_base_change_changes_only_z_with_few_stations(n: int) -> None:
+    """Few stations: the levels and the estimate converge slowly there, and every decision of
+    the iteration (its stopping rule included) is frame-invariant, so X still agrees."""
+    B = dk.Displacement.exp(dk.DualVector([0.3, 1.0, -0.4], [2.0, -1.0, 0.5]))
+    for seed in range(5):
+        d = simulate_hand_eye(n, seed=seed)
+        a = quiet(robot=d.robot, camera=d.camera)
+        b = quiet(robot=B @ d.robot, camera=d.camera)
+        assert np.abs(xi_error(a.X, b.X)).max() < 1e-9

@@ -702,14 +702,18 @@ def _initial_variances(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarr
 
 
 #: Above this correlation of their rows of the Helmert matrix, the robot's and the camera's
-#: rotation noise are estimated as one value (the stations cannot tell them apart).
+#: rotation noise are estimated as one value (the stations cannot tell them apart) ...
 ROTATION_SPLIT_CORRELATION = 0.95
+#: ... and also when their separate estimates differ by less than this many standard
+#: errors (the data do not support two levels: one is estimated better than two).
+ROTATION_SPLIT_Z = 2.0
 
 
-def _split_map(N: np.ndarray, members: list[set[int]]) -> np.ndarray:
+def _split_map(N: np.ndarray, q: np.ndarray, members: list[set[int]]) -> np.ndarray:
     """(m, m') map from the variance unknowns solved for to the m estimated groups: the
     identity, or with the robot's and the camera's rotation groups tied together when
-    the Helmert matrix N cannot tell them apart."""
+    the Helmert matrix N cannot tell them apart, or the data (N s = q) do not show them
+    to differ."""
     m = len(members)
     A = np.eye(m)
     a = next((k for k, g in enumerate(members) if 0 in g and 2 not in g), None)
@@ -718,15 +722,20 @@ def _split_map(N: np.ndarray, members: list[set[int]]) -> np.ndarray:
         return A
     den = float(np.sqrt(N[a, a] * N[b, b]))
     c = float(N[a, b]) / den if den > 0 else 1.0
-    if _DEBUG is not None:
-        _DEBUG.append(c)
-    if not c < ROTATION_SPLIT_CORRELATION:
+    tie = not c < ROTATION_SPLIT_CORRELATION
+    if not tie:
+        try:
+            Ninv = np.linalg.inv(N)
+        except np.linalg.LinAlgError:
+            tie = True
+        else:
+            s = Ninv @ q
+            vd = 2.0 * float(Ninv[a, a] + Ninv[b, b] - 2.0 * Ninv[a, b])
+            tie = not (vd > 0 and abs(float(s[a] - s[b])) > ROTATION_SPLIT_Z * np.sqrt(vd))
+    if tie:
         A[b, a] = 1.0
         A = np.delete(A, b, axis=1)
     return A
-
-
-_DEBUG: list[float] | None = None
 
 
 def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
@@ -787,7 +796,7 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
         q = np.einsum("ni,gnij,nj->g", Wr, Ts[:m], Wr)
         if fixed_idx:
             q = q - N[:, m]
-        A = _split_map(N[:, :m], [set(groups[gi]) for gi in est])
+        A = _split_map(N[:, :m], q, [set(groups[gi]) for gi in est])
         try:
             Nr_inv = np.linalg.inv(A.T @ N[:, :m] @ A)
         except np.linalg.LinAlgError:
@@ -815,7 +824,7 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
 def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.ndarray,
            var: np.ndarray, estimate: np.ndarray, *, groups: list[list[int]],
            weights: np.ndarray | None = None, null: np.ndarray | None = None,
-           max_iter: int = 60) -> _Fit:
+           max_iter: int = 100) -> _Fit:
     """Gauss–Newton on (X, Z) with station covariances Σᵢ = Σ_k var_k T_kᵢ.
 
     ``estimate``: which variance groups to estimate (variance-component estimation,
@@ -856,8 +865,11 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
         keep = lam > 1e-12 * max(float(lam[-1]), 1e-300)
         Ui = U[:, keep]
         step = -(Ui / lam[keep]) @ (Ui.T @ g)
-        size = float(np.max(np.abs(step)))
-        if size < (1e-10 if final else 1e-5):
+        # converged by the Newton decrement gᵀH⁺g (the cost still to gain, in χ² units):
+        # invariant under a change of the base or target frame, unlike the step's size
+        dec = float(-(g @ step))
+        cost = float(np.einsum("ni,nij,nj->", r, W, r))
+        if dec <= (1e-18 if final else 1e-8) * max(cost, 1.0):
             if final and estimating and joint < 12:
                 # the joint fixed point of levels and estimate, converged tightly: levels
                 # at this (X, Z), then (X, Z) at exactly those levels, until the levels stop
@@ -1511,7 +1523,10 @@ def _robust_start(p: _Problem, var: np.ndarray, estimate: np.ndarray
         if s < best_score:
             best, best_score, best_e = c, s, e
     assert best_e is not None
-    first = best_e <= np.median(best_e)
+    # the better half, and never fewer than the 3 stations a calibration needs
+    keep = max(3, -(-n // 2))
+    first = np.zeros(n, dtype=bool)
+    first[np.argsort(best_e, kind="stable")[:keep]] = True
     return best, first
 
 
@@ -1541,7 +1556,8 @@ def _robust_fit(p: _Problem, var: np.ndarray, estimate: np.ndarray
 GIVEN_NOISE_FACTOR = 5.0
 
 
-def _given_noise_note(p: _Problem, fit: _Fit, weights: np.ndarray) -> str:
+def _given_noise_note(p: _Problem, fit: _Fit, weights: np.ndarray, rotation: bool = True,
+                      translation: bool = True) -> str:
     """A note when given noise levels disagree grossly with the loop residuals: the
     rotation and the translation parts of the loops, each in units of its own marginal
     covariance, against their degrees of freedom."""
@@ -1554,7 +1570,10 @@ def _given_noise_note(p: _Problem, fit: _Fit, weights: np.ndarray) -> str:
     r = r[used]
     dof = 3 * n - fit.H.shape[0] // 2
     parts = []
-    for name, sl in (("rotation", slice(0, 3)), ("translation", slice(3, 6))):
+    for name, sl, given in (("rotation", slice(0, 3), rotation),
+                            ("translation", slice(3, 6), translation)):
+        if not given:
+            continue
         chi = float(np.einsum("ni,nij,nj->", r[:, sl], np.linalg.inv(S[:, sl, sl]), r[:, sl]))
         ratio = float(np.sqrt(chi / dof))
         if np.isfinite(ratio) and not 1 / GIVEN_NOISE_FACTOR <= ratio <= GIVEN_NOISE_FACTOR:
@@ -1623,8 +1642,9 @@ def _run_checked(p: _Problem, *, method: str, robust: bool, var: np.ndarray,
     else:
         fit, deg, cov = _analyse(p, RX, tX, RZ, tZ, var, estimate, weights, origin)
     L, _ = _scales(p, fit.RX, fit.tX)
-    if not np.any(estimate):
-        note = _given_noise_note(p, fit, weights)
+    if not np.all(estimate):
+        note = _given_noise_note(p, fit, weights, rotation=not estimate[0],
+                                 translation=not estimate[-1])
         if note:
             warnings.warn(f"{where}: {note}", DataWarning, stacklevel=4)
     msgs = _messages(deg, frame, origin, L, tied=p.tied)
