@@ -816,3 +816,16 @@ def test_base_change_changes_only_z_with_few_stations(n: int) -> None:
         a = quiet(robot=d.robot, camera=d.camera)
         b = quiet(robot=B @ d.robot, camera=d.camera)
         assert np.abs(xi_error(a.X, b.X)).max() < 1e-9
+
+
+def test_warnings_follow_the_callers_filters_and_point_at_the_caller() -> None:
+    """Under the default filter a warning from one line of the caller shows once, however
+    often the line runs; its location is the caller's file."""
+    d = simulate_hand_eye(20, kind="planar", seed=1)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("default")
+        for _ in range(3):
+            dk.calibrate_hand_eye(d.robot, d.camera)
+    got = [w for w in rec if issubclass(w.category, dk.DegenerateMotionWarning)]
+    assert len(got) == 1
+    assert got[0].filename == __file__

@@ -1642,16 +1642,19 @@ def _run_checked(p: _Problem, *, method: str, robust: bool, var: np.ndarray,
     else:
         fit, deg, cov = _analyse(p, RX, tX, RZ, tZ, var, estimate, weights, origin)
     L, _ = _scales(p, fit.RX, fit.tX)
+    # what is to be said, as (category, text): the caller warns (from its own frame, and
+    # after adding what it knows, e.g. that the loops do not close)
+    said: list[tuple[type[Warning], str]] = []
     if not np.all(estimate):
         note = _given_noise_note(p, fit, weights, rotation=not estimate[0],
                                  translation=not estimate[-1])
         if note:
-            warnings.warn(f"{where}: {note}", DataWarning, stacklevel=4)
+            said.append((DataWarning, f"{where}: {note}"))
     msgs = _messages(deg, frame, origin, L, tied=p.tied)
     if msgs:
-        warnings.warn(f"{where}: " + "; ".join(msgs), DegenerateMotionWarning, stacklevel=4)
+        said.append((DegenerateMotionWarning, f"{where}: " + "; ".join(msgs)))
     return {"fit": fit, "deg": deg, "cov": cov, "inliers": inl, "messages": msgs,
-            "closed_form": how}
+            "closed_form": how, "said": said}
 
 
 def _closed_form_tied(p: _Problem) -> tuple[np.ndarray, np.ndarray, str]:
@@ -1844,17 +1847,8 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         RGi, tGi = _inverse(RG, tG)
         p = _Problem(RGi, tGi, RC, tC, _inversion_map(RG, tG), _identity_maps(n))
         frame, origin = "base frame", "base origin"
-    error: Exception | None = None
-    with warnings.catch_warnings(record=True) as said:  # re-said below, after the loop test
-        try:
-            out = _run(p, method=method, robust=robust, var=var, estimate=estimate,
-                       frame=frame, origin=origin, where="calibrate_hand_eye")
-        except Exception as e:
-            error = e
-    if error is not None:  # what was said before the error is not lost
-        for w in said:
-            warnings.warn(str(w.message), w.category, stacklevel=2)
-        raise error
+    out = _run(p, method=method, robust=robust, var=var, estimate=estimate, frame=frame,
+               origin=origin, where="calibrate_hand_eye")
     fit: _Fit = out["fit"]
     cov = out["cov"]
     r, _ = _loop(p, fit.RX, fit.tX, fit.RZ, fit.tZ)
@@ -1871,11 +1865,10 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         caveat = ("(the loops do not close, so this may only be an effect of a wrong pose "
                   "convention or of wrong noise levels) ")
         msgs = tuple(caveat + m for m in msgs)
-    for w in said:
-        text = str(w.message)
-        if note and issubclass(w.category, DegenerateMotionWarning):
+    for category, text in out["said"]:
+        if note and issubclass(category, DegenerateMotionWarning):
             text = text.replace("calibrate_hand_eye: ", "calibrate_hand_eye: " + caveat, 1)
-        warnings.warn(text, w.category, stacklevel=2)
+        warnings.warn(text, category, stacklevel=2)
     if note:
         warnings.warn(f"calibrate_hand_eye: {note}", LoopClosureWarning, stacklevel=2)
         msgs = (*msgs, note)
@@ -1973,6 +1966,8 @@ def solve_ax_xb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor", "lines"]
     p = _Problem(RA, tA, RBi, tBi, _identity_maps(len(RA)), _inversion_map(RB, tB), tied=True)
     out = _run(p, method="ml", robust=False, var=var, estimate=estimate,
                frame="frame of A", origin="origin of A's frame", where="solve_ax_xb")
+    for category, text in out["said"]:
+        warnings.warn(text, category, stacklevel=2)
     fit: _Fit = out["fit"]
     return Displacement._new(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX))
 
@@ -2067,6 +2062,8 @@ def solve_ax_zb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor"] = "ml",
     out = _run(p, method=method, robust=False, var=var, estimate=estimate,
                frame="frame of A's moving body", origin="origin of A's moving frame",
                where="solve_ax_zb")
+    for category, text in out["said"]:
+        warnings.warn(text, category, stacklevel=2)
     fit: _Fit = out["fit"]
     return (Displacement._new(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX)),
             Displacement._new(np.ascontiguousarray(fit.RZ), np.ascontiguousarray(fit.tZ)))
