@@ -1078,7 +1078,7 @@ class HandEyeResult:
     setup, method : str
         As requested.
     iterations : int
-        Gauss–Newton iterations of the final fit.
+        Gauss–Newton iterations of the final fit (noise-level rounds included).
     effective_stations : float
         The number of inliers, or, when the loop errors are correlated along the station
         sequence (stations sampled from streams), the number of independent stations they
@@ -1262,11 +1262,14 @@ class HandEyeResult:
             out = np.flatnonzero(~inl)
             shown = ", ".join(str(int(i)) for i in out[:20]) + (" …" if len(out) > 20 else "")
             lines.append(f"outliers ({len(out)}): stations {shown}")
+        loops = [m for m in self.messages if m.startswith("the station loops do not close")]
+        others = [m for m in self.messages if m not in loops]
         if self.degenerate:
             lines.append("degenerate motions:")
-            lines.extend(f"  {m}" for m in self.messages)
+            lines.extend(f"  {m}" for m in others)
         else:
             lines.append("motions: every direction of X and Z is determined")
+        lines.extend(f"loops: {m}" for m in loops)
         return "\n".join(lines)
 
     def __repr__(self) -> str:
