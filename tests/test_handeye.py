@@ -829,3 +829,11 @@ def test_warnings_follow_the_callers_filters_and_point_at_the_caller() -> None:
     got = [w for w in rec if issubclass(w.category, dk.DegenerateMotionWarning)]
     assert len(got) == 1
     assert got[0].filename == __file__
+
+
+def test_closed_form_on_planar_motion_is_told_to_use_ml() -> None:
+    """The closed form alone cannot fix the translation along a planar robot's axis, so its
+    loops do not close; the warning says that maximum likelihood closes them."""
+    d = simulate_hand_eye(20, kind="planar", seed=1)
+    with pytest.warns(dk.LoopClosureWarning, match="maximum-likelihood refinement"):
+        quiet(robot=d.robot, camera=d.camera, method="dual-tensor")

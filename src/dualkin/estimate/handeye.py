@@ -1697,6 +1697,8 @@ def _loop_closure(robot: Any, camera: Any, setup: str, robust: bool, method: str
     C = camera if isinstance(camera, Displacement) else Displacement.from_matrix(camera)
     other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
     tries = [("the noise levels estimated instead of given", R, C, setup)] if noise_given else []
+    if method == "dual-tensor":
+        tries.insert(0, ("the maximum-likelihood refinement", R, C, setup))
     tries += [("the camera poses inverted (cam2target instead of target2cam)", R, C.inv(), setup),
              ("the robot poses inverted (base2gripper instead of gripper2base)", R.inv(), C,
               setup),
@@ -1708,7 +1710,7 @@ def _loop_closure(robot: Any, camera: Any, setup: str, robust: bool, method: str
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 alt = calibrate_hand_eye(Ri, Ci, setup=su, robust=robust,  # type: ignore[arg-type]
-                                         method="dual-tensor", _check_loops=False)
+                                         _check_loops=False)
         except (ValueError, ArithmeticError):
             continue
         a_rot, a_tr = _rms(alt.rotation_residuals), _rms(alt.translation_residuals)
@@ -1721,6 +1723,12 @@ def _loop_closure(robot: Any, camera: Any, setup: str, robust: bool, method: str
     closing.sort()
     text = (f"the station loops do not close: RMS residuals {np.degrees(r_rot):.3g} deg and "
             f"{r_tr:.3g} (length unit), far above what pose noise gives")
+    ml = [c for c in closing if c[1] == "the maximum-likelihood refinement"]
+    if ml:
+        _, _, a_rot, a_tr = ml[0]
+        return text + (f"; with the maximum-likelihood refinement (method='ml') they close "
+                       f"({np.degrees(a_rot):.3g} deg, {a_tr:.3g}): the closed form alone does "
+                       "not fit these motions")
     same = [c for c in closing if c[1].startswith("the noise levels estimated")]
     if same:
         _, _, a_rot, a_tr = same[0]
