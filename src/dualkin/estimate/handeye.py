@@ -706,10 +706,14 @@ def _initial_variances(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarr
 ROTATION_SPLIT_CORRELATION = 0.95
 #: ... and also when their separate estimates differ by less than this many standard
 #: errors (the data do not support two levels: one is estimated better than two).
-ROTATION_SPLIT_Z = 2.0
+ROTATION_SPLIT_Z = 3.0
+#: ... and always below this redundancy (6 × stations − unknowns): with few stations the
+#: split is noise, and tying keeps the 95 % coverage.
+ROTATION_SPLIT_MIN_DOF = 30
 
 
-def _split_map(N: np.ndarray, q: np.ndarray, members: list[set[int]]) -> np.ndarray:
+def _split_map(N: np.ndarray, q: np.ndarray, members: list[set[int]], dof: float = np.inf
+               ) -> np.ndarray:
     """(m, m') map from the variance unknowns solved for to the m estimated groups: the
     identity, or with the robot's and the camera's rotation groups tied together when
     the Helmert matrix N cannot tell them apart, or the data (N s = q) do not show them
@@ -722,7 +726,7 @@ def _split_map(N: np.ndarray, q: np.ndarray, members: list[set[int]]) -> np.ndar
         return A
     den = float(np.sqrt(N[a, a] * N[b, b]))
     c = float(N[a, b]) / den if den > 0 else 1.0
-    tie = not c < ROTATION_SPLIT_CORRELATION
+    tie = not c < ROTATION_SPLIT_CORRELATION or dof < ROTATION_SPLIT_MIN_DOF
     if not tie:
         try:
             Ninv = np.linalg.inv(N)
@@ -796,7 +800,8 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
         q = np.einsum("ni,gnij,nj->g", Wr, Ts[:m], Wr)
         if fixed_idx:
             q = q - N[:, m]
-        A = _split_map(N[:, :m], q, [set(groups[gi]) for gi in est])
+        A = _split_map(N[:, :m], q, [set(groups[gi]) for gi in est],
+                       dof=6.0 * np.count_nonzero(w_st > 0) - J.shape[-1])
         try:
             Nr_inv = np.linalg.inv(A.T @ N[:, :m] @ A)
         except np.linalg.LinAlgError:
