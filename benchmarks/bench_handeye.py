@@ -237,17 +237,21 @@ def table_special(trials: int) -> list[str]:
 
 def table_coverage(trials: int, sizes: list[int]) -> list[str]:
     q = he._CHI2_6_95
-    out = ["| N | noise given | noise estimated |", "|---|---|---|"]
+    out = ["| N | noise given | noise estimated | precise robot, noise estimated |",
+           "|---|---|---|---|"]
+    precise = {"rotation_sigma": (PRECISE_ROBOT[0], PRECISE_ROBOT[2]),
+               "translation_sigma": (PRECISE_ROBOT[1], PRECISE_ROBOT[3])}
     for n in sizes:
-        g, e = [], []
+        g, e, pr = [], [], []
         for k in range(trials):
             d = simulate_hand_eye(n, seed=9000 + 100 * n + k)
-            for lst, kw in ((g, {"rotation_sigma": SIGMA_R, "translation_sigma": SIGMA_T}),
-                            (e, {})):
-                r = quiet(dk.calibrate_hand_eye, d.robot, d.camera, **kw)
-                xi = np.asarray((d.X @ r.X.inv()).as_exp_coords())
+            dp = simulate_hand_eye(n, seed=9000 + 100 * n + k, **precise)
+            for lst, dd, kw in ((g, d, {"rotation_sigma": SIGMA_R, "translation_sigma": SIGMA_T}),
+                                (e, d, {}), (pr, dp, {})):
+                r = quiet(dk.calibrate_hand_eye, dd.robot, dd.camera, **kw)
+                xi = np.asarray((dd.X @ r.X.inv()).as_exp_coords())
                 lst.append(float(xi @ np.linalg.solve(r.X_covariance, xi)) < q)
-        out.append(f"| {n} | {np.mean(g):.1%} | {np.mean(e):.1%} |")
+        out.append(f"| {n} | {np.mean(g):.1%} | {np.mean(e):.1%} | {np.mean(pr):.1%} |")
     return out
 
 

@@ -706,7 +706,7 @@ def _initial_variances(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarr
 ROTATION_SPLIT_CORRELATION = 0.95
 #: ... and also when their separate estimates differ by less than this many standard
 #: errors (the data do not support two levels: one is estimated better than two).
-ROTATION_SPLIT_Z = 3.0
+ROTATION_SPLIT_Z = 2.0
 #: ... and always below this redundancy (6 × stations − unknowns): with few stations the
 #: split is noise, and tying keeps the 95 % coverage.
 ROTATION_SPLIT_MIN_DOF = 30
