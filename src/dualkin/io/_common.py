@@ -26,6 +26,7 @@ __all__ = [
     "UNIT_ALIASES",
     "PathLike",
     "bad_cell",
+    "cells_to_array",
     "check_readable",
     "check_values",
     "describe_os_error",
@@ -397,12 +398,21 @@ def rows_to_array(rows: Sequence[Sequence[str]], width: int, where: str,
             if any(c.strip() for c in cells[width:]):
                 raise DataFileError(f"{where}: line {lines[k]}: {bad_cell(cells, width)}")
             flat.extend(cells[:width])
+    values = cells_to_array(flat, rows, width, where, lines)
+    check_values(values, where, lines)
+    return values
+
+
+def cells_to_array(flat: list[str], rows: Sequence[Sequence[str]], width: int, where: str,
+                   lines: Sequence[int]) -> np.ndarray:
+    """The cells ``flat`` (``rows`` laid end to end, each ``width`` long) as float64 of
+    shape (len(rows), width) in one numpy call, empty cells NaN; a cell that is not a
+    number is a DataFileError naming its line (found only then, row by row)."""
     try:
         values = np.array(flat, dtype=np.float64)
     except ValueError:
-        flat = [c if c.strip() else "nan" for c in flat]
         try:
-            values = np.array(flat, dtype=np.float64)
+            values = np.array([c if c.strip() else "nan" for c in flat], dtype=np.float64)
         except ValueError:
             for k, cells in enumerate(rows):
                 if parse_row(cells, width) is None:
@@ -410,6 +420,4 @@ def rows_to_array(rows: Sequence[Sequence[str]], width: int, where: str,
                         f"{where}: line {lines[k]}: {bad_cell(cells, width)}"
                     ) from None
             raise DataFileError(f"{where}: a value is not a number") from None
-    values = values.reshape(len(rows), width)
-    check_values(values, where, lines)
-    return values
+    return values.reshape(len(rows), width)

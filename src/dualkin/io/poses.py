@@ -12,11 +12,10 @@ from numpy.typing import ArrayLike
 from ..errors import DataFileError
 from ._common import (
     PathLike,
-    bad_cell,
+    cells_to_array,
     check_readable,
     check_values,
     one_line,
-    parse_row,
     read_bytes,
     read_text,
     show_path,
@@ -105,20 +104,7 @@ def _looks_like_names(cells: list[str]) -> bool:
 
 def _to_array(rows: list[list[str]], width: int, where: str, lines: list[int]) -> np.ndarray:
     """Cells (every row ``width`` long) to float64 in one numpy call, empty cells NaN."""
-    flat = [c for cells in rows for c in cells]
-    try:
-        values = np.array(flat, dtype=np.float64)
-    except ValueError:
-        try:
-            values = np.array([c if c.strip() else "nan" for c in flat], dtype=np.float64)
-        except ValueError:
-            for k, cells in enumerate(rows):
-                if parse_row(cells, width) is None:
-                    raise DataFileError(
-                        f"{where}: line {lines[k]}: {bad_cell(cells, width)}"
-                    ) from None
-            raise DataFileError(f"{where}: a value is not a number") from None
-    return values.reshape(len(rows), width)
+    return cells_to_array([c for cells in rows for c in cells], rows, width, where, lines)
 
 
 def read_number_rows(path: PathLike, kind: str = "pose") -> tuple[np.ndarray, np.ndarray]:
