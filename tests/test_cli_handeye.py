@@ -115,7 +115,10 @@ def test_planar_motion_in_plain_words(capsys, tmp_path: Path) -> None:
     assert "degenerate motions:" in out and "not determined" in out and "parallel" in out
 
 
-def test_time_stamped_streams_are_aligned(capsys, tmp_path: Path) -> None:
+def _streams(tmp_path: Path, offset: float = 0.25, scale: float = 1.0, epoch: float = 0.0
+             ) -> tuple[Path, Path, dk.Displacement]:
+    """Robot (50 Hz) and camera (30 Hz, cam2target) streams; camera stamps ``offset`` early;
+    stamps written as ``(epoch + t) * scale`` (scale 1e9: nanoseconds)."""
     rng = np.random.default_rng(8)
     X, Z = dk.Displacement.random(rng), dk.Displacement.random(rng)
     ta = np.arange(0.0, 30.0, 0.02)
@@ -126,8 +129,13 @@ def test_time_stamped_streams_are_aligned(capsys, tmp_path: Path) -> None:
         return dk.Displacement.exp(dk.DualVector(w, 0.2 * w))
 
     C = X.inv() @ motion(tb).inv() @ Z
-    rf = write_quat(tmp_path / "robot.csv", motion(ta), ta)
-    cf = write_quat(tmp_path / "camera.csv", C.inv(), tb - 0.25)  # cam2target, other clock
+    rf = write_quat(tmp_path / "robot.csv", motion(ta), (epoch + ta) * scale)
+    cf = write_quat(tmp_path / "camera.csv", C.inv(), (epoch + tb - offset) * scale)
+    return rf, cf, X
+
+
+def test_time_stamped_streams_are_aligned(capsys, tmp_path: Path) -> None:
+    rf, cf, X = _streams(tmp_path, 0.25)       # cam2target on a clock 0.25 s early
     out = tmp_path / "s.json"
     assert main(["handeye", str(rf), str(cf), "--camera-pose", "cam2target", "--every", "5",
                  "-o", str(out)]) == 0
@@ -212,25 +220,6 @@ def test_stream_options_need_time_stamps(capsys, stations) -> None:
 
 
 # ------------------------------------------------------------ review fixes
-def _streams(tmp_path: Path, offset: float = 0.25, scale: float = 1.0, epoch: float = 0.0
-             ) -> tuple[Path, Path, dk.Displacement]:
-    """Robot (50 Hz) and camera (30 Hz, cam2target) streams; camera stamps ``offset`` early;
-    stamps written as ``(epoch + t) * scale`` (scale 1e9: nanoseconds)."""
-    rng = np.random.default_rng(8)
-    X, Z = dk.Displacement.random(rng), dk.Displacement.random(rng)
-    ta = np.arange(0.0, 30.0, 0.02)
-    tb = np.arange(0.1, 29.0, 1 / 30)
-
-    def motion(t: np.ndarray) -> dk.Displacement:
-        w = np.stack([0.6 * np.sin(0.5 * t), 0.5 * np.sin(0.9 * t + 1), 0.4 * np.cos(0.3 * t)], 1)
-        return dk.Displacement.exp(dk.DualVector(w, 0.2 * w))
-
-    C = X.inv() @ motion(tb).inv() @ Z
-    rf = write_quat(tmp_path / "robot.csv", motion(ta), (epoch + ta) * scale)
-    cf = write_quat(tmp_path / "camera.csv", C.inv(), (epoch + tb - offset) * scale)
-    return rf, cf, X
-
-
 def test_max_offset_is_a_bound(capsys, tmp_path: Path) -> None:
     """An offset outside --max-offset is an error (it came back as a number at the bound)."""
     rf, cf, _ = _streams(tmp_path, 0.25)
