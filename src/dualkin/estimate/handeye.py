@@ -701,6 +701,12 @@ def _initial_variances(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarr
     return var
 
 
+def _floors(L: float) -> np.ndarray:
+    """Smallest variance of each component: robot rotation, robot translation, camera
+    rotation, camera translation (rad², length²; L the set-up's length)."""
+    return np.array([1e-24, 1e-24 * L * L, 1e-24, 1e-24 * L * L])
+
+
 #: Above this correlation of their rows of the Helmert matrix, the robot's and the camera's
 #: rotation noise are estimated as one value (the stations cannot tell them apart) ...
 ROTATION_SPLIT_CORRELATION = 0.95
@@ -842,7 +848,7 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
     L, d = _scales(p, RX, tX)
     var = np.array(var, dtype=np.float64)
     estimate = np.asarray(estimate, dtype=bool)
-    floor = np.array([1e-24, 1e-24 * L * L, 1e-24, 1e-24 * L * L])
+    floor = _floors(L)
     w_st = np.ones(p.n) if weights is None else np.asarray(weights, dtype=np.float64)
     proj = np.eye(n_par)
     if null is not None and len(null):
@@ -1632,7 +1638,7 @@ def _run_checked(p: _Problem, *, method: str, robust: bool, var: np.ndarray,
             var, _ = _helmert(J, comps, r, _initial_variances(p, RX, tX, RZ, tZ, var,
                                                               estimate, _GROUPS),
                            estimate, _GROUPS, weights, np.eye(p.n_par),
-                           np.array([1e-24, 1e-24 * L * L, 1e-24, 1e-24 * L * L]), L)
+                           _floors(L), L)
         fit0 = _solve(p, RX, tX, RZ, tZ, var, np.zeros(len(_GROUPS), dtype=bool),
                       groups=_GROUPS,
                       weights=weights, max_iter=0)
