@@ -837,3 +837,20 @@ def test_closed_form_on_planar_motion_is_told_to_use_ml() -> None:
     d = simulate_hand_eye(20, kind="planar", seed=1)
     with pytest.warns(dk.LoopClosureWarning, match="maximum-likelihood refinement"):
         quiet(robot=d.robot, camera=d.camera, method="dual-tensor")
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-8, 2e-3, 0.05, 1.0, np.pi - 1e-8, np.pi])
+def test_one_pose_update_equals_the_library_exp(angle: float) -> None:
+    """The solver's scalar exp(ξ) ∘ (R, t) (one pose a step) agrees with the batch kernel on
+    the edge-case bank, on both sides of every series threshold."""
+    from dualkin import _se3
+
+    rng = np.random.default_rng(3)
+    u = rng.normal(size=3)
+    xi = np.concatenate([angle * u / np.linalg.norm(u), rng.normal(size=3)])
+    R = np.asarray(dk.Displacement.random(rng).rotation)
+    t = rng.normal(size=3)
+    E, rho = _se3.exp(xi[None, :3].copy(), xi[None, 3:].copy())
+    R1, t1 = he._left_update(R, t, xi)
+    np.testing.assert_allclose(R1, E[0] @ R, atol=4e-15)
+    np.testing.assert_allclose(t1, E[0] @ t + rho[0], atol=4e-15)
