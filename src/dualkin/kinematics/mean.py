@@ -17,7 +17,7 @@ spread) is taken instead, halved until it descends.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -27,8 +27,10 @@ from .._base import as_float_array
 from ..algebra.tensor import DualTensor, spin
 from ..algebra.vector import DualVector
 from ..errors import NotConvergedError, format_indices
-from .displacement import Displacement
 from .jacobians import dual_factor
+
+if TYPE_CHECKING:  # no import at run time: displacement.py imports this module (no cycle)
+    from .displacement import Displacement
 
 __all__ = ["MEAN_TOL", "displacement_mean"]
 
@@ -104,6 +106,7 @@ def displacement_mean(R: Displacement, weights: Any = None,
     """The weighted mean of all batch elements of ``R``; see :meth:`Displacement.mean`."""
     if method not in ("bi-invariant", "chordal"):
         raise ValueError(f"mean: method must be 'bi-invariant' or 'chordal', got {method!r}")
+    D = type(R)  # Displacement, without importing it (it imports this module)
     dtype = R.dtype
     w = _weights(weights, R.shape)
     Q = R.rotation.reshape(-1, 3, 3).astype(np.float64, copy=False)
@@ -132,12 +135,12 @@ def displacement_mean(R: Displacement, weights: Any = None,
             "mean: the chordal mean rotation is not unique (the weighted sum of the rotation "
             "matrices has rank ≤ 1, e.g. rotations spread symmetrically by π)"
         )
-    m = Displacement._new(Qm, st)
+    m = D._new(Qm, st)
     if method == "chordal":
         return m.astype(dtype) if dtype != np.float64 else m
     if np.any(w == 0):  # zero weights: left out of the iterations
         Q, rho, w = Q[w > 0], rho[w > 0], w[w > 0]
-    X = Displacement._new(Q, rho)
+    X = D._new(Q, rho)
     scale = float(np.max(np.linalg.norm(rho - m.translation, axis=-1))
                   + np.linalg.norm(m.translation))
     scale = max(scale, np.finfo(np.float64).tiny)
@@ -155,7 +158,7 @@ def displacement_mean(R: Displacement, weights: Any = None,
         # (steepest-descent) step m exp(Σ w ψ), halved until it descends
         candidates = [delta] + [r * 0.5**k for k in range(_MAX_HALVINGS)]
         for cand in candidates:
-            m_new = m @ Displacement.exp(cand)
+            m_new = m @ D.exp(cand)
             psi_new, r_new = _residual(m_new, X, w)
             f_new = spread(psi_new)
             if f_new <= f * (1.0 + 1e-12) + 1e-300:
@@ -170,5 +173,5 @@ def displacement_mean(R: Displacement, weights: Any = None,
             "spread too widely (the mean is unique when they lie within π/2 of one rotation); "
             "method='chordal' always has an answer"
         )
-    out = Displacement._new(np.array(m.rotation), np.array(m.translation))
+    out = D._new(np.array(m.rotation), np.array(m.translation))
     return out.astype(dtype) if dtype != np.float64 else out
