@@ -95,7 +95,7 @@ def crb_median(d, rng: np.random.Generator, sigmas: tuple[float, ...] | None = N
 
 def quiet(fn, *a, **k):
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", dk.DegenerateMotionWarning)
+        warnings.simplefilter("ignore", dk.errors.DegenerateMotionWarning)
         return fn(*a, **k)
 
 
@@ -189,7 +189,7 @@ def table_special(trials: int) -> list[str]:
         for m in ocv:
             try:
                 ocv[m].append(errors(d.X, opencv(d.robot, d.camera, m)[0]))
-            except (cv2.error, dk.NotOrthogonalError):  # e.g. a reflection returned
+            except (cv2.error, dk.errors.NotOrthogonalError):  # e.g. a reflection returned
                 ocv[m].append((np.nan, np.nan))
                 broken[m] += 1
     med = np.median(ours, axis=0)
@@ -329,7 +329,7 @@ def table_real() -> list[str]:
         return [f"(real pair not found in {DATA})"]
     ta, H = _load(r)
     tb, E = _load(c)
-    al = dk.align_streams(ta, H, tb, E)
+    al = dk.estimate.align_streams(ta, H, tb, E)
     G, C = al.a, al.b.inv()
     out = [f"clock offset (camera + offset = robot): {1e3 * al.offset:.1f} ms ± "
            f"{1e3 * al.offset_std:.1f} ms, angular-speed correlation {al.correlation:.3f}, "

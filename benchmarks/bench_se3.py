@@ -15,8 +15,9 @@ see benchmarks/README.md):
 - slerp: ``ScrewInterpolator(t, R)(tq)`` (build + evaluate) | ``Slerp(t, rot)(tq)``
 - spline: ``ScrewInterpolator(t, R, kind="cubic")(tq)`` | ``RotationSpline(t, rot)(tq)``
 - spline eval: evaluation only, both built beforehand
-- left_jacobian: ``dk.left_jacobian(psi)`` | ``transformations.left_jacobian_SE3`` per pose, scaled
-- compose cov.: ``dk.compose_covariance(..., second_order=True)`` |
+- left_jacobian: ``dk.kinematics.left_jacobian(psi)`` | ``transformations.left_jacobian_SE3`` per
+  pose, scaled
+- compose cov.: ``dk.kinematics.compose_covariance(..., second_order=True)`` |
   ``uncertainty.concat_globally_uncertain_transforms`` per pose, scaled
 - dq product / dq power / dq sclerp: ``p * q``, ``q ** t``, ``p * (p.conjugate() * q) ** t`` |
   ``trajectories.batch_concatenate_dual_quaternions``, ``dual_quaternions_power``,
@@ -124,10 +125,10 @@ def run_size(n: int, repeats: int) -> list[Row]:
     # Jacobians
     x = np.concatenate([0.5 * rng.standard_normal((n, 3)), rng.standard_normal((n, 3))], -1)
     psi = dk.DualVector(x[:, :3], x[:, 3:])
-    close(dk.left_jacobian(psi[:k]).as_block_matrix(),
+    close(dk.kinematics.left_jacobian(psi[:k]).as_block_matrix(),
           [pt.left_jacobian_SE3(xi) for xi in x[:k]], "left_jacobian/pytransform3d", 1e-12)
     xs = x[:sub]
-    row("left_jacobian", lambda: dk.left_jacobian(psi), None,
+    row("left_jacobian", lambda: dk.kinematics.left_jacobian(psi), None,
         lambda: [pt.left_jacobian_SE3(xi) for xi in xs],
         f"pt3d: per pose on {sub}, ×{n / sub:g}", n / sub)
 
@@ -137,7 +138,7 @@ def run_size(n: int, repeats: int) -> list[Row]:
     S = 1e-4 * (np.eye(6) + 0.1 * np.ones((6, 6)))
     SA = np.broadcast_to(S, (n, 6, 6))
     TA, TB = A.as_matrix(), B.as_matrix()
-    _, got = dk.compose_covariance(A[:k], SA[:k], B[:k], SA[:k], second_order=True)
+    _, got = dk.kinematics.compose_covariance(A[:k], SA[:k], B[:k], SA[:k], second_order=True)
     close(got, [pu.concat_globally_uncertain_transforms(TB[i], S, TA[i], S)[1] for i in range(k)],
           "compose_covariance/pytransform3d", 1e-15)
 
@@ -145,7 +146,8 @@ def run_size(n: int, repeats: int) -> list[Row]:
         for i in range(sub):
             pu.concat_globally_uncertain_transforms(TB[i], S, TA[i], S)
 
-    row("compose cov.", lambda: dk.compose_covariance(A, SA, B, SA, second_order=True), None,
+    row("compose cov.",
+        lambda: dk.kinematics.compose_covariance(A, SA, B, SA, second_order=True), None,
         pt_cov, f"second order; pt3d: per pose on {sub}, ×{n / sub:g}", n / sub)
 
     # dual quaternions
@@ -196,9 +198,9 @@ def monte_carlo(n_samples: int, sigma: float = 0.02) -> list[tuple[str, float, f
     out = []
     ref = mc((draw(SA) @ A) @ (draw(SB) @ B) @ (A @ B).inv())
     for so in (False, True):
-        _, S = dk.compose_covariance(A, SA, B, SB, second_order=so)
+        _, S = dk.kinematics.compose_covariance(A, SA, B, SB, second_order=so)
         out.append((f"compose, {'second' if so else 'first'} order, σ = {sigma:g}", *err(S, ref)))
-    _, Si = dk.invert_covariance(A, SA)
+    _, Si = dk.kinematics.invert_covariance(A, SA)
     out.append((f"invert (exact), σ = {sigma:g}", *err(Si, mc((draw(SA) @ A).inv() @ A))))
     return out
 

@@ -48,7 +48,7 @@ def main() -> None:
     # 3. a SCARA-like robot: every rotation about the vertical
     planar = simulate_hand_eye(20, kind="planar", seed=3)
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", dk.DegenerateMotionWarning)
+        warnings.simplefilter("always", dk.errors.DegenerateMotionWarning)
         res_p = dk.calibrate_hand_eye(planar.robot, planar.camera)
     print(f"\nplanar motion: degenerate={res_p.degenerate}, {len(caught)} warning:")
     print("  " + str(caught[0].message))

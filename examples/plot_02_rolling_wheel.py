@@ -4,7 +4,8 @@ Instantaneous screw axis of a rolling wheel
 
 A wheel that rolls without slipping turns, at each instant, about its contact line with
 the ground: the instantaneous screw axis (ISA) of its motion. We sample the poses of a
-rolling wheel, differentiate them on the group (:func:`dualkin.twists_from_displacements`)
+rolling wheel, differentiate them on the group
+(:func:`dualkin.kinematics.twists_from_displacements`)
 and recover the contact line from the twists, with zero pitch.
 """
 
@@ -28,8 +29,8 @@ poses = dk.Displacement.from_rotation_translation(Q, centre)
 # %%
 # Twists and instantaneous screw axes
 # -----------------------------------
-twist = dk.twists_from_displacements(poses, times)   # spatial twists ω + ε v
-isa = dk.instantaneous_screw(twist)
+twist = dk.kinematics.twists_from_displacements(poses, times)   # spatial twists ω + ε v
+isa = dk.kinematics.instantaneous_screw(twist)
 print("direction (first frame):", np.round(isa.direction[0], 6))
 print(f"largest |pitch|: {np.max(np.abs(isa.pitch)):.2e} m/rad (rolling: no slide)")
 contact = isa.point                                  # axis points closest to the origin

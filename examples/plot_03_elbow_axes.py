@@ -41,8 +41,8 @@ print(md.summary())
 forearm, arm = md.select("ForearmR*"), md.select("ArmR*")
 rel = dk.segment_poses(forearm, arm, reference_frame=283)
 axes = dk.finite_helical_axes(rel, min_angle=np.radians(10), times=md.times)
-mean = axes.mean(weights=dk.inverse_variance_weights(axes))
-unc = dk.mean_axis_uncertainty(forearm, arm, reference_frame=283, n_boot=20,
+mean = axes.mean(weights=dk.biomech.inverse_variance_weights(axes))
+unc = dk.biomech.mean_axis_uncertainty(forearm, arm, reference_frame=283, n_boot=20,
                                min_angle=np.radians(10))
 print(mean)
 print(f"{int(axes.valid.sum())} valid axes of {len(axes)}; {int(axes.gap.sum())} touch the gap")
@@ -75,6 +75,6 @@ else:
     fa, ar = real.select("ForearmR*"), real.select("ArmR*")
     rel_r = dk.segment_poses(fa, ar)
     axes_r = dk.finite_helical_axes(rel_r, min_angle=np.radians(5), times=real.times)
-    mean_r = axes_r.mean(weights=dk.inverse_variance_weights(axes_r))
+    mean_r = axes_r.mean(weights=dk.biomech.inverse_variance_weights(axes_r))
     print(mean_r)
     fig_real = axes_figure(axes_r, rel_r, fa, ar, mean=mean_r, title=racing.name)

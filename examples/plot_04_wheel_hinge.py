@@ -52,7 +52,7 @@ md = MarkerData([f"Chair{i}" for i in range(1, 5)] + [f"Wheel{i}" for i in range
 wheel, frame = md.select("Wheel*"), md.select("Chair*")
 rel = dk.segment_poses(wheel, frame)
 axes = dk.finite_helical_axes(rel, min_angle=np.radians(10), times=md.times)
-mean = axes.mean(weights=dk.inverse_variance_weights(axes))
+mean = axes.mean(weights=dk.biomech.inverse_variance_weights(axes))
 print(mean)
 
 # the axle in the same coordinates (the chair's frame, laboratory coordinates at frame 0)

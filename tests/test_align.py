@@ -1,4 +1,4 @@
-"""Time alignment of two pose streams (``dk.align_streams``), synthetic and real.
+"""Time alignment of two pose streams (``dk.estimate.align_streams``), synthetic and real.
 
 Synthetic streams: one smooth rigid motion sampled at 50 Hz (a) and 30 Hz (b); b is seen
 through other fixed frames and inverted (like a camera's pose in the target frame) and its
@@ -56,7 +56,7 @@ def streams(seed: int, offset: float, sr: float = 0.0, st: float = 0.0):
 @pytest.mark.parametrize("seed, offset", [(0, 0.1234), (1, -0.37), (2, 0.0), (3, 0.4567)])
 def test_known_offset_noise_free(seed: int, offset: float) -> None:
     ta, a, tb, b = streams(seed, offset)
-    al = dk.align_streams(ta, a, tb, b)
+    al = dk.estimate.align_streams(ta, a, tb, b)
     assert abs(al.offset - offset) < 1e-3
     assert al.correlation > 0.99
 
@@ -65,21 +65,21 @@ def test_known_offset_noise_free(seed: int, offset: float) -> None:
 def test_known_offset_with_noise(seed: int) -> None:
     offset = 0.2 - 0.1 * seed
     ta, a, tb, b = streams(seed, offset, np.radians(0.1), 0.5e-3)
-    al = dk.align_streams(ta, a, tb, b)
+    al = dk.estimate.align_streams(ta, a, tb, b)
     assert abs(al.offset - offset) < 3e-3
     assert al.offset_std < 3e-3
 
 
 def test_swapping_the_streams_negates_the_offset() -> None:
     ta, a, tb, b = streams(7, 0.25)
-    ab = dk.align_streams(ta, a, tb, b)
-    ba = dk.align_streams(tb, b, ta, a)
+    ab = dk.estimate.align_streams(ta, a, tb, b)
+    ba = dk.estimate.align_streams(tb, b, ta, a)
     assert abs(ab.offset + ba.offset) < 1e-3
 
 
 def test_common_times_and_interpolation() -> None:
     ta, a, tb, b = streams(8, 0.15)
-    al = dk.align_streams(ta, a, tb, b)
+    al = dk.estimate.align_streams(ta, a, tb, b)
     assert al.times.ndim == 1 and al.a.shape == al.b.shape == al.times.shape
     # default common times: the slower stream's samples on a's clock, inside both ranges
     assert al.times.min() >= max(ta[0], tb[0] + al.offset) - 1e-12
@@ -92,7 +92,7 @@ def test_common_times_and_interpolation() -> None:
     assert al.a[10].allclose(dk.sclerp(a[j], a[j + 1], s), atol=1e-12)
     # explicit times
     t = np.linspace(5.0, 30.0, 11)
-    ex = dk.align_streams(ta, a, tb, b, times=t)
+    ex = dk.estimate.align_streams(ta, a, tb, b, times=t)
     np.testing.assert_allclose(ex.times, t)
     assert ex.offset == pytest.approx(al.offset)
 
@@ -105,7 +105,7 @@ def test_the_aligned_streams_calibrate() -> None:
     tb_true = np.arange(0.2, 39.0, 1 / 30)
     G = motion(ta, 9)
     C = X.inv() @ motion(tb_true, 9).inv() @ Z       # target2cam at the camera's samples
-    al = dk.align_streams(ta, G, tb_true - 0.3, C.inv())  # the camera logs cam2target
+    al = dk.estimate.align_streams(ta, G, tb_true - 0.3, C.inv())  # the camera logs cam2target
     assert abs(al.offset - 0.3) < 1e-3
     res = dk.calibrate_hand_eye(al.a[::10], al.b[::10].inv())
     assert np.abs((res.X @ X.inv()).as_exp_coords()).max() < 1e-4
@@ -115,7 +115,7 @@ def test_repeated_stamps_are_dropped() -> None:
     ta, a, tb, b = streams(10, 0.1)
     ta2 = np.repeat(ta, 2)
     a2 = a[np.repeat(np.arange(len(ta)), 2)]
-    al = dk.align_streams(ta2, a2, tb, b)
+    al = dk.estimate.align_streams(ta2, a2, tb, b)
     assert al.dropped == (len(ta), 0)
     assert abs(al.offset - 0.1) < 1e-3
 
@@ -123,7 +123,7 @@ def test_repeated_stamps_are_dropped() -> None:
 def test_gaps_are_not_interpolated() -> None:
     ta, a, tb, b = streams(11, 0.05)
     keep = (tb < 15.0) | (tb > 18.0)  # the camera lost the target for 3 s
-    al = dk.align_streams(ta, a, tb[keep], b[keep])
+    al = dk.estimate.align_streams(ta, a, tb[keep], b[keep])
     assert abs(al.offset - 0.05) < 2e-3
     gap = (al.times > 15.0 + al.offset + 0.05) & (al.times < 18.0 + al.offset - 0.05)
     assert not gap.any()
@@ -132,22 +132,22 @@ def test_gaps_are_not_interpolated() -> None:
 def test_bad_streams() -> None:
     ta, a, tb, b = streams(12, 0.0)
     with pytest.raises(ValueError, match="decrease"):
-        dk.align_streams(ta[::-1], a, tb, b)
+        dk.estimate.align_streams(ta[::-1], a, tb, b)
     with pytest.raises(ValueError, match="one time per pose"):
-        dk.align_streams(ta[:-1], a, tb, b)
+        dk.estimate.align_streams(ta[:-1], a, tb, b)
     with pytest.raises(ValueError, match="at least 4"):
-        dk.align_streams(ta[:3], a[:3], tb, b)
+        dk.estimate.align_streams(ta[:3], a[:3], tb, b)
     still = dk.Displacement.identity(len(tb))
     with pytest.raises(ValueError, match="does not rotate"):
-        dk.align_streams(ta, a, tb, still)
+        dk.estimate.align_streams(ta, a, tb, still)
     with pytest.raises(ValueError, match="NaN"):
         bad = b.as_matrix()
         bad[5, 0, 3] = np.nan
-        dk.align_streams(ta, a, tb, bad)
+        dk.estimate.align_streams(ta, a, tb, bad)
     with pytest.raises(ValueError, match="overlap"):
-        dk.align_streams(ta, a, tb + 1000.0, b, max_offset=1.0)
+        dk.estimate.align_streams(ta, a, tb + 1000.0, b, max_offset=1.0)
     with pytest.raises(ValueError, match="window"):
-        dk.align_streams(ta, a, tb, b, window=0.0)
+        dk.estimate.align_streams(ta, a, tb, b, window=0.0)
 
 
 def _load(path: Path) -> tuple[np.ndarray, dk.Displacement]:
@@ -162,7 +162,7 @@ def real_pair():
         pytest.skip(f"real hand-eye streams not found in {DATA}")
     ta, H = _load(REAL_ROBOT)   # hand in base, B←H, 50 Hz
     tb, E = _load(REAL_CAMERA)  # camera in the target (world) frame, W←E, ~30 Hz
-    return ta, H, tb, E, dk.align_streams(ta, H, tb, E)
+    return ta, H, tb, E, dk.estimate.align_streams(ta, H, tb, E)
 
 
 def test_real_pair_offset(real_pair) -> None:
@@ -177,7 +177,7 @@ def test_real_pair_halves_agree_within_the_bounds(real_pair) -> None:
     *_, al = real_pair
     robot, camera = al.a, al.b.inv()  # our camera argument is target2cam = (W←E)⁻¹
     with warnings.catch_warnings():
-        warnings.simplefilter("error", dk.DegenerateMotionWarning)
+        warnings.simplefilter("error", dk.errors.DegenerateMotionWarning)
         res = dk.calibrate_hand_eye(robot, camera)
     rot, trans = res.bounds()
     for sl in (slice(0, None, 2), slice(1, None, 2)):
@@ -227,13 +227,13 @@ def test_an_offset_beyond_max_offset_is_an_error_not_a_number(max_offset: float)
     bound, which is refused, never returned (it came back as 0.31 ± 0.015 s, 0.4 and 0.11)."""
     ta, a, tb, b = streams(13, 0.4)
     with pytest.raises(ValueError, match=r"at the bound.*probably outside.*larger max_offset"):
-        dk.align_streams(ta, a, tb, b, max_offset=max_offset)
+        dk.estimate.align_streams(ta, a, tb, b, max_offset=max_offset)
 
 
 @pytest.mark.parametrize("max_offset", [0.405, 0.5, 2.0])
 def test_the_offset_and_its_refinement_stay_within_max_offset(max_offset: float) -> None:
     ta, a, tb, b = streams(13, 0.4)
-    al = dk.align_streams(ta, a, tb, b, max_offset=max_offset)
+    al = dk.estimate.align_streams(ta, a, tb, b, max_offset=max_offset)
     assert abs(al.offset) <= max_offset
     assert abs(al.offset - 0.4) < 1e-3
 
@@ -241,21 +241,21 @@ def test_the_offset_and_its_refinement_stay_within_max_offset(max_offset: float)
 def test_a_tiny_max_offset_searches_between_the_lags() -> None:
     """A bound below the lag step still searches (continuously) inside it."""
     ta, a, tb, b = streams(14, 0.0005)
-    al = dk.align_streams(ta, a, tb, b, max_offset=0.002)
+    al = dk.estimate.align_streams(ta, a, tb, b, max_offset=0.002)
     assert abs(al.offset - 0.0005) < 2e-4 and abs(al.offset) <= 0.002
     ta, a, tb, b = streams(14, -0.0177)  # the real pair's offset, bound 1 ms
     with pytest.raises(ValueError, match="at the bound"):
-        dk.align_streams(ta, a, tb, b, max_offset=0.001)
+        dk.estimate.align_streams(ta, a, tb, b, max_offset=0.001)
 
 
 def test_max_offset_zero_means_the_clocks_agree() -> None:
     ta, a, tb, b = streams(15, 0.0)
-    al = dk.align_streams(ta, a, tb, b, max_offset=0)
+    al = dk.estimate.align_streams(ta, a, tb, b, max_offset=0)
     assert al.offset == 0.0 and al.offset_std == 0.0
     assert al.correlation > 0.99
     np.testing.assert_array_equal(al.times, tb[(tb >= ta[0]) & (tb <= ta[-1])])
     # nothing is searched: streams that are too short for the speed window still pair up
-    al = dk.align_streams(ta[:8], a[:8], ta[:8], a[:8], max_offset=0.0)
+    al = dk.estimate.align_streams(ta[:8], a[:8], ta[:8], a[:8], max_offset=0.0)
     assert al.offset == 0.0 and np.isnan(al.correlation) and al.times.size == 8
 
 
@@ -271,14 +271,14 @@ def test_max_offset_zero_means_the_clocks_agree() -> None:
 def test_bad_parameters_are_named(kw: dict, needle: str) -> None:
     ta, a, tb, b = streams(16, 0.1)
     with pytest.raises(ValueError, match=re.escape(needle)):
-        dk.align_streams(ta, a, tb, b, **kw)
+        dk.estimate.align_streams(ta, a, tb, b, **kw)
 
 
 def test_constant_times_do_not_increase() -> None:
     ta, a, tb, b = streams(17, 0.1)
     with pytest.raises(ValueError, match=r"stream b times do not increase: all \d+ samples are "
                        r"stamped 5"):
-        dk.align_streams(ta, a, np.full(len(tb), 5.0), b)
+        dk.estimate.align_streams(ta, a, np.full(len(tb), 5.0), b)
     t3 = np.repeat([1.0, 2.0, 3.0], [10, 10, len(tb) - 20])
     with pytest.raises(ValueError, match="at least 4 distinct time stamps, got 3"):
-        dk.align_streams(ta, a, t3, b)
+        dk.estimate.align_streams(ta, a, t3, b)

@@ -585,17 +585,17 @@ def test_table_object(serial) -> None:
 def test_csv_without_its_sidecar(serial, tmp_path) -> None:
     _, out, _ = serial
     shutil.copy(out, tmp_path / "x.csv")
-    with pytest.raises(dk.DataFileError, match=r"metadata sidecar .* is missing"):
+    with pytest.raises(dk.errors.DataFileError, match=r"metadata sidecar .* is missing"):
         B.BatchTable.read(tmp_path / "x.csv")
 
 
 def test_read_refuses_other_tables(tmp_path) -> None:
     f = tmp_path / "x.json"
     f.write_text(json.dumps({"meta": {"units": "mm"}, "rows": []}))
-    with pytest.raises(dk.DataFileError, match="does not say 'dualkin batch table'"):
+    with pytest.raises(dk.errors.DataFileError, match="does not say 'dualkin batch table'"):
         B.BatchTable.read(f)
     f.write_text("{")
-    with pytest.raises(dk.DataFileError, match="bad JSON"):
+    with pytest.raises(dk.errors.DataFileError, match="bad JSON"):
         B.BatchTable.read(f)
 
 

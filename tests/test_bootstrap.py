@@ -28,7 +28,7 @@ def test_bound_covers_the_truth_in_about_95_percent_of_trials():
     n = 24
     for seed in range(n):
         demo, seg, ref = _clusters(seed)
-        u = dk.mean_axis_uncertainty(seg, ref, n_boot=12, seed=100 + seed,
+        u = dk.biomech.mean_axis_uncertainty(seg, ref, n_boot=12, seed=100 + seed,
                                      min_angle=np.radians(10))
         ang, dist = _errors(demo, u.mean)
         inside += (ang <= u.direction_95) and (dist <= u.position_95)
@@ -40,11 +40,12 @@ def test_bound_covers_the_truth_in_about_95_percent_of_trials():
 
 def test_scales_with_noise_and_vanishes_without_it():
     _, seg, ref = _clusters(3)
-    small = dk.mean_axis_uncertainty(seg, ref, n_boot=10, sigma=0.1, min_angle=np.radians(10))
-    large = dk.mean_axis_uncertainty(seg, ref, n_boot=10, sigma=1.0, min_angle=np.radians(10))
+    kw = {"n_boot": 10, "min_angle": np.radians(10)}
+    small = dk.biomech.mean_axis_uncertainty(seg, ref, sigma=0.1, **kw)
+    large = dk.biomech.mean_axis_uncertainty(seg, ref, sigma=1.0, **kw)
     assert 5 < large.direction_rms / small.direction_rms < 20  # first order: ∝ σ
     demo0, seg0, ref0 = _clusters(3, noise=0.0)
-    exact = dk.mean_axis_uncertainty(seg0, ref0, n_boot=4, min_angle=np.radians(10))
+    exact = dk.biomech.mean_axis_uncertainty(seg0, ref0, n_boot=4, min_angle=np.radians(10))
     assert exact.direction_rms < 1e-9
     ang, dist = _errors(demo0, exact.mean)
     assert ang < 1e-9 and dist < 1e-6
@@ -52,9 +53,9 @@ def test_scales_with_noise_and_vanishes_without_it():
 
 def test_result_fields_and_isa():
     _, seg, ref = _clusters(5, n_frames=200)
-    u = dk.mean_axis_uncertainty(seg, ref, kind="isa", n_boot=5, smoothing=6.0,
+    u = dk.biomech.mean_axis_uncertainty(seg, ref, kind="isa", n_boot=5, smoothing=6.0,
                                  min_speed=np.radians(10))
-    assert isinstance(u, dk.AxisUncertainty)
+    assert isinstance(u, dk.biomech.AxisUncertainty)
     assert u.n == 5 and u.directions.shape == (5, 3) and u.points.shape == (5, 3)
     assert np.allclose(np.linalg.norm(u.directions, axis=1), 1.0)
     assert u.direction_95 == pytest.approx(1.959964 * u.direction_rms)
@@ -72,13 +73,13 @@ def test_result_fields_and_isa():
 def test_bad_arguments(kwargs, match):
     _, seg, ref = _clusters(1, n_frames=100)
     with pytest.raises(ValueError, match=match):
-        dk.mean_axis_uncertainty(seg, ref, **kwargs)
+        dk.biomech.mean_axis_uncertainty(seg, ref, **kwargs)
 
 
 def test_inverse_variance_weights():
     _, seg, ref = _clusters(2, n_frames=100)
     axes = dk.finite_helical_axes(seg, ref, min_angle=np.radians(10))
-    w = dk.inverse_variance_weights(axes)
+    w = dk.biomech.inverse_variance_weights(axes)
     assert w is not None and w.shape == (len(axes),)
     assert np.all(w[~axes.valid] == 0)
     ok = axes.valid
@@ -90,12 +91,12 @@ def test_method_is_a_deprecated_alias_of_kind() -> None:
     seg = demo.markers.select(list(FOREARM_LABELS))
     ref = demo.markers.select(list(ARM_LABELS))
     kw = {"n_boot": 2, "seed": 1, "min_angle": np.radians(10)}
-    new = dk.mean_axis_uncertainty(seg, ref, kind="fha", **kw)
+    new = dk.biomech.mean_axis_uncertainty(seg, ref, kind="fha", **kw)
     with pytest.warns(DeprecationWarning, match="kind="):
-        old = dk.mean_axis_uncertainty(seg, ref, method="fha", **kw)
+        old = dk.biomech.mean_axis_uncertainty(seg, ref, method="fha", **kw)
     assert np.array_equal(new.mean.direction, old.mean.direction)
     with pytest.raises(ValueError, match="kind must be"):
-        dk.mean_axis_uncertainty(seg, ref, kind="svd", **kw)
+        dk.biomech.mean_axis_uncertainty(seg, ref, kind="svd", **kw)
 
 
 def test_relative_poses_route_equals_the_marker_route_and_fits_less():
@@ -105,7 +106,7 @@ def test_relative_poses_route_equals_the_marker_route_and_fits_less():
 
     _, seg, ref = _clusters(3, n_frames=120)
     kw = dict(n_boot=3, seed=7, min_angle=np.radians(10))
-    by_markers = dk.mean_axis_uncertainty(seg, ref, times=seg.times, **kw)
+    by_markers = dk.biomech.mean_axis_uncertainty(seg, ref, times=seg.times, **kw)
     rel = dk.segment_poses(seg, ref)
     calls = []
     real = segments.fit_displacement
@@ -116,7 +117,7 @@ def test_relative_poses_route_equals_the_marker_route_and_fits_less():
 
     segments.fit_displacement = counting
     try:
-        by_poses = dk.mean_axis_uncertainty(rel, times=seg.times, **kw)
+        by_poses = dk.biomech.mean_axis_uncertainty(rel, times=seg.times, **kw)
     finally:
         segments.fit_displacement = real
     assert by_poses.direction_rms == by_markers.direction_rms
@@ -135,11 +136,11 @@ def test_relative_poses_route_keeps_gaps_and_checks_its_arguments():
     pts[40:45, 1] = np.nan
     rel = dk.segment_poses(pts, ref)
     assert rel.segment_present is not None and not rel.segment_present[42, 1]
-    u = dk.mean_axis_uncertainty(rel, n_boot=2, min_angle=np.radians(10))
+    u = dk.biomech.mean_axis_uncertainty(rel, n_boot=2, min_angle=np.radians(10))
     assert u.n == 2
     with pytest.raises(ValueError, match="reference"):
-        dk.mean_axis_uncertainty(rel, ref, n_boot=2)
+        dk.biomech.mean_axis_uncertainty(rel, ref, n_boot=2)
     old = dk.RelativePoses(**{**{f: getattr(rel, f) for f in rel.__dataclass_fields__},
                               "segment_present": None})
     with pytest.raises(ValueError, match="present"):
-        dk.mean_axis_uncertainty(old, n_boot=2)
+        dk.biomech.mean_axis_uncertainty(old, n_boot=2)

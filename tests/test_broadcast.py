@@ -81,7 +81,7 @@ OPS: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
     "arr * num": (lambda x, a: x * a, ("arr", "num")),
     "arr / num": (lambda x, a: x / a, ("arr", "num_nz")),
     "num ** arr": (lambda a, p: a**p, ("num_pos", "expo")),
-    "arctan2": (dk.arctan2, ("num", "num")),
+    "arctan2": (dk.dual.arctan2, ("num", "num")),
     "np.arctan2": (np.arctan2, ("num", "num")),
     # dual vectors
     "vec + vec": (lambda a, b: a + b, ("vec", "vec")),
@@ -92,8 +92,8 @@ OPS: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
     "num * vec": (lambda a, v: a * v, ("num", "vec")),
     "vec * arr": (lambda v, x: v * x, ("vec", "arr")),
     "vec / num": (lambda v, a: v / a, ("vec", "num_nz")),
-    "triple": (dk.triple, ("vec", "vec", "vec")),
-    "line_dual_angle": (dk.line_dual_angle, ("line", "line")),
+    "triple": (dk.dual.triple, ("vec", "vec", "vec")),
+    "line_dual_angle": (dk.dual.line_dual_angle, ("line", "line")),
     "from_line": (dk.DualVector.from_line, ("pt", "dir")),
     # dual tensors
     "ten + ten": (lambda a, b: a + b, ("ten", "ten")),
@@ -104,8 +104,8 @@ OPS: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
     "num * ten": (lambda a, t: a * t, ("num", "ten")),
     "ten * arr": (lambda t, x: t * x, ("ten", "arr")),
     "ten / num": (lambda t, a: t / a, ("ten", "num_nz")),
-    "dyad": (dk.dyad, ("vec", "vec")),
-    "reciprocal_basis": (dk.reciprocal_basis, ("e1", "e2", "e3")),
+    "dyad": (dk.dual.dyad, ("vec", "vec")),
+    "reciprocal_basis": (dk.dual.reciprocal_basis, ("e1", "e2", "e3")),
     "from_basis_images": (lambda e1, e2, e3, f1, f2, f3: dk.DualTensor.from_basis_images(
         [e1, e2, e3], [f1, f2, f3]), ("e1", "e2", "e3", "vec", "vec", "vec")),
     "components": (lambda T, e1, e2, e3: T.components([e1, e2, e3]), ("ten", "e1", "e2", "e3")),
@@ -113,12 +113,12 @@ OPS: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
 }
 
 UNARY: dict[str, tuple[Callable[[Any], Any], str]] = {
-    **{f"dk.{n}": (getattr(dk, n), "num") for n in ("sin", "cos", "tan", "arctan")},
-    "dk.exp": (dk.exp, "num_unit"),
-    "dk.arcsin": (dk.arcsin, "num_unit"),
-    "dk.arccos": (dk.arccos, "num_unit"),
-    "dk.log": (dk.log, "num_pos"),
-    "dk.sqrt": (dk.sqrt, "num_pos"),
+    **{f"dk.dual.{n}": (getattr(dk.dual, n), "num") for n in ("sin", "cos", "tan", "arctan")},
+    "dk.dual.exp": (dk.dual.exp, "num_unit"),
+    "dk.dual.arcsin": (dk.dual.arcsin, "num_unit"),
+    "dk.dual.arccos": (dk.dual.arccos, "num_unit"),
+    "dk.dual.log": (dk.dual.log, "num_pos"),
+    "dk.dual.sqrt": (dk.dual.sqrt, "num_pos"),
     "np.sin": (np.sin, "num"),
     "num.inv": (lambda a: a.inv(), "num_nz"),
     "num.conjugate": (lambda a: a.conjugate(), "num"),
@@ -133,7 +133,7 @@ UNARY: dict[str, tuple[Callable[[Any], Any], str]] = {
     "direction": (lambda v: v.direction, "vec"),
     "is_unit": (lambda v: v.is_unit(), "line"),
     "-vec": (lambda v: -v, "vec"),
-    "spin": (dk.spin, "vec"),
+    "spin": (dk.dual.spin, "vec"),
     "ten.T": (lambda t: t.T, "ten"),
     "sym": (lambda t: t.sym(), "ten"),
     "skew": (lambda t: t.skew(), "ten"),

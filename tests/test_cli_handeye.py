@@ -391,7 +391,7 @@ def test_read_poses_takes_only_names_as_a_header(tmp_path: Path) -> None:
     eye = ",".join(str(v) for v in np.eye(4).ravel())
     f = tmp_path / "p.csv"
     f.write_text("x" + eye + "\n" + eye + "\n")
-    with pytest.raises(dk.DataFileError, match=r"line 1: value 1 is 'x1\.0', not a number"):
+    with pytest.raises(dk.errors.DataFileError, match=r"line 1: value 1 is 'x1\.0', not a number"):
         dk.io.read_poses(f)
     f.write_text(",".join(dk.io.poses.POSE_COLUMNS) + "\n" + eye + "\n" + eye + "\n")
     assert dk.io.read_poses(f).shape == (2, 4, 4)

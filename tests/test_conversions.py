@@ -49,7 +49,7 @@ def test_pq_matches_pytransform3d(poses):
 
 def test_non_unit_quaternion_raises():
     q = np.array([[1.0, 0, 0, 0], [1.2, 0, 0, 0]])
-    with pytest.raises(dk.NotOrthogonalError, match=r"\(1,\).*1\.2"):
+    with pytest.raises(dk.errors.NotOrthogonalError, match=r"\(1,\).*1\.2"):
         dk.Displacement.from_quaternion_translation(q, np.zeros(3))
     with pytest.raises(ValueError, match=r"\(\.\.\., 4\)"):
         dk.Displacement.from_quaternion_translation(np.ones(3), np.zeros(3))

@@ -49,19 +49,19 @@ class TestMonteCarlo:
         A = dk.Displacement.random(rng, (), translation_scale=1.0)
         B = dk.Displacement.random(rng, (), translation_scale=1.0)
         SA, SB = random_cov(rng, 0.02), random_cov(rng, 0.02)
-        AB, S = dk.compose_covariance(A, SA, B, SB)
+        AB, S = dk.kinematics.compose_covariance(A, SA, B, SB)
         assert AB.allclose(A @ B, rtol=0, atol=0)
         X = (sample(rng, SA, N_MC) @ A) @ (sample(rng, SB, N_MC) @ B) @ AB.inv()
         fro, diag = rel_error(S, mc_cov(X))
         assert fro < 0.04 and diag < 0.04
-        _, S2 = dk.compose_covariance(A, SA, B, SB, second_order=True)
+        _, S2 = dk.kinematics.compose_covariance(A, SA, B, SB, second_order=True)
         fro2, diag2 = rel_error(S2, mc_cov(X))
         assert fro2 < 0.04 and diag2 < 0.04
 
     def test_invert_within_4_percent(self, rng: np.random.Generator) -> None:
         A = dk.Displacement.random(rng, (), translation_scale=2.0)
         SA = random_cov(rng, 0.02)
-        Ai, S = dk.invert_covariance(A, SA)
+        Ai, S = dk.kinematics.invert_covariance(A, SA)
         assert Ai == A.inv()
         X = (sample(rng, SA, N_MC) @ A).inv() @ A  # the left perturbation of the inverse
         fro, diag = rel_error(S, mc_cov(X))
@@ -74,8 +74,8 @@ class TestMonteCarlo:
         SA = SB = np.diag([0.3**2] * 3 + [0.05**2] * 3)
         X = (sample(rng, SA, N_MC) @ A) @ (sample(rng, SB, N_MC) @ B) @ (A @ B).inv()
         ref = mc_cov(X)
-        _, S1 = dk.compose_covariance(A, SA, B, SB)
-        _, S2 = dk.compose_covariance(A, SA, B, SB, second_order=True)
+        _, S1 = dk.kinematics.compose_covariance(A, SA, B, SB)
+        _, S2 = dk.kinematics.compose_covariance(A, SA, B, SB, second_order=True)
         e1, e2 = rel_error(S1, ref), rel_error(S2, ref)
         assert e2[0] < 0.5 * e1[0] and e2[1] < 0.5 * e1[1]
         assert e2[0] < 0.04
@@ -108,7 +108,7 @@ class TestPeers:
             A = dk.Displacement.random(rng, (), translation_scale=2.0)
             B = dk.Displacement.random(rng, (), translation_scale=2.0)
             SA, SB = random_cov(rng, 0.1), random_cov(rng, 0.05)
-            AB, S = dk.compose_covariance(A, SA, B, SB, second_order=True)
+            AB, S = dk.kinematics.compose_covariance(A, SA, B, SB, second_order=True)
             # pytransform3d: concat(A2B, B2C) = B2C @ A2B, both "globally uncertain"
             mean, ref = pu.concat_globally_uncertain_transforms(
                 B.as_matrix(), SB, A.as_matrix(), SA
@@ -120,7 +120,7 @@ class TestPeers:
         pu = pytest.importorskip("pytransform3d.uncertainty")
         A = dk.Displacement.random(rng, (), translation_scale=2.0)
         SA = random_cov(rng, 0.1)
-        Ai, S = dk.invert_covariance(A, SA)
+        Ai, S = dk.kinematics.invert_covariance(A, SA)
         mean, ref = pu.invert_uncertain_transform(A.as_matrix(), SA)
         assert np.abs(Ai.as_matrix() - mean).max() < 1e-14
         assert np.abs(S - ref).max() < 1e-14 * np.abs(ref).max()
@@ -130,7 +130,7 @@ class TestPeers:
         B = dk.Displacement.random(rng, ())
         SA, SB = random_cov(rng, 0.1), random_cov(rng, 0.1)
         Ad = A.as_adjoint_matrix()
-        _, S = dk.compose_covariance(A, SA, B, SB)
+        _, S = dk.kinematics.compose_covariance(A, SA, B, SB)
         assert np.allclose(S, SA + Ad @ SB @ Ad.T, rtol=1e-13, atol=0)
 
 
@@ -138,36 +138,36 @@ class TestAlgebra:
     def test_invert_twice(self, rng: np.random.Generator) -> None:
         A = dk.Displacement.random(rng, (), translation_scale=3.0)
         SA = random_cov(rng, 0.1)
-        Ai, Si = dk.invert_covariance(A, SA)
-        A2, S2 = dk.invert_covariance(Ai, Si)
+        Ai, Si = dk.kinematics.invert_covariance(A, SA)
+        A2, S2 = dk.kinematics.invert_covariance(Ai, Si)
         assert A2.allclose(A, rtol=0, atol=1e-14)
         assert np.allclose(S2, SA, rtol=1e-10, atol=1e-16)
 
     def test_first_order_is_associative(self, rng: np.random.Generator) -> None:
         P = [dk.Displacement.random(rng, (), translation_scale=1.0) for _ in range(3)]
         S = [random_cov(rng, 0.05) for _ in range(3)]
-        ab, s_ab = dk.compose_covariance(P[0], S[0], P[1], S[1])
-        left = dk.compose_covariance(ab, s_ab, P[2], S[2])
-        bc, s_bc = dk.compose_covariance(P[1], S[1], P[2], S[2])
-        right = dk.compose_covariance(P[0], S[0], bc, s_bc)
+        ab, s_ab = dk.kinematics.compose_covariance(P[0], S[0], P[1], S[1])
+        left = dk.kinematics.compose_covariance(ab, s_ab, P[2], S[2])
+        bc, s_bc = dk.kinematics.compose_covariance(P[1], S[1], P[2], S[2])
+        right = dk.kinematics.compose_covariance(P[0], S[0], bc, s_bc)
         assert left[0].allclose(right[0], rtol=0, atol=1e-14)
         assert np.allclose(left[1], right[1], rtol=1e-12, atol=1e-18)
 
     def test_identity_and_zero(self, rng: np.random.Generator) -> None:
         A = dk.Displacement.random(rng, ())
         SA = random_cov(rng, 0.1)
-        _, S = dk.compose_covariance(
+        _, S = dk.kinematics.compose_covariance(
             A, SA, dk.Displacement.identity(), np.zeros((6, 6)), second_order=True
         )
         assert np.allclose(S, SA, rtol=1e-14, atol=0)
-        _, S = dk.compose_covariance(dk.Displacement.identity(), np.zeros((6, 6)), A, SA)
+        _, S = dk.kinematics.compose_covariance(dk.Displacement.identity(), np.zeros((6, 6)), A, SA)
         assert np.allclose(S, SA, rtol=1e-14, atol=0)
 
     def test_outputs_symmetric_psd(self, rng: np.random.Generator) -> None:
         A = dk.Displacement.random(rng, (), translation_scale=5.0)
         B = dk.Displacement.random(rng, (), translation_scale=5.0)
         for so in (False, True):
-            _, S = dk.compose_covariance(
+            _, S = dk.kinematics.compose_covariance(
                 A, random_cov(rng, 0.3), B, random_cov(rng, 0.3), second_order=so
             )
             assert np.array_equal(S, S.T)
@@ -180,18 +180,18 @@ class TestAlgebra:
         SA = np.broadcast_to(random_cov(rng, 0.1), (*shape, 6, 6))
         SB = random_cov(rng, 0.1)
         for so in (False, True):
-            AB, S = dk.compose_covariance(A, SA, B, SB, second_order=so)
+            AB, S = dk.kinematics.compose_covariance(A, SA, B, SB, second_order=so)
             assert AB.shape == shape and S.shape == (*shape, 6, 6)
             flatA = A.reshape(-1)
             for i in range(flatA.size):
-                _, Si = dk.compose_covariance(
+                _, Si = dk.kinematics.compose_covariance(
                     flatA[i], SA.reshape(-1, 6, 6)[i], B, SB, second_order=so
                 )
                 assert np.allclose(S.reshape(-1, 6, 6)[i], Si, rtol=1e-13, atol=1e-18)
-        Ai, Si = dk.invert_covariance(A, SA)
+        Ai, Si = dk.kinematics.invert_covariance(A, SA)
         assert Ai.shape == shape and Si.shape == (*shape, 6, 6)
         # one pose, many covariances: the pose is broadcast
-        AB, S = dk.compose_covariance(B, np.broadcast_to(SB, (4, 6, 6)), B, SB)
+        AB, S = dk.kinematics.compose_covariance(B, np.broadcast_to(SB, (4, 6, 6)), B, SB)
         assert AB.shape == (4,) and S.shape == (4, 6, 6)
 
 
@@ -211,15 +211,16 @@ class TestBadInput:
             (nan, "finite"),
         ):
             with pytest.raises(ValueError, match=match):
-                dk.compose_covariance(A, bad, A, good)
+                dk.kinematics.compose_covariance(A, bad, A, good)
             with pytest.raises(ValueError, match=match):
-                dk.invert_covariance(A, bad)
+                dk.kinematics.invert_covariance(A, bad)
 
     def test_bad_poses(self) -> None:
         with pytest.raises(TypeError, match="Displacement"):
-            dk.compose_covariance(np.eye(4), np.eye(6), dk.Displacement.identity(), np.eye(6))
+            dk.kinematics.compose_covariance(np.eye(4), np.eye(6), dk.Displacement.identity(),
+                                             np.eye(6))
         with pytest.raises(TypeError, match="Displacement"):
-            dk.invert_covariance(np.eye(4), np.eye(6))
+            dk.kinematics.invert_covariance(np.eye(4), np.eye(6))
 
 
 def test_worked_example_in_the_docs() -> None:

@@ -1,4 +1,4 @@
-"""The differentiator's weights (dk.derivative_weights) against its impulse response."""
+"""The differentiator's weights (dk.kinematics.derivative_weights) against its impulse response."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ def _probe(t: np.ndarray, j: int, smoothing: float | None) -> np.ndarray:
     w = np.zeros((t.size, 3))
     w[j, 0] = eps
     R = dk.Displacement.exp(dk.DualVector(w, 0.0))
-    return dk.twists_from_displacements(R, t, smoothing=smoothing).real[:, 0] / eps
+    return dk.kinematics.twists_from_displacements(R, t, smoothing=smoothing).real[:, 0] / eps
 
 
 @pytest.mark.parametrize("smoothing", [None, 6.0])
@@ -25,7 +25,7 @@ def test_weights_are_the_impulse_response(smoothing, uneven, rng) -> None:
     if uneven:
         t = t + rng.uniform(-0.003, 0.003, n)
     for k in (0, 1, n // 2, n - 2, n - 1):
-        idx, g = dk.derivative_weights(t, k, smoothing=smoothing)
+        idx, g = dk.kinematics.derivative_weights(t, k, smoothing=smoothing)
         full = np.zeros(n)
         full[idx] = g
         # the impulse at j shows up in the twist at k with weight g_j: column k of the responses
@@ -37,17 +37,17 @@ def test_weights_are_the_impulse_response(smoothing, uneven, rng) -> None:
 
 
 def test_central_difference_weights() -> None:
-    idx, g = dk.derivative_weights(np.arange(6) * 0.5, 3)
+    idx, g = dk.kinematics.derivative_weights(np.arange(6) * 0.5, 3)
     assert idx.tolist() == [2, 3, 4]
     np.testing.assert_allclose(g, [-1.0, 0.0, 1.0])
 
 
 def test_bad_arguments() -> None:
     with pytest.raises(ValueError, match="at least 3"):
-        dk.derivative_weights([0.0, 1.0], 0)
+        dk.kinematics.derivative_weights([0.0, 1.0], 0)
     with pytest.raises(IndexError):
-        dk.derivative_weights(np.arange(5.0), 5)
+        dk.kinematics.derivative_weights(np.arange(5.0), 5)
     with pytest.raises(ValueError, match="increasing"):
-        dk.derivative_weights([0.0, 2.0, 1.0], 1)
+        dk.kinematics.derivative_weights([0.0, 2.0, 1.0], 1)
     with pytest.raises(ValueError, match="smoothing window"):
-        dk.derivative_weights(np.arange(10) * 0.01, 5, smoothing=200.0)
+        dk.kinematics.derivative_weights(np.arange(10) * 0.01, 5, smoothing=200.0)

@@ -452,7 +452,7 @@ def _matrices(Q: np.ndarray, rho: np.ndarray) -> np.ndarray:
 
 class TestValidation:
     def test_error_class(self) -> None:
-        assert issubclass(dk.NotOrthogonalError, ValueError)
+        assert issubclass(dk.errors.NotOrthogonalError, ValueError)
 
     def _scaled(self) -> tuple[np.ndarray, np.ndarray, float]:
         """Batch (2, 3) with Q scaled by 1.001 at (0, 1) and 1.05 at (1, 2): the worst."""
@@ -466,7 +466,7 @@ class TestValidation:
                                       "constructor"])
     def test_non_orthogonal(self, ctor: str) -> None:
         Q, rho, dev = self._scaled()
-        with pytest.raises(dk.NotOrthogonalError) as ei:
+        with pytest.raises(dk.errors.NotOrthogonalError) as ei:
             if ctor == "from_matrix":
                 D.from_matrix(_matrices(Q, rho))
             elif ctor == "from_rotation_translation":
@@ -485,7 +485,7 @@ class TestValidation:
         Q, rho = _good_batch((4,))
         Q = Q.copy()
         Q[2] = -Q[2]  # orthogonal, det −1
-        with pytest.raises(dk.NotOrthogonalError) as ei:
+        with pytest.raises(dk.errors.NotOrthogonalError) as ei:
             if ctor == "from_matrix":
                 D.from_matrix(_matrices(Q, rho))
             elif ctor == "from_rotation_translation":
@@ -500,7 +500,7 @@ class TestValidation:
         T = _matrices(*_good_batch((3, 2)))
         T[1, 0, 3, 1] = 0.01
         T[2, 1, 3, 3] = 1.5  # the worst
-        with pytest.raises(dk.NotOrthogonalError) as ei:
+        with pytest.raises(dk.errors.NotOrthogonalError) as ei:
             D.from_matrix(T)
         msg = str(ei.value)
         assert re.search(r"worst[^()]*\(2, 1\)", msg), msg
@@ -513,12 +513,12 @@ class TestValidation:
         dual = dual.copy()
         dual[3] = dual[3] + S @ Q[3]  # Du(R) Qᵀ = ρ̃ + S, S symmetric
         dual[1] = dual[1] + 1e-3 * S @ Q[1]
-        with pytest.raises(dk.NotOrthogonalError) as ei:
+        with pytest.raises(dk.errors.NotOrthogonalError) as ei:
             D.from_tensor(dk.DualTensor(Q, dual))
         msg = str(ei.value)
         assert re.search(r"worst[^()]*\(3,\)", msg), msg
         assert _mentions(msg, 0.3 / (1 + np.linalg.norm(rho[3])), rel=0.05), msg
-        with pytest.raises(dk.NotOrthogonalError):
+        with pytest.raises(dk.errors.NotOrthogonalError):
             D(Q, dual)
 
     def test_dual_quaternion_not_unit(self) -> None:
@@ -526,12 +526,12 @@ class TestValidation:
         q = q.copy()
         q[1, :4] *= 1.01
         q[3, :4] *= 1.5
-        with pytest.raises(dk.NotOrthogonalError) as ei:
+        with pytest.raises(dk.errors.NotOrthogonalError) as ei:
             D.from_dual_quaternion(q)
         assert "(3,)" in str(ei.value)
         q2 = D.from_rotation_translation(*_good_batch((5,))).as_dual_quaternion().copy()
         q2[2, 4:] += 0.2 * q2[2, :4]  # q_r · q_d = 0.2: not a unit dual quaternion
-        with pytest.raises(dk.NotOrthogonalError) as ei:
+        with pytest.raises(dk.errors.NotOrthogonalError) as ei:
             D.from_dual_quaternion(q2)
         assert "(2,)" in str(ei.value)
 
@@ -540,7 +540,7 @@ class TestValidation:
         q = D.from_rotation_translation(*_good_batch((5,))).as_dual_quaternion().copy()
         q[1, :4] *= 1.01
         q[3, :4] *= 1.5
-        with pytest.raises(dk.NotOrthogonalError) as ei:
+        with pytest.raises(dk.errors.NotOrthogonalError) as ei:
             D.from_dual_quaternion(q)
         msg = str(ei.value)
         assert re.search(r"worst[^()]*\(3,\)", msg), msg
@@ -548,7 +548,7 @@ class TestValidation:
         q2 = D.from_rotation_translation(*_good_batch((5,))).as_dual_quaternion().copy()
         q2[2, 4:] += 0.2 * q2[2, :4]
         q2[4, 4:] += 0.01 * q2[4, :4]
-        with pytest.raises(dk.NotOrthogonalError) as ei:
+        with pytest.raises(dk.errors.NotOrthogonalError) as ei:
             D.from_dual_quaternion(q2)
         msg = str(ei.value)
         assert re.search(r"worst[^()]*\(2,\)", msg), msg
@@ -557,7 +557,7 @@ class TestValidation:
     def test_tolerance(self) -> None:
         Q, rho = _good_batch((2,))
         Q = Q * (1 + 5e-6)  # |QᵀQ − I| ≈ 1e-5
-        with pytest.raises(dk.NotOrthogonalError):
+        with pytest.raises(dk.errors.NotOrthogonalError):
             D.from_rotation_translation(Q, rho)
         R = D.from_rotation_translation(Q, rho, tol=1e-4)
         assert R.shape == (2,)
@@ -579,7 +579,7 @@ class TestValidation:
     def test_wrong_shapes(self, call: Any, expected: str) -> None:
         with pytest.raises(ValueError) as ei:
             call()
-        assert not isinstance(ei.value, dk.NotOrthogonalError)
+        assert not isinstance(ei.value, dk.errors.NotOrthogonalError)
         assert expected in str(ei.value), str(ei.value)
 
     def test_from_tensor_type(self) -> None:
@@ -720,7 +720,7 @@ class TestFloat32:
         Q, rho = _good_batch((2,))
         Q32 = (Q * (1 + 2e-6)).astype(np.float32)  # fails at 1e-6, passes float32's 1e-4
         D.from_rotation_translation(Q32, rho.astype(np.float32))
-        with pytest.raises(dk.NotOrthogonalError):
+        with pytest.raises(dk.errors.NotOrthogonalError):
             D.from_rotation_translation(Q * (1 + 2e-6), rho)
 
 
@@ -875,7 +875,7 @@ class TestTrust:
     def test_nan_tolerance_no_longer_accepts_2I(self) -> None:
         with pytest.raises(ValueError, match="tol must be a finite number > 0, got nan"):
             D.from_matrix(2 * np.eye(4), tol=float("nan"))
-        with pytest.raises(dk.NotOrthogonalError):
+        with pytest.raises(dk.errors.NotOrthogonalError):
             D.from_matrix(2 * np.eye(4), tol=1e-6)
 
     @pytest.mark.parametrize("where", [(0, 0), (1, 2), (0, 3), (2, 3), (3, 0)])
@@ -884,7 +884,7 @@ class TestTrust:
                                                      sign: float) -> None:
         T = _matrices(*_good_batch((4,)))
         T[2, where[0], where[1]] = sign * np.inf
-        with pytest.raises(dk.NotOrthogonalError) as ei:
+        with pytest.raises(dk.errors.NotOrthogonalError) as ei:
             D.from_matrix(T)
         msg = str(ei.value)
         assert "infinite entries at batch index (2,)" in msg, msg
@@ -905,7 +905,7 @@ class TestTrust:
                  lambda: D.from_dual_quaternion(dq),
                  lambda: D.from_quaternion_translation(q, t)]
         for call in calls:
-            with pytest.raises(dk.NotOrthogonalError, match="infinite entries"):
+            with pytest.raises(dk.errors.NotOrthogonalError, match="infinite entries"):
                 call()
 
     @pytest.mark.parametrize("value", [1e200, 1e300, -1e308])
@@ -913,11 +913,11 @@ class TestTrust:
         """Overflow in QᵀQ is refused as 'not a rotation' (RuntimeWarnings are errors here)."""
         T = _matrices(*_good_batch((3,)))
         T[1, 1, 1] = value
-        with pytest.raises(dk.NotOrthogonalError, match="not a rotation at batch index"):
+        with pytest.raises(dk.errors.NotOrthogonalError, match="not a rotation at batch index"):
             D.from_matrix(T)
         dq = np.zeros(8)
         dq[0] = value
-        with pytest.raises(dk.NotOrthogonalError, match="not a unit dual quaternion"):
+        with pytest.raises(dk.errors.NotOrthogonalError, match="not a unit dual quaternion"):
             D.from_dual_quaternion(dq)
 
     def test_huge_translation_is_a_displacement(self) -> None:
@@ -932,15 +932,15 @@ class TestTrust:
             T = np.eye(4)
             T[:3, :3] = Q
             T[nan_at] = np.nan
-            with pytest.raises(dk.NotOrthogonalError, match="not a rotation"):
+            with pytest.raises(dk.errors.NotOrthogonalError, match="not a rotation"):
                 D.from_matrix(T)
-            with pytest.raises(dk.NotOrthogonalError, match="not a rotation"):
+            with pytest.raises(dk.errors.NotOrthogonalError, match="not a rotation"):
                 D.from_rotation_translation(T[:3, :3], [0.0, 0.0, 0.0])
 
     def test_a_nan_entry_in_the_bottom_row_does_not_hide_the_others(self) -> None:
         T = np.eye(4)
         T[3, 0], T[3, 1] = np.nan, 5.0
-        with pytest.raises(dk.NotOrthogonalError, match="bottom row"):
+        with pytest.raises(dk.errors.NotOrthogonalError, match="bottom row"):
             D.from_matrix(T)
 
     def test_a_nan_pose_is_nan_and_never_valid(self) -> None:
@@ -962,7 +962,7 @@ class TestTrust:
         s = R.screw()
         assert np.isnan(s.translation) and not s.is_translation and not s.is_identity
         twist = dk.DualVector([0.0, 0.0, 0.0], [np.nan, 0.0, 1.0])
-        assert not dk.instantaneous_screw(twist).is_translation
+        assert not dk.kinematics.instantaneous_screw(twist).is_translation
 
 
 def test_one_private_constructor_broadcasts_copies_and_freezes():
@@ -986,7 +986,7 @@ def test_raise_at_worst_names_the_worst_element():
     from dualkin._validate import check_core_shape, raise_at_worst
 
     dev = np.array([[0.0, 3.0], [5.0, 1.0]])
-    with pytest.raises(dk.NotOrthogonalError, match=r"worst \(1, 0\) at batch indices"):
+    with pytest.raises(dk.errors.NotOrthogonalError, match=r"worst \(1, 0\) at batch indices"):
         raise_at_worst(dev > 0.5, dev, lambda w, at: f"worst {w} {at}")
     raise_at_worst(dev > 10, dev, lambda w, at: "never")
     with pytest.raises(ValueError, match=r"x must have shape \(\.\.\., 3\), got \(2, 4\)"):
@@ -994,5 +994,5 @@ def test_raise_at_worst_names_the_worst_element():
     bad = np.tile(np.eye(4), (3, 1, 1))
     bad[2, 3, 0] = 0.5
     bad[1, 3, 0] = 0.1
-    with pytest.raises(dk.NotOrthogonalError, match=r"worst at index \(2,\)"):
+    with pytest.raises(dk.errors.NotOrthogonalError, match=r"worst at index \(2,\)"):
         dk.Displacement.from_matrix(bad)

@@ -185,6 +185,7 @@ _BUILD_DEPS = ("sphinx", "numpydoc", "sphinx_gallery", "pydata_sphinx_theme", "m
                "matplotlib")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(any(importlib.util.find_spec(m) is None for m in _BUILD_DEPS),
                     reason="building the docs needs: pip install -e '.[docs]'")
 def test_the_site_builds_without_warnings(tmp_path: Path) -> None:

@@ -207,13 +207,13 @@ class TestAlgebra:
     def test_errors(self) -> None:
         z = DQ(np.zeros(4), [1.0, 0, 0, 0])
         for f in (z.inv, z.normalized, z.log):
-            with pytest.raises(dk.ZeroDivisorError):
+            with pytest.raises(dk.errors.ZeroDivisorError):
                 f()
-        with pytest.raises(dk.ZeroDivisorError):
+        with pytest.raises(dk.errors.ZeroDivisorError):
             z**0.5
-        with pytest.raises(dk.NotOrthogonalError):
+        with pytest.raises(dk.errors.NotOrthogonalError):
             DQ([2.0, 0, 0, 0]).apply([0.0, 0, 0])
-        with pytest.raises(dk.NotOrthogonalError):
+        with pytest.raises(dk.errors.NotOrthogonalError):
             DQ([2.0, 0, 0, 0]).as_displacement()
         with pytest.raises(ValueError, match=r"\(\.\.\., 4\)"):
             DQ(np.zeros(3))
@@ -270,7 +270,7 @@ class TestBlend:
         assert np.allclose(rel.direction, full.direction, atol=1e-12)
         assert np.allclose(rel.moment, full.moment, atol=1e-11)
         th = dk.DualNumber(full.angle, full.translation) * 0.5
-        phi = dk.arctan2(dk.sin(th) * w, dk.cos(th) * w + (1 - w))
+        phi = dk.dual.arctan2(dk.dual.sin(th) * w, dk.dual.cos(th) * w + (1 - w))
         assert np.allclose(rel.angle, 2 * phi.real, atol=1e-12)
         assert np.allclose(rel.translation, 2 * phi.dual, atol=1e-12)
 
@@ -301,7 +301,7 @@ class TestBlend:
             DQ.blend(q, [1.0, 2.0])
         with pytest.raises(ValueError, match="finite"):
             DQ.blend(q, [1.0, np.nan, 1.0])
-        with pytest.raises(dk.ZeroDivisorError, match="cancel"):
+        with pytest.raises(dk.errors.ZeroDivisorError, match="cancel"):
             DQ.blend([q[0], q[0]], [1.0, -1.0])
         with pytest.raises(TypeError):
             DQ.blend([q[0], np.eye(4)], [1.0, 1.0])  # type: ignore[list-item]

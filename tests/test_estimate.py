@@ -59,7 +59,7 @@ def _det(Q: np.ndarray) -> np.ndarray:
 def test_points_exact_recovery(batch_shape, rng, method, n):
     R = dk.Displacement.random(rng, batch_shape)
     p0 = _cloud(rng, batch_shape, n)
-    est = dk.displacement_from_points(p0, _moved(R, p0), method=method)
+    est = dk.estimate.displacement_from_points(p0, _moved(R, p0), method=method)
     assert est.shape == batch_shape
     assert_close(est.rotation, R.rotation, 1.0, 1e-12, "Q")
     assert_close(est.translation, R.translation, 1.0 + np.abs(R.translation), 1e-12, "rho")
@@ -73,7 +73,7 @@ def test_lines_exact_recovery(batch_shape, rng, n):
     dirs = rng.standard_normal((*batch_shape, n, 3))
     lines0 = dk.DualVector.from_line(pts, dirs)
     lines1 = R[..., None] @ lines0 if batch_shape else R @ lines0
-    est = dk.displacement_from_lines(lines0, lines1)
+    est = dk.estimate.displacement_from_lines(lines0, lines1)
     assert est.shape == batch_shape
     assert_close(est.rotation, R.rotation, 1.0, 1e-12, "Q")
     assert_close(est.translation, R.translation, 1.0 + np.abs(R.translation), 1e-12, "rho")
@@ -86,7 +86,7 @@ def test_lines_labelled_equal_unit(rng):
     lines1 = R[:, None] @ lines0
     lab = dk.DualNumber(rng.uniform(0.5, 3.0, (4, 3)), rng.standard_normal((4, 3)))
     lab1 = dk.DualNumber(rng.uniform(0.5, 3.0, (4, 3)), rng.standard_normal((4, 3)))
-    est = dk.displacement_from_lines(lines0 * lab, lines1 * lab1)
+    est = dk.estimate.displacement_from_lines(lines0 * lab, lines1 * lab1)
     assert est.allclose(R, rtol=1e-11, atol=1e-11)
 
 
@@ -94,8 +94,8 @@ def test_lines_and_svd_agree_on_exact_data(rng):
     R = dk.Displacement.random(rng, (3, 1, 2), translation_scale=100.0)
     p0 = _cloud(rng, (3, 1, 2), 5, scale=50.0)
     p1 = _moved(R, p0)
-    a = dk.displacement_from_points(p0, p1, method="svd")
-    b = dk.displacement_from_points(p0, p1, method="lines")
+    a = dk.estimate.displacement_from_points(p0, p1, method="svd")
+    b = dk.estimate.displacement_from_points(p0, p1, method="lines")
     assert_close(a.rotation, b.rotation, 1.0, 1e-12)
     assert_close(a.translation, b.translation, 100.0, 1e-12)
 
@@ -105,9 +105,9 @@ def test_broadcast_template_against_trajectory(rng):
     R = dk.Displacement.random(rng, (6,))
     p0 = _cloud(rng, (), 4)
     p1 = R[:, None].apply(p0) + 0.01 * rng.standard_normal((6, 4, 3))
-    est = dk.displacement_from_points(p0, p1)
+    est = dk.estimate.displacement_from_points(p0, p1)
     for k in range(6):
-        one = dk.displacement_from_points(p0, p1[k])
+        one = dk.estimate.displacement_from_points(p0, p1[k])
         assert_close(est.rotation[k], one.rotation, 1.0, 1e-13)
         assert_close(est.translation[k], one.translation, 1.0, 1e-13)
 
@@ -122,8 +122,8 @@ def test_svd_is_kabsch_and_no_worse_than_lines(rng):
     sigma = 5e-4
     noisy0 = p0 + sigma * rng.standard_normal(p0.shape)
     noisy1 = R[:, None].apply(p0) + sigma * rng.standard_normal(p0.shape)
-    svd = dk.displacement_from_points(noisy0, noisy1)
-    lines = dk.displacement_from_points(noisy0, noisy1, method="lines")
+    svd = dk.estimate.displacement_from_points(noisy0, noisy1)
+    lines = dk.estimate.displacement_from_points(noisy0, noisy1, method="lines")
     err_svd = _rot_err(svd.rotation, R.rotation)
     err_lines = _rot_err(lines.rotation, R.rotation)
     ref_err = np.empty(trials)
@@ -150,7 +150,7 @@ def test_lines_noisy_three_projected_to_proper(rng):
     lines1 = R[:, None] @ lines0
     noisy = dk.DualVector(lines1.real + 1e-3 * rng.standard_normal(lines1.real.shape),
                           lines1.dual + 1e-3 * rng.standard_normal(lines1.dual.shape))
-    est = dk.displacement_from_lines(lines0, noisy)
+    est = dk.estimate.displacement_from_lines(lines0, noisy)
     Q = est.rotation
     assert_close(Q @ np.swapaxes(Q, -1, -2), np.broadcast_to(np.eye(3), Q.shape), 1.0, 1e-12)
     assert_close(_det(Q), np.ones(50), 1.0, 1e-12)
@@ -175,7 +175,7 @@ def test_weights_zero_ignores_outlier(rng):
     p1[:, 4] += 10.0  # a wild marker
     w = np.array([1.0, 1.0, 1.0, 1.0, 0.0])
     for method in ("svd", "lines"):
-        est = dk.displacement_from_points(p0, p1, weights=w, method=method)
+        est = dk.estimate.displacement_from_points(p0, p1, weights=w, method=method)
         assert est.allclose(R, rtol=1e-11, atol=1e-11), method
     fit = dk.fit_displacement(p0, p1, weights=w)
     np.testing.assert_array_equal(fit.n_used, [4, 4, 4])
@@ -184,8 +184,8 @@ def test_weights_zero_ignores_outlier(rng):
 def test_weight_two_equals_duplicate_marker(rng):
     p0 = _cloud(rng, (), 4)
     p1 = dk.Displacement.random(rng).apply(p0) + 0.05 * rng.standard_normal((4, 3))
-    a = dk.displacement_from_points(p0, p1, weights=[2.0, 1.0, 1.0, 1.0])
-    b = dk.displacement_from_points(np.vstack([p0, p0[:1]]), np.vstack([p1, p1[:1]]))
+    a = dk.estimate.displacement_from_points(p0, p1, weights=[2.0, 1.0, 1.0, 1.0])
+    b = dk.estimate.displacement_from_points(np.vstack([p0, p0[:1]]), np.vstack([p1, p1[:1]]))
     assert a.allclose(b, rtol=1e-12, atol=1e-12)
 
 
@@ -197,18 +197,18 @@ def test_lines_weights(rng):
     bad = dk.DualVector(lines1.real.copy(), lines1.dual.copy() + np.array([0, 0, 0, 0, 1.0])[
         None, :, None])
     w = np.array([1.0, 2.0, 1.0, 0.5, 0.0])
-    est = dk.displacement_from_lines(lines0, bad, weights=w)
+    est = dk.estimate.displacement_from_lines(lines0, bad, weights=w)
     assert est.allclose(R, rtol=1e-11, atol=1e-11)
     with pytest.raises(ValueError, match="weights"):
-        dk.displacement_from_lines(lines0, lines1, weights=[1.0, -1.0, 1.0, 1.0, 1.0])
+        dk.estimate.displacement_from_lines(lines0, lines1, weights=[1.0, -1.0, 1.0, 1.0, 1.0])
 
 
 def test_bad_weights_raise(rng):
     p = _cloud(rng, (), 4)
     with pytest.raises(ValueError, match="weights"):
-        dk.displacement_from_points(p, p, weights=[1.0, np.nan, 1.0, 1.0])
+        dk.estimate.displacement_from_points(p, p, weights=[1.0, np.nan, 1.0, 1.0])
     with pytest.raises(ValueError, match="broadcast"):
-        dk.displacement_from_points(p, p, weights=[1.0, 1.0])
+        dk.estimate.displacement_from_points(p, p, weights=[1.0, 1.0])
 
 
 # ------------------------------------------------------------ reflection
@@ -218,7 +218,7 @@ def test_planar_markers_proper(rng):
     p0 = _cloud(rng, (20,), 5)
     p0[..., 2] = 0.0
     for method in ("svd", "lines"):
-        est = dk.displacement_from_points(p0, R[:, None].apply(p0), method=method)
+        est = dk.estimate.displacement_from_points(p0, R[:, None].apply(p0), method=method)
         assert_close(_det(est.rotation), np.ones(20), 1.0, 1e-12)
         assert est.allclose(R, rtol=1e-10, atol=1e-10), method
 
@@ -227,12 +227,12 @@ def test_mirrored_markers_give_best_proper_rotation(rng):
     """A mirrored set has no rigid fit; the result is the best *proper* rotation."""
     p0 = _cloud(rng, (), 6)
     p1 = p0 * np.array([1.0, 1.0, -1.0])  # a reflection
-    est = dk.displacement_from_points(p0, p1)
+    est = dk.estimate.displacement_from_points(p0, p1)
     assert abs(_det(est.rotation) - 1.0) < 1e-12
     c0, c1 = p0.mean(axis=0), p1.mean(axis=0)
     rot, _ = Rotation.align_vectors(p1 - c1, p0 - c0)
     assert_close(est.rotation, rot.as_matrix(), 1.0, 1e-9)
-    est_l = dk.displacement_from_points(p0, p1, method="lines")
+    est_l = dk.estimate.displacement_from_points(p0, p1, method="lines")
     assert abs(_det(est_l.rotation) - 1.0) < 1e-12
 
 
@@ -273,27 +273,27 @@ def test_missing_marker_equals_fit_without_it(rng):
     p1 = dk.Displacement.random(rng).apply(p0) + 0.05 * rng.standard_normal((5, 3))
     q1 = p1.copy()
     q1[2] = np.nan
-    a = dk.displacement_from_points(p0, q1)
-    b = dk.displacement_from_points(np.delete(p0, 2, axis=0), np.delete(p1, 2, axis=0))
+    a = dk.estimate.displacement_from_points(p0, q1)
+    b = dk.estimate.displacement_from_points(np.delete(p0, 2, axis=0), np.delete(p1, 2, axis=0))
     assert a.allclose(b, rtol=1e-12, atol=1e-12)
     q0 = p0.copy()
     q0[2] = np.nan  # missing in the first set counts the same
-    assert dk.displacement_from_points(q0, p1).allclose(b, rtol=1e-12, atol=1e-12)
+    assert dk.estimate.displacement_from_points(q0, p1).allclose(b, rtol=1e-12, atol=1e-12)
 
 
 def test_on_invalid_modes(rng):
     p0, p1, _ = _frames(rng)
-    with pytest.warns(dk.DegenerateFramesWarning, match=r"3 of 8 frames.*\(5,\)"):
-        out = dk.displacement_from_points(p0, p1)
+    with pytest.warns(dk.estimate.DegenerateFramesWarning, match=r"3 of 8 frames.*\(5,\)"):
+        out = dk.estimate.displacement_from_points(p0, p1)
     assert np.isnan(out.translation[3]).all()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        dk.displacement_from_points(p0, p1, on_invalid="nan")
-    with pytest.raises(dk.DegenerateMarkersError, match=r"\(2,\), \(3,\), \(5,\)"):
-        dk.displacement_from_points(p0, p1, on_invalid="raise")
+        dk.estimate.displacement_from_points(p0, p1, on_invalid="nan")
+    with pytest.raises(dk.errors.DegenerateMarkersError, match=r"\(2,\), \(3,\), \(5,\)"):
+        dk.estimate.displacement_from_points(p0, p1, on_invalid="raise")
     with pytest.raises(ValueError, match="on_invalid"):
-        dk.displacement_from_points(p0, p1, on_invalid="ignore")
-    assert issubclass(dk.DegenerateFramesWarning, UserWarning)
+        dk.estimate.displacement_from_points(p0, p1, on_invalid="ignore")
+    assert issubclass(dk.estimate.DegenerateFramesWarning, UserWarning)
 
 
 @pytest.mark.parametrize("scale", [1e-3, 1.0, 1e3])
@@ -311,8 +311,8 @@ def test_collinear_test_is_scale_free(rng, scale):
 
 def test_all_nan_batch_unbatched(rng):
     p = _cloud(rng, (), 4)
-    with pytest.warns(dk.DegenerateFramesWarning, match="1 of 1"):
-        out = dk.displacement_from_points(p, np.full((4, 3), np.nan))
+    with pytest.warns(dk.estimate.DegenerateFramesWarning, match="1 of 1"):
+        out = dk.estimate.displacement_from_points(p, np.full((4, 3), np.nan))
     assert out.shape == () and np.isnan(out.rotation).all()
 
 
@@ -324,7 +324,7 @@ def test_min_markers(rng):
     assert fit.reason == PoseStatus.TOO_FEW_MARKERS and "fewer than 5" in fit.describe()
     with pytest.raises(ValueError, match="min_markers"):
         dk.fit_displacement(p0, p1, min_markers=2)
-    with pytest.raises(dk.DegenerateMarkersError, match="min_markers"):
+    with pytest.raises(dk.errors.DegenerateMarkersError, match="min_markers"):
         dk.fit_displacement(p0, p1, min_markers=6)
 
 
@@ -332,42 +332,43 @@ def test_min_markers(rng):
 def test_shape_errors(rng):
     a = _cloud(rng, (), 4)
     with pytest.raises(ValueError, match=r"\(4, 3\).*\(5, 3\)"):
-        dk.displacement_from_points(a, _cloud(rng, (), 5))
+        dk.estimate.displacement_from_points(a, _cloud(rng, (), 5))
     with pytest.raises(ValueError, match=r"\(2, 4, 3\).*\(3, 4, 3\)"):
-        dk.displacement_from_points(_cloud(rng, (2,), 4), _cloud(rng, (3,), 4))
+        dk.estimate.displacement_from_points(_cloud(rng, (2,), 4), _cloud(rng, (3,), 4))
     with pytest.raises(ValueError, match=r"\(4, 2\)"):
-        dk.displacement_from_points(a[:, :2], a[:, :2])
-    with pytest.raises(dk.DegenerateMarkersError, match="at least 3"):
-        dk.displacement_from_points(a[:2], a[:2])
+        dk.estimate.displacement_from_points(a[:, :2], a[:, :2])
+    with pytest.raises(dk.errors.DegenerateMarkersError, match="at least 3"):
+        dk.estimate.displacement_from_points(a[:2], a[:2])
     with pytest.raises(ValueError, match="method"):
-        dk.displacement_from_points(a, a, method="quaternion")
+        dk.estimate.displacement_from_points(a, a, method="quaternion")
 
 
 def test_lines_errors(rng):
     e = dk.DualVector.from_line(np.zeros((3, 3)), np.eye(3))
     with pytest.raises(ValueError, match="at least 3"):
-        dk.displacement_from_lines(e[:2], e[:2])
+        dk.estimate.displacement_from_lines(e[:2], e[:2])
     with pytest.raises(ValueError, match="different numbers"):
-        dk.displacement_from_lines(e, dk.DualVector.from_line(np.zeros((4, 3)), np.ones((4, 3))))
+        dk.estimate.displacement_from_lines(
+            e, dk.DualVector.from_line(np.zeros((4, 3)), np.ones((4, 3))))
     with pytest.raises(TypeError):
-        dk.displacement_from_lines(np.eye(3), e)
+        dk.estimate.displacement_from_lines(np.eye(3), e)
     # coplanar directions (three lines): no dual basis, the batch index is named
     good = dk.DualVector.from_line(rng.standard_normal((3, 3)), rng.standard_normal((3, 3)))
     flat = dk.DualVector.from_line(rng.standard_normal((3, 3)),
                                    [[1.0, 0, 0], [0, 1.0, 0], [1.0, 1.0, 0]])
     batch = dk.DualVector(np.stack([good.real, flat.real]), np.stack([good.dual, flat.dual]))
-    with pytest.raises(dk.DegenerateBasisError, match=r"\(1,\)"):
-        dk.displacement_from_lines(batch, batch)
+    with pytest.raises(dk.errors.DegenerateBasisError, match=r"\(1,\)"):
+        dk.estimate.displacement_from_lines(batch, batch)
     # parallel directions (least squares, n > 3)
     par = dk.DualVector.from_line(rng.standard_normal((2, 4, 3)),
                                   np.broadcast_to([0.0, 0.0, 1.0], (2, 4, 3)))
     par = dk.DualVector(np.stack([rng.standard_normal((4, 3)), par.real[1]]),
                         np.zeros((2, 4, 3)))
-    with pytest.raises(dk.DegenerateBasisError, match=r"parallel.*\(1,\)"):
-        dk.displacement_from_lines(par, par)
+    with pytest.raises(dk.errors.DegenerateBasisError, match=r"parallel.*\(1,\)"):
+        dk.estimate.displacement_from_lines(par, par)
     zero = dk.DualVector(np.zeros((3, 3)), np.eye(3))
-    with pytest.raises(dk.DegenerateBasisError, match="zero direction"):
-        dk.displacement_from_lines(zero, zero)
+    with pytest.raises(dk.errors.DegenerateBasisError, match="zero direction"):
+        dk.estimate.displacement_from_lines(zero, zero)
 
 
 def test_lines_nan_propagates(rng):
@@ -376,7 +377,7 @@ def test_lines_nan_propagates(rng):
     lines1 = R[:, None] @ lines0
     real = lines1.real.copy()
     real[1, 2] = np.nan
-    est = dk.displacement_from_lines(lines0, dk.DualVector(real, lines1.dual))
+    est = dk.estimate.displacement_from_lines(lines0, dk.DualVector(real, lines1.dual))
     assert np.isnan(est.rotation[1]).all()
     assert est[[0, 2]].allclose(R[[0, 2]], rtol=1e-11, atol=1e-11)
 
@@ -387,9 +388,9 @@ def test_batch_equals_loop(rng):
     R = dk.Displacement.random(rng, shape)
     p0 = _cloud(rng, shape, 4)
     p1 = _moved(R, p0) + 0.01 * rng.standard_normal(p0.shape)
-    est = dk.displacement_from_points(p0, p1)
+    est = dk.estimate.displacement_from_points(p0, p1)
     for idx in np.ndindex(*shape):
-        one = dk.displacement_from_points(p0[idx], p1[idx])
+        one = dk.estimate.displacement_from_points(p0[idx], p1[idx])
         assert_close(est.rotation[idx], one.rotation, 1.0, 1e-13)
         assert_close(est.translation[idx], one.translation, 1.0, 1e-13)
 
@@ -415,7 +416,7 @@ def test_fits_refuse_a_bad_tolerance(tol: float) -> None:
         dk.segment_poses(np.stack([p0, p0]), collinear_tol=tol)
     lines = dk.DualVector(np.eye(3), np.zeros((3, 3)))
     with pytest.raises(ValueError, match="displacement_from_lines: tol must be"):
-        dk.displacement_from_lines(lines, lines, tol=tol)
+        dk.estimate.displacement_from_lines(lines, lines, tol=tol)
 
 
 # ----------------------------------------------------- the QCP solver itself

@@ -37,13 +37,13 @@ def trans_err(true: dk.Displacement, est: dk.Displacement) -> float:
 
 def quiet(**kw):
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", dk.DegenerateMotionWarning)
+        warnings.simplefilter("ignore", dk.errors.DegenerateMotionWarning)
         return dk.calibrate_hand_eye(**kw)
 
 
 # ------------------------------------------------------------------ conventions
 def test_exports_and_warning_class() -> None:
-    assert issubclass(dk.DegenerateMotionWarning, UserWarning)
+    assert issubclass(dk.errors.DegenerateMotionWarning, UserWarning)
     for name in ("calibrate_hand_eye", "solve_ax_xb", "solve_ax_zb", "HandEyeResult",
                  "align_streams", "AlignedStreams", "DegenerateMotionWarning"):
         assert name in dk.__all__ and hasattr(dk, name)
@@ -225,7 +225,7 @@ def test_no_opencv_solver_closes_the_loops_better_on_both(kind: str) -> None:
                               rotation_sigma=(np.radians(0.02), np.radians(0.3)),
                               translation_sigma=(1e-4, 1e-3))
         with warnings.catch_warnings():
-            warnings.simplefilter("error", dk.DegenerateMotionWarning)
+            warnings.simplefilter("error", dk.errors.DegenerateMotionWarning)
             res = dk.calibrate_hand_eye(d.robot, d.camera)
         assert not res.degenerate
         ours = _loop_rms(d.robot, d.camera, res.X, res.Z)
@@ -279,11 +279,11 @@ def test_stations_that_do_not_move_are_an_error_not_a_zero_bound() -> None:
     d = simulate_hand_eye(6, seed=2)
     G = d.robot[np.zeros(6, dtype=int)]
     C = d.camera[np.zeros(6, dtype=int)]
-    with pytest.raises(dk.DegenerateMotionError, match="all 6 robot poses are the same"):
+    with pytest.raises(dk.errors.DegenerateMotionError, match="all 6 robot poses are the same"):
         dk.calibrate_hand_eye(G, C)
-    with pytest.raises(dk.DegenerateMotionError, match="motions A are the identity"):
+    with pytest.raises(dk.errors.DegenerateMotionError, match="motions A are the identity"):
         dk.solve_ax_xb(dk.Displacement.identity((3,)), dk.Displacement.identity((3,)))
-    with pytest.raises(dk.DegenerateMotionError, match="poses A are the same"):
+    with pytest.raises(dk.errors.DegenerateMotionError, match="poses A are the same"):
         dk.solve_ax_zb(G, C.inv())
 
 
@@ -304,7 +304,7 @@ def test_two_motions_about_different_axes_determine_x_without_a_warning(seed: in
     B = X.inv() @ A @ X
     for method in ("ml", "dual-tensor", "lines"):
         with warnings.catch_warnings():
-            warnings.simplefilter("error", dk.DegenerateMotionWarning)
+            warnings.simplefilter("error", dk.errors.DegenerateMotionWarning)
             Xh = dk.solve_ax_xb(A, B, method=method)
         assert np.abs(xi_error(X, Xh)).max() < 1e-9, method
 
@@ -315,7 +315,7 @@ def test_ax_xb_warnings_speak_of_motions_not_of_a_robot() -> None:
     w[:, 2] = [0.3, 0.7, -0.5, 1.1]                        # all about one axis
     A = dk.Displacement.exp(dk.DualVector(w, np.random.default_rng(0).normal(size=(4, 3))))
     B = X.inv() @ A @ X
-    with pytest.warns(dk.DegenerateMotionWarning) as rec:
+    with pytest.warns(dk.errors.DegenerateMotionWarning) as rec:
         dk.solve_ax_xb(A, B)
     text = " ".join(str(r.message) for r in rec)
     assert "motions A" in text and "robot" not in text and "Z" not in text
@@ -325,10 +325,10 @@ def test_given_noise_levels_that_do_not_fit_are_said() -> None:
     """0.5 meant as degrees but read as radians (28.6°), or levels far too small: a
     DataWarning says the loops disagree with them; levels that fit say nothing."""
     d = simulate_hand_eye(20, seed=1)
-    with pytest.warns(dk.DataWarning, match="rotations .* × what they predict.*radians"):
-        with pytest.warns(dk.LoopClosureWarning, match="with the noise levels estimated"):
+    with pytest.warns(dk.errors.DataWarning, match="rotations .* × what they predict.*radians"):
+        with pytest.warns(dk.errors.LoopClosureWarning, match="with the noise levels estimated"):
             quiet(robot=d.robot, camera=d.camera, rotation_sigma=0.5, translation_sigma=1e-3)
-    with pytest.warns(dk.DataWarning, match="translations"):
+    with pytest.warns(dk.errors.DataWarning, match="translations"):
         quiet(robot=d.robot, camera=d.camera, rotation_sigma=np.radians(0.5),
               translation_sigma=1e-6)
     with warnings.catch_warnings():
@@ -336,9 +336,9 @@ def test_given_noise_levels_that_do_not_fit_are_said() -> None:
         dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=np.radians(0.5),
                               translation_sigma=1e-3)
     # one level given, the other estimated: the given one is still tested
-    with pytest.warns(dk.DataWarning, match="translations"):
+    with pytest.warns(dk.errors.DataWarning, match="translations"):
         quiet(robot=d.robot, camera=d.camera, translation_sigma=1e-5)
-    with pytest.warns(dk.DataWarning, match="rotations"):
+    with pytest.warns(dk.errors.DataWarning, match="rotations"):
         quiet(robot=d.robot, camera=d.camera, rotation_sigma=np.radians(0.05))
 
 
@@ -521,7 +521,7 @@ def test_closed_form_method() -> None:
 # ------------------------------------------------------------------ degeneracy
 def test_planar_motion_is_flagged_and_named() -> None:
     d = simulate_hand_eye(20, kind="planar", seed=18)
-    with pytest.warns(dk.DegenerateMotionWarning, match="parallel") as rec:
+    with pytest.warns(dk.errors.DegenerateMotionWarning, match="parallel") as rec:
         res = dk.calibrate_hand_eye(d.robot, d.camera)
     assert "not determined" in str(rec[0].message) and "gripper origin" in str(rec[0].message)
     assert res.degenerate and res.unobservable.shape == (1, 6)
@@ -552,7 +552,7 @@ def test_pure_translations_are_flagged() -> None:
     G = dk.Displacement.from_rotation_translation(np.broadcast_to(R0, (10, 3, 3)),
                                                   rng.normal(size=(10, 3)))
     C = X.inv() @ G.inv() @ Z
-    with pytest.warns(dk.DegenerateMotionWarning, match="does not rotate"):
+    with pytest.warns(dk.errors.DegenerateMotionWarning, match="does not rotate"):
         res = dk.calibrate_hand_eye(G, C)
     assert res.unobservable.shape == (3, 6)
     np.testing.assert_allclose(np.asarray(res.X.rotation), np.asarray(X.rotation), atol=1e-9)
@@ -572,7 +572,7 @@ def test_small_rotations_are_never_wrong_without_a_flag(seed: int) -> None:
 @pytest.mark.parametrize("scale", [1.0, 1000.0])
 def test_general_and_translation_heavy_stations_are_not_flagged(scale: float) -> None:
     with warnings.catch_warnings():
-        warnings.simplefilter("error", dk.DegenerateMotionWarning)
+        warnings.simplefilter("error", dk.errors.DegenerateMotionWarning)
         for seed in range(24, 30):
             for kind, n in (("general", 10), ("general", 20), ("translations", 40)):
                 d = simulate_hand_eye(n, kind=kind, seed=seed, scale=scale)
@@ -651,7 +651,7 @@ def test_solve_ax_xb_planar_warns() -> None:
             np.stack([np.zeros(6), np.zeros(6), rng.uniform(0.3, 2, 6)], 1),
             np.zeros((6, 3)))).rotation), rng.normal(size=(6, 3)) * [1, 1, 0])
     B = X.inv() @ A @ X
-    with pytest.warns(dk.DegenerateMotionWarning):
+    with pytest.warns(dk.errors.DegenerateMotionWarning):
         dk.solve_ax_xb(A, B)
 
 
@@ -704,7 +704,7 @@ def test_bad_inputs() -> None:
         dk.calibrate_hand_eye(np.zeros((6, 3, 3)), d.camera)
     T = d.robot.as_matrix()
     T[2, :3, :3] *= 1.1
-    with pytest.raises(dk.NotOrthogonalError):
+    with pytest.raises(dk.errors.NotOrthogonalError):
         dk.calibrate_hand_eye(T, d.camera)
     T = d.robot.as_matrix()
     T[3, 0, 3] = np.nan
@@ -778,31 +778,31 @@ def test_loops_that_do_not_close_are_said_and_the_convention_named() -> None:
     from dualkin.demo import simulate_hand_eye
 
     d = simulate_hand_eye(20, seed=1)
-    with pytest.warns(dk.LoopClosureWarning, match="camera poses inverted"):
+    with pytest.warns(dk.errors.LoopClosureWarning, match="camera poses inverted"):
         res = dk.calibrate_hand_eye(d.robot, d.camera.inv())
     assert any("do not close" in m for m in res.messages)
     assert "do not close" in res.summary()
     # what the degeneracy analysis says under the wrong convention carries the caveat
     if res.degenerate:
         assert all("wrong pose convention" in m for m in res.messages[:-1])
-    with pytest.warns(dk.LoopClosureWarning, match="robot poses inverted"):
+    with pytest.warns(dk.errors.LoopClosureWarning, match="robot poses inverted"):
         dk.calibrate_hand_eye(d.robot.inv(), d.camera)
     with warnings.catch_warnings():
-        warnings.simplefilter("error", dk.LoopClosureWarning)
+        warnings.simplefilter("error", dk.errors.LoopClosureWarning)
         good = dk.calibrate_hand_eye(d.robot, d.camera)  # right conventions: no warning
     assert not good.messages
 
 
 def test_warnings_said_before_an_error_are_not_lost(monkeypatch) -> None:
     def boom(*args, **kwargs):
-        warnings.warn("calibrate_hand_eye: something said first", dk.DegenerateMotionWarning,
+        warnings.warn("calibrate_hand_eye: something said first", dk.errors.DegenerateMotionWarning,
                       stacklevel=2)
-        raise dk.NotConvergedError("calibrate_hand_eye: then it failed")
+        raise dk.errors.NotConvergedError("calibrate_hand_eye: then it failed")
 
     monkeypatch.setattr(he, "_run", boom)
     d = simulate_hand_eye(8, seed=2)
-    with pytest.warns(dk.DegenerateMotionWarning, match="said first"):
-        with pytest.raises(dk.NotConvergedError, match="then it failed"):
+    with pytest.warns(dk.errors.DegenerateMotionWarning, match="said first"):
+        with pytest.raises(dk.errors.NotConvergedError, match="then it failed"):
             dk.calibrate_hand_eye(d.robot, d.camera)
 
 
@@ -826,7 +826,7 @@ def test_warnings_follow_the_callers_filters_and_point_at_the_caller() -> None:
         warnings.simplefilter("default")
         for _ in range(3):
             dk.calibrate_hand_eye(d.robot, d.camera)
-    got = [w for w in rec if issubclass(w.category, dk.DegenerateMotionWarning)]
+    got = [w for w in rec if issubclass(w.category, dk.errors.DegenerateMotionWarning)]
     assert len(got) == 1
     assert got[0].filename == __file__
 
@@ -835,7 +835,7 @@ def test_closed_form_on_planar_motion_is_told_to_use_ml() -> None:
     """The closed form alone cannot fix the translation along a planar robot's axis, so its
     loops do not close; the warning says that maximum likelihood closes them."""
     d = simulate_hand_eye(20, kind="planar", seed=1)
-    with pytest.warns(dk.LoopClosureWarning, match="maximum-likelihood refinement"):
+    with pytest.warns(dk.errors.LoopClosureWarning, match="maximum-likelihood refinement"):
         quiet(robot=d.robot, camera=d.camera, method="dual-tensor")
 
 

@@ -69,7 +69,7 @@ def test_fha_scatter_matches_woltring(rng, axis_point):
         x = p + (((a - p) @ u) / (uh @ u))[:, None] * uh
         pos_rms = np.sqrt(np.mean(np.sum((x - a) ** 2, axis=1)))
         D = np.linalg.norm(a)  # the cluster centroid is at the origin at angle 0
-        want_dir, want_pos = dk.fha_error(SIGMA, 4, R_SPREAD, al, distance=D)
+        want_dir, want_pos = dk.biomech.fha_error(SIGMA, 4, R_SPREAD, al, distance=D)
         rows.append((deg, dir_rms, float(want_dir), pos_rms, float(want_pos)))
         assert abs(dir_rms / want_dir - 1.0) < 0.2, (deg, dir_rms, want_dir)
         assert abs(pos_rms / want_pos - 1.0) < 0.2, (deg, pos_rms, want_pos)
@@ -88,28 +88,28 @@ def test_fha_scatter_matches_woltring(rng, axis_point):
 
 def test_fha_error_formula():
     al = np.radians([1.0, 5.0, 45.0, 90.0])
-    d, p = dk.fha_error(0.5, 4, 50.0, al)
+    d, p = dk.biomech.fha_error(0.5, 4, 50.0, al)
     assert_close(d, np.sqrt(6) * 0.5 / (2 * 50.0 * 2 * np.sin(al / 2)), rtol=1e-14)
     assert_close(p, 0.5 / (2 * np.sin(al / 2)), rtol=1e-14)  # σ/(√m sin(α/2)), m = 4
     # small-angle limit: Woltring's √6 σ/(√m r α)
-    d1, _ = dk.fha_error(0.5, 4, 50.0, 1e-4)
+    d1, _ = dk.biomech.fha_error(0.5, 4, 50.0, 1e-4)
     assert abs(d1 / (np.sqrt(6) * 0.5 / (2 * 50.0 * 1e-4)) - 1) < 1e-8
     # distance and slide add in quadrature
-    _, pD = dk.fha_error(0.5, 4, 50.0, al, distance=100.0)
+    _, pD = dk.biomech.fha_error(0.5, 4, 50.0, al, distance=100.0)
     assert_close(pD, p * np.sqrt(1 + 0.75 * 4), rtol=1e-14)
-    _, pd = dk.fha_error(0.5, 4, 50.0, al, translation=10.0)
+    _, pd = dk.biomech.fha_error(0.5, 4, 50.0, al, translation=10.0)
     assert np.all(pd > p)
 
 
 def test_marker_spread():
-    assert abs(float(dk.marker_spread(TETRA)) - R_SPREAD) < 1e-12
+    assert abs(float(dk.biomech.marker_spread(TETRA)) - R_SPREAD) < 1e-12
     m = np.stack([TETRA, TETRA * 2])
     m[1, 0] = np.nan  # ignored
-    got = dk.marker_spread(m)
+    got = dk.biomech.marker_spread(m)
     want = np.sqrt(np.mean(np.sum((m[1, 1:] - m[1, 1:].mean(0)) ** 2, axis=1)))
     assert_close(got, [R_SPREAD, want], rtol=1e-12)
     with pytest.raises(ValueError, match="shape"):
-        dk.marker_spread(np.zeros((4, 2)))
+        dk.biomech.marker_spread(np.zeros((4, 2)))
 
 
 # ------------------------------------------------------------ finite axes
@@ -230,11 +230,11 @@ def test_reference_frame_fallback(rng):
     rel = dk.segment_poses(markers, reference_frame=-2)
     assert rel.reference_frame == 8
     markers[:, 1] = np.nan
-    with pytest.raises(dk.DegenerateMarkersError, match="no frame"):
+    with pytest.raises(dk.errors.DegenerateMarkersError, match="no frame"):
         dk.segment_poses(markers)
     with pytest.raises(ValueError, match="frames"):
         dk.segment_poses(np.zeros((5, 4, 3)), np.zeros((6, 3, 3)))
-    with pytest.raises(dk.DegenerateMarkersError, match="3"):
+    with pytest.raises(dk.errors.DegenerateMarkersError, match="3"):
         dk.segment_poses(np.zeros((5, 2, 3)))
 
 
@@ -287,7 +287,7 @@ def test_isa_error_estimate_matches_scatter(rng):
     v = isa.valid.copy()
     v[:5] = v[-5:] = False
     scatter = np.sqrt(np.mean(_line_angle(isa.direction[v], [0.0, 0, 1]) ** 2))
-    want, _ = dk.fha_error(SIGMA, 4, R_SPREAD, w * 2 / rate)
+    want, _ = dk.biomech.fha_error(SIGMA, 4, R_SPREAD, w * 2 / rate)
     assert abs(scatter / want - 1) < 0.2
     assert abs(np.median(isa.direction_error[v]) / want - 1) < 0.1
 
@@ -504,14 +504,14 @@ def test_coincident_markers_are_never_a_template(backend) -> None:
         dk.set_backend(backend)
         fit = dk.fit_displacement(np.zeros((3000, 4, 3)), m[1:2].repeat(3000, 0))
         assert not fit.valid.any()
-        assert (fit.reason == dk.PoseStatus.COLLINEAR).all()
+        assert (fit.reason == dk.estimate.PoseStatus.COLLINEAR).all()
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", dk.DegenerateFramesWarning)
+            warnings.simplefilter("ignore", dk.estimate.DegenerateFramesWarning)
             rel = dk.segment_poses(m, reference_frame=0)
         assert rel.reference_frame == 1  # falls forward to the next usable frame
         assert rel.valid[1:5].all() and not rel.valid[0] and not rel.valid[5]
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", dk.DegenerateFramesWarning)
+            warnings.simplefilter("ignore", dk.estimate.DegenerateFramesWarning)
             rel = dk.segment_poses(m, reference_frame=5)
         assert rel.reference_frame == 6
     finally:

@@ -266,5 +266,5 @@ def test_item19_non_utf8_names_for_every_reader(tmp_path):
 
 
 def test_datawarning_is_public_and_a_userwarning():
-    assert issubclass(dk.DataWarning, UserWarning)
-    assert dk.DataWarning is DataWarning
+    assert issubclass(dk.errors.DataWarning, UserWarning)
+    assert dk.errors.DataWarning is DataWarning

@@ -123,14 +123,14 @@ class TestFiniteDifferences:
     def test_left_jacobian(self, rng: np.random.Generator, angle: object) -> None:
         a = rng.uniform(0, np.pi, 30) if angle == "random" else angle
         psi = random_psi(rng, 30, a)  # type: ignore[arg-type]
-        J = dk.left_jacobian(psi).as_block_matrix()
+        J = dk.kinematics.left_jacobian(psi).as_block_matrix()
         assert np.abs(J - fd_jacobian(psi, "left")).max() < 1e-8
 
     @pytest.mark.parametrize("angle", ANGLES, ids=str)
     def test_right_jacobian(self, rng: np.random.Generator, angle: object) -> None:
         a = rng.uniform(0, np.pi, 30) if angle == "random" else angle
         psi = random_psi(rng, 30, a)  # type: ignore[arg-type]
-        J = dk.right_jacobian(psi).as_block_matrix()
+        J = dk.kinematics.right_jacobian(psi).as_block_matrix()
         assert np.abs(J - fd_jacobian(psi, "right")).max() < 1e-8
 
     @pytest.mark.parametrize("angle", ANGLES, ids=str)
@@ -140,7 +140,8 @@ class TestFiniteDifferences:
         psi = random_psi(rng, 20, a)  # type: ignore[arg-type]
         R = dk.Displacement.exp(psi)
         h = 1e-7 if angle == np.pi - 1e-6 else 1e-6  # steps must not cross π, where log jumps
-        for side, fn in (("left", dk.left_jacobian_inv), ("right", dk.right_jacobian_inv)):
+        for side, fn in (("left", dk.kinematics.left_jacobian_inv),
+                         ("right", dk.kinematics.right_jacobian_inv)):
             Ji = fn(psi).as_block_matrix()
             for k in range(6):
                 e = np.zeros((20, 6))
@@ -156,7 +157,7 @@ class TestFiniteDifferences:
 
     def test_pure_translation_and_identity(self) -> None:
         psi = dk.DualVector([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [[1.0, -2.0, 0.5], [0.0, 0.0, 0.0]])
-        J = dk.left_jacobian(psi).as_block_matrix()
+        J = dk.kinematics.left_jacobian(psi).as_block_matrix()
         assert np.abs(J - fd_jacobian(psi, "left")).max() < 1e-8
         assert np.array_equal(J[1], np.eye(6))
         # ω = 0: J_l = I + ½ ad ψ exactly (every higher power of ad ψ vanishes)
@@ -168,10 +169,10 @@ class TestAgainstPeers:
     def test_barfoot_reordered(self, rng: np.random.Generator) -> None:
         """The 6×6 Jacobians of manif/Sophus/Barfoot act on (v, ω): P J P with P the block swap."""
         psi = random_psi(rng, 200, rng.uniform(0.05, np.pi - 1e-6, 200), vscale=3.0)
-        Jl = dk.left_jacobian(psi).as_block_matrix()
-        Jli = dk.left_jacobian_inv(psi).as_block_matrix()
-        Jr = dk.right_jacobian(psi).as_block_matrix()
-        Jri = dk.right_jacobian_inv(psi).as_block_matrix()
+        Jl = dk.kinematics.left_jacobian(psi).as_block_matrix()
+        Jli = dk.kinematics.left_jacobian_inv(psi).as_block_matrix()
+        Jr = dk.kinematics.right_jacobian(psi).as_block_matrix()
+        Jri = dk.kinematics.right_jacobian_inv(psi).as_block_matrix()
         for i in range(200):
             xvw = np.concatenate([psi.dual[i], psi.real[i]])
             ref = barfoot_left(xvw)
@@ -186,8 +187,8 @@ class TestAgainstPeers:
     @pytest.mark.parametrize("angle", [1e-12, 1e-8, 1e-5, 1e-3, 0.01])
     def test_small_angles_against_series(self, rng: np.random.Generator, angle: float) -> None:
         psi = random_psi(rng, 20, angle, vscale=2.0)
-        J = dk.left_jacobian(psi).as_block_matrix()
-        Jr = dk.right_jacobian(psi).as_block_matrix()
+        J = dk.kinematics.left_jacobian(psi).as_block_matrix()
+        Jr = dk.kinematics.right_jacobian(psi).as_block_matrix()
         for i in range(20):
             x = coords(psi[i])
             assert np.abs(J[i] - series_left(x)).max() < 1e-14
@@ -199,8 +200,8 @@ class TestAgainstPeers:
             [rng.uniform(0, np.pi, 40), [0.0, 1e-12, 1e-8, np.pi - 1e-8, np.pi]]
         )
         psi = random_psi(rng, angles.size, angles)
-        J = dk.left_jacobian(psi).as_block_matrix()
-        Ji = dk.left_jacobian_inv(psi).as_block_matrix()
+        J = dk.kinematics.left_jacobian(psi).as_block_matrix()
+        Ji = dk.kinematics.left_jacobian_inv(psi).as_block_matrix()
         for i in range(angles.size):
             x = coords(psi[i])  # pytransform3d's exponential coordinates are (ω, v) too
             assert np.abs(J[i] - pt.left_jacobian_SE3(x)).max() < 1e-12
@@ -216,8 +217,8 @@ class TestIdentities:
         psi = random_psi(rng, 50, angle, vscale=10.0)
         eye = np.eye(6)
         for J, Ji in (
-            (dk.left_jacobian(psi), dk.left_jacobian_inv(psi)),
-            (dk.right_jacobian(psi), dk.right_jacobian_inv(psi)),
+            (dk.kinematics.left_jacobian(psi), dk.kinematics.left_jacobian_inv(psi)),
+            (dk.kinematics.right_jacobian(psi), dk.kinematics.right_jacobian_inv(psi)),
         ):
             P = (Ji @ J).as_block_matrix()
             scale = np.abs(Ji.as_block_matrix()).max(axis=(-2, -1)) * np.abs(
@@ -228,15 +229,16 @@ class TestIdentities:
 
     def test_inverse_to_1e12_at_unit_scale(self, rng: np.random.Generator) -> None:
         psi = random_psi(rng, 1000, rng.uniform(0, np.pi, 1000))
-        P = (dk.left_jacobian_inv(psi) @ dk.left_jacobian(psi)).as_block_matrix()
+        P = (dk.kinematics.left_jacobian_inv(psi)
+             @ dk.kinematics.left_jacobian(psi)).as_block_matrix()
         assert np.abs(P - np.eye(6)).max() < 1e-12
 
     def test_structure(self, rng: np.random.Generator) -> None:
         psi = random_psi(rng, 40, rng.uniform(0, np.pi, 40))
         R = dk.Displacement.exp(psi)
-        Jl, Jr = dk.left_jacobian(psi), dk.right_jacobian(psi)
+        Jl, Jr = dk.kinematics.left_jacobian(psi), dk.kinematics.right_jacobian(psi)
         assert (Jl @ psi).allclose(psi, rtol=0, atol=1e-14)  # J ψ = ψ
-        assert (dk.left_jacobian_inv(psi) @ psi).allclose(psi, rtol=0, atol=1e-14)
+        assert (dk.kinematics.left_jacobian_inv(psi) @ psi).allclose(psi, rtol=0, atol=1e-14)
         assert np.allclose(
             np.einsum("nij,nj->ni", Jl.real, psi.dual), R.translation, rtol=0, atol=1e-14
         )  # ρ = V v
@@ -250,10 +252,10 @@ class TestIdentities:
         x = rng.standard_normal((*shape, 6))
         psi = dk.DualVector(x[..., :3], x[..., 3:])
         for fn in (
-            dk.left_jacobian,
-            dk.right_jacobian,
-            dk.left_jacobian_inv,
-            dk.right_jacobian_inv,
+            dk.kinematics.left_jacobian,
+            dk.kinematics.right_jacobian,
+            dk.kinematics.left_jacobian_inv,
+            dk.kinematics.right_jacobian_inv,
         ):
             J = fn(psi)
             assert J.shape == shape
@@ -267,23 +269,23 @@ class TestIdentities:
 
     def test_rotation_vector_input(self) -> None:
         w = np.array([0.1, 0.2, 0.3])
-        J = dk.left_jacobian(w)
+        J = dk.kinematics.left_jacobian(w)
         assert np.array_equal(J.dual, np.zeros((3, 3)))
         assert np.allclose(J.real, so3_left(w), rtol=0, atol=1e-15)
 
     def test_bad_input(self) -> None:
         with pytest.raises(ValueError, match=r"\(\.\.\., 6\)"):
-            dk.left_jacobian(np.zeros(5))
+            dk.kinematics.left_jacobian(np.zeros(5))
         with pytest.raises(TypeError):
-            dk.right_jacobian("abc")
+            dk.kinematics.right_jacobian("abc")
 
     def test_float32(self) -> None:
         psi = dk.DualVector(
             np.array([0.3, 0.1, -2.0], np.float32), np.array([1.0, 0.0, 2.0], np.float32)
         )
-        J = dk.left_jacobian(psi)
+        J = dk.kinematics.left_jacobian(psi)
         assert J.dtype == np.float32
-        ref = dk.left_jacobian(psi.astype(np.float64)).as_block_matrix()
+        ref = dk.kinematics.left_jacobian(psi.astype(np.float64)).as_block_matrix()
         assert np.abs(J.as_block_matrix() - ref).max() < 1e-6
 
 
@@ -323,7 +325,7 @@ class TestBlockMatrix:
 
     def test_spin_is_ad(self, rng: np.random.Generator) -> None:
         x = rng.standard_normal(6)
-        assert np.array_equal(dk.spin(dk.DualVector(x[:3], x[3:])).as_block_matrix(), ad(x))
+        assert np.array_equal(dk.dual.spin(dk.DualVector(x[:3], x[3:])).as_block_matrix(), ad(x))
 
 
 # ---------------------------------------------------- body acceleration term
@@ -339,7 +341,7 @@ def test_body_acceleration_term_by_differences(rng: np.random.Generator) -> None
         return dk.DualVector(x[:, :3], x[:, 3:])
 
     def body(c: np.ndarray, t: float) -> np.ndarray:
-        return coords(dk.right_jacobian(p_of(c, t)) @ pd_of(c, t))
+        return coords(dk.kinematics.right_jacobian(p_of(c, t)) @ pd_of(c, t))
 
     for scale in (1e-6, 1e-2, 0.5, 1.5):
         c = scale * rng.standard_normal((4, 40, 6))  # p(t) = c1 t + c2 t² + c3 t³ at t = 1
@@ -348,7 +350,7 @@ def test_body_acceleration_term_by_differences(rng: np.random.Generator) -> None
         fd = (body(c, 1 + h) - body(c, 1 - h)) / (2 * h)
         x2 = 2 * c[2] + 6 * c[3]
         got = coords(
-            dk.right_jacobian(p_of(c, 1.0)) @ dk.DualVector(x2[:, :3], x2[:, 3:])
+            dk.kinematics.right_jacobian(p_of(c, 1.0)) @ dk.DualVector(x2[:, :3], x2[:, 3:])
             + body_acceleration_term(p_of(c, 1.0), pd_of(c, 1.0))
         )
         assert np.abs(got - fd).max() < 1e-8 * max(1.0, np.abs(fd).max())
@@ -422,6 +424,6 @@ def test_derivatives_use_public_jacobian(shape: tuple[int, ...]) -> None:
     R = dk.Displacement.exp(
         xi * t.reshape((-1,) + (1,) * len(shape)) + dk.DualVector(np.zeros((*shape, 3)))
     )
-    tw = dk.twists_from_displacements(R, t, smoothing=5.0)
+    tw = dk.kinematics.twists_from_displacements(R, t, smoothing=5.0)
     assert np.allclose(tw.real, np.broadcast_to(xi.real, tw.real.shape), atol=1e-10)
     assert np.allclose(tw.dual, np.broadcast_to(xi.dual, tw.dual.shape), atol=1e-10)

@@ -231,5 +231,5 @@ class TestWeightsAndData:
 
         monkeypatch.setattr(mean_module, "_MAX_ITER", 1)
         R = cluster(rng, 50, 0.5)
-        with pytest.raises(dk.NotConvergedError, match="did not converge"):
+        with pytest.raises(dk.errors.NotConvergedError, match="did not converge"):
             R.mean()

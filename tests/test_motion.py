@@ -76,8 +76,8 @@ class TwoScrewMotion:
         """(R, R_dot, R_ddot) built with the library's helpers from the exact 4×4 derivatives."""
         T, Td, Tdd = self.derivatives(t)
         R = dk.Displacement.from_matrix(T)
-        Rd = dk.displacement_rate(R, Td[..., :3, :3], Td[..., :3, 3])
-        Rdd = dk.displacement_acceleration(R, Td[..., :3, :3], Td[..., :3, 3],
+        Rd = dk.kinematics.displacement_rate(R, Td[..., :3, :3], Td[..., :3, 3])
+        Rdd = dk.kinematics.displacement_acceleration(R, Td[..., :3, :3], Td[..., :3, 3],
                                            Tdd[..., :3, :3], Tdd[..., :3, 3])
         return R, Rd, Rdd
 
@@ -115,7 +115,7 @@ def test_velocity_tensor_matches_modern_robotics(shape, rng):
     t = 0.37
     T, Td, _ = m.derivatives(t)
     R, Rd, _ = m.dk_at(t)
-    Phi = dk.velocity_tensor(R, Rd)
+    Phi = dk.kinematics.velocity_tensor(R, Rd)
     assert isinstance(Phi, dk.DualTensor) and Phi.shape == shape
     (ws, vs), (wb, vb) = mr_twists(T, Td)
     ref = 1 + np.abs(ws).max() + np.abs(vs).max()
@@ -124,22 +124,22 @@ def test_velocity_tensor_matches_modern_robotics(shape, rng):
     assert_close(Phi.dual, -np.swapaxes(Phi.dual, -1, -2), ref, 1e-13, "Du Φ skew")
     assert_close(Phi.real, hat(ws), ref, 1e-13, "Re Φ = ω̃")
     assert_close(Phi.dual, hat(vs), ref, 1e-13, "Du Φ = ṽ")
-    tw = dk.spatial_twist(R, Rd)
+    tw = dk.kinematics.spatial_twist(R, Rd)
     assert_close(tw.real, ws, ref, 1e-13, "ω")
     assert_close(tw.dual, vs, ref, 1e-13, "v")
     # v = ρ̇ − ω × ρ, the velocity of the body point at the origin
     assert_close(tw.dual, Td[..., :3, 3] - np.cross(ws, T[..., :3, 3]), ref, 1e-13, "ρ̇ − ω×ρ")
-    bt = dk.body_twist(R, Rd)
+    bt = dk.kinematics.body_twist(R, Rd)
     assert bt.shape == shape
     assert_close(bt.real, wb, ref, 1e-13, "ω_b")
     assert_close(bt.dual, vb, ref, 1e-13, "v_b")
     assert_close(bt.dual, np.einsum("...ji,...j->...i", T[..., :3, :3], Td[..., :3, 3]),
                  ref, 1e-13, "v_b = Qᵀρ̇")
     # adjoint: spatial = R @ body, and back
-    s2 = dk.body_to_spatial(R, bt)
+    s2 = dk.kinematics.body_to_spatial(R, bt)
     assert_close(s2.real, ws, ref, 1e-13, "R @ body (ω)")
     assert_close(s2.dual, vs, ref, 1e-13, "R @ body (v)")
-    b2 = dk.spatial_to_body(R, tw)
+    b2 = dk.kinematics.spatial_to_body(R, tw)
     assert_close(b2.real, wb, ref, 1e-13, "R⁻¹ @ spatial (ω)")
     assert_close(b2.dual, vb, ref, 1e-13, "R⁻¹ @ spatial (v)")
 
@@ -165,15 +165,16 @@ def test_velocity_tensor_accepts_dual_tensor_and_checks_types(rng):
     m = TwoScrewMotion(rng, ())
     R, Rd, _ = m.dk_at(0.2)
     plain = dk.DualTensor(R.real, R.dual)
-    assert dk.velocity_tensor(plain, Rd).allclose(dk.velocity_tensor(R, Rd), 1e-13, 1e-13)
+    assert dk.kinematics.velocity_tensor(plain, Rd).allclose(dk.kinematics.velocity_tensor(R, Rd),
+                                                             1e-13, 1e-13)
     with pytest.raises(TypeError, match="R_dot"):
-        dk.velocity_tensor(R, Rd.real)
+        dk.kinematics.velocity_tensor(R, Rd.real)
     with pytest.raises(TypeError, match="Displacement"):
-        dk.velocity_tensor(R.as_matrix(), Rd)
+        dk.kinematics.velocity_tensor(R.as_matrix(), Rd)
     with pytest.raises(TypeError, match="DualVector"):
-        dk.point_velocity(np.zeros(6), np.zeros(3))
+        dk.kinematics.point_velocity(np.zeros(6), np.zeros(3))
     with pytest.raises(ValueError, match=r"\(\.\.\., 3\)"):
-        dk.point_velocity(dk.DualVector(np.zeros(3)), np.zeros(2))
+        dk.kinematics.point_velocity(dk.DualVector(np.zeros(3)), np.zeros(2))
 
 
 @over_shapes
@@ -187,8 +188,8 @@ def test_point_velocity_matches_trajectory(shape, rng):
         return np.einsum("...ij,...nj->...ni", T[..., :3, :3], x0) + T[..., None, :3, 3]
 
     R, Rd, _ = m.dk_at(t)
-    tw = dk.spatial_twist(R, Rd)
-    got = dk.point_velocity(tw.reshape(shape + (1,)), x(t))
+    tw = dk.kinematics.spatial_twist(R, Rd)
+    got = dk.kinematics.point_velocity(tw.reshape(shape + (1,)), x(t))
     assert got.shape == shape + (5, 3)
     want = stencil1(x, t, 1e-3)
     assert_close(got, want, 1 + np.abs(want).max(), 1e-9, "ẋ = v + ω × x")
@@ -200,18 +201,18 @@ def test_acceleration_tensor_both_ways_and_point_acceleration(shape, rng):
     m = TwoScrewMotion(rng, shape)
     t = 0.45
     R, Rd, Rdd = m.dk_at(t)
-    Psi = dk.acceleration_tensor(R, Rdd)
+    Psi = dk.kinematics.acceleration_tensor(R, Rdd)
     assert isinstance(Psi, dk.DualTensor) and Psi.shape == shape
 
     # Ψ = Φ̇ + Φ², with Φ̇ from a finite difference of Φ(t)
     def phi(s):
         Rs, Rds, _ = m.dk_at(s)
-        P = dk.velocity_tensor(Rs, Rds)
+        P = dk.kinematics.velocity_tensor(Rs, Rds)
         return np.stack([P.real, P.dual])
 
     Pd = stencil1(phi, t, 1e-3)
-    Phi = dk.velocity_tensor(R, Rd)
-    Psi2 = dk.acceleration_tensor_from_velocity(Phi, dk.DualTensor(Pd[0], Pd[1]))
+    Phi = dk.kinematics.velocity_tensor(R, Rd)
+    Psi2 = dk.kinematics.acceleration_tensor_from_velocity(Phi, dk.DualTensor(Pd[0], Pd[1]))
     ref = 1 + np.abs(Psi.real).max() + np.abs(Psi.dual).max()
     assert_close(Psi2.real, Psi.real, ref, 1e-9, "Re(Φ̇ + Φ²) = Re R̈Rᵀ")
     assert_close(Psi2.dual, Psi.dual, ref, 1e-9, "Du(Φ̇ + Φ²) = Du R̈Rᵀ")
@@ -226,7 +227,8 @@ def test_acceleration_tensor_both_ways_and_point_acceleration(shape, rng):
         T = m.T(s)
         return np.einsum("...ij,...nj->...ni", T[..., :3, :3], x0) + T[..., None, :3, 3]
 
-    got = dk.point_acceleration(Psi.reshape(shape + (1,)), Phi.vect().reshape(shape + (1,)), x(t))
+    got = dk.kinematics.point_acceleration(Psi.reshape(shape + (1,)),
+                                           Phi.vect().reshape(shape + (1,)), x(t))
     assert got.shape == shape + (4, 3)
     want = stencil2(x, t, 1e-3)
     assert_close(got, want, 1 + np.abs(want).max(), 1e-7, "ẍ from Ψ")
@@ -240,11 +242,11 @@ def test_constant_screw_motion():
     xi = dk.DualVector(alpha * u, d * u + alpha * np.cross(p, u))
     t = np.array([0.0, 0.3, 1.1, 2.5])
     R = dk.Displacement.exp(xi * t)
-    Rd = dk.spin(xi) @ R  # Ṙ = ξ̃ R
-    tw = dk.spatial_twist(R, Rd)
+    Rd = dk.dual.spin(xi) @ R  # Ṙ = ξ̃ R
+    tw = dk.kinematics.spatial_twist(R, Rd)
     assert_close(tw.real, np.broadcast_to(xi.real, (4, 3)), 1.0, 1e-14, "ω")
     assert_close(tw.dual, np.broadcast_to(xi.dual, (4, 3)), 1.0, 1e-14, "v")
-    isa = dk.instantaneous_screw(tw)
+    isa = dk.kinematics.instantaneous_screw(tw)
     foot = p - np.dot(p, u) * u  # point of the axis closest to the origin
     assert_close(isa.direction, np.broadcast_to(u, (4, 3)), 1.0, 1e-14, "direction")
     assert_close(isa.point, np.broadcast_to(foot, (4, 3)), 1.0, 1e-14, "point")
@@ -256,7 +258,7 @@ def test_constant_screw_motion():
     assert_close(s.point, isa.point[1:], 1.0, 1e-12, "finite screw axis")
     # sampled: recovered exactly
     tt = np.cumsum(np.r_[0.0, np.tile([0.01, 0.025, 0.004], 10)])
-    est = dk.twists_from_displacements(dk.Displacement.exp(xi * tt), tt)
+    est = dk.kinematics.twists_from_displacements(dk.Displacement.exp(xi * tt), tt)
     assert_close(est.real, np.broadcast_to(xi.real, est.real.shape), 1.0, 1e-12, "sampled ω")
     assert_close(est.dual, np.broadcast_to(xi.dual, est.dual.shape), 1.0, 1e-12, "sampled v")
 
@@ -277,25 +279,26 @@ def test_rolling_wheel():
     rhod = np.stack([xd, 0 * t, 0 * t], -1)
     rhodd = np.stack([xdd, 0 * t, 0 * t], -1)
     R = dk.Displacement.from_rotation_translation(Q, rho)
-    Rd = dk.displacement_rate(R, Qd, rhod)
-    Rdd = dk.displacement_acceleration(R, Qd, rhod, Qdd, rhodd)
-    tw = dk.spatial_twist(R, Rd)
-    isa = dk.instantaneous_screw(tw)
+    Rd = dk.kinematics.displacement_rate(R, Qd, rhod)
+    Rdd = dk.kinematics.displacement_acceleration(R, Qd, rhod, Qdd, rhodd)
+    tw = dk.kinematics.spatial_twist(R, Rd)
+    isa = dk.kinematics.instantaneous_screw(tw)
     contact = np.stack([x, 0 * t, 0 * t], -1)
     assert_close(isa.direction, np.broadcast_to([0.0, 1.0, 0.0], (3, 3)), 1.0, 1e-14, "axle dir")
     assert_close(isa.distance_to(contact), np.zeros(3), 1.0, 1e-13, "ISA through the contact")
     assert_close(isa.point, contact, 1.0, 1e-13, "ISA point")
     assert_close(isa.pitch, np.zeros(3), 1.0, 1e-14, "pitch")
     assert_close(isa.angular_speed, thd, 1.0, 1e-14, "ω = ẋ/r")
-    assert_close(dk.point_velocity(tw, contact), np.zeros((3, 3)), 1.0, 1e-13, "no slip")
+    assert_close(dk.kinematics.point_velocity(tw, contact), np.zeros((3, 3)), 1.0, 1e-13, "no slip")
     top = contact + [0.0, 0.0, 2 * r]
-    assert_close(dk.point_velocity(tw, top), 2 * rhod, 1.0, 1e-13, "top moves at 2ẋ")
+    assert_close(dk.kinematics.point_velocity(tw, top), 2 * rhod, 1.0, 1e-13, "top moves at 2ẋ")
     # the contact point accelerates straight up at r θ̇² (tangential terms cancel)
-    Psi = dk.acceleration_tensor(R, Rdd)
-    acc = dk.point_acceleration(Psi, tw, contact)
+    Psi = dk.kinematics.acceleration_tensor(R, Rdd)
+    acc = dk.kinematics.point_acceleration(Psi, tw, contact)
     want = np.stack([0 * t, 0 * t, r * thd**2], -1)
     assert_close(acc, want, 1.0, 1e-13, "contact acceleration")
-    assert_close(dk.point_acceleration(Psi, tw, rho), rhodd, 1.0, 1e-13, "centre acceleration")
+    assert_close(dk.kinematics.point_acceleration(Psi, tw, rho), rhodd, 1.0, 1e-13,
+                 "centre acceleration")
 
 
 def test_spin_about_fixed_offset_axis_while_sliding():
@@ -308,14 +311,15 @@ def test_spin_about_fixed_offset_axis_while_sliding():
     Q = R.rotation
     Qd = thd[:, None, None] * hat(u) @ Q
     rhod = -np.einsum("kij,j->ki", Qd, p) + dd[:, None] * u  # ρ = (I − Q) p + d u
-    tw = dk.spatial_twist(R, dk.displacement_rate(R, Qd, rhod))
-    isa = dk.instantaneous_screw(tw)
+    tw = dk.kinematics.spatial_twist(R, dk.kinematics.displacement_rate(R, Qd, rhod))
+    isa = dk.kinematics.instantaneous_screw(tw)
     assert_close(isa.direction, np.broadcast_to(u, (3, 3)), 1.0, 1e-14, "direction")
     assert_close(isa.distance_to(p), np.zeros(3), 1.0, 1e-13, "through p")
     assert_close(isa.pitch, dd / thd, 1.0, 1e-13, "pitch = ḋ/θ̇")
     assert_close(isa.sliding_speed, dd, 1.0, 1e-13, "sliding speed")
     on_axis = p + 3.0 * u
-    assert_close(dk.point_velocity(tw, on_axis), dd[:, None] * u, 1.0, 1e-13, "slides along")
+    assert_close(dk.kinematics.point_velocity(tw, on_axis), dd[:, None] * u, 1.0, 1e-13,
+                 "slides along")
 
 
 # ------------------------------------------------------------------------ ISA
@@ -323,7 +327,7 @@ def test_spin_about_fixed_offset_axis_while_sliding():
 def test_isa_of_random_twists(shape, rng):
     w = rng.normal(size=shape + (3,))
     v = 3.0 * rng.normal(size=shape + (3,))
-    isa = dk.instantaneous_screw(dk.DualVector(w, v))
+    isa = dk.kinematics.instantaneous_screw(dk.DualVector(w, v))
     assert isinstance(isa, dk.InstantaneousScrew) and isa.shape == shape
     nw = np.linalg.norm(w, axis=-1)
     wv = np.einsum("...i,...i->...", w, v)
@@ -336,7 +340,7 @@ def test_isa_of_random_twists(shape, rng):
     # body points on the ISA move along it at speed |p|‖ω‖
     lam = rng.normal(size=shape)
     pts = isa.point + lam[..., None] * isa.direction
-    vel = dk.point_velocity(dk.DualVector(w, v), pts)
+    vel = dk.kinematics.point_velocity(dk.DualVector(w, v), pts)
     assert_close(np.linalg.norm(vel, axis=-1), np.abs(isa.pitch) * nw, 10.0, 1e-13, "speed")
     assert_close(vel, isa.sliding_speed[..., None] * isa.direction, 10.0, 1e-13, "along u")
     assert isa.as_twist().allclose(dk.DualVector(w, v), 1e-13, 1e-13)
@@ -348,7 +352,7 @@ def test_isa_special_cases():
         [[0, 0, 0], [0, 0, 0], [0, 0, 1e-12], [np.nan, 0, 0], [0, 0, 1.0]],
         [[0, 3, 4], [0, 0, 0], [1.0, 0, 0], [0, 0, 0], [0, 0, -2.0]],
     )
-    isa = dk.instantaneous_screw(tw)
+    isa = dk.kinematics.instantaneous_screw(tw)
     # pure translation: direction v/|v|, axis through the origin, pitch +inf
     assert_close(isa.direction[0], [0, 0.6, 0.8], 1.0, 1e-15, "translation direction")
     assert np.array_equal(isa.moment[0], np.zeros(3))
@@ -409,9 +413,9 @@ def test_constant_twist_recovered_exactly(frame, smoothing, rng):
     R0 = dk.Displacement.random(rng, (2,))
     t = np.cumsum(rng.uniform(0.002, 0.012, 120))
     R = dk.Displacement.exp(xi * t[:, None]) @ R0
-    est = dk.twists_from_displacements(R, t, smoothing=smoothing, frame=frame)
+    est = dk.kinematics.twists_from_displacements(R, t, smoothing=smoothing, frame=frame)
     assert est.shape == (120, 2)
-    want = xi.broadcast_to((120, 2)) if frame == "spatial" else dk.spatial_to_body(R, xi)
+    want = xi.broadcast_to((120, 2)) if frame == "spatial" else dk.kinematics.spatial_to_body(R, xi)
     assert_close(est.real, want.real, 1.0, 1e-12, f"{frame} ω")
     assert_close(est.dual, want.dual, 1.0, 1e-12, f"{frame} v")
 
@@ -422,7 +426,7 @@ def test_second_order_convergence_on_varying_twist(rng):
     err_in, err_end, hs = [], [], []
     for n in ns:
         t = uneven_times(n)
-        est = dk.twists_from_displacements(pose(t), t)
+        est = dk.kinematics.twists_from_displacements(pose(t), t)
         ex = twist(t)
         e = np.maximum(np.abs(est.real - ex.real).max(-1), np.abs(est.dual - ex.dual).max(-1))
         err_in.append(e[1:-1].max())
@@ -444,7 +448,7 @@ def test_smoothing_gain_matches_cutoff():
     for f in (fc / 4, fc, 2 * fc):
         theta = 0.3 * np.sin(2 * np.pi * f * t)
         R = dk.Displacement.exp(dk.DualVector([0.0, 0.0, 1.0], [0.0, 0.0, 0.0]) * theta)
-        est = dk.twists_from_displacements(R, t, smoothing=fc).real[200:-200, 2]
+        est = dk.kinematics.twists_from_displacements(R, t, smoothing=fc).real[200:-200, 2]
         true = (0.3 * 2 * np.pi * f * np.cos(2 * np.pi * f * t))[200:-200]
         gains.append(float(est @ true / (true @ true)))
     assert abs(gains[0] - 0.998) < 0.01
@@ -464,7 +468,7 @@ def test_noise_is_reduced_by_smoothing(rng):
     fd = 0.5 * w1 * np.cos(w1 * t) + 0.2 * w2 * np.cos(w2 * t)
     R = dk.Displacement.exp(walk * t) @ dk.Displacement.exp(knee * f) @ R0
     spatial = walk.broadcast_to(t.shape) + dk.Displacement.exp(walk * t) @ (knee * fd)
-    exact = dk.spatial_to_body(R, spatial)
+    exact = dk.kinematics.spatial_to_body(R, spatial)
     noise = dk.Displacement.exp(dk.DualVector(
         rng.normal(size=(t.size, 3)) * np.radians(0.5) / np.sqrt(3),
         rng.normal(size=(t.size, 3)) * 0.5e-3 / np.sqrt(3)))
@@ -472,7 +476,7 @@ def test_noise_is_reduced_by_smoothing(rng):
     lines = []
     errors = {}
     for sm in (None, 6.0, 10.0):
-        est = dk.twists_from_displacements(Rn, t, smoothing=sm, frame="body")
+        est = dk.kinematics.twists_from_displacements(Rn, t, smoothing=sm, frame="body")
         errors[sm] = (rms(est.real - exact.real), rms(est.dual - exact.dual))
         lines.append(f"smoothing={sm}: body ω RMS error {errors[sm][0]:.4f} rad/s, "
                      f"v RMS error {errors[sm][1] * 1e3:.1f} mm/s")
@@ -491,10 +495,10 @@ def test_batch_equals_loop(smoothing, rng):
     t = uneven_times(120)
     R = pose(t)
     assert R.shape == (120,) + shape
-    est = dk.twists_from_displacements(R, t, smoothing=smoothing, frame="body")
+    est = dk.kinematics.twists_from_displacements(R, t, smoothing=smoothing, frame="body")
     assert est.shape == (120,) + shape
     for i in np.ndindex(shape):
-        one = dk.twists_from_displacements(R[(slice(None),) + i], t, smoothing=smoothing,
+        one = dk.kinematics.twists_from_displacements(R[(slice(None),) + i], t, smoothing=smoothing,
                                            frame="body")
         assert_close(est.real[(slice(None),) + i], one.real, 1.0, 1e-13, f"ω at {i}")
         assert_close(est.dual[(slice(None),) + i], one.dual, 1.0, 1e-13, f"v at {i}")
@@ -508,8 +512,8 @@ def test_nan_poses_give_local_nans(rng):
     for j in (1, 40, 78):
         rho[j, 0, 1] = np.nan
     Rn = dk.Displacement.from_rotation_translation(Q, rho)
-    est = dk.twists_from_displacements(Rn, t)
-    clean = dk.twists_from_displacements(R, t)
+    est = dk.kinematics.twists_from_displacements(Rn, t)
+    clean = dk.kinematics.twists_from_displacements(R, t)
     nan = est.isnan()
     want = np.zeros(80, bool)
     want[[0, 1, 2, 39, 40, 41, 77, 78, 79]] = True
@@ -520,12 +524,13 @@ def test_nan_poses_give_local_nans(rng):
     # the one-sided end formula reaches two samples in
     rho2 = np.array(R.translation)
     rho2[2, 1, 0] = np.nan
-    est2 = dk.twists_from_displacements(dk.Displacement.from_rotation_translation(Q, rho2), t)
+    est2 = dk.kinematics.twists_from_displacements(
+        dk.Displacement.from_rotation_translation(Q, rho2), t)
     assert np.flatnonzero(est2.isnan()[:, 1]).tolist() == [0, 1, 2, 3]
     assert not np.any(est2.isnan()[:, 0])
     # with smoothing: NaN only at the NaN samples; the gaps are bridged
-    sm = dk.twists_from_displacements(Rn, t, smoothing=5.0)
-    sm_clean = dk.twists_from_displacements(R, t, smoothing=5.0)
+    sm = dk.kinematics.twists_from_displacements(Rn, t, smoothing=5.0)
+    sm_clean = dk.kinematics.twists_from_displacements(R, t, smoothing=5.0)
     want = np.zeros(80, bool)
     want[[1, 40, 78]] = True
     assert np.array_equal(sm.isnan()[:, 0], want)
@@ -538,32 +543,33 @@ def test_bad_times_raise(rng):
     R = dk.Displacement.random(rng, (6,))
     t = np.arange(6.0)
     with pytest.raises(ValueError, match="1-D"):
-        dk.twists_from_displacements(R, t[:, None])
+        dk.kinematics.twists_from_displacements(R, t[:, None])
     with pytest.raises(ValueError, match="length 5"):
-        dk.twists_from_displacements(R, t[:5])
+        dk.kinematics.twists_from_displacements(R, t[:5])
     with pytest.raises(ValueError, match=r"times\[3\] = 2\.0 <= times\[2\] = 2\.0"):
-        dk.twists_from_displacements(R, np.array([0.0, 1, 2, 2, 4, 5]))
+        dk.kinematics.twists_from_displacements(R, np.array([0.0, 1, 2, 2, 4, 5]))
     with pytest.raises(ValueError, match=r"times\[4\]"):
-        dk.twists_from_displacements(R, np.array([0.0, 1, 2, 3, 2.5, 5]))
+        dk.kinematics.twists_from_displacements(R, np.array([0.0, 1, 2, 3, 2.5, 5]))
     with pytest.raises(ValueError, match="index 4"):
-        dk.twists_from_displacements(R, np.array([0.0, 1, 2, 3, np.nan, 5]))
+        dk.kinematics.twists_from_displacements(R, np.array([0.0, 1, 2, 3, np.nan, 5]))
     with pytest.raises(ValueError, match="at least 3 samples"):
-        dk.twists_from_displacements(R[:2], t[:2])
+        dk.kinematics.twists_from_displacements(R[:2], t[:2])
     with pytest.raises(ValueError, match="time axis"):
-        dk.twists_from_displacements(R[0], 0.0)
+        dk.kinematics.twists_from_displacements(R[0], 0.0)
     with pytest.raises(ValueError, match="frame"):
-        dk.twists_from_displacements(R, t, frame="world")
+        dk.kinematics.twists_from_displacements(R, t, frame="world")
     with pytest.raises(ValueError, match="positive cutoff"):
-        dk.twists_from_displacements(R, t, smoothing=-1.0)
+        dk.kinematics.twists_from_displacements(R, t, smoothing=-1.0)
     with pytest.raises(ValueError, match="too high for the sampling"):
-        dk.twists_from_displacements(R, t, smoothing=1.0)
+        dk.kinematics.twists_from_displacements(R, t, smoothing=1.0)
 
 
 def test_smoothing_window_must_not_wrap():
     t = np.arange(0.0, 2.0, 0.01)
     spin = dk.DualVector([0.0, 0.0, 25.0], [0.0, 0.0, 0.0])  # 25 rad/s
     R = dk.Displacement.exp(spin * t)
-    assert dk.twists_from_displacements(R, t).allclose(spin.broadcast_to(t.shape), 1e-12, 1e-12)
+    assert dk.kinematics.twists_from_displacements(R, t).allclose(spin.broadcast_to(t.shape),
+                                                                  1e-12, 1e-12)
     with pytest.raises(ValueError, match="turns by up to"):
-        dk.twists_from_displacements(R, t, smoothing=2.0)
+        dk.kinematics.twists_from_displacements(R, t, smoothing=2.0)
 

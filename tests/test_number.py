@@ -205,7 +205,7 @@ def test_real_power_vs_derivative(shape, data, p):
 def test_special_powers(shape, data):
     a = data.draw(dual_numbers(shape, real=positive_arrays(shape)))
     ar, ad = _abs(a.real, a.dual)
-    assert_dual_close(a**0.5, dk.sqrt(a), np.sqrt(ar), ad / np.sqrt(ar), 1e-14, "a**0.5")
+    assert_dual_close(a**0.5, dk.dual.sqrt(a), np.sqrt(ar), ad / np.sqrt(ar), 1e-14, "a**0.5")
     assert_dual_close(a**-1, a.inv(), 1 / ar, ad / ar**2, 1e-14, "a**-1")
     assert_dual_close(a**1, a, ar, ad, 1e-15, "a**1")
     # exponent array of batch shape
@@ -224,7 +224,7 @@ def test_power_zero_exponent_at_zero_real_part():
 
 def test_power_at_zero_is_quiet_like_sqrt():
     """Regression: a**(p−1) was evaluated outside np.errstate (divide-by-zero warning)."""
-    assert dk.sqrt(dk.DualNumber(0.0, 0.0)) == dk.DualNumber(0.0, 0.0)
+    assert dk.dual.sqrt(dk.DualNumber(0.0, 0.0)) == dk.DualNumber(0.0, 0.0)
     with np.errstate(all="raise"):
         z = dk.DualNumber(0.0, 0.0) ** 0.5
     assert z == dk.DualNumber(0.0, 0.0)
@@ -253,7 +253,7 @@ def test_dual_function_is_derivative(name, shape, data):
     domain, fc = FUNCS[name]
     x = data.draw(domain(shape))
     a0 = data.draw(arrays(shape))
-    got = getattr(dk, name)(dk.DualNumber(x, a0))
+    got = getattr(dk.dual, name)(dk.DualNumber(x, a0))
     assert isinstance(got, dk.DualNumber) and got.shape == shape
     fx = np.real(fc(x + 0j))
     assert_close(got.real, fx, np.abs(fx) + 1e-300, 1e-14, f"{name} real")
@@ -265,7 +265,7 @@ def test_dual_function_is_derivative(name, shape, data):
 def test_dual_function_of_real_array(name):
     """A real array is x + ε 0: dual part exactly zero."""
     x = np.array([0.25, 0.5])
-    got = getattr(dk, name)(x)
+    got = getattr(dk.dual, name)(x)
     assert isinstance(got, dk.DualNumber)
     assert np.all(got.dual == 0)
     assert np.allclose(got.real, getattr(np, name)(x))
@@ -275,7 +275,7 @@ def test_dual_function_of_real_array(name):
                                      ("arccos", -2.0), ("log", 0.0), ("sqrt", 0.0)])
 def test_dual_function_outside_domain_with_zero_dual_part(name, x):
     """Outside the domain the real part is as numpy's, the dual part 0 when a0 = 0, quietly."""
-    got = getattr(dk, name)(dk.DualNumber(x, 0.0))
+    got = getattr(dk.dual, name)(dk.DualNumber(x, 0.0))
     with np.errstate(all="ignore"):
         want = getattr(np, name)(x)
     assert np.array_equal(got.real, want, equal_nan=True)
@@ -298,14 +298,14 @@ def _atan2_partials(y, x):
 def test_arctan2(shape, data):
     y = data.draw(dual_numbers(shape))
     x = data.draw(dual_numbers(shape))
-    got = dk.arctan2(y, x)
+    got = dk.dual.arctan2(y, x)
     assert_close(got.real, np.arctan2(y.real, x.real), np.pi, 1e-15, "atan2 real")
     dy, dx = _atan2_partials(y.real, x.real)
     want = y.dual * dy + x.dual * dx
     ref = np.abs(y.dual * dy) + np.abs(x.dual * dx)
     assert_close(got.dual, want, ref, 1e-12, "atan2 dual")
     # a real operand is y + ε 0
-    r = dk.arctan2(y, x.real)
+    r = dk.dual.arctan2(y, x.real)
     assert_close(r.dual, y.dual * dy, np.abs(y.dual * dy), 1e-12, "atan2(dual, real)")
 
 
@@ -315,7 +315,7 @@ def test_arctan2_of_scaled_sin_cos(shape, data):
     """atan2(r sin θ, r cos θ) = θ for any dual θ in (−π, π) and dual r with Re r > 0."""
     th = data.draw(dual_numbers(shape, real=uniform_arrays(shape, -3.0, 3.0)))
     r = data.draw(dual_numbers(shape, real=positive_arrays(shape)))
-    got = dk.arctan2(r * dk.sin(th), r * dk.cos(th))
+    got = dk.dual.arctan2(r * dk.dual.sin(th), r * dk.dual.cos(th))
     ref = np.abs(th.dual) + np.abs(r.dual / r.real)
     assert_dual_close(got, th, np.pi, ref, 1e-12, "atan2(r sin θ, r cos θ)")
 
@@ -331,7 +331,7 @@ def test_forward_mode_composition(shape, data):
         return (lib.sin(z) * lib.exp(z / 3.0) / (1.0 + z**2) + lib.sqrt(z) * lib.log(z)
                 - lib.arctan(z) * lib.cos(z) ** 3)
 
-    got = f(dk.DualNumber(x, a0), dk)
+    got = f(dk.DualNumber(x, a0), dk.dual)
     fx = f(x, np)
     assert_close(got.real, fx, 10.0, 1e-13, "f real")
     want = a0 * cstep(lambda z: f(z, np), x)
@@ -343,13 +343,13 @@ def test_numpy_ufunc_dispatch(name):
     a = dk.DualNumber(np.array([0.3, 0.6]), np.array([1.5, -2.0]))
     got = getattr(np, name)(a)
     assert isinstance(got, dk.DualNumber)
-    assert got == getattr(dk, name)(a)
+    assert got == getattr(dk.dual, name)(a)
 
 
 def test_numpy_binary_ufunc_dispatch():
     y = dk.DualNumber(np.array([0.3, -0.6]), np.array([1.5, -2.0]))
     x = dk.DualNumber(np.array([-1.2, 0.4]), np.array([0.5, 3.0]))
-    assert np.arctan2(y, x) == dk.arctan2(y, x)
+    assert np.arctan2(y, x) == dk.dual.arctan2(y, x)
     arr = np.array([2.0, 4.0])
     xa = dk.DualNumber(arr, 0.0)
     for got, want in [
@@ -388,10 +388,10 @@ def test_zero_divisor_raises_with_batch_index(shape):
             "vector / zd": lambda a=a: dk.DualVector([1.0, 2.0, 3.0]) / a,
         }
         for what, op in ops.items():
-            with pytest.raises(dk.ZeroDivisorError) as info:
+            with pytest.raises(dk.errors.ZeroDivisorError) as info:
                 op()
             assert isinstance(info.value, ZeroDivisionError), what
-            assert isinstance(info.value, dk.DualkinError), what
+            assert isinstance(info.value, dk.errors.DualkinError), what
             assert str(idx) in str(info.value), (what, str(info.value))
 
 
@@ -402,12 +402,12 @@ def test_zero_divisor_message_lists_several_indices():
 
 
 def test_division_by_real_zero_raises():
-    with pytest.raises(dk.ZeroDivisorError, match=r"\(\)"):
+    with pytest.raises(dk.errors.ZeroDivisorError, match=r"\(\)"):
         dk.DualNumber(1.0, 2.0) / 0.0
 
 
 def test_zero_divisor_with_zero_dual_part_also_raises():
-    with pytest.raises(dk.ZeroDivisorError):
+    with pytest.raises(dk.errors.ZeroDivisorError):
         dk.DualNumber(0.0, 0.0).inv()
 
 
@@ -422,8 +422,9 @@ def _f32(shape=(2,)):
 @pytest.mark.parametrize("op", [
     "a + a", "a - a", "a * a", "a / a", "-a", "a.inv()", "a ** 2", "a ** 0.5", "a * 2",
     "2 * a", "a - 1", "1 - a", "a + np.float32(1)", "a.conjugate()", "abs(a)",
-    "dk.sin(a)", "dk.cos(a)", "dk.tan(a)", "dk.exp(a)", "dk.log(a)", "dk.sqrt(a)",
-    "dk.arctan(a)", "dk.arcsin(a / 2)", "dk.arccos(a / 2)", "dk.arctan2(a, a)", "np.sin(a)",
+    "dk.dual.sin(a)", "dk.dual.cos(a)", "dk.dual.tan(a)", "dk.dual.exp(a)", "dk.dual.log(a)",
+    "dk.dual.sqrt(a)", "dk.dual.arctan(a)", "dk.dual.arcsin(a / 2)", "dk.dual.arccos(a / 2)",
+    "dk.dual.arctan2(a, a)", "np.sin(a)",
     "a[0]", "a.reshape(2, 1)",
 ])
 def test_float32_stays_float32(op):
@@ -491,7 +492,7 @@ def test_immutable_attributes():
     lambda: dk.DualNumber([1.0, 2.0], [3.0, 4.0]),
     lambda: dk.DualNumber([1.0, 2.0], 3.0),
     lambda: dk.DualNumber([1.0, 2.0], [3.0, 4.0]) * dk.DualNumber(2.0, 1.0),
-    lambda: dk.sin(np.array([1.0, 2.0])),
+    lambda: dk.dual.sin(np.array([1.0, 2.0])),
     lambda: dk.DualNumber(np.ones((2, 2)), 1.0)[0],
     lambda: dk.DualNumber(np.ones((2, 2)), 1.0).reshape(4),
     lambda: dk.DualNumber(np.ones(2), 1.0).broadcast_to((3, 2)),
@@ -573,5 +574,5 @@ def test_scalar_dual_part_broadcasts():
 @pytest.mark.parametrize(("name", "x"), [("log", -1.0), ("sqrt", -1.0), ("arcsin", 2.0),
                                          ("arccos", -2.0)])
 def test_outside_the_domain_a_nonzero_dual_part_is_nan(name, x):
-    got = getattr(dk, name)(dk.DualNumber(x, 1.0))
+    got = getattr(dk.dual, name)(dk.DualNumber(x, 1.0))
     assert np.isnan(got.real) and np.isnan(got.dual)

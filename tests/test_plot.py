@@ -354,6 +354,7 @@ def test_html_page_is_self_contained(html_page: Path) -> None:
         assert words in page, words
 
 
+@pytest.mark.slow
 def test_html_page_renders_in_a_headless_browser(mpl: ModuleType, html_page: Path,
                                                  tmp_path: Path) -> None:
     from matplotlib.image import imread

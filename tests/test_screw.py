@@ -166,8 +166,9 @@ class TestDualRodrigues:
         s = R.screw()
         keep = ~s.is_identity
         alpha = s.dual_angle
-        U = dk.spin(s.axis)
-        rhs = dk.DualTensor.identity(shape) + U * dk.sin(alpha) + (U @ U) * (1 - dk.cos(alpha))
+        U = dk.dual.spin(s.axis)
+        rhs = (dk.DualTensor.identity(shape) + U * dk.dual.sin(alpha)
+               + (U @ U) * (1 - dk.dual.cos(alpha)))
         sc = (rho_scale(R) * (1 + np.linalg.norm(s.moment, axis=-1)))[..., None, None]
         er = np.abs(rhs.real - R.real)
         ed = np.abs(rhs.dual - R.dual)
@@ -182,12 +183,12 @@ class TestDualRodrigues:
         s = R.screw()
         keep = ~s.is_identity
         v = R.vect()
-        want = s.axis * dk.sin(s.dual_angle)
+        want = s.axis * dk.dual.sin(s.dual_angle)
         sc = (rho_scale(R) * (1 + np.linalg.norm(s.moment, axis=-1)))[..., None]
         assert np.all((np.abs(v.real - want.real) <= 16 * EPS) | ~keep[..., None])
         assert np.all((np.abs(v.dual - want.dual) <= 1e-14 * sc) | ~keep[..., None])
         tr = R.trace()
-        want_t = 1 + 2 * dk.cos(s.dual_angle)
+        want_t = 1 + 2 * dk.dual.cos(s.dual_angle)
         np.testing.assert_allclose(tr.real, want_t.real, rtol=0, atol=16 * EPS)
         assert np.all(np.abs(tr.dual - want_t.dual) <= 1e-14 * rho_scale(R))
         # trace Du R = −2 d sin α: the slide enters the trace only with the rotation
@@ -312,6 +313,6 @@ class TestSpecial:
 
 
 def test_skew_helper_matches_library() -> None:
-    """The test suite's own skew (used to build ρ̃Q) agrees with dk.spin."""
+    """The test suite's own skew (used to build ρ̃Q) agrees with dk.dual.spin."""
     a = np.array([[1.0, -2.0, 0.5]])
-    np.testing.assert_array_equal(np_skew(a), dk.spin(dk.DualVector(a)).real)
+    np.testing.assert_array_equal(np_skew(a), dk.dual.spin(dk.DualVector(a)).real)

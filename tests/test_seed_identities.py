@@ -45,11 +45,11 @@ def test_eq15_trace_by_triple_products(shape, data):
     """trace T = (<Te1,e2,e3> + <e1,Te2,e3> + <e1,e2,Te3>) / <e1,e2,e3>."""
     T = data.draw(dual_tensors(shape))
     e = data.draw(dual_bases(shape))
-    num = (dk.triple(T @ e[0], e[1], e[2]) + dk.triple(e[0], T @ e[1], e[2])
-           + dk.triple(e[0], e[1], T @ e[2]))
-    got = num / dk.triple(*e)
+    num = (dk.dual.triple(T @ e[0], e[1], e[2]) + dk.dual.triple(e[0], T @ e[1], e[2])
+           + dk.dual.triple(e[0], e[1], T @ e[2]))
+    got = num / dk.dual.triple(*e)
     k = _basis_condition(e)
-    r_ = dk.reciprocal_basis(*e)
+    r_ = dk.dual.reciprocal_basis(*e)
     r, d = _term_sizes([(T @ e[i], r_[i]) for i in range(3)])  # the same sum, written with e^i
     assert_dual_close(got, T.trace(), r * k, d * k, 1e-12, "eq. 15")
 
@@ -74,8 +74,9 @@ def test_eq17_transpose_through_the_basis(shape, data):
     """Tᵀ = e^i ⊗ (T e_i)."""
     T = data.draw(dual_tensors(shape))
     e = data.draw(dual_bases(shape))
-    r_ = dk.reciprocal_basis(*e)
-    got = dk.dyad(r_[0], T @ e[0]) + dk.dyad(r_[1], T @ e[1]) + dk.dyad(r_[2], T @ e[2])
+    r_ = dk.dual.reciprocal_basis(*e)
+    dyad = dk.dual.dyad
+    got = dyad(r_[0], T @ e[0]) + dyad(r_[1], T @ e[1]) + dyad(r_[2], T @ e[2])
     k = _basis_condition(e)
     r, d = _term_sizes([(r_[i], T @ e[i]) for i in range(3)])
     assert_dual_close(got, T.T, r * k, d * k, 1e-12, "eq. 17")
@@ -92,7 +93,7 @@ def test_eq18_vect_through_the_basis(shape, data):
     """
     T = data.draw(dual_tensors(shape))
     e = data.draw(dual_bases(shape))
-    r_ = dk.reciprocal_basis(*e)
+    r_ = dk.dual.reciprocal_basis(*e)
     got = (r_[0].cross(T @ e[0]) + r_[1].cross(T @ e[1]) + r_[2].cross(T @ e[2])) * 0.5
     k = _basis_condition(e)
     r, d = _term_sizes([(r_[i], T @ e[i]) for i in range(3)])
@@ -107,11 +108,11 @@ def test_remark1_orthonormal_basis_is_its_own_reciprocal(shape, data):
     seed = data.draw(st.integers(0, 2**32 - 1))
     R = dk.Displacement.random(seed, shape, translation_scale=2.0)
     e = [R @ dk.DualVector(v) for v in np.eye(3)]
-    r_ = dk.reciprocal_basis(*e)
+    r_ = dk.dual.reciprocal_basis(*e)
     for a, b in zip(e, r_, strict=True):
         assert a.allclose(b, rtol=0, atol=1e-12)
     skewed = [e[0] * 2.0, e[1], e[2]]
-    r2 = dk.reciprocal_basis(*skewed)
+    r2 = dk.dual.reciprocal_basis(*skewed)
     assert not skewed[0].allclose(r2[0], rtol=0, atol=1e-3)
 
 
@@ -126,7 +127,7 @@ def test_theorem6_exp_is_the_power_series_of_the_spin_tensor(shape, data):
     u /= np.linalg.norm(u, axis=-1, keepdims=True)
     alpha = rng.uniform(0.0, np.pi, shape)
     psi = dk.DualVector(alpha[..., None] * u, rng.uniform(-2, 2, (*shape, 3)))
-    A = dk.spin(psi)
+    A = dk.dual.spin(psi)
     term = dk.DualTensor.identity(shape)
     total = term
     for k in range(1, 40):

@@ -63,7 +63,7 @@ def vec_scale(v):
 @given(data=st.data())
 def test_dyad_components(shape, data):
     a, b = data.draw(dual_vectors(shape)), data.draw(dual_vectors(shape))
-    D = dk.dyad(a, b)
+    D = dk.dual.dyad(a, b)
     assert isinstance(D, dk.DualTensor) and D.shape == shape
     assert_close(D.real, outer(a.real, b.real), np.abs(outer(a.real, b.real)), 1e-15)
     want = outer(a.real, b.dual) + outer(a.dual, b.real)
@@ -77,13 +77,13 @@ def test_dyad_rule(shape, data):
     """(a⊗b)v = (v·b)a and (a⊗b)(c⊗d) = (b·c) a⊗d."""
     a, b, c, d, v = (data.draw(dual_vectors(shape)) for _ in range(5))
     (na, ma), (nb, mb), (nc, mc), (nd, md), (nv, mv) = map(vec_scale, (a, b, c, d, v))
-    lhs = dk.dyad(a, b) @ v
+    lhs = dk.dual.dyad(a, b) @ v
     rhs = a * v.dot(b)
     rr = (na * nb * nv)[..., None]
     rd = (ma * nb * nv + na * mb * nv + na * nb * mv)[..., None]
     assert_dual_close(lhs, rhs, rr, rd, 1e-13, "(a⊗b)v")
-    lhs2 = dk.dyad(a, b) @ dk.dyad(c, d)
-    rhs2 = dk.dyad(a, d) * b.dot(c)
+    lhs2 = dk.dual.dyad(a, b) @ dk.dual.dyad(c, d)
+    rhs2 = dk.dual.dyad(a, d) * b.dot(c)
     rr2 = (na * nb * nc * nd)[..., None, None]
     rd2 = ((ma * nb * nc * nd + na * mb * nc * nd + na * nb * mc * nd + na * nb * nc * md)
            [..., None, None])
@@ -95,8 +95,8 @@ def test_dyad_rule(shape, data):
 def test_dyad_transpose_vect_trace(shape, data):
     a, b = data.draw(dual_vectors(shape)), data.draw(dual_vectors(shape))
     (na, ma), (nb, mb) = vec_scale(a), vec_scale(b)
-    D = dk.dyad(a, b)
-    assert D.T == dk.dyad(b, a)  # exact: same products, transposed
+    D = dk.dual.dyad(a, b)
+    assert D.T == dk.dual.dyad(b, a)  # exact: same products, transposed
     rr, rd = (na * nb)[..., None], (ma * nb + na * mb)[..., None]
     half = dk.DualNumber(0.5, 0.0)
     assert_dual_close(D.vect(), b.cross(a) * half, rr, rd, 1e-14, "vect(a⊗b) = ½ b×a")
@@ -109,7 +109,7 @@ def test_dyad_transpose_vect_trace(shape, data):
 def test_spin(shape, data):
     a, b = data.draw(dual_vectors(shape)), data.draw(dual_vectors(shape))
     (na, ma), (nb, mb) = vec_scale(a), vec_scale(b)
-    S = dk.spin(a)
+    S = dk.dual.spin(a)
     got = S @ b
     want = dk.DualVector(np.cross(a.real, b.real),
                          np.cross(a.real, b.dual) + np.cross(a.dual, b.real))
@@ -185,7 +185,7 @@ def test_sym_skew_vect(shape, data):
     assert sk.T == -sk
     assert_close(sy.real, 0.5 * (T.real + T.real.swapaxes(-1, -2)), ref_r, 1e-15)
     # skew T = spin(vect T); vect T = axial vector of the skew part
-    assert_dual_close(dk.spin(T.vect()), sk, ref_r, ref_d, 1e-15, "spin(vect T) = skew T")
+    assert_dual_close(dk.dual.spin(T.vect()), sk, ref_r, ref_d, 1e-15, "spin(vect T) = skew T")
     m = T.real
     want = 0.5 * np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
                            m[..., 1, 0] - m[..., 0, 1]], axis=-1)
@@ -199,7 +199,7 @@ def test_sym_skew_vect(shape, data):
 def test_reciprocal_basis(shape, data):
     """e_i·e^j = δ_ij (real δ, dual 0), and e^i are the rows of E⁻¹."""
     e = data.draw(dual_bases(shape))
-    r = dk.reciprocal_basis(*e)
+    r = dk.dual.reciprocal_basis(*e)
     E = basis_matrix(e)
     Ei = dinv(E)
     kE = fro(E[0]) * fro(Ei[0])
@@ -232,8 +232,8 @@ def test_theorem2_tensor_from_basis_images(shape, data):
     # the explicit sum of dyads, from the independently computed reciprocal rows
     Ei = dinv(E)
     recip = [dk.DualVector(Ei[0][..., i, :], Ei[1][..., i, :]) for i in range(3)]
-    s = dk.dyad(images[0], recip[0]) + dk.dyad(images[1], recip[1]) \
-        + dk.dyad(images[2], recip[2])
+    s = dk.dual.dyad(images[0], recip[0]) + dk.dual.dyad(images[1], recip[1]) \
+        + dk.dual.dyad(images[2], recip[2])
     assert_dual_close(s, T, ref_r, ref_d, 1e-12, "dyad sum")
 
 
@@ -267,7 +267,7 @@ def test_trace_in_any_basis(shape, data):
     """trace T = (T e_i)·e^i = trace of the components, for any dual basis."""
     T = data.draw(dual_tensors(shape))
     e = data.draw(dual_bases(shape))
-    r = dk.reciprocal_basis(*e)
+    r = dk.dual.reciprocal_basis(*e)
     s = (T @ e[0]).dot(r[0]) + (T @ e[1]).dot(r[1]) + (T @ e[2]).dot(r[2])
     tr = T.trace()
     assert_close(tr.real, np.trace(T.real, axis1=-2, axis2=-1), fro(T.real), 1e-15)
@@ -303,7 +303,7 @@ def test_det(shape, data):
     assert_dual_close(p, want, ref_pr, ref_pd, 1e-12, "det(TS) = det T det S")
     # columns form a basis: det = ⟨c1, c2, c3⟩
     cols = [dk.DualVector(T.real[..., :, i], T.dual[..., :, i]) for i in range(3)]
-    assert dk.triple(*cols) == d
+    assert dk.dual.triple(*cols) == d
 
 
 @over_shapes
@@ -328,11 +328,11 @@ def test_inverse_of_singular_real_part_raises(rng, idx):
     A = rng.standard_normal((3, 1, 2, 3, 3))
     A[idx][2] = 0.3 * A[idx][0] - 1.7 * A[idx][1]  # rank 2 (to rounding)
     T = dk.DualTensor(A, rng.standard_normal((3, 1, 2, 3, 3)))
-    with pytest.raises(dk.ZeroDivisorError) as info:
+    with pytest.raises(dk.errors.ZeroDivisorError) as info:
         T.inv()
     assert isinstance(info.value, ZeroDivisionError)
     assert str(idx) in str(info.value)
-    with pytest.raises(dk.ZeroDivisorError, match=r"\(\)"):
+    with pytest.raises(dk.errors.ZeroDivisorError, match=r"\(\)"):
         dk.DualTensor(np.diag([1.0, 2.0, 0.0]), np.eye(3)).inv()
 
 
@@ -363,13 +363,13 @@ def test_degenerate_basis_raises(rng, idx, dual_only_differs):
     e = _coplanar_basis(rng, idx, dual_only_differs)
     T = dk.DualTensor(rng.standard_normal((3, 3)))
     calls = {
-        "reciprocal_basis": lambda: dk.reciprocal_basis(*e),
+        "reciprocal_basis": lambda: dk.dual.reciprocal_basis(*e),
         "from_basis_images": lambda: dk.DualTensor.from_basis_images(e, e),
         "components": lambda: T.components(e),
         "from_components": lambda: dk.DualTensor.from_components(T, e),
     }
     for what, call in calls.items():
-        with pytest.raises(dk.DegenerateBasisError) as info:
+        with pytest.raises(dk.errors.DegenerateBasisError) as info:
             call()
         assert isinstance(info.value, ValueError), what
         assert str(idx) in str(info.value), (what, str(info.value))
@@ -379,10 +379,10 @@ def test_degenerate_basis_unbatched(rng):
     a = dk.DualVector([1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     b = dk.DualVector([0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
     c = dk.DualVector([1.0, 1.0, 0.0], [5.0, -3.0, 2.0])  # coplanar real parts
-    with pytest.raises(dk.DegenerateBasisError, match=r"\(\)"):
-        dk.reciprocal_basis(a, b, c)
+    with pytest.raises(dk.errors.DegenerateBasisError, match=r"\(\)"):
+        dk.dual.reciprocal_basis(a, b, c)
     with pytest.raises(ValueError):
-        dk.reciprocal_basis(a, a, b)
+        dk.dual.reciprocal_basis(a, a, b)
     z = dk.DualVector([0.0, 0.0, 1.0])
     with pytest.raises(ValueError, match="three"):
         dk.DualTensor.from_basis_images([a, b, z], [a, b])
@@ -415,8 +415,8 @@ def test_float32_tensor_ops_stay_float32():
     lam = dk.DualNumber(f(2), f(1))
     e = [dk.DualVector(x.astype(f)) for x in np.eye(3)]
     for got in [T @ T, T @ v, T * lam, T * 2, T * 2.0, T.T, T.sym(), T.skew(), T.vect(),
-                T.trace(), T.det(), T.inv(), dk.dyad(v, v), dk.spin(v), T.components(e),
-                dk.DualTensor.from_basis_images(e, e), *dk.reciprocal_basis(*e)]:
+                T.trace(), T.det(), T.inv(), dk.dual.dyad(v, v), dk.dual.spin(v), T.components(e),
+                dk.DualTensor.from_basis_images(e, e), *dk.dual.reciprocal_basis(*e)]:
         assert got.dtype == f, got
     assert dk.DualTensor(np.eye(3, dtype=np.int64)).dtype == np.float64
 
@@ -451,11 +451,11 @@ def test_reciprocal_basis_nan_stays_per_element() -> None:
     rng = np.random.default_rng(5)
     e = [dk.DualVector(rng.standard_normal((4, 3)), rng.standard_normal((4, 3)))
          for _ in range(3)]
-    good = dk.reciprocal_basis(*e)
+    good = dk.dual.reciprocal_basis(*e)
     r1 = e[1].real.copy()
     r1[2, 0] = np.nan
     e_nan = [e[0], dk.DualVector(r1, e[1].dual), e[2]]
-    got = dk.reciprocal_basis(*e_nan)
+    got = dk.dual.reciprocal_basis(*e_nan)
     for g, ref in zip(got, good, strict=True):
         assert np.isnan(g.real[2]).all() and np.isnan(g.dual[2]).all()
         np.testing.assert_array_equal(g.real[[0, 1, 3]], ref.real[[0, 1, 3]])
@@ -466,7 +466,7 @@ def test_reciprocal_basis_nan_stays_per_element() -> None:
 def test_reciprocal_basis_refuses_a_bad_tolerance(tol: float) -> None:
     e = [dk.DualVector(v) for v in np.eye(3)]
     with pytest.raises(ValueError, match="reciprocal_basis: tol must be a finite number > 0"):
-        dk.reciprocal_basis(*e, tol=tol)
+        dk.dual.reciprocal_basis(*e, tol=tol)
     with pytest.raises(ValueError, match="tol must be"):
         dk.DualTensor.from_basis_images(e, e, tol=tol)
     with pytest.raises(ValueError, match="tol must be"):

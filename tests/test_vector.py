@@ -82,7 +82,7 @@ def test_cross_component_formula(shape, data):
 @given(data=st.data())
 def test_triple_product(shape, data):
     a, b, c = (data.draw(dual_vectors(shape)) for _ in range(3))
-    got = dk.triple(a, b, c)
+    got = dk.dual.triple(a, b, c)
     assert isinstance(got, dk.DualNumber) and got.shape == shape
     na, nb, nc = nrm(a.real), nrm(b.real), nrm(c.real)
     ma, mb, mc = nrm(a.dual), nrm(b.dual), nrm(c.dual)
@@ -93,8 +93,8 @@ def test_triple_product(shape, data):
     assert_close(got.real, det3(a.real, b.real, c.real), ref_r, 1e-13, "<a,b,c> real")
     assert_close(got.dual, want_d, ref_d, 1e-13, "<a,b,c> dual")
     # cyclic and antisymmetric
-    assert_dual_close(dk.triple(b, c, a), got, ref_r, ref_d, 1e-13, "cyclic")
-    assert_dual_close(dk.triple(b, a, c), -got, ref_r, ref_d, 1e-13, "antisymmetric")
+    assert_dual_close(dk.dual.triple(b, c, a), got, ref_r, ref_d, 1e-13, "cyclic")
+    assert_dual_close(dk.dual.triple(b, a, c), -got, ref_r, ref_d, 1e-13, "antisymmetric")
 
 
 @over_shapes
@@ -157,7 +157,7 @@ def test_products_with_dual_and_real_scalars(shape, data):
 
 def test_vector_divided_by_zero_divisor_raises():
     v = dk.DualVector(np.ones((2, 3)))
-    with pytest.raises(dk.ZeroDivisorError, match=r"\(1,\)"):
+    with pytest.raises(dk.errors.ZeroDivisorError, match=r"\(1,\)"):
         v / dk.DualNumber([1.0, 0.0], 1.0)
     with pytest.raises(ZeroDivisionError):
         v / 0.0
@@ -328,7 +328,7 @@ def test_line_dual_angle_skew_lines(shape, data):
     l1, l2 = data.draw(lines(shape)), data.draw(lines(shape))
     s = nrm(np.cross(l1.unit, l2.unit))
     assume(np.all(s > 0.05))
-    ang = dk.line_dual_angle(l1.line, l2.line)
+    ang = dk.dual.line_dual_angle(l1.line, l2.line)
     assert isinstance(ang, dk.DualNumber) and ang.shape == shape
     theta = np.arctan2(s, npdot(l1.unit, l2.unit))
     d = _skew_distance(l1.point, l1.unit, l2.point, l2.unit)
@@ -336,15 +336,15 @@ def test_line_dual_angle_skew_lines(shape, data):
     assert_close(ang.real, theta, 1.0, 1e-13, "θ")
     assert_close(ang.dual, d, ref, 1e-12, "signed common-normal distance")
     # u1·u2 = cos(θ + ε d) as dual numbers
-    c = dk.cos(ang)
+    c = dk.dual.cos(ang)
     uu = l1.line.dot(l2.line)
     assert_dual_close(uu, c, 1.0, ref, 1e-12, "u1·u2 = cos θ̂")
     # u1×u2 = sin θ̂ n with n the common normal line: |u1×u2| = sin θ̂
     sn = l1.line.cross(l2.line).norm()
-    assert_dual_close(sn, dk.sin(ang), 1.0, ref, 1e-12, "|u1×u2| = sin θ̂")
+    assert_dual_close(sn, dk.dual.sin(ang), 1.0, ref, 1e-12, "|u1×u2| = sin θ̂")
     # symmetric; reversing one line gives π − θ − ε d
-    assert_dual_close(dk.line_dual_angle(l2.line, l1.line), ang, 1.0, ref, 1e-12, "symmetric")
-    rev = dk.line_dual_angle(l1.line, -l2.line)
+    assert_dual_close(dk.dual.line_dual_angle(l2.line, l1.line), ang, 1.0, ref, 1e-12, "symmetric")
+    rev = dk.dual.line_dual_angle(l1.line, -l2.line)
     assert_dual_close(rev, dk.DualNumber(np.pi - theta, -d), 1.0, ref, 1e-12, "reversed")
 
 
@@ -357,8 +357,8 @@ def test_line_dual_angle_accepts_labelled_lines(shape, data):
     lam2 = data.draw(dual_numbers(shape, real=positive_arrays(shape)))
     ref = (nrm(l1.point) + nrm(l2.point) + np.abs(lam1.dual / lam1.real)
            + np.abs(lam2.dual / lam2.real)) / nrm(np.cross(l1.unit, l2.unit))
-    assert_dual_close(dk.line_dual_angle(l1.line * lam1, l2.line * lam2),
-                      dk.line_dual_angle(l1.line, l2.line), 1.0, ref, 1e-11, "labels ignored")
+    assert_dual_close(dk.dual.line_dual_angle(l1.line * lam1, l2.line * lam2),
+                      dk.dual.line_dual_angle(l1.line, l2.line), 1.0, ref, 1e-11, "labels ignored")
 
 
 @over_shapes
@@ -368,7 +368,7 @@ def test_line_dual_angle_parallel_lines(shape, data, flip):
     p2 = data.draw(arrays((*shape, 3)))
     c = data.draw(positive_arrays(shape, 1e-2, 1e2))[..., None] * (-1.0 if flip else 1.0)
     l2 = dk.DualVector.from_line(p2, c * l1.direction)
-    ang = dk.line_dual_angle(l1.line, l2)
+    ang = dk.dual.line_dual_angle(l1.line, l2)
     dist = nrm(np.cross(p2 - l1.point, l1.unit))
     ref = nrm(l1.point) + nrm(p2)
     assert_close(ang.real, np.full(shape, np.pi if flip else 0.0), 1.0, 1e-7, "θ")
@@ -386,7 +386,7 @@ def test_line_dual_angle_intersecting_lines(shape, data):
     t1, t2 = data.draw(arrays(shape)), data.draw(arrays(shape))
     a = dk.DualVector.from_line(q + t1[..., None] * l1.unit, l1.direction)
     b = dk.DualVector.from_line(q + t2[..., None] * l2.unit, l2.direction)
-    ang = dk.line_dual_angle(a, b)
+    ang = dk.dual.line_dual_angle(a, b)
     ref = (nrm(q) + np.abs(t1) + np.abs(t2)) / s
     assert_close(ang.real, np.arctan2(s, npdot(l1.unit, l2.unit)), 1.0, 1e-13, "θ")
     assert_close(ang.dual, np.zeros(shape), ref, 1e-12, "d = 0 for intersecting lines")
@@ -395,10 +395,10 @@ def test_line_dual_angle_intersecting_lines(shape, data):
 def test_line_dual_angle_examples():
     x_axis = dk.DualVector.from_line([0.0, 0.0, 0.0], [1.0, 0.0, 0.0])
     y_high = dk.DualVector.from_line([5.0, -1.0, 2.0], [0.0, 3.0, 0.0])
-    a = dk.line_dual_angle(x_axis, y_high)
+    a = dk.dual.line_dual_angle(x_axis, y_high)
     assert np.isclose(a.real, np.pi / 2) and np.isclose(a.dual, 2.0)
     y_low = dk.DualVector.from_line([5.0, -1.0, -2.0], [0.0, 3.0, 0.0])
-    assert np.isclose(dk.line_dual_angle(x_axis, y_low).dual, -2.0)
+    assert np.isclose(dk.dual.line_dual_angle(x_axis, y_low).dual, -2.0)
 
 
 # -------------------------------------------------- construction, dtype, state
@@ -418,10 +418,10 @@ def test_float32_vector_ops_stay_float32():
     a = dk.DualVector(np.ones((2, 3), f), np.full((2, 3), 0.5, f))
     b = dk.DualVector(np.arange(6, dtype=f).reshape(2, 3), np.ones((2, 3), f))
     lam = dk.DualNumber(np.ones(2, f), np.ones(2, f))
-    for got in [a + b, a - b, -a, a.dot(b), a.cross(b), dk.triple(a, b, a), a.norm(),
+    for got in [a + b, a - b, -a, a.dot(b), a.cross(b), dk.dual.triple(a, b, a), a.norm(),
                 a.normalized(), a * lam, a * 2, a * 2.0, a / lam, a.decompose()[0],
                 dk.DualVector.from_line(np.zeros(3, f), np.ones(3, f)),
-                dk.line_dual_angle(a, b), a[0]]:
+                dk.dual.line_dual_angle(a, b), a[0]]:
         assert got.dtype == f, got
     assert a.line_point().dtype == f and a.direction.dtype == f
     assert dk.DualVector([[1, 2, 3]]).dtype == np.float64

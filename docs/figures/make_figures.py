@@ -116,7 +116,7 @@ def handeye_real(out: Path) -> None:
 
     ta, H = load(data / names[0])
     tb, E = load(data / names[1])
-    al = dk.align_streams(ta, H, tb, E)
+    al = dk.estimate.align_streams(ta, H, tb, E)
     G, C = al.a, al.b.inv()                      # the camera file holds cam2target
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -139,7 +139,8 @@ def handeye_real(out: Path) -> None:
     x, y = speed(ta, H)
     ax.plot(x - t0, y, lw=0.8, label="robot (hand in base, 50 Hz)")
     x, y = speed(tb + al.offset, E)
-    ax.plot(x - t0, y, lw=0.8, alpha=0.8, label=f"camera (≈30 Hz), its stamps {1e3 * al.offset:+.1f} ms")
+    ax.plot(x - t0, y, lw=0.8, alpha=0.8,
+            label=f"camera (≈30 Hz), its stamps {1e3 * al.offset:+.1f} ms")
     ax.set_ylabel("angular speed (deg/s)")
     ax.set_title(f"clock offset {1e3 * al.offset:.1f} ± {1e3 * al.offset_std:.1f} ms "
                  f"(angular-speed correlation {al.correlation:.3f})")

@@ -1,12 +1,25 @@
 """dualkin: rigid-body kinematics with dual numbers, dual vectors and dual tensors.
 
+The top level holds the core objects and the main entry points; everything else is in a
+namespace, one per layer (see ``docs/architecture.md``):
+
+* :mod:`dualkin.dual` — the dual algebra: functions of dual numbers (``dk.dual.exp``,
+  ``dk.dual.sin`` …), ``spin``, ``dyad``, ``triple``, bases;
+* :mod:`dualkin.kinematics` — displacements, screws, twists and their derivatives, SE(3)
+  Jacobians, covariances;
+* :mod:`dualkin.estimate` — poses from points and lines, hand-eye calibration;
+* :mod:`dualkin.biomech` — segments, helical axes, mean axes, error models, the bootstrap;
+* :mod:`dualkin.io` — marker, pose and table files;
+* :mod:`dualkin.study` — many recordings at once (imported on first use);
+* :mod:`dualkin.errors` — the exception and warning classes.
+
 Conventions (storage, signs, orders) are stated once in ``docs/conventions.md``.
 
 Examples
 --------
 >>> import dualkin as dk
 >>> a = dk.DualNumber(1.0, 2.0)
->>> bool(np.isclose(dk.sin(a).dual, 2.0 * np.cos(1.0)))
+>>> bool(np.isclose(dk.dual.sin(a).dual, 2.0 * np.cos(1.0)))
 True
 """
 
@@ -21,212 +34,144 @@ _interrupt.install_if_command()
 
 import numpy as np  # noqa: F401  (used by the doctest above)
 
-from . import dual
+from . import biomech, dual, errors, estimate, kinematics
 from ._backend import get_backend, set_backend
-from .algebra import (
-    DualNumber,
-    DualTensor,
-    DualVector,
-    arccos,
-    arcsin,
-    arctan,
-    arctan2,
-    as_dual_number,
-    cos,
-    dyad,
-    exp,
-    line_dual_angle,
-    log,
-    reciprocal_basis,
-    sin,
-    spin,
-    sqrt,
-    tan,
-    triple,
-)
+from ._markers import MarkerData
+from .algebra import DualNumber, DualTensor, DualVector
 from .biomech import (
     AxesAnalysis,
-    AxisUncertainty,
     HelicalAxes,
     InstantaneousHelicalAxes,
     MeanAxis,
     RelativePoses,
     analyse_axes,
-    fha_error,
     finite_helical_axes,
     instantaneous_helical_axes,
-    inverse_variance_weights,
-    marker_spread,
     mean_axis,
-    mean_axis_uncertainty,
     segment_poses,
 )
-from .errors import (
-    DataFileError,
-    DataWarning,
-    DegenerateBasisError,
-    DegenerateMarkersError,
-    DegenerateMotionError,
-    DegenerateMotionWarning,
-    DualkinError,
-    LabelNotFoundError,
-    LoopClosureWarning,
-    NotConvergedError,
-    NotOrthogonalError,
-    ZeroDivisorError,
-)
 from .estimate import (
-    COLLINEAR_TOL,
-    AlignedStreams,
-    DegenerateFramesWarning,
     HandEyeResult,
     PoseFit,
-    PoseStatus,
-    align_streams,
     calibrate_hand_eye,
-    displacement_from_lines,
-    displacement_from_points,
     fit_displacement,
     solve_ax_xb,
     solve_ax_zb,
 )
 from .kinematics import (
-    DEFAULT_TOL,
     Displacement,
     DualQuaternion,
     InstantaneousScrew,
     Screw,
     ScrewInterpolator,
-    acceleration_tensor,
-    acceleration_tensor_from_velocity,
-    body_to_spatial,
-    body_twist,
-    compose_covariance,
-    derivative_weights,
-    displacement_acceleration,
-    displacement_rate,
-    instantaneous_screw,
-    invert_covariance,
-    left_jacobian,
-    left_jacobian_inv,
-    point_acceleration,
-    point_velocity,
-    right_jacobian,
-    right_jacobian_inv,
     sclerp,
-    spatial_to_body,
-    spatial_twist,
-    twists_from_displacements,
-    velocity_tensor,
 )
 
 __version__ = "0.1.0"
 
+#: Names imported on first use, from the namespace that holds them: the file readers and the
+#: study runner pull in pathlib, csv, json, hashlib … which the maths does not need.
+_LAZY = {"read_markers": "io", "batch_axes": "study"}
 
-def __getattr__(name: str) -> object:
-    # Imported on first use: the file readers and writers (``dk.io``), the batch runner
-    # (``dk.batch_axes``, ``dk.BatchTable``), the demo data and the figures pull in pathlib,
-    # csv, json, hashlib … which the maths does not need (``import dualkin`` stays light).
+#: The modules imported on first use (``dk.io``, ``dk.study``, ``dk.plot``, ``dk.demo``).
+_LAZY_MODULES = ("io", "study", "plot", "demo", "batch")
+
+#: Names of the first release that moved from the top level to a namespace: name → namespace.
+#: ``dk.<name>`` still works, with a DualkinDeprecationWarning naming ``dk.<namespace>.<name>``.
+_MOVED: dict[str, str] = {
+    **dict.fromkeys(("arccos", "arcsin", "arctan", "arctan2", "as_dual_number", "cos", "dyad",
+                     "exp", "line_dual_angle", "log", "reciprocal_basis", "sin", "spin", "sqrt",
+                     "tan", "triple"), "dual"),
+    **dict.fromkeys(("DataFileError", "DataWarning", "DegenerateBasisError",
+                     "DegenerateMarkersError", "DegenerateMotionError",
+                     "DegenerateMotionWarning", "DualkinError", "LabelNotFoundError",
+                     "LoopClosureWarning", "NotConvergedError", "NotOrthogonalError",
+                     "ZeroDivisorError"), "errors"),
+    **dict.fromkeys(("DEFAULT_TOL", "acceleration_tensor", "acceleration_tensor_from_velocity",
+                     "body_to_spatial", "body_twist", "compose_covariance",
+                     "derivative_weights", "displacement_acceleration", "displacement_rate",
+                     "instantaneous_screw", "invert_covariance", "left_jacobian",
+                     "left_jacobian_inv", "point_acceleration", "point_velocity",
+                     "right_jacobian", "right_jacobian_inv", "spatial_to_body",
+                     "spatial_twist", "twists_from_displacements", "velocity_tensor"),
+                    "kinematics"),
+    **dict.fromkeys(("COLLINEAR_TOL", "AlignedStreams", "DegenerateFramesWarning",
+                     "PoseStatus", "align_streams", "displacement_from_lines",
+                     "displacement_from_points"), "estimate"),
+    **dict.fromkeys(("AxisUncertainty", "fha_error", "inverse_variance_weights",
+                     "marker_spread", "mean_axis_uncertainty"), "biomech"),
+    "BatchTable": "study",
+}
+
+
+def _submodule(name: str) -> object:
     import importlib
 
-    if name in ("io", "batch", "demo", "plot"):
-        return importlib.import_module(f".{name}", __name__)
-    if name in ("batch_axes", "BatchTable"):
-        return getattr(importlib.import_module(".batch", __name__), name)
+    if name == "study":
+        try:
+            return importlib.import_module(".study", __name__)
+        except ModuleNotFoundError as exc:  # until the study package replaces batch.py
+            if exc.name != f"{__name__}.study":
+                raise
+            return importlib.import_module(".batch", __name__)
+    return importlib.import_module(f".{name}", __name__)
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY_MODULES:
+        return _submodule(name)
+    if name in _LAZY:
+        return getattr(_submodule(_LAZY[name]), name)
+    if name in _MOVED:
+        from ._deprecate import warn_renamed
+
+        where = _MOVED[name]
+        warn_renamed(f"dualkin.{name}", f"dualkin.{where}.{name}")
+        return getattr(_submodule(where), name)
     raise AttributeError(f"module 'dualkin' has no attribute {name!r}")
 
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY, *_LAZY_MODULES} - set(_MOVED))
+
+
 __all__ = [
-    "COLLINEAR_TOL",
-    "DEFAULT_TOL",
-    "AlignedStreams",
     "AxesAnalysis",
-    "AxisUncertainty",
-    "BatchTable",
-    "DataFileError",
-    "DataWarning",
-    "DegenerateBasisError",
-    "DegenerateFramesWarning",
-    "DegenerateMarkersError",
-    "DegenerateMotionError",
-    "DegenerateMotionWarning",
     "Displacement",
     "DualNumber",
     "DualQuaternion",
     "DualTensor",
     "DualVector",
-    "DualkinError",
     "HandEyeResult",
     "HelicalAxes",
     "InstantaneousHelicalAxes",
     "InstantaneousScrew",
-    "LabelNotFoundError",
-    "LoopClosureWarning",
+    "MarkerData",
     "MeanAxis",
-    "NotConvergedError",
-    "NotOrthogonalError",
     "PoseFit",
-    "PoseStatus",
     "RelativePoses",
     "Screw",
     "ScrewInterpolator",
-    "ZeroDivisorError",
     "__version__",
-    "acceleration_tensor",
-    "acceleration_tensor_from_velocity",
-    "align_streams",
     "analyse_axes",
-    "arccos",
-    "arcsin",
-    "arctan",
-    "arctan2",
-    "as_dual_number",
     "batch_axes",
-    "body_to_spatial",
-    "body_twist",
+    "biomech",
     "calibrate_hand_eye",
-    "compose_covariance",
-    "cos",
-    "derivative_weights",
-    "displacement_acceleration",
-    "displacement_from_lines",
-    "displacement_from_points",
-    "displacement_rate",
     "dual",
-    "dyad",
-    "exp",
-    "fha_error",
+    "errors",
+    "estimate",
     "finite_helical_axes",
     "fit_displacement",
     "get_backend",
     "instantaneous_helical_axes",
-    "instantaneous_screw",
-    "inverse_variance_weights",
-    "invert_covariance",
     "io",
-    "left_jacobian",
-    "left_jacobian_inv",
-    "line_dual_angle",
-    "log",
-    "marker_spread",
+    "kinematics",
     "mean_axis",
-    "mean_axis_uncertainty",
-    "point_acceleration",
-    "point_velocity",
-    "reciprocal_basis",
-    "right_jacobian",
-    "right_jacobian_inv",
+    "read_markers",
     "sclerp",
     "segment_poses",
     "set_backend",
-    "sin",
     "solve_ax_xb",
     "solve_ax_zb",
-    "spatial_to_body",
-    "spatial_twist",
-    "spin",
-    "sqrt",
-    "tan",
-    "triple",
-    "twists_from_displacements",
-    "velocity_tensor",
+    "study",
 ]

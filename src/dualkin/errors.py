@@ -19,6 +19,7 @@ __all__ = [
     "DegenerateMarkersError",
     "DegenerateMotionError",
     "DegenerateMotionWarning",
+    "DualkinDeprecationWarning",
     "DualkinError",
     "LabelNotFoundError",
     "LoopClosureWarning",
@@ -97,7 +98,7 @@ class DataWarning(UserWarning):
     data size contradict; a TRC ``DataRate`` that its ``Time`` column contradicts; a
     TRC ``NumFrames`` different from the rows present; bytes left over after the last
     frame).  The message says which value was used.  Turn it into an error with
-    ``warnings.simplefilter("error", dualkin.DataWarning)``.
+    ``warnings.simplefilter("error", dualkin.errors.DataWarning)``.
     """
 
 
@@ -106,6 +107,15 @@ class LabelNotFoundError(DualkinError, KeyError):
 
     def __str__(self) -> str:  # KeyError quotes its message; we do not want that
         return str(self.args[0]) if self.args else ""
+
+
+class DualkinDeprecationWarning(DeprecationWarning):
+    """A name or argument of dualkin that is deprecated: it still works for one release.
+
+    The message names what to use instead (e.g. ``dualkin.exp`` → ``dualkin.dual.exp``).
+    Turn these into errors, to find the old names in your code, with
+    ``warnings.simplefilter("error", dualkin.errors.DualkinDeprecationWarning)``.
+    """
 
 
 def format_indices(mask: np.ndarray, limit: int = 5) -> str:

@@ -19,7 +19,7 @@ def _derivative_kernel(dt: float, smoothing: float | None, T: int) -> tuple[floa
     """(τ_eff, half-support) of the differentiator of :func:`twists_from_displacements`.
 
     From its weights g at the middle of a uniformly sampled sequence
-    (:func:`~dualkin.derivative_weights`): a slope estimated from independent
+    (:func:`~dualkin.kinematics.derivative_weights`): a slope estimated from independent
     per-frame noise has variance (per-frame variance)·Σ g²; for a finite difference
     over a span τ that is 2/τ², hence τ_eff = √(2/Σ g²) (= 2h for central
     differences).  The half-support is the farthest frame with abs(g) > 1e-3 max abs(g).
@@ -44,9 +44,9 @@ def instantaneous_helical_axes(segment: Any, reference: Any = None, *, times: An
     """Instantaneous helical axes (ISA) of a segment relative to a reference segment.
 
     The relative poses of :func:`segment_poses` are differentiated on the
-    group by :func:`~dualkin.twists_from_displacements` (spatial twists ω + ε v
+    group by :func:`~dualkin.kinematics.twists_from_displacements` (spatial twists ω + ε v
     in the reference segment's frame) and turned into axes by
-    :func:`~dualkin.instantaneous_screw`.
+    :func:`~dualkin.kinematics.instantaneous_screw`.
 
     Parameters
     ----------
@@ -58,7 +58,7 @@ def instantaneous_helical_axes(segment: Any, reference: Any = None, *, times: An
         MarkerData, whose times are used).  Speeds are per unit of time.
     smoothing : float, optional
         Cutoff frequency (Hz for seconds) of the smoother of
-        :func:`~dualkin.twists_from_displacements`; None: central differences.
+        :func:`~dualkin.kinematics.twists_from_displacements`; None: central differences.
     min_speed : float
         Angular speed (rad per time unit; default 30°/s) below which the ISA
         is flagged ``slow`` and not ``valid`` (the axis direction is then

@@ -74,7 +74,7 @@ class RelativePoses:
         (σ² = Σ n rms² / Σ 2(3n − 6)); 0 for the laboratory.
     segment_present, reference_present : ndarray of bool, shape (T, n) / (T, m)
         Which markers are present (finite) in each frame; what the bootstrap
-        keeps as gaps (:func:`~dualkin.mean_axis_uncertainty`).  None when not
+        keeps as gaps (:func:`~dualkin.biomech.mean_axis_uncertainty`).  None when not
         recorded; ``reference_present`` is None without a reference segment.
     """
 

@@ -5,7 +5,7 @@ CAMERA the calibration target's pose in the camera frame (target2cam); ``--robot
 and ``--camera-pose`` accept the inverse conventions.  Files are 4×4 matrices (``.npy``
 (N, 4, 4), or text with 16 or 12 numbers a row) or quaternion rows ``x y z qx qy qz qw``,
 optionally time-stamped ``t x y z qx qy qz qw``; two time-stamped streams are aligned
-first (:func:`dualkin.align_streams`; ``--time-unit`` for stamps not in seconds,
+first (:func:`dualkin.estimate.align_streams`; ``--time-unit`` for stamps not in seconds,
 ``--max-offset`` to bound the search) and calibrated at their common times.  The library's
 hints are printed in option syntax (:func:`cli_hints`); the JSON output is strict
 (:func:`json_ready`: null for non-finite numbers).
@@ -269,7 +269,7 @@ def cli_hints(text: str, robot_pose: str = "gripper2base", camera_pose: str = "t
 
 
 def align_words(text: str) -> str:
-    """An :func:`~dualkin.align_streams` message in command-line words.
+    """An :func:`~dualkin.estimate.align_streams` message in command-line words.
 
     Examples
     --------

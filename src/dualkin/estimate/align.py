@@ -59,7 +59,7 @@ class AlignedStreams:
     >>> t = np.arange(0.0, 20.0, 0.02)
     >>> w = np.stack([np.sin(0.7 * t), np.cos(1.3 * t), 0.5 * np.sin(0.4 * t + 1)], axis=1)
     >>> a = dk.Displacement.exp(dk.DualVector(w, 0.1 * w))
-    >>> al = dk.align_streams(t, a, t[::3] - 0.25, a[::3])   # b's stamps 0.25 s early
+    >>> al = dk.estimate.align_streams(t, a, t[::3] - 0.25, a[::3])   # b's stamps 0.25 s early
     >>> round(al.offset, 6), al.a.shape == al.b.shape == al.times.shape
     (0.25, True)
     """
@@ -261,7 +261,7 @@ def align_streams(t_a: Any, poses_a: Any, t_b: Any, poses_b: Any, *,
     >>> a = dk.Displacement.exp(psi)
     >>> shift = 0.4                                 # b is stamped 0.4 s early
     >>> tb = t[::2] - shift
-    >>> al = dk.align_streams(t, a, tb, a[::2])
+    >>> al = dk.estimate.align_streams(t, a, tb, a[::2])
     >>> round(al.offset, 3), al.times.shape == al.a.shape == al.b.shape
     (0.4, True)
     """

@@ -126,7 +126,7 @@ def displacement_from_lines(lines0: DualVector, lines1: DualVector, *, weights: 
         Fewer than 3 lines, shapes that do not fit, negative weights.
     DegenerateBasisError
         n = 3: the directions do not form a basis (abs⟨e1, e2, e3⟩ ≤ tol·‖e1‖‖e2‖‖e3‖,
-        the test of :func:`~dualkin.reciprocal_basis`).  n > 3 (least squares):
+        the test of :func:`~dualkin.dual.reciprocal_basis`).  n > 3 (least squares):
         all (weighted) directions parallel: λ₂ ≤ tol·λ₁ for the eigenvalues of
         Σ w d dᵀ in either set.  A line with zero direction.  The message names
         the batch indices.

@@ -544,7 +544,7 @@ def displacement_from_points(p0: Any, p1: Any, *, weights: Any = None,
         Frames with too few usable or collinear markers get a NaN pose; with
         ``"warn"`` (default) a :class:`DegenerateFramesWarning` says how many
         and which, ``"nan"`` is silent, ``"raise"`` raises
-        :class:`~dualkin.DegenerateMarkersError` naming the frames.
+        :class:`~dualkin.errors.DegenerateMarkersError` naming the frames.
 
     Returns
     -------

@@ -193,7 +193,8 @@ def compose_covariance(A: Displacement, cov_A: Any, B: Displacement, cov_B: Any,
     >>> import dualkin as dk
     >>> A = dk.Displacement.from_rotation_translation(np.eye(3), [0.0, 0.0, 1.0])
     >>> S = np.diag([1e-4, 1e-4, 1e-4, 0.0, 0.0, 0.0])  # 0.01 rad of rotation noise in A
-    >>> AB, S_AB = dk.compose_covariance(A, np.zeros((6, 6)), dk.Displacement.identity(), S)
+    >>> I = dk.Displacement.identity()
+    >>> AB, S_AB = dk.kinematics.compose_covariance(A, np.zeros((6, 6)), I, S)
     >>> np.round(S_AB[3:, 3:] / 1e-4, 12) + 0.0  # B's rotation noise moved by A: lever arm 1
     array([[1., 0., 0.],
            [0., 1., 0.],
@@ -241,8 +242,8 @@ def invert_covariance(A: Displacement, cov_A: Any) -> tuple[Displacement, np.nda
     >>> import dualkin as dk
     >>> A = dk.Displacement.random(0)
     >>> S = np.diag([1e-4, 2e-4, 3e-4, 1e-3, 2e-3, 3e-3])
-    >>> Ai, Si = dk.invert_covariance(A, S)
-    >>> _, S_back = dk.invert_covariance(Ai, Si)
+    >>> Ai, Si = dk.kinematics.invert_covariance(A, S)
+    >>> _, S_back = dk.kinematics.invert_covariance(Ai, Si)
     >>> bool(np.allclose(S_back, S, rtol=1e-10, atol=1e-15))
     True
     """

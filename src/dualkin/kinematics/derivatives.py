@@ -132,7 +132,7 @@ def _finite_difference(R: Displacement, t: np.ndarray) -> tuple[np.ndarray, np.n
 
 def _left_jacobian(pr: np.ndarray, pd: np.ndarray, xr: np.ndarray,
                    xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """J_l(ψ) x with ψ = pr + ε pd, x = xr + ε xd (:func:`~dualkin.left_jacobian`).
+    """J_l(ψ) x with ψ = pr + ε pd, x = xr + ε xd (:func:`~dualkin.kinematics.left_jacobian`).
 
     (d/ds exp(c(s))) exp(c(s))⁻¹ = J_l(c) c′: the spatial twist of a curve
     written in exponential coordinates.

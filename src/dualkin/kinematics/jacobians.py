@@ -85,12 +85,12 @@ def left_jacobian(psi: Any) -> DualTensor:
     --------
     >>> import dualkin as dk
     >>> psi = dk.DualVector([0.0, 0.0, np.pi / 2], [1.0, 0.0, 0.5])
-    >>> J = dk.left_jacobian(psi)
+    >>> J = dk.kinematics.left_jacobian(psi)
     >>> bool(np.allclose((J @ psi).real, psi.real) and np.allclose((J @ psi).dual, psi.dual))
     True
     >>> bool(np.allclose(J.real @ psi.dual, dk.Displacement.exp(psi).translation))  # ρ = V v
     True
-    >>> dk.left_jacobian([0.0, 0.0, 0.0, 1.0, 2.0, 3.0]).as_block_matrix()[3:, :3]  # ½ ṽ
+    >>> dk.kinematics.left_jacobian([0.0, 0.0, 0.0, 1.0, 2.0, 3.0]).as_block_matrix()[3:, :3]  # ½ ṽ
     array([[ 0. , -1.5,  1. ],
            [ 1.5,  0. , -0.5],
            [-1. ,  0.5,  0. ]])
@@ -122,7 +122,7 @@ def right_jacobian(psi: Any) -> DualTensor:
     >>> import dualkin as dk
     >>> psi = dk.DualVector([0.3, -0.2, 0.9], [0.1, 0.4, -0.3])
     >>> R = dk.Displacement.exp(psi)
-    >>> (R @ dk.right_jacobian(psi)).allclose(dk.left_jacobian(psi))
+    >>> (R @ dk.kinematics.right_jacobian(psi)).allclose(dk.kinematics.left_jacobian(psi))
     True
     """
     psi = as_screw_vector(psi)
@@ -150,7 +150,8 @@ def left_jacobian_inv(psi: Any) -> DualTensor:
     --------
     >>> import dualkin as dk
     >>> psi = dk.DualVector([0.0, np.pi - 1e-9, 0.0], [2.0, 0.0, -1.0])
-    >>> (dk.left_jacobian_inv(psi) @ dk.left_jacobian(psi)).allclose(dk.DualTensor.identity())
+    >>> J, J_inv = dk.kinematics.left_jacobian(psi), dk.kinematics.left_jacobian_inv(psi)
+    >>> (J_inv @ J).allclose(dk.DualTensor.identity())
     True
     """
     psi = as_screw_vector(psi)
@@ -175,8 +176,8 @@ def right_jacobian_inv(psi: Any) -> DualTensor:
     --------
     >>> import dualkin as dk
     >>> psi = dk.DualVector([[0.1, 0.2, 0.3], [0.0, 0.0, 0.0]], [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-    >>> Jri = dk.right_jacobian_inv(psi)
-    >>> Jri.shape, (Jri @ dk.right_jacobian(psi)).allclose(dk.DualTensor.identity(2))
+    >>> Jri = dk.kinematics.right_jacobian_inv(psi)
+    >>> Jri.shape, (Jri @ dk.kinematics.right_jacobian(psi)).allclose(dk.DualTensor.identity(2))
     ((2,), True)
     """
     psi = as_screw_vector(psi)

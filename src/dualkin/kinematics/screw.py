@@ -249,10 +249,10 @@ class InstantaneousScrew(_ScrewBase):
     Examples
     --------
     >>> import dualkin as dk
-    >>> isa = dk.instantaneous_screw(DualVector([0.0, 0.0, 2.0], [0.0, -2.0, 0.5]))
+    >>> isa = dk.kinematics.instantaneous_screw(DualVector([0.0, 0.0, 2.0], [0.0, -2.0, 0.5]))
     >>> isa.point, float(isa.angular_speed), float(isa.sliding_speed), float(isa.pitch)
     (array([1., 0., 0.]), 2.0, 0.5, 0.25)
-    >>> rest = dk.instantaneous_screw(DualVector([0.0, 0.0, 0.0], [0.0, 0.0, 0.0]))
+    >>> rest = dk.kinematics.instantaneous_screw(DualVector([0.0, 0.0, 0.0], [0.0, 0.0, 0.0]))
     >>> bool(rest.is_rest), bool(rest.is_translation), rest.direction
     (True, True, array([nan, nan, nan]))
     """
@@ -289,7 +289,8 @@ class InstantaneousScrew(_ScrewBase):
 
         Examples
         --------
-        >>> from dualkin import DualVector, instantaneous_screw
+        >>> from dualkin import DualVector
+        >>> from dualkin.kinematics import instantaneous_screw
         >>> twist = DualVector([0.0, 0.0, 2.0], [0.0, 1.0, 0.5])
         >>> instantaneous_screw(twist).as_twist().allclose(twist)
         True
