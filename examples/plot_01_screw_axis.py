@@ -25,7 +25,7 @@ R = dk.Displacement.from_matrix(T)
 s = R.screw()
 print("direction ", s.direction)
 print("point     ", s.point, "(the axis point closest to the origin)")
-print(f"angle      {np.degrees(s.angle):.1f} deg, slide {s.translation:.3f}, "
+print(f"angle      {np.degrees(s.angle):.1f} deg, slide {s.slide:.3f}, "
       f"pitch {s.pitch:.4f} per rad")
 
 # %%
@@ -50,7 +50,7 @@ ax.set_xlabel("x"), ax.set_ylabel("y"), ax.set_zlabel("z")
 ax.set_xlim(0.0, 1.7), ax.set_ylim(-0.2, 1.5), ax.set_zlim(-0.5, 2.5)
 ax.set_box_aspect((1.7, 1.7, 3.0))
 ax.legend(loc="upper left")
-ax.set_title(f"{np.degrees(s.angle):.0f}° about the axis, {s.translation:.1f} along it")
+ax.set_title(f"{np.degrees(s.angle):.0f}° about the axis, {s.slide:.1f} along it")
 
 # %%
 # The singular cases are exact
@@ -63,5 +63,5 @@ slide = dk.Displacement.from_rotation_translation(np.eye(3), [0.0, 0.0, 5.0])
 tiny = dk.Displacement.exp(dk.DualVector([0.0, 0.0, 1e-9], [1e-3, 0.0, 0.0]))
 for name, D in (("half turn", half), ("translation", slide), ("1e-9 rad", tiny)):
     sc = D.screw()
-    print(f"{name:12s} angle {sc.angle:.3e}  slide {sc.translation:.3g}  pitch {sc.pitch:.3g}"
+    print(f"{name:12s} angle {sc.angle:.3e}  slide {sc.slide:.3g}  pitch {sc.pitch:.3g}"
           f"  point {np.array2string(sc.point, precision=3)}")

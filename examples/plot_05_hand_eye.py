@@ -62,13 +62,13 @@ ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
 ax1.plot(np.degrees(sa.angle), np.degrees(sb.angle), "o")
 ax1.axline((0, 0), slope=1, color="0.6", lw=1)
 ax1.set_xlabel("rotation of A [deg]"), ax1.set_ylabel("rotation of B [deg]")
-ax2.plot(sa.translation, sb.translation, "o", color="C1")
+ax2.plot(sa.slide, sb.slide, "o", color="C1")
 ax2.axline((0, 0), slope=1, color="0.6", lw=1)
 ax2.set_xlabel("slide of A [mm]"), ax2.set_ylabel("slide of B [mm]")
 fig.suptitle("each motion pair has one dual angle: rotation and slide agree")
 fig.tight_layout()
 print(f"rotation mismatch {np.degrees(np.abs(sa.angle - sb.angle)).mean():.2f} deg (mean), "
-      f"slide mismatch {np.abs(sa.translation - sb.translation).mean():.2f} mm")
+      f"slide mismatch {np.abs(sa.slide - sb.slide).mean():.2f} mm")
 
 # %%
 # The calibration

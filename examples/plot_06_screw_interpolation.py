@@ -39,7 +39,7 @@ print("passes through the keyframes:",
 # the screw of each segment: a constant twist
 for i in range(len(keys) - 1):
     s = (keys[i + 1] @ keys[i].inv()).screw()
-    print(f"segment {i}: {np.degrees(s.angle):6.1f} deg about the axis, slide {s.translation:.2f}")
+    print(f"segment {i}: {np.degrees(s.angle):6.1f} deg about the axis, slide {s.slide:.2f}")
 
 # %%
 # A smooth spline, when available

@@ -43,7 +43,7 @@ PYOMECA_TRC = DATA / "pyomeca_markers.trc"
 
 
 FHA_COLUMNS = [
-    "frame", "start_frame", "time", "angle_deg", "translation", "pitch",
+    "frame", "start_frame", "time", "angle_deg", "slide", "pitch",
     "dir_x", "dir_y", "dir_z", "point_x", "point_y", "point_z",
     "dir_error_deg", "pos_error", "valid", "small_angle", "gap", "outlier",
     "segment_rms", "reference_rms", "residual_flag",
@@ -61,7 +61,7 @@ ISA_COLUMNS = [
 
 
 SCREW_COLUMNS = [
-    "index", "angle_deg", "translation", "pitch", "dir_x", "dir_y", "dir_z",
+    "index", "angle_deg", "slide", "pitch", "dir_x", "dir_y", "dir_z",
     "point_x", "point_y", "point_z", "is_identity", "is_translation",
 ]
 

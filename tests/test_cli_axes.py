@@ -200,7 +200,7 @@ def test_axes_tables(axes_result, name: str) -> None:
         ang = cols["angle_deg"][valid]
         assert np.all((ang >= 5.0 - 1e-9) & (ang <= 180.0 + 1e-9))
         pitch = cols["pitch"][valid]
-        np.testing.assert_allclose(cols["translation"][valid], pitch * np.radians(ang),
+        np.testing.assert_allclose(cols["slide"][valid], pitch * np.radians(ang),
                                    rtol=1e-6, atol=1e-9)
     # the printed report and the JSON metadata agree
     mean = _mean_from_output(res.run.out)
@@ -335,7 +335,7 @@ def test_axes_units_option_converts_lengths(capsys, sim: Path, tmp_path: Path) -
     a, b = (json.loads(p.read_text()) for p in (out_mm, out_m))
     assert a["meta"]["units"] == "mm" and b["meta"]["units"] == "m"
     ra, rb = a["rows"][10], b["rows"][10]
-    assert rb["translation"] == pytest.approx(ra["translation"] / 1000, rel=1e-9, abs=1e-12)
+    assert rb["slide"] == pytest.approx(ra["slide"] / 1000, rel=1e-9, abs=1e-12)
     assert rb["point_x"] == pytest.approx(ra["point_x"] / 1000, rel=1e-9)
     assert rb["angle_deg"] == pytest.approx(ra["angle_deg"], rel=1e-9)
     assert "units m" in r2.out

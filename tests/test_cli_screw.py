@@ -46,17 +46,17 @@ def _check_screw_table(cols: dict[str, np.ndarray]) -> None:
     np.testing.assert_array_equal(cols["is_identity"], [True, False, False, False])
     np.testing.assert_array_equal(cols["is_translation"], [False, True, False, False])
     # identity: no angle, no translation, no axis
-    assert cols["angle_deg"][0] == 0 and cols["translation"][0] == 0
+    assert cols["angle_deg"][0] == 0 and cols["slide"][0] == 0
     assert all(math.isnan(cols[k][0]) for k in ("dir_x", "dir_y", "dir_z"))
     # pure translation: along (1, 2, 3)/|.|, infinite pitch
     d1 = np.array([cols["dir_x"][1], cols["dir_y"][1], cols["dir_z"][1]])
     np.testing.assert_allclose(d1, np.array([1, 2, 3]) / math.sqrt(14), atol=1e-12)
     assert cols["angle_deg"][1] == 0
-    np.testing.assert_allclose(cols["translation"][1], math.sqrt(14), rtol=1e-12)
+    np.testing.assert_allclose(cols["slide"][1], math.sqrt(14), rtol=1e-12)
     assert math.isinf(cols["pitch"][1])
     # the screw: 0.5 rad about +z through (0.5, 2, 0), slide 0.3, pitch 0.6
     np.testing.assert_allclose(cols["angle_deg"][2], math.degrees(0.5), rtol=1e-12)
-    np.testing.assert_allclose(cols["translation"][2], 0.3, rtol=1e-9)
+    np.testing.assert_allclose(cols["slide"][2], 0.3, rtol=1e-9)
     np.testing.assert_allclose(cols["pitch"][2], 0.6, rtol=1e-9)
     np.testing.assert_allclose([cols["dir_x"][2], cols["dir_y"][2], cols["dir_z"][2]],
                                [0, 0, 1], atol=1e-12)
@@ -233,7 +233,7 @@ def test_screw_nan_poses_are_counted(capsys, tmp_path: Path, poses: np.ndarray) 
     assert r.err == "dualkin: note: 1 of 4 poses have NaN entries (missing); their rows are NaN\n"
     meta, _, cols = _read_json_table(tmp_path / "out.json")
     assert meta["missing"] == 1
-    assert np.isnan(cols["translation"][1]) and not cols["is_translation"][1]
+    assert np.isnan(cols["slide"][1]) and not cols["is_translation"][1]
 
 
 def test_screw_no_poses(capsys, tmp_path: Path, monkeypatch) -> None:

@@ -172,7 +172,7 @@ def test_relative_screw_is_the_stated_axis(clean: JointDemo) -> None:
                                atol=1e-12)
     np.testing.assert_allclose(s.point, np.broadcast_to(clean.axis_point, (600, 3)), atol=1e-9)
     np.testing.assert_allclose(s.angle, clean.angles, atol=1e-12)
-    np.testing.assert_allclose(s.translation, clean.pitch * clean.angles, atol=1e-9)
+    np.testing.assert_allclose(s.slide, clean.pitch * clean.angles, atol=1e-9)
     np.testing.assert_allclose(s.pitch, clean.pitch, atol=1e-9)
     assert clean.pitch == 1.5
     # the point is the one closest to the arm-frame origin
@@ -199,7 +199,7 @@ def test_user_axis_is_projected_and_normalised() -> None:
     np.testing.assert_allclose(d.axis_point, [10, 20, 0])
     s = d.relative_poses.screw()
     np.testing.assert_allclose(s.point, np.broadcast_to([10, 20, 0], (600, 3)), atol=1e-9)
-    np.testing.assert_allclose(s.translation, 0.0, atol=1e-9)
+    np.testing.assert_allclose(s.slide, 0.0, atol=1e-9)
 
 
 def test_the_arm_really_moves(clean: JointDemo) -> None:

@@ -394,7 +394,7 @@ class TestInterpolation:
         np.testing.assert_allclose(full.angle, np.linalg.norm(psi.real, axis=-1), rtol=1e-12)
         np.testing.assert_allclose(rel.angle, want_alpha, rtol=1e-11, atol=1e-15)
         s = float(np.max(scale_of(a, b)))
-        np.testing.assert_allclose(rel.translation, t * full.translation, rtol=0, atol=1e-11 * s)
+        np.testing.assert_allclose(rel.slide, t * full.slide, rtol=0, atol=1e-11 * s)
         if t > 1e-3:  # the axis of a (near-)identity is not defined
             np.testing.assert_allclose(rel.direction, full.direction, rtol=0, atol=1e-11 / t)
             np.testing.assert_allclose(rel.moment, full.moment, rtol=0, atol=1e-10 * s / t)
@@ -654,12 +654,12 @@ class TestNaN:
     def test_screw(self, where: tuple[str, int, int | None], angle: float) -> None:
         T, Tn = self._batches(where, angle)
         s, sn = D.from_matrix(T).screw(), D.from_matrix(Tn).screw()
-        for f in ("direction", "moment", "angle", "translation"):
+        for f in ("direction", "moment", "angle", "slide"):
             self._others_equal(getattr(s, f), getattr(sn, f))
         if where[0] == "Q":
             assert np.isnan(sn.angle[2]) and np.all(np.isnan(sn.direction[2]))
         else:
-            assert sn.angle[2] == s.angle[2] and np.isnan(sn.translation[2])
+            assert sn.angle[2] == s.angle[2] and np.isnan(sn.slide[2])
 
     @pytest.mark.parametrize("part", ["real", "dual"])
     @pytest.mark.parametrize("k", [0, 1, 2])
@@ -700,7 +700,7 @@ class TestFloat32:
         E = D.exp(psi)
         assert E.dtype == np.float32 and E.translation.dtype == np.float32
         s = R.screw()
-        for f in ("direction", "moment", "angle", "translation", "pitch"):
+        for f in ("direction", "moment", "angle", "slide", "pitch"):
             assert getattr(s, f).dtype == np.float32, f
         for out in ((R @ R), R.inv(), R.power(0.5), dk.sclerp(R, R2, 0.25),
                     D.from_dual_quaternion(R.as_dual_quaternion())):
@@ -771,7 +771,7 @@ class TestBroadcast:
                 s1 = R[i, j].screw()
                 np.testing.assert_array_equal(s.direction[i, j], s1.direction)
                 np.testing.assert_array_equal(s.angle[i, j], s1.angle)
-                np.testing.assert_array_equal(s.translation[i, j], s1.translation)
+                np.testing.assert_array_equal(s.slide[i, j], s1.slide)
 
     def test_sclerp(self, rng: np.random.Generator) -> None:
         a, b = _rand_pose(rng, (3, 1)), _rand_pose(rng, (1, 4))
@@ -960,7 +960,7 @@ class TestTrust:
         translation (it used to be: NaN != 0 is True)."""
         R = D.from_rotation_translation(np.eye(3), [np.nan, 2.0, 3.0])
         s = R.screw()
-        assert np.isnan(s.translation) and not s.is_translation and not s.is_identity
+        assert np.isnan(s.slide) and not s.is_translation and not s.is_identity
         twist = dk.DualVector([0.0, 0.0, 0.0], [np.nan, 0.0, 1.0])
         assert not dk.kinematics.instantaneous_screw(twist).is_translation
 

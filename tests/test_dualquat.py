@@ -269,10 +269,10 @@ class TestBlend:
         full = (A.inv() @ B).screw()
         assert np.allclose(rel.direction, full.direction, atol=1e-12)
         assert np.allclose(rel.moment, full.moment, atol=1e-11)
-        th = dk.DualNumber(full.angle, full.translation) * 0.5
+        th = dk.DualNumber(full.angle, full.slide) * 0.5
         phi = dk.dual.arctan2(dk.dual.sin(th) * w, dk.dual.cos(th) * w + (1 - w))
         assert np.allclose(rel.angle, 2 * phi.real, atol=1e-12)
-        assert np.allclose(rel.translation, 2 * phi.dual, atol=1e-12)
+        assert np.allclose(rel.slide, 2 * phi.dual, atol=1e-12)
 
     def test_antipodal_and_one_hot(self, rng: np.random.Generator) -> None:
         _, q = unit_dqs(rng, (7, 4))

@@ -130,7 +130,7 @@ def test_fha_reference_mode_exact(rng):
     assert_close(fha.angle, th, 1.0, 1e-12)
     v = fha.valid
     assert_close(fha.direction[v], np.broadcast_to(u, (v.sum(), 3)), 1.0, 1e-12)
-    assert_close(fha.translation[v], 2.0 * th[v], 1.0, 1e-10)
+    assert_close(fha.slide[v], 2.0 * th[v], 1.0, 1e-10)
     assert_close(fha.pitch[v], np.full(v.sum(), 2.0), 1.0, 1e-10)
     assert np.all(fha.screws[v].distance_to(a) < 1e-9)
     # the 1° and 3° axes are reported (not NaN), flagged

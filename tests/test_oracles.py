@@ -169,7 +169,7 @@ class TestAccuracy:
         c = case(name)
         s = dk_pose(c).screw()
         r = refs(name)[0]
-        assert np.isfinite(s.angle) and np.isfinite(s.translation)
+        assert np.isfinite(s.angle) and np.isfinite(s.slide)
         assert s.angle == pytest.approx(r.alpha, rel=16 * EPS, abs=1e-300)
         if r.alpha == 0 and not np.any(c.rho):
             assert np.all(np.isnan(s.direction)) and bool(s.is_identity)
@@ -193,7 +193,7 @@ class TestAccuracy:
         for r in refs(name):
             u0 = mpref.to_float([(r.v_mp[i] - r.d_mp * r.u_mp[i]) / r.alpha_mp for i in range(3)])
             errs.append((float(np.max(np.abs(s.direction - r.u))),
-                         abs(float(s.translation) - r.d) / c.scale,
+                         abs(float(s.slide) - r.d) / c.scale,
                          float(np.max(np.abs(s.moment - u0))) * min(r.alpha, 1.0) / c.scale))
         e = min(errs)
         assert e[0] <= 16 * EPS, f"{name}: direction error {e[0]:.3g}"

@@ -85,7 +85,7 @@ class TestAxis:
         sc = (rho_scale(R) * rho_scale(C) ** 2)[..., None]
         np.testing.assert_allclose(got.angle, want.angle, rtol=1e-13)
         np.testing.assert_allclose(got.angle, a, rtol=1e-13)
-        assert np.all(np.abs(got.translation - want.translation) <= 1e-13 * sc[..., 0])
+        assert np.all(np.abs(got.slide - want.slide) <= 1e-13 * sc[..., 0])
         assert np.all(np.abs(got.direction - want.direction) <= 1e-13)
         assert np.all(np.abs(got.moment - want.moment) <= 1e-12 * sc)
         # and want's axis really is C applied to the axis: it passes through C(p)
@@ -109,7 +109,7 @@ class TestAxis:
         back = R.screw()
         sc = 1 + np.linalg.norm(p, axis=-1) + np.abs(d)
         np.testing.assert_allclose(back.angle, a, rtol=1e-13)
-        assert np.all(np.abs(back.translation - d) <= 1e-13 * sc)
+        assert np.all(np.abs(back.slide - d) <= 1e-13 * sc)
         assert np.all(np.abs(back.direction - u) <= 1e-12 / np.minimum(a, np.pi - a)[..., None])
         assert np.all(back.distance_to(p) <= 1e-12 * sc / np.minimum(a, 1.0))
         np.testing.assert_allclose(back.pitch, d / a, rtol=1e-10, atol=1e-13 * np.max(sc / a))
@@ -128,7 +128,7 @@ class TestAxis:
             np.testing.assert_allclose(D.from_screw(s).as_matrix(), R.as_matrix(), atol=1e-14)
         back = D.from_screw(dk.Screw.from_point_direction(p, u, -1.1, 0.4)).screw()
         np.testing.assert_allclose(back.direction, -u, atol=1e-15)
-        assert back.angle == pytest.approx(1.1) and back.translation == pytest.approx(-0.4)
+        assert back.angle == pytest.approx(1.1) and back.slide == pytest.approx(-0.4)
 
     def test_inverse_reverses_the_axis(self, rng: np.random.Generator) -> None:
         p, u = rng.standard_normal((6, 3)), unit(rng, (6,))
@@ -138,7 +138,7 @@ class TestAxis:
         np.testing.assert_allclose(si.direction, -s.direction, atol=1e-14)
         np.testing.assert_allclose(si.moment, -s.moment, atol=1e-13)
         np.testing.assert_allclose(si.angle, s.angle, rtol=1e-14)
-        np.testing.assert_allclose(si.translation, s.translation, atol=1e-13)
+        np.testing.assert_allclose(si.slide, s.slide, atol=1e-13)
 
     def test_screw_at_pi(self) -> None:
         """α = π: u0 = ½ ρ×u; the axis is the same line for either sign."""
@@ -151,7 +151,7 @@ class TestAxis:
         assert s.angle == pytest.approx(np.pi, abs=4 * EPS)
         sign = np.sign(s.direction @ u)
         np.testing.assert_allclose(s.direction, sign * u, atol=4 * EPS)
-        np.testing.assert_allclose(s.translation, sign * d, atol=1e-15)
+        np.testing.assert_allclose(s.slide, sign * d, atol=1e-15)
         np.testing.assert_allclose(s.moment, 0.5 * np.cross(rho, s.direction), atol=1e-15)
         assert s.distance_to(p) <= 1e-15
 
@@ -192,7 +192,7 @@ class TestDualRodrigues:
         np.testing.assert_allclose(tr.real, want_t.real, rtol=0, atol=16 * EPS)
         assert np.all(np.abs(tr.dual - want_t.dual) <= 1e-14 * rho_scale(R))
         # trace Du R = −2 d sin α: the slide enters the trace only with the rotation
-        np.testing.assert_allclose(tr.dual, -2 * s.translation * np.sin(s.angle), rtol=0,
+        np.testing.assert_allclose(tr.dual, -2 * s.slide * np.sin(s.angle), rtol=0,
                                    atol=1e-14 * float(np.max(rho_scale(R))))
 
     def test_theorem_5_formulas_for_d_and_u0(self, rng: np.random.Generator) -> None:
@@ -202,7 +202,7 @@ class TestDualRodrigues:
         R = np_screw_pose(p, u, a, d)
         s = R.screw()
         rho = R.translation
-        np.testing.assert_allclose(s.translation, np.sum(rho * s.direction, -1), atol=1e-14)
+        np.testing.assert_allclose(s.slide, np.sum(rho * s.direction, -1), atol=1e-14)
         rxu = np.cross(rho, s.direction)
         u0 = 0.5 * rxu + 0.5 / np.tan(a / 2)[:, None] * np.cross(s.direction, rxu)
         np.testing.assert_allclose(s.moment, u0, atol=1e-13)
@@ -220,7 +220,7 @@ class TestSpecial:
             s = R.screw()
             assert bool(s.is_translation) and not bool(s.is_identity)
             assert s.angle == 0.0
-            assert s.translation == pytest.approx(np.linalg.norm(r), rel=4 * EPS)
+            assert s.slide == pytest.approx(np.linalg.norm(r), rel=4 * EPS)
             np.testing.assert_allclose(s.direction, r / np.linalg.norm(r), rtol=0, atol=4 * EPS)
             np.testing.assert_array_equal(s.point, np.zeros(3))  # axis through the origin
             np.testing.assert_array_equal(s.moment, np.zeros(3))
@@ -236,7 +236,7 @@ class TestSpecial:
                   D.from_matrix(np.eye(4))):
             s = R.screw()
             assert bool(s.is_identity) and not bool(s.is_translation)
-            assert s.angle == 0.0 and s.translation == 0.0
+            assert s.angle == 0.0 and s.slide == 0.0
             assert np.all(np.isnan(s.direction)) and np.all(np.isnan(s.moment))
             assert np.isnan(s.pitch)
             np.testing.assert_array_equal(s.as_dual_vector().real, np.zeros(3))
@@ -276,7 +276,7 @@ class TestSpecial:
         s = R.screw()
         assert not bool(s.is_translation)
         assert s.angle == pytest.approx(1e-10, rel=1e-13)
-        assert s.translation == pytest.approx(1e3, rel=1e-14)
+        assert s.slide == pytest.approx(1e3, rel=1e-14)
         assert s.pitch == pytest.approx(1e13, rel=1e-13)
 
     def test_screw_shapes_and_indexing(self, rng: np.random.Generator) -> None:

@@ -51,7 +51,7 @@ def helical_axis(out: Path) -> None:
     # the rotation: the perpendicular from the axis to one vertex, before and after
     p0, p1 = body[0], R.apply(body[0])
     foot0 = s.point + float((p0 - s.point) @ u) * u
-    foot1 = foot0 + s.translation * u
+    foot1 = foot0 + s.slide * u
     ax.plot(*np.stack([foot0, p0]).T, color="C0", lw=1.2)
     ax.plot(*np.stack([foot1, p1]).T, color="C2", lw=1.2)
     turn = dk.Displacement.from_screw(

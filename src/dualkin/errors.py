@@ -26,8 +26,7 @@ __all__ = [
     "NotConvergedError",
     "NotOrthogonalError",
     "ZeroDivisorError",
-    "format_indices",
-]
+]  # format_indices is a helper of the messages (importable, not part of the namespace)
 
 
 class DualkinError(Exception):

@@ -710,7 +710,7 @@ def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
             angle_label = "rotation within\nthe frame pair [deg]"
             reason = (f"no frame pair rotates by {np.degrees(axes.min_angle):.3g} deg "
                       "(min_angle)")
-        translation = np.asarray(axes.translation)
+        translation = np.asarray(axes.slide)
     if int(np.count_nonzero(poses.valid)) < 2:
         reason = "fewer than two frames have a pose (markers missing)"
     # each axis drawn around its point nearest the mean axis, so the bundle overlays it

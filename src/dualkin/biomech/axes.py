@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from .. import _kernels as K
+from .._deprecate import warn_renamed
 from .._validate import freeze as _freeze
 from ..algebra.vector import DualVector
 from .mean_axis import MeanAxis, mean_axis
@@ -140,9 +141,16 @@ class HelicalAxes(_AxesBase):
         return np.asarray(self.screws.angle)
 
     @property
+    def slide(self) -> np.ndarray:
+        """Slide along the axis (signed; length units), shape (K,)."""
+        return np.asarray(self.screws.slide)
+
+    @property
     def translation(self) -> np.ndarray:
-        """Slide along the axis (signed), shape (K,)."""
-        return np.asarray(self.screws.translation)
+        """Deprecated name of :attr:`slide` (a DeprecationWarning)."""
+        warn_renamed("HelicalAxes.translation", "HelicalAxes.slide (the signed slide along "
+                     "the axis)", stacklevel=3)
+        return np.asarray(self.screws.slide)
 
 
 @dataclass(frozen=True, eq=False)

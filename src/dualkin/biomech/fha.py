@@ -166,7 +166,7 @@ def finite_helical_axes(segment: Any, reference: Any = None, *,
         gap = np.where(end >= 0, cum[se + 1] - cum[start] > 0, pgap[start])
     tt = t[se] if mode == "reference" else np.where(end >= 0, 0.5 * (t[start] + t[se]), np.nan)
     de, pe, sig = _errors(rel, poses, start, end, screws, sigma, angle,
-                          np.asarray(screws.translation))
+                          np.asarray(screws.slide))
     return HelicalAxes(
         screws=screws, start=start, end=end, times=tt, valid=valid, gap=gap,
         direction_error=de, position_error=pe,

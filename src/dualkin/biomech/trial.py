@@ -304,7 +304,7 @@ class AxesAnalysis:
         ...                    min_angle=np.radians(10), bootstrap=0)
         >>> cols = res.columns()
         >>> list(cols)[:5], len(cols["frame"])
-        (['frame', 'start_frame', 'time', 'angle_deg', 'translation'], 120)
+        (['frame', 'start_frame', 'time', 'angle_deg', 'slide'], 120)
         """
         axes, mean = self.axes, self.mean
         d, p = axes.direction, axes.point
@@ -319,7 +319,7 @@ class AxesAnalysis:
             cols["sliding_speed"] = np.asarray(axes.sliding_speed)
         else:
             cols["angle_deg"] = np.degrees(axes.angle)
-            cols["translation"] = np.asarray(axes.translation)
+            cols["slide"] = np.asarray(axes.slide)
         cols.update({
             "pitch": np.asarray(axes.pitch),
             "dir_x": d[:, 0], "dir_y": d[:, 1], "dir_z": d[:, 2],

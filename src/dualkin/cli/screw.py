@@ -34,7 +34,7 @@ def _screw_columns(screws: Any, first: int = 0) -> dict[str, np.ndarray]:
     return {
         "index": np.arange(first, first + len(screws)),
         "angle_deg": np.degrees(screws.angle),
-        "translation": screws.translation,
+        "slide": screws.slide,
         "pitch": screws.pitch,
         "dir_x": d[:, 0], "dir_y": d[:, 1], "dir_z": d[:, 2],
         "point_x": p[:, 0], "point_y": p[:, 1], "point_z": p[:, 2],

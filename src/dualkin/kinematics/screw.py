@@ -2,8 +2,9 @@
 
 Both are batched, immutable records of a unit line (the axis, Plücker
 direction u and moment u0), a magnitude about it (angle α, or angular speed
-‖ω‖) and a slide along it (translation d, or sliding speed); pitch = slide /
-magnitude.
+‖ω‖) and a slide along it (the slide d, or the sliding speed); pitch = slide /
+magnitude.  (``slide`` is a signed length along the axis; ``translation`` is the vector ρ of a
+:class:`~dualkin.Displacement`.)
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 
 from .. import _kernels as K
 from .._base import as_float_array, batch_key, result_dtype
+from .._deprecate import warn_renamed
 from ..algebra.number import DualNumber
 from ..algebra.vector import DualVector
 
@@ -135,7 +137,7 @@ class Screw(_ScrewBase):
     """Finite screw (Mozzi–Chasles) parameters of rigid displacements, batched.
 
     ``R = exp((α + ε d) u)``: a rotation by ``angle`` α about the ``axis`` u
-    and a slide ``translation`` d along it.  From :meth:`Displacement.screw`
+    and a ``slide`` d along it.  From :meth:`Displacement.screw`
     α ∈ [0, π]; pure translations (α = 0, d > 0) have an axis through the
     origin along ρ and pitch +inf; the identity has α = d = 0, a NaN axis and
     NaN pitch.
@@ -149,18 +151,20 @@ class Screw(_ScrewBase):
 
     __slots__ = ()
     _mag_name = "angle"
-    _slide_name = "translation"
+    _slide_name = "slide"
 
     @classmethod
-    def from_point_direction(cls, point: Any, direction: Any, angle: Any,
-                             translation: Any) -> Screw:
-        """A screw from a point of its axis, the axis direction, angle and translation.
+    def from_point_direction(cls, point: Any, direction: Any, angle: Any, slide: Any = None, *,
+                             translation: Any = None) -> Screw:
+        """A screw from a point of its axis, the axis direction, angle and slide.
 
         Parameters
         ----------
         point, direction : array_like, shape (..., 3)
-        angle, translation : array_like, shape (...)
+        angle, slide : array_like, shape (...)
             Radians and length units; broadcast with the others.
+        translation : array_like, optional
+            Deprecated name of ``slide`` (a DeprecationWarning).
 
         Examples
         --------
@@ -170,9 +174,17 @@ class Screw(_ScrewBase):
         >>> Screw.from_point_direction([0.0, 0, 0], [0, 0, 1.0], [0.5, 1.0, 1.5], 0.0).shape
         (3,)
         """
+        if translation is not None:
+            warn_renamed("Screw.from_point_direction(translation=...)",
+                         "slide= (a signed length along the axis)")
+            if slide is not None:
+                raise TypeError("Screw.from_point_direction: give slide, not also translation")
+            slide = translation
+        if slide is None:
+            raise TypeError("Screw.from_point_direction: missing the argument 'slide'")
         line = DualVector.from_line(point, direction)
         a = as_float_array(angle, line.dtype)
-        d = as_float_array(translation, line.dtype)
+        d = as_float_array(slide, line.dtype)
         return cls._new(line.real, line.dual, a, d)
 
     @property
@@ -181,8 +193,22 @@ class Screw(_ScrewBase):
         return self._mag
 
     @property
+    def slide(self) -> np.ndarray:
+        """Slide d along the axis, shape (...) (signed; length units).
+
+        Examples
+        --------
+        >>> s = Screw.from_point_direction([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], np.pi / 2, 0.3)
+        >>> float(s.slide)
+        0.3
+        """
+        return self._slide
+
+    @property
     def translation(self) -> np.ndarray:
-        """Slide d along the axis, shape (...) (signed)."""
+        """Deprecated name of :attr:`slide` (a DeprecationWarning)."""
+        warn_renamed("Screw.translation", "Screw.slide (the signed slide along the axis)",
+                     stacklevel=3)
         return self._slide
 
     @property
@@ -192,14 +218,14 @@ class Screw(_ScrewBase):
 
     @property
     def is_identity(self) -> np.ndarray:
-        """True where angle and translation are both exactly 0, shape (...)."""
+        """True where angle and slide are both exactly 0, shape (...)."""
         return (self._mag == 0) & (self._slide == 0)
 
     @property
     def is_translation(self) -> np.ndarray:
-        """True where the angle is exactly 0 and the translation is not, shape (...).
+        """True where the angle is exactly 0 and the slide is not, shape (...).
 
-        False where the translation is NaN (an unknown pose is never a translation).
+        False where the slide is NaN (an unknown pose is never a translation).
         """
         return (self._mag == 0) & (np.abs(self._slide) > 0)
 
@@ -221,7 +247,7 @@ class Screw(_ScrewBase):
         """The same screw seen after moving space by the displacement R.
 
         If S is the screw of D, ``S.transform(R)`` is the screw of R D R⁻¹:
-        the axis moves as a line (R @ axis), angle and translation stay.
+        the axis moves as a line (R @ axis), angle and slide stay.
 
         Examples
         --------
@@ -229,7 +255,7 @@ class Screw(_ScrewBase):
         >>> s = Screw.from_point_direction([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], np.pi / 2, 0.5)
         >>> M = dk.Displacement.from_rotation_translation(np.eye(3), [0.0, 2.0, 0.0])
         >>> t = s.transform(M)  # the screw of M D M⁻¹
-        >>> t.point, float(t.translation)
+        >>> t.point, float(t.slide)
         (array([1., 2., 0.]), 0.5)
         """
         ax = R @ self.axis
