@@ -371,6 +371,43 @@ def test_sigint_to_a_parallel_batch(study, tmp_path) -> None:
     assert all(r["status"] in ("ok", "error") for r in t)
 
 
+_POOL_RACE = """
+import sys, time
+import concurrent.futures.process as cfp
+from concurrent.futures import ProcessPoolExecutor
+
+def slow_wakeup(self):  # Python < 3.12's unlocked check-then-write, its gap made wide
+    if not self._closed:
+        time.sleep(0.5)
+        self._writer.send_bytes(b"")
+
+if __name__ == "__main__":
+    from dualkin import batch as B
+    cfp._ThreadWakeup.wakeup = slow_wakeup
+    runner = B._Pool.__new__(B._Pool)
+    runner.pool = ProcessPoolExecutor(max_workers=2, mp_context=B._pool_context(),
+                                      initializer=B._init_worker)
+    runner.futures = {runner.pool.submit(time.sleep, 60): i for i in range(4)}
+    time.sleep(1.0)  # the workers run their trials
+    runner.close(True)
+"""
+
+
+def test_an_interrupted_pool_is_closed_before_the_interpreter_exits(tmp_path) -> None:
+    """The cause of the rare "Bad file descriptor" traceback after Ctrl-C: the executor's
+    manager thread, left running by shutdown(wait=False), closed its wake-up pipe while the
+    interpreter's exit wrote to it.  With the write slowed down the race is certain; the pool
+    must be closed (and its manager thread joined) before the process exits."""
+    script = tmp_path / "race.py"
+    script.write_text(_POOL_RACE)
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert time.monotonic() - t0 < 30  # the workers' trials were stopped, not waited for
+
+
 # --------------------------------------------------------------------- manifest and summary
 def _manifest(study) -> Path:
     """A manifest in the study's folder: subject and condition columns, one segment override."""

@@ -564,7 +564,11 @@ class _Pool:
 
         self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(),
                                         initializer=_init_worker)
-        self.futures = {self.pool.submit(_run_trial, t, opts): i for i, t in todo}
+        try:
+            self.futures = {self.pool.submit(_run_trial, t, opts): i for i, t in todo}
+        except BaseException:  # Ctrl-C while the workers start: nobody else can close the pool
+            self.close(True)
+            raise
 
     def results(self) -> Iterator[tuple[int, dict[str, Any]]]:
         from concurrent.futures import as_completed
@@ -580,13 +584,15 @@ class _Pool:
             yield self.futures[fut], rec
 
     def close(self, interrupted: bool) -> None:
-        procs = list((getattr(self.pool, "_processes", None) or {}).values())
-        self.pool.shutdown(wait=not interrupted, cancel_futures=True)
         if interrupted:  # Ctrl-C: the workers ignore SIGINT; stop the trials they are running
             # (the executor has no public way to; the table of what was done is written)
-            for proc in procs:
+            for proc in list((getattr(self.pool, "_processes", None) or {}).values()):
                 if proc.is_alive():
                     proc.terminate()
+        # always wait for the executor's manager thread (it sees the terminated workers and
+        # closes its pipes): left running, it races the interpreter's exit, whose wake-up
+        # write can meet a pipe it is closing ("Bad file descriptor", Python < 3.12)
+        self.pool.shutdown(wait=True, cancel_futures=True)
 
 
 class _Dask:
