@@ -2,9 +2,9 @@
 recording.
 
 Most tests call :func:`dualkin.cli.main` in-process (``main([...])``); a few run ``python -m
-dualkin`` (or the installed console script) through :mod:`subprocess`.  Real recordings are
-read from ``../shared/data`` (the tests skip when it is absent).  Plots are rendered through
-matplotlib's Agg canvas.
+dualkin`` or the console script (:func:`console_script`) through :mod:`subprocess`.  Real
+recordings are read from ``../shared/data`` (the tests skip when it is absent).  Plots are
+rendered through matplotlib's Agg canvas.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import json
 import math
 import os
 import re
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -218,6 +219,27 @@ def _write_vicon_csv(path: Path, labels: list[str], points: np.ndarray, rate: fl
 
 
 SIM_AXES = ["--segment", "Sim:ForearmR*", "--reference", "Sim:ArmR*"]
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def console_script(folder: Path) -> list[str]:
+    """The command line of the ``dualkin`` console script, run by this interpreter.
+
+    The script is written into ``folder`` as pip writes it, from the entry point that
+    pyproject.toml declares, so the test needs neither an installation nor the venv's ``bin``
+    on PATH (and runs the code under test, not an installed copy)."""
+    text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    m = re.search(r'^\[project\.scripts\]\s*^dualkin\s*=\s*"([\w.]+):(\w+)"', text, re.M)
+    assert m, "pyproject.toml declares no dualkin console script"
+    module, func = m.groups()
+    script = folder / "dualkin"
+    script.write_text(f"import re\nimport sys\nfrom {module} import {func}\n"
+                      "if __name__ == '__main__':\n"
+                      "    sys.argv[0] = re.sub(r'(-script\\.pyw|\\.exe)?$', '', sys.argv[0])\n"
+                      f"    sys.exit({func}())\n", encoding="utf-8")
+    return [sys.executable, str(script)]
 
 
 def _env() -> dict[str, str]:

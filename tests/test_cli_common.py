@@ -32,6 +32,7 @@ from cli_helpers import (
     _no_temp_files,
     _read_csv_table,
     _run,
+    console_script,
 )
 from dualkin import cli
 
@@ -350,11 +351,9 @@ def test_progress_on_a_terminal(capsys, sim: Path, monkeypatch) -> None:
     assert r.err.endswith("\r\x1b[K")
 
 
-def test_console_script_help() -> None:
-    exe = shutil.which("dualkin")
-    if exe is None:
-        pytest.skip("the dualkin console script is not on PATH")
-    p = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60, env=_env())
+def test_console_script_help(tmp_path: Path) -> None:
+    p = subprocess.run([*console_script(tmp_path), "--help"], capture_output=True, text=True,
+                       timeout=60, env=_env())
     assert p.returncode == 0, p.stderr
     assert "axes" in p.stdout and p.stderr == ""
 
@@ -375,11 +374,9 @@ def test_python_m_dualkin_info_real_file() -> None:
 
 
 @pytest.mark.parametrize("argv", [["info", "/nonexistent/x.c3d"], ["nonsense"]])
-def test_console_script_error(argv: list[str]) -> None:
-    exe = shutil.which("dualkin")
-    if exe is None:
-        pytest.skip("the dualkin console script is not on PATH")
-    p = subprocess.run([exe, *argv], capture_output=True, text=True, timeout=60, env=_env())
+def test_console_script_error(argv: list[str], tmp_path: Path) -> None:
+    p = subprocess.run([*console_script(tmp_path), *argv], capture_output=True, text=True,
+                       timeout=60, env=_env())
     assert p.returncode == 2
     assert "Traceback" not in p.stderr
     assert USAGE_LINE.match(p.stderr), p.stderr
