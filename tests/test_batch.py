@@ -382,11 +382,16 @@ def slow_wakeup(self):  # Python < 3.12's unlocked check-then-write, its gap mad
         self._writer.send_bytes(b"")
 
 if __name__ == "__main__":
-    from dualkin import batch as B
+    try:  # the study package (issue 21) or the module it grows from
+        from dualkin.study import executors as E
+        Pool = E.Pool
+    except ImportError:
+        from dualkin import batch as E
+        Pool = E._Pool
     cfp._ThreadWakeup.wakeup = slow_wakeup
-    runner = B._Pool.__new__(B._Pool)
-    runner.pool = ProcessPoolExecutor(max_workers=2, mp_context=B._pool_context(),
-                                      initializer=B._init_worker)
+    runner = Pool.__new__(Pool)
+    runner.pool = ProcessPoolExecutor(max_workers=2, mp_context=E._pool_context(),
+                                      initializer=E._init_worker)
     runner.futures = {runner.pool.submit(time.sleep, 60): i for i in range(4)}
     time.sleep(1.0)  # the workers run their trials
     runner.close(True)
