@@ -82,7 +82,7 @@ def main() -> None:
                 analyse_axes(read_markers(p, units="mm"), [SEG], [REF], bootstrap=args.bootstrap,
                              seed=dk.batch.trial_seed(p.name))
 
-        def batch(workers: int, paths=files, out=folder / "t.csv") -> dk.study.BatchTable:
+        def batch(workers: int, paths=files, out=folder / "t.csv") -> dk.BatchTable:
             return dk.batch_axes(paths, SEG, REF, workers=workers, output=out, force=True, **kw)
 
         t0 = time.perf_counter()  # the first pool of this process: the forkserver starts too

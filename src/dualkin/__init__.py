@@ -71,7 +71,7 @@ __version__ = "0.1.0"
 
 #: Names imported on first use, from the namespace that holds them: the file readers and the
 #: study runner pull in pathlib, csv, json, hashlib … which the maths does not need.
-_LAZY = {"read_markers": "io", "batch_axes": "study"}
+_LAZY = {"read_markers": "io", "batch_axes": "study", "BatchTable": "study"}
 
 #: The modules imported on first use (``dk.io``, ``dk.study``, ``dk.plot``, ``dk.demo``).
 _LAZY_MODULES = ("io", "study", "plot", "demo", "batch")
@@ -100,7 +100,6 @@ _MOVED: dict[str, str] = {
                      "displacement_from_points"), "estimate"),
     **dict.fromkeys(("AxisUncertainty", "fha_error", "inverse_variance_weights",
                      "marker_spread", "mean_axis_uncertainty"), "biomech"),
-    "BatchTable": "study",
 }
 
 
@@ -137,6 +136,7 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "AxesAnalysis",
+    "BatchTable",
     "Displacement",
     "DualNumber",
     "DualQuaternion",
