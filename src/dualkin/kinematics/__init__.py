@@ -12,6 +12,7 @@ from .displacement import DEFAULT_TOL, Displacement, sclerp
 from .dualquat import DualQuaternion
 from .interpolate import ScrewInterpolator
 from .jacobians import left_jacobian, left_jacobian_inv, right_jacobian, right_jacobian_inv
+from .jet import IsaMotion, MotionJet, PlanarInvariants, planar_invariants
 from .motion import (
     acceleration_tensor,
     acceleration_tensor_from_velocity,
@@ -33,6 +34,9 @@ __all__ = [
     "Displacement",
     "DualQuaternion",
     "InstantaneousScrew",
+    "IsaMotion",
+    "MotionJet",
+    "PlanarInvariants",
     "Screw",
     "ScrewInterpolator",
     "acceleration_tensor",
@@ -47,6 +51,7 @@ __all__ = [
     "invert_covariance",
     "left_jacobian",
     "left_jacobian_inv",
+    "planar_invariants",
     "point_acceleration",
     "point_velocity",
     "right_jacobian",

@@ -1,0 +1,705 @@
+"""Jets of rigid motion: acceleration dual tensors of any order, poles, Taylor prediction.
+
+A motion R(t) = Q(t) + ε ρ̃(t) Q(t) has, at an instant, the derivatives
+R⁽ᵏ⁾ (dual tensors).  Its **n-th order acceleration dual tensor** is
+
+    Φₖ = R⁽ᵏ⁾ Rᵀ,    so that R⁽ᵏ⁾ = Φₖ R,
+
+with Φ₁ = Φ the velocity dual tensor (skew, Φ = ξ̃ for the spatial twist
+ξ = ω + ε v) and Φ₂ = Ψ the acceleration dual tensor.  Differentiating
+R⁽ᵏ⁾ = Φₖ R gives the recursion Φₖ₊₁ = Φ̇ₖ + Φₖ Φ; differentiating
+R⁽ᵏ⁾ = (Φ R)⁽ᵏ⁻¹⁾ by Leibniz' rule gives the form used here, which needs only
+the twist and its time derivatives ξ⁽ʲ⁾:
+
+    Φₖ = Σ_{j=0}^{k-1} C(k-1, j) ξ̃⁽ʲ⁾ Φ_{k-1-j},      Φ₀ = I.
+
+A :class:`MotionJet` holds R and ξ, ξ̇, …, ξ⁽ⁿ⁻¹⁾ (an n-jet of the motion)
+and derives everything else from them, batched over leading axes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from math import comb, factorial
+from typing import Any
+
+import numpy as np
+
+from .. import _kernels as K
+from .._base import as_float_array, result_dtype
+from .._so3 import nearest_rotation
+from .._validate import freeze
+from ..algebra.number import DualNumber
+from ..algebra.tensor import DualTensor
+from ..algebra.vector import DualVector
+from .displacement import Displacement
+from .motion import _as_displacement
+
+__all__ = ["IsaMotion", "MotionJet", "PlanarInvariants", "planar_invariants"]
+
+#: Relative smallest singular value of Aₖ = Re Φₖ below which the point whose
+#: k-th derivative vanishes is not unique (the linear system Aₖ x = −bₖ is
+#: singular to working precision): σ_min(Aₖ) ≤ POLE_RCOND · σ_max(Aₖ).
+POLE_RCOND = 1e-10
+
+#: Relative size of the symmetric part of Φₖ − Σ(…) in :meth:`MotionJet.from_derivatives`
+#: above which the given tensors are not derivatives of a displacement.
+DERIVATIVE_TOL = 1e-8
+
+#: Relative tolerance of the planarity checks of :func:`planar_invariants`.
+PLANAR_TOL = 1e-9
+
+
+def _skew_mul(w: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """w̃ M for w (..., 3) and M (..., 3, 3): the cross product of w with each column of M."""
+    cols = np.swapaxes(M, -1, -2)  # (..., column, 3)
+    return np.swapaxes(K.cross(w[..., None, :], cols), -1, -2)
+
+
+def _cross_dual(ar: np.ndarray, ad: np.ndarray, br: np.ndarray,
+                bd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(a × b) for dual vectors: a_r × b_r + ε (a_r × b_d + a_d × b_r)."""
+    return K.cross(ar, br), K.cross(ar, bd) + K.cross(ad, br)
+
+
+def _check_order(k: Any, lo: int, hi: int, what: str) -> int:
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
+        raise TypeError(f"MotionJet.{what}: k must be an integer, got {type(k).__name__}")
+    k = int(k)
+    if not lo <= k <= hi:
+        raise ValueError(f"MotionJet.{what}: k must be in {lo}..{hi} for a jet of order "
+                         f"{hi if what != 'twist' else hi + 1}, got {k}")
+    return k
+
+
+class MotionJet:
+    """The n-jet of a rigid motion at an instant: R and its first n time derivatives.
+
+    Build one with :meth:`from_twists` (the spatial twist ξ = ω + ε v and its
+    first n − 1 time derivatives) or :meth:`from_derivatives` (R⁽¹⁾ … R⁽ⁿ⁾).
+    Everything is batched: R and the derivatives broadcast to one batch shape.
+
+    Examples
+    --------
+    A constant twist: Φ₃ = −(ω·ω) ξ̃ (dual arithmetic; here ω·ω = 4):
+
+    >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+    >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+    >>> jet.order
+    3
+    >>> bool(np.allclose(jet.tensor(3).real, -4 * jet.tensor(1).real))
+    True
+    >>> jet.point_derivative([1.0, 0.0, 0.0], 2)     # centripetal acceleration
+    array([-4. ,  1. ,  0. ])
+    """
+
+    __slots__ = ("_R", "_b", "_cache", "_v", "_w")
+
+    _R: Displacement
+    _w: tuple[np.ndarray, ...]
+    _v: tuple[np.ndarray, ...]
+    _cache: dict[int, tuple[np.ndarray, np.ndarray]]
+    _b: dict[int, np.ndarray]
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        raise TypeError("build a MotionJet with MotionJet.from_twists(R, twists) or "
+                        "MotionJet.from_derivatives(R, derivatives)")
+
+    # ----------------------------------------------------------- constructors
+    @classmethod
+    def _make(cls, R: Displacement, w: Sequence[np.ndarray], v: Sequence[np.ndarray],
+              cache: dict[int, tuple[np.ndarray, np.ndarray]] | None = None) -> MotionJet:
+        obj = object.__new__(cls)
+        shapes = [R.shape] + [a.shape[:-1] for a in w] + [a.shape[:-1] for a in v]
+        try:
+            batch = np.broadcast_shapes(*shapes)
+        except ValueError:
+            raise ValueError("MotionJet: R and the derivatives do not broadcast: batch shapes "
+                             + ", ".join(str(s) for s in shapes)) from None
+        dt = result_dtype(R.rotation, *w, *v)
+        if R.shape != batch:
+            R = R.broadcast_to(batch)
+        ws = tuple(_frozen(np.broadcast_to(a.astype(dt, copy=False), batch + (3,))) for a in w)
+        vs = tuple(_frozen(np.broadcast_to(a.astype(dt, copy=False), batch + (3,))) for a in v)
+        object.__setattr__(obj, "_R", R)
+        object.__setattr__(obj, "_w", ws)
+        object.__setattr__(obj, "_v", vs)
+        object.__setattr__(obj, "_cache", dict(cache or {}))
+        object.__setattr__(obj, "_b", {})
+        return obj
+
+    @classmethod
+    def from_twists(cls, R: Any, twists: Sequence[DualVector]) -> MotionJet:
+        """The jet of order n = len(twists) from the spatial twist and its derivatives.
+
+        Parameters
+        ----------
+        R : Displacement, shape (...)
+            The pose at the instant.
+        twists : sequence of DualVector, each shape (...)
+            ξ, ξ̇, …, ξ⁽ⁿ⁻¹⁾: the spatial twist ω + ε v (both in the fixed frame,
+            v the velocity of the body point at the origin; see
+            :func:`~dualkin.spatial_twist`) and its first n − 1 time derivatives.
+
+        Returns
+        -------
+        MotionJet
+            Of order n: R⁽¹⁾ … R⁽ⁿ⁾ are determined.
+        """
+        R = _as_displacement(R)
+        tw = list(twists) if not isinstance(twists, DualVector) else [twists]
+        if not tw:
+            raise ValueError("MotionJet.from_twists: at least one twist (ξ) is needed")
+        for i, t in enumerate(tw):
+            if not isinstance(t, DualVector):
+                raise TypeError(f"MotionJet.from_twists: twists[{i}] must be a DualVector "
+                                f"(ω + ε v), got {type(t).__name__}")
+        return cls._make(R, [t.real for t in tw], [t.dual for t in tw])
+
+    @classmethod
+    def from_derivatives(cls, R: Any, derivatives: Sequence[DualTensor], *,
+                         tol: float = DERIVATIVE_TOL) -> MotionJet:
+        """The jet of order n = len(derivatives) from R⁽¹⁾ … R⁽ⁿ⁾.
+
+        Parameters
+        ----------
+        R : Displacement, shape (...)
+        derivatives : sequence of DualTensor, each shape (...)
+            R⁽ᵏ⁾ = Q⁽ᵏ⁾ + ε (ρ̃Q)⁽ᵏ⁾, k = 1 … n (e.g. from
+            :func:`~dualkin.displacement_rate`).
+        tol : float, keyword-only
+            Relative size of the symmetric part allowed in each
+            ξ̃⁽ᵏ⁻¹⁾ recovered from them (they must be skew for derivatives of a
+            displacement).
+
+        Raises
+        ------
+        ValueError
+            If the tensors are not the derivatives of a displacement (a
+            recovered ξ̃⁽ᵏ⁾ has a symmetric part above ``tol``).
+        """
+        return cls._from_derivatives(R, derivatives, tol, None)
+
+    @classmethod
+    def _from_derivatives(cls, R: Any, derivatives: Sequence[DualTensor], tol: float,
+                          hints: Sequence[float] | None) -> MotionJet:
+        R = _as_displacement(R)
+        ds = list(derivatives) if not isinstance(derivatives, DualTensor) else [derivatives]
+        if not ds:
+            raise ValueError("MotionJet.from_derivatives: at least one derivative (Ṙ) is needed")
+        for i, d in enumerate(ds):
+            if not isinstance(d, DualTensor) or isinstance(d, Displacement):
+                raise TypeError(f"MotionJet.from_derivatives: derivatives[{i}] must be a "
+                                f"DualTensor, got {type(d).__name__}")
+        Q, D = R.rotation, R.dual
+        Qt, Dt = np.swapaxes(Q, -1, -2), np.swapaxes(D, -1, -2)
+        phis = {k + 1: (K.matmul(d.real, Qt), K.matmul(d.real, Dt) + K.matmul(d.dual, Qt))
+                for k, d in enumerate(ds)}
+        w: list[np.ndarray] = []
+        v: list[np.ndarray] = []
+        for k in range(1, len(ds) + 1):
+            Ar, Ad = phis[k]
+            Ar, Ad = np.array(Ar), np.array(Ad)
+            d = ds[k - 1]
+            scale = max(_amax(Ar), _amax(Ad), _amax(d.real) * (1.0 + _amax(D)), _amax(d.dual),
+                        hints[k - 1] if hints is not None else 0.0)
+            for j in range(k - 1):
+                c = comb(k - 1, j)
+                m = k - 1 - j
+                Br, Bd = _phi_from(phis, m, Ar)
+                tr = c * _skew_mul(w[j], Br)
+                td = c * (_skew_mul(w[j], Bd) + _skew_mul(v[j], Br))
+                scale = max(scale, _amax(tr), _amax(td))
+                Ar = Ar - tr
+                Ad = Ad - td
+            scale = max(scale, np.finfo(float).tiny)
+            sym = max(float(np.max(np.abs(Ar + np.swapaxes(Ar, -1, -2)), initial=0.0)),
+                      float(np.max(np.abs(Ad + np.swapaxes(Ad, -1, -2)), initial=0.0)))
+            if not np.isfinite(scale) or sym > 2 * tol * scale:
+                raise ValueError(
+                    f"MotionJet.from_derivatives: derivatives[{k - 1}] (R⁽{k}⁾) is not the "
+                    f"derivative of a displacement: R⁽{k}⁾Rᵀ minus its lower-order terms has a "
+                    f"symmetric part {sym / (2 * scale):.3g} of its size (tolerance {tol:g})")
+            w.append(K.vee(Ar))
+            v.append(K.vee(Ad))
+        return cls._make(R, w, v, phis)
+
+    # ------------------------------------------------------------- properties
+    @property
+    def order(self) -> int:
+        """n: the highest derivative of R the jet determines."""
+        return len(self._w)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The batch shape."""
+        return self._R.shape
+
+    @property
+    def pose(self) -> Displacement:
+        """R at the instant."""
+        return self._R
+
+    def __repr__(self) -> str:
+        return f"MotionJet(order={self.order}, shape={self.shape})"
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("MotionJet is immutable")
+
+    def __getitem__(self, key: Any) -> MotionJet:
+        R = self._R[key]
+        idx = key if isinstance(key, tuple) else (key,)
+        w = [a[idx + (slice(None),)] if self.shape else a for a in self._w]
+        v = [a[idx + (slice(None),)] if self.shape else a for a in self._v]
+        return MotionJet._make(R, w, v)
+
+    # -------------------------------------------------------------- the jet
+    def _phi(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        if k == 0:
+            eye = np.broadcast_to(np.eye(3, dtype=self._R.dtype), self.shape + (3, 3))
+            return eye, np.zeros_like(eye)
+        hit = self._cache.get(k)
+        if hit is not None:
+            return hit
+        w, v = self._w, self._v
+        Ar = np.array(K.skew(w[k - 1]))
+        Ad = np.array(K.skew(v[k - 1]))
+        for j in range(k - 1):
+            c = comb(k - 1, j)
+            Br, Bd = self._phi(k - 1 - j)
+            Ar += c * _skew_mul(w[j], Br)
+            Ad += c * (_skew_mul(w[j], Bd) + _skew_mul(v[j], Br))
+        self._cache[k] = (_frozen(Ar), _frozen(Ad))
+        return self._cache[k]
+
+    def tensor(self, k: int) -> DualTensor:
+        """Φₖ = R⁽ᵏ⁾ Rᵀ, the k-th order acceleration dual tensor, k = 1 … n.
+
+        Φ₁ is the velocity dual tensor ξ̃ and Φ₂ the acceleration dual tensor
+        Ψ = Φ̇ + Φ².  Shape (...), each part (..., 3, 3).
+        """
+        k = _check_order(k, 1, self.order, "tensor")
+        return DualTensor._new(*self._phi(k))
+
+    def derivative(self, k: int) -> DualTensor:
+        """R⁽ᵏ⁾ = Φₖ R, k = 0 … n (k = 0: R itself, as a DualTensor)."""
+        k = _check_order(k, 0, self.order, "derivative")
+        Q, D = self._R.rotation, self._R.dual
+        if k == 0:
+            return DualTensor._new(Q, D)
+        Ar, Ad = self._phi(k)
+        return DualTensor._new(K.matmul(Ar, Q), K.matmul(Ar, D) + K.matmul(Ad, Q))
+
+    def twist(self, k: int = 0) -> DualVector:
+        """ξ⁽ᵏ⁾, the k-th time derivative of the spatial twist, k = 0 … n − 1."""
+        k = _check_order(k, 0, self.order - 1, "twist")
+        return DualVector._new(self._w[k], self._v[k])
+
+    def _affine(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(Aₖ, bₖ) with x⁽ᵏ⁾ = Aₖ x + bₖ for the body point now at x (k ≥ 1)."""
+        if k not in self._b:
+            b = np.array(self._v[k - 1])
+            for j in range(k - 2 + 1):
+                m = k - 1 - j
+                if m == 0:
+                    continue
+                b += comb(k - 1, j) * K.cross(self._w[j], self._affine(m)[1])
+            self._b[k] = _frozen(b)
+        return self._phi(k)[0], self._b[k]
+
+    def point_derivative(self, points: Any, k: int) -> np.ndarray:
+        """x⁽ᵏ⁾: the k-th time derivative of the body points that are now at ``points``.
+
+        Parameters
+        ----------
+        points : array_like, shape (..., 3) or (..., m, 3)
+            Positions at the instant, in the fixed frame: broadcast against the
+            jet's batch shape (...), or m points per jet with one more axis.
+        k : int
+            0 … n (1: velocity, 2: acceleration, 3: jerk, 4: snap, …).
+
+        Returns
+        -------
+        ndarray, shape of the broadcast points
+            Aₖ x + bₖ, where Aₖ = Re Φₖ = Q⁽ᵏ⁾Qᵀ and bₖ is the k-th derivative
+            of the body point at the origin.
+        """
+        k = _check_order(k, 0, self.order, "point_derivative")
+        p = as_float_array(points, result_dtype(self._w[0], points))
+        if p.ndim < 1 or p.shape[-1] != 3:
+            raise ValueError(f"MotionJet.point_derivative: points must have shape (..., 3), "
+                             f"got {p.shape}")
+        if k == 0:
+            return np.broadcast_to(p, np.broadcast_shapes(p.shape, self.shape + (3,))).copy()
+        A, b = self._affine(k)
+        if p.ndim == len(self.shape) + 2:  # (..., m, 3): m points per jet
+            return K.matvec(A[..., None, :, :], p) + b[..., None, :]
+        return K.matvec(A, p) + b
+
+    def pole_exists(self, k: int) -> np.ndarray:
+        """Whether one point has zero k-th derivative (Aₖ = Re Φₖ nonsingular), shape (...).
+
+        k = 1 never (Re Φ₁ = ω̃ is singular in 3-D: the points of zero velocity,
+        if any, form the ISA of a pure rotation); k = 2 iff ω × ω̇ ≠ 0.
+        """
+        k = _check_order(k, 1, self.order, "pole_exists")
+        s = np.linalg.svd(self._phi(k)[0], compute_uv=False)
+        with np.errstate(invalid="ignore"):
+            return np.asarray(s[..., 2] > POLE_RCOND * s[..., 0])
+
+    def pole(self, k: int) -> np.ndarray:
+        """The point whose k-th derivative vanishes (the k-th order pole), shape (..., 3).
+
+        NaN where it is not unique (see :meth:`pole_exists`; its threshold is
+        :data:`POLE_RCOND`).  k = 2 gives the acceleration pole, k = 3 the
+        jerk pole.
+        """
+        k = _check_order(k, 1, self.order, "pole")
+        A, b = self._affine(k)
+        ok = self.pole_exists(k)
+        safe = np.where(ok[..., None, None], A, np.eye(3, dtype=A.dtype))
+        x = np.linalg.solve(safe, -b[..., None])[..., 0]
+        r = -b - K.matvec(safe, x)  # one step of iterative refinement
+        x = x + np.linalg.solve(safe, r[..., None])[..., 0]
+        return np.where(ok[..., None], x, np.nan)
+
+    def taylor(self, s: Any) -> Displacement:
+        """R(t₀ + s) predicted from the jet: exact to order n in s.
+
+        The truncated series M(s) = Σₖ sᵏ/k! Φₖ (k = 0 … n) is within O(sⁿ⁺¹)
+        of the orthogonal R(t₀ + s) R(t₀)ᵀ; it is projected onto the nearest
+        displacement (rotation by the polar factor of Re M, translation from the
+        skew part of Du M · Qᵀ), which keeps the error O(sⁿ⁺¹), and applied to R.
+
+        Parameters
+        ----------
+        s : array_like
+            Time offsets, broadcast against the batch shape.
+        """
+        s = as_float_array(s, result_dtype(self._w[0], s))
+        Ar = np.zeros(np.broadcast_shapes(s.shape, self.shape) + (3, 3), dtype=s.dtype)
+        Ad = np.zeros_like(Ar)
+        Ar += np.eye(3, dtype=s.dtype)
+        sk = s[..., None, None]
+        for k in range(1, self.order + 1):
+            f = sk**k / factorial(k)
+            pr, pd = self._phi(k)
+            Ar = Ar + f * pr
+            Ad = Ad + f * pd
+        Q, _ = nearest_rotation(Ar)
+        rho = K.vee(K.matmul(Ad, np.swapaxes(Q, -1, -2)))
+        return Displacement._new(Q, rho) @ self._R
+
+    # --------------------------------------------------------- two motions
+    def _derivs(self) -> list[DualTensor]:
+        return [self.derivative(k) for k in range(self.order + 1)]
+
+    def relative_to(self, other: MotionJet) -> MotionJet:
+        """The jet of this body's motion relative to ``other``: of R_otherᵀ R_this.
+
+        Both jets are given in the fixed frame; the result is in ``other``'s
+        body frame, of the lower of the two orders.  This is the higher-order
+        Coriolis theorem: (R_oᵀ R)⁽ᵏ⁾ = Σⱼ C(k, j) (R_o⁽ʲ⁾)ᵀ R⁽ᵏ⁻ʲ⁾.
+        """
+        if not isinstance(other, MotionJet):
+            raise TypeError(f"relative_to: other must be a MotionJet, got {type(other).__name__}")
+        n = min(self.order, other.order)
+        a, b = other._derivs(), self._derivs()
+        out, hints = _leibniz([t.T for t in a], b, n)
+        return MotionJet._from_derivatives(other._R.inv() @ self._R, out, DERIVATIVE_TOL, hints)
+
+    def compose(self, other: MotionJet) -> MotionJet:
+        """The jet of R_this R_other (``other`` a motion expressed in this body's frame)."""
+        if not isinstance(other, MotionJet):
+            raise TypeError(f"compose: other must be a MotionJet, got {type(other).__name__}")
+        n = min(self.order, other.order)
+        a, b = self._derivs(), other._derivs()
+        out, hints = _leibniz(a, b, n)
+        return MotionJet._from_derivatives(self._R @ other._R, out, DERIVATIVE_TOL, hints)
+
+    # ----------------------------------------------------------- moving ISA
+    def isa_motion(self) -> IsaMotion:
+        """How the instantaneous screw axis moves: the fixed axode at this instant.
+
+        Needs order ≥ 2 (ξ and ξ̇); the axode's dual curvature needs order ≥ 3.
+        See :class:`IsaMotion`.
+        """
+        if self.order < 2:
+            raise ValueError("MotionJet.isa_motion: the ISA's motion needs a jet of order ≥ 2 "
+                             f"(the twist and its rate), this one has order {self.order}")
+        return _isa_motion(self)
+
+
+@dataclass(frozen=True, eq=False)
+class IsaMotion:
+    """The motion of the instantaneous screw axis (ISA) at an instant; arrays shape (..., …).
+
+    The ISA of the spatial twist ξ = ω + ε v is the line of direction
+    u = ω/|ω| through p = ω × v/|ω|², with pitch h = ω·v/|ω|².  As t runs,
+    it sweeps the fixed axode, a ruled surface.  With u̇, ṗ the rates of
+    this directrix,
+
+    * the **striction point** (where the ISA is closest to its neighbour at
+      t + dt: the foot of their common normal as dt → 0) is
+      p − (ṗ·u̇ / u̇·u̇) u;
+    * the **distribution parameter** δ = det[u, u̇, ṗ] / (u̇·u̇) is the
+      axode's rate of twist (length per radian of turn of the ISA);
+    * in dual form the ISA is the unit line U = ξ/|ξ| (|ξ| the dual norm);
+      U̇'s dual norm is |u̇| (1 + ε δ), and the **dual geodesic curvature**
+      (U, U̇, Ü)/|U̇|³ (order ≥ 3) gives the real curvature of the spherical
+      image of u and, in its dual part, how the distribution changes.
+
+    Where ω = 0 there is no ISA (NaN); where u̇ = 0 (the ISA keeps its
+    direction, e.g. planar motion) the striction point and δ are NaN.
+    """
+
+    direction: np.ndarray  #: u, (..., 3)
+    point: np.ndarray  #: p, the ISA's point nearest the origin, (..., 3)
+    pitch: np.ndarray  #: h, (...)
+    direction_rate: np.ndarray  #: u̇, (..., 3)
+    point_rate: np.ndarray  #: ṗ, (..., 3)
+    pitch_rate: np.ndarray  #: ḣ, (...)
+    striction_point: np.ndarray  #: (..., 3)
+    distribution_parameter: np.ndarray  #: δ, (...)
+    curvature: DualNumber  #: dual geodesic curvature, (...); NaN when the order is < 3
+
+    def __post_init__(self) -> None:
+        freeze(self)
+
+
+def _isa_motion(jet: MotionJet) -> IsaMotion:
+    w, v = jet._w[0], jet._v[0]
+    wd, vd = jet._w[1], jet._v[1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n2 = K.dot(w, w)
+        nw = np.sqrt(n2)
+        u = w / nw[..., None]
+        cw = K.cross(w, v)
+        p = cw / n2[..., None]
+        h = K.dot(w, v) / n2
+        wwd = K.dot(w, wd)
+        ud = (wd - u * K.dot(u, wd)[..., None]) / nw[..., None]
+        pd = ((K.cross(wd, v) + K.cross(w, vd)) / n2[..., None]
+              - 2.0 * (wwd / n2)[..., None] * p)
+        hd = (K.dot(wd, v) + K.dot(w, vd)) / n2 - 2.0 * h * wwd / n2
+        uu = K.dot(ud, ud)
+        moving = uu > (1e-14 * nw) ** 2 * np.maximum(1.0, K.dot(wd, wd) / np.where(n2 > 0, n2, 1))
+        uu_safe = np.where(moving, uu, 1.0)
+        lam = -K.dot(pd, ud) / uu_safe
+        strict = np.where(moving[..., None], p + lam[..., None] * u, np.nan)
+        delta = np.where(moving, K.dot(u, K.cross(ud, pd)) / uu_safe, np.nan)
+        if jet.order >= 3:
+            curv = _dual_curvature(jet)
+        else:
+            nan = np.full(jet.shape, np.nan)
+            curv = DualNumber._new(nan, nan.copy())
+    return IsaMotion(u, p, h, ud, pd, hd, strict, delta, curv)
+
+
+def _dual_curvature(jet: MotionJet) -> DualNumber:
+    """(U, U̇, Ü)/|U̇|³ for the unit line U = ξ/|ξ| (dual arithmetic on (real, dual) pairs)."""
+    x = [(jet._w[i], jet._v[i]) for i in range(3)]
+
+    def dot(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
+            ) -> tuple[np.ndarray, np.ndarray]:
+        return K.dot(a[0], b[0]), K.dot(a[0], b[1]) + K.dot(a[1], b[0])
+
+    def sc(a: tuple[np.ndarray, np.ndarray], s: tuple[np.ndarray, np.ndarray]
+           ) -> tuple[np.ndarray, np.ndarray]:
+        return a[0] * s[0][..., None], a[1] * s[0][..., None] + a[0] * s[1][..., None]
+
+    def inv(s: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        return 1.0 / s[0], -s[1] / s[0] ** 2
+
+    def mul(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
+            ) -> tuple[np.ndarray, np.ndarray]:
+        return a[0] * b[0], a[0] * b[1] + a[1] * b[0]
+
+    def sub(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
+            ) -> tuple[np.ndarray, np.ndarray]:
+        return a[0] - b[0], a[1] - b[1]
+
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n2 = dot(x[0], x[0])
+        N = (np.sqrt(n2[0]), n2[1] / (2 * np.sqrt(n2[0])))
+        Ni = inv(N)
+        U = sc(x[0], Ni)
+        Nd = mul(dot(x[0], x[1]), Ni)
+        Ud = sc(sub(x[1], sc(U, Nd)), Ni)
+        d11 = dot(x[1], x[1])
+        d02 = dot(x[0], x[2])
+        Ndd = mul(sub((d11[0] + d02[0], d11[1] + d02[1]), mul(Nd, Nd)), Ni)
+        two_ud_nd = sc(Ud, (2 * Nd[0], 2 * Nd[1]))
+        Udd = sc(sub(sub(x[2], two_ud_nd), sc(U, Ndd)), Ni)
+        cr = _cross_dual(Ud[0], Ud[1], Udd[0], Udd[1])
+        trip = dot(U, cr)
+        m2 = dot(Ud, Ud)
+        m = (np.sqrt(m2[0]), m2[1] / (2 * np.sqrt(m2[0])))
+        m3 = mul(mul(m, m), m)
+        k = mul(trip, inv(m3))
+    return DualNumber._new(np.asarray(k[0]), np.asarray(k[1]))
+
+
+# ------------------------------------------------------------ planar motion
+@dataclass(frozen=True, eq=False)
+class PlanarInvariants:
+    """Instantaneous invariants of a planar motion, in the plane's coordinates.
+
+    The plane of motion is the one through the origin perpendicular to the
+    rotation axis ``normal`` n (sign: its largest component positive); its
+    coordinates are (x, y) along ``basis`` = (e₁, e₂) with e₁ × e₂ = n (e₁ the
+    projection of the first world axis not parallel to n: for n = z these are
+    the world x and y).  ``to_world`` maps plane points back to 3-D.  In the
+    plane a point r moves with velocity v₀ + ω J r and acceleration
+    a₀ + (α J − ω²) r (J the quarter turn, ω = ω·n, α = ω̇·n).
+
+    * ``velocity_pole`` P (the instant centre): v = 0;
+    * ``acceleration_pole`` Q: a = 0, unique unless ω = α = 0;
+    * ``inflection_center``/``inflection_radius``: the inflection circle
+      (first Bresse circle), the points whose acceleration is along their
+      velocity (their paths inflect): centre P + a_P/(2ω²), radius |a_P|/(2ω²),
+      through P;
+    * ``bresse_center``/``bresse_radius``: the second Bresse circle, points with
+      zero tangential acceleration: centre P + J a_P/(2α), radius |a_P|/(2|α|),
+      through P and Q (when α = 0 it is the line through P along a_P: centre
+      NaN, radius inf).
+
+    a_P is the acceleration of the body point at the pole; its direction is
+    the pole normal.  Arrays have the jet's batch shape (...), points (..., 2).
+    """
+
+    normal: np.ndarray
+    basis: np.ndarray  #: (..., 2, 3): e₁, e₂
+    omega: np.ndarray
+    alpha: np.ndarray
+    velocity_pole: np.ndarray
+    acceleration_pole: np.ndarray
+    pole_acceleration: np.ndarray  #: a_P, (..., 2)
+    inflection_center: np.ndarray
+    inflection_radius: np.ndarray
+    bresse_center: np.ndarray
+    bresse_radius: np.ndarray
+
+    def __post_init__(self) -> None:
+        freeze(self)
+
+    def to_world(self, xy: Any) -> np.ndarray:
+        """Plane coordinates (..., 2) to points (..., 3) of the fixed frame."""
+        xy = np.asarray(xy, dtype=float)
+        return xy[..., 0, None] * self.basis[..., 0, :] + xy[..., 1, None] * self.basis[..., 1, :]
+
+
+def planar_invariants(jet: MotionJet, *, tol: float = PLANAR_TOL) -> PlanarInvariants:
+    """Velocity and acceleration poles, inflection and Bresse circles of a planar motion.
+
+    Parameters
+    ----------
+    jet : MotionJet, order ≥ 2
+    tol : float, keyword-only
+        Relative tolerance of the planarity checks (ω̇ ∥ ω, v ⟂ ω, v̇ ⟂ ω).
+
+    Raises
+    ------
+    ValueError
+        If the order is below 2, or the motion is not planar at some batch
+        index (named), or ω = 0 (no plane).
+
+    Examples
+    --------
+    A wheel of radius 1 rolling along x at unit speed (centre at height 1):
+    the contact point is the velocity pole, the centre the acceleration pole.
+
+    >>> xi = DualVector([0.0, 0.0, -1.0], [-1.0, 0.0, 0.0])   # ω = −1 about z through (0, 1)
+    >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi])
+    >>> inv = planar_invariants(jet)
+    >>> inv.velocity_pole.round(12) + 0.0, inv.acceleration_pole.round(12) + 0.0
+    (array([0., 0.]), array([0., 1.]))
+    """
+    if not isinstance(jet, MotionJet):
+        raise TypeError(f"planar_invariants: expected a MotionJet, got {type(jet).__name__}")
+    if jet.order < 2:
+        raise ValueError("planar_invariants: needs a jet of order ≥ 2 (the twist and its rate)")
+    w, v, wd, vd = jet._w[0], jet._v[0], jet._w[1], jet._v[1]
+    nw = K.norm(w)
+    if np.any(~(nw > 0)):
+        raise ValueError("planar_invariants: ω = 0 (no rotation: no plane of motion) at batch "
+                         f"index {tuple(int(i) for i in np.argwhere(~(nw > 0))[0])}")
+    n = w / nw[..., None]
+    big = np.take_along_axis(n, np.argmax(np.abs(n), axis=-1)[..., None], axis=-1)
+    n = n * np.sign(big)
+    scale_v = np.maximum(K.norm(v), nw * 0 + np.finfo(float).tiny)
+    checks = [
+        ("ω̇ is not parallel to ω", K.norm(K.cross(n, wd)), np.maximum(K.norm(wd), nw)),
+        ("the velocity has a component along ω (a screw motion, not planar)",
+         np.abs(K.dot(n, v)), scale_v),
+        ("the velocity's rate has a component along ω", np.abs(K.dot(n, vd)),
+         np.maximum(K.norm(vd), scale_v * nw)),
+    ]
+    for what, err, ref in checks:
+        bad = err > tol * ref
+        if np.any(bad):
+            idx = tuple(int(i) for i in np.argwhere(bad)[0]) if bad.ndim else ()
+            raise ValueError(f"planar_invariants: the motion is not planar at batch index "
+                             f"{idx}: {what}")
+    # in-plane basis
+    axes = np.eye(3)
+    first = np.where((np.abs(n[..., 0]) < 0.9)[..., None], axes[0], axes[1])
+    e1 = first - n * K.dot(n, first)[..., None]
+    e1 = e1 / K.norm(e1)[..., None]
+    e2 = K.cross(n, e1)
+    om = K.dot(n, w)
+    al = K.dot(n, wd)
+    A2, b2 = jet._affine(2)
+    a0_3 = b2  # acceleration of the body point at the origin
+    v0 = np.stack([K.dot(v, e1), K.dot(v, e2)], axis=-1)
+    a0 = np.stack([K.dot(a0_3, e1), K.dot(a0_3, e2)], axis=-1)
+
+    def J(x: np.ndarray) -> np.ndarray:
+        return np.stack([-x[..., 1], x[..., 0]], axis=-1)
+
+    with np.errstate(invalid="ignore", divide="ignore"):
+        P = J(v0) / om[..., None]
+        den = al**2 + om**4
+        Qp = (al[..., None] * J(a0) + (om**2)[..., None] * a0) / den[..., None]
+        aP = a0 + al[..., None] * J(P) - (om**2)[..., None] * P
+        infl_c = P + aP / (2 * om**2)[..., None]
+        infl_r = K.norm(np.concatenate([aP, np.zeros_like(aP[..., :1])], axis=-1)) / (2 * om**2)
+        bres_c = np.where((al != 0)[..., None], P + J(aP) / (2 * al)[..., None], np.nan)
+        bres_r = np.where(al != 0, np.hypot(aP[..., 0], aP[..., 1]) / (2 * np.abs(al)), np.inf)
+    return PlanarInvariants(n, np.stack([e1, e2], axis=-2), om, al, P, Qp, aP, infl_c,
+                            infl_r, bres_c, bres_r)
+
+
+# ------------------------------------------------------------------ helpers
+def _amax(a: np.ndarray) -> float:
+    return float(np.max(np.abs(a), initial=0.0))
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a).view()
+    a.setflags(write=False)
+    return a
+
+
+def _phi_from(phis: dict[int, tuple[np.ndarray, np.ndarray]], m: int,
+              like: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    if m == 0:
+        eye = np.broadcast_to(np.eye(3, dtype=like.dtype), like.shape)
+        return eye, np.zeros_like(eye)
+    return phis[m]
+
+
+def _leibniz(a: Sequence[DualTensor], b: Sequence[DualTensor],
+             n: int) -> tuple[list[DualTensor], list[float]]:
+    """(A B)⁽ᵏ⁾ = Σⱼ C(k, j) A⁽ʲ⁾ B⁽ᵏ⁻ʲ⁾, k = 1 … n, and the largest term of each (a scale)."""
+    out: list[DualTensor] = []
+    hints: list[float] = []
+    for k in range(1, n + 1):
+        terms = [comb(k, j) * (a[j] @ b[k - j]) for j in range(k + 1)]
+        total = terms[0]
+        for t in terms[1:]:
+            total = total + t
+        out.append(total)
+        hints.append(max(max(_amax(t.real), _amax(t.dual)) for t in terms))
+    return out, hints
