@@ -650,7 +650,7 @@ def planar_invariants(jet: MotionJet, *, tol: float = PLANAR_TOL) -> PlanarInvar
     e2 = K.cross(n, e1)
     om = K.dot(n, w)
     al = K.dot(n, wd)
-    A2, b2 = jet._affine(2)
+    _, b2 = jet._affine(2)
     a0_3 = b2  # acceleration of the body point at the origin
     v0 = np.stack([K.dot(v, e1), K.dot(v, e2)], axis=-1)
     a0 = np.stack([K.dot(a0_3, e1), K.dot(a0_3, e2)], axis=-1)
