@@ -95,6 +95,9 @@ class Motion:
 
     def dual_series(self) -> tuple[np.ndarray, np.ndarray]:
         """Series of Q(s) and D(s) = ρ̃(s) Q(s) (object arrays (n+1, 3, 3))."""
+        cached = self.__dict__.get("_dual_series")
+        if cached is not None:
+            return cached
         n = self.n
         Q = self.T[:, :3, :3]
         rho = self.T[:, :3, 3]
@@ -109,6 +112,7 @@ class Motion:
             for i in range(1, d + 1):
                 acc = acc + S[i].dot(Q[d - i])
             D[d] = acc
+        self.__dict__["_dual_series"] = (Q, D)
         return Q, D
 
     def derivative(self, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -128,6 +132,9 @@ class Motion:
 
     def twists(self, count: int) -> list[tuple[np.ndarray, np.ndarray]]:
         """ξ⁽ʲ⁾ (ω, v) for j < count as float64: Ξ(s) = T′(s) T(s)⁻¹."""
+        key = ("_twists", count)
+        if key in self.__dict__:
+            return self.__dict__[key]
         n = self.n
         with mp.workdps(DPS + 10):
             T = self.T
@@ -153,6 +160,7 @@ class Motion:
                 w = np.array([M[2, 1], M[0, 2], M[1, 0]], dtype=float)
                 v = np.array(M[:3, 3], dtype=float)
                 out.append((w, v))
+        self.__dict__[key] = out
         return out
 
     def point_derivative(self, p: np.ndarray, k: int) -> np.ndarray:

@@ -71,7 +71,6 @@ def test_point_derivatives(motions):
         jet = _jet(m, 6)
         p = rng.normal(size=(4, 3)) * 2
         for k in range(1, 7):
-            got = jet.point_derivative(p[:, None, :][..., 0, :], k) if False else None
             got = np.stack([jet.point_derivative(x, k) for x in p])
             ref = np.stack([m.point_derivative(x, k) for x in p])
             assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max(), (name, k)

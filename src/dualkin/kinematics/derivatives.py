@@ -7,6 +7,7 @@ polynomial smoother."""
 
 from __future__ import annotations
 
+from math import factorial
 from typing import Any
 
 import numpy as np
@@ -141,9 +142,14 @@ def _left_jacobian(pr: np.ndarray, pd: np.ndarray, xr: np.ndarray,
     return y.real, y.dual
 
 
-def _smoothed(R: Displacement, t: np.ndarray,
-              cutoff: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Local Gaussian-weighted quartic fits; returns spatial (ω, v) and the fit offsets c0."""
+def _smoothed(R: Displacement, t: np.ndarray, cutoff: float, order: int = 1
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Local Gaussian-weighted quartic fits.
+
+    Returns spatial (ω, v), the fit offsets c0 and, for ``order`` ≥ 2, the Taylor
+    coefficients of each local fit c(s) in s = t − t_k, shape R.shape + (5, 6)
+    (None for order 1).
+    """
     n = t.shape[0]
     sigma = _SIGMA_TIMES_CUTOFF / cutoff
     half = _WINDOW_SIGMAS * sigma
@@ -174,6 +180,8 @@ def _smoothed(R: Displacement, t: np.ndarray,
     vel = np.empty((n, nb, 3))
     c0r = np.empty((n, nb, 3))
     c0d = np.empty((n, nb, 3))
+    coef = np.empty((n, nb, _DEGREE + 1, 6)) if order > 1 else None
+    taylor_scale = sigma ** -powers.astype(float)
     chunk = max(1, _CHUNK // (W * nb))
     for k0 in range(0, n, chunk):
         kk = idx[k0 : k0 + chunk]
@@ -210,12 +218,79 @@ def _smoothed(R: Displacement, t: np.ndarray,
         c1 = np.where(ok[..., None], c[..., 1, :], np.nan) / sigma
         sr, sd = _left_jacobian(c0[..., :3], c0[..., 3:], c1[..., :3], c1[..., 3:])
         omega[kk], vel[kk], c0r[kk], c0d[kk] = sr, sd, c0[..., :3], c0[..., 3:]
+        if coef is not None:
+            cc = c * taylor_scale[:, None]
+            coef[kk] = np.where(ok[..., None, None], cc, np.nan)
     shape = (n, *batch, 3)
-    return (omega.reshape(shape), vel.reshape(shape), c0r.reshape(shape), c0d.reshape(shape))
+    full = None if coef is None else coef.reshape((n, *batch, _DEGREE + 1, 6))
+    return (omega.reshape(shape), vel.reshape(shape), c0r.reshape(shape), c0d.reshape(shape),
+            full)
 
 
-def derivative_weights(times: Any, index: int, *,
-                       smoothing: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _series_cross(a: list[np.ndarray], b: list[np.ndarray], degree: int) -> list[np.ndarray]:
+    """Truncated series product a(s) × b(s) of dual vectors stored as (..., 6) (ω | v)."""
+    out = []
+    for d in range(degree + 1):
+        acc = np.zeros(np.broadcast_shapes(a[0].shape, b[0].shape))
+        for i in range(min(d, len(a) - 1) + 1):
+            j = d - i
+            if j >= len(b):
+                continue
+            ar, ad, br, bd = a[i][..., :3], a[i][..., 3:], b[j][..., :3], b[j][..., 3:]
+            acc[..., :3] += K.cross(ar, br)
+            acc[..., 3:] += K.cross(ar, bd) + K.cross(ad, br)
+        out.append(acc)
+    return out
+
+
+#: Most terms of the series J_l(c) c′ = Σₘ ad_cᵐ c′/(m + 1)! (it stops earlier once the
+#: terms fall below 1e-17 of the sum; c(0) is the small fit offset, so a few suffice).
+_MAX_BRACKETS = 60
+
+
+def _twist_series(C: np.ndarray, count: int) -> list[np.ndarray]:
+    """Taylor coefficients [sʲ] of ξ(s) = J_l(c(s)) c′(s), j < count, from c's coefficients.
+
+    C has shape (..., 5, 6): the local fit c(s) = Σ C_d s^d.  With ad_c x = c × x
+    (the dual cross product), J_l(c) = Σₘ ad_cᵐ/(m + 1)!, evaluated on truncated
+    power series in s (exact to rounding: no finite difference).
+    """
+    deg = count - 1
+    c = [C[..., d, :] for d in range(min(deg, _DEGREE) + 1)]
+    dc = [(d + 1) * C[..., d + 1, :] if d + 1 <= _DEGREE else np.zeros_like(C[..., 0, :])
+          for d in range(deg + 1)]
+    total = [x.copy() for x in dc]
+    X = dc
+    with np.errstate(invalid="ignore", over="ignore"):
+        ref = max(float(np.nanmax(np.abs(x), initial=0.0)) for x in total)
+        fact = 1.0
+        for m in range(1, _MAX_BRACKETS):
+            X = _series_cross(c, X, deg)
+            fact *= m + 1
+            size = max(float(np.nanmax(np.abs(x), initial=0.0)) for x in X) / fact
+            for d in range(deg + 1):
+                total[d] = total[d] + X[d] / fact
+            if not size > 1e-17 * max(ref, np.finfo(float).tiny):
+                break
+    return total
+
+
+def _body_series(xi: list[np.ndarray], count: int) -> list[np.ndarray]:
+    """Y_j(0), j < count: Y_0 = ξ, Y_{j+1} = Y_j′ − ξ × Y_j (series), so that the body
+    twist's j-th derivative is Ad_{R⁻¹} Y_j (d/dt Ad_{R⁻¹} x = Ad_{R⁻¹}(ẋ − ξ × x))."""
+    deg = count - 1
+    Y = list(xi)
+    out = [Y[0]]
+    for j in range(1, count):
+        dY = [(d + 1) * Y[d + 1] for d in range(len(Y) - 1)]
+        br = _series_cross(xi, Y, deg - j)
+        Y = [dY[d] - br[d] for d in range(deg - j + 1)]
+        out.append(Y[0])
+    return out
+
+
+def derivative_weights(times: Any, index: int, *, smoothing: float | None = None,
+                       order: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """The linear weights of the differentiator of :func:`twists_from_displacements` at a sample.
 
     To first order in the motion, the twist at sample ``index`` is Σ_j g_j x_j, where x_j are
@@ -233,13 +308,19 @@ def derivative_weights(times: Any, index: int, *,
         The sample at which the derivative is taken.
     smoothing : float, optional
         Cutoff frequency (Hz) of the smoother, as in :func:`twists_from_displacements`.
+    order : int, keyword-only
+        The derivative of the exponential coordinates the weights give: 1 (default)
+        the slope, i.e. the twist; k ≥ 2 the k-th derivative, i.e. to first order the
+        (k − 1)-th time derivative of the twist, as returned by
+        ``twists_from_displacements(..., order=k)[k - 1]`` (1 … 4; k ≥ 2 needs
+        ``smoothing``): k! times row k of the local quartic fit.
 
     Returns
     -------
     indices : ndarray of int, shape (m,)
         The samples with a weight.
     weights : ndarray, shape (m,)
-        Their weights (units 1/time); they sum to 0 (a constant has no slope).
+        Their weights (units 1/timeᵏ); they sum to 0 (a constant has no derivative).
 
     Examples
     --------
@@ -255,6 +336,7 @@ def derivative_weights(times: Any, index: int, *,
     if not -n <= k < n:
         raise IndexError(f"derivative_weights: index {index} is out of range for {n} samples")
     k %= n
+    order = _check_order(order, smoothing, "derivative_weights")
     if smoothing is None or smoothing == 0:
         a_plus, a_minus, (a0, b0), (a1, b1) = _difference_coefficients(np.diff(t))
         if k == 0:
@@ -278,12 +360,27 @@ def derivative_weights(times: Any, index: int, *,
     w = np.exp(-0.5 * z * z)
     V = z[:, None] ** np.arange(_DEGREE + 1)
     G = (V * w[:, None]).T @ V
-    row = np.linalg.solve(G, (V * w[:, None]).T)[1] / sigma  # slope of the local polynomial
+    # the order-th derivative of the local polynomial at its centre
+    row = np.linalg.solve(G, (V * w[:, None]).T)[order] * (factorial(order) / sigma**order)
     return j, row
 
 
+def _check_order(order: Any, smoothing: Any, where: str) -> int:
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
+        raise TypeError(f"{where}: order must be an integer, got {type(order).__name__}")
+    k = int(order)
+    if not 1 <= k <= _DEGREE:
+        raise ValueError(f"{where}: order must be 1 … {_DEGREE} (the local fit is a quartic), "
+                         f"got {k}")
+    if k > 1 and (smoothing is None or smoothing == 0):
+        raise ValueError(f"{where}: order={k} needs smoothing (a cutoff frequency): twist "
+                         "derivatives come from the local polynomial fits")
+    return k
+
+
 def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float | None = None,
-                              frame: Frame = "spatial") -> DualVector:
+                              frame: Frame = "spatial", order: int = 1
+                              ) -> DualVector | list[DualVector]:
     """Twists of a sampled motion, differentiated on the group.
 
     Parameters
@@ -304,10 +401,17 @@ def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float |
         "spatial" (default): ω + ε v in the fixed frame, v the velocity of
         the body point at the world origin.  "body": R⁻¹ @ (spatial twist),
         the body twist (see :func:`body_twist`).
+    order : int, keyword-only
+        1 (default): the twist.  k = 2 … 4: the twist and its first k − 1 time
+        derivatives, from the same local fits (needs ``smoothing``).
 
     Returns
     -------
     DualVector, shape (T, ...)
+        For ``order=1``.
+    list of DualVector, each shape (T, ...)
+        For ``order=k`` ≥ 2: [ξ, ξ̇, …, ξ⁽ᵏ⁻¹⁾] (in the body frame: the derivatives
+        of the body twist), ready for :meth:`~dualkin.MotionJet.from_twists`.
 
     Raises
     ------
@@ -358,6 +462,16 @@ def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float |
     NaN only at those samples and where fewer than 6 valid samples remain
     in the window.  Cost O(T·window) logarithms, computed in chunks.
 
+    **Derivatives of the twist** (``order=k``).  The fitted curve's twist is
+    ξ(s) = J_l(c(s)) c′(s); its time derivatives at s = 0 are computed exactly
+    from the quartic's coefficients by power-series arithmetic on the bracket
+    series J_l(c) = Σₘ ad_cᵐ/(m + 1)! (ad_c x = c × x, the dual cross product).
+    When the local fits reproduce the motion (e.g. a motion about a fixed
+    screw axis whose angle and slide are polynomials of degree ≤ 4) they are
+    exact; with noise, to first order, the (k − 1)-th derivative is Σ_j g_j x_j
+    with g = :func:`derivative_weights` ``(…, order=k)``.  Body-frame
+    derivatives use d/dt (R⁻¹ x) = R⁻¹ (ẋ − ξ × x).
+
     Examples
     --------
     A constant screw motion, unevenly sampled, is recovered exactly:
@@ -379,6 +493,7 @@ def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float |
         raise ValueError(f"twists_from_displacements: frame must be 'spatial' or 'body', "
                          f"got {frame!r}")
     t = _check_times(times, n)
+    order = _check_order(order, smoothing, "twists_from_displacements")
     dt = R.dtype
     if smoothing is None:
         w, v = _finite_difference(R, t)
@@ -390,13 +505,25 @@ def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float |
             f"twists_from_displacements: smoothing must be a positive cutoff frequency, got "
             f"{smoothing!r}"
         )
-    w, v, c0r, c0d = _smoothed(R, t, fc)
+    w, v, c0r, c0d, coef = _smoothed(R, t, fc, order)
     twist = DualVector._new(w.astype(dt), v.astype(dt))
-    if frame == "spatial":
+    if order == 1 and frame == "spatial":
         return twist
+    out = [np.concatenate([w, v], axis=-1)]
+    if order > 1:
+        assert coef is not None
+        series = _twist_series(coef, order)
+        series[0] = out[0]  # the closed form J_l(c0) c1 (the series agrees to rounding)
+        facts = [float(factorial(j)) for j in range(order)]
+        out = [series[j] * facts[j] for j in range(order)]
+        if frame == "body":  # Y_j(0) are the derivatives themselves (values, not coefficients)
+            out = _body_series(series, order)
+    if frame == "spatial":
+        return [DualVector._new(x[..., :3].astype(dt), x[..., 3:].astype(dt)) for x in out]
     # body twist of the fitted curve: its pose at t_k is exp(c0) R_k
     with np.errstate(invalid="ignore"):
         fitted = Displacement.exp(DualVector._new(c0r, c0d)) @ R
-        body = spatial_to_body(fitted, DualVector._new(w, v))
-    return DualVector._new(body.real.astype(dt), body.dual.astype(dt))
+        body = [spatial_to_body(fitted, DualVector._new(x[..., :3], x[..., 3:])) for x in out]
+    res = [DualVector._new(b.real.astype(dt), b.dual.astype(dt)) for b in body]
+    return res[0] if order == 1 else res
 
