@@ -85,7 +85,7 @@ def test_noise_unbiased_and_spread_predicted_by_the_public_weights():
     for j in (1, 2):
         th = _poly_derivative(A, T, j + 1)[k]
         est = tw[j].real[k]  # (n_rep, 3)
-        idx, g = dk.derivative_weights(T, k, smoothing=fc, order=j + 1)
+        _idx, g = dk.derivative_weights(T, k, smoothing=fc, order=j + 1)
         sd = s * np.sqrt(np.sum(g**2))
         bias = est.mean(axis=0) - th * U
         assert np.all(np.abs(bias) < 4 * sd / np.sqrt(n_rep)), (j, bias, sd)
@@ -95,8 +95,8 @@ def test_noise_unbiased_and_spread_predicted_by_the_public_weights():
 
 def test_derivative_weights_orders():
     t = np.arange(40) * 0.01
-    i1, g1 = dk.derivative_weights(t, 20, smoothing=8.0)
-    i2, g2 = dk.derivative_weights(t, 20, smoothing=8.0, order=1)
+    _i1, g1 = dk.derivative_weights(t, 20, smoothing=8.0)
+    _i2, g2 = dk.derivative_weights(t, 20, smoothing=8.0, order=1)
     np.testing.assert_array_equal(g1, g2)
     for order in (2, 3, 4):
         idx, g = dk.derivative_weights(t, 20, smoothing=8.0, order=order)
