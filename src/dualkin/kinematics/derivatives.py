@@ -8,7 +8,7 @@ polynomial smoother."""
 from __future__ import annotations
 
 from math import factorial
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -376,6 +376,18 @@ def _check_order(order: Any, smoothing: Any, where: str) -> int:
         raise ValueError(f"{where}: order={k} needs smoothing (a cutoff frequency): twist "
                          "derivatives come from the local polynomial fits")
     return k
+
+
+@overload
+def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float | None = None,
+                              frame: Frame = "spatial", order: Literal[1] = 1) -> DualVector:
+    ...
+
+
+@overload
+def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float | None = None,
+                              frame: Frame = "spatial", order: int) -> Any:
+    ...
 
 
 def twists_from_displacements(R: Displacement, times: Any, *, smoothing: float | None = None,
