@@ -94,13 +94,15 @@ class MotionJet:
     array([-4. ,  1. ,  0. ])
     """
 
-    __slots__ = ("_R", "_b", "_cache", "_v", "_w")
+    __slots__ = ("_R", "_b", "_cache", "_v", "_vc", "_w", "_wc")
 
     _R: Displacement
     _w: tuple[np.ndarray, ...]
     _v: tuple[np.ndarray, ...]
-    _cache: dict[int, tuple[np.ndarray, np.ndarray]]
-    _b: dict[int, np.ndarray]
+    _wc: tuple[np.ndarray, ...]  # component-first copies (3, ...): fast elementwise kernels
+    _vc: tuple[np.ndarray, ...]
+    _cache: dict[int, tuple[np.ndarray, np.ndarray]]  # Φₖ component-first, (3, 3, ...)
+    _b: dict[int, np.ndarray]  # bₖ component-first, (3, ...)
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         raise TypeError("build a MotionJet with MotionJet.from_twists(R, twists) or "
@@ -125,7 +127,14 @@ class MotionJet:
         object.__setattr__(obj, "_R", R)
         object.__setattr__(obj, "_w", ws)
         object.__setattr__(obj, "_v", vs)
-        object.__setattr__(obj, "_cache", dict(cache or {}))
+        object.__setattr__(obj, "_wc", tuple(np.ascontiguousarray(np.moveaxis(a, -1, 0))
+                                             for a in ws))
+        object.__setattr__(obj, "_vc", tuple(np.ascontiguousarray(np.moveaxis(a, -1, 0))
+                                             for a in vs))
+        first = {k: (_first(np.broadcast_to(a, batch + (3, 3))),
+                     _first(np.broadcast_to(b, batch + (3, 3))))
+                 for k, (a, b) in (cache or {}).items()}
+        object.__setattr__(obj, "_cache", first)
         object.__setattr__(obj, "_b", {})
         return obj
 
@@ -255,23 +264,42 @@ class MotionJet:
         return MotionJet._make(R, w, v)
 
     # -------------------------------------------------------------- the jet
-    def _phi(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        if k == 0:
-            eye = np.broadcast_to(np.eye(3, dtype=self._R.dtype), self.shape + (3, 3))
-            return eye, np.zeros_like(eye)
+    def _phic(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Φₖ component-first (3, 3, ...): rows then columns then the batch (k ≥ 1)."""
         hit = self._cache.get(k)
         if hit is not None:
             return hit
-        w, v = self._w, self._v
-        Ar = np.array(K.skew(w[k - 1]))
-        Ad = np.array(K.skew(v[k - 1]))
-        for j in range(k - 1):
-            c = comb(k - 1, j)
-            Br, Bd = self._phi(k - 1 - j)
-            Ar += c * _skew_mul(w[j], Br)
-            Ad += c * (_skew_mul(w[j], Bd) + _skew_mul(v[j], Br))
-        self._cache[k] = (_frozen(Ar), _frozen(Ad))
+        self._fill(self.order)
         return self._cache[k]
+
+    def _fill(self, n: int) -> None:
+        """Compute Φ₁ … Φₙ at once.
+
+        numpy on component-first arrays (each entry of the formula a whole batch at
+        once): for 1e5 poses, Φ₁ … Φ₆ take ~7× one ``Displacement.log`` of the same
+        batch.  A numba kernel of the same function, per pose, was slower (~1.4 µs a
+        pose against ~1.2 µs): the work is many short fused multiply-adds that numpy
+        already runs vectorised, so the fast backend uses this path too.
+        """
+        if all(k in self._cache for k in range(1, n + 1)):
+            return
+        w = np.stack(self._wc[:n])
+        v = np.stack(self._vc[:n])
+        binom = np.array([[comb(a, b) for b in range(n)] for a in range(n)], dtype=w.dtype)
+        A = np.zeros((n, 3, 3) + self.shape, dtype=w.dtype)
+        D = np.zeros_like(A)
+        leibniz_tensors(w, v, A, D, binom, n)
+        for k in range(1, n + 1):
+            if k not in self._cache:
+                self._cache[k] = (_frozen(A[k - 1]), _frozen(D[k - 1]))
+
+    def _phi(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Φₖ as (..., 3, 3) arrays (k = 0: the identity)."""
+        if k == 0:
+            eye = np.broadcast_to(np.eye(3, dtype=self._R.dtype), self.shape + (3, 3))
+            return eye, np.zeros_like(eye)
+        Ar, Ad = self._phic(k)
+        return np.moveaxis(Ar, (0, 1), (-2, -1)), np.moveaxis(Ad, (0, 1), (-2, -1))
 
     def tensor(self, k: int) -> DualTensor:
         """Φₖ = R⁽ᵏ⁾ Rᵀ, the k-th order acceleration dual tensor, k = 1 … n.
@@ -297,16 +325,22 @@ class MotionJet:
         return DualVector._new(self._w[k], self._v[k])
 
     def _affine(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """(Aₖ, bₖ) with x⁽ᵏ⁾ = Aₖ x + bₖ for the body point now at x (k ≥ 1)."""
+        """(Aₖ, bₖ) with x⁽ᵏ⁾ = Aₖ x + bₖ for the body point now at x (k ≥ 1).
+
+        bₖ, the k-th derivative of the body point at the origin, follows from
+        T⁽ᵏ⁾T⁻¹ = Σⱼ C(k-1, j) Ξ⁽ʲ⁾ T⁽ᵏ⁻¹⁻ʲ⁾T⁻¹ (Ξ the 4×4 twist):
+        bₖ = v⁽ᵏ⁻¹⁾ + Σ_{j ≤ k-2} C(k-1, j) ω⁽ʲ⁾ × b_{k-1-j}.
+        """
         if k not in self._b:
-            b = np.array(self._v[k - 1])
-            for j in range(k - 2 + 1):
-                m = k - 1 - j
-                if m == 0:
-                    continue
-                b += comb(k - 1, j) * K.cross(self._w[j], self._affine(m)[1])
+            b = np.array(self._vc[k - 1])
+            for j in range(k - 1):
+                b += comb(k - 1, j) * _cross_c(self._wc[j], self._bcomp(k - 1 - j))
             self._b[k] = _frozen(b)
-        return self._phi(k)[0], self._b[k]
+        return self._phi(k)[0], np.moveaxis(self._b[k], 0, -1)
+
+    def _bcomp(self, k: int) -> np.ndarray:
+        self._affine(k)
+        return self._b[k]
 
     def point_derivative(self, points: Any, k: int) -> np.ndarray:
         """x⁽ᵏ⁾: the k-th time derivative of the body points that are now at ``points``.
@@ -672,6 +706,77 @@ def planar_invariants(jet: MotionJet, *, tol: float = PLANAR_TOL) -> PlanarInvar
 
 
 # ------------------------------------------------------------------ helpers
+def leibniz_tensors(w: Any, v: Any, A: Any, D: Any, binom: Any, n: int) -> None:
+    """Φₖ = Σ_{j<k} C(k-1, j) ξ̃⁽ʲ⁾ Φ_{k-1-j} (Φ₀ = I) for k = 1 … n, into A + ε D.
+
+    ``w``, ``v`` hold ω⁽ʲ⁾, v⁽ʲ⁾ indexed ``[j, i]`` and ``A``, ``D`` (zero on
+    entry) receive Φₖ indexed ``[k - 1, row, column]``.  Written entry by entry
+    so that it runs on component-first arrays whose trailing axes are the batch
+    (each entry a whole batch at once) and, unchanged, on one element's scalars
+    (as a compiled kernel would).  ``binom[a, b]`` = C(a, b).
+    """
+    for k in range(1, n + 1):
+        # the j = k - 1 term: ξ̃⁽ᵏ⁻¹⁾ Φ₀
+        A[k - 1, 0, 1] = -w[k - 1, 2]
+        A[k - 1, 0, 2] = w[k - 1, 1]
+        A[k - 1, 1, 0] = w[k - 1, 2]
+        A[k - 1, 1, 2] = -w[k - 1, 0]
+        A[k - 1, 2, 0] = -w[k - 1, 1]
+        A[k - 1, 2, 1] = w[k - 1, 0]
+        D[k - 1, 0, 1] = -v[k - 1, 2]
+        D[k - 1, 0, 2] = v[k - 1, 1]
+        D[k - 1, 1, 0] = v[k - 1, 2]
+        D[k - 1, 1, 2] = -v[k - 1, 0]
+        D[k - 1, 2, 0] = -v[k - 1, 1]
+        D[k - 1, 2, 1] = v[k - 1, 0]
+        for j in range(k - 1):
+            c = binom[k - 1, j]
+            m = k - 2 - j  # index of Φ_{k-1-j}
+            w0, w1, w2 = c * w[j, 0], c * w[j, 1], c * w[j, 2]
+            v0, v1, v2 = c * v[j, 0], c * v[j, 1], c * v[j, 2]
+            for col in range(3):
+                b0, b1, b2 = A[m, 0, col], A[m, 1, col], A[m, 2, col]
+                e0, e1, e2 = D[m, 0, col], D[m, 1, col], D[m, 2, col]
+                A[k - 1, 0, col] += w1 * b2 - w2 * b1
+                A[k - 1, 1, col] += w2 * b0 - w0 * b2
+                A[k - 1, 2, col] += w0 * b1 - w1 * b0
+                D[k - 1, 0, col] += w1 * e2 - w2 * e1 + (v1 * b2 - v2 * b1)
+                D[k - 1, 1, col] += w2 * e0 - w0 * e2 + (v2 * b0 - v0 * b2)
+                D[k - 1, 2, col] += w0 * e1 - w1 * e0 + (v0 * b1 - v1 * b0)
+
+
+def _skew_c(a: np.ndarray) -> np.ndarray:
+    """ã component-first: (3, 3, ...) from a (3, ...)."""
+    out = np.zeros((3, 3) + a.shape[1:], dtype=a.dtype)
+    out[0, 1], out[0, 2] = -a[2], a[1]
+    out[1, 0], out[1, 2] = a[2], -a[0]
+    out[2, 0], out[2, 1] = -a[1], a[0]
+    return out
+
+
+def _skew_mul_c(w: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """w̃ M component-first: w (3, ...), M (3, 3, ...) (rows first) → (3, 3, ...)."""
+    out = np.empty(M.shape, dtype=np.result_type(w, M))
+    np.multiply(w[1], M[2], out=out[0])
+    out[0] -= w[2] * M[1]
+    np.multiply(w[2], M[0], out=out[1])
+    out[1] -= w[0] * M[2]
+    np.multiply(w[0], M[1], out=out[2])
+    out[2] -= w[1] * M[0]
+    return out
+
+
+def _cross_c(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b component-first: (3, ...)."""
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def _first(a: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) → contiguous (3, 3, ...)."""
+    return np.ascontiguousarray(np.moveaxis(a, (-2, -1), (0, 1)))
+
+
 def _amax(a: np.ndarray) -> float:
     return float(np.max(np.abs(a), initial=0.0))
 
