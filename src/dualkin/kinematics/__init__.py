@@ -12,7 +12,7 @@ from .displacement import DEFAULT_TOL, Displacement, sclerp
 from .dualquat import DualQuaternion
 from .interpolate import ScrewInterpolator
 from .jacobians import left_jacobian, left_jacobian_inv, right_jacobian, right_jacobian_inv
-from .jet import IsaMotion, MotionJet, PlanarInvariants, planar_invariants
+from .jet import IsaMotion, MotionJet
 from .motion import (
     acceleration_tensor,
     acceleration_tensor_from_velocity,
@@ -27,6 +27,7 @@ from .motion import (
     spatial_twist,
     velocity_tensor,
 )
+from .planar import PlanarInvariants, planar_invariants
 from .screw import InstantaneousScrew, Screw
 
 __all__ = [
