@@ -92,9 +92,9 @@ def planar_invariants(jet: MotionJet, *, tol: float = PLANAR_TOL) -> PlanarInvar
     A wheel of radius 1 rolling along x at unit speed (centre at height 1):
     the contact point is the velocity pole, the centre the acceleration pole.
 
-    >>> xi = DualVector([0.0, 0.0, -1.0], [-1.0, 0.0, 0.0])   # ω = −1 about z through (0, 1)
-    >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi])
-    >>> inv = planar_invariants(jet)
+    >>> xi = dk.DualVector([0.0, 0.0, -1.0], [-1.0, 0.0, 0.0])   # ω = −1 about z, through (0, 1)
+    >>> jet = dk.MotionJet.from_twists(dk.Displacement.identity(), [xi, 0 * xi])
+    >>> inv = dk.planar_invariants(jet)
     >>> inv.velocity_pole.round(12) + 0.0, inv.acceleration_pole.round(12) + 0.0
     (array([0., 0.]), array([0., 1.]))
     """
