@@ -296,3 +296,13 @@ def test_bad_input():
         MotionJet.from_derivatives(R, [sym])
     with pytest.raises(AttributeError):
         jet.order = 3
+
+
+def test_the_guide_runs():
+    import doctest
+    from pathlib import Path
+
+    guide = Path(__file__).resolve().parents[1] / "docs" / "higher-order.md"
+    res = doctest.testfile(str(guide), module_relative=False,
+                           optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
+    assert res.attempted > 5 and res.failed == 0

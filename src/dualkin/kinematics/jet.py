@@ -152,6 +152,13 @@ class MotionJet:
         -------
         MotionJet
             Of order n: R⁽¹⁾ … R⁽ⁿ⁾ are determined.
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> jet.order, jet.shape
+        (3, ())
         """
         R = _as_displacement(R)
         tw = list(twists) if not isinstance(twists, DualVector) else [twists]
@@ -184,6 +191,14 @@ class MotionJet:
         ValueError
             If the tensors are not the derivatives of a displacement (a
             recovered ξ̃⁽ᵏ⁾ has a symmetric part above ``tol``).
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> again = MotionJet.from_derivatives(jet.pose, [jet.derivative(k) for k in (1, 2, 3)])
+        >>> bool(np.allclose(again.twist(0).dual, xi.dual))
+        True
         """
         return cls._from_derivatives(R, derivatives, tol, None)
 
@@ -303,12 +318,27 @@ class MotionJet:
 
         Φ₁ is the velocity dual tensor ξ̃ and Φ₂ the acceleration dual tensor
         Ψ = Φ̇ + Φ².  Shape (...), each part (..., 3, 3).
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> jet.tensor(2).real.diagonal()       # Ψ = ω̃² for a constant twist
+        array([-4., -4.,  0.])
         """
         k = _check_order(k, 1, self.order, "tensor")
         return DualTensor._new(*self._phi(k))
 
     def derivative(self, k: int) -> DualTensor:
-        """R⁽ᵏ⁾ = Φₖ R, k = 0 … n (k = 0: R itself, as a DualTensor)."""
+        """R⁽ᵏ⁾ = Φₖ R, k = 0 … n (k = 0: R itself, as a DualTensor).
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> jet.derivative(0).real.diagonal()
+        array([1., 1., 1.])
+        """
         k = _check_order(k, 0, self.order, "derivative")
         Q, D = self._R.rotation, self._R.dual
         if k == 0:
@@ -317,7 +347,15 @@ class MotionJet:
         return DualTensor._new(K.matmul(Ar, Q), K.matmul(Ar, D) + K.matmul(Ad, Q))
 
     def twist(self, k: int = 0) -> DualVector:
-        """ξ⁽ᵏ⁾, the k-th time derivative of the spatial twist, k = 0 … n − 1."""
+        """ξ⁽ᵏ⁾, the k-th time derivative of the spatial twist, k = 0 … n − 1.
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> jet.twist(0).real
+        array([0., 0., 2.])
+        """
         k = _check_order(k, 0, self.order - 1, "twist")
         return DualVector._new(self._w[k], self._v[k])
 
@@ -355,6 +393,14 @@ class MotionJet:
         ndarray, shape of the broadcast points
             Aₖ x + bₖ, where Aₖ = Re Φₖ = Q⁽ᵏ⁾Qᵀ and bₖ is the k-th derivative
             of the body point at the origin.
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> jet.point_derivative([[1.0, 0.0, 0.0], [0.0, 0.0, 5.0]], 1)   # velocities
+        array([[0.5, 2. , 0.1],
+               [0.5, 0. , 0.1]])
         """
         k = _check_order(k, 0, self.order, "point_derivative")
         p = as_float_array(points, result_dtype(self._w[0], points))
@@ -373,6 +419,13 @@ class MotionJet:
 
         k = 1 never (Re Φ₁ = ω̃ is singular in 3-D: the points of zero velocity,
         if any, form the ISA of a pure rotation); k = 2 iff ω × ω̇ ≠ 0.
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> bool(jet.pole_exists(2))            # ω̇ = 0: the whole axis accelerates alike
+        False
         """
         k = _check_order(k, 1, self.order, "pole_exists")
         s = np.linalg.svd(self._phi(k)[0], compute_uv=False)
@@ -385,6 +438,14 @@ class MotionJet:
         NaN where it is not unique (see :meth:`pole_exists`; its threshold is
         :data:`POLE_RCOND`).  k = 2 gives the acceleration pole, k = 3 the
         jerk pole.
+
+        Examples
+        --------
+        >>> w = DualVector([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
+        >>> wd = DualVector([1.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        >>> spin = MotionJet.from_twists(Displacement.identity(), [w, wd])
+        >>> spin.pole(2)                       # a pure rotation about the origin
+        array([0., 0., 0.])
         """
         k = _check_order(k, 1, self.order, "pole")
         A, b = self._affine(k)
@@ -407,6 +468,14 @@ class MotionJet:
         ----------
         s : array_like
             Time offsets, broadcast against the batch shape.
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> exact = Displacement.exp(xi * 0.01)         # a constant twist: R(s) = exp(s ξ)
+        >>> bool((jet.taylor(0.01) @ exact.inv()).allclose(Displacement.identity(), atol=1e-8))
+        True
         """
         s = as_float_array(s, result_dtype(self._w[0], s))
         Ar = np.zeros(np.broadcast_shapes(s.shape, self.shape) + (3, 3), dtype=s.dtype)
@@ -432,6 +501,14 @@ class MotionJet:
         Both jets are given in the fixed frame; the result is in ``other``'s
         body frame, of the lower of the two orders.  This is the higher-order
         Coriolis theorem: (R_oᵀ R)⁽ᵏ⁾ = Σⱼ C(k, j) (R_o⁽ʲ⁾)ᵀ R⁽ᵏ⁻ʲ⁾.
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> still = jet.relative_to(jet)                  # a body seen from itself
+        >>> bool(np.allclose(still.tensor(2).real, 0.0))
+        True
         """
         if not isinstance(other, MotionJet):
             raise TypeError(f"relative_to: other must be a MotionJet, got {type(other).__name__}")
@@ -441,7 +518,16 @@ class MotionJet:
         return MotionJet._from_derivatives(other._R.inv() @ self._R, out, DERIVATIVE_TOL, hints)
 
     def compose(self, other: MotionJet) -> MotionJet:
-        """The jet of R_this R_other (``other`` a motion expressed in this body's frame)."""
+        """The jet of R_this R_other (``other`` a motion expressed in this body's frame).
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> rest = MotionJet.from_twists(Displacement.identity(), [0 * xi, 0 * xi])
+        >>> bool(np.allclose(jet.compose(rest).tensor(2).real, jet.tensor(2).real))
+        True
+        """
         if not isinstance(other, MotionJet):
             raise TypeError(f"compose: other must be a MotionJet, got {type(other).__name__}")
         n = min(self.order, other.order)
@@ -455,6 +541,14 @@ class MotionJet:
 
         Needs order ≥ 2 (ξ and ξ̇); the axode's dual curvature needs order ≥ 3.
         See :class:`IsaMotion`.
+
+        Examples
+        --------
+        >>> xi = DualVector([0.0, 0.0, 2.0], [0.5, 0.0, 0.1])
+        >>> jet = MotionJet.from_twists(Displacement.identity(), [xi, 0 * xi, 0 * xi])
+        >>> isa = jet.isa_motion()
+        >>> isa.point, float(isa.pitch)        # the ISA: the z axis through (0, 0.25)
+        (array([0.  , 0.25, 0.  ]), 0.05)
         """
         if self.order < 2:
             raise ValueError("MotionJet.isa_motion: the ISA's motion needs a jet of order ≥ 2 "

@@ -67,7 +67,16 @@ class PlanarInvariants:
         freeze(self)
 
     def to_world(self, xy: Any) -> np.ndarray:
-        """Plane coordinates (..., 2) to points (..., 3) of the fixed frame."""
+        """Plane coordinates (..., 2) to points (..., 3) of the fixed frame.
+
+        Examples
+        --------
+        >>> xi = dk.DualVector([0.0, 0.0, 1.0], [0.0, -1.0, 0.0])
+        >>> inv = dk.planar_invariants(dk.MotionJet.from_twists(dk.Displacement.identity(),
+        ...                                                     [xi, 0 * xi]))
+        >>> inv.to_world(inv.velocity_pole)
+        array([1., 0., 0.])
+        """
         xy = np.asarray(xy, dtype=float)
         return xy[..., 0, None] * self.basis[..., 0, :] + xy[..., 1, None] * self.basis[..., 1, :]
 
