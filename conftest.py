@@ -11,7 +11,8 @@ import pytest
 
 # The compiled kernels need numba (the optional ``fast`` extra): without it, their module is
 # not collected for its doctests (tests/test_backend.py skips instead).
-collect_ignore = [] if importlib.util.find_spec("numba") else ["src/dualkin/_numba.py"]
+collect_ignore = ([] if importlib.util.find_spec("numba")
+                  else ["src/dualkin/_numba.py", "src/dualkin/kinematics/_jet_numba.py"])
 
 
 @pytest.fixture(autouse=True)

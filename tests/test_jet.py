@@ -306,3 +306,26 @@ def test_the_guide_runs():
     res = doctest.testfile(str(guide), module_relative=False,
                            optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
     assert res.attempted > 5 and res.failed == 0
+
+
+def test_the_compiled_kernel_equals_numpy():
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(9)
+    n = 2100  # at least NUMBA_MIN_BATCH
+    R = dk.Displacement.random(rng, (3, n // 3))
+    tw = [dk.DualVector(rng.normal(size=(3, n // 3, 3)), rng.normal(size=(3, n // 3, 3)))
+          for _ in range(5)]
+    ref = MotionJet.from_twists(R, tw)
+    dk.set_backend("numba")
+    try:
+        got = MotionJet.from_twists(R, tw)
+        for k in range(1, 6):
+            a, b = got.tensor(k), ref.tensor(k)
+            assert a.shape == b.shape == (3, n // 3)
+            np.testing.assert_allclose(a.real, b.real, rtol=1e-13, atol=1e-13)
+            np.testing.assert_allclose(a.dual, b.dual, rtol=1e-13, atol=1e-13)
+            np.testing.assert_allclose(got.point_derivative([1.0, 2.0, 3.0], k),
+                                       ref.point_derivative([1.0, 2.0, 3.0], k), rtol=1e-13,
+                                       atol=1e-12)
+    finally:
+        dk.set_backend("numpy")

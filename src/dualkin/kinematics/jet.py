@@ -43,6 +43,9 @@ __all__ = ["IsaMotion", "MotionJet"]
 #: singular to working precision): σ_min(Aₖ) ≤ POLE_RCOND · σ_max(Aₖ).
 POLE_RCOND = 1e-10
 
+#: Batch elements per chunk of the tensors' evaluation (its temporaries stay in the caches).
+_CHUNK = 4096
+
 #: Relative size of the symmetric part of Φₖ − Σ(…) in :meth:`MotionJet.from_derivatives`
 #: above which the given tensors are not derivatives of a displacement.
 DERIVATIVE_TOL = 1e-8
@@ -98,7 +101,7 @@ class MotionJet:
     _v: tuple[np.ndarray, ...]
     _wc: tuple[np.ndarray, ...]  # component-first copies (3, ...): fast elementwise kernels
     _vc: tuple[np.ndarray, ...]
-    _cache: dict[int, tuple[np.ndarray, np.ndarray]]  # Φₖ component-first, (3, 3, ...)
+    _cache: dict[int, tuple[np.ndarray, np.ndarray]]  # Φₖ, (..., 3, 3)
     _b: dict[int, np.ndarray]  # bₖ component-first, (3, ...)
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
@@ -128,10 +131,10 @@ class MotionJet:
                                              for a in ws))
         object.__setattr__(obj, "_vc", tuple(np.ascontiguousarray(np.moveaxis(a, -1, 0))
                                              for a in vs))
-        first = {k: (_first(np.broadcast_to(a, batch + (3, 3))),
-                     _first(np.broadcast_to(b, batch + (3, 3))))
+        given = {k: (_frozen(np.broadcast_to(a, batch + (3, 3))),
+                     _frozen(np.broadcast_to(b, batch + (3, 3))))
                  for k, (a, b) in (cache or {}).items()}
-        object.__setattr__(obj, "_cache", first)
+        object.__setattr__(obj, "_cache", given)
         object.__setattr__(obj, "_b", {})
         return obj
 
@@ -276,42 +279,55 @@ class MotionJet:
         return MotionJet._make(R, w, v)
 
     # -------------------------------------------------------------- the jet
-    def _phic(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """Φₖ component-first (3, 3, ...): rows then columns then the batch (k ≥ 1)."""
-        hit = self._cache.get(k)
-        if hit is not None:
-            return hit
-        self._fill(self.order)
-        return self._cache[k]
-
     def _fill(self, n: int) -> None:
-        """Compute Φ₁ … Φₙ at once.
+        """Compute Φ₁ … Φₙ at once, with :func:`leibniz_tensors`.
 
-        numpy on component-first arrays (each entry of the formula a whole batch at
-        once): for 1e5 poses, Φ₁ … Φ₆ take ~7× one ``Displacement.log`` of the same
-        batch.  A numba kernel of the same function, per pose, was slower (~1.4 µs a
-        pose against ~1.2 µs): the work is many short fused multiply-adds that numpy
-        already runs vectorised, so the fast backend uses this path too.
+        numpy evaluates it on component-first arrays (each entry of the formula a whole
+        chunk of the batch at once); with the fast backend and a batch of at least
+        ``NUMBA_MIN_BATCH`` it is compiled and run once per pose
+        (:mod:`dualkin.kinematics._jet_numba`).  For 1e5 poses, Φ₁ … Φ₆ take about 9× one
+        numpy ``Displacement.log`` of the same batch with numpy, 2–3× compiled
+        (``benchmarks/bench_jet.py``).
         """
         if all(k in self._cache for k in range(1, n + 1)):
             return
-        w = np.stack(self._wc[:n])
-        v = np.stack(self._vc[:n])
-        binom = np.array([[comb(a, b) for b in range(n)] for a in range(n)], dtype=w.dtype)
-        A = np.zeros((n, 3, 3) + self.shape, dtype=w.dtype)
-        D = np.zeros_like(A)
-        leibniz_tensors(w, v, A, D, binom, n)
+        from .._backend import use_numba
+
+        size = int(np.prod(self.shape, dtype=np.int64))
+        dt = self._wc[0].dtype
+        binom = np.array([[comb(a, b) for b in range(n)] for a in range(n)], dtype=dt)
+        if use_numba(size):
+            from ._jet_numba import leibniz_tensors as compiled
+
+            w = np.stack(self._w[:n], axis=-2).reshape(size, n, 3)
+            v = np.stack(self._v[:n], axis=-2).reshape(size, n, 3)
+            A, D = compiled(w, v, binom)  # (size, n, 3, 3)
+            parts = [(A[:, k - 1].reshape(self.shape + (3, 3)),
+                      D[:, k - 1].reshape(self.shape + (3, 3))) for k in range(1, n + 1)]
+        else:
+            w = np.stack(self._wc[:n]).reshape(n, 3, size)
+            v = np.stack(self._vc[:n]).reshape(n, 3, size)
+            A = np.zeros((n, 3, 3, size), dtype=dt)
+            D = np.zeros_like(A)
+            for lo in range(0, size, _CHUNK):  # chunks: the temporaries stay in the caches
+                sl = slice(lo, lo + _CHUNK)
+                leibniz_tensors(w[..., sl], v[..., sl], A[..., sl], D[..., sl], binom, n)
+            A = A.reshape((n, 3, 3) + self.shape)
+            D = D.reshape((n, 3, 3) + self.shape)
+            parts = [(np.moveaxis(A[k - 1], (0, 1), (-2, -1)),
+                      np.moveaxis(D[k - 1], (0, 1), (-2, -1))) for k in range(1, n + 1)]
         for k in range(1, n + 1):
             if k not in self._cache:
-                self._cache[k] = (_frozen(A[k - 1]), _frozen(D[k - 1]))
+                self._cache[k] = (_frozen(parts[k - 1][0]), _frozen(parts[k - 1][1]))
 
     def _phi(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Φₖ as (..., 3, 3) arrays (k = 0: the identity)."""
         if k == 0:
             eye = np.broadcast_to(np.eye(3, dtype=self._R.dtype), self.shape + (3, 3))
             return eye, np.zeros_like(eye)
-        Ar, Ad = self._phic(k)
-        return np.moveaxis(Ar, (0, 1), (-2, -1)), np.moveaxis(Ad, (0, 1), (-2, -1))
+        if k not in self._cache:
+            self._fill(self.order)
+        return self._cache[k]
 
     def tensor(self, k: int) -> DualTensor:
         """Φₖ = R⁽ᵏ⁾ Rᵀ, the k-th order acceleration dual tensor, k = 1 … n.
@@ -671,10 +687,11 @@ def leibniz_tensors(w: Any, v: Any, A: Any, D: Any, binom: Any, n: int) -> None:
     """Φₖ = Σ_{j<k} C(k-1, j) ξ̃⁽ʲ⁾ Φ_{k-1-j} (Φ₀ = I) for k = 1 … n, into A + ε D.
 
     ``w``, ``v`` hold ω⁽ʲ⁾, v⁽ʲ⁾ indexed ``[j, i]`` and ``A``, ``D`` (zero on
-    entry) receive Φₖ indexed ``[k - 1, row, column]``.  Written entry by entry
-    so that it runs on component-first arrays whose trailing axes are the batch
-    (each entry a whole batch at once) and, unchanged, on one element's scalars
-    (as a compiled kernel would).  ``binom[a, b]`` = C(a, b).
+    entry) receive Φₖ indexed ``[k - 1, row, column]``.  The one formula of both
+    backends, written entry by entry: numpy runs it on component-first arrays
+    whose trailing axis is the batch (each entry a whole chunk at once), the numba
+    kernel compiles this very function and runs it on one pose's scalars.
+    ``binom[a, b]`` = C(a, b).
     """
     for k in range(1, n + 1):
         # the j = k - 1 term: ξ̃⁽ᵏ⁻¹⁾ Φ₀
@@ -731,11 +748,6 @@ def _cross_c(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b component-first: (3, ...)."""
     return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                      a[0] * b[1] - a[1] * b[0]])
-
-
-def _first(a: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) → contiguous (3, 3, ...)."""
-    return np.ascontiguousarray(np.moveaxis(a, (-2, -1), (0, 1)))
 
 
 def _amax(a: np.ndarray) -> float:
