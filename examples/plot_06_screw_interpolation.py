@@ -31,7 +31,7 @@ keys = keys.accumulate(axis=0)  # each row relative to the previous keyframe
 t = np.linspace(0.0, 3.0, 301)
 seg = np.minimum(np.floor(t).astype(int), len(key_times) - 2)
 local = (t - key_times[seg]) / (key_times[seg + 1] - key_times[seg])
-path = dk.sclerp(keys[seg], keys[seg + 1], local)        # batch (301,)
+path = dk.kinematics.sclerp(keys[seg], keys[seg + 1], local)        # batch (301,)
 print("passes through the keyframes:",
       all(path[np.argmin(np.abs(t - tk))].allclose(keys[i], atol=1e-9)
           for i, tk in enumerate(key_times)))

@@ -89,7 +89,7 @@ def test_common_times_and_interpolation() -> None:
     # a is ScLERP between its neighbouring samples
     j = np.searchsorted(ta, al.times[10]) - 1
     s = (al.times[10] - ta[j]) / (ta[j + 1] - ta[j])
-    assert al.a[10].allclose(dk.sclerp(a[j], a[j + 1], s), atol=1e-12)
+    assert al.a[10].allclose(dk.kinematics.sclerp(a[j], a[j + 1], s), atol=1e-12)
     # explicit times
     t = np.linspace(5.0, 30.0, 11)
     ex = dk.estimate.align_streams(ta, a, tb, b, times=t)

@@ -17,6 +17,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import dualkin as dk
+from dualkin.kinematics import sclerp
 from strategies import BATCH_SHAPES, SCALES, lines, over_shapes, seeds
 
 EPS = np.finfo(np.float64).eps
@@ -370,17 +371,17 @@ class TestInterpolation:
     def test_sclerp_end_points(self, shape: tuple[int, ...], data: Any) -> None:
         a, b, _ = data.draw(screw_pair(shape))
         s = 4 * scale_of(a, b)
-        assert_pose_close(dk.sclerp(a, b, 0.0), a, s, what="t=0")
-        assert_pose_close(dk.sclerp(a, b, 1.0), b, s, what="t=1")
+        assert_pose_close(sclerp(a, b, 0.0), a, s, what="t=0")
+        assert_pose_close(sclerp(a, b, 1.0), b, s, what="t=1")
 
     @over_shapes
     @given(data=st.data())
     def test_sclerp_halfway(self, shape: tuple[int, ...], data: Any) -> None:
         a, b, _ = data.draw(screw_pair(shape))
         want = a @ D.exp(0.5 * (a.inv() @ b).log())
-        assert_pose_close(dk.sclerp(a, b, 0.5), want, 4 * scale_of(a, b), what="t=½")
+        assert_pose_close(sclerp(a, b, 0.5), want, 4 * scale_of(a, b), what="t=½")
         # halfway twice is the whole way
-        m = dk.sclerp(a, b, 0.5)
+        m = sclerp(a, b, 0.5)
         assert_pose_close(m @ (a.inv() @ m), b, 1e2 * scale_of(a, b), tol=1e-13)
 
     @over_shapes
@@ -388,7 +389,7 @@ class TestInterpolation:
     def test_sclerp_stays_on_the_screw(self, shape: tuple[int, ...], data: Any, t: float) -> None:
         """a⁻¹ sclerp(a, b, t) has the screw axis of a⁻¹b, angle tα and slide t d."""
         a, b, psi = data.draw(screw_pair(shape))
-        rel = (a.inv() @ dk.sclerp(a, b, t)).screw()
+        rel = (a.inv() @ sclerp(a, b, t)).screw()
         full = (a.inv() @ b).screw()
         want_alpha = t * np.linalg.norm(psi.real, axis=-1)
         np.testing.assert_allclose(full.angle, np.linalg.norm(psi.real, axis=-1), rtol=1e-12)
@@ -426,7 +427,7 @@ class TestInterpolation:
 
     def test_sclerp_rejects_non_displacements(self) -> None:
         with pytest.raises(TypeError):
-            dk.sclerp(dk.DualTensor(np.eye(3)), D.identity(), 0.5)  # type: ignore[arg-type]
+            sclerp(dk.DualTensor(np.eye(3)), D.identity(), 0.5)  # type: ignore[arg-type]
 
 
 # ------------------------------------------------------------------ validation
@@ -702,7 +703,7 @@ class TestFloat32:
         s = R.screw()
         for f in ("direction", "moment", "angle", "slide", "pitch"):
             assert getattr(s, f).dtype == np.float32, f
-        for out in ((R @ R), R.inv(), R.power(0.5), dk.sclerp(R, R2, 0.25),
+        for out in ((R @ R), R.inv(), R.power(0.5), sclerp(R, R2, 0.25),
                     D.from_dual_quaternion(R.as_dual_quaternion())):
             assert out.dtype == np.float32 and out.translation.dtype == np.float32
         assert R.apply(np.zeros((3, 2, 3), np.float32)).dtype == np.float32
@@ -776,16 +777,16 @@ class TestBroadcast:
     def test_sclerp(self, rng: np.random.Generator) -> None:
         a, b = _rand_pose(rng, (3, 1)), _rand_pose(rng, (1, 4))
         t = rng.uniform(0, 1, (3, 4))
-        m = dk.sclerp(a, b, t)
+        m = sclerp(a, b, t)
         assert m.shape == (3, 4)
         for i in range(3):
             for j in range(4):
                 np.testing.assert_array_equal(m[i, j].as_matrix(),
-                                              dk.sclerp(a[i, 0], b[0, j], t[i, j]).as_matrix())
+                                              sclerp(a[i, 0], b[0, j], t[i, j]).as_matrix())
         # a scalar t against batched poses
-        m2 = dk.sclerp(a, b, 0.3)
+        m2 = sclerp(a, b, 0.3)
         assert m2.shape == (3, 4)
-        np.testing.assert_array_equal(m2[2, 1].as_matrix(), dk.sclerp(a[2, 0], b[0, 1], 0.3)
+        np.testing.assert_array_equal(m2[2, 1].as_matrix(), sclerp(a[2, 0], b[0, 1], 0.3)
                                       .as_matrix())
 
     @pytest.mark.parametrize("shape", BATCH_SHAPES, ids=str)

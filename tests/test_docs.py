@@ -197,7 +197,7 @@ def test_interpolation_example_with_a_stand_in_spline(tmp_path: Path,
             i = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0,
                         len(self.times) - 2)
             s = (t - self.times[i]) / (self.times[i + 1] - self.times[i])
-            return dk.sclerp(self.poses[i], self.poses[i + 1], s)
+            return dk.kinematics.sclerp(self.poses[i], self.poses[i + 1], s)
 
     if not hasattr(dk, "ScrewInterpolator"):
         monkeypatch.setattr(dk, "ScrewInterpolator", ScrewInterpolator, raising=False)

@@ -250,8 +250,8 @@ class TestBlend:
         assert mid.shape == (50,)
         n = mid.norm()  # exactly unit in the dual-number norm
         assert np.abs(n.real - 1).max() < 1e-15 and np.abs(n.dual).max() < 1e-15
-        assert same_pose(mid, DQ.from_displacement(dk.sclerp(A, B, 0.5)), 1e-14)
-        assert mid.as_displacement().allclose(dk.sclerp(A, B, 0.5), rtol=0, atol=1e-13)
+        assert same_pose(mid, DQ.from_displacement(dk.kinematics.sclerp(A, B, 0.5)), 1e-14)
+        assert mid.as_displacement().allclose(dk.kinematics.sclerp(A, B, 0.5), rtol=0, atol=1e-13)
         assert same_pose(DQ.blend([p, q]), mid, 0.0)  # a list, default equal weights
 
     def test_other_weights_stay_on_the_screw_axis(self, rng: np.random.Generator) -> None:

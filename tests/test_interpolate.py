@@ -73,7 +73,7 @@ class TestKeyframesAndScrews:
         for k in range(5):
             u = rng.uniform(0, 1, 7)
             got = s(t[k] + u * (t[k + 1] - t[k]))
-            assert got.allclose(dk.sclerp(R[k], R[k + 1], u), rtol=0, atol=1e-13)
+            assert got.allclose(dk.kinematics.sclerp(R[k], R[k + 1], u), rtol=0, atol=1e-13)
             tw = s.twist(t[k] + u * (t[k + 1] - t[k]))
             want = (R[k + 1] @ R[k].inv()).log() * (1.0 / (t[k + 1] - t[k]))
             assert np.allclose(tw.real, want.real, atol=1e-13) and np.allclose(

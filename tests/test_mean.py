@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given
 
 import dualkin as dk
+from dualkin.kinematics import sclerp
 from strategies import batch_shapes, seeds
 
 
@@ -70,9 +71,9 @@ class TestBiInvariant:
         R0 = dk.Displacement.random(rng, (), translation_scale=3.0)
         step = dk.DualVector([0.4, -1.2, 2.0], [1.0, 3.0, -2.0])  # a 2.4 rad screw
         R = R0 @ dk.Displacement.exp(step * np.array([0.0, 1.0]))
-        assert R.mean().allclose(dk.sclerp(R[0], R[1], 0.5), rtol=0, atol=1e-12)
+        assert R.mean().allclose(sclerp(R[0], R[1], 0.5), rtol=0, atol=1e-12)
         # weights (1, 3): the point 3/4 along the screw
-        assert R.mean([1.0, 3.0]).allclose(dk.sclerp(R[0], R[1], 0.75), rtol=0, atol=1e-12)
+        assert R.mean([1.0, 3.0]).allclose(sclerp(R[0], R[1], 0.75), rtol=0, atol=1e-12)
 
     def test_poses_on_one_screw(self) -> None:
         xi = dk.DualVector([0.1, 0.5, -0.2], [1.0, 0.0, 2.0])

@@ -115,7 +115,7 @@ class Displacement(DualTensor):
     ...               [0.,  0., 0., 1.]])
     >>> R = Displacement.from_matrix(T)
     >>> s = R.screw()
-    >>> float(np.degrees(s.angle)), float(s.translation)
+    >>> float(np.degrees(s.angle)), float(s.slide)
     (90.0, 2.0)
     >>> s.direction, s.point
     (array([0., 0., 1.]), array([0.5, 0.5, 0. ]))
@@ -825,7 +825,7 @@ class Displacement(DualTensor):
         Examples
         --------
         >>> s = Displacement.from_rotation_translation(np.eye(3), [0.0, 3.0, 4.0]).screw()
-        >>> s.direction, float(s.translation), float(s.pitch), bool(s.is_translation)
+        >>> s.direction, float(s.slide), float(s.pitch), bool(s.is_translation)
         (array([0. , 0.6, 0.8]), 5.0, inf, True)
         >>> s = Displacement.identity().screw()
         >>> s.direction, float(s.angle), float(s.pitch), bool(s.is_identity)
@@ -993,7 +993,7 @@ class Displacement(DualTensor):
         --------
         >>> R = Displacement.from_exp_coords([0.0, 0.0, np.pi / 2, 0.0, 0.0, 2.0])  # 90°, 2 up
         >>> s = R.power(0.5).screw()
-        >>> print(f"{np.degrees(s.angle):.6f} deg, {s.translation:.6f}")
+        >>> print(f"{np.degrees(s.angle):.6f} deg, {s.slide:.6f}")
         45.000000 deg, 1.000000
         >>> p = R.power([0.0, 1.0, 2.0]).apply([1.0, 0.0, 0.0])
         >>> print(np.array2string(p, precision=6, suppress_small=True))

@@ -491,7 +491,7 @@ class DualQuaternion(DualArray):
         >>> b = dk.Displacement.exp(dk.DualVector([0.0, 0.0, 1.0], [0.0, 0.0, 2.0]))
         >>> qa, qb = DualQuaternion.from_displacement(a), DualQuaternion.from_displacement(b)
         >>> mid = DualQuaternion.blend([qa, -qb], [0.5, 0.5])  # −qb: the same pose
-        >>> mid.as_displacement().allclose(dk.sclerp(a, b, 0.5))
+        >>> mid.as_displacement().allclose(dk.kinematics.sclerp(a, b, 0.5))
         True
         """
         if isinstance(dqs, DualQuaternion):
