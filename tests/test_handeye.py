@@ -44,9 +44,12 @@ def quiet(**kw):
 # ------------------------------------------------------------------ conventions
 def test_exports_and_warning_class() -> None:
     assert issubclass(dk.errors.DegenerateMotionWarning, UserWarning)
-    for name in ("calibrate_hand_eye", "solve_ax_xb", "solve_ax_zb", "HandEyeResult",
-                 "align_streams", "AlignedStreams", "DegenerateMotionWarning"):
-        assert name in dk.__all__ and hasattr(dk, name)
+    for name in ("calibrate_hand_eye", "solve_ax_xb", "solve_ax_zb", "HandEyeResult"):
+        assert name in dk.__all__ and name in dk.estimate.__all__
+    for name in ("align_streams", "AlignedStreams"):
+        assert name in dk.estimate.__all__
+    for name in ("DegenerateMotionWarning", "LoopClosureWarning"):
+        assert name in dk.errors.__all__
 
 
 def test_which_transform_is_which_eye_in_hand() -> None:
