@@ -14,11 +14,12 @@ from .fha import MIN_ANGLE, finite_helical_axes
 from .isa import instantaneous_helical_axes
 from .mean_axis import MeanAxis, mean_axis
 from .segments import RelativePoses, segment_poses
-from .trial import AxesAnalysis, analyse_axes
+from .trial import AxesAnalysis, AxesOptions, analyse_axes
 
 __all__ = [
     "MIN_ANGLE",
     "AxesAnalysis",
+    "AxesOptions",
     "AxisUncertainty",
     "HelicalAxes",
     "InstantaneousHelicalAxes",

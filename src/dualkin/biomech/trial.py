@@ -11,7 +11,7 @@ table and the metadata that the command line writes — the CLI itself does no m
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -25,7 +25,7 @@ from .isa import instantaneous_helical_axes
 from .mean_axis import MeanAxis
 from .segments import RESIDUAL_FACTOR, RelativePoses, segment_poses
 
-__all__ = ["AxesAnalysis", "analyse_axes", "select_cluster"]
+__all__ = ["AxesAnalysis", "AxesOptions", "analyse_axes", "select_cluster"]
 
 
 def _fmt_vec(v: Any, prec: int = 4) -> str:
@@ -353,11 +353,11 @@ class AxesAnalysis:
         >>> res = analyse_axes(simulate_joint(n_frames=120).markers, ["ForearmR*"], ["ArmR*"],
         ...                    min_angle=np.radians(10), bootstrap=0)
         >>> meta = res.meta()
-        >>> meta["units"], meta["method"], meta["reference"]
+        >>> meta["units"], meta["kind"], meta["reference"]
         ('mm', 'fha', ['ArmR1', 'ArmR2', 'ArmR3', 'ArmR4'])
         """
         meta: dict[str, Any] = {
-            "source": self.source, "units": self.units, "method": self.kind,
+            "source": self.source, "units": self.units, "kind": self.kind,
             "segment": list(self.segment.labels),
             "reference": list(self.reference.labels) if self.reference is not None else None,
             "first_frame": int(self.first_frame),
@@ -388,15 +388,101 @@ class AxesAnalysis:
         return meta
 
 
+@dataclass(frozen=True)
+class AxesOptions:
+    """The options of one trial's helical-axis analysis: what :func:`analyse_axes`, ``dualkin
+    axes``, :func:`dualkin.study.batch_axes` and ``dualkin batch`` share (declared here only).
+
+    Angles in radians, speeds in rad/s, lengths in the data's units.  Frozen and picklable (it
+    travels to the workers of a batch).
+
+    Attributes
+    ----------
+    kind : {"fha", "isa"}
+        Finite helical axes (default) or instantaneous ones.
+    mode : {"reference", "step"}
+        fha: each frame relative to the reference frame, or frame pairs (as in
+        :func:`~dualkin.finite_helical_axes`).
+    min_angle : float
+        fha: smallest rotation of a valid axis, rad (default 5 degrees).
+    max_step : int or None
+        fha, ``mode="step"``: largest frame step searched (None: no limit).
+    min_speed : float
+        isa: smallest angular speed of a valid axis, rad/s (default 30 deg/s).
+    smoothing : float or None
+        isa: cut-off frequency of the twist smoother, Hz (default 6; None or 0: none, stored
+        as None).
+    reference_frame : int
+        The frame the poses are relative to.
+    sigma : float or None
+        Marker noise per coordinate (None: estimated from the fits).
+    robust : bool
+        Leave outlying axes out of the mean axis.
+    bootstrap : int
+        Replicates of the parametric bootstrap of the mean axis (0: none; default 20).
+    residual_factor : float
+        Frames whose cluster fit residual exceeds this many times its median are flagged (the
+        ``residual_flag`` column; default 5).
+
+    Raises
+    ------
+    ValueError
+        ``kind`` or ``mode`` not one of the choices.
+
+    Examples
+    --------
+    >>> opts = AxesOptions(kind="isa", smoothing=0)
+    >>> opts.kind, opts.smoothing, opts.bootstrap
+    ('isa', None, 20)
+    >>> opts.replace(bootstrap=0).bootstrap
+    0
+    """
+
+    kind: Literal["fha", "isa"] = "fha"
+    mode: Literal["reference", "step"] = "reference"
+    min_angle: float = float(np.radians(5.0))
+    max_step: int | None = None
+    min_speed: float = float(np.radians(30.0))
+    smoothing: float | None = 6.0
+    reference_frame: int = 0
+    sigma: float | None = None
+    robust: bool = False
+    bootstrap: int = 20
+    residual_factor: float = RESIDUAL_FACTOR
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("fha", "isa"):
+            raise ValueError(f"kind must be 'fha' or 'isa', got {self.kind!r}")
+        if self.mode not in ("reference", "step"):
+            raise ValueError(f"mode must be 'reference' or 'step', got {self.mode!r}")
+        put = object.__setattr__
+        put(self, "min_angle", float(self.min_angle))
+        put(self, "min_speed", float(self.min_speed))
+        put(self, "smoothing", float(self.smoothing) if self.smoothing else None)
+        put(self, "reference_frame", int(self.reference_frame))
+        put(self, "robust", bool(self.robust))
+        put(self, "bootstrap", int(self.bootstrap))
+        put(self, "residual_factor", float(self.residual_factor))
+
+    def replace(self, **changes: Any) -> AxesOptions:
+        """A copy with ``changes`` (field names of :class:`AxesOptions`).
+
+        Raises
+        ------
+        TypeError
+            A name that is not an option.
+        """
+        names = [f.name for f in fields(self)]
+        bad = [k for k in changes if k not in names]
+        if bad:
+            raise TypeError(f"unknown analysis option {bad[0]!r}; the options are "
+                            f"{', '.join(names)}")
+        return replace(self, **changes)
+
+
 def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | None = None, *,
-                 kind: Literal["fha", "isa"] = "fha",
-                 mode: Literal["reference", "step"] = "reference",
-                 min_angle: float = float(np.radians(5.0)), max_step: int | None = None,
-                 min_speed: float = float(np.radians(30.0)), smoothing: float | None = 6.0,
-                 reference_frame: int = 0, sigma: float | None = None, robust: bool = False,
-                 bootstrap: int = 20, seed: int | None = 0,
-                 residual_factor: float = RESIDUAL_FACTOR,
-                 progress: Any = None) -> AxesAnalysis:
+                 options: AxesOptions | None = None, seed: int | None = 0,
+                 progress: Any = None, **changes: Any) -> AxesAnalysis:
     """Helical axes of one trial: select the clusters, fit, compute axes, mean and uncertainty.
 
     Parameters
@@ -405,31 +491,28 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         The recording (at least 2 frames).
     segment, reference : sequence of str
         Label patterns of the moving and the reference cluster (``reference`` None: the lab).
-    kind : {"fha", "isa"}
-        Finite helical axes (default) or instantaneous ones.
-    mode, min_angle, max_step
-        As in :func:`~dualkin.finite_helical_axes` (angles in radians).
-    min_speed, smoothing
-        As in :func:`~dualkin.instantaneous_helical_axes` (rad/s; Hz, None or 0 for none).
-    reference_frame : int
-        The frame the poses are relative to.
-    sigma : float, optional
-        Marker noise per coordinate (default: estimated from the fits).
-    robust : bool
-        Leave outlying axes out of the mean axis.
-    bootstrap : int
-        Replicates of the parametric bootstrap of the mean axis (0: none).
+    options : AxesOptions, optional
+        The options of the analysis (default: ``AxesOptions()``).
     seed : int, optional
         Seed of the bootstrap.
-    residual_factor : float
-        Frames whose cluster fit residual exceeds this many times its median are
-        flagged (the ``residual_flag`` column; default 5).
     progress : callable, optional
         Called with a short message before each stage.
+    **changes
+        Fields of :class:`AxesOptions` that replace those of ``options``: ``kind`` ("fha" or
+        "isa"), ``mode``, ``min_angle``, ``max_step`` (as in
+        :func:`~dualkin.finite_helical_axes`, radians), ``min_speed``, ``smoothing`` (as in
+        :func:`~dualkin.instantaneous_helical_axes`, rad/s and Hz), ``reference_frame``,
+        ``sigma``, ``robust``, ``bootstrap`` (replicates, default 20; 0: none),
+        ``residual_factor``.
 
     Returns
     -------
     AxesAnalysis
+
+    Raises
+    ------
+    TypeError
+        A keyword that is not an option.
 
     Examples
     --------
@@ -438,7 +521,15 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
     ...                    min_angle=np.radians(10), bootstrap=0)
     >>> res.n_valid, res.mean is not None
     (480, True)
+    >>> opts = AxesOptions(kind="isa", bootstrap=0)
+    >>> analyse_axes(simulate_joint(seed=0).markers, ["ForearmR*"], ["ArmR*"],
+    ...              options=opts).kind
+    'isa'
     """
+    opts = (options if options is not None else AxesOptions()).replace(**changes)
+    kind, mode, sigma, robust = opts.kind, opts.mode, opts.sigma, opts.robust
+    min_angle, max_step, min_speed = opts.min_angle, opts.max_step, opts.min_speed
+    reference_frame, bootstrap = opts.reference_frame, opts.bootstrap
     say = progress if progress is not None else (lambda msg: None)
     if data.n_frames < 2:
         raise ValueError(f"{data.n_frames} frame(s) selected; need at least 2")
@@ -460,18 +551,16 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
                      " has no complete marker set; using frame "
                      f"{ff + rel.reference_frame}, {which}")
     say("computing helical axes")
-    smoothing = smoothing or None
+    smoothing = opts.smoothing
     axes: HelicalAxes | InstantaneousHelicalAxes
     if kind == "isa":
         axes = instantaneous_helical_axes(rel, times=data.times, smoothing=smoothing,
                                           min_speed=float(min_speed), sigma=sigma)
         kw: dict[str, Any] = {"smoothing": smoothing, "min_speed": float(min_speed)}
-    elif kind == "fha":
+    else:
         axes = finite_helical_axes(rel, mode=mode, min_angle=float(min_angle),
                                    max_step=max_step, times=data.times, sigma=sigma)
         kw = {"mode": mode, "min_angle": float(min_angle), "max_step": max_step}
-    else:
-        raise ValueError(f"kind must be 'fha' or 'isa', got {kind!r}")
     mean = unc = note = None
     if np.any(axes.valid):
         mean = axes.mean(weights=inverse_variance_weights(axes), robust=robust)
@@ -488,5 +577,5 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         rate=float(data.rate), units=str(data.units), kind=kind, mode=mode, segment=seg,
         reference=ref, rel=rel, axes=axes, mean=mean, uncertainty=unc, uncertainty_note=note,
         robust=bool(robust), notes=tuple(notes), first_frame=int(data.first_frame),
-        residual_factor=float(residual_factor),
+        residual_factor=opts.residual_factor,
     )
