@@ -248,10 +248,8 @@ def test_json_table_values() -> None:
     rows = doc["rows"]
     assert len(rows) == 30 and list(rows[0]) == ["frame", "x", "flag", "y"]
     for r, x, f, y in zip(rows, cols["x"], cols["flag"], cols["y"], strict=True):
-        if np.isnan(x):
-            assert r["x"] is None
-        elif np.isinf(x):
-            assert r["x"] == ("inf" if x > 0 else "-inf")
+        if not np.isfinite(x):
+            assert r["x"] is None  # strict JSON: null for NaN and ±inf (the package's rule)
         else:
             assert r["x"] == float(x)  # exact round trip
         assert r["flag"] is bool(f) and r["y"] == float(y)
@@ -260,6 +258,26 @@ def test_json_table_values() -> None:
     assert sum(ln.startswith('  {"frame": ') for ln in lines) == 30
     assert [json.dumps(r) for r in rows] == [
         json.dumps(r) for r in json.loads(table_text(cols, "json"))]
+
+
+def test_json_is_strict_and_old_inf_strings_read() -> None:
+    """Every JSON document is strict (no NaN/Infinity tokens, which json.loads would accept);
+    the strings "inf"/"-inf" of older files read back as floats."""
+    from dualkin.io.tables import json_float, json_text
+
+    cols = _columns(30)
+    assert np.isinf(cols["x"]).any() and np.isnan(cols["x"]).any()
+    buf = io.BytesIO()
+    with TableWriter(buf, "json", meta={"sigma": float("nan"), "x": [np.inf]}) as w:
+        w.write(cols)
+    for text in (buf.getvalue().decode(), table_text(cols, "json"),
+                 json_text({"a": -np.inf})):
+        json.loads(text, parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
+    assert json.loads(buf.getvalue())["meta"] == {"sigma": None, "x": [None]}
+    assert [json_float(v) for v in ("inf", "-inf", 1, None)][:3] == [np.inf, -np.inf, 1.0]
+    assert np.isnan(json_float(None)) and np.isnan(json_float("nan"))
+    with pytest.raises(ValueError):
+        json_float("x")
 
 
 def test_empty_json_table_is_valid() -> None:
@@ -287,7 +305,7 @@ def test_write_table_in_chunks(tmp_path: Path, monkeypatch) -> None:
     assert (tmp_path / "a.csv").read_text() == table_text(cols, "csv")
     with pytest.raises(OutputExistsError):
         write_table(tmp_path / "a.csv", cols)
-    with pytest.raises(ValueError, match=r"\.csv or \.json"):
+    with pytest.raises(ValueError, match=r"\.csv, \.json or \.parquet"):
         write_table(tmp_path / "a.txt", cols)
 
 
