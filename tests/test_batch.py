@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 
 import dualkin as dk
-from dualkin import batch as B
+from dualkin import study as S
+from dualkin.study import executors, inputs, trials
 from dualkin.cli import main
 from studyfiles import SUBJECT_AXES, make_study, write_bad_files
 
@@ -72,7 +73,7 @@ def serial(study, tmp_path_factory):
     argv = ["batch", str(root / "data"), *SEG, *REF, "--bootstrap", str(N_BOOT),
             "--workers", "1", "-o", str(out)]
     code = main(argv)
-    return code, out, B.BatchTable.read(out)
+    return code, out, S.BatchTable.read(out)
 
 
 # --------------------------------------------------------------------- the acceptance test
@@ -149,7 +150,7 @@ def test_table_metadata_states_units_and_frame(serial) -> None:
 
 def test_docs_describe_every_column() -> None:
     text = (ROOT / "docs" / "batch.md").read_text()
-    missing = [c for c in B.COLUMNS if f"`{c}`" not in text]
+    missing = [c for c in S.COLUMNS if f"`{c}`" not in text]
     assert not missing, missing
 
 
@@ -178,7 +179,7 @@ def test_order_of_inputs_does_not_matter(serial, study) -> None:
     rows = {r["file"]: r for r in table}
     for r in t:
         ref = rows[r["file"]]
-        assert r["seed"] == B.trial_seed(r["trial"])
+        assert r["seed"] == S.trial_seed(r["trial"])
         for c in ("direction_x", "direction_rms_deg", "position_95"):
             assert r[c] == ref[c] or (math.isnan(r[c]) and math.isnan(ref[c]))
 
@@ -206,7 +207,7 @@ def test_dask_local_cluster_gives_the_same_table(serial, study, dask_cluster, tm
                  "--scheduler", dask_cluster.scheduler_address, "-o", str(out)])
     assert code == 1
     assert "dask" in capsys.readouterr().out
-    same_rows(serial[2], B.BatchTable.read(out))
+    same_rows(serial[2], S.BatchTable.read(out))
 
 
 def test_a_failing_dask_task_is_an_error_row(study, dask_cluster, monkeypatch) -> None:
@@ -215,7 +216,7 @@ def test_a_failing_dask_task_is_an_error_row(study, dask_cluster, monkeypatch) -
     def boom(trial, opts):
         raise RuntimeError("the worker fell over\nsecond line")
 
-    monkeypatch.setattr(B, "_run_trial", boom)
+    monkeypatch.setattr(executors, "run_trial", boom)
     root, _, _ = study
     with distributed.Client(dask_cluster) as client:
         t = dk.batch_axes(root / "data" / "S01", "ForearmR*", "ArmR*", client=client)
@@ -226,7 +227,7 @@ def test_a_failing_dask_task_is_an_error_row(study, dask_cluster, monkeypatch) -
 def test_a_dead_worker_process_message() -> None:
     from concurrent.futures.process import BrokenProcessPool
 
-    rec = B._failure(BrokenProcessPool("A child process terminated abruptly"), "worker process")
+    rec = trials.failure(BrokenProcessPool("A child process terminated abruptly"), "worker process")
     assert rec["status"] == "error"
     assert rec["error"] == ("worker process failed: BrokenProcessPool: A child process "
                             "terminated abruptly")
@@ -256,7 +257,7 @@ def test_resume_recomputes_only_new_and_failed(study, tmp_path, capsys) -> None:
     out = tmp_path / "study.csv"
     argv = ["batch", str(data), *SEG, *REF, "--bootstrap", "2", "-o", str(out), "--workers", "1"]
     assert main(argv) == 1
-    first = B.BatchTable.read(out)
+    first = S.BatchTable.read(out)
     assert (first.n_ok, first.n_failed) == (12, 1)
     _copy_subjects(root / "data", data, ["S03"])
     (data / "S02" / "broken.trc").unlink()
@@ -266,7 +267,7 @@ def test_resume_recomputes_only_new_and_failed(study, tmp_path, capsys) -> None:
     assert main([*argv, "--resume"]) == 1  # broken.trc is still bad (one marker only)
     text = capsys.readouterr().out
     assert "computed 7, reused 12" in text
-    second = B.BatchTable.read(out)
+    second = S.BatchTable.read(out)
     assert second.computed == 7 and second.reused == 12
     assert len(second) == 19
     old = {r["file"]: r for r in first}
@@ -280,14 +281,14 @@ def test_resume_recomputes_only_new_and_failed(study, tmp_path, capsys) -> None:
     assert second.meta["runs"][0]["computed"] == 13
     # a third resume has nothing new to compute but the failed trial
     assert main([*argv, "--resume"]) == 1
-    third = B.BatchTable.read(out)
+    third = S.BatchTable.read(out)
     assert third.computed == 1 and third.reused == 18
     # removed files are dropped, and the report says so
     shutil.rmtree(data / "S03")
     capsys.readouterr()
     main([*argv, "--resume"])
     assert "dropped 6 rows" in capsys.readouterr().out
-    assert len(B.BatchTable.read(out)) == 13
+    assert len(S.BatchTable.read(out)) == 13
 
 
 def test_resume_refuses_other_options(study, tmp_path, capsys) -> None:
@@ -308,14 +309,14 @@ def test_resume_refuses_other_options(study, tmp_path, capsys) -> None:
 def test_table_is_rewritten_after_each_chunk(study, tmp_path, monkeypatch) -> None:
     root, _, _ = study
     sizes = []
-    real = B.BatchTable.write
+    real = S.BatchTable.write
 
     def spy(self, path, *, force=False):
         sizes.append(len(self))
         real(self, path, force=force)
-        assert len(B.BatchTable.read(path)) == len(self)
+        assert len(S.BatchTable.read(path)) == len(self)
 
-    monkeypatch.setattr(B.BatchTable, "write", spy)
+    monkeypatch.setattr(S.BatchTable, "write", spy)
     dk.batch_axes(root / "data" / "S01", "ForearmR*", "ArmR*", workers=1, chunk=2,
                   output=tmp_path / "t.parquet" if _has("pyarrow") else tmp_path / "t.csv")
     assert sizes == [2, 4, 6, 6]
@@ -324,7 +325,7 @@ def test_table_is_rewritten_after_each_chunk(study, tmp_path, monkeypatch) -> No
 def test_ctrl_c_leaves_a_valid_table_and_resume_finishes(study, tmp_path, monkeypatch) -> None:
     root, _, _ = study
     out = tmp_path / "t.csv"
-    real, calls = B._run_trial, []
+    real, calls = executors.run_trial, []
 
     def interrupt_at_the_fifth(trial, opts):
         calls.append(trial.file)
@@ -332,15 +333,15 @@ def test_ctrl_c_leaves_a_valid_table_and_resume_finishes(study, tmp_path, monkey
             raise KeyboardInterrupt
         return real(trial, opts)
 
-    monkeypatch.setattr(B, "_run_trial", interrupt_at_the_fifth)
-    with pytest.raises(B.BatchInterrupted) as info:
+    monkeypatch.setattr(executors, "run_trial", interrupt_at_the_fifth)
+    with pytest.raises(S.BatchInterrupted) as info:
         dk.batch_axes(root / "data" / "S01", "ForearmR*", "ArmR*", workers=1, chunk=3,
                       output=out)
     assert len(info.value.table) == 4
-    on_disk = B.BatchTable.read(out)
+    on_disk = S.BatchTable.read(out)
     same_rows(on_disk, info.value.table, skip=())
     assert not on_disk.meta["runs"][-1]["complete"]
-    monkeypatch.setattr(B, "_run_trial", real)
+    monkeypatch.setattr(executors, "run_trial", real)
     t = dk.batch_axes(root / "data" / "S01", "ForearmR*", "ArmR*", workers=1, output=out,
                       resume=True)
     assert (t.computed, t.reused, len(t)) == (2, 4, 6)
@@ -366,7 +367,7 @@ def test_sigint_to_a_parallel_batch(study, tmp_path) -> None:
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "--resume" in err and "Traceback" not in err
-    t = B.BatchTable.read(out)
+    t = S.BatchTable.read(out)
     assert 2 <= len(t) < 30
     assert all(r["status"] in ("ok", "error") for r in t)
 
@@ -396,7 +397,7 @@ def test_manifest_columns_overrides_and_summary(study, tmp_path, capsys) -> None
                  "--summary", "--group-by", "subject"])
     text = capsys.readouterr().out
     assert code == 1
-    t = B.BatchTable.read(out)
+    t = S.BatchTable.read(out)
     assert t.columns[:4] == ("file", "trial", "subject", "condition")
     odd = [r for r in t if r["condition"] == "odd"]
     assert len(odd) == 1 and odd[0]["segment"] == "ForearmR1 ForearmR2 ForearmR3"
@@ -458,23 +459,23 @@ def test_inputs_directories_globs_and_files(study, tmp_path) -> None:
     (d / ".hidden").mkdir()
     shutil.copy(d / "S02" / "elbow_2.trc", d / ".hidden" / "elbow_2.trc")
     shutil.copy(d / "S02" / "elbow_2.trc", d / "S02" / ".elbow_9.trc")
-    trials, _ = B._collect_trials([d], None, ("F*",), None, B.KNOWN_EXTENSIONS, 0)
+    trials, _ = inputs.collect_trials([d], None, ("F*",), None, S.KNOWN_EXTENSIONS, 0)
     names = [t.trial for t in trials]
     assert names == sorted(names) and all(n.startswith("S02/elbow_") for n in names)
     assert len(names) == 6  # not the .txt, .csv or hidden files
     # a pattern, the same files again (dropped), a missing file (kept: it gets an error row)
-    trials, _ = B._collect_trials([str(d / "**" / "elbow_[23].trc"), d, d / "nope.trc"], None,
-                                  ("F*",), None, B.KNOWN_EXTENSIONS, 0)
+    trials, _ = inputs.collect_trials([str(d / "**" / "elbow_[23].trc"), d, d / "nope.trc"], None,
+                                  ("F*",), None, S.KNOWN_EXTENSIONS, 0)
     assert [t.trial for t in trials][:2] == ["S02/elbow_2.trc", "S02/elbow_3.trc"]
     assert len(trials) == 7 and trials[-1].trial == "nope.trc"
     with pytest.raises(ValueError, match="no file matches"):
-        B._collect_trials([str(d / "*.c3d")], None, ("F*",), None, B.KNOWN_EXTENSIONS, 0)
+        inputs.collect_trials([str(d / "*.c3d")], None, ("F*",), None, S.KNOWN_EXTENSIONS, 0)
     with pytest.raises(ValueError, match=r"directory .*nodir/' does not exist"):
-        B._collect_trials([str(tmp_path / "nodir") + "/"], None, ("F*",), None,
-                          B.KNOWN_EXTENSIONS, 0)
+        inputs.collect_trials([str(tmp_path / "nodir") + "/"], None, ("F*",), None,
+                          S.KNOWN_EXTENSIONS, 0)
     (tmp_path / "empty").mkdir()
     with pytest.raises(ValueError, match=r"holds no \.c3d or \.trc file"):
-        B._collect_trials([tmp_path / "empty"], None, ("F*",), None, B.KNOWN_EXTENSIONS, 0)
+        inputs.collect_trials([tmp_path / "empty"], None, ("F*",), None, S.KNOWN_EXTENSIONS, 0)
 
 
 @pytest.mark.parametrize(("argv", "needle"), [
@@ -542,7 +543,7 @@ def test_formats_round_trip(serial, tmp_path, ext) -> None:
     _, _, table = serial
     out = tmp_path / f"t{ext}"
     table.write(out)
-    back = B.BatchTable.read(out)
+    back = S.BatchTable.read(out)
     same_rows(table, back, skip=())
     assert back.meta == table.meta
     with pytest.raises(FileExistsError):
@@ -573,7 +574,7 @@ def test_table_object(serial) -> None:
     r = table[0]
     with pytest.raises(TypeError):
         r["status"] = "x"  # read-only records
-    assert isinstance(table[1:3], B.BatchTable) and len(table[1:3]) == 2
+    assert isinstance(table[1:3], S.BatchTable) and len(table[1:3]) == 2
     assert table.column("frames").dtype == np.float64  # missing for the failed trials
     assert table.column("file").dtype == object
     assert repr(table).startswith(f"BatchTable({len(table)} trials: ")
@@ -586,17 +587,17 @@ def test_csv_without_its_sidecar(serial, tmp_path) -> None:
     _, out, _ = serial
     shutil.copy(out, tmp_path / "x.csv")
     with pytest.raises(dk.DataFileError, match=r"metadata sidecar .* is missing"):
-        B.BatchTable.read(tmp_path / "x.csv")
+        S.BatchTable.read(tmp_path / "x.csv")
 
 
 def test_read_refuses_other_tables(tmp_path) -> None:
     f = tmp_path / "x.json"
     f.write_text(json.dumps({"meta": {"units": "mm"}, "rows": []}))
     with pytest.raises(dk.DataFileError, match="does not say 'dualkin batch table'"):
-        B.BatchTable.read(f)
+        S.BatchTable.read(f)
     f.write_text("{")
     with pytest.raises(dk.DataFileError, match="bad JSON"):
-        B.BatchTable.read(f)
+        S.BatchTable.read(f)
 
 
 def test_progress_bar_only_on_a_terminal(study, tmp_path, capsys, monkeypatch) -> None:
@@ -619,7 +620,7 @@ def test_plots_dir(study, tmp_path, capsys) -> None:
     plots = tmp_path / "figs"
     assert main(["batch", *files, *SEG, *REF, "-o", str(tmp_path / "t.csv"), "--plots",
                  str(plots), "--workers", "1"]) == 1
-    t = B.BatchTable.read(tmp_path / "t.csv")
+    t = S.BatchTable.read(tmp_path / "t.csv")
     names = sorted(p.name for p in plots.iterdir())
     assert names == ["elbow_2-2.png", "elbow_2.png"]  # same trial name twice: made unique
     assert [r["plot"] for r in t][:2] == [str(plots / "elbow_2.png"),
@@ -636,10 +637,10 @@ def test_plots_dir(study, tmp_path, capsys) -> None:
 def test_seeds_come_from_the_names(serial) -> None:
     _, _, table = serial
     seeds = [r["seed"] for r in table]
-    assert seeds == [B.trial_seed(r["trial"]) for r in table]
+    assert seeds == [S.trial_seed(r["trial"]) for r in table]
     assert len(set(seeds)) == len(seeds)
-    assert B.trial_seed("S01/elbow_1.trc", 1) != B.trial_seed("S01/elbow_1.trc", 0)
-    assert B.trial_seed("a") == int.from_bytes(
+    assert S.trial_seed("S01/elbow_1.trc", 1) != S.trial_seed("S01/elbow_1.trc", 0)
+    assert S.trial_seed("a") == int.from_bytes(
         __import__("hashlib").sha256(b"0:a").digest()[:4], "big")
 
 
@@ -698,7 +699,7 @@ def test_warnings_go_into_the_notes(study, tmp_path) -> None:
 
 
 def _dirs_table(ys, subject="S1"):
-    return B.BatchTable([{"trial": f"t{k}", "subject": subject, "status": "ok",
+    return S.BatchTable([{"trial": f"t{k}", "subject": subject, "status": "ok",
                           "direction_x": 0.0, "direction_y": y, "direction_z": 1.0}
                          for k, y in enumerate(ys)])
 
@@ -720,7 +721,7 @@ def test_group_outliers(ys, outliers) -> None:
 
 def test_group_directions_have_no_sign() -> None:
     """A flipped trial (u and -u are one axis) is no outlier."""
-    t = B.BatchTable([{"trial": f"t{k}", "subject": "S", "status": "ok", "direction_x": 0.0,
+    t = S.BatchTable([{"trial": f"t{k}", "subject": "S", "status": "ok", "direction_x": 0.0,
                        "direction_y": y, "direction_z": z}
                       for k, (y, z) in enumerate([(0.01, 1.0), (0.0, -1.0), (-0.01, 1.0)])])
     (g,) = t.groups("subject")

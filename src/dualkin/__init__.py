@@ -124,15 +124,16 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str) -> object:
-    # Imported on first use: the file readers and writers (``dk.io``), the batch runner
-    # (``dk.batch_axes``, ``dk.BatchTable``), the demo data and the figures pull in pathlib,
-    # csv, json, hashlib … which the maths does not need (``import dualkin`` stays light).
+    # Imported on first use: the file readers and writers (``dk.io``), the study runner
+    # (``dk.study``, ``dk.batch_axes``, ``dk.BatchTable``), the demo data and the figures pull
+    # in pathlib, csv, json, hashlib … which the maths does not need (``import dualkin`` stays
+    # light).  ``dk.batch`` is the deprecated module of the study runner.
     import importlib
 
-    if name in ("io", "batch", "demo", "plot"):
+    if name in ("io", "batch", "demo", "plot", "study"):
         return importlib.import_module(f".{name}", __name__)
     if name in ("batch_axes", "BatchTable"):
-        return getattr(importlib.import_module(".batch", __name__), name)
+        return getattr(importlib.import_module(".study", __name__), name)
     raise AttributeError(f"module 'dualkin' has no attribute {name!r}")
 
 __all__ = [

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
+from ..biomech.trial import AxesOptions
 from ._common import (
     TABLE_SUFFIXES,
     CLIError,
@@ -24,11 +26,40 @@ from ._common import (
     write_table,
 )
 
+#: The options of the analysis (AxesOptions' fields), gathered by :func:`analysis_options`.
+ANALYSIS_OPTIONS = ("kind", "mode", "min_angle", "max_step", "min_speed", "smoothing",
+                    "reference_frame", "sigma", "robust", "bootstrap")
+
+
+class _DeprecatedMethod(argparse.Action):
+    """``--method`` (dualkin 0.1): the old name of ``--kind``, with a one-line note."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        sys.stderr.write("dualkin: note: --method is deprecated (it goes in the next release); "
+                         "use --kind\n")
+        setattr(namespace, self.dest, values)
+
+
+def analysis_options(ns: argparse.Namespace) -> argparse.Namespace:
+    """The namespace with the options of the analysis gathered into one ``analysis``
+    (:class:`~dualkin.biomech.trial.AxesOptions`; degrees and deg/s made radians)."""
+    d = dict(vars(ns))
+    a = {k: d.pop(k) for k in ANALYSIS_OPTIONS}
+    d["analysis"] = AxesOptions(
+        kind=a["kind"], mode=a["mode"], min_angle=float(np.radians(a["min_angle"])),
+        max_step=a["max_step"], min_speed=float(np.radians(a["min_speed"])),
+        smoothing=a["smoothing"] or None, reference_frame=a["reference_frame"],
+        sigma=a["sigma"], robust=a["robust"], bootstrap=a["bootstrap"])
+    return argparse.Namespace(**d)
+
 
 def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str) -> None:
     """The options of the helical-axis analysis shared by ``dualkin axes`` and ``batch``."""
-    p.add_argument("--method", choices=("fha", "isa"), default="fha",
+    p.add_argument("--kind", choices=("fha", "isa"), default="fha",
                    help="finite helical axes (default) or instantaneous screw axes")
+    p.add_argument("--method", choices=("fha", "isa"), dest="kind", action=_DeprecatedMethod,
+                   help="deprecated name of --kind")
     p.add_argument("--mode", choices=("reference", "step"), default="reference",
                    help="fha: each frame relative to the reference frame (default), or frame "
                    "pairs at least --min-angle apart")
@@ -104,19 +135,10 @@ class AxesArgs:
     file: str
     segment: list[str]
     reference: list[str] | None
-    method: Literal["fha", "isa"]
-    mode: Literal["reference", "step"]
-    min_angle: float
-    max_step: int | None
-    min_speed: float
-    smoothing: float
-    reference_frame: int
+    analysis: AxesOptions
     units: str | None
     start: int | None
     stop: int | None
-    sigma: float | None
-    robust: bool
-    bootstrap: int
     seed: int
     output: str | None
     plot: str | None
@@ -124,7 +146,7 @@ class AxesArgs:
 
 
 def _cmd_axes(ns: argparse.Namespace) -> int:
-    args = typed(AxesArgs, ns)
+    args = typed(AxesArgs, analysis_options(ns))
     from .._text import printable
     from ..biomech.trial import analyse_axes
     from ..io import read_markers
@@ -143,15 +165,12 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
         if data.n_frames < 2:
             raise CLIError(
                 f"'{printable(args.file)}': {data.n_frames} frame(s) selected; need at least 2")
-        if not -data.n_frames <= args.reference_frame < data.n_frames:
-            raise CLIError(f"--reference-frame {args.reference_frame} is outside the "
+        k0 = args.analysis.reference_frame
+        if not -data.n_frames <= k0 < data.n_frames:
+            raise CLIError(f"--reference-frame {k0} is outside the "
                            f"{data.n_frames} frames selected (0 to {data.n_frames - 1})")
-        res = analyse_axes(
-            data, args.segment, args.reference, kind=args.method, mode=args.mode,
-            min_angle=float(np.radians(args.min_angle)), max_step=args.max_step,
-            min_speed=float(np.radians(args.min_speed)), smoothing=args.smoothing or None,
-            reference_frame=args.reference_frame, sigma=args.sigma, robust=args.robust,
-            bootstrap=args.bootstrap, seed=args.seed, progress=progress)
+        res = analyse_axes(data, args.segment, args.reference, options=args.analysis,
+                           seed=args.seed, progress=progress)
         progress.done()
         if res.source == "(in memory)":
             object.__setattr__(res, "source", str(args.file))

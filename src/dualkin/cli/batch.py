@@ -12,9 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-import numpy as np
-
 from .. import _interrupt
+from ..biomech.trial import AxesOptions
 from ._common import (
     CLIError,
     bootstrap_count,
@@ -23,7 +22,7 @@ from ._common import (
     positive_float,
     typed,
 )
-from .axes import add_analysis_options
+from .axes import add_analysis_options, analysis_options
 
 positive_int = number(int, 1, strict=False)
 
@@ -40,7 +39,7 @@ def _fill(*paragraphs: str) -> str:
 
 
 def _epilog() -> str:
-    from ..batch import COLUMNS
+    from ..study.columns import COLUMNS
 
     names = [c for c in COLUMNS if c not in ("file", "trial")]
     return _fill(
@@ -70,7 +69,7 @@ def _epilog() -> str:
 
 def add_parser(sub: Any) -> None:
     """Register ``dualkin batch``."""
-    from ..batch import _available_cpus
+    from ..study.executors import available_cpus
 
     pb = sub.add_parser(
         "batch", help="helical axes of many trials at once: one row per trial (in parallel, "
@@ -127,7 +126,7 @@ def add_parser(sub: Any) -> None:
                     "run computed a row)")
     pb.add_argument("--workers", type=positive_int, default=None, metavar="N",
                     help=f"local worker processes (default: the CPUs available, here "
-                    f"{_available_cpus()}); 1 runs in this process; results are identical")
+                    f"{available_cpus()}); 1 runs in this process; results are identical")
     pb.add_argument("--scheduler", metavar="ADDRESS",
                     help="run the trials on a running dask.distributed cluster "
                     "(e.g. tcp://host:8786; pip install 'dualkin[dask]'); its workers need "
@@ -203,19 +202,10 @@ class BatchArgs:
     manifest: str | None
     segment: list[str] | None
     reference: list[str] | None
-    method: Literal["fha", "isa"]
-    mode: Literal["reference", "step"]
-    min_angle: float
-    max_step: int | None
-    min_speed: float
-    smoothing: float
-    reference_frame: int
+    analysis: AxesOptions
     units: Literal["mm", "m"]
     start: int | None
     stop: int | None
-    sigma: float | None
-    robust: bool
-    bootstrap: int
     seed: int
     ext: list[str]
     output: str
@@ -230,9 +220,10 @@ class BatchArgs:
 
 
 def _cmd_batch(ns: argparse.Namespace) -> int:
-    args = typed(BatchArgs, ns)
+    args = typed(BatchArgs, analysis_options(ns))
     from .._text import printable
-    from ..batch import OUTPUT_FORMATS, BatchInterrupted, _manifest_columns, batch_axes
+    from ..study.inputs import manifest_columns
+    from ..study.run import OUTPUT_FORMATS, BatchInterrupted, batch_axes
 
     if not args.inputs and not args.manifest:
         for opt, values in (("--segment", args.segment), ("--reference", args.reference),
@@ -250,11 +241,11 @@ def _cmd_batch(ns: argparse.Namespace) -> int:
     if out.exists() and not (args.force or args.resume):
         raise CLIError(f"'{out}' exists; use --force to overwrite or --resume to continue it")
     if args.group_by:
-        from ..batch import COLUMNS
+        from ..study.columns import COLUMNS
 
         known = [c for c, (kind, _, _) in COLUMNS.items() if kind == "str"]
         if args.manifest:
-            known += _manifest_columns(args.manifest)
+            known += manifest_columns(args.manifest)
         if args.group_by not in known:
             raise CLIError(f"--group-by {args.group_by}: no such text column; use one of "
                            f"{', '.join(known)}")
@@ -271,11 +262,7 @@ def _cmd_batch(ns: argparse.Namespace) -> int:
     try:
         table = batch_axes(
             args.inputs, args.segment, args.reference, manifest=args.manifest,
-            kind=args.method, mode=args.mode, min_angle=float(np.radians(args.min_angle)),
-            max_step=args.max_step, min_speed=float(np.radians(args.min_speed)),
-            smoothing=args.smoothing or None, reference_frame=args.reference_frame,
-            sigma=args.sigma, robust=args.robust, bootstrap=args.bootstrap, seed=args.seed,
-            units=args.units, start=args.start, stop=args.stop, extensions=args.ext,
+            options=args.analysis, seed=args.seed, units=args.units, start=args.start, stop=args.stop, extensions=args.ext,
             workers=args.workers, client=client, output=out, force=args.force,
             resume=args.resume, chunk=args.chunk, plots=args.plots, progress=bar)
     except BatchInterrupted as exc:
