@@ -24,8 +24,8 @@ import pytest
 
 import dualkin as dk
 from dualkin import study as S
-from dualkin.study import executors, inputs, trials
 from dualkin.cli import main
+from dualkin.study import executors, inputs, trials
 from studyfiles import SUBJECT_AXES, make_study, write_bad_files
 
 SEG, REF = ["--segment", "ForearmR*"], ["--reference", "ArmR*"]

@@ -99,7 +99,7 @@ def axes_result(tmp_path_factory: pytest.TempPathFactory):
             csv_path, json_path = d / "axes.csv", d / "axes.json"
             png = d / "axes.png" if _has_matplotlib() else None
             base = ["axes", str(case.path), "--segment", *case.segment,
-                    "--reference", *case.reference, "--method", case.method]
+                    "--reference", *case.reference, "--kind", case.method]
             run = _call([*base, "-o", str(csv_path),
                          *(["--plot", str(png)] if png is not None else [])])
             json_run = _call([*base, "-o", str(json_path)])
@@ -205,7 +205,7 @@ def test_axes_tables(axes_result, name: str) -> None:
     # the printed report and the JSON metadata agree
     mean = _mean_from_output(res.run.out)
     assert meta["source"] == str(res.case.path)
-    assert meta["method"] == res.case.method
+    assert meta["kind"] == res.case.method
     assert meta["units"] == mean["units"]
     assert meta["reference_frame"] == mean["frame"]
     assert len(meta["segment"]) >= 3 and len(meta["reference"]) >= 3
@@ -316,7 +316,7 @@ def test_shared_markers(capsys, sim: Path) -> None:
 @pytest.mark.parametrize("argv", [
     ["--start", "50", "--stop", "51"],
     ["--reference-frame", "100000"],
-    ["--method", "isa", "--smoothing", "-1"],
+    ["--kind", "isa", "--smoothing", "-1"],
 ])
 def test_bad_numeric_options(capsys, sim: Path, argv: list[str]) -> None:
     _assert_one_line_error(_run(capsys, ["axes", sim, *SIM_AXES, *argv]))

@@ -515,6 +515,9 @@ def test_every_command_has_typed_options_matching_its_parser() -> None:
     assert set(sub.choices) == set(classes)
     for name, sp in sub.choices.items():
         dests = {a.dest for a in sp._actions if a.dest != "help"}
+        if name in ("axes", "batch"):  # the analysis options arrive as one AxesOptions
+            assert set(axes.ANALYSIS_OPTIONS) <= dests
+            dests = dests - set(axes.ANALYSIS_OPTIONS) | {"analysis"}
         fields = {f.name for f in dataclasses.fields(classes[name])}
         assert fields == dests, (name, fields ^ dests)
         assert classes[name].__dataclass_params__.frozen

@@ -9,7 +9,8 @@ likewise ``BatchTable``, ``GroupSummary``, ``BatchInterrupted``, ``trial_seed``,
 
 from __future__ import annotations
 
-__all__ = [
+#: The names that moved to dualkin.study (resolved lazily, with the warning).
+_MOVED = (
     "COLUMNS",
     "KNOWN_EXTENSIONS",
     "OUTPUT_FORMATS",
@@ -18,11 +19,12 @@ __all__ = [
     "GroupSummary",
     "batch_axes",
     "trial_seed",
-]
+)
+__all__ = list(_MOVED)
 
 
 def __getattr__(name: str) -> object:
-    if name in __all__:
+    if name in _MOVED:
         import warnings
 
         from . import study
@@ -35,4 +37,4 @@ def __getattr__(name: str) -> object:
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *__all__])
+    return sorted([*globals(), *_MOVED])

@@ -8,8 +8,15 @@ from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
-__all__ = ["COLUMNS", "FORMAT_NAME", "FRAME_TEXT", "column_meta", "column_type", "coerce",
-           "table_meta"]
+__all__ = [
+    "COLUMNS",
+    "FORMAT_NAME",
+    "FRAME_TEXT",
+    "coerce",
+    "column_meta",
+    "column_type",
+    "table_meta",
+]
 
 FORMAT_NAME = "dualkin batch table"
 FORMAT_VERSION = 1
