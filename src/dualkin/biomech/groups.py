@@ -138,6 +138,20 @@ class GroupSummary:
         return "\n".join(out)
 
 
+def _medoid(u: np.ndarray) -> int:
+    """The index of the direction with the smallest median angle to the others (pairs in
+    blocks of rows: memory stays a few MB however many trials)."""
+    k = len(u)
+    med = np.empty(k)
+    step = max(1, (1 << 18) // k)
+    for lo in range(0, k, step):
+        hi = min(lo + step, k)
+        a = undirected_angles(u[lo:hi, None, :], u[None, :, :])
+        a[np.arange(hi - lo), np.arange(lo, hi)] = np.nan
+        med[lo:hi] = np.nanmedian(a, axis=1)
+    return int(np.argmin(med))
+
+
 def group_summary(directions: Any, names: Sequence[str], *, by: str | None = None,
                   value: Any = None, n_trials: int | None = None, n_ok: int | None = None,
                   k: float = OUTLIER_K) -> GroupSummary:
@@ -197,9 +211,7 @@ def group_summary(directions: Any, names: Sequence[str], *, by: str | None = Non
     lines = DualVector.from_line(np.zeros_like(u), u)
     keep = np.ones(len(u), dtype=bool)
     if len(u) >= 3:
-        pair = undirected_angles(u[:, None, :], u[None, :, :])
-        np.fill_diagonal(pair, np.nan)
-        ang = np.nan_to_num(pair[int(np.argmin(np.nanmedian(pair, axis=1)))], nan=0.0)
+        ang = undirected_angles(u[_medoid(u)], u)
         for _ in range(10):
             limit = k * robust_sigma_2d(ang)
             new = (ang <= limit) | (ang <= 1e-12)
