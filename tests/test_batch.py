@@ -738,3 +738,102 @@ def test_batch_figure_is_the_axes_figure(study, tmp_path, capsys) -> None:
     assert main(["batch", str(f), *SEG, *REF, "-o", str(tmp_path / "t.csv"), "--plots",
                  str(tmp_path / "p")]) == 0
     assert (tmp_path / "p" / f"{f.stem}.png").read_bytes() == (tmp_path / "a.png").read_bytes()
+
+
+# --------------------------------------------------------------------- renames and old files
+def test_dualkin_batch_is_a_deprecated_alias_of_dualkin_study() -> None:
+    import importlib
+    import warnings
+
+    old = importlib.import_module("dualkin.batch")
+    for name in ("batch_axes", "BatchTable", "GroupSummary", "BatchInterrupted", "trial_seed",
+                 "COLUMNS", "KNOWN_EXTENSIONS"):
+        with pytest.warns(DeprecationWarning, match=rf"use dualkin\.study\.{name}"):
+            assert getattr(old, name) is getattr(S, name)
+    with pytest.raises(AttributeError, match=r"dualkin\.study"):
+        old._run_trial  # noqa: B018
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the top-level names: no warning
+        assert dk.batch_axes is S.batch_axes and dk.BatchTable is S.BatchTable
+        assert dk.study is S
+
+
+def test_options_object_equals_the_keywords(study) -> None:
+    root, _, _ = study
+    files = [root / "data" / "S01" / f"elbow_{k}.trc" for k in (2, 3)]
+    opts = dk.biomech.AxesOptions(kind="isa", smoothing=4.0, bootstrap=0)
+    a = dk.batch_axes(files, "ForearmR*", "ArmR*", options=opts, workers=1)
+    b = dk.batch_axes(files, "ForearmR*", "ArmR*", kind="isa", smoothing=4.0, workers=1)
+    same_rows(a, b)
+    assert a.meta["options"]["kind"] == "isa" and "method" not in a.meta["options"]
+    with pytest.raises(TypeError, match="unknown analysis option 'method'"):
+        dk.batch_axes(files, "ForearmR*", method="isa")
+
+
+def test_method_is_a_deprecated_alias_of_kind(study, tmp_path, capsys) -> None:
+    """--method keeps working one release, with a one-line note on stderr."""
+    root, _, _ = study
+    f = str(root / "data" / "S01" / "elbow_2.trc")
+    outs = {}
+    for opt in ("--kind", "--method"):
+        out = tmp_path / f"b{opt}.json"
+        assert main(["batch", f, *SEG, *REF, opt, "isa", "-o", str(out), "--workers", "1"]) == 0
+        err = capsys.readouterr().err
+        assert err == ("" if opt == "--kind" else
+                       "dualkin: note: --method is deprecated (it goes in the next release); "
+                       "use --kind\n")
+        outs[opt] = S.BatchTable.read(out)
+        a = tmp_path / f"a{opt}.json"
+        assert main(["axes", f, *SEG, *REF, opt, "isa", "--bootstrap", "0", "-o", str(a)]) == 0
+        assert ("deprecated" in capsys.readouterr().err) == (opt == "--method")
+        assert json.loads(a.read_text())["meta"]["kind"] == "isa"
+    same_rows(outs["--kind"], outs["--method"])
+    assert outs["--method"].meta["options"]["kind"] == "isa"
+
+
+def test_resume_reads_tables_of_dualkin_0_1(study, tmp_path) -> None:
+    """A table written by 0.1: options say "method", JSON cells say "inf" for infinity.
+    --resume reuses its rows; reading turns the strings back into floats."""
+    root, _, _ = study
+    files = [root / "data" / "S01" / f"elbow_{k}.trc" for k in (2, 3)]
+    out = tmp_path / "old.json"
+    first = dk.batch_axes(files, "ForearmR*", "ArmR*", workers=1, output=out)
+    doc = json.loads(out.read_text())
+    opts = doc["meta"]["options"]
+    doc["meta"]["options"] = {("method" if k == "kind" else k): v for k, v in opts.items()}
+    doc["rows"][0]["pitch_median"] = "inf"
+    doc["rows"][1]["pitch_median"] = "-inf"
+    out.write_text(json.dumps(doc, indent=1))
+    old = S.BatchTable.read(out)
+    assert old[0]["pitch_median"] == math.inf and old[1]["pitch_median"] == -math.inf
+    t = dk.batch_axes(files, "ForearmR*", "ArmR*", workers=1, output=out, resume=True)
+    assert (t.computed, t.reused) == (0, 2)
+    assert t.meta["options"]["kind"] == "fha"
+    # written back strictly: null, never the string "inf" (nor the token Infinity)
+    text = out.read_text()
+    json.loads(text, parse_constant=lambda c: pytest.fail(c))
+    assert '"inf"' not in text and '"-inf"' not in text
+    assert math.isnan(S.BatchTable.read(out)[0]["pitch_median"])
+    assert first[0]["seed"] == t[0]["seed"]
+    # other options are still refused
+    with pytest.raises(ValueError, match="it was made with kind = 'fha', this run asks 'isa'"):
+        dk.batch_axes(files, "ForearmR*", "ArmR*", kind="isa", output=out, resume=True)
+
+
+def test_text_cells_with_commas_and_quotes_round_trip(tmp_path) -> None:
+    """Manifest values and file names are CSV-quoted by the one table writer."""
+    rows = [{"file": 'a "b", c.trc', "trial": "x\ny", "status": "ok", "frames": None,
+             "direction_x": math.inf}, {"file": "plain", "trial": "", "status": "error",
+                                        "frames": 3, "direction_x": math.nan}]
+    t = S.BatchTable(rows, meta={"format": "dualkin batch table", "sigma": math.nan})
+    assert t.meta["sigma"] is None  # metadata is strict JSON too
+    for ext in (".csv", ".json", *((".parquet",) if _has("pyarrow") else ())):
+        t.write(tmp_path / f"t{ext}")
+        back = S.BatchTable.read(tmp_path / f"t{ext}")
+        assert [r["file"] for r in back] == [r["file"] for r in rows], ext
+        assert back[0]["trial"] == "x\ny" and back[0]["frames"] is None
+        assert back[1]["frames"] == 3 and math.isnan(back[1]["direction_x"])
+        if ext == ".json":
+            assert math.isnan(back[0]["direction_x"])  # null: the one JSON rule
+        else:
+            assert back[0]["direction_x"] == math.inf
