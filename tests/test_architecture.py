@@ -2,8 +2,9 @@
 
 Layers, bottom up: the shared private modules at the package root (``_*.py``, ``errors.py``) ←
 ``algebra`` ← ``kinematics`` ← ``estimate`` ← ``biomech``; ``io`` may use the shared modules,
-``algebra`` and ``kinematics`` only; ``plot`` anything but the CLI; the CLI and the top-level
-aliases (``__init__``, ``dual``, ``demo``, ``batch``) anything.  Lazy imports count.
+``algebra`` and ``kinematics`` only; ``plot`` anything but the CLI and ``study``; ``study``
+anything but the CLI; the CLI and the top-level aliases (``__init__``, ``dual``, ``demo``, the
+deprecated ``batch``) anything.  Lazy imports count.
 """
 
 from __future__ import annotations
@@ -26,13 +27,14 @@ ALLOWED = {
     "biomech": {"shared", "algebra", "kinematics", "estimate", "biomech"},
     "io": {"shared", "algebra", "kinematics", "io"},
     "plot": {"shared", "algebra", "kinematics", "estimate", "biomech", "io", "plot"},
+    "study": {"shared", "algebra", "kinematics", "estimate", "biomech", "io", "plot", "study"},
 }
 
 
 def _layer(parts: tuple[str, ...]) -> str:
     """The layer of module ``dualkin.<parts>``."""
     head = parts[0] if parts else "__init__"
-    if head in ("algebra", "kinematics", "estimate", "biomech", "io", "cli", "plot"):
+    if head in ("algebra", "kinematics", "estimate", "biomech", "io", "cli", "plot", "study"):
         return head
     if (head.startswith("_") and head not in ("__init__", "__main__")) or head == "errors":
         return "shared"
