@@ -80,7 +80,7 @@ def main() -> None:
         def direct() -> None:
             for p in files:
                 analyse_axes(read_markers(p, units="mm"), [SEG], [REF], bootstrap=args.bootstrap,
-                             seed=dk.batch.trial_seed(p.name))
+                             seed=dk.study.trial_seed(p.name))
 
         def batch(workers: int, paths=files, out=folder / "t.csv") -> dk.BatchTable:
             return dk.batch_axes(paths, SEG, REF, workers=workers, output=out, force=True, **kw)

@@ -4,7 +4,7 @@
 
 helical-axis.png   the "what is a helical axis" figure of the README
 axes-png.png       dualkin axes --plot out.png on the simulated recording (finite axes)
-axes-isa.png       the same with --method isa (instantaneous axes)
+axes-isa.png       the same with --kind isa (instantaneous axes)
 axes-none.png      a figure without any valid axis (its title says why)
 axes-html.png      dualkin axes --plot out.html, screenshot of headless Chromium
 handeye-real.png   the real robot arm + camera pair (../shared/data/handeye, not part of the
@@ -78,7 +78,7 @@ def cli_figures(tmp: Path) -> None:
     common = [str(rec), "--segment", "ForearmR*", "--reference", "ArmR*", "--bootstrap", "0",
               "--force"]
     assert main(["axes", *common, "--plot", str(HERE / "axes-png.png")]) == 0
-    assert main(["axes", *common, "--method", "isa", "--plot", str(HERE / "axes-isa.png")]) == 0
+    assert main(["axes", *common, "--kind", "isa", "--plot", str(HERE / "axes-isa.png")]) == 0
     assert main(["axes", *common, "--min-angle", "170", "--plot",
                  str(HERE / "axes-none.png")]) == 0
     page = tmp / "arm.html"
