@@ -23,6 +23,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..io.tables import json_ready  # the package's one rule: non-finite numbers are null
 from ._common import CLIError, check_output, nonnegative_float, number, positive_float, typed
 
 FORMATS = ("auto", "matrix", "tum", "quat")
@@ -283,27 +284,6 @@ def align_words(text: str) -> str:
                      ("max_offset", "--max-offset")):
         text = text.replace(old, new)
     return text
-
-
-def json_ready(obj: Any) -> Any:
-    """Plain JSON values: arrays as lists, every non-finite number as None (null).
-
-    Examples
-    --------
-    >>> json_ready({"a": np.array([1.0, np.inf]), "b": (float("nan"), 2)})
-    {'a': [1.0, None], 'b': [None, 2]}
-    """
-    if isinstance(obj, dict):
-        return {str(k): json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, np.ndarray):
-        return json_ready(obj.tolist())
-    if isinstance(obj, (list, tuple)):
-        return [json_ready(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return json_ready(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 # ---------------------------------------------------------------- command
