@@ -35,6 +35,3 @@ def __getattr__(name: str) -> object:
     raise AttributeError(f"module 'dualkin.batch' has no attribute {name!r}; the study runner "
                          "is dualkin.study")
 
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_MOVED])
