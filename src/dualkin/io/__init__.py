@@ -16,7 +16,8 @@ readable content gives a :class:`~dualkin.errors.DataWarning`.  Labels and file 
 from files are shown through :func:`printable`.  Writers go through :class:`OutputSet`
 (:func:`atomic_write_bytes` for one file): every output of a command is checked before
 any work and all are committed together, so a failed or interrupted run never leaves a
-partial file.  :func:`write_table` writes result tables (CSV or JSON) in chunks.
+partial file.  :func:`write_table` writes result tables (CSV, JSON or parquet; CSV text
+in chunks), with one rule for JSON: non-finite numbers are null.
 """
 
 from __future__ import annotations

@@ -35,8 +35,8 @@ from ._common import PathLike
 from .atomic import OutputSet
 
 __all__ = ["CHUNK_ROWS", "SIDECAR_SUFFIX", "TABLE_FORMATS", "TableWriter", "json_float",
-           "json_ready", "json_text", "read_table", "sidecar_path", "table_text",
-           "write_table"]
+           "json_ready", "json_text", "read_table", "require_pyarrow", "sidecar_path",
+           "table_text", "write_table"]
 
 #: Rows formatted at a time by :func:`write_table` and the command line.
 CHUNK_ROWS = 1 << 16
@@ -362,7 +362,8 @@ def sidecar_path(path: PathLike) -> Path:
     return p.with_name(p.name + SIDECAR_SUFFIX)
 
 
-def _pyarrow() -> Any:
+def require_pyarrow() -> Any:
+    """The pyarrow module, or an ImportError saying how to install it."""
     try:
         import pyarrow as pa
     except ImportError:
@@ -376,7 +377,7 @@ _ARROW_TYPES = {"str": "string", "int": "int64", "float": "float64", "bool": "bo
 def _parquet_bytes(columns: Mapping[str, Any], meta: Mapping[str, Any] | None,
                    types: Mapping[str, str] | None) -> bytes:
     """A parquet file of the table, its metadata under the schema key ``dualkin``."""
-    pa = _pyarrow()
+    pa = require_pyarrow()
     import pyarrow.parquet as pq
 
     arrays = []
@@ -455,7 +456,7 @@ def write_table(path: PathLike, columns: Mapping[str, Any], *, force: bool = Fal
     if ext not in TABLE_FORMATS:
         raise ValueError(f"output '{p}': use a .csv, .json or .parquet file name")
     if ext == ".parquet":
-        _pyarrow()
+        require_pyarrow()
     if outputs is None:
         with OutputSet(force=force) as own:
             write_table(p, columns, meta=meta, outputs=own, sidecar=sidecar, types=types)
@@ -547,7 +548,7 @@ def read_table(path: PathLike, *, sidecar: bool = True, what: str = "a table"
             columns = list(named) if isinstance(named, (dict, list)) else (
                 list(rows[0]) if rows else [])
         elif ext == ".parquet":
-            pa = _pyarrow()
+            pa = require_pyarrow()
             import pyarrow.parquet as pq
 
             table = pq.read_table(pa.BufferReader(read_bytes(p)))

@@ -172,9 +172,9 @@ def batch_axes(
         if out.suffix.lower() not in OUTPUT_FORMATS:
             raise ValueError(f"output '{out}': use a {', '.join(OUTPUT_FORMATS)} file name")
         if out.suffix.lower() == ".parquet":
-            from ..io.tables import _pyarrow
+            from ..io.tables import require_pyarrow
 
-            _pyarrow()
+            require_pyarrow()
         if not out.parent.is_dir():
             raise DataFileError(f"cannot write '{out}': directory '{out.parent}' does not exist")
         for t in trials:
