@@ -280,6 +280,20 @@ def test_json_is_strict_and_old_inf_strings_read() -> None:
         json_float("x")
 
 
+def test_text_columns_in_every_format() -> None:
+    """Object columns (text, with None for missing cells, ints) in CSV, JSON and text."""
+    cols = {"name": np.array(["a", 'b "q", c', None], dtype=object),
+            "n": np.array([1, None, 3], dtype=object), "x": np.array([0.5, np.nan, 2.0])}
+    assert table_text(cols, "csv") == 'name,n,x\na,1,0.5\n"b ""q"", c",,nan\n,3,2.0\n'
+    assert json.loads(table_text(cols, "json"))[1] == {"name": 'b "q", c', "n": None, "x": None}
+    buf = io.BytesIO()
+    with TableWriter(buf, "json") as w:
+        w.write(cols)
+    assert json.loads(buf.getvalue())["rows"][2] == {"name": None, "n": 3, "x": 2.0}
+    lines = table_text(cols, "text").splitlines()
+    assert len({len(ln) for ln in lines}) == 1 and lines[1].split() == ["a", "1", "0.5"]
+
+
 def test_empty_json_table_is_valid() -> None:
     buf = io.BytesIO()
     TableWriter(buf, "json", meta={"n": 0}).close()
