@@ -163,7 +163,7 @@ def _read_csv_table(path: Path) -> tuple[list[str], dict[str, np.ndarray]]:
 def _json_number(v: object) -> float:
     if v is None:
         return math.nan
-    if isinstance(v, str):  # +-inf are written as strings (JSON has no infinity)
+    if isinstance(v, str):  # dualkin 0.1 wrote +-inf as strings; now null, like NaN
         return float(v)
     assert isinstance(v, (int, float)) and not isinstance(v, bool), v
     return float(v)

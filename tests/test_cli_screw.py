@@ -41,7 +41,7 @@ def poses() -> np.ndarray:
     return T
 
 
-def _check_screw_table(cols: dict[str, np.ndarray]) -> None:
+def _check_screw_table(cols: dict[str, np.ndarray], json: bool = False) -> None:
     np.testing.assert_array_equal(cols["index"], np.arange(4))
     np.testing.assert_array_equal(cols["is_identity"], [True, False, False, False])
     np.testing.assert_array_equal(cols["is_translation"], [False, True, False, False])
@@ -53,7 +53,9 @@ def _check_screw_table(cols: dict[str, np.ndarray]) -> None:
     np.testing.assert_allclose(d1, np.array([1, 2, 3]) / math.sqrt(14), atol=1e-12)
     assert cols["angle_deg"][1] == 0
     np.testing.assert_allclose(cols["translation"][1], math.sqrt(14), rtol=1e-12)
-    assert math.isinf(cols["pitch"][1])
+    # infinite pitch: inf in CSV; null in JSON (strict JSON has no infinity: the package's one
+    # rule for non-finite numbers), where is_translation says why
+    assert math.isnan(cols["pitch"][1]) if json else math.isinf(cols["pitch"][1])
     # the screw: 0.5 rad about +z through (0.5, 2, 0), slide 0.3, pitch 0.6
     np.testing.assert_allclose(cols["angle_deg"][2], math.degrees(0.5), rtol=1e-12)
     np.testing.assert_allclose(cols["translation"][2], 0.3, rtol=1e-9)
@@ -98,7 +100,7 @@ def test_screw_writes_table(capsys, tmp_path: Path, poses: np.ndarray, ext: str)
         meta, header, cols = _read_json_table(out)
         assert meta == {"source": str(src), "poses": 4, "missing": 0}
     assert header == SCREW_COLUMNS
-    _check_screw_table(cols)
+    _check_screw_table(cols, json=ext == ".json")
     # a second run refuses to overwrite, --force replaces
     before = out.read_bytes()
     r2 = _run(capsys, ["screw", src, "-o", out])
