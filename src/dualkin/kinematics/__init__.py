@@ -10,6 +10,7 @@ from .covariance import compose_covariance, invert_covariance
 from .derivatives import derivative_weights, twists_from_displacements
 from .displacement import DEFAULT_TOL, Displacement, sclerp
 from .dualquat import DualQuaternion
+from .frames import FrameGraph, FrameGraphError
 from .interpolate import ScrewInterpolator
 from .jacobians import left_jacobian, left_jacobian_inv, right_jacobian, right_jacobian_inv
 from .jet import IsaMotion, MotionJet
@@ -34,6 +35,8 @@ __all__ = [
     "DEFAULT_TOL",
     "Displacement",
     "DualQuaternion",
+    "FrameGraph",
+    "FrameGraphError",
     "InstantaneousScrew",
     "IsaMotion",
     "MotionJet",

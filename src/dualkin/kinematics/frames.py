@@ -1,0 +1,415 @@
+"""A graph of coordinate frames: static and time-varying poses composed along paths.
+
+Each edge (a, b) holds the pose of frame b in frame a, T_ab: it maps coordinates
+in b to coordinates in a, so that ``g.get(a, b) == T_ab`` and, along a path
+a → c → b, T_ab = T_ac @ T_cb (an edge walked backwards contributes its inverse).
+An edge may be a time series, interpolated on the group (screw interpolation,
+:class:`~dualkin.ScrewInterpolator`), and may carry the covariance of its left
+perturbation, which is propagated along the path with
+:func:`~dualkin.compose_covariance` (first order).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import deque
+from collections.abc import Hashable, Iterator
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ..errors import DualkinError
+from .covariance import compose_covariance, invert_covariance
+from .displacement import Displacement
+from .interpolate import ScrewInterpolator
+
+__all__ = ["FrameGraph", "FrameGraphError"]
+
+
+class FrameGraphError(DualkinError, LookupError):
+    """An unknown frame, frames that are not connected, or an edge that would close a cycle."""
+
+
+@dataclass(frozen=True, eq=False)
+class _Edge:
+    parent: Hashable
+    child: Hashable
+    pose: Displacement | None  # static
+    interp: ScrewInterpolator | None  # time series
+    times: np.ndarray | None
+    cov: np.ndarray | None  # (..., 6, 6) static, or (T, ..., 6, 6) for a time series
+    mats: tuple[np.ndarray, np.ndarray] | None = None  # a single static pose: 4×4 and inverse
+
+    def at(self, t: np.ndarray | None, want_cov: bool) -> tuple[Displacement, np.ndarray | None]:
+        if self.interp is None:
+            assert self.pose is not None
+            return self.pose, self.cov if want_cov else None
+        if t is None:
+            raise FrameGraphError(
+                f"the edge {self.parent!r} → {self.child!r} is a time series: pass times= "
+                f"(its samples span {self.times[0]:g} … {self.times[-1]:g})")  # type: ignore[index]
+        pose = self.interp(t)
+        cov = None
+        if want_cov and self.cov is not None:
+            cov = _interp_cov(self.times, self.cov, t)  # type: ignore[arg-type]
+        return pose, cov
+
+
+def _interp_cov(times: np.ndarray, cov: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Covariances linearly interpolated in time (a convex combination stays PSD)."""
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2)
+    h = (t - times[i]) / (times[i + 1] - times[i])
+    h = h.reshape(h.shape + (1,) * (cov.ndim - 1))
+    return (1 - h) * cov[i] + h * cov[i + 1]
+
+
+def _as_pose(pose: Any, where: str) -> Displacement:
+    if isinstance(pose, Displacement):
+        return pose
+    try:
+        a = np.asarray(pose, dtype=float)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
+    if a.shape[-2:] == (4, 4):
+        return Displacement.from_matrix(a)
+    raise TypeError(f"{where}: a pose must be a Displacement or a (..., 4, 4) matrix, got "
+                    f"{type(pose).__name__} of shape {np.shape(pose)}")
+
+
+def _as_cov(cov: Any, batch: tuple[int, ...], where: str) -> np.ndarray:
+    c = np.asarray(cov, dtype=float)
+    if c.shape[-2:] != (6, 6):
+        raise ValueError(f"{where}: covariance must have shape (..., 6, 6), got {c.shape}")
+    try:
+        np.broadcast_shapes(c.shape[:-2], batch)
+    except ValueError:
+        raise ValueError(f"{where}: covariance batch shape {c.shape[:-2]} does not broadcast "
+                         f"with the poses' {batch}") from None
+    if not np.all(np.isfinite(c)):
+        raise ValueError(f"{where}: covariance is not finite")
+    if np.max(np.abs(c - np.swapaxes(c, -1, -2)), initial=0.0) > 1e-9 * max(
+            1.0, float(np.max(np.abs(c), initial=0.0))):
+        raise ValueError(f"{where}: covariance is not symmetric")
+    return c
+
+
+class FrameGraph:
+    """Named coordinate frames connected by poses; look up the pose of any frame in any other.
+
+    Examples
+    --------
+    >>> import dualkin as dk
+    >>> g = dk.FrameGraph()
+    >>> X = dk.Displacement.from_rotation_translation(np.eye(3), [0.0, 0.0, 0.1])
+    >>> g.add("gripper", "camera", X)               # the camera's pose in the gripper
+    >>> g.add("base", "gripper", dk.Displacement.exp(dk.DualVector([0, 0, 0.5], [1, 0, 0])))
+    >>> T = g.get("base", "camera")                 # base ← gripper ← camera
+    >>> T.allclose(g.get("base", "gripper") @ X)
+    True
+    >>> g.get("camera", "base").allclose(T.inv())   # walked backwards: the inverse
+    True
+    >>> g.path("camera", "base")
+    ['camera', 'gripper', 'base']
+    """
+
+    def __init__(self) -> None:
+        self._edges: dict[tuple[Hashable, Hashable], _Edge] = {}
+        self._adj: dict[Hashable, dict[Hashable, tuple[Hashable, Hashable]]] = {}
+        self._cache: dict[tuple[Hashable, Hashable], Displacement] = {}
+
+    # ---------------------------------------------------------------- building
+    def add(self, parent: Hashable, child: Hashable, pose: Any, *, covariance: Any = None,
+            kind: Literal["linear", "cubic"] = "linear") -> None:
+        """Add (or replace) the edge parent → child: the pose of ``child`` in ``parent``.
+
+        Parameters
+        ----------
+        parent, child : hashable
+            Frame names (new names create frames).
+        pose : Displacement, (..., 4, 4) array, or (times, poses) / (times, poses, covariances)
+            A static pose (any batch shape: a batch of scenes), or a time series:
+            strictly increasing ``times`` (T,) and poses of batch shape (T, ...),
+            interpolated on the group between samples (``kind`` of
+            :class:`~dualkin.ScrewInterpolator`: "linear" screw interpolation, exact
+            for a constant twist, or "cubic"); times outside the samples are an error.
+        covariance : array_like, shape (..., 6, 6), keyword-only
+            Covariance of the pose's left perturbation (ω, v) (for a time series,
+            one per sample, linearly interpolated in time).
+        kind : {"linear", "cubic"}, keyword-only
+
+        Raises
+        ------
+        FrameGraphError
+            If parent == child, or the edge would close a cycle (the frames are
+            already connected through other frames).
+        TypeError, ValueError
+            For a pose or covariance that is not one.
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> g = dk.FrameGraph()
+        >>> xi = dk.DualVector([0.0, 0.0, 1.0], [0.2, 0.0, 0.0])
+        >>> t = np.linspace(0.0, 1.0, 11)
+        >>> g.add("world", "body", (t, dk.Displacement.exp(xi * t)))
+        >>> g.get("world", "body", times=0.55).allclose(dk.Displacement.exp(xi * 0.55))
+        True
+        """
+        where = f"FrameGraph.add({parent!r}, {child!r})"
+        if parent == child:
+            raise FrameGraphError(f"{where}: a frame cannot be its own parent")
+        key = (parent, child)
+        if key not in self._edges and (child, parent) not in self._edges \
+                and parent in self._adj and child in self._adj \
+                and self._find(parent, child) is not None:
+            raise FrameGraphError(
+                f"{where}: {parent!r} and {child!r} are already connected "
+                f"(through {' → '.join(map(repr, self.path(parent, child)))}); "
+                "a second path would let two poses disagree")
+        if (child, parent) in self._edges:
+            del self._edges[(child, parent)]
+        if isinstance(pose, tuple):
+            if len(pose) not in (2, 3):
+                raise TypeError(f"{where}: a time series is (times, poses) or "
+                                "(times, poses, covariances)")
+            if len(pose) == 3:
+                if covariance is not None:
+                    raise TypeError(f"{where}: covariances given twice")
+                covariance = pose[2]
+            times = np.asarray(pose[0], dtype=float)
+            poses = _as_pose(pose[1], where)
+            interp = ScrewInterpolator(times, poses, kind=kind)
+            cov = None if covariance is None else _as_cov(covariance, poses.shape, where)
+            if cov is not None and cov.shape[:1] != times.shape:
+                raise ValueError(f"{where}: one covariance per sample is needed "
+                                 f"({times.size}), got shape {cov.shape}")
+            edge = _Edge(parent, child, None, interp, times, cov)
+        else:
+            p = _as_pose(pose, where)
+            cov = None if covariance is None else _as_cov(covariance, p.shape, where)
+            mats = (p.as_matrix(), p.inv().as_matrix()) if p.shape == () else None
+            edge = _Edge(parent, child, p, None, None, cov, mats)
+        self._edges[key] = edge
+        self._adj.setdefault(parent, {})[child] = key
+        self._adj.setdefault(child, {})[parent] = key
+        self._cache.clear()
+
+    def add_chain(self, base: Hashable, robot: Any, q: Any, *, times: Any = None,
+                  kind: Literal["linear", "cubic"] = "linear") -> None:
+        """Add every link of a serial chain as a frame attached to ``base``.
+
+        Parameters
+        ----------
+        base : hashable
+            The frame of the chain's base (an existing frame of the graph, or new).
+        robot : Chain
+            Anything with ``fk(q, links=True)`` (the pose of each joint's child link,
+            then the tip, in the base) and ``link_names`` (their names).
+        q : array_like, shape (n,) or (T, n)
+            Joint positions; with ``times`` (T,), a time series.
+        times : array_like, shape (T,), keyword-only
+        kind : {"linear", "cubic"}, keyword-only
+            Interpolation of a time series.
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> class Arm:      # any object with fk(q, links=True) and link_names
+        ...     link_names = ["upper", "tool"]
+        ...     def fk(self, q, links=False):
+        ...         turn = dk.Displacement.exp(dk.DualVector([0, 0, q[0]], [0, 0, 0]))
+        ...         reach = dk.Displacement.from_rotation_translation(np.eye(3), [1.0, 0, 0])
+        ...         return dk.Displacement._new(np.stack([turn.rotation, (turn @ reach).rotation]),
+        ...                                     np.stack([turn.translation,
+        ...                                               (turn @ reach).translation]))
+        >>> g = dk.FrameGraph()
+        >>> g.add_chain("base", Arm(), [np.pi / 2])
+        >>> np.round(g.get("base", "tool").translation, 12) + 0.0
+        array([0., 1., 0.])
+        """
+        names = list(getattr(robot, "link_names", []))
+        qa = np.asarray(q, dtype=float)
+        Ts = robot.fk(qa, links=True)
+        if not names or len(names) != Ts.shape[-1]:
+            raise TypeError("FrameGraph.add_chain: robot.link_names must name each frame of "
+                            f"robot.fk(q, links=True) ({Ts.shape[-1]}), got {names!r}")
+        for i, name in enumerate(names):
+            if name == base:
+                continue
+            pose = Ts[..., i]
+            if times is None:
+                self.add(base, name, pose)
+            else:
+                self.add(base, name, (np.asarray(times, dtype=float), pose), kind=kind)
+
+    # ---------------------------------------------------------------- queries
+    @property
+    def frames(self) -> list[Hashable]:
+        """Every frame, in the order they were added."""
+        return list(self._adj)
+
+    def __contains__(self, frame: object) -> bool:
+        return frame in self._adj
+
+    def __iter__(self) -> Iterator[Hashable]:
+        return iter(self._adj)
+
+    def __len__(self) -> int:
+        return len(self._adj)
+
+    def __repr__(self) -> str:
+        return f"FrameGraph({len(self._adj)} frames, {len(self._edges)} edges)"
+
+    def _check(self, frame: Hashable) -> None:
+        if frame not in self._adj:
+            known = ", ".join(map(repr, list(self._adj)[:20]))
+            more = f" and {len(self._adj) - 20} more" if len(self._adj) > 20 else ""
+            raise FrameGraphError(f"unknown frame {frame!r}; the frames are {known}{more}"
+                                  if self._adj else f"unknown frame {frame!r}: the graph is "
+                                  "empty")
+
+    def _find(self, a: Hashable, b: Hashable) -> list[Hashable] | None:
+        prev: dict[Hashable, Hashable | None] = {a: None}
+        todo = deque([a])
+        while todo:
+            u = todo.popleft()
+            if u == b:
+                out = [u]
+                while prev[out[-1]] is not None:
+                    out.append(prev[out[-1]])
+                return out[::-1]
+            for w in self._adj[u]:
+                if w not in prev:
+                    prev[w] = u
+                    todo.append(w)
+        return None
+
+    def path(self, a: Hashable, b: Hashable) -> list[Hashable]:
+        """The frames from ``a`` to ``b``, both included.
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> g = dk.FrameGraph()
+        >>> g.add("a", "b", dk.Displacement.identity())
+        >>> g.add("b", "c", dk.Displacement.identity())
+        >>> g.path("c", "a")
+        ['c', 'b', 'a']
+        """
+        self._check(a)
+        self._check(b)
+        p = self._find(a, b)
+        if p is None:
+            raise FrameGraphError(f"frames {a!r} and {b!r} are not connected")
+        return p
+
+    def _static_product(self, p: list[Hashable]) -> Displacement | None:
+        """The product along a path of static edges as plain (Q, ρ) arithmetic; None if
+        an edge is a time series."""
+        mats = []
+        for u, w in itertools.pairwise(p):
+            ekey = self._adj[u][w]
+            m = self._edges[ekey].mats
+            if m is None:
+                break
+            mats.append(m[0] if ekey == (u, w) else m[1])
+        else:
+            if not mats:
+                return Displacement.identity()
+            M = mats[0]
+            for m2 in mats[1:]:
+                M = M @ m2
+            return Displacement._new(M[:3, :3].copy(), M[:3, 3].copy())
+        Q: np.ndarray | None = None
+        rho: np.ndarray | None = None
+        for u, w in itertools.pairwise(p):
+            ekey = self._adj[u][w]
+            edge = self._edges[ekey]
+            if edge.pose is None:
+                return None
+            Qe, re = edge.pose.rotation, edge.pose.translation
+            if ekey != (u, w):  # walked backwards: (Qᵀ, −Qᵀρ)
+                Qe = np.swapaxes(Qe, -1, -2)
+                re = -np.matmul(Qe, re[..., None])[..., 0]
+            if Q is None:
+                Q, rho = Qe, re
+            else:
+                rho = np.matmul(Q, re[..., None])[..., 0] + rho
+                Q = np.matmul(Q, Qe)
+        if Q is None:
+            return Displacement.identity()
+        assert rho is not None
+        return Displacement._new(np.array(Q), np.array(rho))
+
+    def get(self, a: Hashable, b: Hashable, times: Any = None, *,
+            covariance: bool = False) -> Any:
+        """The pose of frame ``b`` in frame ``a`` (T_ab), composed along the path.
+
+        Parameters
+        ----------
+        a, b : hashable
+        times : array_like, optional
+            When the path has time series: the times to evaluate (any shape; the
+            result has batch shape times.shape + the edges' batch).
+        covariance : bool, keyword-only
+            Also return the covariance (…, 6, 6) of the result's left perturbation,
+            propagated to first order from the edges that carry one (the others
+            count as exact).
+
+        Returns
+        -------
+        Displacement, or (Displacement, ndarray) with ``covariance=True``
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> g = dk.FrameGraph()
+        >>> g.add("a", "b", dk.Displacement.exp(dk.DualVector([0, 0, 1.0], [1.0, 0, 0])),
+        ...       covariance=np.eye(6) * 1e-4)
+        >>> T, C = g.get("b", "a", covariance=True)
+        >>> C.shape
+        (6, 6)
+        """
+        t = None if times is None else np.asarray(times, dtype=float)
+        key = (a, b)
+        if t is None and not covariance:
+            hit = self._cache.get(key)
+            if hit is not None:
+                return hit
+        p = self.path(a, b)
+        if t is None and not covariance:
+            fast = self._static_product(p)
+            if fast is not None:
+                self._cache[key] = fast
+                return fast
+        pose: Displacement | None = None
+        cov: np.ndarray | None = None
+        static = True
+        for u, w in itertools.pairwise(p):
+            ekey = self._adj[u][w]
+            edge = self._edges[ekey]
+            static &= edge.interp is None
+            T, C = edge.at(t, covariance)
+            if ekey != (u, w):  # walked backwards
+                if covariance and C is not None:
+                    T, C = invert_covariance(T, C)
+                else:
+                    T = T.inv()
+            if covariance:
+                if C is None:
+                    C = np.zeros(T.shape + (6, 6))
+                if pose is None:
+                    pose, cov = T, np.broadcast_to(C, T.shape + (6, 6))
+                else:
+                    pose, cov = compose_covariance(pose, cov, T, C)
+            else:
+                pose = T if pose is None else pose @ T
+        if pose is None:  # a == b
+            pose = Displacement.identity()
+            cov = np.zeros((6, 6))
+        if covariance:
+            return pose, cov
+        if static:
+            self._cache[key] = pose
+        return pose

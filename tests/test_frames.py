@@ -1,0 +1,170 @@
+"""FrameGraph: poses composed along paths, against pytransform3d's TransformManager."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dualkin as dk
+from dualkin.kinematics import FrameGraphError
+
+
+def _tree(rng: np.random.Generator) -> tuple[dk.FrameGraph, dict]:
+    """A random tree of 12 frames; returns the graph and the 4×4 of each edge."""
+    g = dk.FrameGraph()
+    edges = {}
+    names = [f"f{i}" for i in range(12)]
+    for i in range(1, 12):
+        parent = names[int(rng.integers(0, i))]
+        T = dk.Displacement.random(rng)
+        if rng.random() < 0.5:
+            g.add(parent, names[i], T)
+            edges[(parent, names[i])] = T.as_matrix()
+        else:  # added the other way round
+            g.add(names[i], parent, T.inv())
+            edges[(parent, names[i])] = T.as_matrix()
+    return g, edges
+
+
+def test_equals_pytransform3d_transform_manager():
+    tm_mod = pytest.importorskip("pytransform3d.transform_manager")
+    rng = np.random.default_rng(0)
+    g, edges = _tree(rng)
+    tm = tm_mod.TransformManager(check=False)
+    for (a, b), T in edges.items():
+        tm.add_transform(b, a, T)  # pytransform3d: "b2a" maps b's coordinates to a's
+    for a in g.frames:
+        for b in g.frames:
+            got = g.get(a, b).as_matrix()
+            want = tm.get_transform(b, a)
+            np.testing.assert_allclose(got, want, atol=1e-12, rtol=0)
+    # cached and uncached lookups agree
+    np.testing.assert_array_equal(g.get("f3", "f7").as_matrix(), g.get("f3", "f7").as_matrix())
+
+
+def test_time_series_edges_are_interpolated_on_the_group():
+    xi = dk.DualVector([0.1, -0.4, 1.0], [0.3, 0.2, -0.5])
+    t = np.linspace(0.0, 2.0, 9)
+    g = dk.FrameGraph()
+    mount = dk.Displacement.random(np.random.default_rng(2))
+    g.add("world", "base", mount)
+    g.add("base", "tool", (t, dk.Displacement.exp(xi * t)))
+    q = np.array([0.1, 0.37, 1.111, 1.9])
+    got = g.get("world", "tool", times=q)
+    assert got.shape == (4,)
+    want = mount @ dk.Displacement.exp(xi * q)  # an exact screw motion
+    np.testing.assert_allclose(got.as_matrix(), want.as_matrix(), atol=1e-9)
+    # backwards, with a 2-D times array
+    back = g.get("tool", "world", times=q.reshape(2, 2))
+    assert back.shape == (2, 2)
+    np.testing.assert_allclose(back.reshape(4).as_matrix(), want.inv().as_matrix(), atol=1e-9)
+    with pytest.raises(FrameGraphError, match="time series"):
+        g.get("world", "tool")
+    with pytest.raises(ValueError):
+        g.get("world", "tool", times=5.0)  # outside the samples
+    assert g.get("world", "base").allclose(mount)  # static part needs no times
+
+
+def test_covariance_propagates_like_compose_covariance():
+    rng = np.random.default_rng(4)
+    A, B = dk.Displacement.random(rng), dk.Displacement.random(rng)
+    CA = np.diag([1e-4, 2e-4, 3e-4, 1e-3, 2e-3, 3e-3])
+    CB = np.diag([3e-4, 1e-4, 2e-4, 2e-3, 1e-3, 4e-3])
+    g = dk.FrameGraph()
+    g.add("a", "b", A, covariance=CA)
+    g.add("c", "b", B.inv(), covariance=dk.invert_covariance(B, CB)[1])  # c → b, walked back
+    T, C = g.get("a", "c", covariance=True)
+    want_T, want_C = dk.compose_covariance(A, CA, B, CB)
+    assert T.allclose(want_T)
+    np.testing.assert_allclose(C, want_C, rtol=1e-10, atol=1e-15)
+    # an edge without covariance counts as exact
+    g.add("c", "d", dk.Displacement.random(rng))
+    _T2, C2 = g.get("a", "d", covariance=True)
+    assert np.all(np.linalg.eigvalsh(C2) > 0)
+
+
+def test_monte_carlo_covariance_of_a_path():
+    rng = np.random.default_rng(5)
+    A, B = dk.Displacement.random(rng), dk.Displacement.random(rng)
+    CA = np.eye(6) * 1e-6
+    CB = np.eye(6) * 4e-6
+    g = dk.FrameGraph()
+    g.add("a", "b", A, covariance=CA)
+    g.add("b", "c", B, covariance=CB)
+    T, C = g.get("a", "c", covariance=True)
+    n = 20000
+    ea = rng.multivariate_normal(np.zeros(6), CA, n)
+    eb = rng.multivariate_normal(np.zeros(6), CB, n)
+    samples = (dk.Displacement.exp(dk.DualVector(ea[:, :3], ea[:, 3:])) @ A) @ (
+        dk.Displacement.exp(dk.DualVector(eb[:, :3], eb[:, 3:])) @ B)
+    err = (samples @ T.inv()).log()
+    x = np.concatenate([err.real, err.dual], axis=1)
+    emp = np.cov(x.T)
+    np.testing.assert_allclose(emp, C, atol=0.06 * np.abs(C).max())
+
+
+def test_add_chain_with_a_stand_in_robot():
+    class Arm:
+        link_names = ("l1", "l2", "tool")
+
+        def fk(self, q, links=False):
+            q = np.asarray(q, dtype=float)
+            out = []
+            T = dk.Displacement.identity(q.shape[:-1])
+            for i in range(2):
+                T = T @ dk.Displacement.exp(dk.DualVector(
+                    np.stack([0 * q[..., i], 0 * q[..., i], q[..., i]], -1), np.zeros(3)))
+                out.append(T)
+                T = T @ dk.Displacement.from_rotation_translation(np.eye(3), [1.0, 0, 0])
+            out.append(T)
+            return dk.Displacement._new(np.stack([o.rotation for o in out], -3),
+                                        np.stack([o.translation for o in out], -2))
+
+    g = dk.FrameGraph()
+    g.add_chain("base", Arm(), [np.pi / 2, -np.pi / 2])
+    np.testing.assert_allclose(g.get("base", "tool").translation, [1.0, 1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(g.get("l1", "tool").translation, [1.0, -1.0, 0.0], atol=1e-12)
+    t = np.array([0.0, 1.0])
+    g2 = dk.FrameGraph()
+    g2.add_chain("base", Arm(), [[0.0, 0.0], [np.pi / 2, 0.0]], times=t)
+    mid = g2.get("base", "tool", times=0.5)
+    np.testing.assert_allclose(np.linalg.norm(mid.translation), 2.0, atol=1e-12)
+
+
+def test_errors():
+    g = dk.FrameGraph()
+    I = dk.Displacement.identity()
+    with pytest.raises(FrameGraphError, match="empty"):
+        g.get("a", "b")
+    g.add("a", "b", I)
+    g.add("b", "c", I)
+    g.add("x", "y", I)
+    with pytest.raises(FrameGraphError, match="not connected"):
+        g.get("a", "y")
+    with pytest.raises(FrameGraphError, match="unknown frame 'z'"):
+        g.get("a", "z")
+    with pytest.raises(FrameGraphError, match="already connected"):
+        g.add("a", "c", I)
+    with pytest.raises(FrameGraphError, match="its own parent"):
+        g.add("a", "a", I)
+    with pytest.raises(TypeError):
+        g.add("a", "q", "not a pose")
+    with pytest.raises(ValueError, match="symmetric"):
+        g.add("a", "q", I, covariance=np.triu(np.ones((6, 6))))
+    # replacing an edge, also from the other side, is allowed
+    T = dk.Displacement.exp(dk.DualVector([0, 0, 1.0], [0, 0, 0]))
+    g.add("b", "a", T)
+    assert g.get("b", "a").allclose(T)
+    assert g.get("a", "a").allclose(I)
+    assert isinstance(g.get("a", "c"), dk.Displacement)
+    assert len(g) == 5 and "x" in g and repr(g).startswith("FrameGraph(5 frames")
+
+
+def test_the_guide_runs():
+    import doctest
+    from pathlib import Path
+
+    guide = Path(__file__).resolve().parents[1] / "docs" / "frames.md"
+    res = doctest.testfile(str(guide), module_relative=False,
+                           optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
+    assert res.attempted >= 4 and res.failed == 0
