@@ -116,9 +116,8 @@ def _without_examples() -> list[str]:
     return missing
 
 
-#: Known gaps: ``dualkin.batch`` (today's ``dk.study``) becomes the ``study`` package (issue 21,
-#: item 5), whose methods get their examples there.
-_EXAMPLE_PENDING = {"dualkin.study.GroupSummary.line"}
+#: Known gaps (none today; a name listed here must still lack its example).
+_EXAMPLE_PENDING: set[str] = set()
 
 
 def test_every_public_function_and_method_has_an_example() -> None:

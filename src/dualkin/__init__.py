@@ -61,6 +61,7 @@ from .estimate import (
 from .kinematics import (
     Displacement,
     DualQuaternion,
+    FrameGraph,
     InstantaneousScrew,
     MotionJet,
     Screw,
@@ -76,7 +77,8 @@ __version__ = "0.1.0"
 #: study runner pull in pathlib, csv, json, hashlib … which the maths does not need.
 _LAZY = {"read_markers": "io", "batch_axes": "study", "BatchTable": "study"}
 
-#: The modules imported on first use (``dk.io``, ``dk.study``, ``dk.plot``, ``dk.demo``).
+#: The modules imported on first use (``dk.io``, ``dk.study``, ``dk.plot``, ``dk.demo``;
+#: ``dk.batch`` is the deprecated module of the study runner).
 _LAZY_MODULES = ("io", "study", "plot", "demo", "batch")
 
 #: Names of the first release that moved from the top level to a namespace: name → namespace.
@@ -108,13 +110,6 @@ _MOVED: dict[str, str] = {
 def _submodule(name: str) -> object:
     import importlib
 
-    if name == "study":
-        try:
-            return importlib.import_module(".study", __name__)
-        except ModuleNotFoundError as exc:  # until the study package replaces batch.py
-            if exc.name != f"{__name__}.study":
-                raise
-            return importlib.import_module(".batch", __name__)
     return importlib.import_module(f".{name}", __name__)
 
 
@@ -144,6 +139,7 @@ __all__ = [
     "DualQuaternion",
     "DualTensor",
     "DualVector",
+    "FrameGraph",
     "HandEyeResult",
     "HelicalAxes",
     "InstantaneousHelicalAxes",
