@@ -32,7 +32,7 @@ import numpy as np
 
 import dualkin as dk
 from dualkin.demo import simulate_hand_eye
-from dualkin.estimate import handeye as he
+from dualkin.estimate.handeye import closed_form, covariance, fit, inputs, model
 
 try:
     import cv2
@@ -77,14 +77,14 @@ def errors(true: dk.Displacement, est: dk.Displacement, unit: float = 1e3) -> tu
 def crb_median(d, rng: np.random.Generator, sigmas: tuple[float, ...] | None = None
                ) -> tuple[float, float]:
     """Median errors of an efficient estimator: the inverse Fisher information at the truth."""
-    RG, tG = he._as_rt(d.robot_true, "robot")
-    RC, tC = he._as_rt(d.camera_true, "camera")
+    RG, tG = inputs._as_rt(d.robot_true, "robot")
+    RC, tC = inputs._as_rt(d.camera_true, "camera")
     n = len(RG)
-    p = he._Problem(RG, tG, RC, tC, he._identity_maps(n), he._identity_maps(n))
+    p = model._Problem(RG, tG, RC, tC, model._identity_maps(n), model._identity_maps(n))
     # robot rotation, robot translation, camera rotation, camera translation
     var = np.square(sigmas if sigmas is not None else (SIGMA_R, SIGMA_T, SIGMA_R, SIGMA_T))
     RX, tX = np.asarray(d.X.rotation), np.asarray(d.X.translation)
-    H = he._information(p, RX, tX, np.asarray(d.Z.rotation), np.asarray(d.Z.translation), var,
+    H = fit._information(p, RX, tX, np.asarray(d.Z.rotation), np.asarray(d.Z.translation), var,
                         None)
     C = np.linalg.inv(H)[:6, :6]
     z = rng.standard_normal((4000, 6)) @ np.linalg.cholesky(C).T
@@ -236,7 +236,7 @@ def table_special(trials: int) -> list[str]:
 
 
 def table_coverage(trials: int, sizes: list[int]) -> list[str]:
-    q = he._CHI2_6_95
+    q = model._CHI2_6_95
     out = ["| N | noise given | noise estimated | precise robot, noise estimated |",
            "|---|---|---|---|"]
     precise = {"rotation_sigma": (PRECISE_ROBOT[0], PRECISE_ROBOT[2]),
@@ -290,8 +290,8 @@ def _load(path: Path) -> tuple[np.ndarray, dk.Displacement]:
 
 def correlated_stream(seed: int, m: int = 200, rho: float = 0.97
                       ) -> tuple[dk.Displacement, dk.Displacement, dk.Displacement]:
-    """The stream of dualkin.estimate.handeye_demo.simulate_correlated_stream."""
-    from dualkin.estimate.handeye_demo import simulate_correlated_stream
+    """The stream of dualkin.estimate.handeye.demo.simulate_correlated_stream."""
+    from dualkin.estimate.handeye.demo import simulate_correlated_stream
 
     return simulate_correlated_stream(seed, m, rho)
 
@@ -303,9 +303,9 @@ def table_stream_coverage(trials: int) -> list[str]:
     for rho in (0.9, 0.97):
         cols = []
         for block in (True, False):
-            old = he.BLOCK_MIN_STATIONS
+            old = covariance.BLOCK_MIN_STATIONS
             if not block:
-                he.BLOCK_MIN_STATIONS = 10 ** 9
+                covariance.BLOCK_MIN_STATIONS = 10 ** 9
             hits = []
             try:
                 for k in range(trials):
@@ -314,9 +314,9 @@ def table_stream_coverage(trials: int) -> list[str]:
                         warnings.simplefilter("ignore")
                         r = dk.calibrate_hand_eye(G, C)
                     xi = np.asarray((X @ r.X.inv()).as_exp_coords())
-                    hits.append(float(xi @ np.linalg.solve(r.X_covariance, xi)) < he._CHI2_6_95)
+                    hits.append(float(xi @ np.linalg.solve(r.X_covariance, xi)) < model._CHI2_6_95)
             finally:
-                he.BLOCK_MIN_STATIONS = old
+                covariance.BLOCK_MIN_STATIONS = old
             cols.append(f"{100 * np.mean(hits):.0f} %")
         out.append(f"| {rho} | {cols[0]} | {cols[1]} |")
     return out
@@ -341,7 +341,7 @@ def table_real() -> list[str]:
               ) -> tuple[float, float, dk.Displacement]:
         Zs = G @ X @ C
         if Z is None:  # the best Z for this X: chordal mean rotation, mean translation
-            RZ = he._mean_rotation(np.asarray(Zs.rotation))
+            RZ = closed_form._mean_rotation(np.asarray(Zs.rotation))
             Z = dk.Displacement.from_rotation_translation(RZ, np.asarray(Zs.translation).mean(0))
         E_ = Z.inv() @ Zs
         xi = np.asarray(E_.as_exp_coords())

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import dualkin as dk
 from dualkin.demo import simulate_hand_eye
-from dualkin.estimate import handeye as he
+from dualkin.estimate.handeye import _pose, api, covariance, inputs, model, robust
 
 CHI2_6_95 = 12.591587243743977
 
@@ -351,7 +351,7 @@ def test_robust_keeps_at_least_three_stations(n: int) -> None:
 
 
 def test_too_many_stations_are_refused_before_any_work(monkeypatch) -> None:
-    monkeypatch.setattr(he, "MAX_STATIONS", 10)
+    monkeypatch.setattr(inputs, "MAX_STATIONS", 10)
     d = simulate_hand_eye(25, seed=2)
     with pytest.raises(ValueError, match=r"25 stations is more than the 10.*keep one in 3"):
         dk.calibrate_hand_eye(d.robot, d.camera)
@@ -611,11 +611,11 @@ def test_robust_on_clean_data_keeps_everything() -> None:
 def test_screw_invariant_screen_scores_wrong_camera_poses() -> None:
     """A camera pose from another image breaks "A and B turn by the same angle"."""
     d = simulate_hand_eye(20, seed=38)
-    RG, tG = he._as_rt(d.robot, "r")
-    RC, tC = he._as_rt(d.camera, "c")
+    RG, tG = inputs._as_rt(d.robot, "r")
+    RC, tC = inputs._as_rt(d.camera, "c")
     RC[[3, 11]], tC[[3, 11]] = RC[[15, 7]], tC[[15, 7]]
-    p = he._Problem(RG, tG, RC, tC, he._identity_maps(20), he._identity_maps(20))
-    score = he._screw_screen(p)
+    p = model._Problem(RG, tG, RC, tC, model._identity_maps(20), model._identity_maps(20))
+    score = robust._screw_screen(p)
     good = np.setdiff1d(np.arange(20), [3, 11])
     assert score[[3, 11]].min() > 3.0 > score[good].max()
 
@@ -736,7 +736,7 @@ def test_serially_correlated_stations_widen_the_bounds() -> None:
 
 def _correlated_stream(seed: int, m: int = 200, rho: float = 0.97):
     """The simulated stream of :func:`simulate_correlated_stream` (time-correlated errors)."""
-    from dualkin.estimate.handeye_demo import simulate_correlated_stream
+    from dualkin.estimate.handeye.demo import simulate_correlated_stream
 
     return simulate_correlated_stream(seed, m, rho)
 
@@ -758,7 +758,7 @@ def test_time_correlated_streams_get_block_dispersion_bounds(monkeypatch) -> Non
     cov_new, how_new = coverage()
     assert how_new == {"block-dispersion"}
     assert cov_new >= 0.85
-    monkeypatch.setattr(he, "BLOCK_MIN_STATIONS", 10 ** 9)   # the sandwich alone
+    monkeypatch.setattr(covariance, "BLOCK_MIN_STATIONS", 10 ** 9)   # the sandwich alone
     cov_old, how_old = coverage()
     assert how_old == {"autocorrelation"} and cov_old <= 0.5
     monkeypatch.undo()
@@ -799,7 +799,7 @@ def test_warnings_said_before_an_error_are_not_lost(monkeypatch) -> None:
                       stacklevel=2)
         raise dk.NotConvergedError("calibrate_hand_eye: then it failed")
 
-    monkeypatch.setattr(he, "_run", boom)
+    monkeypatch.setattr(api, "_run", boom)
     d = simulate_hand_eye(8, seed=2)
     with pytest.warns(dk.DegenerateMotionWarning, match="said first"):
         with pytest.raises(dk.NotConvergedError, match="then it failed"):
@@ -851,6 +851,6 @@ def test_one_pose_update_equals_the_library_exp(angle: float) -> None:
     R = np.asarray(dk.Displacement.random(rng).rotation)
     t = rng.normal(size=3)
     E, rho = _se3.exp(xi[None, :3].copy(), xi[None, 3:].copy())
-    R1, t1 = he._left_update(R, t, xi)
+    R1, t1 = _pose.left_update(R, t, xi)
     np.testing.assert_allclose(R1, E[0] @ R, atol=4e-15)
     np.testing.assert_allclose(t1, E[0] @ t + rho[0], atol=4e-15)

@@ -1,0 +1,126 @@
+"""Diagnosis: given noise levels that do not fit, loops that do not close (conventions)."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ...kinematics.displacement import Displacement
+from .fit import _Fit
+from .model import _components, _loop, _Problem
+
+#: Given noise levels more than this factor away from what the loops show are said.
+GIVEN_NOISE_FACTOR = 5.0
+
+
+def _given_noise_note(p: _Problem, fit: _Fit, weights: np.ndarray, rotation: bool = True,
+                      translation: bool = True) -> str:
+    """A note when given noise levels disagree grossly with the loop residuals: the
+    rotation and the translation parts of the loops, each in units of its own marginal
+    covariance, against their degrees of freedom."""
+    used = np.asarray(weights) > 0
+    n = int(np.count_nonzero(used))
+    if n * 3 <= fit.H.shape[0] // 2:
+        return ""
+    r, aux = _loop(p, fit.RX, fit.tX, fit.RZ, fit.tZ)
+    S = np.einsum("k,knij->nij", fit.var, _components(p, aux))[used]
+    r = r[used]
+    dof = 3 * n - fit.H.shape[0] // 2
+    parts = []
+    for name, sl, given in (("rotation", slice(0, 3), rotation),
+                            ("translation", slice(3, 6), translation)):
+        if not given:
+            continue
+        chi = float(np.einsum("ni,nij,nj->", r[:, sl], np.linalg.inv(S[:, sl, sl]), r[:, sl]))
+        ratio = float(np.sqrt(chi / dof))
+        if np.isfinite(ratio) and not 1 / GIVEN_NOISE_FACTOR <= ratio <= GIVEN_NOISE_FACTOR:
+            parts.append(f"the {name}s {ratio:.3g} ×")
+    if not parts:
+        return ""
+    sr = np.degrees(np.sqrt(fit.var[[0, 2]]))
+    st = np.sqrt(fit.var[[1, 3]])
+    return (f"the loops scatter unlike the given noise levels ({' and '.join(parts)} what "
+            f"they predict; given: rotation {sr[0]:.3g} / {sr[1]:.3g} deg, translation "
+            f"{st[0]:.3g} / {st[1]:.3g} per axis for robot / camera — rotation_sigma is in "
+            f"radians); the weights and the degeneracy tests rely on them: give levels that "
+            f"fit, or leave them out to have them estimated")
+
+
+#: Loop residuals beyond which the stations are said not to close (pose noise of real set-ups
+#: gives well under 1°; a wrong convention or gross outliers give tens of degrees).
+LOOP_ROTATION_LIMIT = float(np.radians(5.0))
+#: … or translation residuals (RMS) beyond this fraction of the median camera–target distance.
+LOOP_TRANSLATION_FRACTION = 0.1
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+
+
+def _loop_closure(refit: Callable[..., Any], robot: Any, camera: Any, setup: str, robust: bool,
+                  method: str, rot: np.ndarray, tr: np.ndarray, tC: np.ndarray,
+                  inliers: np.ndarray, noise_given: bool = False) -> str | None:
+    """A plain-words note when the loops do not close, naming a convention that closes them
+    (or, with noise levels given, saying that the given levels are what breaks the fit).
+
+    ``refit``: :func:`~.api.calibrate_hand_eye`, called on the alternatives (by maximum
+    likelihood, noise levels estimated, without this check)."""
+    use = inliers if np.any(inliers) else np.ones_like(inliers)
+    scale = float(np.median(np.linalg.norm(tC, axis=-1)))
+    r_rot, r_tr = _rms(rot[use]), _rms(tr[use])
+    bad_tr = scale > 0 and r_tr > LOOP_TRANSLATION_FRACTION * scale
+    if not (r_rot > LOOP_ROTATION_LIMIT or bad_tr):
+        return None
+    R = robot if isinstance(robot, Displacement) else Displacement.from_matrix(robot)
+    C = camera if isinstance(camera, Displacement) else Displacement.from_matrix(camera)
+    other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
+    tries = [("the noise levels estimated instead of given", R, C, setup)] if noise_given else []
+    if method == "dual-tensor":
+        tries.insert(0, ("the maximum-likelihood refinement", R, C, setup))
+    tries += [("the camera poses inverted (cam2target instead of target2cam)", R, C.inv(), setup),
+             ("the robot poses inverted (base2gripper instead of gripper2base)", R.inv(), C,
+              setup),
+             ("both inverted", R.inv(), C.inv(), setup),
+             (f"setup={other!r}", R, C, other)]
+    closing = []
+    for label, Ri, Ci, su in tries:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                alt = refit(Ri, Ci, setup=su, robust=robust, _check_loops=False)
+        except (ValueError, ArithmeticError):
+            continue
+        a_rot, a_tr = _rms(alt.rotation_residuals), _rms(alt.translation_residuals)
+        if a_rot < LOOP_ROTATION_LIMIT and not (scale > 0 and
+                                                a_tr > LOOP_TRANSLATION_FRACTION * scale):
+            # rotation residuals alone often cannot tell an inverted robot from an inverted
+            # camera: rank by rotation plus translation relative to the camera distance
+            score = a_rot + (a_tr / scale if scale > 0 else 0.0)
+            closing.append((score, label, a_rot, a_tr))
+    closing.sort()
+    text = (f"the station loops do not close: RMS residuals {np.degrees(r_rot):.3g} deg and "
+            f"{r_tr:.3g} (length unit), far above what pose noise gives")
+    ml = [c for c in closing if c[1] == "the maximum-likelihood refinement"]
+    if ml:
+        _, _, a_rot, a_tr = ml[0]
+        return text + (f"; with the maximum-likelihood refinement (method='ml') they close "
+                       f"({np.degrees(a_rot):.3g} deg, {a_tr:.3g}): the closed form alone does "
+                       "not fit these motions")
+    same = [c for c in closing if c[1].startswith("the noise levels estimated")]
+    if same:
+        _, _, a_rot, a_tr = same[0]
+        return text + (f"; with the noise levels estimated instead of given they close "
+                       f"({np.degrees(a_rot):.3g} deg, {a_tr:.3g}): the given noise levels "
+                       "do not fit the poses (rotation_sigma is in radians)")
+    if closing:
+        _, label, a_rot, a_tr = closing[0]
+        text += (f"; with {label} they close best ({np.degrees(a_rot):.3g} deg, {a_tr:.3g})")
+        if len(closing) > 1:
+            text += "; also, less well, with " + ", ".join(
+                f"{lab} ({np.degrees(ar):.3g} deg, {at:.3g})" for _, lab, ar, at in closing[1:])
+        return text + ": check the pose conventions"
+    return text + ("; check the pose conventions (robot: gripper2base, camera: target2cam, "
+                   "the setup) and look for outliers (robust=True)")
