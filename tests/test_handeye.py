@@ -655,6 +655,88 @@ def test_solve_ax_xb_planar_warns() -> None:
         dk.solve_ax_xb(A, B)
 
 
+def _about_parallel_axes(rng: np.random.Generator, angles: list[float], noise: float = 0.0
+                        ) -> tuple[np.ndarray, dk.Displacement, dk.Displacement, dk.Displacement]:
+    """Motions A about axes parallel to one direction u (through different points, with
+    slides along u), B = X⁻¹ A X (noise on B): returns u, X, A, B."""
+    u = rng.normal(size=3)
+    u /= np.linalg.norm(u)
+    X = dk.Displacement.random(rng)
+    R = np.asarray(dk.Displacement.exp(dk.DualVector(np.outer(angles, u),
+                                                     np.zeros((len(angles), 3)))).rotation)
+    c = rng.normal(size=(len(angles), 3))                       # a point of each axis
+    t = c - np.einsum("kij,kj->ki", R, c) + np.outer(rng.normal(size=len(angles)), u)
+    A = dk.Displacement.from_rotation_translation(R, t)
+    B = X.inv() @ A @ X
+    if noise:
+        B = B @ dk.Displacement.exp(dk.DualVector(rng.normal(scale=noise, size=(len(angles), 3)),
+                                                  rng.normal(scale=noise, size=(len(angles), 3))))
+    return u, X, A, B
+
+
+@pytest.mark.parametrize("method", ["ml", "dual-tensor", "lines"])
+@pytest.mark.parametrize("n", [2, 3])
+def test_every_ax_xb_method_warns_on_motions_about_parallel_axes(method: str, n: int) -> None:
+    """Issue 21 item 2: two (or three) motions about parallel axes leave the translation of X
+    along them free; every method says so with the same DegenerateMotionWarning as the
+    maximum-likelihood path (never a bare LinAlgError, never a silent return) and sets that
+    translation to the stated reference (0), the rest exact."""
+    u, X, A, B = _about_parallel_axes(np.random.default_rng(44 + n), [0.7, -1.1, 0.4][:n])
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        Xh = dk.solve_ax_xb(A, B, method=method)
+    cats = {w.category for w in rec}
+    assert cats == {dk.DegenerateMotionWarning}, [str(w.message) for w in rec]
+    text = str(rec[0].message)
+    assert "parallel to" in text and "is not determined" in text and "sets it to 0" in text
+    assert ("method='lines' needs" in text) == (method == "lines")
+    np.testing.assert_allclose(np.asarray(Xh.rotation), np.asarray(X.rotation), atol=1e-9)
+    t, t0 = np.asarray(Xh.translation), np.asarray(X.translation)
+    assert abs(float(u @ t)) < 1e-9                                   # the reference
+    np.testing.assert_allclose(t - u * (u @ t), t0 - u * (u @ t0), atol=1e-9)
+
+
+@pytest.mark.parametrize("method", ["ml", "dual-tensor", "lines"])
+def test_every_ax_xb_method_warns_alike_on_noisy_parallel_axes(method: str) -> None:
+    u, X, A, B = _about_parallel_axes(np.random.default_rng(47), [0.7, -1.1, 0.4, 1.5], 1e-4)
+    with pytest.warns(dk.DegenerateMotionWarning, match="parallel to") as rec:
+        Xh = dk.solve_ax_xb(A, B, method=method)
+    assert all(issubclass(w.category, dk.DegenerateMotionWarning) for w in rec)
+    assert abs(float(u @ np.asarray(Xh.translation))) < 1e-3
+    assert rot_deg(X, Xh) < 0.1
+
+
+def test_lines_with_one_rotating_motion_warn_instead_of_raising() -> None:
+    """Fewer than two motions that rotate: the lines method used to raise; now the closed
+    form is used and the degeneracy is said, as for the other methods."""
+    rng = np.random.default_rng(48)
+    u, X, A, _ = _about_parallel_axes(rng, [0.9])
+    shift = dk.Displacement.from_rotation_translation(np.eye(3), rng.normal(size=3))
+    A2 = dk.Displacement.from_matrix(np.stack([A.as_matrix()[0], shift.as_matrix()]))
+    B2 = X.inv() @ A2 @ X
+    for method in ("ml", "dual-tensor", "lines"):
+        with pytest.warns(dk.DegenerateMotionWarning, match="parallel to"):
+            Xh = dk.solve_ax_xb(A2, B2, method=method)
+        np.testing.assert_allclose(np.asarray(Xh.rotation), np.asarray(X.rotation), atol=1e-9)
+        assert abs(float(u @ np.asarray(Xh.translation))) < 1e-9, method
+
+
+@pytest.mark.parametrize("method", ["ml", "dual-tensor"])
+def test_ax_zb_and_calibration_warn_on_parallel_axes_with_every_method(method: str) -> None:
+    """Stations whose gripper turns about one axis only: both solvers warn with every method,
+    and X's translation along that axis is the reference (0) in each."""
+    d = simulate_hand_eye(12, kind="planar", rotation_sigma=0, translation_sigma=0, seed=49)
+    with pytest.warns(dk.DegenerateMotionWarning, match="parallel to"):
+        Xa, _ = dk.solve_ax_zb(d.robot, d.camera.inv(), method=method)
+    with pytest.warns(dk.DegenerateMotionWarning, match="parallel to"):
+        res = dk.calibrate_hand_eye(d.robot, d.camera, method=method)
+    assert res.degenerate and res.unobservable.shape == (1, 6)
+    u = res.unobservable[0, 3:]
+    for Xh in (Xa, res.X):
+        assert abs(float(u @ np.asarray(Xh.translation))) < 1e-9
+        assert rot_deg(d.X, Xh) < 1e-6
+
+
 def test_solve_ax_zb_exact_and_same_as_calibration() -> None:
     d = simulate_hand_eye(10, rotation_sigma=0, translation_sigma=0, seed=43)
     X, Z = dk.solve_ax_zb(d.robot, d.camera.inv())
@@ -831,12 +913,34 @@ def test_warnings_follow_the_callers_filters_and_point_at_the_caller() -> None:
     assert got[0].filename == __file__
 
 
-def test_closed_form_on_planar_motion_is_told_to_use_ml() -> None:
-    """The closed form alone cannot fix the translation along a planar robot's axis, so its
-    loops do not close; the warning says that maximum likelihood closes them."""
+def test_closed_form_on_planar_motion_closes_its_loops() -> None:
+    """The degeneracy analysis finds the planar robot's axes parallel within the noise, so
+    the closed form takes its rotation about them from the translations (its planar
+    branch) and sets the translation along them to the reference: its loops close (it used
+    to take that rotation from the noise of the axes, and the loops did not close)."""
     d = simulate_hand_eye(20, kind="planar", seed=1)
-    with pytest.warns(dk.LoopClosureWarning, match="maximum-likelihood refinement"):
-        quiet(robot=d.robot, camera=d.camera, method="dual-tensor")
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        dt = dk.calibrate_hand_eye(d.robot, d.camera, method="dual-tensor")
+    assert {w.category for w in rec} == {dk.DegenerateMotionWarning}
+    ml = quiet(robot=d.robot, camera=d.camera)
+    assert rot_deg(ml.X, dt.X) < 1.0 and trans_err(ml.X, dt.X) < 0.02
+    u = dt.unobservable[0, 3:]
+    assert abs(float(u @ np.asarray(dt.X.translation))) < 1e-9
+
+
+def test_loops_that_only_ml_closes_are_told_to_use_ml() -> None:
+    """When the closed form's loops do not close and maximum likelihood's do, the note says
+    so (the check refits the alternatives by maximum likelihood)."""
+    from dualkin.estimate.handeye import diagnosis
+
+    d = simulate_hand_eye(12, seed=2)
+    big = np.full(12, np.radians(20.0))
+    tC = np.asarray(d.camera.translation)
+    note = diagnosis._loop_closure(dk.calibrate_hand_eye, d.robot, d.camera, "eye-in-hand",
+                                   False, "dual-tensor", big, big, tC, np.ones(12, bool))
+    assert note is not None and "with the maximum-likelihood refinement (method='ml') they "\
+        "close" in note
 
 
 @pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-8, 2e-3, 0.05, 1.0, np.pi - 1e-8, np.pi])

@@ -44,7 +44,6 @@ from __future__ import annotations
 from .api import Setup, calibrate_hand_eye, solve_ax_xb, solve_ax_zb
 from .covariance import BLOCK_COUNTS, BLOCK_MIN_STATIONS
 from .degeneracy import (
-    DEGENERACY_TOL,
     STRUCTURAL_KAPPA,
     WEAK_INFORMATION,
     WEAK_ROTATION_DEG,
@@ -53,6 +52,7 @@ from .degeneracy import (
 from .diagnosis import GIVEN_NOISE_FACTOR, LOOP_ROTATION_LIMIT, LOOP_TRANSLATION_FRACTION
 from .fit import ROTATION_SPLIT_CORRELATION, ROTATION_SPLIT_MIN_DOF, ROTATION_SPLIT_Z
 from .inputs import MAX_STATIONS
+from .model import DEGENERACY_TOL
 from .result import HandEyeResult
 
 __all__ = [

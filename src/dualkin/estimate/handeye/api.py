@@ -17,7 +17,7 @@ from .diagnosis import _loop_closure
 from .inputs import _as_rt, _require_count, _require_motion
 from .model import _identity_maps, _inversion_map, _loop, _noise_setup, _Problem
 from .result import HandEyeResult
-from .run import _run
+from .run import _LINES_NOTE, _run
 
 Setup = Literal["eye-in-hand", "eye-to-hand"]
 
@@ -218,8 +218,11 @@ def solve_ax_xb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor", "lines"]
     Warns
     -----
     DegenerateMotionWarning
-        All rotation axes of A parallel (the translation of X along them is then
-        set to 0), or X only poorly determined.
+        With every method (one degeneracy analysis): all rotation axes of A parallel
+        (the translation of X along them is then set to 0, and a closed form takes the
+        rotation about them from the translations; ``"lines"``, which needs two
+        non-parallel axes, then gives the dual-tensor closed form's X and says so), or X
+        only poorly determined.
 
     Examples
     --------
@@ -240,19 +243,28 @@ def solve_ax_xb(A: Any, B: Any, *, method: Literal["ml", "dual-tensor", "lines"]
         raise ValueError(f"solve_ax_xb: need at least 2 motions, got {len(RA)}")
     _require_count(len(RA), "solve_ax_xb", "motions")
     _require_motion(RA, tA, "solve_ax_xb", "motions A", from_identity=True)
-    if method == "lines":
-        return _solve_lines(RA, tA, RB, tB)
-    if method not in ("ml", "dual-tensor"):
+    if method not in ("ml", "dual-tensor", "lines"):
         raise ValueError(f"solve_ax_xb: method must be 'ml', 'dual-tensor' or 'lines', "
                          f"got {method!r}")
-    if method == "dual-tensor":
-        Q, t, _ = _dual_polar_axxb(RA, tA, RB, tB)
-        return Displacement._new(np.ascontiguousarray(Q), np.ascontiguousarray(t))
     var, estimate = _noise_setup(rotation_sigma, translation_sigma)
+
+    def closed_form(planar: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str]:
+        RX, tX, how = _dual_polar_axxb(RA, tA, RB, tB, planar=planar)
+        return RX, tX, RX, tX, how
+
+    start = closed_form(False)
+    notes: tuple[str, ...] = ()
+    if method == "lines":
+        lines = _solve_lines(RA, tA, RB, tB)
+        if lines is None:
+            notes = (_LINES_NOTE,)
+        else:
+            start = (*lines, *lines, "lines")
     RBi, tBi = _se3.inverse(RB, tB)
     p = _Problem(RA, tA, RBi, tBi, _identity_maps(len(RA)), _inversion_map(RB, tB), tied=True)
-    out = _run(p, method="ml", robust=False, var=var, estimate=estimate,
-               frame="frame of A", origin="origin of A's frame", where="solve_ax_xb")
+    out = _run(p, method=method, robust=False, var=var, estimate=estimate,
+               frame="frame of A", origin="origin of A's frame", where="solve_ax_xb",
+               start=start, closed_form=closed_form, notes=notes)
     for category, text in out.said:
         warnings.warn(text, category, stacklevel=2)
     fit = out.fit

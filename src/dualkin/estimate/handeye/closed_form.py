@@ -16,7 +16,7 @@ import numpy as np
 from ... import _kernels as K
 from ... import _se3, _so3
 from ...kinematics.displacement import Displacement
-from .model import _Problem
+from .model import DEGENERACY_TOL
 
 
 def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -41,8 +41,14 @@ def _relative(RG: np.ndarray, tG: np.ndarray, RC: np.ndarray, tC: np.ndarray,
 
 
 def _dual_polar_axxb(RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndarray,
-                     w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, str]:
+                     w: np.ndarray | None = None, *, planar: bool = False
+                     ) -> tuple[np.ndarray, np.ndarray, str]:
     """X with A X = X B from the screw vectors: the orthogonal factor of Σ w ψ_A ⊗ ψ_B.
+
+    ``planar``: take the branch of motions about parallel axes even where the axes spread
+    beyond ``DEGENERACY_TOL`` (the degeneracy analysis found them parallel within the
+    noise: the polar factor's rotation about the axis would then be noise, while the
+    translations determine it).
 
     Returns (Q, t, how); ``how`` names the branch taken ("dual-tensor", "planar",
     "translations").  Directions that the motions do not determine come out as 0
@@ -56,7 +62,7 @@ def _dual_polar_axxb(RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndar
     lam, U = np.linalg.eigh(S0)
     top = max(float(lam[2]), 0.0)
     # "well spread" rotation axes: at least two directions of rotation
-    if top > 0 and lam[1] > 1e-8 * top:
+    if top > 0 and lam[1] > DEGENERACY_TOL * top and not planar:
         M0 = np.einsum("k,ki,kj->ij", w, wA, wB)
         Q = _so3.nearest_rotation(M0)[0]
         # near a half turn the axis sign of A and B may disagree: re-orient those pairs
@@ -72,7 +78,7 @@ def _dual_polar_axxb(RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndar
         Sa = K.skew(a)
         N = np.einsum("k,kji,kjl->il", w, Sa, Sa)
         rhs = -np.einsum("k,kji,kj->i", w, Sa, b)
-        t = np.linalg.lstsq(N, rhs, rcond=1e-10)[0]
+        t = np.linalg.lstsq(N, rhs, rcond=DEGENERACY_TOL)[0]
         return Q, t, how
     if top > 0:
         # all rotation axes parallel (planar motion): align the axes, then the angle about
@@ -90,7 +96,7 @@ def _dual_polar_axxb(RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndar
         rhs = -(tA @ P)
         sw = np.sqrt(w)[:, None]
         sol = np.linalg.lstsq((rows * sw[..., None]).reshape(-1, 5), (rhs * sw).reshape(-1),
-                              rcond=1e-10)[0]
+                              rcond=DEGENERACY_TOL)[0]
         th = np.arctan2(sol[4], sol[3])
         Q = _so3.exp_rotation(uA * th)[0] @ Q0
         t = sol[:3] - uA * (uA @ sol[:3])
@@ -115,15 +121,16 @@ def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _closed_form(RG: np.ndarray, tG: np.ndarray, RC: np.ndarray, tC: np.ndarray,
-                 idx: np.ndarray | None = None
+                 idx: np.ndarray | None = None, *, planar: bool = False
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str]:
-    """Closed-form (X, Z) of Z = G X C from stations ``idx`` (default all)."""
+    """Closed-form (X, Z) of Z = G X C from stations ``idx`` (default all); ``planar`` as
+    in :func:`_dual_polar_axxb`."""
     if idx is None:
         idx = np.arange(len(RG))
     pi, pj = _pairs(len(idx))
     i, j = idx[pi], idx[pj]
     RA, tA, RB, tB = _relative(RG, tG, RC, tC, i, j)
-    RX, tX, how = _dual_polar_axxb(RA, tA, RB, tB)
+    RX, tX, how = _dual_polar_axxb(RA, tA, RB, tB, planar=planar)
     RZ, tZ = _z_from_x(RG[idx], tG[idx], RC[idx], tC[idx], RX, tX)
     return RX, tX, RZ, tZ, how
 
@@ -142,15 +149,17 @@ def _z_from_x(RG: np.ndarray, tG: np.ndarray, RC: np.ndarray, tC: np.ndarray,
     return RZ, tZ
 
 
-def _closed_form_tied(p: _Problem) -> tuple[np.ndarray, np.ndarray, str]:
-    """A X = X B with A = G, B = C⁻¹ given directly."""
-    RB, tB = _se3.inverse(p.RC, p.tC)
-    return _dual_polar_axxb(p.RG, p.tG, RB, tB)
-
-
 def _solve_lines(RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndarray
-                 ) -> Displacement:
+                 ) -> tuple[np.ndarray, np.ndarray] | None:
+    """X with A X = X B from the screw axes of A and B as lines (weights sin²(α/2)).
+
+    None when the lines do not determine X: fewer than two motions that rotate, or all
+    their axes parallel (the scatter of the axis directions has a second eigenvalue of at
+    most ``DEGENERACY_TOL`` times the first); the caller then uses the dual-tensor closed
+    form.
+    """
     from ...algebra.vector import DualVector
+    from ...errors import DegenerateBasisError
     from ..lines import displacement_from_lines
 
     sA = Displacement._new(RA, tA).screw()
@@ -158,22 +167,28 @@ def _solve_lines(RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndarray
     alpha = np.asarray(sA.angle)
     use = (alpha > 1e-9) & ~np.asarray(sA.is_translation) & ~np.asarray(sB.is_translation)
     if use.sum() < 2:
-        raise ValueError("solve_ax_xb(method='lines'): need at least 2 motions that rotate")
+        return None
     dA, mA = np.asarray(sA.direction)[use], np.asarray(sA.moment)[use]
     dB, mB = np.asarray(sB.direction)[use], np.asarray(sB.moment)[use]
     # near a half turn the axis signs of A and B may disagree: orient B's by the first fit
     w = np.sin(0.5 * alpha[use]) ** 2
-    if use.sum() == 2:  # a third line: the common normal of the two axes, in both frames
-        dA, mA = _with_normal(dA, mA)
-        dB, mB = _with_normal(dB, mB)
-        w = np.append(w, w.min())
-    X = displacement_from_lines(DualVector(dB, mB), DualVector(dA, mA), weights=w)
-    flip = np.einsum("ki,ki->k", dA, K.matvec(np.asarray(X.rotation), dB)) < 0
-    if np.any(flip):
-        sgn = np.where(flip, -1.0, 1.0)[:, None]
-        X = displacement_from_lines(DualVector(dB * sgn, mB * sgn), DualVector(dA, mA),
-                                    weights=w)
-    return X
+    lam = np.linalg.eigvalsh(np.einsum("k,ki,kj->ij", w, dA, dA))
+    if not lam[1] > DEGENERACY_TOL * max(float(lam[2]), 1e-300):
+        return None
+    try:
+        if use.sum() == 2:  # a third line: the common normal of the two axes, in both frames
+            dA, mA = _with_normal(dA, mA)
+            dB, mB = _with_normal(dB, mB)
+            w = np.append(w, w.min())
+        X = displacement_from_lines(DualVector(dB, mB), DualVector(dA, mA), weights=w)
+        flip = np.einsum("ki,ki->k", dA, K.matvec(np.asarray(X.rotation), dB)) < 0
+        if np.any(flip):
+            sgn = np.where(flip, -1.0, 1.0)[:, None]
+            X = displacement_from_lines(DualVector(dB * sgn, mB * sgn), DualVector(dA, mA),
+                                        weights=w)
+    except (DegenerateBasisError, np.linalg.LinAlgError):
+        return None
+    return np.array(X.rotation, dtype=np.float64), np.array(X.translation, dtype=np.float64)
 
 
 def _with_normal(d: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

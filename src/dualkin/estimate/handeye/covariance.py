@@ -7,7 +7,7 @@ import numpy as np
 
 from ... import _kernels as K
 from .fit import _Fit, _information
-from .model import _GROUPS, _components, _jacobian, _loop, _Problem, _scales
+from .model import _GROUPS, DEGENERACY_TOL, _components, _jacobian, _loop, _Problem, _scales
 
 
 def _f_ratio(nu: np.ndarray) -> np.ndarray:
@@ -142,7 +142,7 @@ def _block_dispersion(p: _Problem, fit: _Fit, weights: np.ndarray | None,
 
     def rank_solve(H: np.ndarray, v: np.ndarray) -> tuple[float, int]:
         lam, V = np.linalg.eigh(P @ H @ P)
-        keep = lam > 1e-9 * max(float(lam[-1]), 1e-300)
+        keep = lam > DEGENERACY_TOL * max(float(lam[-1]), 1e-300)
         return float(np.sum((V[:, keep].T @ v) ** 2 / lam[keep])), int(keep.sum())
 
     _, rank_all = rank_solve(cH[-1], np.zeros(p.n_par))
@@ -182,7 +182,7 @@ def _translation_cov(C6: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def _covariance(p: _Problem, fit: _Fit, estimate: np.ndarray, weights: np.ndarray | None,
-                null: np.ndarray | None, d: np.ndarray
+                null: np.ndarray | None, d: np.ndarray, *, model_only: bool = False
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The covariance of (X, Z) (n_par, n_par) at the fit, the noise model's covariance, and
     the directions (scaled coordinates, columns) the stations carry no information on.
@@ -191,7 +191,8 @@ def _covariance(p: _Problem, fit: _Fit, estimate: np.ndarray, weights: np.ndarra
     variance by design); ``d``: the scales of :func:`~.model._scales`.  The covariance is
     the model's (the inverse information on the determined subspace) widened for estimated
     noise levels, or for stations in sequence the autocorrelation sandwich or the block
-    dispersion (which also set ``fit.serial`` and ``fit.blocks``).
+    dispersion (which also set ``fit.serial`` and ``fit.blocks``).  ``model_only``: the
+    model's covariance alone (for a closed form, whose fit is not the likelihood's optimum).
     """
     # covariance on the determined subspace (scaled coordinates for conditioning), widened
     # for the uncertainty of estimated noise levels
@@ -201,18 +202,20 @@ def _covariance(p: _Problem, fit: _Fit, estimate: np.ndarray, weights: np.ndarra
         Ht = d[:, None] * H * d[None, :]
         lam, V = np.linalg.eigh(P @ Ht @ P)
         top = max(float(lam[-1]), 1e-300)
-        keep = lam > 1e-10 * top
+        keep = lam > DEGENERACY_TOL * top
         if null is not None:  # the constraint directions are zero by design: not "singular"
             keep &= np.abs(V.T @ null.T).max(axis=1, initial=0.0) < 0.5
-        sing = V[:, (lam <= 1e-10 * top)]
+        sing = V[:, (lam <= DEGENERACY_TOL * top)]
         if null is not None and sing.size:
             sing = sing[:, np.abs(sing.T @ null.T).max(axis=1) < 0.5]
         Ct = (V[:, keep] / lam[keep]) @ V[:, keep].T
         return d[:, None] * Ct * d[None, :], sing
 
-    widen = _widening(fit, estimate)
     cov, sing = det_pinv(fit.H)
     cov_model = cov
+    if model_only:
+        return cov, cov_model, sing
+    widen = _widening(fit, estimate)
     serial = _serial(p, fit, weights)
     blocks = _block_dispersion(p, fit, weights, null)
     if blocks is not None and serial is None and not _misfit(blocks[1][0], p.n_par):

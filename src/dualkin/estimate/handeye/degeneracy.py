@@ -16,6 +16,7 @@ from .covariance import _covariance, _translation_cov
 from .fit import _Fit, _helmert, _solve
 from .model import (
     _GROUPS,
+    DEGENERACY_TOL,
     _components,
     _floors,
     _initial_variances,
@@ -28,9 +29,6 @@ from .model import (
 #: Two-sided 95 % quantile of the normal distribution (the half-widths reported).
 _Z95 = 1.959963984540054
 
-#: Relative eigenvalue (of the unit-free information matrix) below which a direction of
-#: (X, Z) counts as not determined by the motions.
-DEGENERACY_TOL = 1e-6
 
 #: Thresholds of the degeneracy analysis (all unit-free).
 #: Structural: the gripper's orientations spread about a direction u by less than
@@ -63,13 +61,16 @@ def _structural(p: _Problem, var_rot_robot: float) -> tuple[np.ndarray, np.ndarr
 
     For stations the orientations are the robot poses Gᵢ; for the motions Aᵢ of the
     AX = XB problem (``p.tied``) they are the identity and the Aᵢ (each motion starts from
-    the identity: two motions about different axes determine X, two stations do not)."""
+    the identity: two motions about different axes determine X, two stations do not).
+    The noise is at least the rounding of the scatter (``DEGENERACY_TOL`` times its
+    largest eigenvalue): noise-free motions about parallel axes are found parallel too."""
     R = np.concatenate([np.eye(3)[None], p.RG]) if p.tied else p.RG
     Rm = R.mean(axis=0)
     D = R - Rm
     S = np.einsum("nji,njk->ik", D, D)       # Σ (Rᵢ − R̄)ᵀ(Rᵢ − R̄): |(Rᵢ − R̄) u|² summed
     lam, U = np.linalg.eigh(S)
-    noise = 2.0 * max(var_rot_robot, 1e-24) * max(len(R) - 1, 1)   # 1e-12 rad: rounding
+    noise = max(2.0 * max(var_rot_robot, 1e-24) * max(len(R) - 1, 1),
+                DEGENERACY_TOL * float(lam[-1]) / STRUCTURAL_KAPPA)
     kappa = np.clip(lam, 0.0, None) / noise
     return U.T, kappa, lam
 
@@ -163,51 +164,10 @@ def _reset(p: _Problem, fit: _Fit, dirs: np.ndarray) -> tuple[np.ndarray, ...]:
     return RX, tX, RZ, tZ
 
 
-def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.ndarray,
-             var: np.ndarray, estimate: np.ndarray, weights: np.ndarray | None
-             ) -> tuple[_Fit, _Degeneracy, np.ndarray]:
-    """Fit, find the undetermined directions, fix them to the reference, refit.
-
-    Returns the fit, the degeneracy record and the covariance (n_par, n_par).
-    """
-    fit = _solve(p, RX, tX, RZ, tZ, var, estimate, groups=_GROUPS, weights=weights)
-    L, d = _scales(p, fit.RX, fit.tX)
-    U, kappa, _ = _structural(p, _robot_rotation_noise(fit, estimate, weights))
-    reset = U[kappa < STRUCTURAL_KAPPA]
-    null = None
-    if len(reset):
-        RX, tX, RZ, tZ = _reset(p, fit, reset)
-        for _ in range(3):
-            null = _constraint_rows(reset, tX, L, p.n_par)
-            fit = _solve(p, RX, tX, RZ, tZ, fit.var, estimate, groups=_GROUPS,
-                         weights=weights, null=null)
-            RX, tX, RZ, tZ = _reset(p, fit, reset)
-            if np.max(np.abs([u @ fit.tX for u in reset])) <= 1e-12 * L:
-                break
-        fit.RX, fit.tX, fit.RZ, fit.tZ = RX, tX, RZ, tZ
-        null = _constraint_rows(reset, tX, L, p.n_par)
-    cov, cov_model, sing = _covariance(p, fit, estimate, weights, null, d)
-    singular = np.zeros((0, 6))
-    if sing.size:
-        xs = (d[:6, None] * sing[:6]).T
-        nrm = np.linalg.norm(xs, axis=1)
-        singular = xs[nrm > 1e-8] / nrm[nrm > 1e-8, None]
-    s_rot, s_tr = _loop_noise(p, fit, weights)
-    m = p.n if weights is None else int(np.count_nonzero(weights))
-    wr, br, wt, bt = _weak(cov[:6, :6], fit.tX, L, s_rot, s_tr, m,
-                           None if fit.serial is None else cov_model[:6, :6])
-    if len(reset) and len(wt):
-        keep_t = np.abs(wt @ reset.T).max(axis=1) < 0.9
-        wt, bt = wt[keep_t], bt[keep_t]
-    deg = _Degeneracy(reset, wr, br, wt, bt, singular, kappa)
-    return fit, deg, cov
-
-
-def _assess_closed_form(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray,
-                        tZ: np.ndarray, var: np.ndarray, estimate: np.ndarray,
-                        weights: np.ndarray) -> tuple[_Fit, _Degeneracy, np.ndarray]:
-    """A closed form as it is: noise levels, covariance and degeneracy evaluated there."""
-    # the closed form as it is; noise levels and covariances evaluated there
+def _evaluate(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.ndarray,
+              var: np.ndarray, estimate: np.ndarray, weights: np.ndarray) -> _Fit:
+    """A closed form as it is: the noise levels estimated there (Helmert), residuals and
+    information evaluated there (no iteration)."""
     r, aux = _loop(p, RX, tX, RZ, tZ)
     L, d = _scales(p, RX, tX)
     comps = _components(p, aux)
@@ -215,22 +175,63 @@ def _assess_closed_form(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndar
         J = _jacobian(p, aux, tZ) * d
         var, _ = _helmert(J, comps, r, _initial_variances(p, RX, tX, RZ, tZ, var,
                                                           estimate, _GROUPS),
-                       estimate, _GROUPS, weights, np.eye(p.n_par),
-                       _floors(L), L)
-    fit0 = _solve(p, RX, tX, RZ, tZ, var, np.zeros(len(_GROUPS), dtype=bool),
-                  groups=_GROUPS,
-                  weights=weights, max_iter=0)
-    fit0.RX, fit0.tX, fit0.RZ, fit0.tZ = RX, tX, RZ, tZ
-    H = fit0.H
-    L, d = _scales(p, RX, tX)
-    Ht = d[:, None] * H * d[None, :]
-    cov = d[:, None] * np.linalg.pinv(Ht, rcond=1e-10) * d[None, :]
-    U, kappa, _ = _structural(p, _robot_rotation_noise(fit0, estimate, weights))
-    s_rot, s_tr = _loop_noise(p, fit0, weights)
-    deg = _Degeneracy(U[kappa < STRUCTURAL_KAPPA],
-                      *_weak(cov[:6, :6], tX, L, s_rot, s_tr, int(weights.sum())),
-                      np.zeros((0, 6)), kappa)
-    return fit0, deg, cov
+                          estimate, _GROUPS, weights, np.eye(p.n_par), _floors(L), L)
+    fit = _solve(p, RX, tX, RZ, tZ, var, np.zeros(len(_GROUPS), dtype=bool), groups=_GROUPS,
+                 weights=weights, max_iter=0)
+    fit.RX, fit.tX, fit.RZ, fit.tZ = RX, tX, RZ, tZ
+    return fit
+
+
+def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.ndarray,
+             var: np.ndarray, estimate: np.ndarray, weights: np.ndarray, *,
+             refine: bool = True) -> tuple[_Fit, _Degeneracy, np.ndarray]:
+    """The one degeneracy analysis of every solver: fit, find the undetermined directions,
+    fix them to the reference, refit.
+
+    ``refine``: maximum likelihood from the start (X, Z); otherwise the start (a closed
+    form) is kept as it is, only moved along the structurally undetermined directions to
+    the reference, and evaluated there.  Returns the fit, the degeneracy record and the
+    covariance (n_par, n_par).
+    """
+    if refine:
+        fit = _solve(p, RX, tX, RZ, tZ, var, estimate, groups=_GROUPS, weights=weights)
+    else:
+        fit = _evaluate(p, RX, tX, RZ, tZ, var, estimate, weights)
+    L, d = _scales(p, fit.RX, fit.tX)
+    U, kappa, _ = _structural(p, _robot_rotation_noise(fit, estimate, weights))
+    reset = U[kappa < STRUCTURAL_KAPPA]
+    null = None
+    if len(reset):
+        RX, tX, RZ, tZ = _reset(p, fit, reset)
+        if refine:
+            for _ in range(3):
+                null = _constraint_rows(reset, tX, L, p.n_par)
+                fit = _solve(p, RX, tX, RZ, tZ, fit.var, estimate, groups=_GROUPS,
+                             weights=weights, null=null)
+                RX, tX, RZ, tZ = _reset(p, fit, reset)
+                if np.max(np.abs([u @ fit.tX for u in reset])) <= 1e-12 * L:
+                    break
+            fit.RX, fit.tX, fit.RZ, fit.tZ = RX, tX, RZ, tZ
+        else:
+            fit = _evaluate(p, RX, tX, RZ, tZ, fit.var, np.zeros(len(_GROUPS), dtype=bool),
+                            weights)
+        null = _constraint_rows(reset, tX, L, p.n_par)
+    cov, cov_model, sing = _covariance(p, fit, estimate, weights, null, d,
+                                       model_only=not refine)
+    singular = np.zeros((0, 6))
+    if sing.size:
+        xs = (d[:6, None] * sing[:6]).T
+        nrm = np.linalg.norm(xs, axis=1)
+        singular = xs[nrm > 1e-8] / nrm[nrm > 1e-8, None]
+    s_rot, s_tr = _loop_noise(p, fit, weights)
+    m = int(np.count_nonzero(weights))
+    wr, br, wt, bt = _weak(cov[:6, :6], fit.tX, L, s_rot, s_tr, m,
+                           None if fit.serial is None else cov_model[:6, :6])
+    if len(reset) and len(wt):
+        keep_t = np.abs(wt @ reset.T).max(axis=1) < 0.9
+        wt, bt = wt[keep_t], bt[keep_t]
+    deg = _Degeneracy(reset, wr, br, wt, bt, singular, kappa)
+    return fit, deg, cov
 
 
 def _messages(deg: _Degeneracy, frame: str, origin: str, L: float, unit_hint: str = "",

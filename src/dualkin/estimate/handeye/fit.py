@@ -12,7 +12,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._pose import left_update
-from .model import _components, _floors, _initial_variances, _jacobian, _loop, _Problem, _scales
+from .model import (
+    DEGENERACY_TOL,
+    _components,
+    _floors,
+    _initial_variances,
+    _jacobian,
+    _loop,
+    _Problem,
+    _scales,
+)
 
 
 @dataclass
@@ -137,7 +146,7 @@ def _helmert(J: np.ndarray, comps: np.ndarray, r: np.ndarray, var: np.ndarray,
             H = proj @ (JW @ J).sum(axis=0) @ proj
             lam, U = np.linalg.eigh(H)
         WJ = JW.mT
-        keep = lam > 1e-12 * max(float(lam[-1]), 1e-300)
+        keep = lam > DEGENERACY_TOL * max(float(lam[-1]), 1e-300)
         Ui = U[:, keep]
         Hinv = (Ui / lam[keep]) @ Ui.T
         B = WJ @ Hinv @ JW                                # W J H⁻¹ Jᵀ W per station
@@ -219,7 +228,7 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
         H = proj @ (JW @ J).sum(axis=0) @ proj
         g = proj @ np.einsum("nij,nj->i", JW, r)
         lam, U = np.linalg.eigh(H)
-        keep = lam > 1e-12 * max(float(lam[-1]), 1e-300)
+        keep = lam > DEGENERACY_TOL * max(float(lam[-1]), 1e-300)
         Ui = U[:, keep]
         step = -(Ui / lam[keep]) @ (Ui.T @ g)
         # converged by the Newton decrement gᵀH⁺g (the cost still to gain, in χ² units):

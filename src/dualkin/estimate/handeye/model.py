@@ -18,6 +18,13 @@ from ... import _so3
 from ._pose import jl_inv
 from .inputs import _sigma_pair
 
+#: The one cut-off of "not determined": a direction whose eigenvalue, relative to the largest,
+#: is at most this — of the unit-free information matrix of (X, Z) (the Gauss–Newton steps,
+#: the covariances, the directions reported as carrying no information), of the scatter of
+#: the rotation axes (the closed form's planar branch), of the closed forms' least-squares
+#: problems — counts as not determined by the motions.
+DEGENERACY_TOL = 1e-10
+
 #: χ² quantiles of 6 degrees of freedom (one station loop).
 _CHI2_6_95 = 12.591587243743977
 _CHI2_6_999 = 22.457744484825323
