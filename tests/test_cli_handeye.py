@@ -304,22 +304,57 @@ def test_json_ready() -> None:
 
 
 def test_hints_use_command_line_words() -> None:
+    """The library's messages carry the parameters they name (structured hints); the CLI
+    writes them in option syntax, relative to the conventions in use."""
+    from dualkin._hints import Hint, Hinted
     from dualkin.cli.handeye import cli_hints
 
-    text = ("check the pose conventions (robot: gripper2base, camera: target2cam, the setup) "
-            "and look for outliers (robust=True); with setup='eye-to-hand' they close")
-    assert cli_hints(text) == ("check the pose conventions (--robot-pose, --camera-pose, "
-                               "--setup) and look for outliers (--robust); with --setup "
-                               "eye-to-hand they close")
-    inv = ("with the camera poses inverted (cam2target instead of target2cam) they close best; "
-           "also, less well, with the robot poses inverted (base2gripper instead of "
-           "gripper2base), both inverted")
-    assert cli_hints(inv) == ("with --camera-pose cam2target they close best; also, less "
-                              "well, with --robot-pose base2gripper, --robot-pose base2gripper "
-                              "--camera-pose cam2target")
+    text = Hinted("check the pose conventions ",
+                  Hint("conventions", "(robot: gripper2base, camera: target2cam, the setup)",
+                       form="conventions"),
+                  " and look for outliers (", Hint("robust", "robust=True", value=True),
+                  "); with ", Hint("setup", "setup='eye-to-hand'", value="eye-to-hand"),
+                  " they close")
+    assert str(text) == ("check the pose conventions (robot: gripper2base, camera: target2cam, "
+                         "the setup) and look for outliers (robust=True); with "
+                         "setup='eye-to-hand' they close")
+    assert text.spell(cli_hints()) == ("check the pose conventions (--robot-pose, "
+                                       "--camera-pose, --setup) and look for outliers "
+                                       "(--robust); with --setup eye-to-hand they close")
+    inv = Hinted("with ", Hint("camera", "the camera poses inverted", form="inverted"),
+                 " they close best; also, less well, with ",
+                 Hint("robot", "the robot poses inverted", form="inverted"), ", ",
+                 Hint("poses", "both inverted", form="inverted"))
+    assert inv.spell(cli_hints()) == ("with --camera-pose cam2target they close best; also, "
+                                      "less well, with --robot-pose base2gripper, --robot-pose "
+                                      "base2gripper --camera-pose cam2target")
     # relative to the options in use: the other convention is suggested
-    assert "--camera-pose target2cam" in cli_hints(inv, "base2gripper", "cam2target")
-    assert "--robot-pose gripper2base" in cli_hints(inv, "base2gripper", "cam2target")
+    assert "--camera-pose target2cam" in inv.spell(cli_hints("base2gripper", "cam2target"))
+    assert "--robot-pose gripper2base" in inv.spell(cli_hints("base2gripper", "cam2target"))
+    # units: the library's radians are the option's degrees
+    rad = Hinted(Hint("rotation_sigma", "rotation_sigma is in radians", unit="rad",
+                      form="unit"))
+    assert rad.spell(cli_hints()) == "--rotation-sigma is in degrees"
+    # a reader's hint names the option of the file it read
+    fmt = Hinted(Hint("fmt", "fmt='tum'", value="tum"), " needs 8 numbers a row")
+    assert fmt.spell(cli_hints(file="camera")) == "--camera-format tum needs 8 numbers a row"
+
+
+def test_library_messages_carry_their_hints() -> None:
+    """What the library says is hinted where it names a parameter: the loop-closure note,
+    the given-noise note (warnings and result messages alike)."""
+    from dualkin._hints import Hinted
+
+    d = simulate_hand_eye(15, seed=3)
+    with pytest.warns(dk.LoopClosureWarning) as rec:
+        res = dk.calibrate_hand_eye(d.robot, d.camera.inv())
+    msg = next(w.message.args[0] for w in rec if issubclass(w.category, dk.LoopClosureWarning))
+    assert isinstance(msg, Hinted) and {h.param for h in msg.hints} >= {"camera"}
+    assert isinstance(res.messages[-1], Hinted) and "camera poses inverted" in res.messages[-1]
+    with pytest.warns(dk.DataWarning) as rec:
+        dk.calibrate_hand_eye(d.robot, d.camera, rotation_sigma=1e-5, translation_sigma=1e-3)
+    msg = next(w.message.args[0] for w in rec if issubclass(w.category, dk.DataWarning))
+    assert [(h.param, h.unit) for h in msg.hints] == [("rotation_sigma", "rad")]
 
 
 def test_loop_closure_hint_in_command_line_words(capsys, tmp_path: Path) -> None:

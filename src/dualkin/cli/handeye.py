@@ -17,8 +17,8 @@ import argparse
 import json
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -78,7 +78,7 @@ def add_parser(sub: Any) -> None:
     ph.add_argument("--max-offset", type=nonnegative_float, default=None, metavar="S",
                     help="time-stamped files: largest clock offset searched (seconds); an "
                     "offset found at this bound is an error; 0: the clocks agree (no search)")
-    ph.add_argument("--time-unit", choices=tuple(TIME_UNITS), default="s",
+    ph.add_argument("--time-unit", choices=TIME_UNITS, default="s",
                     help="time-stamped files: the unit of the time column of both files "
                     "(default s; ROS/epoch nanosecond stamps: ns)")
     ph.add_argument("--every", type=number(int, 1, strict=False), default=1, metavar="K",
@@ -90,182 +90,69 @@ def add_parser(sub: Any) -> None:
 
 
 # ---------------------------------------------------------------- reading
-#: The time units of ``--time-unit``, in seconds.
-TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
-
-#: Time stamps (in seconds) beyond this, or a median step beyond MAX_STEP_S, are not seconds:
-#: 1e11 s is 3000 years (epoch milliseconds are about 1.7e12), 1e6 s is 11 days.
-MAX_TIME_S = 1e11
-MAX_STEP_S = 1e6
+#: The time units of ``--time-unit`` (those of :func:`dualkin.io.poses.read_pose_stream`).
+TIME_UNITS = ("s", "ms", "us", "ns")
 
 
-def _plausible(t_s: np.ndarray) -> tuple[bool, float, float]:
-    big = float(np.max(np.abs(t_s))) if t_s.size else 0.0
-    d = np.diff(t_s)
-    d = d[d > 0]
-    step = float(np.median(d)) if d.size else 0.0
-    return big <= MAX_TIME_S and step <= MAX_STEP_S, big, step
+def _read(path_s: str, fmt: str, name: str, time_unit: str = "s") -> Any:
+    """A :class:`~dualkin.io.poses.PoseStream` from a pose file; its notes are printed."""
+    from ..io.poses import read_pose_stream
 
-
-def check_time_unit(t_raw: np.ndarray, unit: str, what: str) -> np.ndarray:
-    """Time stamps in seconds; a CLIError when they cannot be seconds (ns read as s …).
-
-    The message names the unit that makes them plausible whose median step is
-    nearest 30 ms (a pose stream's).
-    """
-    t_s = t_raw * TIME_UNITS[unit]
-    ok, big, step = _plausible(t_s)
-    if ok:
-        return t_s
-    fits = []
-    for u, f in TIME_UNITS.items():
-        good, _, st = _plausible(t_raw * f)
-        if good:
-            fits.append((abs(math.log10(st / 0.03)) if st > 0 else math.inf, u))
-    hint = (f"; if they are {_UNIT_NAMES[min(fits)[1]]}, give --time-unit {min(fits)[1]}"
-            if fits else "")
-    raise CLIError(f"{what}: the time stamps do not look like {_UNIT_NAMES[unit]} "
-                   f"(--time-unit {unit}): they reach {big:.3g} s, median step {step:.3g} s"
-                   f"{hint}")
-
-
-_UNIT_NAMES = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "ns": "nanoseconds"}
-
-
-#: Notes of the readers (sorted or dropped rows), printed with the report.
-_NOTES: list[str] = []
-
-
-#: Rotation blocks of pose files that are orthogonal only to this (numbers printed with
-#: few decimals) are projected to the nearest rotation, with a note; worse ones are errors.
-TEXT_ROTATION_TOL = 1e-3
-
-
-def _from_matrices(M: np.ndarray, name: str, path: Path) -> Any:
-    """Displacements from 4x4 matrices of a pose file: exact rotations as they are,
-    rounded ones (printed with a few decimals) projected to the nearest rotation."""
-    from ..errors import NotOrthogonalError
-    from ..kinematics import Displacement
-
-    try:
-        return Displacement.from_matrix(M)
-    except NotOrthogonalError as e:
-        exact = e
-    M = np.asarray(M, dtype=np.float64)
-    Q = M[..., :3, :3]
-    dev = np.abs(np.swapaxes(Q, -1, -2) @ Q - np.eye(3)).max(axis=(-2, -1))
-    det = np.linalg.det(Q)
-    bottom = np.abs(M[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=-1)
-    ok = (dev <= TEXT_ROTATION_TOL) & (det > 0) & (bottom <= TEXT_ROTATION_TOL)
-    if not np.all(ok):
-        k = int(np.flatnonzero(~ok)[0])
-        raise CLIError(f"{name} '{path}': pose {k + 1} is not a rigid displacement "
-                       f"(max|QᵀQ − I| = {dev[k]:.3g}, det Q = {det[k]:.3g}, bottom row off by "
-                       f"{bottom[k]:.3g}; {exact})") from exact
-    _NOTES.append(f"{name} '{path}': {int((dev > 1e-6).sum())} rotation block(s) orthogonal "
-                  f"only to {float(dev.max()):.2g} (numbers rounded in the file): projected to "
-                  "the nearest rotations")
-    return Displacement.from_matrix(np.where(np.isfinite(M), M, np.nan), project=True)
-
-
-def _read(path_s: str, fmt: str, name: str, time_unit: str = "s"
-          ) -> tuple[np.ndarray | None, Any]:
-    """(times in seconds or None, Displacement batch) from a pose file."""
-    from ..io import read_poses
-    from ..io._common import check_values
-    from ..io.poses import matrix_rows, read_number_rows
-    from ..kinematics import Displacement
-
-    path = Path(path_s)
-    suffix = path.suffix.lower()
-    if suffix not in (".npy", ".csv", ".txt"):
-        raise CLIError(f"{name} '{path}': unknown pose file type {suffix or '(none)'!r}; "
-                       "use .npy, .csv or .txt")
-    if suffix == ".npy":
-        if fmt in ("tum", "quat"):
-            raise CLIError(f"{name} '{path}': a .npy file holds 4x4 matrices, not {fmt} rows")
-        return None, _from_matrices(read_poses(path), name, path)
-    rows, lines = read_number_rows(path)
-    width = rows.shape[1]
-    if fmt == "auto":
-        fmt = {16: "matrix", 12: "matrix", 8: "tum", 7: "quat"}.get(width, "")
-        if not fmt:
-            raise CLIError(f"{name} '{path}': rows of {width} numbers; expected 16 or 12 (4x4 "
-                           "matrix), 8 (t x y z qx qy qz qw) or 7 (x y z qx qy qz qw)")
-    if fmt == "matrix":
-        return None, _from_matrices(matrix_rows(rows, lines, f"cannot read '{path}' as poses"),
-                                    name, path)
-    need = 8 if fmt == "tum" else 7
-    if width != need:
-        raise CLIError(f"{name} '{path}': --{name}-format {fmt} needs {need} numbers a row, the "
-                       f"file has {width}")
-    t = rows[:, 0] if fmt == "tum" else None
-    if t is not None and np.any(np.diff(t) < 0):
-        # recordings replayed from bags repeat rows: sort by time, drop exact duplicates
-        order = np.argsort(t, kind="stable")
-        rows, lines = rows[order], lines[order]
-        same = np.concatenate([[False], (rows[1:] == rows[:-1]).all(axis=1)])
-        n_back = int((np.diff(t) < 0).sum())
-        rows, lines = rows[~same], lines[~same]
-        t = rows[:, 0]
-        _NOTES.append(f"{name} '{path}': {n_back} time step(s) go backwards; rows sorted by "
-                      f"time and {int(same.sum())} exact duplicate row(s) dropped")
-    check_values(rows[:, width - 7:], f"cannot read '{path}' as poses", lines.tolist())
-    if t is not None:
-        if not np.all(np.isfinite(t)):
-            k = int(np.flatnonzero(~np.isfinite(t))[0])
-            raise CLIError(f"{name} '{path}': line {int(lines[k])} has no finite time "
-                           f"({t[k]})")
-        t = check_time_unit(t, time_unit, f"{name} '{path}'")
-    xyz = rows[:, width - 7: width - 4]
-    q = rows[:, width - 4:]
-    norm = np.linalg.norm(q, axis=1)
-    bad = ~(np.isfinite(norm) & (norm > 0.5) & (norm < 1.5))
-    if np.any(bad):
-        k = int(np.flatnonzero(bad)[0])
-        raise CLIError(f"{name} '{path}': line {int(lines[k])} does not hold a unit quaternion "
-                       f"(norm {norm[k]:.3g})")
-    return t, Displacement.from_quaternion_translation(q / norm[:, None], xyz,
-                                                       scalar_first=False)
+    stream = read_pose_stream(path_s, fmt, time_unit=time_unit, what=f"{name} '{path_s}'")
+    for note in stream.notes:
+        print(note)
+    return stream
 
 
 # ---------------------------------------------------------------- messages
-def cli_hints(text: str, robot_pose: str = "gripper2base", camera_pose: str = "target2cam"
-              ) -> str:
-    """The library's hints in command-line words: ``robust=True`` → ``--robust`` …
+def cli_hints(robot_pose: str = "gripper2base", camera_pose: str = "target2cam",
+              file: str = "robot") -> Callable[[Any], str]:
+    """How the command line writes a parameter the library names (a
+    :class:`dualkin._hints.Hint`): ``robust=True`` → ``--robust`` …
 
-    The inverted conventions the library suggests are relative to the poses it was
-    given, i.e. to the ``--robot-pose`` / ``--camera-pose`` in use: "the camera poses
-    inverted" is the other ``--camera-pose``.
+    The inverted conventions the library suggests are relative to the poses it was given,
+    i.e. to the ``--robot-pose`` / ``--camera-pose`` in use: "the camera poses inverted" is
+    the other ``--camera-pose``; ``file``: which file a reader's hint is about.
 
     Examples
     --------
-    >>> cli_hints("check the setup (setup='eye-to-hand') and look for outliers (robust=True)")
-    'check the setup (--setup eye-to-hand) and look for outliers (--robust)'
-    >>> cli_hints("with the camera poses inverted (cam2target instead of target2cam) they "
-    ...           "close best", camera_pose="cam2target")
-    'with --camera-pose target2cam they close best'
+    >>> from dualkin._hints import Hint, Hinted
+    >>> m = Hinted("look for outliers (", Hint("robust", "robust=True", value=True), "); "
+    ...            "with ", Hint("setup", "setup='eye-to-hand'", value="eye-to-hand"))
+    >>> m.spell(cli_hints())
+    'look for outliers (--robust); with --setup eye-to-hand'
+    >>> Hinted(Hint("camera", "the camera poses inverted", form="inverted")).spell(
+    ...     cli_hints(camera_pose="cam2target"))
+    '--camera-pose target2cam'
     """
     other_r = "base2gripper" if robot_pose == "gripper2base" else "gripper2base"
     other_c = "cam2target" if camera_pose == "target2cam" else "target2cam"
-    for old, new in (
-        ("the camera poses inverted (cam2target instead of target2cam)",
-         f"--camera-pose {other_c}"),
-        ("the robot poses inverted (base2gripper instead of gripper2base)",
-         f"--robot-pose {other_r}"),
-        ("both inverted", f"--robot-pose {other_r} --camera-pose {other_c}"),
-        ("(robot: gripper2base, camera: target2cam, the setup)",
-         "(--robot-pose, --camera-pose, --setup)"),
-        ("setup='eye-to-hand'", "--setup eye-to-hand"),
-        ("setup='eye-in-hand'", "--setup eye-in-hand"),
-        ("robust=True", "--robust"),
-        ("rotation_sigma is in radians", "--rotation-sigma is in degrees"),
-        ("method='dual-tensor'", "--method dual-tensor"),
-        ("rotation_sigma=", "--rotation-sigma"),
-        ("translation_sigma=", "--translation-sigma"),
-    ):
-        text = text.replace(old, new)
-    return text
+
+    def words(h: Any) -> str:
+        if h.form == "inverted":
+            return {"robot": f"--robot-pose {other_r}", "camera": f"--camera-pose {other_c}",
+                    "poses": f"--robot-pose {other_r} --camera-pose {other_c}"}[h.param]
+        if h.form == "conventions":
+            return "(--robot-pose, --camera-pose, --setup)"
+        if h.param == "rotation_sigma" and h.form == "unit":
+            return "--rotation-sigma is in degrees"
+        option = {"fmt": f"--{file}-format"}.get(h.param, "--" + h.param.replace("_", "-"))
+        if h.form == "name" or h.value is None:
+            return option
+        if h.value is True:
+            return option
+        return f"{option} {h.value}"
+
+    return words
+
+
+def spell(text: Any, words: Callable[[Any], str]) -> str:
+    """A library message (an exception, a warning's message or text) in command-line words."""
+    from .._hints import spelled
+
+    if isinstance(text, BaseException) and text.args:
+        return spelled(text.args[0], words) if len(text.args) == 1 else str(text)
+    return spelled(text, words)
 
 
 def align_words(text: str) -> str:
@@ -332,17 +219,21 @@ class HandEyeArgs:
 
 def _cmd_handeye(ns: argparse.Namespace) -> int:
     args = typed(HandEyeArgs, ns)
-    from ..errors import DegenerateMotionWarning
+    from ..errors import DataFileError, DegenerateMotionWarning
     from ..estimate import align_streams, calibrate_hand_eye
     from ..io import atomic_write_text
 
     out = check_output(args.output, [args.robot, args.camera], args.force,
                        suffixes=(".json",))
-    t_r, robot = _read(args.robot, args.robot_format, "robot", args.time_unit)
-    t_c, camera = _read(args.camera, args.camera_format, "camera", args.time_unit)
-    for note in _NOTES:
-        print(note)
-    _NOTES.clear()
+    try:
+        rs = _read(args.robot, args.robot_format, "robot", args.time_unit)
+    except DataFileError as exc:
+        raise CLIError(spell(exc, cli_hints(file="robot"))) from None
+    try:
+        cs = _read(args.camera, args.camera_format, "camera", args.time_unit)
+    except DataFileError as exc:
+        raise CLIError(spell(exc, cli_hints(file="camera"))) from None
+    t_r, robot, t_c, camera = rs.times, rs.poses, cs.times, cs.poses
     if args.robot_pose == "base2gripper":
         robot = robot.inv()
     if args.camera_pose == "cam2target":
@@ -383,8 +274,7 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
             robot, camera = robot[finite], camera[finite]
     rot_sigma = None if args.rotation_sigma is None else math.radians(args.rotation_sigma)
 
-    def hints(text: str) -> str:
-        return cli_hints(text, args.robot_pose, args.camera_pose)
+    words = cli_hints(args.robot_pose, args.camera_pose)
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DegenerateMotionWarning)
@@ -394,13 +284,13 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
                                      translation_sigma=args.translation_sigma,
                                      method=args.method)
         except ValueError as exc:  # the library's errors, in option syntax
-            raise CLIError(hints(str(exc))) from None
+            raise CLIError(spell(exc, words)) from None
     for w in caught:  # the degeneracy is reported in the summary; other warnings pass on
         if not issubclass(w.category, DegenerateMotionWarning):
-            warnings.warn_explicit(hints(str(w.message)), w.category, w.filename, w.lineno)
-    print(hints(res.summary(unit)))
+            warnings.warn_explicit(spell(w.message, words), w.category, w.filename, w.lineno)
+    print(res.summary(unit, spell=words))
     if out is not None:
-        doc = json_ready(_as_json(res, unit, align, args, hints))
+        doc = json_ready(_as_json(res, unit, align, args, words))
         atomic_write_text(out, json.dumps(doc, indent=1, allow_nan=False) + "\n",
                           force=args.force)
         print(f"wrote {out}")
@@ -428,7 +318,9 @@ def _as_json(res: Any, unit: str, align: Any, args: Any,
 
     names = (("cam2gripper", "target2base") if res.setup == "eye-in-hand"
              else ("cam2base", "target2gripper"))
-    text = hints or (lambda m: m)
+    def text(m: Any) -> str:
+        return spell(m, hints) if hints is not None else str(m)
+
     doc: dict[str, Any] = {
         "setup": res.setup,
         "units": unit,

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import math
 import re
+from dataclasses import dataclass
 from io import BytesIO
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import DataFileError
+from .._hints import Hint, Hinted
+from ..errors import DataFileError, NotOrthogonalError
 from ._common import (
     PathLike,
     cells_to_array,
@@ -21,6 +25,9 @@ from ._common import (
     show_path,
 )
 from .atomic import atomic_write_bytes, atomic_write_text
+
+if TYPE_CHECKING:
+    from ..kinematics.displacement import Displacement
 
 __all__ = ["MAX_POSE_TEXT_BYTES", "POSE_COLUMNS", "read_poses", "write_poses"]
 
@@ -321,3 +328,220 @@ def write_poses(path: PathLike, T: ArrayLike, *, force: bool = False) -> None:
             f"cannot write '{path}': unknown pose file type {suffix or '(none)'!r}; "
             "supported: .npy, .csv, .txt"
         )
+
+
+# ---------------------------------------------------------------- pose streams
+#: The time units of time-stamped pose files, in seconds.
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+
+#: Time stamps (in seconds) beyond this, or a median step beyond MAX_STEP_S, are not seconds:
+#: 1e11 s is 3000 years (epoch milliseconds are about 1.7e12), 1e6 s is 11 days.
+MAX_TIME_S = 1e11
+MAX_STEP_S = 1e6
+
+_UNIT_NAMES = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "ns": "nanoseconds"}
+
+#: Rotation blocks of pose files that are orthogonal only to this (numbers printed with
+#: few decimals) are projected to the nearest rotation, with a note; worse ones are errors.
+TEXT_ROTATION_TOL = 1e-3
+
+#: The pose formats of :func:`read_pose_stream`.
+POSE_FORMATS = ("auto", "matrix", "tum", "quat")
+
+
+def _plausible(t_s: np.ndarray) -> tuple[bool, float, float]:
+    big = float(np.max(np.abs(t_s))) if t_s.size else 0.0
+    d = np.diff(t_s)
+    d = d[d > 0]
+    step = float(np.median(d)) if d.size else 0.0
+    return big <= MAX_TIME_S and step <= MAX_STEP_S, big, step
+
+
+def _time_unit_hint(unit: str) -> Hint:
+    return Hint("time_unit", f"time_unit={unit!r}", value=unit)
+
+
+def check_time_unit(t_raw: np.ndarray, unit: str, what: str) -> np.ndarray:
+    """Time stamps in seconds from stamps in ``unit`` (a key of :data:`TIME_UNITS`).
+
+    A :class:`~dualkin.errors.DataFileError` when they cannot be seconds (nanoseconds read
+    as seconds …); its message names the unit that makes them plausible whose median step
+    is nearest 30 ms (a pose stream's), as a hint on ``time_unit``.
+    """
+    t_s = t_raw * TIME_UNITS[unit]
+    ok, big, step = _plausible(t_s)
+    if ok:
+        return t_s
+    fits = []
+    for u, f in TIME_UNITS.items():
+        good, _, st = _plausible(t_raw * f)
+        if good:
+            fits.append((abs(math.log10(st / 0.03)) if st > 0 else math.inf, u))
+    hint: tuple[str | Hint, ...] = ()
+    if fits:
+        best = min(fits)[1]
+        hint = (f"; if they are {_UNIT_NAMES[best]}, give ", _time_unit_hint(best))
+    raise DataFileError(Hinted(
+        f"{what}: the time stamps do not look like {_UNIT_NAMES[unit]} (",
+        _time_unit_hint(unit), f"): they reach {big:.3g} s, median step {step:.3g} s", *hint))
+
+
+def poses_from_matrices(M: np.ndarray, what: str) -> tuple[Displacement, str | None]:
+    """Displacements from the 4x4 matrices of a pose file, and a note or None.
+
+    Exact rotations are taken as they are; rotation blocks orthogonal only to
+    :data:`TEXT_ROTATION_TOL` (numbers printed with a few decimals) are projected to the
+    nearest rotation, which the note says; worse ones are a DataFileError naming the pose.
+    """
+    from ..kinematics.displacement import Displacement
+
+    try:
+        return Displacement.from_matrix(M), None
+    except NotOrthogonalError as e:
+        exact = e
+    M = np.asarray(M, dtype=np.float64)
+    Q = M[..., :3, :3]
+    dev = np.abs(np.swapaxes(Q, -1, -2) @ Q - np.eye(3)).max(axis=(-2, -1))
+    det = np.linalg.det(Q)
+    bottom = np.abs(M[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=-1)
+    ok = (dev <= TEXT_ROTATION_TOL) & (det > 0) & (bottom <= TEXT_ROTATION_TOL)
+    if not np.all(ok):
+        k = int(np.flatnonzero(~ok)[0])
+        raise DataFileError(f"{what}: pose {k + 1} is not a rigid displacement "
+                            f"(max|QᵀQ − I| = {dev[k]:.3g}, det Q = {det[k]:.3g}, bottom row "
+                            f"off by {bottom[k]:.3g}; {exact})") from exact
+    note = (f"{what}: {int((dev > 1e-6).sum())} rotation block(s) orthogonal only to "
+            f"{float(dev.max()):.2g} (numbers rounded in the file): projected to the nearest "
+            "rotations")
+    return Displacement.from_matrix(np.where(np.isfinite(M), M, np.nan), project=True), note
+
+
+@dataclass(frozen=True)
+class PoseStream:
+    """What :func:`read_pose_stream` read.
+
+    Attributes
+    ----------
+    times : ndarray, shape (N,), or None
+        Time stamps in seconds (time-stamped rows), else None.
+    poses : Displacement, batch shape (N,)
+    notes : tuple of str
+        What the reader did to the rows (sorted them, dropped duplicates, projected rounded
+        rotations), one sentence each, naming the file.
+    """
+
+    times: np.ndarray | None
+    poses: Displacement
+    notes: tuple[str, ...] = ()
+
+
+def _fmt_hint(fmt: str) -> Hint:
+    return Hint("fmt", f"fmt={fmt!r}", value=fmt)
+
+
+def read_pose_stream(path: PathLike, fmt: str = "auto", *, time_unit: str = "s",
+                     what: str | None = None) -> PoseStream:
+    """Poses (and time stamps) from a pose file of any of the usual layouts.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.npy`` (4x4 matrices, as :func:`read_poses`), or ``.csv`` / ``.txt`` rows (as
+        :func:`read_number_rows`) of 16 or 12 numbers (a 4x4 matrix row-major, or its top
+        three rows), 8 (``t x y z qx qy qz qw``, time-stamped, TUM) or 7
+        (``x y z qx qy qz qw``).
+    fmt : {"auto", "matrix", "tum", "quat"}
+        The row layout; ``"auto"`` from the number of columns.
+    time_unit : {"s", "ms", "us", "ns"}
+        The unit of the time column; stamps that cannot be in it are an error that names
+        the unit they fit.
+    what : str, optional
+        How messages name the file (default ``'<path>'``).
+
+    Returns
+    -------
+    PoseStream
+        Time-stamped rows that go backwards are sorted by time and exact duplicates
+        dropped (recordings replayed from bags repeat rows); matrices rounded in the file
+        are projected to the nearest rotation; both are said in ``notes``.
+
+    Raises
+    ------
+    DataFileError
+        Unknown file type, a layout that does not fit the file, a line that is not
+        numbers, non-finite times, a quaternion that is not of unit norm (within 0.5), a
+        matrix that is not a rigid displacement.  Messages that name ``fmt`` or
+        ``time_unit`` carry them as hints (:mod:`dualkin._hints`).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "p.txt"
+    >>> _ = f.write_text("0.1 1 2 3 0 0 0 1\\n0.0 1 2 3 0 0 0 1\\n")
+    >>> s = read_pose_stream(f)
+    >>> s.times, s.poses.shape, len(s.notes)
+    (array([0. , 0.1]), (2,), 1)
+    """
+    from ..kinematics.displacement import Displacement
+
+    p = Path(path)
+    name = what if what is not None else f"'{show_path(path)}'"
+    suffix = p.suffix.lower()
+    if suffix not in (".npy", *_TEXT_SUFFIXES):
+        raise DataFileError(f"{name}: unknown pose file type {suffix or '(none)'!r}; "
+                            "use .npy, .csv or .txt")
+    if fmt not in POSE_FORMATS:
+        raise ValueError(f"read_pose_stream: fmt must be one of {POSE_FORMATS}, got {fmt!r}")
+    if time_unit not in TIME_UNITS:
+        raise ValueError(f"read_pose_stream: time_unit must be one of {tuple(TIME_UNITS)}, "
+                         f"got {time_unit!r}")
+    if suffix == ".npy":
+        if fmt in ("tum", "quat"):
+            raise DataFileError(Hinted(f"{name}: a .npy file holds 4x4 matrices, not ",
+                                       _fmt_hint(fmt), " rows"))
+        D, note = poses_from_matrices(read_poses(p), name)
+        return PoseStream(None, D, () if note is None else (note,))
+    rows, lines = read_number_rows(p)
+    width = rows.shape[1]
+    if fmt == "auto":
+        fmt = {16: "matrix", 12: "matrix", 8: "tum", 7: "quat"}.get(width, "")
+        if not fmt:
+            raise DataFileError(f"{name}: rows of {width} numbers; expected 16 or 12 (4x4 "
+                                "matrix), 8 (t x y z qx qy qz qw) or 7 (x y z qx qy qz qw)")
+    if fmt == "matrix":
+        D, note = poses_from_matrices(
+            matrix_rows(rows, lines, f"cannot read '{show_path(path)}' as poses"), name)
+        return PoseStream(None, D, () if note is None else (note,))
+    need = 8 if fmt == "tum" else 7
+    if width != need:
+        raise DataFileError(Hinted(f"{name}: ", _fmt_hint(fmt), f" needs {need} numbers a row, "
+                                   f"the file has {width}"))
+    notes: list[str] = []
+    t = rows[:, 0] if fmt == "tum" else None
+    if t is not None and np.any(np.diff(t) < 0):
+        # recordings replayed from bags repeat rows: sort by time, drop exact duplicates
+        order = np.argsort(t, kind="stable")
+        rows, lines = rows[order], lines[order]
+        same = np.concatenate([[False], (rows[1:] == rows[:-1]).all(axis=1)])
+        n_back = int((np.diff(t) < 0).sum())
+        rows, lines = rows[~same], lines[~same]
+        t = rows[:, 0]
+        notes.append(f"{name}: {n_back} time step(s) go backwards; rows sorted by time and "
+                     f"{int(same.sum())} exact duplicate row(s) dropped")
+    check_values(rows[:, width - 7:], f"cannot read '{show_path(path)}' as poses",
+                 lines.tolist())
+    if t is not None:
+        if not np.all(np.isfinite(t)):
+            k = int(np.flatnonzero(~np.isfinite(t))[0])
+            raise DataFileError(f"{name}: line {int(lines[k])} has no finite time ({t[k]})")
+        t = check_time_unit(t, time_unit, name)
+    xyz = rows[:, width - 7: width - 4]
+    q = rows[:, width - 4:]
+    norm = np.linalg.norm(q, axis=1)
+    bad = ~(np.isfinite(norm) & (norm > 0.5) & (norm < 1.5))
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        raise DataFileError(f"{name}: line {int(lines[k])} does not hold a unit quaternion "
+                            f"(norm {norm[k]:.3g})")
+    D = Displacement.from_quaternion_translation(q / norm[:, None], xyz, scalar_first=False)
+    return PoseStream(t, D, tuple(notes))

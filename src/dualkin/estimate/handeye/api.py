@@ -9,6 +9,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ... import _se3
+from ..._hints import Hinted
 from ...errors import DegenerateMotionWarning, LoopClosureWarning
 from ...kinematics.displacement import Displacement
 from .closed_form import _dual_polar_axxb, _solve_lines
@@ -154,10 +155,10 @@ def calibrate_hand_eye(robot: Any, camera: Any, *, setup: Setup = "eye-in-hand",
         msgs = tuple(caveat + m for m in msgs)
     for category, text in out.said:
         if note and issubclass(category, DegenerateMotionWarning):
-            text = text.replace("calibrate_hand_eye: ", "calibrate_hand_eye: " + caveat, 1)
+            text = "calibrate_hand_eye: " + caveat + text.removeprefix("calibrate_hand_eye: ")
         warnings.warn(text, category, stacklevel=2)
     if note:
-        warnings.warn(f"calibrate_hand_eye: {note}", LoopClosureWarning, stacklevel=2)
+        warnings.warn(Hinted("calibrate_hand_eye: ", note), LoopClosureWarning, stacklevel=2)
         msgs = (*msgs, note)
     return HandEyeResult(
         X=Displacement._new(np.ascontiguousarray(fit.RX), np.ascontiguousarray(fit.tX)),

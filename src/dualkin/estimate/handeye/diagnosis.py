@@ -8,12 +8,20 @@ from typing import Any
 
 import numpy as np
 
+from ..._hints import Hint, Hinted
 from ...kinematics.displacement import Displacement
 from .fit import _Fit
 from .model import _components, _loop, _Problem
 
 #: Given noise levels more than this factor away from what the loops show are said.
 GIVEN_NOISE_FACTOR = 5.0
+
+#: "robust=True", as a hint.
+_ROBUST = Hint("robust", "robust=True", value=True)
+
+
+#: "rotation_sigma is in radians", as a hint (the command line takes degrees).
+_RADIANS = Hint("rotation_sigma", "rotation_sigma is in radians", unit="rad", form="unit")
 
 
 def _given_noise_note(p: _Problem, fit: _Fit, weights: np.ndarray, rotation: bool = True,
@@ -42,11 +50,11 @@ def _given_noise_note(p: _Problem, fit: _Fit, weights: np.ndarray, rotation: boo
         return ""
     sr = np.degrees(np.sqrt(fit.var[[0, 2]]))
     st = np.sqrt(fit.var[[1, 3]])
-    return (f"the loops scatter unlike the given noise levels ({' and '.join(parts)} what "
-            f"they predict; given: rotation {sr[0]:.3g} / {sr[1]:.3g} deg, translation "
-            f"{st[0]:.3g} / {st[1]:.3g} per axis for robot / camera — rotation_sigma is in "
-            f"radians); the weights and the degeneracy tests rely on them: give levels that "
-            f"fit, or leave them out to have them estimated")
+    return Hinted(f"the loops scatter unlike the given noise levels ({' and '.join(parts)} what "
+                  f"they predict; given: rotation {sr[0]:.3g} / {sr[1]:.3g} deg, translation "
+                  f"{st[0]:.3g} / {st[1]:.3g} per axis for robot / camera — ", _RADIANS,
+                  "); the weights and the degeneracy tests rely on them: give levels that "
+                  "fit, or leave them out to have them estimated")
 
 
 #: Loop residuals beyond which the stations are said not to close (pose noise of real set-ups
@@ -77,14 +85,16 @@ def _loop_closure(refit: Callable[..., Any], robot: Any, camera: Any, setup: str
     R = robot if isinstance(robot, Displacement) else Displacement.from_matrix(robot)
     C = camera if isinstance(camera, Displacement) else Displacement.from_matrix(camera)
     other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
-    tries = [("the noise levels estimated instead of given", R, C, setup)] if noise_given else []
+    tries: list[tuple[str, Any, Any, str]] = (
+        [("the noise levels estimated instead of given", R, C, setup)] if noise_given else [])
     if method == "dual-tensor":
         tries.insert(0, ("the maximum-likelihood refinement", R, C, setup))
-    tries += [("the camera poses inverted (cam2target instead of target2cam)", R, C.inv(), setup),
-             ("the robot poses inverted (base2gripper instead of gripper2base)", R.inv(), C,
-              setup),
-             ("both inverted", R.inv(), C.inv(), setup),
-             (f"setup={other!r}", R, C, other)]
+    tries += [(Hinted(Hint("camera", "the camera poses inverted (cam2target instead of "
+                           "target2cam)", form="inverted")), R, C.inv(), setup),
+              (Hinted(Hint("robot", "the robot poses inverted (base2gripper instead of "
+                           "gripper2base)", form="inverted")), R.inv(), C, setup),
+              (Hinted(Hint("poses", "both inverted", form="inverted")), R.inv(), C.inv(), setup),
+              (Hinted(Hint("setup", f"setup={other!r}", value=other)), R, C, other)]
     closing = []
     for label, Ri, Ci, su in tries:
         try:
@@ -100,27 +110,32 @@ def _loop_closure(refit: Callable[..., Any], robot: Any, camera: Any, setup: str
             # camera: rank by rotation plus translation relative to the camera distance
             score = a_rot + (a_tr / scale if scale > 0 else 0.0)
             closing.append((score, label, a_rot, a_tr))
-    closing.sort()
+    closing.sort(key=lambda c: c[0])
     text = (f"the station loops do not close: RMS residuals {np.degrees(r_rot):.3g} deg and "
             f"{r_tr:.3g} (length unit), far above what pose noise gives")
     ml = [c for c in closing if c[1] == "the maximum-likelihood refinement"]
     if ml:
         _, _, a_rot, a_tr = ml[0]
-        return text + (f"; with the maximum-likelihood refinement (method='ml') they close "
-                       f"({np.degrees(a_rot):.3g} deg, {a_tr:.3g}): the closed form alone does "
-                       "not fit these motions")
+        return Hinted(text, "; with the maximum-likelihood refinement (",
+                      Hint("method", "method='ml'", value="ml"),
+                      f") they close ({np.degrees(a_rot):.3g} deg, {a_tr:.3g}): the closed form "
+                      "alone does not fit these motions")
     same = [c for c in closing if c[1].startswith("the noise levels estimated")]
     if same:
         _, _, a_rot, a_tr = same[0]
-        return text + (f"; with the noise levels estimated instead of given they close "
-                       f"({np.degrees(a_rot):.3g} deg, {a_tr:.3g}): the given noise levels "
-                       "do not fit the poses (rotation_sigma is in radians)")
+        return Hinted(text, f"; with the noise levels estimated instead of given they close "
+                      f"({np.degrees(a_rot):.3g} deg, {a_tr:.3g}): the given noise levels "
+                      "do not fit the poses (", _RADIANS, ")")
     if closing:
         _, label, a_rot, a_tr = closing[0]
-        text += (f"; with {label} they close best ({np.degrees(a_rot):.3g} deg, {a_tr:.3g})")
+        out = Hinted(text, "; with ", label,
+                     f" they close best ({np.degrees(a_rot):.3g} deg, {a_tr:.3g})")
         if len(closing) > 1:
-            text += "; also, less well, with " + ", ".join(
-                f"{lab} ({np.degrees(ar):.3g} deg, {at:.3g})" for _, lab, ar, at in closing[1:])
-        return text + ": check the pose conventions"
-    return text + ("; check the pose conventions (robot: gripper2base, camera: target2cam, "
-                   "the setup) and look for outliers (robust=True)")
+            out = Hinted(out, "; also, less well, with ", Hinted.join_all(", ", (
+                Hinted(lab, f" ({np.degrees(ar):.3g} deg, {at:.3g})")
+                for _, lab, ar, at in closing[1:])))
+        return Hinted(out, ": check the pose conventions")
+    return Hinted(text, "; check the pose conventions ",
+                  Hint("conventions", "(robot: gripper2base, camera: target2cam, the setup)",
+                       form="conventions"),
+                  " and look for outliers (", _ROBUST, ")")

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from ... import _so3
+from ..._hints import Hint, spelled
 from ..._validate import freeze
 from ...kinematics.displacement import Displacement
 from .covariance import _translation_cov
@@ -171,13 +173,17 @@ class HandEyeResult:
         trans = z * np.sqrt(np.clip(np.diag(Ct), 0.0, None))
         return rot, trans
 
-    def summary(self, unit: str = "") -> str:
+    def summary(self, unit: str = "", *, spell: Callable[[Hint], str] | None = None) -> str:
         """A plain-text report: X and Z with 95 % bounds, residuals, inliers, degeneracy.
 
         Parameters
         ----------
         unit : str
             Name of the length unit, for the text only (e.g. ``"mm"``).
+        spell : callable, optional
+            How the messages write the parameters they name (a :class:`dualkin._hints.Hint`
+            to words); default the library's keywords (``robust=True``).  The command
+            line gives its options.
 
         Examples
         --------
@@ -249,10 +255,10 @@ class HandEyeResult:
         others = [m for m in self.messages if m not in loops]
         if self.degenerate:
             lines.append("degenerate motions:")
-            lines.extend(f"  {m}" for m in others)
+            lines.extend(f"  {spelled(m, spell)}" for m in others)
         else:
             lines.append("motions: every direction of X and Z is determined")
-        lines.extend(f"loops: {m}" for m in loops)
+        lines.extend(f"loops: {spelled(m, spell)}" for m in loops)
         return "\n".join(lines)
 
     def __repr__(self) -> str:

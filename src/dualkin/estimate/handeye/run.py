@@ -7,10 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..._hints import Hinted
 from ...errors import DataWarning, DegenerateMotionWarning, NotConvergedError
 from .closed_form import _closed_form
 from .degeneracy import _analyse, _Degeneracy, _messages
-from .diagnosis import _given_noise_note
+from .diagnosis import _ROBUST, _given_noise_note
 from .fit import _Fit
 from .model import _component_mask, _Problem, _scales
 from .robust import _robust_fit
@@ -58,9 +59,9 @@ def _run(p: _Problem, *, method: str, robust: bool, var: np.ndarray, estimate: n
                             frame=frame, origin=origin, where=where, start=start,
                             closed_form=closed_form, notes=notes)
     except np.linalg.LinAlgError as e:
-        raise NotConvergedError(
+        raise NotConvergedError(Hinted(
             f"{where}: the least-squares problem is numerically singular ({e}); check the "
-            "poses (units, conventions, outliers: robust=True)") from e
+            "poses (units, conventions, outliers: ", _ROBUST, ")")) from e
 
 
 def _run_checked(p: _Problem, *, method: str, robust: bool, var: np.ndarray,
@@ -96,7 +97,7 @@ def _run_checked(p: _Problem, *, method: str, robust: bool, var: np.ndarray,
         note = _given_noise_note(p, fit, weights, rotation=not estimate[0],
                                  translation=not estimate[-1])
         if note:
-            said.append((DataWarning, f"{where}: {note}"))
+            said.append((DataWarning, Hinted(f"{where}: ", note)))
     msgs = [*notes, *_messages(deg, frame, origin, L, tied=p.tied)]
     if msgs:
         said.append((DegenerateMotionWarning, f"{where}: " + "; ".join(msgs)))
