@@ -4,10 +4,12 @@ ROBOT holds the gripper's pose in the robot base frame at each station (gripper2
 CAMERA the calibration target's pose in the camera frame (target2cam); ``--robot-pose``
 and ``--camera-pose`` accept the inverse conventions.  Files are 4×4 matrices (``.npy``
 (N, 4, 4), or text with 16 or 12 numbers a row) or quaternion rows ``x y z qx qy qz qw``,
-optionally time-stamped ``t x y z qx qy qz qw``; two time-stamped streams are aligned
-first (:func:`dualkin.align_streams`; ``--time-unit`` for stamps not in seconds,
-``--max-offset`` to bound the search) and calibrated at their common times.  The library's
-hints are printed in option syntax (:func:`cli_hints`); the JSON output is strict
+optionally time-stamped ``t x y z qx qy qz qw``, read by
+:func:`dualkin.io.poses.read_pose_stream`; two time-stamped streams are aligned first
+(:func:`dualkin.align_streams`; ``--time-unit`` for stamps not in seconds, ``--max-offset``
+to bound the search) and calibrated at their common times.  The parameters the library's
+messages name (structured hints, :mod:`dualkin._hints`) are printed in option syntax
+(:func:`cli_hints`); the JSON output is strict
 (:func:`json_ready`: null for non-finite numbers).
 """
 
@@ -124,6 +126,13 @@ def cli_hints(robot_pose: str = "gripper2base", camera_pose: str = "target2cam",
     >>> Hinted(Hint("camera", "the camera poses inverted", form="inverted")).spell(
     ...     cli_hints(camera_pose="cam2target"))
     '--camera-pose target2cam'
+    >>> from dualkin import align_streams
+    >>> try:
+    ...     align_streams([0, 1, 2, 3], np.eye(4)[None].repeat(4, 0), [0, 0, 0, 0],
+    ...                   np.eye(4)[None].repeat(4, 0))
+    ... except ValueError as e:
+    ...     print(spell(e, cli_hints()))
+    time alignment: the camera stream times do not increase: all 4 samples are stamped 0
     """
     other_r = "base2gripper" if robot_pose == "gripper2base" else "gripper2base"
     other_c = "cam2target" if camera_pose == "target2cam" else "target2cam"
@@ -136,6 +145,10 @@ def cli_hints(robot_pose: str = "gripper2base", camera_pose: str = "target2cam",
             return "(--robot-pose, --camera-pose, --setup)"
         if h.param == "rotation_sigma" and h.form == "unit":
             return "--rotation-sigma is in degrees"
+        if h.form == "where":  # the stream alignment
+            return "time alignment"
+        if h.form == "stream":
+            return {"a": "the robot stream", "b": "the camera stream"}[h.param]
         option = {"fmt": f"--{file}-format"}.get(h.param, "--" + h.param.replace("_", "-"))
         if h.form == "name" or h.value is None:
             return option
@@ -153,23 +166,6 @@ def spell(text: Any, words: Callable[[Any], str]) -> str:
     if isinstance(text, BaseException) and text.args:
         return spelled(text.args[0], words) if len(text.args) == 1 else str(text)
     return spelled(text, words)
-
-
-def align_words(text: str) -> str:
-    """An :func:`~dualkin.align_streams` message in command-line words.
-
-    Examples
-    --------
-    >>> align_words("align_streams: stream b times do not increase; give a larger "
-    ...             "max_offset (max_offset = 0.1 s)")
-    'time alignment: the camera stream times do not increase; give a larger --max-offset \
-(--max-offset 0.1 s)'
-    """
-    for old, new in (("align_streams:", "time alignment:"), ("stream a", "the robot stream"),
-                     ("stream b", "the camera stream"), ("max_offset = ", "--max-offset "),
-                     ("max_offset", "--max-offset")):
-        text = text.replace(old, new)
-    return text
 
 
 def json_ready(obj: Any) -> Any:
@@ -239,6 +235,7 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
     if args.camera_pose == "cam2target":
         camera = camera.inv()
     unit = args.units
+    words = cli_hints(args.robot_pose, args.camera_pose)
     align = None
     if (t_r is None) != (t_c is None):
         raise CLIError("one file is time-stamped and the other is not; give both with times "
@@ -247,7 +244,7 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
         try:
             al = align_streams(t_r, robot, t_c, camera, max_offset=args.max_offset)
         except ValueError as exc:
-            raise CLIError(align_words(str(exc))) from None
+            raise CLIError(spell(exc, words)) from None
         robot, camera = al.a[:: args.every], al.b[:: args.every]
         align = al
         if args.max_offset == 0:
@@ -273,8 +270,6 @@ def _cmd_handeye(ns: argparse.Namespace) -> int:
             print(f"left out {int((~finite).sum())} station(s) with NaN poses")
             robot, camera = robot[finite], camera[finite]
     rot_sigma = None if args.rotation_sigma is None else math.radians(args.rotation_sigma)
-
-    words = cli_hints(args.robot_pose, args.camera_pose)
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DegenerateMotionWarning)

@@ -21,10 +21,22 @@ from typing import Any
 import numpy as np
 
 from .. import _so3
+from .._hints import Hint, Hinted
 from .._validate import freeze
 from ..kinematics.displacement import Displacement, sclerp
 
 __all__ = ["AlignedStreams", "align_streams"]
+
+#: The name of the function in its messages, as a hint (the command line says "time alignment").
+_WHERE = Hint("align_streams", "align_streams", form="where")
+
+
+def _named(name: str) -> Hint:
+    """A parameter (``"max_offset"``) or a stream (``"stream a"``: ``t_a, poses_a``) named in a
+    message, as a hint."""
+    if name.startswith("stream "):
+        return Hint(name[-1], name, form="stream")
+    return Hint(name, name, form="name")
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,37 +100,44 @@ def _stream(t: Any, poses: Any, name: str) -> tuple[np.ndarray, Displacement, in
     else:
         arr = np.asarray(poses, dtype=np.float64)
         if arr.ndim != 3 or arr.shape[1:] != (4, 4):
-            raise ValueError(f"align_streams: {name} poses must be a Displacement batch (N,) "
-                             f"or an (N, 4, 4) array, got shape {arr.shape}")
+            raise ValueError(Hinted(_WHERE, ": ", _named(name),
+                f" poses must be a Displacement batch (N,) "
+                             f"or an (N, 4, 4) array, got shape {arr.shape}"))
         P = Displacement.from_matrix(arr)
     if P.ndim != 1 or t.ndim != 1 or len(t) != len(P):
-        raise ValueError(f"align_streams: {name} has {t.size} times for poses of shape "
-                         f"{P.shape}; expected one time per pose")
+        raise ValueError(Hinted(_WHERE, ": ", _named(name),
+            f" has {t.size} times for poses of shape "
+                         f"{P.shape}; expected one time per pose"))
     if len(t) < 4:
-        raise ValueError(f"align_streams: {name} needs at least 4 samples, got {len(t)}")
+        raise ValueError(Hinted(_WHERE, ": ", _named(name),
+            f" needs at least 4 samples, got {len(t)}"))
     if not np.all(np.isfinite(t)):
-        raise ValueError(f"align_streams: {name} times hold NaN or inf")
+        raise ValueError(Hinted(_WHERE, ": ", _named(name), " times hold NaN or inf"))
     ok = np.isfinite(np.asarray(P.rotation)).all(axis=(1, 2)) & \
         np.isfinite(np.asarray(P.translation)).all(axis=1)
     if not ok.all():
-        raise ValueError(f"align_streams: {name} holds {int((~ok).sum())} NaN poses; drop them "
-                         "first")
+        raise ValueError(Hinted(_WHERE, ": ", _named(name),
+            f" holds {int((~ok).sum())} NaN poses; drop them "
+                         "first"))
     dt = np.diff(t)
     if np.any(dt < 0):
         k = int(np.flatnonzero(dt < 0)[0])
-        raise ValueError(f"align_streams: {name} times decrease at sample {k + 1} (0-based: "
+        raise ValueError(Hinted(_WHERE, ": ", _named(name),
+            f" times decrease at sample {k + 1} (0-based: "
                          f"{float(t[k]):.9g} then {float(t[k + 1]):.9g}); sort the stream "
-                         "first")
+                         "first"))
     keep = np.concatenate([[True], dt > 0])
     dropped = int((~keep).sum())
     if dropped:
         t, P = t[keep], P[keep]
     if len(t) == 1:
-        raise ValueError(f"align_streams: {name} times do not increase: all {dropped + 1} "
-                         f"samples are stamped {float(t[0]):.9g}")
+        raise ValueError(Hinted(_WHERE, ": ", _named(name),
+            f" times do not increase: all {dropped + 1} "
+                         f"samples are stamped {float(t[0]):.9g}"))
     if len(t) < 4:
-        raise ValueError(f"align_streams: {name} needs at least 4 distinct time stamps, got "
-                         f"{len(t)} (of {len(t) + dropped} samples)")
+        raise ValueError(Hinted(_WHERE, ": ", _named(name),
+            f" needs at least 4 distinct time stamps, got "
+                         f"{len(t)} (of {len(t) + dropped} samples)"))
     return t, P, dropped
 
 
@@ -129,13 +148,14 @@ def _parameter(value: Any, name: str, *, zero: bool, inf: bool) -> float | None:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"align_streams: {name} must be a number of seconds, got "
-                         f"{value!r}") from None
+        raise ValueError(Hinted(_WHERE, ": ", _named(name), f" must be a number of seconds, got "
+                         f"{value!r}")) from None
     ok = (v >= 0.0 if zero else v > 0.0) and (inf or math.isfinite(v))
     if not ok:
         need = ">= 0" if zero else "> 0"
-        raise ValueError(f"align_streams: {name} must be a{'' if inf else ' finite'} number "
-                         f"{need} (seconds), got {v:g}")
+        raise ValueError(Hinted(_WHERE, ": ", _named(name),
+            f" must be a{'' if inf else ' finite'} number "
+                         f"{need} (seconds), got {v:g}"))
     return v
 
 
@@ -159,7 +179,7 @@ def _grid_speed(t: np.ndarray, P: Displacement, h: float, window: float, max_gap
     bad = span > max_gap
     M = max(round(window / h), 1)
     if len(g) <= M + 1:
-        raise ValueError("align_streams: a stream is shorter than the speed window")
+        raise ValueError(Hinted(_WHERE, ": ", "a stream is shorter than the speed window"))
     inc = Rg[M:] @ np.swapaxes(Rg[:-M], -1, -2)
     speed = _so3.log_rotation(inc)[1] / (M * h)
     # valid when no gap lies inside the window
@@ -292,8 +312,8 @@ def align_streams(t_a: Any, poses_a: Any, t_b: Any, poses_b: Any, *,
     Bi, okb = _interp(tb, B, cand - offset, gap_b)
     ok = oka & okb
     if not ok.any():
-        raise ValueError("align_streams: no common time lies inside both streams (away from "
-                         "gaps)")
+        raise ValueError(Hinted(_WHERE, ": ", "no common time lies inside both streams (away from "
+                         "gaps)"))
     return AlignedStreams(offset=float(offset), times=cand[ok], a=Ai[ok], b=Bi[ok],
                           correlation=peak, offset_std=offset_std, dropped=(da, db))
 
@@ -304,8 +324,8 @@ def _speeds(ta: np.ndarray, A: Displacement, tb: np.ndarray, B: Displacement, h:
     ga, sa, va = _grid_speed(ta, A, h, win, gap_a)
     gb, sb, vb = _grid_speed(tb, B, h, win, gap_b)
     if not (np.std(sa[va]) > 0 and np.std(sb[vb]) > 0):
-        raise ValueError("align_streams: a stream does not rotate (constant angular speed); "
-                         "the clocks cannot be aligned by angular speed")
+        raise ValueError(Hinted(_WHERE, ": ", "a stream does not rotate (constant angular speed); "
+                         "the clocks cannot be aligned by angular speed"))
     return ga, sa, va, gb, sb, vb
 
 
@@ -349,8 +369,8 @@ def _search(ta: np.ndarray, A: Displacement, tb: np.ndarray, B: Displacement, h:
         lo = ta[0] - tb[-1] + 0.5 * min(dur_a, dur_b)
         hi = ta[-1] - tb[0] - 0.5 * min(dur_a, dur_b)
         if lo > hi:
-            raise ValueError("align_streams: the streams cannot overlap by half the shorter "
-                             "one for any offset; give max_offset")
+            raise ValueError(Hinted(_WHERE, ": the streams cannot overlap by half the shorter "
+                                    "one for any offset; give ", _named("max_offset")))
     else:
         lo, hi = -max_off, max_off
     r, info = _xcorr(np.where(va, sa, 0.0), va, np.where(vb, sb, 0.0), vb)
@@ -360,14 +380,15 @@ def _search(ta: np.ndarray, A: Displacement, tb: np.ndarray, B: Displacement, h:
     # the lags bracketing [lo, hi] (one step beyond each bound) serve the refinement
     near = enough & (off >= lo - h) & (off <= hi + h)
     if not np.any(near):
-        within = "" if max_off is None else f" within ±{max_off:g} s (max_offset)"
-        raise ValueError(f"align_streams: no offset{within} overlaps the streams enough (a "
-                         "quarter of the shorter one)")
+        within = () if max_off is None else (f" within ±{max_off:g} s (", _named("max_offset"),
+                                             ")")
+        raise ValueError(Hinted(_WHERE, ": no offset", *within, " overlaps the streams enough "
+                                "(a quarter of the shorter one)"))
     # the continuous search stays inside the bound and inside the overlapping offsets
     lo_e = max(lo, float(off[enough].min()))
     hi_e = min(hi, float(off[enough].max()))
     if lo_e > hi_e:  # pragma: no cover - `near` is then empty
-        raise ValueError("align_streams: no admissible offset overlaps the streams enough")
+        raise ValueError(Hinted(_WHERE, ": no admissible offset overlaps the streams enough"))
     r = np.where(near, r, -np.inf)
     k = int(np.argmax(r))
     peak = float(r[k])
@@ -402,14 +423,15 @@ def _search(ta: np.ndarray, A: Displacement, tb: np.ndarray, B: Displacement, h:
         if abs(offset - edge) > tol:
             continue
         if max_off is not None and edge == bound:
-            raise ValueError(
-                f"align_streams: the best clock offset lies at the bound of the search "
-                f"({offset:+.6g} s, max_offset = {max_off:g} s): the true offset is probably "
-                f"outside [{-max_off:g}, {max_off:g}] s; give a larger max_offset (or none)")
-        raise ValueError(
-            f"align_streams: the best clock offset lies at the edge of the offsets searched "
+            raise ValueError(Hinted(
+                _WHERE, f": the best clock offset lies at the bound of the search ({offset:+.6g} "
+                "s, ", Hint("max_offset", f"max_offset = {max_off:g} s", value=f"{max_off:g} s"),
+                f"): the true offset is probably outside [{-max_off:g}, {max_off:g}] s; give a "
+                "larger ", _named("max_offset"), " (or none)"))
+        raise ValueError(Hinted(
+            _WHERE, f": the best clock offset lies at the edge of the offsets searched "
             f"({offset:+.6g} s; the offsets in [{lo_e:.6g}, {hi_e:.6g}] s keep the streams "
-            f"overlapping): the streams may not record the same motion, or overlap too little")
+            "overlapping): the streams may not record the same motion, or overlap too little"))
     # standard error: independent samples per window; misfit / curvature
     f0, m = _misfit(offset, ga, sa, va, gb, sb, vb)
     eps = 0.5 * h
