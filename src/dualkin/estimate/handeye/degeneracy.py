@@ -234,7 +234,7 @@ def _analyse(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np
     return fit, deg, cov
 
 
-def _messages(deg: _Degeneracy, frame: str, origin: str, L: float, unit_hint: str = "",
+def _messages(deg: _Degeneracy, frame: str, origin: str, L: float,
               tied: bool = False) -> list[str]:
     """The degeneracy in words; ``tied``: for the motions of AX = XB (no robot, no Z)."""
     robot, robots, moves_z = ("the motions A", "the motions A's", "") if tied else \
@@ -272,7 +272,7 @@ def _messages(deg: _Degeneracy, frame: str, origin: str, L: float, unit_hint: st
     for u, b in zip(deg.weak_trans, deg.weak_trans_bound, strict=True):
         msgs.append(
             f"the translation of X along {_fmt(_orient(u))} ({frame}) is poorly determined: "
-            f"± {b:.4g}{unit_hint} (95 %, {100 * b / L:.0f} % of the camera–target distance) — "
+            f"± {b:.4g} (95 %, {100 * b / L:.0f} % of the camera–target distance) — "
             f"the rotations between {stations} are small for the noise; kept at the data's "
             f"estimate")
     for row in deg.singular:

@@ -35,7 +35,6 @@ class _Fit:
     r: np.ndarray               # (N, 6) residuals
     chi2: np.ndarray            # (N,) Mahalanobis squared
     iterations: int
-    null: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
     redundancy: float = 0.0
     vce_cov: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     serial: tuple[int, float] | None = None
@@ -278,4 +277,4 @@ def _solve(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.n
     rank = n_par - (0 if null is None else len(null))
     red = float(6 * np.count_nonzero(w_st > 0) - rank)
     return _Fit(RX, tX, RZ, tZ, var, H, r, chi2, it,
-                np.zeros((0, n_par)) if null is None else null, red, vce_cov)
+                red, vce_cov)
