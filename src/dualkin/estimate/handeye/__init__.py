@@ -24,9 +24,12 @@ The estimator (docs/hand-eye.md):
    estimated from the residuals by variance-component estimation (which holds
    the degrees-of-freedom correction).  The covariance of (X, Z) is the inverse of
    the Gauss–Newton information matrix.
-3. *Degeneracy* from the spectrum of the information matrix in ξ coordinates
-   scaled to be unit-free; unobservable directions are fixed to a stated
-   reference and reported (:class:`~dualkin.errors.DegenerateMotionWarning`).
+3. *Degeneracy* from the spread of the orientations and the spectrum of the
+   information matrix in ξ coordinates scaled to be unit-free; unobservable
+   directions are fixed to a stated reference and reported
+   (:class:`~dualkin.errors.DegenerateMotionWarning`).  One analysis for every
+   solver and method (maximum likelihood and the closed forms alike), one cut-off
+   (:data:`DEGENERACY_TOL`).
 4. *Outliers* (``robust=True``): screw invariants (the rotation angle of A and B
    must agree) screen pairs; a least-median search over small subsets and
    iterative trimming of the loop residuals find the inliers.
