@@ -577,7 +577,7 @@ class IsaMotion:
     """The motion of the instantaneous screw axis (ISA) at an instant; arrays shape (..., …).
 
     The ISA of the spatial twist ξ = ω + ε v is the line of direction
-    u = ω/|ω| through p = ω × v/|ω|², with pitch h = ω·v/|ω|².  As t runs,
+    u = ω/‖ω‖ through p = ω × v/‖ω‖², with pitch h = ω·v/‖ω‖².  As t runs,
     it sweeps the fixed axode, a ruled surface.  With u̇, ṗ the rates of
     this directrix,
 
@@ -586,9 +586,9 @@ class IsaMotion:
       p − (ṗ·u̇ / u̇·u̇) u;
     * the **distribution parameter** δ = det[u, u̇, ṗ] / (u̇·u̇) is the
       axode's rate of twist (length per radian of turn of the ISA);
-    * in dual form the ISA is the unit line U = ξ/|ξ| (|ξ| the dual norm);
-      U̇'s dual norm is |u̇| (1 + ε δ), and the **dual geodesic curvature**
-      (U, U̇, Ü)/|U̇|³ (order ≥ 3) gives the real curvature of the spherical
+    * in dual form the ISA is the unit line U = ξ/‖ξ‖ (‖ξ‖ the dual norm);
+      U̇'s dual norm is ‖u̇‖ (1 + ε δ), and the **dual geodesic curvature**
+      (U, U̇, Ü)/‖U̇‖³ (order ≥ 3) gives the real curvature of the spherical
       image of u and, in its dual part, how the distribution changes.
 
     Where ω = 0 there is no ISA (NaN); where u̇ = 0 (the ISA keeps its
@@ -639,7 +639,7 @@ def _isa_motion(jet: MotionJet) -> IsaMotion:
 
 
 def _dual_curvature(jet: MotionJet) -> DualNumber:
-    """(U, U̇, Ü)/|U̇|³ for the unit line U = ξ/|ξ| (dual arithmetic on (real, dual) pairs)."""
+    """(U, U̇, Ü)/‖U̇‖³ for the unit line U = ξ/‖ξ‖ (dual arithmetic on (real, dual) pairs)."""
     x = [(jet._w[i], jet._v[i]) for i in range(3)]
 
     def dot(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]

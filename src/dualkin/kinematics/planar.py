@@ -40,10 +40,10 @@ class PlanarInvariants:
     * ``acceleration_pole`` Q: a = 0, unique unless ω = α = 0;
     * ``inflection_center``/``inflection_radius``: the inflection circle
       (first Bresse circle), the points whose acceleration is along their
-      velocity (their paths inflect): centre P + a_P/(2ω²), radius |a_P|/(2ω²),
+      velocity (their paths inflect): centre P + a_P/(2ω²), radius ‖a_P‖/(2ω²),
       through P;
     * ``bresse_center``/``bresse_radius``: the second Bresse circle, points with
-      zero tangential acceleration: centre P + J a_P/(2α), radius |a_P|/(2|α|),
+      zero tangential acceleration: centre P + J a_P/(2α), radius ‖a_P‖/(2abs(α)),
       through P and Q (when α = 0 it is the line through P along a_P: centre
       NaN, radius inf).
 
