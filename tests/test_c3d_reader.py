@@ -283,8 +283,12 @@ def test_item06_synthetic_cut_in_parameters_and_in_data(tmp_path):
         read_c3d(_write(tmp_path, raw[:1292]))
     data_offset = 4 * g.BLOCK
     cut = data_offset + 100 * 32 + 5  # 100 complete frames of 2 float points
+    path = _write(tmp_path, raw[:cut], "cut.c3d")
     with pytest.raises(DataFileError, match=r"announces 700 frames, only 100 are complete"):
-        read_c3d(_write(tmp_path, raw[:cut], "cut.c3d"))
+        read_c3d(path, strict=True)
+    with pytest.warns(DataWarning, match=r"100 of 700 announced frames are present"):
+        md = read_c3d(path)
+    np.testing.assert_array_equal(md.points, spec.points[:100])
 
 
 @pytest.mark.parametrize("name", REAL)

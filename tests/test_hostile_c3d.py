@@ -19,18 +19,18 @@ import numpy as np
 import pytest
 
 import c3dgen as g
-from dualkin.errors import DataFileError
+from dualkin.errors import DataFileError, DataWarning
 from dualkin.io import MarkerData, read_c3d
 
 MB = 1 << 20
 
 
-def _read(path: Path) -> MarkerData | DataFileError:
+def _read(path: Path, strict: bool = False) -> MarkerData | DataFileError:
     """Read, returning the DataFileError instead of raising; any other exception fails."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            return read_c3d(path)
+            return read_c3d(path, strict=strict)
         except DataFileError as exc:
             assert "\n" not in str(exc)
             return exc
@@ -91,8 +91,10 @@ def test_item11_parameter_pointers_looping_back(tmp_path, back):
 
 
 def test_item11_item06_every_truncation_of_a_small_file(tmp_path):
-    """Items 6 and 11: a cut at every offset of a small file's first 4 KB gives a one-line
-    error (with the number of complete frames once in the data) or, when only block
+    """Items 6 and 11 (issue 9), 2 (issue 19): a cut at every offset of a small file's first
+    4 KB gives a one-line error or, once whole frames are in the data, their reading (the
+    complete frames, equal to the truth, with "N of 40 announced frames are present");
+    strict=True refuses every cut one with the number of complete frames; when only block
     padding was cut, the full reading; never zeros, never a hang."""
     spec, raw = _small()
     full = read_c3d(_write(tmp_path / "full.c3d", raw))
@@ -107,14 +109,25 @@ def test_item11_item06_every_truncation_of_a_small_file(tmp_path):
     for cut in range(len(raw) - 1, -1, -1):  # shrink in place: cheap on every file system
         os.truncate(path, cut)
         out = _read(path)
+        strict = _read(path, strict=True)
         if cut >= data_end:
             assert isinstance(out, MarkerData), cut
+            assert isinstance(strict, MarkerData), cut
             np.testing.assert_array_equal(out.points, full.points)
+            continue
+        assert isinstance(strict, DataFileError), cut
+        complete = (cut - data_offset) // stride
+        if cut >= data_offset:
+            assert f"only {complete} are complete" in str(strict), (cut, str(strict))
+        if cut >= data_offset and complete > 0:
+            assert isinstance(out, MarkerData), cut
+            assert out.n_frames == complete
+            np.testing.assert_array_equal(out.points, full.points[:complete])
+            with pytest.warns(DataWarning, match=f"{complete} of 40 announced frames are "
+                                                 "present"):
+                read_c3d(path)
         else:
             assert isinstance(out, DataFileError), cut
-            if cut >= data_offset:
-                complete = (cut - data_offset) // stride
-                assert f"only {complete} are complete" in str(out), (cut, str(out))
     assert time.perf_counter() - t0 < 30  # a guard, ~1 s normally
 
 
@@ -129,8 +142,8 @@ def test_truncations_of_dec_and_mips_files(tmp_path, proc):
         os.truncate(path, cut)
         out = _read(path)
         assert isinstance(out, (DataFileError, MarkerData))
-        if isinstance(out, MarkerData):
-            np.testing.assert_array_equal(out.points, spec.points)
+        if isinstance(out, MarkerData):  # all frames, or the complete ones of a cut file
+            np.testing.assert_array_equal(out.points, spec.points[: out.n_frames])
 
 
 def test_random_bit_flips(tmp_path):
@@ -173,7 +186,7 @@ def test_random_flips_cost_little_memory(tmp_path):
 @pytest.mark.parametrize(
     ("word", "value", "param", "pvalue", "expect"),
     [
-        (5, 65534, "FRAMES", 32767, "only 42 are complete"),  # huge declared frame counts
+        (5, 65534, "FRAMES", 32767, None),  # huge declared frame counts: the 40 present
         (5, 1, "FRAMES", 0, None),  # header 1 frame, POINT:FRAMES 0: the data hold 40
         (5, 0, "FRAMES", 0, None),  # zero counts (last < first: a wrap): the data hold 40
         (2, 0, "USED", 0, "no marker trajectories"),  # no points

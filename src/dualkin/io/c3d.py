@@ -31,14 +31,14 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Iterable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from .._markers import MarkerData
 from ..errors import DataFileError, DataWarning
+from ._c3d_layout import _BLOCK, _layout
 from ._common import (
     MAX_ABS_VALUE,
     PathLike,
@@ -51,7 +51,6 @@ from ._common import (
 
 __all__ = ["MODEL_OUTPUT_KINDS", "read_c3d"]
 
-_BLOCK = 512
 _SIGNATURE = 0x50
 _PROCESSORS = {84: "Intel", 85: "DEC", 86: "MIPS"}
 
@@ -105,6 +104,8 @@ class _Reader:
         self.name = show_path(path)
         self.where = f"cannot read '{self.name}' as a C3D file"
         self.params: dict[str, _Param] = {}
+        #: What was resolved while reading (said in one DataWarning at the end).
+        self.notes: list[str] = []
 
     # ---------------------------------------------------------------- errors
     def fail(self, what: str) -> DataFileError:
@@ -161,7 +162,14 @@ class _Reader:
 
     # ------------------------------------------------------------- parameters
     def parse_parameters(self) -> None:
-        """Walk the groups and parameters; every read is bounds-checked, pointers go forward."""
+        """Walk the groups and parameters; every read is bounds-checked, pointers go forward.
+
+        The chain is followed past the section's declared end (old writers put a wrong
+        block count in the parameter header) as long as the bytes hold valid items,
+        bounded by the data start; a parameter that does not change the numbers and whose
+        declared size runs past its bounds keeps what fits.  Both are said in a
+        :class:`~dualkin.errors.DataWarning`.
+        """
         buf = self.buf
         start = self.param_offset
         declared_end = start + self.n_param_blocks * _BLOCK
@@ -171,58 +179,84 @@ class _Reader:
                 f"{self.n_param_blocks} blocks (to byte {declared_end}), the file has "
                 f"{self.size} bytes"
             )
-        end = declared_end if self.n_param_blocks else self.size
+        data_offset = (self.h_data_block - 1) * _BLOCK
+        if start + 4 < data_offset <= self.size and data_offset > declared_end:
+            limit, limit_name = data_offset, f"the data start (byte {data_offset})"
+        elif self.n_param_blocks:
+            limit, limit_name = declared_end, f"the section's declared end (byte {declared_end})"
+        else:
+            limit, limit_name = self.size, f"the end of the file (byte {self.size})"
+        soft_end = declared_end if self.n_param_blocks else limit
         groups: dict[int, str] = {}
         raw_params: list[tuple[int, str, _Param]] = []
+        overflows: list[tuple[int, str, int, int, str]] = []
+        furthest = start + 4
         pos = start + 4
-        while pos + 2 <= end:
+        while pos + 2 <= limit:
+            beyond = pos >= soft_end  # past the declared end: stop at the first invalid item
             n_chars = int.from_bytes(buf[pos:pos + 1], "little", signed=True)
             group_id = int.from_bytes(buf[pos + 1:pos + 2], "little", signed=True)
             if n_chars == 0 or group_id == 0:
                 break  # end of the parameter section
             name_len = abs(n_chars)
             body = pos + 2 + name_len
-            if body + 2 > end:
-                raise self.fail(f"the parameter section is cut inside an item at byte {pos}")
+            if body + 2 > limit:
+                if beyond:
+                    break
+                raise self.fail(f"the parameter section is cut inside an item at byte {pos} "
+                                f"(by {limit_name})")
             name = bytes(buf[pos + 2:body]).decode("latin-1").strip().upper()
             step = int.from_bytes(buf[body:body + 2], self._endian, signed=True)
-            next_pos = body + step if step else end
+            next_pos = body + step if step else limit
             if step and next_pos <= pos:
+                if beyond:
+                    break
                 raise self.fail(
                     f"the parameter section loops: the item '{printable(name)}' at byte "
                     f"{pos} points back to byte {next_pos}"
                 )
-            item_end = min(next_pos, end)
+            item_end = min(next_pos, limit)
+            bound = (f"the next item (byte {next_pos})" if step and next_pos <= limit
+                     else limit_name)
             p = body + 2
             if group_id < 0:
                 groups.setdefault(-group_id, name)
+                furthest = max(furthest, body + 2)
             else:
                 if p + 2 > item_end:
+                    if beyond:
+                        break
                     raise self.fail(
-                        f"parameter '{printable(name)}' at byte {pos} is cut short"
+                        f"parameter '{printable(name)}' at byte {pos} is cut short "
+                        f"(by {bound})"
                     )
                 ptype = int.from_bytes(buf[p:p + 1], "little", signed=True)
                 ndims = buf[p + 1]
                 if ptype not in (-1, 1, 2, 4):
+                    if beyond:
+                        break
                     raise self.fail(
                         f"parameter '{printable(name)}' at byte {pos} has the unknown "
                         f"type {ptype}"
                     )
                 if p + 2 + ndims > item_end:
+                    if beyond:
+                        break
                     raise self.fail(
-                        f"parameter '{printable(name)}' at byte {pos} is cut short"
+                        f"parameter '{printable(name)}' at byte {pos} is cut short "
+                        f"(by {bound})"
                     )
                 dims = tuple(buf[p + 2:p + 2 + ndims])
                 count = math.prod(dims)
                 data = p + 2 + ndims
                 need = count * abs(ptype)
                 if data + need > item_end:
-                    shown = "x".join(str(d) for d in dims)
-                    raise self.fail(
-                        f"parameter '{printable(name)}' at byte {pos} declares {shown} "
-                        f"values ({need:,} bytes) but only {max(item_end - data, 0):,} "
-                        "bytes remain before the next item"
-                    )
+                    if beyond:
+                        break
+                    fits = max(item_end - data, 0) // abs(ptype)
+                    overflows.append((group_id, name, need, max(item_end - data, 0), bound))
+                    count = fits
+                furthest = max(furthest, data + count * abs(ptype))
                 raw_params.append((group_id, name, _Param(ptype, dims, data, count)))
             if not step:
                 break
@@ -231,6 +265,30 @@ class _Reader:
             group = groups.get(group_id)
             if group is not None:
                 self.params.setdefault(f"{group}:{name}", param)
+        self._check_overflows(overflows, groups)
+        if self.n_param_blocks and furthest > declared_end:
+            self.notes.append(
+                f"its parameter section is declared as {self.n_param_blocks} blocks (to byte "
+                f"{declared_end}) but its parameters run on to byte {furthest}; all of them "
+                "are read (as ezc3d and the c3d package do)"
+            )
+
+    def _check_overflows(self, overflows: list[tuple[int, str, int, int, str]],
+                         groups: dict[int, str]) -> None:
+        """A parameter that sizes or labels the data must fit; any other keeps what fits."""
+        for group_id, name, need, have, bound in overflows:
+            group = groups.get(group_id, "?")
+            key = f"{group}:{name}"
+            if _matters(key):
+                raise self.fail(
+                    f"parameter '{printable(key)}' declares {need:,} bytes of values but only "
+                    f"{have:,} bytes remain before {bound}"
+                )
+            self.notes.append(
+                f"parameter '{printable(key)}' declares {need:,} bytes of values but only "
+                f"{have:,} remain before {bound}; the {have:,} bytes that fit are kept (it "
+                "does not change the numbers)"
+            )
 
     @property
     def _endian(self) -> Literal["little", "big"]:
@@ -282,191 +340,29 @@ class _Reader:
         return [_decode(c) for c in chunks]
 
 
+#: Parameters the values, the frame layout or the labels depend on (the others are
+#: descriptive: a damaged one keeps what fits).
+_NUMBER_PARAMS = frozenset({
+    "POINT:USED", "POINT:SCALE", "POINT:RATE", "POINT:DATA_START", "POINT:FRAMES",
+    "POINT:LONG_FRAMES", "POINT:UNITS", "ANALOG:USED", "ANALOG:RATE",
+    "TRIAL:ACTUAL_START_FIELD", "TRIAL:ACTUAL_END_FIELD",
+})
+
+
+def _matters(key: str) -> bool:
+    """Whether parameter ``key`` (``GROUP:NAME``) changes the numbers read."""
+    group, _, name = key.partition(":")
+    if key in _NUMBER_PARAMS:
+        return True
+    return group == "POINT" and (name.startswith("LABELS") or name in MODEL_OUTPUT_KINDS)
+
+
 def _decode(raw: bytes) -> str:
     text = raw.rstrip(b" \x00")
     try:
         return text.decode("utf-8").strip()
     except UnicodeDecodeError:
         return text.decode("latin-1").strip()
-
-
-def _unique(values: Iterable[int | None]) -> list[int]:
-    out: list[int] = []
-    for v in values:
-        if v is not None and v not in out:
-            out.append(v)
-    return out
-
-
-@dataclass(frozen=True)
-class _Layout:
-    data_offset: int
-    n_points: int
-    word: int  # 4 (float storage) or 2 (int16)
-    analog_total: int
-    n_frames: int
-    frames_source: str
-
-    @property
-    def stride(self) -> int:
-        return self.word * (4 * self.n_points + self.analog_total)
-
-
-def _layout(r: _Reader) -> _Layout:
-    """Choose data start, points, storage, analog values per frame and frame count.
-
-    Every candidate that the header or the parameters declare is tried, the file's own
-    declaration first; the first combination whose frames fill the data section up to
-    less than one block of padding is the one the bytes prove.
-    """
-    where_blocks = []
-    for block in (r.h_data_block, r.count("POINT:DATA_START")):
-        if block is not None and block >= 2:
-            where_blocks.append(block)
-    blocks = _unique(where_blocks)
-    if not blocks:
-        raise r.fail(f"the header puts the data in block {r.h_data_block} (must be >= 2)")
-    after = [b for b in blocks if (b - 1) * _BLOCK >= r.param_offset + 4]
-    if not after:
-        raise r.fail(f"the data block {blocks[0]} lies before the parameter section")
-    offsets = [(b - 1) * _BLOCK for b in after]
-    if all(off > r.size for off in offsets):
-        raise r.fail(
-            f"the file is truncated: its data should start at byte {offsets[0]} "
-            f"(block {blocks[0]}), the file has {r.size} bytes"
-        )
-
-    used = r.count("POINT:USED")
-    points = _unique([used, r.h_points]) if used is not None else [r.h_points]
-    if not any(points):
-        raise r.fail("it holds no marker trajectories (POINT:USED = 0)")
-
-    scale = r.number("POINT:SCALE")
-    scales = [s for s in (scale, r.h_scale) if s is not None and math.isfinite(s)]
-    words = _unique([4 if s < 0 else 2 for s in scales]) or [4]
-
-    a_used = r.count("ANALOG:USED")
-    p_rate = r.number("POINT:RATE") or r.h_rate
-    a_rate = r.number("ANALOG:RATE")
-    ratio = None
-    if a_rate is not None and p_rate and math.isfinite(a_rate / p_rate) and a_rate > 0:
-        ratio = round(a_rate / p_rate)
-    analog = _unique([
-        r.h_analog_total,
-        None if a_used is None else a_used * r.h_analog_per_frame,
-        None if a_used is None or ratio is None else a_used * ratio,
-        0,
-    ])
-
-    frames: list[tuple[int, str]] = []
-    header_count = r.h_last - r.h_first + 1 if r.h_last >= r.h_first else None
-    saturated = r.h_last == 65535 or header_count is None
-    if header_count is not None:
-        frames.append((header_count, "the header"))
-    for key in ("POINT:FRAMES", "POINT:LONG_FRAMES"):
-        n = r.count(key)
-        if n:
-            frames.append((n, key))
-    start_words = r.numbers("TRIAL:ACTUAL_START_FIELD")
-    end_words = r.numbers("TRIAL:ACTUAL_END_FIELD")
-    if (start_words is not None and end_words is not None and len(start_words) >= 2
-            and len(end_words) >= 2 and r.params["TRIAL:ACTUAL_END_FIELD"].type == 2):
-        first = int(start_words[0]) % 65536 + 65536 * (int(start_words[1]) % 65536)
-        last = int(end_words[0]) % 65536 + 65536 * (int(end_words[1]) % 65536)
-        if last >= first:
-            frames.append((last - first + 1, "TRIAL:ACTUAL_END_FIELD"))
-    frames = [(n, src) for n, src in frames if n > 0]
-    if not frames and not saturated:
-        raise r.fail(
-            f"it holds no frames (the header's first frame is {r.h_first}, last {r.h_last})"
-        )
-
-    candidates = []
-    for off in offsets:
-        if off > r.size:
-            continue
-        avail = r.size - off
-        for n_points in points:
-            if n_points == 0:
-                continue
-            for word in words:
-                for analog_total in analog:
-                    stride = word * (4 * n_points + analog_total)
-                    options = list(frames)
-                    if saturated:  # 16-bit frame counts overflow in long recordings
-                        options.append((avail // stride, "the file size"))
-                    fitting: list[_Layout] = []
-                    for n, src in options:
-                        lay = _Layout(off, n_points, word, analog_total, n, src)
-                        candidates.append(lay)
-                        if n > 0 and 0 <= avail - n * stride < _BLOCK:
-                            fitting.append(lay)
-                    if fitting:
-                        lay = _pick(r, fitting)
-                        _warn_choice(r, lay, frames, header_count)
-                        return lay
-
-    # no reading fills the file: truncated, or bytes after the last frame
-    primary = candidates[0] if candidates else None
-    if primary is None or primary.n_frames <= 0:
-        raise r.fail("it holds no frames")
-    avail = r.size - primary.data_offset
-    need = primary.n_frames * primary.stride
-    if need > avail:
-        complete = avail // primary.stride
-        raise r.fail(
-            f"the file is truncated: {primary.frames_source} announces "
-            f"{primary.n_frames} frames, only {complete} are complete "
-            f"({avail:,} of {need:,} data bytes present)"
-        )
-    warnings.warn(
-        f"'{r.name}': {avail - need:,} bytes after the last of its "
-        f"{primary.n_frames} frames are ignored",
-        DataWarning,
-        stacklevel=4,
-    )
-    return primary
-
-
-def _pick(r: _Reader, fitting: list[_Layout]) -> _Layout:
-    """Among frame counts that all fit the data (small frames: several fit in the padding of
-    the last block), the smallest that holds every frame that is not all zero bytes."""
-    if len(fitting) == 1 and fitting[0].frames_source != "the file size":
-        return fitting[0]
-    longest = max(fitting, key=lambda lay: lay.n_frames)
-    needed = _drop_padding(r, longest).n_frames
-    enough = [lay for lay in fitting if lay.n_frames >= needed]
-    best = min(enough, key=lambda lay: lay.n_frames)
-    if best.frames_source == "the file size":
-        best = replace(best, n_frames=needed)
-    return best
-
-
-def _drop_padding(r: _Reader, lay: _Layout) -> _Layout:
-    """A count taken from the size alone may include the zero padding of the last block."""
-    frames_bytes = np.frombuffer(r.buf, dtype=np.uint8, count=lay.n_frames * lay.stride,
-                                 offset=lay.data_offset).reshape(lay.n_frames, lay.stride)
-    nonzero = np.flatnonzero(frames_bytes.any(axis=1))
-    if not nonzero.size:
-        raise r.fail("it holds no frames (the data section is all zeros)")
-    return replace(lay, n_frames=int(nonzero[-1]) + 1)
-
-
-def _warn_choice(r: _Reader, lay: _Layout, frames: list[tuple[int, str]],
-                 header_count: int | None) -> None:
-    """A DataWarning when the frame count read differs from what the file declares."""
-    declared = [f"{src} says {n}" for n, src in frames if n != lay.n_frames]
-    if lay.frames_source == "the file size" and not declared:
-        declared = [f"the header's first frame is {r.h_first}, its last {r.h_last}"]
-    if declared:
-        agree = (f"{lay.frames_source} and the data size agree on"
-                 if lay.frames_source != "the file size" else "the data size holds")
-        warnings.warn(
-            f"'{r.name}': the frame counts disagree ({', '.join(declared)}); reading "
-            f"{lay.n_frames} frames, the count {agree}",
-            DataWarning,
-            stacklevel=5,
-        )
 
 
 def _labels(r: _Reader, n: int) -> list[str]:
@@ -488,15 +384,122 @@ def _short(label: str) -> str:
     return label.rsplit(":", 1)[-1].strip()
 
 
-def read_c3d(path: PathLike) -> MarkerData:
+#: Point rates accepted (Hz): a rate outside is corrupt, not a recording.
+_RATE_RANGE = (1e-3, 1e6)
+
+#: Size of a human body's marker set (median bounding-box diagonal per frame, mm): what
+#: tells a doll-sized or giant reading of int16 data from the right one.
+_BODY_MM = (800.0, 2500.0)
+
+
+def _rate(r: _Reader, n_frames: int) -> float:
+    """The point rate: POINT:RATE and the header's, their disagreement resolved and said."""
+    p_rate, h_rate = r.number("POINT:RATE"), r.h_rate
+    lo, hi = _RATE_RANGE
+
+    def usable(x: float | None) -> bool:
+        return x is not None and math.isfinite(x) and lo <= x <= hi
+
+    if usable(p_rate) and usable(h_rate):
+        assert p_rate is not None
+        if abs(p_rate - h_rate) <= 1e-4 * max(p_rate, h_rate):
+            return p_rate
+        a_rate, per = r.number("ANALOG:RATE"), r.h_analog_per_frame
+        proven = [x for x in (p_rate, h_rate)
+                  if a_rate is not None and per and math.isfinite(a_rate) and a_rate > 0
+                  and abs(x * per - a_rate) <= 1e-3 * a_rate]
+        if len(proven) == 1:
+            rate = proven[0]
+            why = f"ANALOG:RATE {a_rate:g} Hz at {per} analog samples per frame proves it"
+        else:
+            rate, why = p_rate, "the parameter, as the c3d package and ezc3d read it"
+        other = h_rate if rate == p_rate else p_rate
+        r.notes.append(
+            f"the point rate: the header says {h_rate:g} Hz, POINT:RATE {p_rate:g} Hz; "
+            f"reading {rate:g} Hz ({why}); the other would make the recording "
+            f"{n_frames / other:.6g} s long instead of {n_frames / rate:.6g} s"
+        )
+        return rate
+    if usable(p_rate):
+        assert p_rate is not None
+        return p_rate
+    if usable(h_rate):
+        if p_rate is not None:
+            r.notes.append(f"POINT:RATE is {p_rate:g} Hz, not a usable rate; reading the "
+                           f"header's {h_rate:g} Hz")
+        return h_rate
+    said = (f"POINT:RATE {p_rate:g} Hz, the header {h_rate:g} Hz" if p_rate is not None
+            else f"the header says {h_rate:g} Hz")
+    return _no_rate(r, said)
+
+
+def _no_rate(r: _Reader, said: str) -> float:
+    lo, hi = _RATE_RANGE
+    raise r.fail(f"no usable point rate ({said}; a rate must lie in {lo:g} to {hi:g} Hz)")
+
+
+def _int_scale(r: _Reader, ints: np.ndarray, invalid: np.ndarray, units: str) -> float:
+    """The scale of int16 coordinates: POINT:SCALE and the header's scale, a disagreement
+    resolved by which one makes a body-sized marker set (else POINT:SCALE) and said."""
+    p_scale, h_scale = r.number("POINT:SCALE"), r.h_scale
+    cands = [(s, src) for s, src in ((p_scale, "POINT:SCALE"), (h_scale, "the header"))
+             if s is not None and math.isfinite(s) and s > 0]
+    if not cands:
+        shown = p_scale if p_scale is not None and p_scale > 0 else h_scale
+        raise r.fail(f"the point scale is {shown:g} (int16 data need a positive scale)")
+    (scale, src) = cands[0]
+    if len(cands) == 1 or abs(cands[0][0] - cands[1][0]) <= 1e-6 * cands[0][0]:
+        return float(scale)
+    size = _marker_set_size(ints, invalid) * (1000.0 if units == "m" else 1.0)
+    lo, hi = _BODY_MM
+    sizes = [size * s for s, _ in cands]
+    body = [lo <= x <= hi for x in sizes]
+    k = 1 if body[1] and not body[0] else 0
+    scale, src = cands[k]
+    other, other_src = cands[1 - k]
+    ratio = other / scale
+    change = f"{ratio:.3g}× larger" if ratio > 1 else f"{1 / ratio:.3g}× smaller"
+    if body[k] != body[1 - k]:
+        why = (f"which makes the marker set {sizes[k] / 1000:.3g} m across, a body's size; "
+               f"{other_src}'s would make it {sizes[1 - k] / 1000:.3g} m")
+    else:
+        why = ("as the c3d package and ezc3d read it; the size of the marker set does not "
+               f"tell them apart ({sizes[0] / 1000:.3g} or {sizes[1] / 1000:.3g} m across)")
+    r.notes.append(
+        f"the point scale of its int16 data: the header says {h_scale:g}, POINT:SCALE "
+        f"{p_scale:g}; reading with {src}'s ({why}); {other_src}'s would make every "
+        f"coordinate {change}"
+    )
+    return float(scale)
+
+
+def _marker_set_size(ints: np.ndarray, invalid: np.ndarray) -> float:
+    """Median over frames (with >= 3 valid markers) of the bounding-box diagonal, in the
+    stored integer units; 0 if no frame has 3 valid markers."""
+    x = ints.astype(np.float64)
+    valid = ~invalid
+    lo = np.where(valid[..., None], x, np.inf).min(axis=1)
+    hi = np.where(valid[..., None], x, -np.inf).max(axis=1)
+    ok = valid.sum(axis=1) >= 3
+    if not ok.any():
+        return 0.0
+    return float(np.median(np.linalg.norm((hi - lo)[ok], axis=1)))
+
+
+def read_c3d(path: PathLike, *, strict: bool = False) -> MarkerData:
     """Read the marker trajectories (POINT data) of a C3D file.
 
     dualkin's own strict reader (numpy only): Intel, DEC (VAX floats) and MIPS
     (big-endian) files, int16 or float storage.  Header and parameters are validated
     against the file size before anything is allocated; when the header, the
     parameters and the file size disagree on the frame count or the frame stride (the
-    analog values stored between frames), the reading that the bytes prove is used, with
-    a :class:`~dualkin.errors.DataWarning` if a declared frame count was not.  Samples
+    analog values stored between frames), the reading that the bytes prove is used;
+    where the bytes cannot prove it (the point scale of int16 data, the rate), the
+    plausible reading is taken.  Every such choice is said in a
+    :class:`~dualkin.errors.DataWarning` naming the reading taken and the other one
+    (``docs/file-formats.md`` lists them all).  A recording that holds fewer frames than
+    it announces (an interrupted export) is read up to its last complete frame, with a
+    DataWarning ("N of M announced frames are present"), unless ``strict``.  Samples
     that the file marks invalid (negative fourth word, the "residual") and non-finite
     coordinates are gaps (NaN).  Points listed by POINT:ANGLES, FORCES, MOMENTS, POWERS,
     SCALARS or REACTIONS are model outputs (joint angles, moments…), not markers: they
@@ -506,6 +509,9 @@ def read_c3d(path: PathLike) -> MarkerData:
     ----------
     path : str or os.PathLike
         A ``.c3d`` file (any file name the operating system accepts).
+    strict : bool, default False
+        Refuse a file that holds fewer frames than its header and parameters announce,
+        instead of reading its complete frames.
 
     Returns
     -------
@@ -519,10 +525,11 @@ def read_c3d(path: PathLike) -> MarkerData:
     ------
     DataFileError
         Missing or non-regular file; not a C3D (no signature); an unknown processor
-        type; a parameter section that is cut short, loops, or declares more values than
-        the bytes present; data that start past the end of the file; a truncated file
-        (the message says how many frames are complete); no markers; an unusable rate or
-        units; a coordinate beyond ±1e9 (corrupt data).
+        type; a parameter section that is cut short or loops; a parameter the numbers
+        depend on (POINT:*, ANALOG:USED/RATE, labels) that declares more values than the
+        bytes present; data that start past the end of the file; a truncated file with
+        ``strict`` or no complete frame (the message says how many frames are complete);
+        no markers; an unusable rate or units; a coordinate beyond ±1e9 (corrupt data).
 
     Examples
     --------
@@ -538,13 +545,8 @@ def read_c3d(path: PathLike) -> MarkerData:
     r = _Reader(buf, path)
     r.parse_header()
     r.parse_parameters()
-    lay = _layout(r)
-
-    rate = r.number("POINT:RATE")
-    if rate is None or not (math.isfinite(rate) and rate > 0):
-        rate = r.h_rate
-    if not (math.isfinite(rate) and rate > 0):
-        raise r.fail(f"the point rate is {rate:g} Hz")
+    lay = _layout(r, strict)
+    rate = _rate(r, lay.n_frames)
 
     unit_values = r.strings("POINT:UNITS")
     unit_text = unit_values[0] if unit_values else ""
@@ -557,33 +559,6 @@ def read_c3d(path: PathLike) -> MarkerData:
         ) from None
 
     n, n_frames = lay.n_points, lay.n_frames
-    per_frame = lay.stride // lay.word
-    count = n_frames * per_frame
-    if lay.word == 4:
-        if r.processor == 85:
-            raw = np.frombuffer(buf, dtype="<u4", count=count, offset=lay.data_offset)
-            block = _dec_to_float(raw.reshape(n_frames, per_frame)[:, : 4 * n])
-        else:
-            raw = np.frombuffer(buf, dtype=f"{r.order}f4", count=count, offset=lay.data_offset)
-            block = raw.reshape(n_frames, per_frame)[:, : 4 * n].astype(np.float64)
-        block = block.reshape(n_frames, n, 4)
-        points = block[..., :3]
-        with np.errstate(invalid="ignore"):
-            invalid = ~(block[..., 3] > -1.0)  # the fourth word, cast to int, is < 0 (or NaN)
-    else:
-        scale = r.number("POINT:SCALE")
-        if scale is None or not math.isfinite(scale) or scale < 0:
-            scale = r.h_scale
-        if not (math.isfinite(scale) and scale > 0):
-            raise r.fail(f"the point scale is {scale:g} (int16 data need a positive scale)")
-        raw = np.frombuffer(buf, dtype=f"{r.order}i2", count=count, offset=lay.data_offset)
-        block16 = raw.reshape(n_frames, per_frame)[:, : 4 * n].reshape(n_frames, n, 4)
-        points = block16[..., :3] * abs(scale)
-        invalid = block16[..., 3] < 0
-    invalid |= np.isnan(points).any(axis=2)  # (infinite values are refused below)
-    points = np.array(points, dtype=np.float64)  # own, writable copy
-    points[invalid] = np.nan
-
     labels = _labels(r, n)
     outputs: dict[str, str] = {}
     for key, kind in MODEL_OUTPUT_KINDS.items():
@@ -600,6 +575,29 @@ def read_c3d(path: PathLike) -> MarkerData:
         raise r.fail(
             f"it holds no marker trajectories (its {n} points are all model outputs)"
         )
+    per_frame = lay.stride // lay.word
+    count = n_frames * per_frame
+    if lay.word == 4:
+        if r.processor == 85:
+            raw = np.frombuffer(buf, dtype="<u4", count=count, offset=lay.data_offset)
+            block = _dec_to_float(raw.reshape(n_frames, per_frame)[:, : 4 * n])
+        else:
+            raw = np.frombuffer(buf, dtype=f"{r.order}f4", count=count, offset=lay.data_offset)
+            block = raw.reshape(n_frames, per_frame)[:, : 4 * n].astype(np.float64)
+        block = block.reshape(n_frames, n, 4)
+        points = block[..., :3]
+        with np.errstate(invalid="ignore"):
+            invalid = ~(block[..., 3] > -1.0)  # the fourth word, cast to int, is < 0 (or NaN)
+    else:
+        raw = np.frombuffer(buf, dtype=f"{r.order}i2", count=count, offset=lay.data_offset)
+        block16 = raw.reshape(n_frames, per_frame)[:, : 4 * n].reshape(n_frames, n, 4)
+        invalid = block16[..., 3] < 0
+        scale = _int_scale(r, block16[:, keep, :3], invalid[:, keep], units)
+        points = block16[..., :3] * scale
+    invalid |= np.isnan(points).any(axis=2)  # (infinite values are refused below)
+    points = np.array(points, dtype=np.float64)  # own, writable copy
+    points[invalid] = np.nan
+
     points = points[:, keep]
     marker_labels = tuple(lab for lab, k in zip(labels, keep, strict=True) if k)
     with np.errstate(invalid="ignore"):
@@ -613,6 +611,8 @@ def read_c3d(path: PathLike) -> MarkerData:
         )
     if factor != 1.0:
         points *= factor
+    for note in r.notes:
+        warnings.warn(f"'{r.name}': {note}", DataWarning, stacklevel=2)
 
     return MarkerData(
         labels=marker_labels,
