@@ -10,6 +10,13 @@ frames, declared in the header only (the Elite/BTS case) or with ANALOG:USED; he
 frame counts that disagree with POINT:FRAMES (the Optotrak case); model outputs
 (POINT:ANGLES, MOMENTS…); invalid samples (negative fourth word).
 
+Contradictions (issue 19): a parameter section declared shorter than its parameters
+(``declared_param_blocks``); a descriptive parameter declaring more values than it holds
+(``Param.declared_dims``); header and POINT:FRAMES both announcing more frames than the
+data hold (``header_frames`` and ``point_frames`` above ``T``); a header scale, rate or
+point count that contradicts the parameters (``header_scale``, ``header_rate``,
+``header_points``).
+
 Hostile helpers: :func:`param_bomb` (declared dims far beyond the bytes present),
 :func:`looping_parameters` (an item pointing back onto itself), :func:`set_header_word`,
 :func:`set_param_int16` to corrupt counts, and plain byte slicing for truncations.
@@ -73,8 +80,19 @@ class Param:
     name: str
     kind: str
     value: object
+    #: dimensions written in the file instead of the true ones (a parameter that declares
+    #: more values than it holds: the overflowing descriptive parameter of old writers)
+    declared_dims: tuple[int, ...] | None = None
 
     def body(self, proc: int) -> bytes:
+        raw = self._body(proc)
+        if self.declared_dims is None:
+            return raw
+        ndims = raw[1]
+        dims = bytes(self.declared_dims)
+        return raw[:1] + bytes([len(dims)]) + dims + raw[2 + ndims:]
+
+    def _body(self, proc: int) -> bytes:
         if self.kind == "char":
             if isinstance(self.value, str):
                 raw = self.value.encode("latin-1")
@@ -120,6 +138,13 @@ class Spec:
     model_outputs: dict[str, Sequence[str]] = field(default_factory=dict)
     extra: list[Param] = field(default_factory=list)
     param_blocks: int | None = None  # default: as many as needed
+    #: block count written in the parameter header (default: the true one); smaller: the
+    #: parameters run past the declared end (old writers)
+    declared_param_blocks: int | None = None
+    header_scale: float | None = None  # header scale (default: the scale the data use)
+    param_scale: float | None = None  # POINT:SCALE (default: the scale the data use)
+    header_rate: float | None = None  # header rate (default: POINT:RATE's)
+    header_points: int | None = None  # header point count (default: POINT:USED's)
     data_start: int | None = None  # data block number (header and POINT:DATA_START)
     pad: bool = True  # pad the data to a whole block
 
@@ -130,7 +155,8 @@ class Spec:
         frames = T if self.point_frames is None else self.point_frames
         ps = [
             Param("POINT", "USED", "int16", n),
-            Param("POINT", "SCALE", "float", scale),
+            Param("POINT", "SCALE", "float", scale if self.param_scale is None
+                  else self.param_scale),
             Param("POINT", "RATE", "float", self.rate),
             Param("POINT", "DATA_START", "int16", 0),  # patched in build()
         ]
@@ -157,10 +183,12 @@ class Spec:
             if p.group not in groups:
                 groups.append(p.group)
         section = self._section(params, groups, data_block=0)
-        n_blocks = self.param_blocks or max(1, math.ceil(len(section) / BLOCK))
+        n_blocks = self.param_blocks or max(1, math.ceil((len(section) + 4) / BLOCK))
         data_block = self.data_start if self.data_start is not None else 2 + n_blocks
         section = self._section(params, groups, data_block=data_block)
-        section = struct.pack("BBBB", 1, 0x50, n_blocks, proc) + section
+        declared = n_blocks if self.declared_param_blocks is None else \
+            self.declared_param_blocks
+        section = struct.pack("BBBB", 1, 0x50, declared, proc) + section
         section = section.ljust(n_blocks * BLOCK, b"\x00")
 
         T, n, _ = self.points.shape
@@ -173,12 +201,15 @@ class Spec:
             self.header_analog_per_frame
         h_frames = T if self.header_frames is None else self.header_frames
         last = self.first_frame + h_frames - 1
-        struct.pack_into(f"{order}HHHHH", header, 2, n, h_total, self.first_frame,
+        h_points = n if self.header_points is None else self.header_points
+        struct.pack_into(f"{order}HHHHH", header, 2, h_points, h_total, self.first_frame,
                          last & 0xFFFF, 0)
         scale = -1.0 if self.storage == "float" else abs(self.scale)
-        header[12:16] = float_bytes([scale], proc)
+        header[12:16] = float_bytes([scale if self.header_scale is None else self.header_scale],
+                                    proc)
         struct.pack_into(f"{order}HH", header, 16, data_block & 0xFFFF, h_per)
-        header[20:24] = float_bytes([self.rate], proc)
+        header[20:24] = float_bytes([self.rate if self.header_rate is None else self.header_rate],
+                                    proc)
         struct.pack_into(f"{order}H", header, 2 * 147, 12345)  # no label/range section
 
         data = self._data()

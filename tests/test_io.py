@@ -332,7 +332,10 @@ def test_c3d_truncated(tmp_path):
     cut = tmp_path / "cut.c3d"
     cut.write_bytes(data[: len(data) - 1500])
     with pytest.raises(DataFileError, match="truncated"):
-        read_c3d(cut)
+        read_c3d(cut, strict=True)
+    with pytest.warns(DataWarning, match="of 200 announced frames are present"):
+        part = read_c3d(cut)  # the complete frames of an interrupted recording
+    assert 0 < part.n_frames < 200
     cut.write_bytes(data[:600])
     with pytest.raises(DataFileError, match=r"cut\.c3d"):
         read_c3d(cut)

@@ -60,6 +60,45 @@ def test_item02_trc_zeros_are_gaps(tmp_path):
     assert "(3 with gaps)" in md.summary()
 
 
+def test_issue19_marker_at_the_origin_in_every_frame_is_kept(tmp_path):
+    """Issue 19 item 4: markers in a segment frame: the origin marker is 0, 0, 0 in every
+    frame; it is kept (not a 100 % gap) and said; 0 0 0 in some frames stays a gap."""
+    pts = _points()
+    pts[:, 0] = 0.0  # the segment frame's origin
+    pts[2:4, 1] = 0.0  # a gap
+    path = _trc(tmp_path / "seg.trc", pts, cell=lambda v: f"{v:g}")
+    with pytest.warns(DataWarning, match=r"marker 'RASI' is at exactly 0, 0, 0 in every frame: "
+                                         r"read as the origin"):
+        md = read_trc(path)
+    assert md.gap_counts().tolist() == [0, 2, 0]
+    np.testing.assert_array_equal(md.points[:, 0], 0.0)
+
+
+def test_issue19_trc_warnings_on_a_file_that_is_read_never_say_cannot_read(tmp_path):
+    """Issue 19 item 3: no final newline, or a last row cut: the file is read, and the
+    warning does not begin 'cannot read'; strict=True refuses the cut file."""
+    pts = _points()
+    path = _trc(tmp_path / "t.trc", pts)
+    text = path.read_text()
+    path.write_text(text.rstrip("\n"))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert read_trc(path).n_frames == 8
+    assert len(caught) == 1 and "does not end with a newline" in str(caught[0].message)
+    assert "cannot read" not in str(caught[0].message)
+    path.write_text(text.rstrip("\n")[:-15])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        md = read_trc(path)
+    assert md.n_frames == 7
+    np.testing.assert_allclose(md.points, pts[:7])
+    message = str(caught[0].message)
+    assert "ends inside its last row" in message and "cannot read" not in message
+    assert "the 7 rows before it are read" in message
+    with pytest.raises(DataFileError, match="ends inside its last row.*strict reading"):
+        read_trc(path, strict=True)
+
+
 def test_item03_time_column_overrides_a_contradicting_datarate(tmp_path):
     """Item 3: DataRate 250 but the Time column advances 0.04 s per frame: 25 Hz, warned."""
     pts = _points(73)
@@ -89,8 +128,12 @@ def test_item04_numframes_contradicting_the_rows_warns(tmp_path):
     """Item 4: NumFrames 900 but 73 rows: warned, the rows are read."""
     path = _trc(tmp_path / "n.trc", _points(73), num_frames=900)
     with pytest.warns(DataWarning, match=r"announces 900 frames \(NumFrames\) but 73 data "
-                                         r"rows are present; reading the 73 rows"):
+                                         r"rows are present \(73 of 900 announced frames are "
+                                         r"present\); reading the 73 rows"):
         assert read_trc(path).n_frames == 73
+    with pytest.raises(DataFileError, match=r"announces 900 frames \(NumFrames\), only 73 "
+                                            r"rows are present \(strict reading\)"):
+        read_markers(path, strict=True)
 
 
 def test_item09_header_values_with_empty_cells(tmp_path):

@@ -173,8 +173,8 @@ def _incomplete(r: _Reader, primary: _Layout, candidates: list[_Layout],
     refuse = (f"the file is truncated: {primary.frames_source} announces "
               f"{primary.n_frames} frames, only {complete} are complete "
               f"({avail:,} of {need:,} data bytes present)")
-    if strict or complete == 0:
-        raise r.fail(refuse + (" (strict reading)" if strict and complete else ""))
+    if complete == 0:
+        raise r.fail(refuse)
     sizes = _unique(
         [c.stride for c in candidates if c.data_offset == primary.data_offset
          and (c.analog_total in declared_analog or not declared_analog)]
@@ -185,6 +185,12 @@ def _incomplete(r: _Reader, primary: _Layout, candidates: list[_Layout],
             "bytes, as the header and the parameters disagree)"
         )
     lay = _drop_padding(r, replace(primary, n_frames=complete))
+    if strict:
+        raise r.fail(
+            f"the file is truncated: {primary.frames_source} announces {primary.n_frames} "
+            f"frames, only {lay.n_frames} are complete ({avail:,} of {need:,} data bytes "
+            "present; strict reading)"
+        )
     partial = avail - complete * primary.stride
     cut = (f"; the file ends {partial:,} bytes into frame {complete + 1}"
            if partial and np.frombuffer(r.buf, dtype=np.uint8,

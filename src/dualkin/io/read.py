@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextvars
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from .._markers import MarkerData
@@ -12,17 +14,39 @@ from .c3d import read_c3d
 from .trc import read_trc
 from .vicon import read_vicon_csv
 
-__all__ = ["MARKER_READERS", "read_markers"]
+__all__ = ["MARKER_READERS", "read_markers", "strict_reading"]
 
-#: Reader of each supported (lower-case) extension.
-MARKER_READERS: dict[str, Callable[[PathLike], MarkerData]] = {
+#: Reader of each supported (lower-case) extension; each takes ``strict=``.
+MARKER_READERS: dict[str, Callable[..., MarkerData]] = {
     ".c3d": read_c3d,
     ".trc": read_trc,
     ".csv": read_vicon_csv,
 }
 
 
-def read_markers(path: PathLike, *, units: str | None = None) -> MarkerData:
+_STRICT: contextvars.ContextVar[bool] = contextvars.ContextVar("dualkin_strict", default=False)
+
+
+@contextmanager
+def strict_reading(strict: bool = True) -> Iterator[None]:
+    """Make :func:`read_markers` strict (its default ``strict=None``) inside the block.
+
+    The CLI's ``--strict`` uses it around a command.
+
+    Examples
+    --------
+    >>> with strict_reading():
+    ...     pass
+    """
+    token = _STRICT.set(bool(strict))
+    try:
+        yield
+    finally:
+        _STRICT.reset(token)
+
+
+def read_markers(path: PathLike, *, units: str | None = None,
+                 strict: bool | None = None) -> MarkerData:
     """Read marker trajectories, choosing the reader from the file extension.
 
     Parameters
@@ -32,6 +56,12 @@ def read_markers(path: PathLike, *, units: str | None = None) -> MarkerData:
         (:func:`read_vicon_csv`) file; the extension is case-insensitive.
     units : {None, "mm", "m"}, optional
         Convert the points to these units; None keeps the file's units.
+    strict : bool, optional
+        Refuse a recording that holds fewer frames than it announces (a C3D file whose
+        header and POINT:FRAMES announce more frames than its data hold; a TRC file cut
+        inside its last row), instead of reading its complete frames with a
+        :class:`~dualkin.errors.DataWarning`.  None: False, or True inside
+        :func:`strict_reading` (the CLI's ``--strict``).
 
     Returns
     -------
@@ -64,5 +94,5 @@ def read_markers(path: PathLike, *, units: str | None = None) -> MarkerData:
             f"cannot read '{path}': unknown marker file type {suffix or '(no extension)'!r}; "
             f"supported: {supported}"
         )
-    data = reader(path)
+    data = reader(path, strict=_STRICT.get() if strict is None else bool(strict))
     return data if units is None else data.to_units(units)

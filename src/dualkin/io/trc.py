@@ -80,7 +80,7 @@ def _time_rate(frames: np.ndarray, times: np.ndarray) -> float | None:
 _MAX_HEADER_CELLS = 100_000
 
 
-def read_trc(path: PathLike) -> MarkerData:
+def read_trc(path: PathLike, *, strict: bool = False) -> MarkerData:
     """Read a TRC (track row column) marker file.
 
     The five header lines are ``PathFileType…``, the names and the values of
@@ -93,19 +93,25 @@ def read_trc(path: PathLike) -> MarkerData:
     Honest about what the file holds:
 
     - a marker whose three coordinates are exactly 0 is missing (NaN, a gap): TRC has no
-      other way to write a gap and OpenSim writes missing markers as ``0 0 0``;
+      other way to write a gap and OpenSim writes missing markers as ``0 0 0``; but a
+      marker at exactly 0, 0, 0 in *every* frame is the origin of the frame the markers
+      are given in (a segment frame), not a gap: it is kept, with a DataWarning;
     - when the ``Time`` column contradicts ``DataRate`` (by more than 0.5 % and 1.5 ms
       over the recording), the Time column's rate is used, with a
       :class:`~dualkin.errors.DataWarning`;
     - a last row that the file ends inside (no final newline, cells missing) is dropped
       with a DataWarning (a truncated file), never read with NaN or cut values;
+      ``strict=True`` refuses the file;
     - a ``NumFrames`` different from the rows present gives a DataWarning; the rows are
-      read.
+      read (``strict=True`` refuses a file with fewer rows than ``NumFrames``).
 
     Parameters
     ----------
     path : str or os.PathLike
         A ``.trc`` file.
+    strict : bool, default False
+        Refuse a file that holds fewer frames than it announces or that ends inside its
+        last row.
 
     Returns
     -------
@@ -217,14 +223,19 @@ def read_trc(path: PathLike) -> MarkerData:
     if rows and unterminated:  # the file ends inside its last row: it may have been cut
         cells = [c for c in rows[-1] if c.strip()]
         if len(cells) < width:
-            warnings.warn(f"{where}: the file ends inside its last row (line {linenos[-1]}, "
-                          f"{len(cells)} of {width} cells): the row is dropped (a truncated "
-                          "file?)", DataWarning, stacklevel=2)
+            if strict:
+                raise DataFileError(f"{where}: the file ends inside its last row (line "
+                                    f"{linenos[-1]}, {len(cells)} of {width} cells; strict "
+                                    "reading)")
+            warnings.warn(f"'{name}': the file ends inside its last row (line {linenos[-1]}, "
+                          f"{len(cells)} of {width} cells): that row is left out, the "
+                          f"{len(rows) - 1} rows before it are read (a truncated file?)",
+                          DataWarning, stacklevel=2)
             rows.pop()
             linenos.pop()
         else:
-            warnings.warn(f"{where}: the file does not end with a newline; its last row "
-                          f"(line {linenos[-1]}) is read as it is — check that the file was "
+            warnings.warn(f"'{name}': the file does not end with a newline; its last row "
+                          f"(line {linenos[-1]}) is read as it is: check that the file was "
                           "not cut", DataWarning, stacklevel=2)
     if not rows:
         raise DataFileError(f"{where}: it holds no data rows")
@@ -240,13 +251,32 @@ def read_trc(path: PathLike) -> MarkerData:
     del rows
     frames, times = table[:, 0], table[:, 1]
     points = table[:, 2:].reshape(len(table), n, 3)
-    points[(points == 0.0).all(axis=2)] = np.nan  # "0 0 0" is how TRC writes a gap
+    zero = (points == 0.0).all(axis=2)
+    origin = zero.all(axis=0)  # 0, 0, 0 in every frame: a segment frame's origin
+    points[zero & ~origin] = np.nan  # "0 0 0" is how TRC writes a gap
+    if origin.any():
+        shown = ", ".join(f"'{printable(labels[i])}'" for i in np.flatnonzero(origin)[:5])
+        more = "" if origin.sum() <= 5 else f" and {int(origin.sum()) - 5} more"
+        warnings.warn(
+            f"'{name}': marker {shown}{more} is at exactly 0, 0, 0 in every frame: read as "
+            "the origin of the frame the markers are given in, not as a gap",
+            DataWarning,
+            stacklevel=2,
+        )
 
     n_frames_text = info.get("numframes", "").strip()
     if n_frames_text.isdigit() and int(n_frames_text) != len(table):
+        announced = int(n_frames_text)
+        if strict and announced > len(table):
+            raise DataFileError(f"{where}: the header announces {announced} frames "
+                                f"(NumFrames), only {len(table)} rows are present (strict "
+                                "reading)")
+        present = (f"the header announces {announced} frames (NumFrames) but "
+                   f"{len(table)} data rows are present")
+        if announced > len(table):
+            present += f" ({len(table)} of {announced} announced frames are present)"
         warnings.warn(
-            f"'{name}': the header announces {int(n_frames_text)} frames (NumFrames) but "
-            f"{len(table)} data rows are present; reading the {len(table)} rows",
+            f"'{name}': {present}; reading the {len(table)} rows",
             DataWarning,
             stacklevel=2,
         )

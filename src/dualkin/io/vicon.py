@@ -27,7 +27,7 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def read_vicon_csv(path: PathLike) -> MarkerData:
+def read_vicon_csv(path: PathLike, *, strict: bool = False) -> MarkerData:
     """Read the marker trajectories of a Vicon Nexus CSV export.
 
     The file is a series of sections (``Devices``, ``Trajectories``, ``Model Outputs``…)
@@ -40,6 +40,9 @@ def read_vicon_csv(path: PathLike) -> MarkerData:
     ----------
     path : str or os.PathLike
         A ``.csv`` file exported by Vicon Nexus.
+    strict : bool, default False
+        Accepted for :func:`~dualkin.io.read_markers`; a Vicon CSV announces no frame
+        count, so there is nothing more to refuse.
 
     Returns
     -------
