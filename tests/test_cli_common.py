@@ -468,16 +468,26 @@ def test_warnings_are_one_line_and_numpy_noise_is_not_shown(capsys, sim: Path,
 
     import dualkin.biomech.trial as trial
 
+    real = trial.analyse_axes
+
     def noisy(*args, **kwargs):
         np.log(np.zeros(3))  # RuntimeWarning: divide by zero
         warnings.warn("the file says\nsomething odd \x1b[31m", UserWarning, stacklevel=1)
-        raise ValueError("bad label 'A\x1b[2JB'\nsecond line")
+        return real(*args, **kwargs)
 
     monkeypatch.setattr(trial, "analyse_axes", noisy)
     r = _run(capsys, ["axes", sim, *SIM_AXES])
+    assert r.code == 0, r.err
+    assert r.err == "dualkin: warning: the file says something odd \\x1b[31m\n", r.err
+
+    def failing(*args, **kwargs):
+        warnings.warn("said before the error", UserWarning, stacklevel=1)
+        raise ValueError("bad label 'A\x1b[2JB'\nsecond line")
+
+    monkeypatch.setattr(trial, "analyse_axes", failing)
+    r = _run(capsys, ["axes", sim, *SIM_AXES])
     assert r.code == 2
-    assert r.err == ("dualkin: warning: the file says something odd \\x1b[31m\n"
-                     "dualkin: error: bad label 'A\\x1b[2JB'\n"), r.err
+    assert r.err == "dualkin: error: bad label 'A\\x1b[2JB'\n", r.err  # the one line
 
 
 def test_out_of_memory_is_one_line(capsys, sim: Path, monkeypatch) -> None:
@@ -514,7 +524,7 @@ def test_every_command_has_typed_options_matching_its_parser() -> None:
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert set(sub.choices) == set(classes)
     for name, sp in sub.choices.items():
-        dests = {a.dest for a in sp._actions if a.dest != "help"}
+        dests = {a.dest for a in sp._actions if a.dest not in ("help", cli._STRICT)}
         fields = {f.name for f in dataclasses.fields(classes[name])}
         assert fields == dests, (name, fields ^ dests)
         assert classes[name].__dataclass_params__.frozen

@@ -170,7 +170,7 @@ def test_header_and_point_frames_both_announce_more_frames(tmp_path, proc, stora
     md, said = _read(path)
     np.testing.assert_array_equal(md.points, pts)
     assert len(said) == 1 and "30 of 100 announced frames are present" in said[0], said
-    with pytest.raises(DataFileError, match="announces 100 frames, only 3[0-9] are complete"):
+    with pytest.raises(DataFileError, match=r"announces 100 frames, only 30 are complete"):
         read_c3d(path, strict=True)
     with pytest.raises(DataFileError, match="strict reading"):
         read_markers(path, strict=True)

@@ -95,7 +95,7 @@ def test_issue19_trc_warnings_on_a_file_that_is_read_never_say_cannot_read(tmp_p
     message = str(caught[0].message)
     assert "ends inside its last row" in message and "cannot read" not in message
     assert "the 7 rows before it are read" in message
-    with pytest.raises(DataFileError, match="ends inside its last row.*strict reading"):
+    with pytest.raises(DataFileError, match=r"ends inside its last row.*strict reading"):
         read_trc(path, strict=True)
 
 

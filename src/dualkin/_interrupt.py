@@ -146,8 +146,24 @@ def _is_command() -> bool:
             break  # a script or -c code: look at the script's name below
     name = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else ""
     main = sys.modules.get("__main__")
-    return (name in ("dualkin", "dualkin.exe", "dualkin-script.py")
-            and getattr(main, "__spec__", None) is None)
+    if getattr(main, "__spec__", None) is not None:
+        return False
+    if name in ("dualkin", "dualkin.exe", "dualkin-script.py"):
+        return True
+    return _script_imports_entry(getattr(main, "__file__", None))
+
+
+def _script_imports_entry(path: object) -> bool:
+    """Whether the running script (a console script under another name) imports
+    ``dualkin._entry``: its first kilobyte is looked at."""
+    if not isinstance(path, str) or not path:
+        return False
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(1024)
+    except OSError:
+        return False
+    return b"from dualkin._entry import" in head or b"import dualkin._entry" in head
 
 
 def install_if_command() -> None:

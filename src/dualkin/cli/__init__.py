@@ -37,18 +37,41 @@ def build_parser() -> argparse.ArgumentParser:
 
     for command in (info, screw, axes, batch, handeye, demo):
         command.add_parser(sub)
+    for name in _READS_MARKERS:  # one option, the same everywhere: the commands' own
+        sub.choices[name].add_argument(  # options stay theirs (main takes it off)
+            "--strict", dest=_STRICT, action="store_true",
+            help="refuse a marker file that holds fewer frames than it announces (an "
+                 "interrupted recording), instead of reading its complete frames")
     return p
 
 
-def _show_warning(message: Warning | str, category: type[Warning], filename: str,
-                  lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
-    """Warnings as one line each: ``dualkin: warning: ...`` (no file names, no source)."""
-    from .._text import one_line, printable
+#: The subcommands that read one marker file and take ``--strict``.
+_READS_MARKERS = ("info", "axes")
+_STRICT = "_strict_input"
 
-    try:
-        (file or sys.stderr).write(f"dualkin: warning: {printable(one_line(message, 500))}\n")
-    except (OSError, ValueError):
-        pass
+
+class _Warnings:
+    """Warnings said by a command, printed as one ``dualkin: warning: ...`` line each once it
+    has finished (no file names, no source lines): an error line is never preceded by them."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def show(self, message: Warning | str, category: type[Warning], filename: str,
+             lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
+        from .._text import one_line, printable
+
+        text = f"dualkin: warning: {printable(one_line(message, 500))}\n"
+        if text not in self.lines:
+            self.lines.append(text)
+
+    def flush(self) -> None:
+        try:
+            for text in self.lines:
+                sys.stderr.write(text)
+        except (OSError, ValueError):
+            pass
+        self.lines.clear()
 
 
 def _error_text(exc: BaseException) -> str:
@@ -74,16 +97,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .. import _interrupt
 
         _interrupt.install()
+    said = _Warnings()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            warnings.showwarning = _show_warning
+            warnings.showwarning = said.show
             parser = build_parser()
             try:
                 args = parser.parse_args(list(argv) if argv is not None else None)
             except SystemExit as exc:  # --help, --version and usage errors: the status
                 return int(exc.code) if isinstance(exc.code, int) else EXIT_BAD_INPUT
-            return int(args.func(args))
+            strict = bool(getattr(args, _STRICT, False))
+            if hasattr(args, _STRICT):
+                delattr(args, _STRICT)
+            from ..io.read import strict_reading
+
+            with strict_reading(strict):
+                status = int(args.func(args))
+        said.flush()
+        return status
     except BrokenPipeError:  # e.g. `dualkin info f.c3d | head`: the reader left; stay quiet
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)
