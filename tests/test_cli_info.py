@@ -44,8 +44,74 @@ def test_info_real_files(capsys: pytest.CaptureFixture[str], path: Path) -> None
     gaps = md.gap_counts()
     assert int(m.group(2)) == int(np.count_nonzero(gaps))
     listed = dict(re.findall(r"^\s+(\S+)\s+(\d+) missing frames \(", out, re.M))
-    assert list(listed) == list(md.labels)
-    assert [int(v) for v in listed.values()] == gaps.tolist()
+    assert sorted(listed) == sorted(md.labels)  # grouped by prefix, each once
+    assert {k: int(v) for k, v in listed.items()} == dict(zip(md.labels, gaps.tolist(),
+                                                              strict=True))
+    _groups_select_what_they_list(out, md)
+
+
+def _groups_select_what_they_list(out: str, md) -> None:
+    """Issue 20: each group heading names a pattern that selects exactly its markers."""
+    blocks = re.findall(r"^  '([^']+)' \(([^;]+); (\d+) markers?\):\n((?:    .*\n?)+)", out, re.M)
+    assert blocks, out
+    seen: list[str] = []
+    for pattern, _what, k, body in blocks:
+        members = re.findall(r"^    (\S+)\s+\d+ missing frames", body, re.M)
+        assert len(members) == int(k)
+        seen += members
+        if not pattern.endswith(",…"):
+            assert md.select(pattern).labels == tuple(m for m in md.labels if m in members)
+    assert sorted(seen) == sorted(md.labels)
+
+
+def test_info_groups_labels_by_prefix(capsys: pytest.CaptureFixture[str],
+                                      tmp_path: Path) -> None:
+    """Issue 20: subject and side prefixes, numbered stems; the pattern of each group."""
+    labels = ["Subj:LASI", "Subj:RASI", "Subj:LPSI", "Subj:RPSI", "Subj:LKNE", "Subj:RKNE",
+              "Subj:ArmR1", "Subj:ArmR2", "Subj:ArmR3", "Subj:CLAV", "Subj:STRN"]
+    path = tmp_path / "groups.csv"
+    _write_vicon_csv(path, labels, np.ones((3, len(labels), 3)), 100.0)
+    r = _run(capsys, ["info", path])
+    assert r.code == 0, r.err
+    assert "subject:  Subj (every label; 'Subj:*' selects them all)" in r.out
+    assert "  'L*' (prefix L; 3 markers):" in r.out
+    assert "  'R*' (prefix R; 3 markers):" in r.out
+    assert "  'ArmR*' (prefix ArmR; 3 markers):" in r.out
+    assert "  'CLAV,STRN' (no common prefix; 2 markers):" in r.out
+    assert "comma-separated ('LASI,RASI,SACR')" in r.out
+    from dualkin.io import read_markers
+
+    _groups_select_what_they_list(r.out, read_markers(path))
+
+
+def test_unknown_pattern_lists_the_groups_and_points_to_info(capsys, tmp_path: Path) -> None:
+    """Issue 19/20: an unmatched pattern says which labels exist and where to see them."""
+    labels = ["LASI", "RASI", "LPSI", "RPSI", "CLAV"]
+    path = tmp_path / "g.csv"
+    _write_vicon_csv(path, labels, np.ones((3, 5, 3)), 100.0)
+    r = _run(capsys, ["axes", path, "--segment", "Forearm*", "--reference", "LASI,RASI,LPSI"])
+    assert r.code == 2
+    assert r.err.count("\n") == 1, r.err
+    assert "no marker label matches 'Forearm*'" in r.err
+    assert "LASI LPSI (2 with prefix L: 'L*'); RASI RPSI (2 with prefix R: 'R*'); CLAV" in r.err
+    assert f"'dualkin info {path}' lists them all" in r.err
+
+
+def test_comma_separated_labels_and_repeated_labels_said(tmp_path: Path) -> None:
+    from dualkin.errors import DataWarning
+    from dualkin.io import MarkerData, read_markers
+
+    md = MarkerData(["A", "B", "C"], np.zeros((2, 3, 3)), 100, "mm")
+    assert md.select("C, A").labels == ("A", "C")
+    assert md.select(["B", "A,C"]).labels == ("A", "B", "C")
+    with pytest.warns(DataWarning, match=r"repeated marker labels are renamed to keep labels "
+                                         r"unique: 'A' \(marker 3\) -> 'A_2'"):
+        twice = MarkerData(["A", "B", "A"], np.zeros((2, 3, 3)), 100, "mm")
+    assert twice.labels == ("A", "B", "A_2")
+    path = tmp_path / "twice.csv"
+    _write_vicon_csv(path, ["S:A", "S:A"], np.ones((2, 2, 3)), 100.0)
+    with pytest.warns(DataWarning, match=r"twice\.csv': repeated marker labels"):
+        assert read_markers(path).labels == ("S:A", "S:A_2")
 
 
 def test_info_synthetic_counts_gaps(capsys: pytest.CaptureFixture[str], sim: Path) -> None:

@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import difflib
 import fnmatch
+import re
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ._text import one_line, printable, unit_factor
-from .errors import LabelNotFoundError
+from .errors import DataWarning, LabelNotFoundError
 
-__all__ = ["MarkerData"]
+__all__ = ["MarkerData", "label_groups"]
 
 
 def _short_name(label: str) -> str:
@@ -20,19 +22,124 @@ def _short_name(label: str) -> str:
     return label.rsplit(":", 1)[-1]
 
 
-def _unique_labels(labels: Sequence[str]) -> tuple[str, ...]:
-    """Strip labels, name empty ones ``"M001"``…, and suffix repeats ``"_2"``, ``"_3"``…"""
+def _unique_labels(labels: Sequence[str]) -> tuple[tuple[str, ...], list[str]]:
+    """Strip labels, name empty ones ``"M001"``…, and suffix repeats ``"_2"``, ``"_3"``…
+
+    Returns the labels and a description of each repeat renamed.
+    """
     out: list[str] = []
     seen: set[str] = set()
+    renamed: list[str] = []
     for i, raw in enumerate(labels):
         base = str(raw).strip() or f"M{i + 1:03d}"
         name, k = base, 1
         while name in seen:
             k += 1
             name = f"{base}_{k}"
+        if k > 1:
+            renamed.append(f"'{printable(base)}' (marker {i + 1}) -> '{printable(name)}'")
         seen.add(name)
         out.append(name)
-    return tuple(out)
+    return tuple(out), renamed
+
+
+_SIDE = re.compile(r"^([LR])(?=[A-Z0-9_])|^([lr])_")
+_STEM = re.compile(r"^(.*?\D)[_ -]?\d+$")
+_SUFFIX = re.compile(r"^.*[A-Z0-9][lr]$")
+
+
+def _matches(labels: Sequence[str], pattern: str) -> list[str]:
+    """The labels ``pattern`` selects, as :meth:`MarkerData.select` matches them."""
+    return [lab for lab in labels
+            if fnmatch.fnmatchcase(lab, pattern) or fnmatch.fnmatchcase(_short_name(lab), pattern)]
+
+
+def label_groups(labels: Sequence[str]) -> list[tuple[str, str, tuple[str, ...]]]:
+    """Group marker labels by their common prefixes, with the pattern that selects each group.
+
+    Labels are grouped within their subject prefix (``"Subj:LASI"``; the patterns name the
+    subject when the file has several) by side prefix (``L``/``R`` before a capital,
+    ``l_``/``r_``), by the stem of numbered labels (``ArmR1``, ``ArmR2`` -> ``ArmR*``) or
+    by a side suffix (``ASISl``, ``ASISr`` -> ``*l``, ``*r``); labels that share nothing
+    are the last group of their subject, selected by ``"Subj:*"`` or by listing them
+    (comma-separated).  Groups are in the order of their first label.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        Marker labels (unique).
+
+    Returns
+    -------
+    list of (str, str, tuple of str)
+        ``(pattern, description, labels)`` per group: ``pattern`` selects exactly the
+        group's labels (with :meth:`MarkerData.select`, or ``--segment`` on the command
+        line); ``description`` is e.g. ``"prefix L"``, ``"no common prefix"``.
+
+    Examples
+    --------
+    >>> for pat, what, labs in label_groups(["LASI", "RASI", "LKNE", "RKNE", "ArmR1",
+    ...                                      "ArmR2", "CLAV"]):
+    ...     print(pat, "|", what, "|", " ".join(labs))
+    L* | prefix L | LASI LKNE
+    R* | prefix R | RASI RKNE
+    ArmR* | prefix ArmR | ArmR1 ArmR2
+    CLAV | no common prefix | CLAV
+    """
+    labels = [str(lab) for lab in labels]
+    subjects = {lab.rsplit(":", 1)[0] for lab in labels if ":" in lab}
+    qualify = len(subjects) > 1 or (subjects and any(":" not in lab for lab in labels))
+    keyed: dict[tuple[str, str], list[str]] = {}
+    for lab in labels:
+        subject = lab.rsplit(":", 1)[0] + ":" if ":" in lab else ""
+        short = _short_name(lab)
+        side = _SIDE.match(short)
+        stem = _STEM.match(short)
+        if side:
+            key = (subject, side.group(1) or side.group(2) + "_")
+        elif stem:
+            key = (subject, stem.group(1))
+        elif _SUFFIX.match(short):
+            key = (subject, "*" + short[-1])
+        else:
+            key = (subject, "")
+        keyed.setdefault(key, []).append(lab)
+    groups: list[tuple[str, str, tuple[str, ...]]] = []
+    loose: dict[str, list[str]] = {}
+    for (subject, core), members in keyed.items():
+        head = (subject if qualify else "") + core
+        if core.startswith("*"):
+            tails: tuple[str, ...] = ("",)
+            what = f"suffix {core[1:]}" + (f" of {subject}" if qualify else "")
+        else:
+            tails = ("*", "[A-Z0-9_]*") if _SIDE.match(core + "A") else ("*", "[0-9]*")
+            what = f"prefix {head}"
+        exact = [head + t for t in tails if _matches(labels, head + t) == members]
+        if core and len(members) >= 2 and exact:
+            groups.append((exact[0], what, tuple(members)))
+        else:
+            loose.setdefault(subject, []).extend(members)
+    for subject, members in loose.items():
+        names = members if qualify else [_short_name(m) for m in members]
+        pattern = subject + "*" if subject and _matches(labels, subject + "*") == members \
+            else ",".join(names)
+        what = f"prefix {subject}" if pattern == subject + "*" else "no common prefix"
+        groups.append((pattern, what, tuple(members)))
+    order = {lab: i for i, lab in enumerate(labels)}
+    groups.sort(key=lambda g: (g[1] == "no common prefix", order[g[2][0]]))
+    return groups
+
+
+def _groups_text(labels: Sequence[str], limit: int = 6) -> str:
+    """The label groups in a few words: ``LASI LKNE … (12, 'L*'), CLAV STRN``."""
+    parts = []
+    for pattern, what, members in label_groups(labels)[:limit]:
+        shown = " ".join(printable(m) for m in members[:3]) + (" …" if len(members) > 3 else "")
+        if what == "no common prefix":
+            parts.append(shown)
+        else:
+            parts.append(f"{shown} ({len(members)} with {what}: '{printable(pattern)}')")
+    return "; ".join(parts)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -123,9 +230,19 @@ class MarkerData:
                    first_frame=max(first, 0), source=source)
 
     def __post_init__(self) -> None:
-        labels = _unique_labels(
+        labels, renamed = _unique_labels(
             (self.labels,) if isinstance(self.labels, str) else tuple(self.labels)
         )
+        if renamed:
+            where = f"'{printable(self.source)}': " if self.source else ""
+            warnings.warn(
+                one_line(f"{where}repeated marker labels are renamed to keep labels unique: "
+                         f"{', '.join(renamed[:5])}"
+                         f"{f' and {len(renamed) - 5} more' if len(renamed) > 5 else ''}",
+                         limit=600),
+                DataWarning,
+                stacklevel=3,
+            )
         pts = np.array(self.points, dtype=np.float64, copy=True)
         if pts.ndim != 3 or pts.shape[2] != 3:
             raise ValueError(f"points must have shape (T, n, 3), got {pts.shape}")
@@ -191,7 +308,8 @@ class MarkerData:
         ----------
         patterns : str or sequence of str
             Each pattern is an exact label or an :mod:`fnmatch` glob (``"ForearmR*"``,
-            ``"SWL:*"``, ``"Arm?1"``; case-sensitive).  A pattern is matched against the
+            ``"SWL:*"``, ``"Arm?1"``; case-sensitive), or several of them separated by
+            commas (``"LASI,RASI,SACR"``; unless a label has that very name).  A pattern is matched against the
             whole label and against the part after a ``"Subject:"`` prefix, so ``"RELB"``
             finds ``"Derrick:RELB"``.
         ignore_case : bool, default False
@@ -207,7 +325,8 @@ class MarkerData:
         ------
         LabelNotFoundError
             If some pattern matches nothing; the one-line message lists every such
-            pattern with the closest labels of the file.
+            pattern with the closest labels of the file, and the file's label groups
+            with the pattern that selects each (:func:`label_groups`).
 
         Examples
         --------
@@ -215,14 +334,23 @@ class MarkerData:
         >>> md = MarkerData(["ArmR1", "ArmR2", "ForearmR1"], np.zeros((1, 3, 3)), 100, "m")
         >>> md.select(["ForearmR*", "ArmR1"]).labels
         ('ArmR1', 'ForearmR1')
+        >>> md.select("ArmR1,ForearmR1").labels
+        ('ArmR1', 'ForearmR1')
         >>> md.select("ArmR3")
         Traceback (most recent call last):
         ...
         dualkin.errors.LabelNotFoundError: no marker label matches 'ArmR3' (closest: 'ArmR2', \
-'ArmR1'); the data has 3 markers
+'ArmR1'); the data has 3 markers: ArmR1 ArmR2 (2 with prefix ArmR: 'ArmR*'); ForearmR1
         """
-        pats = [patterns] if isinstance(patterns, str) else [str(p) for p in patterns]
+        given = [patterns] if isinstance(patterns, str) else [str(p) for p in patterns]
         labels = [lab.casefold() for lab in self.labels] if ignore_case else list(self.labels)
+        pats: list[str] = []
+        for pat in given:  # "LASI,RASI,SACR": a list, unless a label has that very name
+            key = pat.casefold() if ignore_case else pat
+            if "," in pat and not _matches(labels, key):
+                pats.extend(part.strip() for part in pat.split(",") if part.strip())
+            else:
+                pats.append(pat)
         shorts = [_short_name(lab) for lab in labels]
         keep = np.zeros(self.n_markers, dtype=bool)
         missing: list[str] = []
@@ -272,8 +400,11 @@ class MarkerData:
                 parts.append(f"'{printable(pat)}' (no similar label)")
         word = "matches" if len(missing) == 1 else "match"
         where = f"'{printable(self.source)}'" if self.source else "the data"
+        see = (f"; 'dualkin info {printable(self.source)}' lists them all" if self.source
+               else "")
         return one_line(
-            f"no marker label {word} {', '.join(parts)}; {where} has {self.n_markers} markers",
+            f"no marker label {word} {', '.join(parts)}; {where} has {self.n_markers} "
+            f"markers: {_groups_text(self.labels)}{see}",
             limit=1000,
         )
 
@@ -367,23 +498,30 @@ class MarkerData:
         -------
         str
             File, frames (``"T frames at R Hz"``, and the time they cover, T / R), rate, units
-            and number of markers, the model outputs left out (if any), then one line per
-            marker with its number of missing frames and the percentage missing.
+            and number of markers, the model outputs left out (if any), then the label
+            groups (:func:`label_groups`), each headed by the pattern that selects it
+            (``--segment 'L*'``; a comma-separated list for labels without a common
+            prefix), with one line per marker: its number of missing frames and the
+            percentage missing.
 
         Examples
         --------
         >>> import numpy as np
-        >>> pts = np.zeros((4, 2, 3)); pts[1:3, 1] = np.nan
-        >>> print(MarkerData(["A", "Bee"], pts, 100, "mm",
+        >>> pts = np.zeros((4, 3, 3)); pts[1:3, 1] = np.nan
+        >>> print(MarkerData(["LASI", "LPSI", "CLAV"], pts, 100, "mm",
         ...                  model_outputs=[("LKneeAngles", "angle")]).summary())
         file:     (in memory)
         frames:   4 frames at 100 Hz (0.04 s; first frame 0)
         rate:     100 Hz
         units:    mm
-        markers:  2 (1 with gaps)
+        markers:  3 (1 with gaps)
         outputs:  1 model output (angles) not used
-          A      0 missing frames (0.0%)
-          Bee    2 missing frames (50.0%)
+          select a group with its pattern, or labels comma-separated ('LASI,RASI,SACR'):
+          'L*' (prefix L; 2 markers):
+            LASI  0 missing frames (0.0%)
+            LPSI  2 missing frames (50.0%)
+          'CLAV' (no common prefix; 1 marker):
+            CLAV  0 missing frames (0.0%)
         """
         gaps = self.gap_counts()
         labels = [printable(lab) for lab in self.labels]
@@ -408,7 +546,23 @@ class MarkerData:
                 f"outputs:  {k} model output{'s' if k != 1 else ''} "
                 f"({', '.join(kind + 's' for kind in kinds)}) not used"
             )
-        for lab, g in zip(labels, gaps, strict=True):
-            pct = 100.0 * g / self.n_frames if self.n_frames else 0.0
-            lines.append(f"  {lab:<{width}}  {g:>{digits}d} missing frames ({pct:.1f}%)")
+        subjects = sorted({lab.rsplit(":", 1)[0] for lab in self.labels if ":" in lab})
+        if len(subjects) == 1 and all(":" in lab for lab in self.labels):
+            lines.append(f"subject:  {printable(subjects[0])} (every label; "
+                         f"'{printable(subjects[0])}:*' selects them all)")
+        lines.append("  select a group with its pattern, or labels comma-separated "
+                     "('LASI,RASI,SACR'):")
+        index = {lab: i for i, lab in enumerate(self.labels)}
+        for pattern, what, members in label_groups(self.labels):
+            shown = printable(pattern)
+            if what == "no common prefix" and len(shown) > 60:
+                shown = ",".join(printable(m) for m in members[:2]) + ",…"
+            k = len(members)
+            lines.append(f"  '{shown}' ({what}; {k} marker{'s' if k != 1 else ''}):")
+            for lab in members:
+                i = index[lab]
+                g = gaps[i]
+                pct = 100.0 * g / self.n_frames if self.n_frames else 0.0
+                lines.append(f"    {labels[i]:<{width}}  {g:>{digits}d} missing frames "
+                             f"({pct:.1f}%)")
         return "\n".join(lines)
