@@ -76,7 +76,7 @@ def write_bad_files(folder: Path) -> dict[str, Path]:
         "garbage": folder / "garbage.trc",
         "truncated_c3d": folder / "truncated.c3d",
     }
-    bad["truncated_c3d"].write_bytes(raw[: len(raw) // 2])
+    bad["truncated_c3d"].write_bytes(raw[:600])  # cut in its parameters: nothing to read
     bad["truncated"].write_text("".join(lines[:3]))  # the header cut short
     bad["empty"].write_text("")
     label_less = lines[:3] + ["Frame#\tTime\t\n"] + lines[4:]

@@ -212,7 +212,7 @@ def test_summary_lists_every_marker():
     assert any("100 Hz" in ln for ln in lines)
     assert any("6 frames at 100 Hz" in ln and "0.06 s" in ln for ln in lines)
     assert sum(lab in text for lab in LABELS) == 4
-    head = next(ln for ln in lines if "Head" in ln)
+    head = next(ln for ln in lines if "Head" in ln and "missing" in ln)
     assert "1 missing" in head and "16.7%" in head
 
 
