@@ -575,3 +575,33 @@ def test_scalar_dual_part_broadcasts():
 def test_outside_the_domain_a_nonzero_dual_part_is_nan(name, x):
     got = getattr(dk, name)(dk.DualNumber(x, 1.0))
     assert np.isnan(got.real) and np.isnan(got.dual)
+
+
+# ------------------------------------------------- inf and subnormal inputs (issue 19)
+def test_issue19_no_numpy_warning_on_inf_or_subnormal_inputs():
+    """reciprocal_basis with inf entries: NaN for that element (documented), silently;
+    division by a subnormal whose inverse overflows: our ZeroDivisorError; a quotient
+    beyond the float range: ±inf, silently.  Never numpy's RuntimeWarning text."""
+    import warnings
+
+    from dualkin.algebra import DualNumber, DualVector
+    from dualkin.algebra.tensor import reciprocal_basis
+    from dualkin.errors import ZeroDivisorError
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = reciprocal_basis(DualVector([[np.inf, 0, 0], [1, 0, 0]]), DualVector([0, 1.0, 0]),
+                             DualVector([0, 0, 1.0]))
+        assert np.isnan(r[0].real[0]).all() and np.isnan(r[1].dual[0]).all()
+        np.testing.assert_array_equal(r[0].real[1], [1.0, 0, 0])
+        for tiny in (5e-324, 1e-310):
+            with pytest.raises(ZeroDivisorError, match="so small that its inverse overflows"):
+                DualNumber(1.0, 1.0) / DualNumber(tiny, 0.0)
+            with pytest.raises(ZeroDivisorError):
+                DualNumber(tiny, 1.0).inv()
+            with pytest.raises(ZeroDivisorError):
+                DualVector([1.0, 2, 3]) / tiny
+        assert DualNumber(tiny, 0.0).is_zero_divisor
+        q = DualNumber(1e300, 1.0) / DualNumber(1e-10, 1.0)
+        assert q.real == np.inf and q.dual == -np.inf
+        assert (DualNumber(1.0, 0) / DualNumber(1e-300, 0)).real == 1e300

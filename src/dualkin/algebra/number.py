@@ -83,14 +83,20 @@ class DualNumber(DualArray):
 
     @property
     def is_zero_divisor(self) -> np.ndarray:
-        """Boolean array of batch shape: True where the real part is zero (no inverse)."""
-        return np.asarray(self._real == 0)
+        """Boolean array of batch shape: True where the real part is zero (no inverse), or so
+        close to zero (a subnormal below 1 / the largest float, ~5.6e-309 in float64) that
+        its inverse is not representable."""
+        with np.errstate(invalid="ignore"):
+            return np.asarray(np.abs(self._real) < _smallest_invertible(self.dtype))
 
     def _check_invertible(self, what: str = "invert") -> None:
-        zd = self._real == 0
+        zd = self.is_zero_divisor
         if np.any(zd):
+            tiny = bool(np.any(zd & (self._real != 0)))
+            kind = ("zero real part, or one so small that its inverse overflows"
+                    if tiny else "zero real part")
             raise ZeroDivisorError(
-                f"cannot {what} a zero divisor (dual number with zero real part) "
+                f"cannot {what} a zero divisor (dual number with {kind}) "
                 f"{format_indices(zd)}"
             )
 
@@ -100,7 +106,14 @@ class DualNumber(DualArray):
         Raises
         ------
         ZeroDivisorError
-            Where the real part is zero, naming those batch entries.
+            Where the real part is zero, or so small (|a| < 1 / the largest float) that
+            1/a overflows, naming those batch entries.
+
+        Notes
+        -----
+        Parts of the inverse (or of a quotient ``a / b``) beyond the float range are
+        ±inf, as in numpy, without a warning; a part that IEEE arithmetic leaves
+        undefined (``inf - inf``, ``0 * inf``, from infinite inputs) is NaN.
 
         Examples
         --------
@@ -113,8 +126,9 @@ class DualNumber(DualArray):
         dualkin.errors.ZeroDivisorError: cannot invert a zero divisor ... at batch index (1,)
         """
         self._check_invertible()
-        r = 1.0 / self._real
-        return DualNumber._new(r, -self._dual * r * r)
+        with np.errstate(over="ignore", invalid="ignore"):  # documented: beyond range, ±inf
+            r = 1.0 / self._real
+            return DualNumber._new(r, -self._dual * r * r)
 
     def conjugate(self) -> DualNumber:
         """The dual conjugate a − ε a0.
@@ -164,8 +178,9 @@ class DualNumber(DualArray):
         if o is None:
             return NotImplemented
         o._check_invertible("divide by")
-        r = self._real / o.real
-        return DualNumber._new(r, (self._dual - r * o.dual) / o.real)
+        with np.errstate(over="ignore", invalid="ignore"):  # documented: beyond range, ±inf
+            r = self._real / o.real
+            return DualNumber._new(r, (self._dual - r * o.dual) / o.real)
 
     def __rtruediv__(self, other: Any) -> DualNumber:
         o = self._coerce(other)
@@ -234,6 +249,13 @@ def divide(obj: DualArray, other: Any) -> Any:
     if isinstance(other, DualNumber) or _is_real_operand(other):
         return scale(obj, as_dual_number(other).inv())
     return NotImplemented
+
+
+def _smallest_invertible(dtype: np.dtype) -> float:
+    """Smallest magnitude whose inverse is a finite float of ``dtype``."""
+    kind = np.dtype(dtype)
+    finfo = np.finfo(kind if kind.kind == "f" else np.float64)
+    return float(1.0 / finfo.max)
 
 
 def _chain(a0: np.ndarray, fprime: np.ndarray) -> np.ndarray:

@@ -374,9 +374,10 @@ def reciprocal_basis(e1: Any, e2: Any, e3: Any, *,
     -------
     tuple of three DualVector, shape (...)
         e^1, e^2, e^3.  NaN stays per element: a batch element with a NaN
-        entry has no known triple product, so it is not tested and its
-        reciprocal vectors are NaN (never a basis that looks valid); the other
-        elements are unaffected.
+        or infinite entry (or whose triple product overflows) has no known
+        triple product, so it is not tested and its reciprocal vectors are NaN
+        (never a basis that looks valid), without a warning; the other elements
+        are unaffected.
 
     Raises
     ------
@@ -396,9 +397,11 @@ def reciprocal_basis(e1: Any, e2: Any, e3: Any, *,
     """
     tol = _tolerance(tol, "tol", "reciprocal_basis")
     e = [x if isinstance(x, DualVector) else DualVector(x) for x in (e1, e2, e3)]
-    t = triple(*e)
-    scale = K.norm(e[0].real) * K.norm(e[1].real) * K.norm(e[2].real)
-    bad = ~(np.abs(t.real) > tol * scale) & ~np.isnan(t.real)
+    with np.errstate(invalid="ignore", over="ignore"):  # inf entries: NaN, see Returns
+        t = triple(*e)
+        scale = K.norm(e[0].real) * K.norm(e[1].real) * K.norm(e[2].real)
+        unknown = ~(np.isfinite(t.real) & np.isfinite(t.dual) & np.isfinite(scale))
+        bad = ~(np.abs(t.real) > tol * scale) & ~unknown
     if np.any(bad):
         worst = np.abs(t.real) / np.where(scale == 0, 1.0, scale)
         raise DegenerateBasisError(
@@ -406,12 +409,16 @@ def reciprocal_basis(e1: Any, e2: Any, e3: Any, *,
             f"{format_indices(bad)} (|Re<e1,e2,e3>|/(|e1||e2||e3|) = "
             f"{float(np.min(np.where(bad, worst, np.inf))):.3g} <= tol {tol:g})"
         )
-    inv_t = t.inv()
-    return (
-        e[1].cross(e[2]) * inv_t,
-        e[2].cross(e[0]) * inv_t,
-        e[0].cross(e[1]) * inv_t,
-    )
+    nan = np.array(np.nan, dtype=t.real.dtype)
+    safe = DualNumber(np.where(unknown, 1.0, t.real), np.where(unknown, 0.0, t.dual))
+    with np.errstate(invalid="ignore", over="ignore"):
+        inv_t = safe.inv()
+        inv_t = DualNumber(np.where(unknown, nan, inv_t.real), np.where(unknown, nan, inv_t.dual))
+        return (
+            e[1].cross(e[2]) * inv_t,
+            e[2].cross(e[0]) * inv_t,
+            e[0].cross(e[1]) * inv_t,
+        )
 
 
 def _three(vs: Basis, name: str) -> list[DualVector]:
