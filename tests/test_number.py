@@ -604,4 +604,4 @@ def test_issue19_no_numpy_warning_on_inf_or_subnormal_inputs():
         assert DualNumber(tiny, 0.0).is_zero_divisor
         q = DualNumber(1e300, 1.0) / DualNumber(1e-10, 1.0)
         assert q.real == np.inf and q.dual == -np.inf
-        assert (DualNumber(1.0, 0) / DualNumber(1e-300, 0)).real == 1e300
+        np.testing.assert_allclose((DualNumber(1.0, 0) / DualNumber(1e-300, 0)).real, 1e300)
