@@ -310,8 +310,8 @@ class MarkerData:
             Each pattern is an exact label or an :mod:`fnmatch` glob (``"ForearmR*"``,
             ``"SWL:*"``, ``"Arm?1"``; case-sensitive), or several of them separated by
             commas (``"LASI,RASI,SACR"``; unless a label has that very name).  A
-            pattern is matched against the whole label and against the part after a ``"Subject:"`` prefix, so ``"RELB"``
-            finds ``"Derrick:RELB"``.
+            pattern is matched against the whole label and against the part after a
+            ``"Subject:"`` prefix, so ``"RELB"`` finds ``"Derrick:RELB"``.
         ignore_case : bool, default False
             Match ignoring case (``"rth*"`` finds ``"RTH1"``).
 
