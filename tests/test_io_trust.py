@@ -255,6 +255,16 @@ def test_npy_with_a_huge_declared_shape_is_refused_before_allocating(tmp_path):
     assert peak < 50 * 2**20
 
 
+@pytest.mark.parametrize("shape", [b"(-1, 4, 4)", b"(-3, 4, 4)", b"(1, -4, 4)", b"(-4, -4)"])
+def test_issue19_npy_with_a_negative_declared_shape_is_refused(tmp_path, shape):
+    path = tmp_path / "neg.npy"
+    np.save(path, np.eye(4)[None])
+    raw = path.read_bytes().replace(b"(1, 4, 4)", shape.ljust(9))
+    path.write_bytes(raw)
+    with pytest.raises(DataFileError, match="negative shape"):
+        read_poses(path)
+
+
 # -------------------------------------------------------------- special files
 @pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
 @pytest.mark.parametrize("ext", [".trc", ".c3d", ".csv"])

@@ -55,6 +55,8 @@ def _read_npy(path: Path, name: str) -> np.ndarray:
     if dtype.hasobject or dtype.kind not in "biuf":
         raise DataFileError(f"cannot read '{name}': poses must be numbers, not {dtype}")
     shape = tuple(int(d) for d in shape)
+    if any(d < 0 for d in shape):
+        raise DataFileError(f"{where}: its header declares the negative shape {shape}")
     if shape == (4, 4):
         shape = (1, 4, 4)
     if len(shape) != 3 or shape[1:] != (4, 4):
