@@ -230,6 +230,14 @@ def _pickled_npy(d: Path) -> Path:
     return d / "poses.npy"
 
 
+def _npy_header(d: Path, shape: bytes) -> Path:
+    """An .npy of one pose whose header declares ``shape`` instead (issue 19)."""
+    np.save(d / "poses.npy", _poses(1))
+    raw = (d / "poses.npy").read_bytes().replace(b"(1, 4, 4)", shape.ljust(9))
+    (d / "poses.npy").write_bytes(raw)
+    return d / "poses.npy"
+
+
 def _set(i: int, j: int, k: int, v: float) -> Callable[[np.ndarray], None]:
     def edit(T: np.ndarray) -> None:
         T[i, j, k] = v
@@ -258,6 +266,7 @@ POSE_CASES = {
     "npy-truncated": (_truncated_npy, ["cannot read"]),
     "npy-pickled": (_pickled_npy, ["cannot read"]),
     "npy-garbage": (_write("p.npy", bytes(range(256)) * 4), ["cannot read"]),
+    "npy-negative-shape": (lambda d: _npy_header(d, b"(-1, 4, 4)"), ["negative shape"]),
     "csv-inf-token": (_write("p.csv", (EYE_ROW + "\n" + EYE_ROW.replace("1", "inf", 1)
                                        + "\n").encode()), ["inf"]),
     "csv-overflowing-number": (_write("p.csv", (EYE_ROW.replace("1", "1e999", 1) + "\n")
@@ -366,14 +375,38 @@ MARKER_CASES = {
                                 marks=needs_io_readers),
     "c3d-text": (_write("t.c3d", b"PathFileType\t4\t(X/Y/Z)\tx.trc\n" * 10), ["t.c3d"]),
     "csv-one-frame": (lambda d: _sim(d, n_frames=1), ["1 frame"]),
+    "trc-one-row": (lambda d: _sim_as(d, "one.trc", n_frames=1), ["1 frame"]),
+    "c3d-absurd-rate": (lambda d: _absurd_rate(d), ["no usable point rate", "1e+30"]),
 }
+
+
+def _sim_as(d: Path, name: str, n_frames: int = 120) -> Path:
+    """The simulated trial written by dualkin's own TRC/C3D writer."""
+    from dualkin.demo import simulate_joint
+    from dualkin.io import write_c3d, write_trc
+
+    md = simulate_joint(n_frames=max(n_frames, 2), seed=1).markers.frames(0, n_frames)
+    (write_trc if name.endswith(".trc") else write_c3d)(d / name, md)
+    return d / name
+
+
+def _absurd_rate(d: Path) -> Path:
+    """Issue 19: a point rate of 1e30 Hz in the header and in POINT:RATE: one error line."""
+    import c3dgen as g
+
+    path = _sim_as(d, "absurd.c3d", 40)
+    raw = bytearray(path.read_bytes())
+    pos = g.find_param(bytes(raw), "POINT", "RATE")
+    raw[pos:pos + 4] = raw[20:24] = np.array([1e30], "<f4").tobytes()
+    path.write_bytes(bytes(raw))
+    return path
 
 
 @pytest.mark.parametrize(("make", "needles"), list(MARKER_CASES.values()),
                          ids=list(MARKER_CASES))
 def test_bad_marker_file(run: Callable[..., Proc], tmp_path: Path, make: Callable[[Path], Path],
                          needles: list[str]) -> None:
-    case = "csv-one-frame" if needles == ["1 frame"] else ""
+    case = "csv-one-frame" if needles == ["1 frame"] else ""  # (and the one-row TRC)
     src = make(tmp_path)
     for argv in (["info", src.name], ["axes", src.name, *AXES, "-o", "out.csv"]):
         if case == "csv-one-frame" and argv[0] == "info":
@@ -574,3 +607,30 @@ def test_ctrl_c_in_the_console_script(baseline: dict[str, float], tmp_path: Path
     out, err = p.communicate(timeout=WALL_LIMIT_S)
     assert (p.returncode, err, out) == (130, b"dualkin: interrupted\n", b"")
     assert _snapshot(tmp_path) == before
+
+
+def test_ctrl_c_in_a_renamed_entry_script(baseline: dict[str, float], tmp_path: Path) -> None:
+    """Issue 19: the console script of ``[project.scripts]`` (``dualkin._entry:main``) under
+    another name (``dualkin3``, a launcher) still installs the handlers before numpy is
+    imported: Ctrl-C at that moment is one line, no traceback."""
+    script = tmp_path / "bin" / "dk-renamed"
+    script.parent.mkdir()
+    script.write_text(f"#!{sys.executable}\nimport re\nimport sys\n"
+                      "from dualkin._entry import main\n"
+                      "if __name__ == '__main__':\n    sys.exit(main())\n")
+    script.chmod(0o755)
+    _sim(tmp_path)
+    t0 = time.monotonic()
+    p = subprocess.Popen([str(script), "axes", "sim.csv", *AXES, "--bootstrap", "20000"],
+                         cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE,
+                         preexec_fn=_limits(int(baseline["address_space"])))
+    while not _handlers_installed(p.pid) and p.poll() is None:
+        if time.monotonic() - t0 > WALL_LIMIT_S:
+            break
+        time.sleep(0.001)
+    maps = Path(f"/proc/{p.pid}/maps").read_text() if p.poll() is None else ""
+    os.kill(p.pid, signal.SIGINT)
+    out, err = p.communicate(timeout=WALL_LIMIT_S)
+    assert (p.returncode, err, out) == (130, b"dualkin: interrupted\n", b"")
+    assert "_multiarray_umath" not in maps  # the handlers were in before numpy
