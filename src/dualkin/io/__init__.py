@@ -21,12 +21,12 @@ partial file.  :func:`write_table` writes result tables (CSV or JSON) in chunks.
 
 from __future__ import annotations
 
-from .._markers import MarkerData
+from .._markers import MarkerData, label_groups
 from ._common import printable
 from .atomic import OutputExistsError, OutputSet, atomic_write_bytes, atomic_write_text
 from .c3d import read_c3d
 from .poses import read_poses, write_poses
-from .read import read_markers
+from .read import read_markers, strict_reading
 from .tables import write_table
 from .trc import read_trc
 from .vicon import read_vicon_csv
@@ -38,12 +38,14 @@ __all__ = [
     "OutputSet",
     "atomic_write_bytes",
     "atomic_write_text",
+    "label_groups",
     "printable",
     "read_c3d",
     "read_markers",
     "read_poses",
     "read_trc",
     "read_vicon_csv",
+    "strict_reading",
     "write_c3d",
     "write_poses",
     "write_table",
