@@ -312,3 +312,38 @@ def test_trailing_zero_padding_is_not_bytes_ignored(tmp_path):
     md, said = _read(_write(tmp_path, spec.build() + b"\x00" * 2048))
     np.testing.assert_array_equal(md.points, spec.points)
     assert said == []
+
+
+def test_damaged_descriptive_parameter_is_skipped_a_damaged_count_is_not(tmp_path):
+    """A parameter of unknown type: skipped and said when nothing depends on it (the chain
+    goes on to the next item); an error naming it when it sizes the data."""
+    pts = g.sample_points(6, 2)
+    spec = g.Spec(pts, ["A", "B"], extra=[g.Param("SUBJECTS", "NAMES", "char", ["Ann"]),
+                                          g.Param("SUBJECTS", "USED", "int16", 1)])
+    raw = bytearray(spec.build())
+    at = g.find_param(bytes(raw), "SUBJECTS", "NAMES") - 2 - 2  # type byte (2 dims)
+    raw[at] = 7
+    md, said = _read(_write(tmp_path, bytes(raw)))
+    np.testing.assert_array_equal(md.points, pts)
+    assert said == [f"'{tmp_path / 'x.c3d'}': parameter 'SUBJECTS:NAMES' at byte "
+                    f"{at - 2 - 5 - 2} has the unknown type 7: it is skipped (it does not "
+                    "change the numbers)"]
+    raw = bytearray(spec.build())
+    at = g.find_param(bytes(raw), "POINT", "USED") - 2  # a scalar: no dims
+    raw[at] = 7
+    with pytest.raises(DataFileError, match="parameter 'POINT:USED' at byte .* has the unknown "
+                                            "type 7"):
+        read_c3d(_write(tmp_path, bytes(raw), "used.c3d"))
+
+
+@pytest.mark.parametrize(("size", "units"), [(1.0, "mm"), (1e-3, "m")])
+def test_unknown_units_resolved_by_the_body_size_and_said(tmp_path, size, units):
+    """POINT:UNITS 'xyz' (the oracles ignore units): mm or m as the body's size says."""
+    pts = (_body(10, 12, "float", 1.0) * size).astype(np.float32).astype(np.float64)
+    md, said = _read(_write(tmp_path, g.Spec(pts, [f"M{i}" for i in range(12)], units="xyz")))
+    assert md.units == units
+    np.testing.assert_array_equal(md.points, pts)
+    assert f"unknown length units 'xyz' in POINT:UNITS; reading {units}" in said[0]
+    small = g.Spec(pts[:, :3] * 1e-2 / size, ["A", "B", "C"], units="xyz")
+    with pytest.raises(DataFileError, match="does not tell which"):
+        read_c3d(_write(tmp_path, small, "small.c3d"))

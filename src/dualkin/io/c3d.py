@@ -190,6 +190,7 @@ class _Reader:
         groups: dict[int, str] = {}
         raw_params: list[tuple[int, str, _Param]] = []
         overflows: list[tuple[int, str, int, int, str]] = []
+        malformed: list[tuple[int, str, str]] = []
         furthest = start + 4
         pos = start + 4
         while pos + 2 <= limit:
@@ -223,29 +224,22 @@ class _Reader:
                 groups.setdefault(-group_id, name)
                 furthest = max(furthest, body + 2)
             else:
-                if p + 2 > item_end:
+                ptype = int.from_bytes(buf[p:p + 1], "little", signed=True) \
+                    if p + 1 <= item_end else 0
+                ndims = buf[p + 1] if p + 2 <= item_end else 0
+                flaw = ""
+                if p + 2 > item_end or p + 2 + ndims > item_end:
+                    flaw = f"is cut short (by {bound})"
+                elif ptype not in (-1, 1, 2, 4):
+                    flaw = f"has the unknown type {ptype}"
+                if flaw:
                     if beyond:
                         break
-                    raise self.fail(
-                        f"parameter '{printable(name)}' at byte {pos} is cut short "
-                        f"(by {bound})"
-                    )
-                ptype = int.from_bytes(buf[p:p + 1], "little", signed=True)
-                ndims = buf[p + 1]
-                if ptype not in (-1, 1, 2, 4):
-                    if beyond:
+                    malformed.append((group_id, name, f"parameter '{{}}' at byte {pos} {flaw}"))
+                    if not step:
                         break
-                    raise self.fail(
-                        f"parameter '{printable(name)}' at byte {pos} has the unknown "
-                        f"type {ptype}"
-                    )
-                if p + 2 + ndims > item_end:
-                    if beyond:
-                        break
-                    raise self.fail(
-                        f"parameter '{printable(name)}' at byte {pos} is cut short "
-                        f"(by {bound})"
-                    )
+                    pos = next_pos
+                    continue
                 dims = tuple(buf[p + 2:p + 2 + ndims])
                 count = math.prod(dims)
                 data = p + 2 + ndims
@@ -266,6 +260,12 @@ class _Reader:
             if group is not None:
                 self.params.setdefault(f"{group}:{name}", param)
         self._check_overflows(overflows, groups)
+        for group_id, name, flaw in malformed:  # the chain goes on past a damaged item
+            key = f"{groups.get(group_id, '?')}:{name}"
+            if _matters(key):
+                raise self.fail(flaw.format(printable(key)))
+            self.notes.append(f"{flaw.format(printable(key))}: it is skipped (it does not "
+                              "change the numbers)")
         if self.n_param_blocks and furthest > declared_end:
             self.notes.append(
                 f"its parameter section is declared as {self.n_param_blocks} blocks (to byte "
@@ -473,6 +473,27 @@ def _int_scale(r: _Reader, ints: np.ndarray, invalid: np.ndarray, units: str) ->
     return float(scale)
 
 
+def _guess_units(r: _Reader, unit_text: str, points: np.ndarray, invalid: np.ndarray) -> str:
+    """Units that POINT:UNITS does not name: mm or m, as the size of the marker set says
+    (a body is 0.8-2.5 m across); an error when the size fits neither."""
+    with np.errstate(invalid="ignore"):
+        size = _marker_set_size(np.nan_to_num(points, nan=0.0, posinf=0.0, neginf=0.0),
+                                invalid | ~np.isfinite(points).all(axis=2))
+    lo, hi = _BODY_MM
+    for units, factor in (("mm", 1.0), ("m", 1000.0)):
+        if lo <= size * factor <= hi:
+            r.notes.append(
+                f"unknown length units '{printable(unit_text)}' in POINT:UNITS; reading "
+                f"{units}, as the marker set is {size:.3g} units across (a body's size in "
+                f"{'millimetres' if units == 'mm' else 'metres'})"
+            )
+            return units
+    raise r.fail(
+        f"unknown length units '{printable(unit_text)}' in POINT:UNITS; expected 'mm' or "
+        f"'m' (the marker set, {size:.3g} units across, does not tell which)"
+    )
+
+
 def _marker_set_size(ints: np.ndarray, invalid: np.ndarray) -> float:
     """Median over frames (with >= 3 valid markers) of the bounding-box diagonal, in the
     stored integer units; 0 if no frame has 3 valid markers."""
@@ -529,7 +550,8 @@ def read_c3d(path: PathLike, *, strict: bool = False) -> MarkerData:
         depend on (POINT:*, ANALOG:USED/RATE, labels) that declares more values than the
         bytes present; data that start past the end of the file; a truncated file with
         ``strict`` or no complete frame (the message says how many frames are complete);
-        no markers; an unusable rate or units; a coordinate beyond ±1e9 (corrupt data).
+        no markers; no usable rate; units that are not a known length unit and that the
+        size of the marker set does not settle; a coordinate beyond ±1e9 (corrupt data).
 
     Examples
     --------
@@ -552,11 +574,9 @@ def read_c3d(path: PathLike, *, strict: bool = False) -> MarkerData:
     unit_text = unit_values[0] if unit_values else ""
     try:
         units, factor = unit_factor(unit_text or "mm")
-    except ValueError:
-        raise r.fail(
-            f"unknown length units '{printable(unit_text)}' in POINT:UNITS; "
-            "expected 'mm' or 'm'"
-        ) from None
+        known = True
+    except ValueError:  # decided by the size of the marker set, below
+        units, factor, known = "mm", 1.0, False
 
     n, n_frames = lay.n_points, lay.n_frames
     labels = _labels(r, n)
@@ -599,6 +619,8 @@ def read_c3d(path: PathLike, *, strict: bool = False) -> MarkerData:
     points[invalid] = np.nan
 
     points = points[:, keep]
+    if not known:
+        units = _guess_units(r, unit_text, points, invalid[:, keep])
     marker_labels = tuple(lab for lab, k in zip(labels, keep, strict=True) if k)
     with np.errstate(invalid="ignore"):
         huge = np.abs(points) > MAX_ABS_VALUE  # NaN compares False
