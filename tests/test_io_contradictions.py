@@ -331,8 +331,8 @@ def test_damaged_descriptive_parameter_is_skipped_a_damaged_count_is_not(tmp_pat
     raw = bytearray(spec.build())
     at = g.find_param(bytes(raw), "POINT", "USED") - 2  # a scalar: no dims
     raw[at] = 7
-    with pytest.raises(DataFileError, match="parameter 'POINT:USED' at byte .* has the unknown "
-                                            "type 7"):
+    with pytest.raises(DataFileError, match=r"parameter 'POINT:USED' at byte .* has the "
+                                            r"unknown type 7"):
         read_c3d(_write(tmp_path, bytes(raw), "used.c3d"))
 
 
