@@ -596,7 +596,12 @@ def test_real_c3d_truncated_copy(tmp_path):
     cut = tmp_path / "cut.c3d"
     cut.write_bytes(data[:200_000])  # ezc3d alone would return 472 frames without a word
     with pytest.raises(DataFileError, match=r"truncated.*3678 frames"):
-        read_c3d(cut)
+        read_c3d(cut, strict=True)
+    with pytest.warns(DataWarning, match=r"\d+ of 3678 announced frames are present"):
+        part = read_c3d(cut)  # the complete frames, said (issue 19)
+    full = read_c3d(_real("kinematics_basket_sprint.c3d"))
+    np.testing.assert_array_equal(part.points, full.points[: part.n_frames])
+    assert 400 < part.n_frames < 3678
 
 
 def test_trc_cut_inside_its_last_row_drops_it(tmp_path) -> None:
