@@ -149,3 +149,24 @@ def test_info_escapes_control_characters(capsys, tmp_path: Path) -> None:
     assert r.code == 0, r.err
     assert "\x1b" not in r.out and "\x07" not in r.out
     assert "Evil\\x1b]0;owned\\x07" in r.out and "evil\\x1b[1m.csv" in r.out
+
+
+def test_strict_refuses_an_interrupted_recording(capsys, tmp_path: Path) -> None:
+    """Issue 19: header and POINT:FRAMES announce 100 frames, 30 are present: info reads them
+    with one warning line; --strict refuses in one error line (info and axes)."""
+    import c3dgen as g
+
+    pts = g.sample_points(30, 3, seed=5)
+    path = tmp_path / "cut.c3d"
+    path.write_bytes(g.Spec(pts, ["A", "B", "C"], header_frames=100, point_frames=100).build())
+    r = _run(capsys, ["info", path])
+    assert r.code == 0, r.err
+    assert r.err == (f"dualkin: warning: '{path}': 30 of 100 announced frames are present (the "
+                     "header 100, POINT:FRAMES 100); the complete frames are read (an "
+                     "interrupted recording? strict=True or --strict refuses it)\n")
+    assert re.search(r"^frames:\s+30 frames at 100 Hz", r.out, re.M)
+    for argv in (["info", "--strict", path], ["axes", path, "--segment", "A,B,C", "--strict"]):
+        r = _run(capsys, argv)
+        assert r.code == 2 and r.out == "", r
+        assert r.err.startswith("dualkin: error: cannot read") and r.err.count("\n") == 1
+        assert "announces 100 frames, only 30 are complete" in r.err

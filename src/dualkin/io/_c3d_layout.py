@@ -197,7 +197,8 @@ def _incomplete(r: _Reader, primary: _Layout, candidates: list[_Layout],
                                         offset=r.size - partial).any() else "")
     r.notes.append(
         f"{lay.n_frames} of {announced[0]} announced frames are present ({said}); the "
-        f"complete frames are read{cut} (an interrupted recording? strict=True refuses it)"
+        f"complete frames are read{cut} (an interrupted recording? strict=True or --strict "
+        "refuses it)"
     )
     return lay
 
