@@ -91,7 +91,9 @@ def test_c3d_renamed_csv_and_truncated_c3d(capsys, tmp_path: Path) -> None:
     _assert_one_line_error(_run(capsys, ["info", as_csv]), "binary")
     cut = tmp_path / "cut.c3d"
     cut.write_bytes(TENNIS.read_bytes()[:300_000])
-    _assert_one_line_error(_run(capsys, ["info", cut]), "truncated")
+    _assert_one_line_error(_run(capsys, ["info", "--strict", cut]), "truncated")
+    r = _run(capsys, ["info", cut])  # the complete frames of the cut file, said (issue 19)
+    assert r.code == 0 and "475 of 1092 announced frames are present" in r.err, r.err
 
 
 @pytest.mark.parametrize("argv", [
