@@ -94,8 +94,9 @@ def read_trc(path: PathLike, *, strict: bool = False) -> MarkerData:
 
     - a marker whose three coordinates are exactly 0 is missing (NaN, a gap): TRC has no
       other way to write a gap and OpenSim writes missing markers as ``0 0 0``; but a
-      marker at exactly 0, 0, 0 in *every* frame is the origin of the frame the markers
-      are given in (a segment frame), not a gap: it is kept, with a DataWarning;
+      marker at exactly 0, 0, 0 in *every* frame (of two or more) is the origin of the
+      frame the markers are given in (a segment frame), not a gap: it is kept, with a
+      DataWarning;
     - when the ``Time`` column contradicts ``DataRate`` (by more than 0.5 % and 1.5 ms
       over the recording), the Time column's rate is used, with a
       :class:`~dualkin.errors.DataWarning`;
@@ -252,7 +253,8 @@ def read_trc(path: PathLike, *, strict: bool = False) -> MarkerData:
     frames, times = table[:, 0], table[:, 1]
     points = table[:, 2:].reshape(len(table), n, 3)
     zero = (points == 0.0).all(axis=2)
-    origin = zero.all(axis=0)  # 0, 0, 0 in every frame: a segment frame's origin
+    # 0, 0, 0 in every frame (of two or more): a segment frame's origin, not a gap
+    origin = zero.all(axis=0) & (len(zero) >= 2)
     points[zero & ~origin] = np.nan  # "0 0 0" is how TRC writes a gap
     if origin.any():
         shown = ", ".join(f"'{printable(labels[i])}'" for i in np.flatnonzero(origin)[:5])
