@@ -610,13 +610,13 @@ def test_ctrl_c_in_the_console_script(baseline: dict[str, float], tmp_path: Path
 
 
 def test_ctrl_c_in_a_renamed_entry_script(baseline: dict[str, float], tmp_path: Path) -> None:
-    """Issue 19: the console script of ``[project.scripts]`` (``dualkin._entry:main``) under
+    """Issue 19: the console script of ``[project.scripts]`` (``dualkin.cli._entry:main``) under
     another name (``dualkin3``, a launcher) still installs the handlers before numpy is
     imported: Ctrl-C at that moment is one line, no traceback."""
     script = tmp_path / "bin" / "dk-renamed"
     script.parent.mkdir()
     script.write_text(f"#!{sys.executable}\nimport re\nimport sys\n"
-                      "from dualkin._entry import main\n"
+                      "from dualkin.cli._entry import main\n"
                       "if __name__ == '__main__':\n    sys.exit(main())\n")
     script.chmod(0o755)
     _sim(tmp_path)

@@ -155,7 +155,7 @@ def _is_command() -> bool:
 
 def _script_imports_entry(path: object) -> bool:
     """Whether the running script (a console script under another name) imports
-    ``dualkin._entry``: its first kilobyte is looked at."""
+    ``dualkin.cli._entry``: its first kilobyte is looked at."""
     if not isinstance(path, str) or not path:
         return False
     try:
@@ -163,7 +163,7 @@ def _script_imports_entry(path: object) -> bool:
             head = fh.read(1024)
     except OSError:
         return False
-    return b"from dualkin._entry import" in head or b"import dualkin._entry" in head
+    return b"from dualkin.cli._entry import" in head or b"import dualkin.cli._entry" in head
 
 
 def install_if_command() -> None:

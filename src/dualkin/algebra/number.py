@@ -106,7 +106,7 @@ class DualNumber(DualArray):
         Raises
         ------
         ZeroDivisorError
-            Where the real part is zero, or so small (|a| < 1 / the largest float) that
+            Where the real part is zero, or so small (abs(a) < 1 / the largest float) that
             1/a overflows, naming those batch entries.
 
         Notes

@@ -547,9 +547,10 @@ def read_c3d(path: PathLike, *, strict: bool = False) -> MarkerData:
     DataFileError
         Missing or non-regular file; not a C3D (no signature); an unknown processor
         type; a parameter section that is cut short or loops; a parameter the numbers
-        depend on (POINT:*, ANALOG:USED/RATE, labels) that declares more values than the
-        bytes present; data that start past the end of the file; a truncated file with
-        ``strict`` or no complete frame (the message says how many frames are complete);
+        depend on (the POINT counts, scale, rate, labels; ANALOG:USED and RATE) that
+        declares more than the bytes present; data that start past the end of the file; a
+        truncated file with ``strict`` or no complete frame (the message says how many
+        frames are complete);
         no markers; no usable rate; units that are not a known length unit and that the
         size of the marker set does not settle; a coordinate beyond ±1e9 (corrupt data).
 
