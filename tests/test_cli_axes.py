@@ -174,9 +174,12 @@ def test_axes_tables(axes_result, name: str) -> None:
     assert jheader == expected
     n = res.n_frames
     assert all(len(v) == n for v in cols.values())
-    # CSV and JSON hold the same numbers
+    # CSV and JSON hold the same numbers (JSON writes null for every non-finite number)
     for k in expected:
-        np.testing.assert_array_equal(cols[k], jcols[k], err_msg=k)
+        c = np.asarray(cols[k])
+        if c.dtype.kind == "f":
+            c = np.where(np.isfinite(c), c, np.nan)
+        np.testing.assert_array_equal(c, jcols[k], err_msg=k)
     # frames and times: both count the file's frames
     np.testing.assert_array_equal(cols["frame"], res.first_frame + np.arange(n))
     first = res.first_frame
