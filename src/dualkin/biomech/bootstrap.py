@@ -112,6 +112,13 @@ class AxisUncertainty:
     sigma: tuple[float, float]
     directions: np.ndarray
     points: np.ndarray
+    noise: str = "marker"
+    residual_sigma: tuple[float, float] = (float("nan"), float("nan"))
+    marker_direction_rms: float = float("nan")
+    marker_direction_95: float = float("nan")
+    marker_position_rms: float = float("nan")
+    marker_position_95: float = float("nan")
+    marker_n: int = 0
 
     def __post_init__(self) -> None:
         freeze(self)
@@ -146,6 +153,71 @@ def _noise_free(rel: RelativePoses) -> tuple[np.ndarray, np.ndarray | None]:
     return s, r
 
 
+@dataclass(frozen=True, eq=False)
+class _ResidualModel:
+    """The error process of one cluster, estimated from its fits to the reference template.
+
+    ``power`` (F,) is the pooled power spectrum (``numpy.fft.rfft`` bins of the T frames) of
+    one marker coordinate in the cluster's own frame, with the degrees of freedom absorbed by
+    the fit given back; ``sigma`` the per-coordinate RMS it implies; ``rotation`` (T, 3, 3)
+    turns the cluster's frame at k0 into its frame at t.
+    """
+
+    power: np.ndarray
+    sigma: float
+    rotation: np.ndarray
+    n_frames: int
+
+    def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """A fresh error series of the n markers, shape (T, n, 3), in laboratory axes."""
+        F = self.power.shape[0]
+        amp = np.sqrt(self.power)[:, None, None]
+        z = rng.standard_normal((F, n, 3)) + 1j * rng.standard_normal((F, n, 3))
+        z *= amp * np.sqrt(0.5)
+        z[0] = 0.0  # a constant offset is another rigid cluster: it moves no pose
+        if self.n_frames % 2 == 0:
+            z[-1] = amp[-1] * rng.standard_normal((n, 3))
+        e = np.fft.irfft(z, n=self.n_frames, axis=0) * np.sqrt(self.n_frames)
+        out: np.ndarray = K.matvec(self.rotation[:, None], e)
+        return out
+
+
+def _residual_model(markers: np.ndarray, fit: Any, template: np.ndarray) -> _ResidualModel:
+    """The error model of a cluster from its residuals to the fitted reference template.
+
+    The residual of frame t, taken back into the cluster's frame at k0, is
+    dₜ = Π(eₜ − e_k0): the markers' error eₜ at t minus that at k0, less what the rigid fit
+    absorbed (Π, a projection that keeps 3n − 6 of the 3n coordinates).  Centred over the
+    trial it is Π(eₜ − ē), whose spectrum is that of the error (without its constant part,
+    which moves no pose).  The power of all 3n coordinates is pooled (markers taken as
+    independent and alike) and scaled by 3n / (3n − 6), what the projection took.
+    """
+    T, n = markers.shape[:2]
+    Q = np.asarray(fit.displacement.rotation)
+    ok = np.isfinite(markers).all(axis=-1) & np.asarray(fit.valid)[:, None]
+    hat = fit.displacement[:, None].apply(template)
+    with np.errstate(invalid="ignore"):
+        d = K.matvec(np.swapaxes(Q, -1, -2)[:, None], markers - hat)
+    d = np.where(ok[..., None], d, 0.0)
+    cnt = ok.sum(axis=0)  # (n,)
+    mean = d.sum(axis=0) / np.maximum(cnt, 1)[:, None]
+    d = np.where(ok[..., None], d - mean, 0.0)
+    frac = float(cnt.sum()) / float(T * n)
+    if frac == 0.0 or 3 * n - 6 <= 0:
+        power = np.zeros(T // 2 + 1)
+    else:
+        X = np.fft.rfft(d, axis=0) / np.sqrt(T)
+        power = (np.abs(X) ** 2).mean(axis=(1, 2)) / frac * (3.0 * n / (3.0 * n - 6.0))
+    rot = np.where(np.isfinite(Q), Q, np.eye(3))
+    # the RMS per coordinate of the series the spectrum gives (Parseval)
+    w = np.full(power.shape, 2.0)
+    w[0] = 1.0
+    if T % 2 == 0:
+        w[-1] = 1.0
+    sigma = float(np.sqrt((w * power)[1:].sum() / T))
+    return _ResidualModel(power=power, sigma=sigma, rotation=rot, n_frames=T)
+
+
 def _replicate(rel: RelativePoses, s: np.ndarray, r: np.ndarray | None) -> RelativePoses:
     """The relative poses of replicate markers, at the data's template frame, no noise fit."""
     method: Any = "svd"
@@ -170,6 +242,8 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
                           seed: int | None = 0, sigma: float | None = None,
                           reference_frame: int = 0, times: Any = None, robust: bool = False,
                           method: Literal["fha", "isa"] | None = None,
+                          noise: Literal["residual", "marker"] = "residual",
+                          markers: Any = None,
                           **axes_kwargs: Any) -> AxisUncertainty:
     """The mean helical axis of a trial and its uncertainty, by parametric bootstrap.
 
@@ -234,6 +308,9 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
         kind = method
     if kind not in ("fha", "isa"):
         raise ValueError(f"mean_axis_uncertainty: kind must be 'fha' or 'isa', got {kind!r}")
+    if noise not in ("residual", "marker"):
+        raise ValueError(
+            f"mean_axis_uncertainty: noise must be 'residual' or 'marker', got {noise!r}")
     if sigma is not None and not (np.isfinite(sigma) and sigma >= 0):
         raise ValueError(f"mean_axis_uncertainty: sigma must be finite and >= 0, got {sigma}")
     if isinstance(segment, RelativePoses):
@@ -252,6 +329,10 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
         ref = None if reference is None else _as_markers(reference, "reference")[0]
         if times is None:
             times = seg_times if seg_times is not None else np.arange(seg.shape[0], dtype=float)
+        if markers is not None:
+            raise ValueError("mean_axis_uncertainty: markers= goes with RelativePoses; the "
+                             "marker trajectories are already given")
+        markers = (seg, ref)
         rel = segment_poses(seg, ref, reference_frame=reference_frame)
     times = np.asarray(times, dtype=np.float64)
     has_ref = rel.reference is not None
@@ -260,18 +341,98 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
     mean = _analyse(rel, kind, times, sigma, axes_kwargs, robust)
     if mean is None:
         raise ValueError("mean_axis_uncertainty: no valid axis in the data")
+    models = None
+    if noise == "residual":
+        if markers is None:
+            raise ValueError(
+                "mean_axis_uncertainty: the noise model of the fit residuals needs the marker "
+                "trajectories the RelativePoses were fitted from: pass markers=(segment, "
+                "reference), or noise='marker' for the marker-noise-only figure")
+        models = _models(rel, markers)
     s_hat, r_hat = _noise_free(rel)
     # The noise-free trajectories are rigid images of the templates by the fitted poses, so
     # their fits return those poses (to rounding, ~1e-12 relative): their mean axis is the
     # data's, and is not computed again.
-    centre = mean
     rng = np.random.default_rng(seed)
+
+    def white(shape: tuple[int, ...], which: int) -> np.ndarray:
+        out: np.ndarray = sig[which] * rng.standard_normal(shape)
+        return out
+
+    marker = _scatter(rel, mean, s_hat, r_hat, white, kind, times, sigma, axes_kwargs,
+                      robust, int(n_boot))
+    if models is None:
+        head, res_sig = marker, (float("nan"), float("nan"))
+    else:
+        rng_r = np.random.default_rng(None if seed is None else [int(seed), 1])
+        mods = models
+
+        def artefact(shape: tuple[int, ...], which: int) -> np.ndarray:
+            m = mods[which]
+            assert m is not None
+            return m.draw(rng_r, shape[1])
+
+        head = _scatter(rel, mean, s_hat, r_hat, artefact, kind, times, sigma, axes_kwargs,
+                        robust, int(n_boot))
+        res_sig = (models[0].sigma, 0.0 if models[1] is None else models[1].sigma)
+    a_rms, d_rms, dirs, pts = head
+    ma_rms, md_rms = marker[0], marker[1]
+    return AxisUncertainty(
+        mean=mean,
+        direction_rms=a_rms,
+        direction_95=_BOUND_95 * a_rms,
+        position_rms=d_rms,
+        position_95=_BOUND_95 * d_rms,
+        n=len(dirs), sigma=sig,
+        directions=dirs, points=pts,
+        noise=noise, residual_sigma=res_sig,
+        marker_direction_rms=ma_rms, marker_direction_95=_BOUND_95 * ma_rms,
+        marker_position_rms=md_rms, marker_position_95=_BOUND_95 * md_rms,
+        marker_n=len(marker[2]),
+    )
+
+
+def _models(rel: RelativePoses, markers: Any
+            ) -> tuple[_ResidualModel, _ResidualModel | None]:
+    """The residual error models of the segment and the reference cluster."""
+    try:
+        seg, ref = markers
+    except (TypeError, ValueError):
+        raise ValueError("mean_axis_uncertainty: markers must be (segment, reference) "
+                         "marker trajectories") from None
+    out: list[_ResidualModel | None] = []
+    for name, x, fit, tpl in (("segment", seg, rel.segment, rel.segment_template),
+                              ("reference", ref, rel.reference, rel.reference_template)):
+        if fit is None or tpl is None:
+            if x is not None:
+                raise ValueError("mean_axis_uncertainty: reference markers given for "
+                                 "RelativePoses without a reference segment")
+            out.append(None)
+            continue
+        if x is None:
+            raise ValueError(f"mean_axis_uncertainty: the {name} markers are missing")
+        p = _as_markers(x, name)[0]
+        if p.shape != (len(rel), tpl.shape[0], 3):
+            raise ValueError(f"mean_axis_uncertainty: {name} markers of shape {p.shape} do "
+                             f"not fit these RelativePoses ({len(rel)} frames, "
+                             f"{tpl.shape[0]} markers)")
+        out.append(_residual_model(p, fit, tpl))
+    assert out[0] is not None
+    return out[0], out[1]
+
+
+def _scatter(rel: RelativePoses, centre: MeanAxis, s_hat: np.ndarray, r_hat: np.ndarray | None,
+             draw: Any, kind: str, times: np.ndarray, sigma: float | None,
+             kwargs: dict[str, Any], robust: bool, n_boot: int
+             ) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """RMS angle and distance of the replicates' mean axes about ``centre``, and the
+    replicates' directions and points; ``draw(shape, 0 | 1)`` is the error of a cluster."""
     dirs, pts, ang, dist = [], [], [], []
-    for _ in range(int(n_boot)):
-        s_b = s_hat + sig[0] * rng.standard_normal(s_hat.shape)
-        r_b = None if r_hat is None else r_hat + sig[1] * rng.standard_normal(r_hat.shape)
+    for _ in range(n_boot):
+        s_b = s_hat + draw(s_hat.shape, 0)
+        r_b = None if r_hat is None else r_hat + draw(r_hat.shape, 1)
         try:
-            m = _analyse(_replicate(rel, s_b, r_b), kind, times, sigma, axes_kwargs, robust)
+            m = _analyse(_replicate(rel, s_b, r_b), kind, times, sigma, kwargs, robust)
         except ValueError:  # a replicate without a reference frame or valid axes
             m = None
         if m is None:
@@ -285,13 +446,5 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
     if len(ang) < 2:
         raise ValueError("mean_axis_uncertainty: fewer than 2 replicates gave a mean axis")
     a, d = np.asarray(ang), np.asarray(dist)
-    a_rms, d_rms = float(np.sqrt(np.mean(a * a))), float(np.sqrt(np.mean(d * d)))
-    return AxisUncertainty(
-        mean=mean,
-        direction_rms=a_rms,
-        direction_95=_BOUND_95 * a_rms,
-        position_rms=d_rms,
-        position_95=_BOUND_95 * d_rms,
-        n=len(ang), sigma=sig,
-        directions=np.asarray(dirs), points=np.asarray(pts),
-    )
+    return (float(np.sqrt(np.mean(a * a))), float(np.sqrt(np.mean(d * d))),
+            np.asarray(dirs), np.asarray(pts))
