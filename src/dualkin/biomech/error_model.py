@@ -1,10 +1,13 @@
 """First-order (Woltring-type) error model of a finite helical axis from marker noise.
 
 :func:`fha_error` gives the expected direction and position errors of one axis;
-:func:`marker_spread` the cluster size it depends on."""
+:func:`marker_spread` the cluster size it depends on; :func:`noise_check` whether a
+trial's axes and fit residuals are what marker noise explains, and
+:func:`sigma_contradiction` whether a marker noise given by the user contradicts the fits."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -14,7 +17,16 @@ from ..kinematics.displacement import Displacement
 from ..kinematics.screw import InstantaneousScrew, Screw
 from .segments import RelativePoses
 
-__all__ = ["fha_error", "marker_spread"]
+__all__ = ["NOISE_CHECK_FACTOR", "SIGMA_CHECK_FACTOR", "NoiseCheck", "fha_error",
+           "marker_spread", "noise_check", "sigma_contradiction"]
+
+#: :func:`noise_check` speaks when the axes scatter, or a cluster's fit residual is, more than
+#: this many times what marker noise explains (about 1 on white noise; 20–50 on skin markers).
+NOISE_CHECK_FACTOR = 3.0
+#: A marker noise given by the user more than this many times above what the fit residuals
+#: allow, or below what the frame-to-frame fits show, contradicts the data
+#: (:func:`sigma_contradiction`).
+SIGMA_CHECK_FACTOR = 10.0
 
 
 def marker_spread(markers: Any) -> np.ndarray:
@@ -158,4 +170,171 @@ def _errors(rel: RelativePoses | None, poses: Displacement, start: np.ndarray, e
         sig.append(0.0)
     return np.sqrt(de2), np.sqrt(pe2), (sig[0], sig[1])
 
+
+def _residual_factor(n: float) -> float:
+    """RMS fit residual to the reference template per unit marker noise: √(2(3n − 6)/n)."""
+    return float(np.sqrt(max(2.0 * (3.0 * n - 6.0) / n, 0.0))) if n > 0 else float("nan")
+
+
+def _clusters(rel: RelativePoses) -> list[tuple[float, float]]:
+    """(median fit residual to the template, median markers used) per cluster."""
+    (ms, _), (mr, _) = rel.residual_threshold()
+    out = [(ms, rel.segment)]
+    if rel.reference is not None:
+        out.append((mr, rel.reference))
+    res = []
+    for med, fit in out:
+        n = np.asarray(fit.n_used)[np.asarray(fit.valid)]
+        res.append((float(med), float(np.median(n)) if n.size else float("nan")))
+    return res
+
+
+@dataclass(frozen=True)
+class NoiseCheck:
+    """Whether a trial's axes and fits are what marker noise explains: :func:`noise_check`.
+
+    Attributes
+    ----------
+    scatter_ratio : float
+        RMS over the axes of the mean axis of (angle to the mean axis) / (the axis' expected
+        direction error from marker noise): about 1 or less when marker noise explains
+        the scatter (NaN when the axes carry no expected error).
+    residual_ratio : float
+        The larger over the clusters of (median fit residual to the reference template) /
+        (what marker noise σ gives, σ √(2(3n − 6)/n) for n markers).
+    residual : tuple of float
+        Median fit residual of the segment and the reference cluster (NaN for the lab).
+    sigma : tuple of float
+        The marker noise the comparison used (segment, reference).
+    factor : float
+        The ratio above which :attr:`message` speaks.
+    """
+
+    scatter_ratio: float
+    residual_ratio: float
+    residual: tuple[float, float]
+    sigma: tuple[float, float]
+    factor: float = NOISE_CHECK_FACTOR
+
+    @property
+    def message(self) -> str | None:
+        """One plain line when the data contradict the marker-noise model, else None."""
+        parts = []
+        if self.scatter_ratio > self.factor:
+            parts.append(f"the axes scatter {self.scatter_ratio:.0f}x more than marker noise "
+                         "explains")
+        if self.residual_ratio > self.factor:
+            parts.append(f"the clusters' fit residual is {self.residual_ratio:.0f}x what it "
+                         "gives")
+        if not parts:
+            return None
+        return (" and ".join(parts) + ": soft-tissue artefact or a joint that is not a fixed "
+                "hinge; the uncertainty below includes the artefact the fit residuals show")
+
+
+def noise_check(rel: RelativePoses, axes: Any, mean: Any = None,
+                factor: float = NOISE_CHECK_FACTOR) -> NoiseCheck:
+    """Compare a trial's axis scatter and fit residuals with what marker noise explains.
+
+    Parameters
+    ----------
+    rel : RelativePoses
+        The fitted poses (:func:`~dualkin.segment_poses`).
+    axes : HelicalAxes or InstantaneousHelicalAxes
+        Their axes, with the expected errors (``direction_error``) of their marker noise
+        ``axes.sigma`` (estimated frame to frame, or given).
+    mean : MeanAxis, optional
+        The mean axis of ``axes`` (default: their unweighted mean); its outliers are left out.
+    factor : float
+        :attr:`NoiseCheck.message` speaks above this ratio (default 3).
+
+    Returns
+    -------
+    NoiseCheck
+
+    Notes
+    -----
+    Marker noise is estimated from fits of consecutive frames, which see only what changes
+    from one frame to the next.  Soft-tissue artefact (skin markers sliding over the bone by
+    millimetres over hundreds of milliseconds) and a joint whose axis moves escape it; they
+    show in the fit residual to the reference template (markers at t against markers at
+    k0) and in the scatter of the axes.  Under white noise both ratios are about 1.
+
+    Examples
+    --------
+    >>> import dualkin as dk
+    >>> from dualkin.demo import simulate_joint
+    >>> m = simulate_joint(seed=0).markers
+    >>> rel = dk.segment_poses(m.select(["ForearmR*"]), m.select(["ArmR*"]))
+    >>> chk = noise_check(rel, dk.finite_helical_axes(rel, min_angle=np.radians(10)))
+    >>> bool(chk.scatter_ratio < 2 and chk.residual_ratio < 1.5), chk.message
+    (True, None)
+    """
+    sig = tuple(float(x) for x in axes.sigma)
+    clusters = _clusters(rel)
+    residual = [c[0] for c in clusters] + [float("nan")] * (2 - len(clusters))
+    ratios = []
+    for (med, n), s in zip(clusters, sig, strict=False):
+        expected = s * _residual_factor(n)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratios.append(float(med / expected) if expected > 0 else
+                          (float("inf") if med > 0 else float("nan")))
+    residual_ratio = float(np.nanmax(ratios)) if np.isfinite(ratios).any() or \
+        np.isinf(ratios).any() else float("nan")
+    if mean is None:
+        from .mean_axis import mean_axis
+        mean = mean_axis(axes) if np.any(axes.valid) else None
+    scatter = float("nan")
+    if mean is not None:
+        ang = np.asarray(mean.angles, dtype=np.float64).reshape(-1)
+        err = np.asarray(axes.direction_error, dtype=np.float64).reshape(-1)
+        out = np.zeros(ang.shape, bool) if mean.outliers is None else \
+            np.asarray(mean.outliers).reshape(-1)
+        use = np.isfinite(ang) & np.isfinite(err) & (err > 0) & ~out
+        if use.any():
+            scatter = float(np.sqrt(np.mean((ang[use] / err[use]) ** 2)))
+    return NoiseCheck(scatter_ratio=scatter, residual_ratio=residual_ratio,
+                      residual=(residual[0], residual[1]), sigma=(sig[0], sig[1]),
+                      factor=float(factor))
+
+
+def sigma_contradiction(rel: RelativePoses, sigma: float, units: str = "",
+                        factor: float = SIGMA_CHECK_FACTOR) -> str | None:
+    """A one-line message when a given marker noise contradicts the fits, else None.
+
+    The noise ``sigma`` (per coordinate) contradicts the data when it exceeds ``factor`` ×
+    the largest noise the fit residuals to the reference template allow (their median /
+    √(2(3n − 6)/n): all of the residual taken as noise), or lies below the frame-to-frame
+    estimate (:attr:`RelativePoses.sigma`) / ``factor`` — typically a value in metres for a
+    recording in millimetres, or the reverse.
+
+    Examples
+    --------
+    >>> import dualkin as dk
+    >>> from dualkin.demo import simulate_joint
+    >>> m = simulate_joint(seed=0).markers   # millimetres, 0.5 mm of noise
+    >>> rel = dk.segment_poses(m.select(["ForearmR*"]), m.select(["ArmR*"]))
+    >>> sigma_contradiction(rel, 0.4, "mm") is None
+    True
+    >>> print(sigma_contradiction(rel, 0.0005, "mm"))  # doctest: +ELLIPSIS
+    the marker noise given (sigma) 0.0005 mm contradicts the fits: they show noise of 0.5... mm ...
+    """
+    s = float(sigma)
+    u = f" {units}" if units else ""
+    clusters = _clusters(rel)
+    allow = [med / _residual_factor(n) for med, n in clusters]
+    allow = [a for a in allow if np.isfinite(a)]
+    hf = [x for x in rel.sigma[:len(clusters)] if np.isfinite(x)]
+    if not allow or not hf:
+        return None
+    top, low = max(allow), min(hf)
+    if s > factor * top:
+        return (f"the marker noise given (sigma) {s:g}{u} contradicts the fits: their residuals to the reference "
+                f"template allow at most {top:.3g}{u} ({s / top:.3g}x less); "
+                "is the value in other units than the recording?")
+    if s < low / factor:
+        return (f"the marker noise given (sigma) {s:g}{u} contradicts the fits: they show noise of {low:.3g}{u} "
+                f"frame to frame ({low / s:.3g}x more); is the value in other units than the "
+                "recording?")
+    return None
 

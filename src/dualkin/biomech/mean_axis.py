@@ -151,10 +151,18 @@ def mean_axis(axes: Any, weights: Any = None, *, orient: Any = None, at: Any = N
     robust : bool
         Leave out outlying axes (marker swaps, noise-dominated small
         rotations): iteratively, axes whose angle to the mean axis or whose
-        distance from its point exceeds 3 robust standard deviations
-        (3 × 1.4826 × the median over the kept axes) get weight 0, and the
-        mean is recomputed, until the set is stable.  They are marked in
-        ``MeanAxis.outliers``.
+        distance from its point exceeds 3 robust standard deviations get
+        weight 0, and the mean is recomputed, until the set is stable.  They
+        are marked in ``MeanAxis.outliers``.  An angle and a distance are
+        each the size of a two-dimensional error (two directions normal to
+        the axis), not a signed one-dimensional deviation: for an isotropic
+        Gaussian error of σ per direction the size is Rayleigh distributed,
+        with median σ √(2 ln 2) = 1.1774 σ.  The robust standard deviation is
+        therefore the median over the kept axes / 1.1774, and the cut
+        3 × that, 2.548 × the median (a Gaussian axis lies beyond it with
+        probability e^(−9/2) = 1.1 %, in angle or in distance).  (The 1-D
+        factor 1.4826 of the median absolute deviation, applied here, would
+        put the cut at 5.2 σ.)
 
     Returns
     -------
@@ -227,8 +235,8 @@ def mean_axis(axes: Any, weights: Any = None, *, orient: Any = None, at: Any = N
     if robust:
         for _ in range(_ROBUST_ITERATIONS):
             inl = use & ~outliers
-            s_ang = _ROBUST_K * 1.4826 * float(np.median(ang[inl]))
-            s_dist = _ROBUST_K * 1.4826 * float(np.median(dist[inl]))
+            s_ang = _ROBUST_K * float(np.median(ang[inl])) / _RAYLEIGH_MEDIAN
+            s_dist = _ROBUST_K * float(np.median(dist[inl])) / _RAYLEIGH_MEDIAN
             new = use & ((ang > s_ang) | (dist > s_dist))
             new &= (ang > 1e-12) | (dist > 1e-12 * (1.0 + float(np.abs(x).max())))
             if np.array_equal(new, outliers) or np.count_nonzero(use & ~new) < 2:
@@ -251,9 +259,13 @@ def mean_axis(axes: Any, weights: Any = None, *, orient: Any = None, at: Any = N
     )
 
 
-#: Robust mean axis: axes farther than this many robust standard deviations (1.4826 × median
-#: of the angles and of the distances to the mean axis) are outliers.
+#: Robust mean axis: axes farther than this many robust standard deviations (the median of
+#: the angles, and of the distances, to the mean axis / :data:`_RAYLEIGH_MEDIAN`) are outliers.
 _ROBUST_K = 3.0
+#: Median of the size of a two-dimensional isotropic Gaussian error of σ = 1 per direction
+#: (Rayleigh): √(2 ln 2).  Angles between lines and distances of a line from a point are
+#: such sizes; 1.4826 (= 1/Φ⁻¹(3/4)) is the factor for |x| of a one-dimensional x.
+_RAYLEIGH_MEDIAN = float(np.sqrt(2.0 * np.log(2.0)))
 _ROBUST_ITERATIONS = 10
 
 

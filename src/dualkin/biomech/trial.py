@@ -20,6 +20,7 @@ from .._text import printable
 from ..errors import DegenerateMarkersError, LabelNotFoundError
 from .axes import HelicalAxes, InstantaneousHelicalAxes
 from .bootstrap import AxisUncertainty, inverse_variance_weights, mean_axis_uncertainty
+from .error_model import NoiseCheck, noise_check, sigma_contradiction
 from .fha import finite_helical_axes
 from .isa import instantaneous_helical_axes
 from .mean_axis import MeanAxis
@@ -216,6 +217,14 @@ class AxesAnalysis:
         return (f"fit residual: {med}; {n} frames above {self.residual_factor:g} x the median "
                 "flagged (residual_flag: a marker displaced or swapped?)")
 
+    @property
+    def noise_check(self) -> NoiseCheck | None:
+        """The axes' scatter and the fits' residuals against marker noise
+        (:func:`~dualkin.biomech.error_model.noise_check`); None without a mean axis."""
+        if self.mean is None:
+            return None
+        return noise_check(self.rel, self.axes, self.mean)
+
     def summary(self) -> str:
         """The text report of ``dualkin axes``: recording, clusters, counts, mean axis, errors.
 
@@ -275,14 +284,32 @@ class AxesAnalysis:
         if np.isfinite(err).any():
             lines.append(f"  expected error   {np.nanmedian(err):.2f} deg per axis (median, "
                          f"marker noise {axes.sigma[0]:.2g}/{axes.sigma[1]:.2g} {units})")
+        chk = self.noise_check
+        if chk is not None and chk.message is not None:
+            lines.append(f"  warning: {chk.message}")
         unc = self.uncertainty
         if unc is not None:
-            lines.append(
-                f"  uncertainty      direction {unc.direction_rms_deg:.2f} deg RMS "
-                f"(95 %: {unc.direction_95_deg:.2f}), position {unc.position_rms:.3g} {units} "
-                f"RMS (95 %: {unc.position_95:.3g}) from marker noise; parametric bootstrap, "
-                f"{unc.n} replicates"
-            )
+            if unc.noise == "residual":
+                rs = unc.residual_sigma
+                res = f"{rs[0]:.2g}" + (f"/{rs[1]:.2g}" if self.reference is not None else "")
+                lines.append(
+                    f"  uncertainty      direction {unc.direction_rms_deg:.2f} deg RMS "
+                    f"(95 %: {unc.direction_95_deg:.2f}), position {unc.position_rms:.3g} "
+                    f"{units} RMS (95 %: {unc.position_95:.3g}); bootstrap of the fit residuals "
+                    f"({res} {units} RMS per coordinate, their time structure kept), {unc.n} "
+                    "replicates")
+                lines.append(
+                    f"  marker precision direction {np.degrees(unc.marker_direction_rms):.2f} "
+                    f"deg RMS (95 %: {np.degrees(unc.marker_direction_95):.2f}), position "
+                    f"{unc.marker_position_rms:.3g} {units} RMS (95 %: "
+                    f"{unc.marker_position_95:.3g}): what the marker noise alone "
+                    f"({unc.sigma[0]:.2g}/{unc.sigma[1]:.2g} {units}) would allow")
+            else:
+                lines.append(
+                    f"  uncertainty      direction {unc.direction_rms_deg:.2f} deg RMS "
+                    f"(95 %: {unc.direction_95_deg:.2f}), position {unc.position_rms:.3g} "
+                    f"{units} RMS (95 %: {unc.position_95:.3g}) from marker noise only; "
+                    f"parametric bootstrap, {unc.n} replicates")
         elif self.uncertainty_note:
             lines.append(f"  uncertainty      not available ({self.uncertainty_note})")
         return "\n".join(lines)
@@ -379,13 +406,38 @@ class AxesAnalysis:
                 "angular_spread_deg": mean.angular_spread_deg,
                 "distance_spread": mean.distance_spread, "n": mean.n,
                 "robust": bool(self.robust),
-                "uncertainty": None if unc is None else {
-                    "direction_rms_deg": unc.direction_rms_deg,
-                    "direction_95_deg": unc.direction_95_deg,
-                    "position_rms": unc.position_rms, "position_95": unc.position_95,
-                    "replicates": unc.n},
+                "uncertainty": None if unc is None else _uncertainty_meta(unc),
             }
+            chk = self.noise_check
+            if chk is not None:
+                meta["noise_check"] = {
+                    "scatter_ratio": _finite(chk.scatter_ratio),
+                    "residual_ratio": _finite(chk.residual_ratio),
+                    "factor": chk.factor, "warning": chk.message}
         return meta
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def _uncertainty_meta(unc: AxisUncertainty) -> dict[str, Any]:
+    """The uncertainty of the JSON metadata: the headline bound and the marker-noise-only one."""
+    out: dict[str, Any] = {
+        "direction_rms_deg": unc.direction_rms_deg, "direction_95_deg": unc.direction_95_deg,
+        "position_rms": unc.position_rms, "position_95": unc.position_95,
+        "replicates": unc.n, "noise_model": unc.noise,
+        "marker_noise": [unc.sigma[0], unc.sigma[1]],
+    }
+    if unc.noise == "residual":
+        out.update({
+            "residual_sigma": [unc.residual_sigma[0], unc.residual_sigma[1]],
+            "marker_direction_rms_deg": float(np.degrees(unc.marker_direction_rms)),
+            "marker_direction_95_deg": float(np.degrees(unc.marker_direction_95)),
+            "marker_position_rms": unc.marker_position_rms,
+            "marker_position_95": unc.marker_position_95,
+        })
+    return out
 
 
 def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | None = None, *,
@@ -414,7 +466,9 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
     reference_frame : int
         The frame the poses are relative to.
     sigma : float, optional
-        Marker noise per coordinate (default: estimated from the fits).
+        Marker noise per coordinate (default: estimated from the fits); it sets the
+        per-axis errors, the weights and the marker-noise-only precision, not the
+        headline uncertainty (which comes from the fit residuals).
     robust : bool
         Leave outlying axes out of the mean axis.
     bootstrap : int
@@ -430,6 +484,13 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
     Returns
     -------
     AxesAnalysis
+
+    Raises
+    ------
+    ValueError
+        Among others: a ``sigma`` that contradicts the fits by more than 10× (above what
+        their residuals to the reference template allow, or below the frame-to-frame noise:
+        :func:`~dualkin.biomech.error_model.sigma_contradiction`), e.g. in other units.
 
     Examples
     --------
@@ -450,6 +511,10 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         raise ValueError(f"--segment and --reference share markers: {shared}")
     say(f"fitting {data.n_frames} poses")
     rel = segment_poses(seg, ref, reference_frame=reference_frame)
+    if sigma is not None:
+        bad = sigma_contradiction(rel, sigma, str(data.units))
+        if bad is not None:
+            raise ValueError(bad)
     asked = int(reference_frame) % data.n_frames if -data.n_frames <= reference_frame < \
         data.n_frames else int(reference_frame)
     if rel.reference_frame != asked:
@@ -480,7 +545,8 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
             try:
                 unc = mean_axis_uncertainty(  # the fitted poses: no second fit of the data
                     rel, kind=kind, n_boot=bootstrap, sigma=sigma, times=data.times,
-                    robust=robust, seed=seed, **kw)
+                    robust=robust, seed=seed,
+                    markers=(seg.points, None if ref is None else ref.points), **kw)
             except ValueError as exc:
                 note = str(exc)
     return AxesAnalysis(
