@@ -375,7 +375,7 @@ def test_mean_axis_robust_leaves_out_outliers(rng):
     plain = dk.mean_axis(lines)
     rob = dk.mean_axis(lines, robust=True)
     assert not plain.outliers.any()
-    assert rob.outliers[:n_out].sum() >= n_out - 2 and rob.outliers[n_out:].sum() <= 3
+    assert rob.outliers[:n_out].sum() >= n_out - 2 and rob.outliers[n_out:].sum() <= 15
     assert _line_angle(rob.direction, e) < np.radians(0.5)
     assert _line_angle(rob.direction, e) < _line_angle(plain.direction, e)
     assert rob.n == K_ - int(rob.outliers.sum())
@@ -385,8 +385,36 @@ def test_mean_axis_robust_leaves_out_outliers(rng):
     # clean data: (almost) nothing is left out, and the mean is the plain one
     clean = dk.DualVector.from_line(p[n_out:], u[n_out:])
     rc, pc = dk.mean_axis(clean, robust=True), dk.mean_axis(clean)
-    assert rc.outliers.sum() <= 3
+    # a 3σ cut of 2-D errors leaves out ~2 × 1.1 % of clean axes (angle or distance)
+    assert rc.outliers.sum() <= 15
     assert _line_angle(rc.direction, pc.direction) < np.radians(0.1)
+
+
+def test_mean_axis_robust_cut_is_three_sigma_of_a_two_dimensional_error(rng):
+    """Angles and distances to the mean axis are sizes of 2-D errors (Rayleigh): the robust
+    standard deviation is median / √(2 ln 2), and the 3σ cut leaves out e^(-9/2) = 1.11 % of
+    Gaussian axes in angle and as many in distance — not the ~1e-6 of the 1-D MAD factor
+    (whose "3σ" is 5.2σ)."""
+    e = np.array([0.0, 0.0, 1.0])
+    K_ = 20000
+    sa, sd = np.radians(1.0), 2.0
+    g = rng.standard_normal((K_, 4))
+    u = e + sa * np.column_stack([g[:, 0], g[:, 1], np.zeros(K_)])
+    p = sd * np.column_stack([g[:, 2], g[:, 3], np.zeros(K_)])
+    m = dk.mean_axis(dk.DualVector.from_line(p, u), robust=True)
+    frac = m.outliers.mean()
+    expected = 1 - (1 - np.exp(-4.5)) ** 2  # 2.2 %
+    assert abs(frac - expected) < 0.006, frac
+    # the cut itself: the largest kept angle and distance are close to 3σ (the median of the
+    # kept axes shrinks a little as the tail goes: within 3 %)
+    kept = ~m.outliers
+    assert np.nanmax(m.angles[kept]) == pytest.approx(3 * sa, rel=0.03)
+    assert np.nanmax(m.distances[kept]) == pytest.approx(3 * sd, rel=0.03)
+    # the factor: median of the size of a 2-D isotropic Gaussian of σ = 1
+    from dualkin.biomech.mean_axis import _RAYLEIGH_MEDIAN
+    r = np.hypot(*rng.standard_normal((2, 200000)))
+    assert np.median(r) == pytest.approx(_RAYLEIGH_MEDIAN, rel=0.01)
+    assert _RAYLEIGH_MEDIAN == pytest.approx(np.sqrt(2 * np.log(2)), rel=1e-15)
 
 
 def test_mean_axis_of_one_unbatched_line() -> None:
