@@ -298,6 +298,11 @@ def noise_check(rel: RelativePoses, axes: Any, mean: Any = None,
                       factor=float(factor))
 
 
+def _times(x: float) -> str:
+    """A ratio as ``"12x"`` or ``"7370x"``."""
+    return f"{x:.0f}x" if x >= 10 else f"{x:.2g}x"
+
+
 def sigma_contradiction(rel: RelativePoses, sigma: float, units: str = "",
                         factor: float = SIGMA_CHECK_FACTOR) -> str | None:
     """A one-line message when a given marker noise contradicts the fits, else None.
@@ -329,12 +334,12 @@ def sigma_contradiction(rel: RelativePoses, sigma: float, units: str = "",
         return None
     top, low = max(allow), min(hf)
     if s > factor * top:
-        return (f"the marker noise given (sigma) {s:g}{u} contradicts the fits: their residuals to the reference "
-                f"template allow at most {top:.3g}{u} ({s / top:.3g}x less); "
-                "is the value in other units than the recording?")
+        return (f"the marker noise given (sigma) {s:g}{u} contradicts the fits: their "
+                f"residuals to the reference template allow at most {top:.3g}{u}, "
+                f"{_times(s / top)} less; is the value in other units than the recording?")
     if s < low / factor:
-        return (f"the marker noise given (sigma) {s:g}{u} contradicts the fits: they show noise of {low:.3g}{u} "
-                f"frame to frame ({low / s:.3g}x more); is the value in other units than the "
-                "recording?")
+        return (f"the marker noise given (sigma) {s:g}{u} contradicts the fits: they show "
+                f"noise of {low:.3g}{u} frame to frame, {_times(low / s)} more; is the value "
+                "in other units than the recording?")
     return None
 

@@ -78,7 +78,8 @@ def add_parser(sub: Any) -> None:
                     help="length units of the results (default: the file's)")
     pa.add_argument("--sigma", type=positive_float, default=None,
                     help="marker noise per coordinate, in the result units (default: estimated "
-                    "from the fits)")
+                    "from the fits); it sets the per-axis errors and the marker precision, and "
+                    "a value more than 10x off what the fits show is an error")
     pa.add_argument("--robust", action="store_true",
                     help="leave outlying axes (beyond 3 robust standard deviations from the "
                     "mean axis, e.g. marker swaps) out of the mean axis; they are counted and "
