@@ -353,7 +353,8 @@ def test_cli_report_warns_on_artefact_and_keeps_both_figures(tmp_path: Path):
     assert u["noise_model"] == "residual"
     assert u["direction_95_deg"] > 3 * u["marker_direction_95_deg"]
     assert u["position_95"] > 3 * u["marker_position_95"]
-    assert meta["noise_check"]["warning"] == warn[0].strip()[len("warning: "):]
+    assert warn[0].strip() == (f"warning: {meta['noise_check']['warning']}; the uncertainty "
+                               "below includes the artefact the fit residuals show")
     code, out, err = _cli(["axes", _write_trial(tmp_path / "clean.csv", False), *_AXES])
     assert code == 0 and "warning" not in out + err, out + err
     assert meta["noise_check"]["residual_ratio"] > 3

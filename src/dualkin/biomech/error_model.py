@@ -228,8 +228,7 @@ class NoiseCheck:
                          "gives")
         if not parts:
             return None
-        return (" and ".join(parts) + ": soft-tissue artefact or a joint that is not a fixed "
-                "hinge; the uncertainty below includes the artefact the fit residuals show")
+        return " and ".join(parts) + ": soft-tissue artefact or a joint that is not a fixed hinge"
 
 
 def noise_check(rel: RelativePoses, axes: Any, mean: Any = None,

@@ -285,9 +285,11 @@ class AxesAnalysis:
             lines.append(f"  expected error   {np.nanmedian(err):.2f} deg per axis (median, "
                          f"marker noise {axes.sigma[0]:.2g}/{axes.sigma[1]:.2g} {units})")
         chk = self.noise_check
-        if chk is not None and chk.message is not None:
-            lines.append(f"  warning: {chk.message}")
         unc = self.uncertainty
+        if chk is not None and chk.message is not None:
+            tail = ("; the uncertainty below includes the artefact the fit residuals show"
+                    if unc is not None and unc.noise == "residual" else "")
+            lines.append(f"  warning: {chk.message}{tail}")
         if unc is not None:
             if unc.noise == "residual":
                 rs = unc.residual_sigma
