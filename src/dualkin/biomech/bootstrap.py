@@ -3,12 +3,20 @@
 The first-order errors of :func:`~dualkin.fha_error` describe one axis.  The
 mean axis of a trial is better than one axis, but not by √N: every axis is
 expressed in the reference cluster's frame at the reference frame k0, and
-the noise of those k0 markers is common to all of them.  The parametric
+the error of those k0 markers is common to all of them.  The parametric
 bootstrap measures the whole chain instead: it rebuilds noise-free marker
-trajectories from the fitted cluster poses, adds fresh Gaussian noise of the
-estimated (or given) marker σ to every coordinate — gaps stay gaps — and
-repeats the analysis; the scatter of the replicates' mean axes about the
-noise-free one is the uncertainty of the mean axis.
+trajectories from the fitted cluster poses, adds a fresh error to every
+coordinate of every frame, k0 included — gaps stay gaps — and repeats the
+analysis; the scatter of the replicates' mean axes about the noise-free one
+is the uncertainty of the mean axis.
+
+The error is drawn from one of two models.  ``noise="residual"`` (the
+default, the headline figure): a stationary Gaussian series with the power
+spectrum of the clusters' fit residuals to their reference template, which
+hold the slow soft-tissue artefact of skin markers as well as the noise.
+``noise="marker"``: white noise of the frame-to-frame marker σ, the precision
+the markers alone would allow (reported beside the headline as ``marker_*``).
+The design and its measured coverage: docs/helical-axes.md.
 """
 
 from __future__ import annotations
@@ -72,7 +80,7 @@ class AxisUncertainty:
         The mean axis of the data.
     direction_rms : float
         RMS angle (radians) between the replicates' mean axes and the
-        noise-free one.
+        noise-free one, under the error model ``noise`` (the headline figure).
     direction_95 : float
         95 % bound 1.96 · direction_rms.  A direction error has two degrees of
         freedom; for a Gaussian error of that RMS the 95th percentile of its
@@ -85,9 +93,21 @@ class AxisUncertainty:
     n : int
         Replicates that gave a mean axis.
     sigma : tuple of float
-        Marker noise used (segment, reference).
+        Marker noise used (segment, reference) by the marker-noise model.
     directions, points : ndarray, shape (n, 3)
         The replicates' mean directions (oriented like ``mean``) and points.
+    noise : {"residual", "marker"}
+        The error model of the headline figures: the clusters' fit residuals to their
+        reference template, with their spectrum, or white marker noise of ``sigma``.
+    residual_sigma : tuple of float
+        RMS per coordinate of the residual model's error (segment, reference; 0 for the
+        lab; NaN with ``noise="marker"``).
+    marker_direction_rms, marker_direction_95, marker_position_rms, marker_position_95 : float
+        The same figures under white marker noise of ``sigma`` alone: the precision the
+        markers would allow if the clusters were rigid on the bone (with ``noise="marker"``
+        equal to the headline ones).
+    marker_n : int
+        Replicates of the marker-noise model that gave a mean axis.
 
     Examples
     --------
@@ -98,6 +118,8 @@ class AxisUncertainty:
     ...                           min_angle=np.radians(10))
     >>> u.n, u.directions.shape, round(u.direction_95 / u.direction_rms, 2)
     (3, (3, 3), 1.96)
+    >>> u.noise, u.marker_n  # white noise: the two figures agree (to the replicates' scatter)
+    ('residual', 3)
     >>> true_u = demo.axis_in_lab(0)[0]  # the hinge in the arm frame at k0 = 0
     >>> bool(np.degrees(np.arccos(abs(u.mean.direction @ true_u))) < u.direction_95_deg)
     True
@@ -127,7 +149,9 @@ class AxisUncertainty:
         return (f"AxisUncertainty(direction_rms={self.direction_rms_deg:.3g} deg, "
                 f"direction_95={self.direction_95_deg:.3g} deg, "
                 f"position_rms={self.position_rms:.3g}, position_95={self.position_95:.3g}, "
-                f"n={self.n}, mean={self.mean!r})")
+                f"n={self.n}, noise={self.noise!r}, "
+                f"marker_direction_95={self.marker_direction_95_deg:.3g} deg, "
+                f"marker_position_95={self.marker_position_95:.3g}, mean={self.mean!r})")
 
     @property
     def direction_rms_deg(self) -> float:
@@ -138,6 +162,16 @@ class AxisUncertainty:
     def direction_95_deg(self) -> float:
         """:attr:`direction_95` in degrees."""
         return float(np.degrees(self.direction_95))
+
+    @property
+    def marker_direction_rms_deg(self) -> float:
+        """:attr:`marker_direction_rms` in degrees."""
+        return float(np.degrees(self.marker_direction_rms))
+
+    @property
+    def marker_direction_95_deg(self) -> float:
+        """:attr:`marker_direction_95` in degrees."""
+        return float(np.degrees(self.marker_direction_95))
 
 
 def _noise_free(rel: RelativePoses) -> tuple[np.ndarray, np.ndarray | None]:
@@ -258,12 +292,14 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
         Finite (:func:`~dualkin.finite_helical_axes`) or instantaneous
         (:func:`~dualkin.instantaneous_helical_axes`) helical axes.
     n_boot : int
-        Number of replicates (≥ 2; 30 gives the RMS to about ±13 %).
+        Number of replicates of each model (≥ 2; 30 gives the RMS to about ±13 %).
     seed : int or None
-        Seed of the replicates' noise.
+        Seed of the replicates' noise (the marker-noise replicates draw from
+        ``default_rng(seed)``, as in the first release).
     sigma : float, optional
-        Marker noise per coordinate; default: the one estimated from the fits
-        (for each cluster).
+        Marker noise per coordinate of the marker-noise model and of the axes'
+        first-order errors (hence the weights); default: the one estimated from
+        the fits (for each cluster).
     reference_frame : int
         As in :func:`~dualkin.segment_poses` (ignored with RelativePoses: theirs is used).
     times : array_like (T,), optional
@@ -274,6 +310,12 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
     method : {"fha", "isa"}, optional
         Deprecated name of ``kind`` (a DeprecationWarning): in dualkin ``method=``
         names the marker fit ("svd" or "lines").
+    noise : {"residual", "marker"}
+        The error model of the headline figures (see Notes); with "residual" the
+        marker-noise figures are computed too (twice the work).
+    markers : (segment, reference) array_like, optional
+        With RelativePoses and ``noise="residual"``: the marker trajectories
+        (T, n, 3) / (T, m, 3) they were fitted from (reference None for the lab).
     **axes_kwargs
         Passed to the axes function (``mode``, ``min_angle``, ``smoothing``,
         ``min_speed``, …).
@@ -287,7 +329,23 @@ def mean_axis_uncertainty(segment: Any, reference: Any = None, *,
     Raises
     ------
     ValueError
-        If ``n_boot`` < 2, or no axis of the data is valid.
+        If ``n_boot`` < 2, or no axis of the data is valid; RelativePoses
+        without ``markers`` for the residual model.
+
+    Notes
+    -----
+    The residual model.  Taken back into its cluster's frame, the fit residual
+    of marker i at frame t to the reference template is dᵢ(t) = Π[eᵢ(t) − eᵢ(k0)],
+    eᵢ the marker's error (noise and soft-tissue artefact) and Π what remains of
+    the 3n coordinates after the rigid fit absorbed 6.  Centred over the trial
+    it is Π[eᵢ(t) − ēᵢ]: the error with its time structure.  Its power spectrum,
+    pooled over the coordinates and scaled by 3n / (3n − 6), is the model; each
+    replicate draws a fresh stationary Gaussian series of that spectrum for
+    every marker, at every frame including k0, so that the error all axes share
+    (that of the template) is drawn afresh too.  No resampling of frames can
+    see that shared error.  On white noise the model is white noise of the
+    marker σ and both figures agree; on skin markers the headline is often ten
+    times the marker-noise figure.
 
     Examples
     --------

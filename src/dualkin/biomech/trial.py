@@ -301,8 +301,8 @@ class AxesAnalysis:
                     f"({res} {units} RMS per coordinate, their time structure kept), {unc.n} "
                     "replicates")
                 lines.append(
-                    f"  marker precision direction {np.degrees(unc.marker_direction_rms):.2f} "
-                    f"deg RMS (95 %: {np.degrees(unc.marker_direction_95):.2f}), position "
+                    f"  marker precision direction {unc.marker_direction_rms_deg:.2f} "
+                    f"deg RMS (95 %: {unc.marker_direction_95_deg:.2f}), position "
                     f"{unc.marker_position_rms:.3g} {units} RMS (95 %: "
                     f"{unc.marker_position_95:.3g}): what the marker noise alone "
                     f"({unc.sigma[0]:.2g}/{unc.sigma[1]:.2g} {units}) would allow")
@@ -434,8 +434,8 @@ def _uncertainty_meta(unc: AxisUncertainty) -> dict[str, Any]:
     if unc.noise == "residual":
         out.update({
             "residual_sigma": [unc.residual_sigma[0], unc.residual_sigma[1]],
-            "marker_direction_rms_deg": float(np.degrees(unc.marker_direction_rms)),
-            "marker_direction_95_deg": float(np.degrees(unc.marker_direction_95)),
+            "marker_direction_rms_deg": unc.marker_direction_rms_deg,
+            "marker_direction_95_deg": unc.marker_direction_95_deg,
             "marker_position_rms": unc.marker_position_rms,
             "marker_position_95": unc.marker_position_95,
         })
