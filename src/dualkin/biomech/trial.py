@@ -294,6 +294,8 @@ class AxesAnalysis:
             if unc.noise == "residual":
                 rs = unc.residual_sigma
                 res = f"{rs[0]:.2g}" + (f"/{rs[1]:.2g}" if self.reference is not None else "")
+                mk = f"{unc.sigma[0]:.2g}" + (f"/{unc.sigma[1]:.2g}" if self.reference is not None
+                                             else "")
                 lines.append(
                     f"  uncertainty      direction {unc.direction_rms_deg:.2f} deg RMS "
                     f"(95 %: {unc.direction_95_deg:.2f}), position {unc.position_rms:.3g} "
@@ -305,7 +307,7 @@ class AxesAnalysis:
                     f"deg RMS (95 %: {unc.marker_direction_95_deg:.2f}), position "
                     f"{unc.marker_position_rms:.3g} {units} RMS (95 %: "
                     f"{unc.marker_position_95:.3g}): what the marker noise alone "
-                    f"({unc.sigma[0]:.2g}/{unc.sigma[1]:.2g} {units}) would allow")
+                    f"({mk} {units}) would allow")
             else:
                 lines.append(
                     f"  uncertainty      direction {unc.direction_rms_deg:.2f} deg RMS "
