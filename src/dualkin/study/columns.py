@@ -57,6 +57,19 @@ COLUMNS: Mapping[str, tuple[str, str, str]] = MappingProxyType({
     "position_rms": (_F, "L", "bootstrap: RMS position error of the mean axis"),
     "position_95": (_F, "L", "bootstrap: 95 % bound of the position error"),
     "replicates": (_I, "", "bootstrap replicates"),
+    "noise_model": (_S, "", 'noise of the bootstrap behind the bounds above: "residual" (the '
+                    "clusters' fit residuals with their time structure: the honest bound) or "
+                    '"marker" (frame-to-frame marker noise only)'),
+    "marker_direction_rms_deg": (_F, "deg", "marker noise only: RMS direction error of the mean "
+                                 "axis (the precision the markers alone would allow)"),
+    "marker_direction_95_deg": (_F, "deg", "marker noise only: 95 % bound of the direction"),
+    "marker_position_rms": (_F, "L", "marker noise only: RMS position error of the mean axis"),
+    "marker_position_95": (_F, "L", "marker noise only: 95 % bound of the position error"),
+    "scatter_ratio": (_F, "", "RMS of (axis angle to the mean axis) / (its expected error from "
+                      "marker noise): about 1 when marker noise explains the scatter"),
+    "residual_ratio": (_F, "", "largest cluster fit residual / what marker noise gives"),
+    "noise_warning": (_S, "", "the report's one-line warning when the data contradict the "
+                      "marker-noise model (empty otherwise)"),
     "notes": (_S, "", "what the user must know (markers left out, reference frame moved, no "
               "valid axis, warnings — not recorded by threaded Dask workers), separated by '; '"),
     "plot": (_S, "", "the trial's figure (with plots)"),
@@ -69,9 +82,11 @@ HEAD = ("file", "trial")
 IDENTITY = ("segment", "reference", "status", "error")
 RESULTS = ("frames", "rate", "reference_frame", "valid_axes", "axes_in_mean", "n_outliers",
             "direction_x", "direction_y", "direction_z", "point_x", "point_y", "point_z",
-            "angular_spread_deg", "distance_spread", "pitch_median", "expected_error_deg")
+            "angular_spread_deg", "distance_spread", "pitch_median", "expected_error_deg",
+            "scatter_ratio", "residual_ratio", "noise_warning")
 UNCERTAINTY = ("direction_rms_deg", "direction_95_deg", "position_rms", "position_95",
-                "replicates")
+               "replicates", "noise_model", "marker_direction_rms_deg",
+               "marker_direction_95_deg", "marker_position_rms", "marker_position_95")
 COMPUTED = (*RESULTS, *UNCERTAINTY, "notes", "status", "error", "elapsed_s", "run")
 
 #: The coordinate frame, as stated in the metadata.

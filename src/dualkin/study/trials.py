@@ -127,6 +127,12 @@ def _result_columns(res: Any, opts: StudyOptions) -> dict[str, Any]:
         "pitch_median": float(res.pitch_median),
         "expected_error_deg": float(np.median(err)) if err.size else nan,
     })
+    chk = res.noise_check
+    row.update({
+        "scatter_ratio": nan if chk is None else float(chk.scatter_ratio),
+        "residual_ratio": nan if chk is None else float(chk.residual_ratio),
+        "noise_warning": "" if chk is None or chk.message is None else chk.message,
+    })
     if opts.analysis.bootstrap:
         row.update({
             "direction_rms_deg": nan if unc is None else float(unc.direction_rms_deg),
@@ -134,6 +140,13 @@ def _result_columns(res: Any, opts: StudyOptions) -> dict[str, Any]:
             "position_rms": nan if unc is None else float(unc.position_rms),
             "position_95": nan if unc is None else float(unc.position_95),
             "replicates": None if unc is None else int(unc.n),
+            "noise_model": "" if unc is None else str(unc.noise),
+            "marker_direction_rms_deg": nan if unc is None else float(
+                unc.marker_direction_rms_deg),
+            "marker_direction_95_deg": nan if unc is None else float(
+                unc.marker_direction_95_deg),
+            "marker_position_rms": nan if unc is None else float(unc.marker_position_rms),
+            "marker_position_95": nan if unc is None else float(unc.marker_position_95),
         })
     notes = list(res.notes)
     if mean is None:
