@@ -640,7 +640,7 @@ def _isa_motion(jet: MotionJet) -> IsaMotion:
 
 
 def _dual_curvature(jet: MotionJet) -> DualNumber:
-    """(U, U̇, Ü)/|U̇|³ for the unit line U = ξ/|ξ| (dual arithmetic on (real, dual) pairs)."""
+    """(U, U̇, Ü)/‖U̇‖³ for the unit line U = ξ/‖ξ‖ (dual arithmetic on (real, dual) pairs)."""
     x = [(jet._w[i], jet._v[i]) for i in range(3)]
 
     def dot(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]

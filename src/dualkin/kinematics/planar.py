@@ -43,7 +43,7 @@ class PlanarInvariants:
       velocity (their paths inflect): centre P + a_P/(2ω²), radius ‖a_P‖/(2ω²),
       through P;
     * ``bresse_center``/``bresse_radius``: the second Bresse circle, points with
-      zero tangential acceleration: centre P + J a_P/(2α), radius ‖a_P‖/(2 abs(α)),
+      zero tangential acceleration: centre P + J a_P/(2α), radius ‖a_P‖/(2abs(α)),
       through P and Q (when α = 0 it is the line through P along a_P: centre
       NaN, radius inf).
 
