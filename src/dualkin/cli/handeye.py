@@ -127,7 +127,7 @@ def cli_hints(robot_pose: str = "gripper2base", camera_pose: str = "target2cam",
     >>> Hinted(Hint("camera", "the camera poses inverted", form="inverted")).spell(
     ...     cli_hints(camera_pose="cam2target"))
     '--camera-pose target2cam'
-    >>> from dualkin import align_streams
+    >>> from dualkin.estimate import align_streams
     >>> try:
     ...     align_streams([0, 1, 2, 3], np.eye(4)[None].repeat(4, 0), [0, 0, 0, 0],
     ...                   np.eye(4)[None].repeat(4, 0))
