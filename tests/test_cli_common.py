@@ -288,12 +288,12 @@ def test_failed_plot_write_leaves_no_png(capsys, sim: Path, tmp_path: Path, monk
 
 
 def test_failed_plot_leaves_no_table(capsys, sim: Path, tmp_path: Path, monkeypatch) -> None:
-    import dualkin.plot
+    import dualkin.plot.axes
 
     def no_matplotlib(*args, **kwargs):
         raise ImportError("plotting needs matplotlib: pip install 'dualkin[plot]'")
 
-    monkeypatch.setattr(dualkin.plot, "helical_axes_figure", no_matplotlib)
+    monkeypatch.setattr(dualkin.plot.axes, "helical_axes_figure", no_matplotlib)
     out, png = tmp_path / "table.csv", tmp_path / "fig.png"
     r = _run(capsys, ["axes", sim, *SIM_AXES, "-o", out, "--plot", png])
     _assert_one_line_error(r, "matplotlib")

@@ -1,166 +1,36 @@
-"""Figures of helical axes: a 3D view of the axes and time series of angle and pitch.
-
-matplotlib is an optional dependency (``pip install 'dualkin[plot]'``) and is
-imported only inside these functions, so ``import dualkin.plot`` is cheap and works
-without it.  Figures are built as :class:`matplotlib.figure.Figure` objects with an
-Agg canvas attached, never through :mod:`matplotlib.pyplot`: nothing here depends
-on, or changes, the interactive backend, and everything works headless.
-
-The functions take plain arrays (directions, points, angles …), so they plot the
-output of any estimator; lengths are in the units named by ``units``.
-
-Examples
---------
->>> import numpy as np, tempfile, pathlib
->>> from dualkin.demo import simulate_joint
->>> demo = simulate_joint(n_frames=100, noise_mm=0.0)
->>> T = demo.markers.n_frames
->>> fig = helical_axes_figure(
-...     times=demo.times, angle=demo.angles_deg,
-...     directions=np.tile(demo.axis_direction, (T, 1)),
-...     points=np.tile(demo.axis_point, (T, 1)),
-...     pitch=np.full(T, demo.pitch), title="demo")
->>> out = pathlib.Path(tempfile.mkdtemp()) / "axes.png"
->>> save_figure(fig, out)
->>> out.read_bytes()[:4]
-b'\\x89PNG'
-"""
+"""Static figures (matplotlib) of helical axes: the 3D view, the time series, and the
+figure of a whole analysis (:func:`axes_figure`, what ``dualkin axes --plot out.png`` draws)."""
 
 from __future__ import annotations
 
-import io
-import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
-from .io.atomic import atomic_write_bytes
+from ._common import (
+    _MAX_AXES,
+    _MAX_MARKER_FRAMES,
+    _REFERENCE_COLOUR,
+    _axes_view,
+    _clip_segments,
+    _marker_dots,
+    _new_figure,
+    _no_valid_axis,
+    _require_matplotlib,
+    _robust_limits,
+    _runs,
+    _valid_mask,
+    _vectors,
+    _view_box,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
-    from matplotlib.figure import Figure, SubFigure
+    from matplotlib.figure import Figure
     from mpl_toolkits.mplot3d.axes3d import Axes3D
 
-__all__ = [
-    "axes_figure",
-    "axes_html",
-    "figure_png",
-    "helical_axes_figure",
-    "plot_axes_3d",
-    "plot_axis_timeseries",
-    "save_figure",
-]
-
-_MISSING = "plotting needs matplotlib: pip install 'dualkin[plot]'"
-#: At most this many frames of each marker trajectory are drawn.
-_MAX_MARKER_FRAMES = 200
-#: At most this many helical axes are drawn (evenly subsampled beyond).
-_MAX_AXES = 300
-#: Colour of the reference segment's markers.
-_REFERENCE_COLOUR = "C1"
-
-
-def _require_matplotlib() -> None:
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError as exc:  # pragma: no cover - depends on the installation
-        raise ImportError(_MISSING) from exc
-
-
-def _new_figure(figsize: tuple[float, float], dpi: float) -> Figure:
-    """A Figure with its own Agg canvas (no pyplot, no backend state)."""
-    _require_matplotlib()
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, dpi=dpi)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _vectors(a: Any, name: str) -> np.ndarray:
-    arr = np.asarray(a, dtype=np.float64)
-    if arr.ndim == 1:
-        arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (T, 3), got {np.shape(a)}")
-    return arr
-
-
-def _valid_mask(valid: Any, n: int) -> np.ndarray:
-    if valid is None:
-        return np.ones(n, dtype=bool)
-    v = np.asarray(valid, dtype=bool).reshape(-1)
-    if v.shape != (n,):
-        raise ValueError(f"valid must have shape ({n},), got {np.shape(valid)}")
-    return v
-
-
-def _clip_segments(
-    a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Clip segments a→b (each (k, 3)) to the box [lo, hi] (Liang–Barsky); return kept."""
-    d = b - a
-    s0 = np.zeros(len(a))
-    s1 = np.ones(len(a))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for i in range(3):
-            t_lo = (lo[i] - a[:, i]) / d[:, i]
-            t_hi = (hi[i] - a[:, i]) / d[:, i]
-            enter = np.minimum(t_lo, t_hi)
-            leave = np.maximum(t_lo, t_hi)
-            flat = d[:, i] == 0
-            inside = (a[:, i] >= lo[i]) & (a[:, i] <= hi[i])
-            enter = np.where(flat, np.where(inside, -np.inf, np.inf), enter)
-            leave = np.where(flat, np.where(inside, np.inf, -np.inf), leave)
-            s0 = np.maximum(s0, enter)
-            s1 = np.minimum(s1, leave)
-    keep = s0 < s1
-    return a + s0[:, None] * d, a + s1[:, None] * d, keep
-
-
-def _view_box(extent_pts: list[np.ndarray], mu: np.ndarray | None, mp: np.ndarray | None,
-              length: float | None) -> tuple[np.ndarray, np.ndarray, float]:
-    """The cube (lo, hi) shown and the axis length, from the points that define the view."""
-    allp = np.concatenate(extent_pts) if extent_pts else np.zeros((1, 3))
-    allp = allp[np.isfinite(allp).all(axis=1)]
-    if len(allp) == 0:
-        allp = np.zeros((1, 3))
-    bmin, bmax = allp.min(axis=0), allp.max(axis=0)
-    if length is None:
-        size = float((bmax - bmin).max())
-        length = 0.5 * size if size > 0 else 100.0
-    length = float(length)
-    if mu is not None and mp is not None:
-        ends = np.stack([mp - 0.7 * length * mu, mp + 0.7 * length * mu])
-        bmin, bmax = np.minimum(bmin, ends.min(axis=0)), np.maximum(bmax, ends.max(axis=0))
-    centre = 0.5 * (bmin + bmax)
-    half = 0.55 * float((bmax - bmin).max())
-    if half <= 0:
-        half = 0.5 * length
-    return centre - half, centre + half, length
-
-
-def _marker_dots(mk: np.ndarray, frame: int | None) -> tuple[np.ndarray, str]:
-    """Marker positions to draw as dots, and the legend's words for their frame."""
-    if mk.shape[0] == 1:
-        return mk[0], ""
-    present = np.isfinite(mk).all(axis=2)  # (T, n)
-    if frame is not None and -mk.shape[0] <= frame < mk.shape[0]:
-        k = frame % mk.shape[0]
-        return mk[k], f"at frame {k}"
-    full = np.flatnonzero(present.all(axis=1))
-    if len(full):
-        return mk[full[0]], f"at frame {int(full[0])}"
-    first = np.full((mk.shape[1], 3), np.nan)
-    for j in range(mk.shape[1]):
-        good = np.flatnonzero(present[:, j])
-        if len(good):
-            first[j] = mk[good[0], j]
-    return first, "(first seen)"
-
+__all__ = ["axes_figure", "helical_axes_figure", "plot_axes_3d", "plot_axis_timeseries"]
 
 def plot_axes_3d(
     markers: Any = None,
@@ -380,29 +250,6 @@ def plot_axes_3d(
         ax.legend(loc="upper left", fontsize="small", framealpha=0.8)
     return ax
 
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Half-open (start, stop) runs where ``mask`` is true."""
-    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(m))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
-
-
-def _robust_limits(y: np.ndarray) -> tuple[float, float] | None:
-    """y limits from the 1st and 99th percentiles (nearest rank) of the finite values,
-    padded by 15 % of their span; None when every value already fits."""
-    f = y[np.isfinite(y)]
-    if len(f) < 2:
-        return None
-    ylo, yhi = np.percentile(f, [1.0, 99.0], method="nearest")
-    span = float(yhi - ylo)
-    pad = 0.15 * span if span > 0 else max(1.0, 0.1 * abs(float(ylo)))
-    lo, hi = float(ylo) - pad, float(yhi) + pad
-    if f.min() >= lo and f.max() <= hi:
-        return None
-    return lo, hi
-
-
 def _robust_ylim(ax: Axes, y: np.ndarray, colour: str = "C3") -> int:
     """Limit the y range to the 1st–99th percentile band of the finite values, marking the
     points left outside with triangles at the panel's edge; returns how many."""
@@ -563,15 +410,6 @@ def plot_axis_timeseries(
         axes[0].set_xlim(t[0], t[-1])
     return axes
 
-
-def _no_valid_axis(directions: Any, points: Any, valid: Any) -> bool:
-    u, p = _vectors(directions, "directions"), _vectors(points, "points")
-    if u.shape != p.shape:
-        return False  # plot_axes_3d raises the shape error
-    ok = np.isfinite(u).all(axis=1) & np.isfinite(p).all(axis=1)
-    return not bool((ok & _valid_mask(valid, len(u))).any())
-
-
 def helical_axes_figure(
     *,
     times: Any,
@@ -664,71 +502,6 @@ def helical_axes_figure(
         fig.suptitle(title)
     return fig
 
-
-# ------------------------------------------------------------ from the results
-def _in_reference(poses: Any, pts: np.ndarray) -> np.ndarray:
-    """Lab marker trajectories (T, n, 3) in the reference segment's frame at the reference
-    frame (the coordinates of the helical axes)."""
-    if poses.reference is None:
-        return pts
-    P = poses.reference.displacement
-    out: np.ndarray = P.inv()[:, None].apply(pts)
-    return out
-
-
-def _points_of(markers: Any, name: str) -> np.ndarray:
-    pts = np.asarray(getattr(markers, "points", markers), dtype=np.float64)
-    if pts.ndim != 3 or pts.shape[-1] != 3:
-        raise ValueError(f"{name} must be a MarkerData or an array of shape (T, n, 3), "
-                         f"got {pts.shape}")
-    return pts
-
-
-def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
-               units: str | None) -> dict[str, Any]:
-    """Everything the figures of a helical-axis result show, as plain arrays."""
-    seg = _points_of(segment, "segment")
-    ref = None if reference is None else _points_of(reference, "reference")
-    if units is None:
-        units = str(getattr(segment, "units", "mm"))
-    k0 = int(poses.reference_frame)
-    isa = hasattr(axes, "angular_speed")
-    valid = np.asarray(axes.valid, dtype=bool)
-    if isa:
-        angle = np.degrees(axes.angular_speed)
-        angle_label = "angular speed [deg/s]"
-        translation = None
-        reason = (f"the angular speed never reaches {np.degrees(axes.min_speed):.3g} deg/s "
-                  "(min_speed)")
-    else:
-        angle = np.degrees(axes.angle)
-        if axes.mode == "reference":
-            angle_label = "rotation from the\nreference pose [deg]"
-            reason = (f"the rotation from the reference pose never reaches "
-                      f"{np.degrees(axes.min_angle):.3g} deg (min_angle)")
-        else:
-            angle_label = "rotation within\nthe frame pair [deg]"
-            reason = (f"no frame pair rotates by {np.degrees(axes.min_angle):.3g} deg "
-                      "(min_angle)")
-        translation = np.asarray(axes.translation)
-    if int(np.count_nonzero(poses.valid)) < 2:
-        reason = "fewer than two frames have a pose (markers missing)"
-    # each axis drawn around its point nearest the mean axis, so the bundle overlays it
-    points = axes.point if mean is None else axes.closest_points(mean.point)
-    return {
-        "times": np.asarray(axes.times), "angle": angle, "angle_label": angle_label,
-        "pitch": np.asarray(axes.pitch), "translation": translation, "valid": valid,
-        "gap": np.asarray(axes.gap), "directions": axes.direction, "points": points,
-        "markers": _in_reference(poses, seg),
-        "reference_markers": None if ref is None else _in_reference(poses, ref),
-        "marker_frame": k0, "units": units,
-        "mean_direction": None if mean is None else mean.direction,
-        "mean_point": None if mean is None else mean.point,
-        "no_axis_reason": reason,
-        "reference_pose": not isa and axes.mode == "reference",
-    }
-
-
 def axes_figure(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
                 mean: Any = None, title: str | None = None, units: str | None = None,
                 figsize: tuple[float, float] = (14.0, 6.5), dpi: float = 100) -> Figure:
@@ -781,246 +554,3 @@ def axes_figure(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
     """
     view = _axes_view(axes, poses, segment, reference, mean, units)
     return helical_axes_figure(title=title, figsize=figsize, dpi=dpi, **view)
-
-
-def axes_html(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
-              mean: Any = None, title: str | None = None, units: str | None = None) -> str:
-    """An interactive page of a helical-axis analysis (plotly), self-contained.
-
-    The same content as :func:`axes_figure`, in a page that one can rotate and zoom:
-    the markers, the axis bundle coloured by frame, the mean axis and the time
-    series.  plotly.js is included inline, so the page opens without a network.
-
-    Parameters
-    ----------
-    axes, poses, segment, reference, mean, title, units
-        As in :func:`axes_figure`.
-
-    Returns
-    -------
-    str
-        A complete HTML document (about 5 MB, most of it plotly.js).
-
-    Raises
-    ------
-    ImportError
-        If plotly is not installed (``pip install 'dualkin[plot]'``).
-
-    Examples
-    --------
-    >>> import dualkin as dk
-    >>> from dualkin.demo import simulate_joint
-    >>> demo = simulate_joint(n_frames=60)
-    >>> seg, ref = demo.markers.select("ForearmR*"), demo.markers.select("ArmR*")
-    >>> rel = dk.segment_poses(seg, ref)
-    >>> fha = dk.finite_helical_axes(rel, min_angle=np.radians(10))
-    >>> page = axes_html(fha, rel, seg, ref, mean=fha.mean(), title="elbow")
-    >>> page.lstrip().lower().startswith("<!doctype html>"), "<script src=" in page
-    (True, False)
-    """
-    view = _axes_view(axes, poses, segment, reference, mean, units)
-    return _html_page(view, title)
-
-
-def _html_page(view: dict[str, Any], title: str | None) -> str:
-    try:
-        import plotly.graph_objects as go
-        from plotly.subplots import make_subplots
-    except ImportError as exc:  # pragma: no cover - depends on the installation
-        raise ImportError("interactive pages need plotly: pip install 'dualkin[plot]'") from exc
-
-    units = view["units"]
-    t = np.asarray(view["times"], dtype=np.float64)
-    valid = np.asarray(view["valid"], dtype=bool)
-    series = [(np.asarray(view["angle"], dtype=np.float64), view["angle_label"], "#1f77b4")]
-    series.append((np.where(valid, view["pitch"], np.nan), f"pitch [{units}/rad]", "#ff7f0e"))
-    if view["translation"] is not None:
-        series.append((np.where(valid, view["translation"], np.nan), f"translation [{units}]",
-                       "#2ca02c"))
-    n = len(series)
-    specs: list[list[dict[str, Any] | None]] = [[{"type": "scene", "rowspan": n}, {"type": "xy"}]]
-    specs += [[None, {"type": "xy"}] for _ in range(n - 1)]
-    fig = make_subplots(rows=n, cols=2, column_widths=[0.56, 0.44], specs=specs,
-                        shared_xaxes=True, vertical_spacing=0.05, horizontal_spacing=0.04)
-
-    # ---- 3D: markers, axes, mean axis
-    mk, rk = view["markers"], view["reference_markers"]
-    u = np.asarray(view["directions"], dtype=np.float64)
-    p = np.asarray(view["points"], dtype=np.float64)
-    norms = np.linalg.norm(u, axis=1)
-    ok = np.isfinite(u).all(axis=1) & np.isfinite(p).all(axis=1) & valid & (norms > 0)
-    frames = np.flatnonzero(ok)
-    u, p = u[frames] / norms[frames, None], p[frames]
-    extent = [c.reshape(-1, 3) for c in (mk, rk) if c is not None]
-    if len(p):
-        extent.append(np.percentile(p, [5.0, 95.0], axis=0))
-    mu = mp = None
-    if view["mean_direction"] is not None:
-        mu = np.asarray(view["mean_direction"], dtype=np.float64)
-        mu = mu / np.linalg.norm(mu)
-        mp = np.asarray(view["mean_point"], dtype=np.float64)
-        extent.append(mp[None])
-    lo, hi, length = _view_box(extent, mu, mp, None)
-
-    def lines3d(a: np.ndarray, b: np.ndarray) -> tuple[list[float | None], ...]:
-        xyz: tuple[list[float | None], ...] = ([], [], [])
-        for s0, s1 in zip(a, b, strict=True):
-            for i in range(3):
-                xyz[i].extend([float(s0[i]), float(s1[i]), None])
-        return xyz
-
-    k = int(view["marker_frame"])
-    for cloud, name, colour, width in ((mk, "segment", "#8c8c8c", 2), (rk, "reference",
-                                                                          "#ff7f0e", 1)):
-        if cloud is None:
-            continue
-        stride = max(1, int(np.ceil(cloud.shape[0] / _MAX_MARKER_FRAMES)))
-        sub = cloud[::stride]
-        for j in range(cloud.shape[1]):
-            fig.add_trace(go.Scatter3d(
-                x=sub[:, j, 0], y=sub[:, j, 1], z=sub[:, j, 2], mode="lines",
-                line={"color": colour, "width": width}, opacity=0.6,
-                name=f"{name} marker paths", legendgroup=f"{name}-paths",
-                showlegend=j == 0, hoverinfo="skip"), row=1, col=1)
-        dots, when = _marker_dots(cloud, k)
-        fig.add_trace(go.Scatter3d(
-            x=dots[:, 0], y=dots[:, 1], z=dots[:, 2], mode="markers",
-            marker={"size": 4 if name == "segment" else 5,
-                    "color": "black" if name == "segment" else colour},
-            name=f"{name} markers {when}".rstrip()), row=1, col=1)
-    if len(u):
-        pick = (np.linspace(0, len(u) - 1, _MAX_AXES).round().astype(int)
-                if len(u) > _MAX_AXES else np.arange(len(u)))
-        a0, a1, keep = _clip_segments(p[pick] - 0.5 * length * u[pick],
-                                      p[pick] + 0.5 * length * u[pick], lo, hi)
-        x, y, z = lines3d(a0[keep], a1[keep])
-        by_frame = np.repeat(frames[pick][keep], 3).astype(float)
-        fig.add_trace(go.Scatter3d(
-            x=x, y=y, z=z, mode="lines",
-            line={"color": by_frame, "colorscale": "Viridis", "width": 3, "cmin": 0,
-                  "cmax": max(len(valid) - 1, 1), "showscale": True,
-                  "colorbar": {"title": {"text": "frame", "side": "top"},
-                               "orientation": "h", "x": 0.28, "xanchor": "center",
-                               "y": -0.02, "yanchor": "top", "len": 0.35,
-                               "thickness": 12}},
-            name=f"helical axes ({len(u)} frames)", hoverinfo="skip"), row=1, col=1)
-    if mu is not None and mp is not None:
-        x, y, z = lines3d((mp - 0.7 * length * mu)[None], (mp + 0.7 * length * mu)[None])
-        fig.add_trace(go.Scatter3d(x=x, y=y, z=z, mode="lines",
-                                   line={"color": "#d62728", "width": 9},
-                                   name="mean axis"), row=1, col=1)
-
-    # ---- time series
-    runs = _runs(~valid)
-    gaps = _runs(np.asarray(view["gap"], dtype=bool))
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
-    for row, (yv, label, colour) in enumerate(series, start=1):
-        fig.add_trace(go.Scatter(x=t, y=yv, mode="lines", line={"color": colour, "width": 1.5},
-                                 name=label.split(" [")[0].replace("\n", " "),
-                                 showlegend=False), row=row, col=2)
-        for start, stop in runs:
-            fig.add_vrect(x0=t[start] - dt / 2, x1=t[stop - 1] + dt / 2, fillcolor="grey",
-                          opacity=0.25, line_width=0, row=row, col=2)
-        if row == 1 and view.get("reference_pose") and len(t):
-            fig.add_vline(x=t[int(view["marker_frame"]) % len(t)], line_dash="dot",
-                          line_color="black", row=row, col=2,
-                          annotation_text=f"reference pose (frame {int(view['marker_frame'])})",
-                          annotation_position="top right")
-        if row == 1:
-            for start, stop in gaps:
-                fig.add_vrect(x0=t[start] - dt / 2, x1=t[stop - 1] + dt / 2, y0=0, y1=0.06,
-                              fillcolor="#d62728", opacity=0.8, line_width=0, row=row, col=2)
-        lim = _robust_limits(yv) if row > 1 else None
-        if lim is not None:
-            fig.update_yaxes(range=list(lim), row=row, col=2)
-            out = (yv > lim[1]) | (yv < lim[0])
-            edge = np.where(yv[out] > lim[1], lim[1], lim[0])
-            fig.add_trace(go.Scatter(
-                x=t[out], y=edge, mode="markers",
-                marker={"symbol": np.where(yv[out] > lim[1], "triangle-up", "triangle-down"),
-                        "color": "#d62728", "size": 8},
-                name=f"{int(out.sum())} beyond the range shown", showlegend=False,
-                customdata=yv[out], hovertemplate="%{x:.3f} s: %{customdata:.4g}"),
-                row=row, col=2)
-        fig.update_yaxes(title_text=label.replace("\n", "<br>"), row=row, col=2)
-    fig.update_xaxes(title_text="time [s]", row=n, col=2)
-    fig.update_layout(
-        title={"text": title or "helical axes"}, template="plotly_white", height=820,
-        margin={"l": 10, "r": 10, "t": 60, "b": 90},
-        legend={"x": 0.0, "y": 1.0, "bgcolor": "rgba(255,255,255,0.7)"},
-        scene={"xaxis": {"title": {"text": f"x [{units}]"}, "range": [lo[0], hi[0]]},
-               "yaxis": {"title": {"text": f"y [{units}]"}, "range": [lo[1], hi[1]]},
-               "zaxis": {"title": {"text": f"z [{units}]"}, "range": [lo[2], hi[2]]},
-               "aspectmode": "cube"},
-    )
-    if not len(u):
-        fig.update_layout(title={"text": f"{title or 'helical axes'}<br>no valid axis: "
-                                         f"{view['no_axis_reason']}"})
-    html: str = fig.to_html(include_plotlyjs=True, full_html=True,
-                            config={"displaylogo": False, "responsive": True})
-    return html
-
-
-def save_figure(fig: Figure | SubFigure, path: str | os.PathLike[str], *, force: bool = False,
-                dpi: float | None = None) -> None:
-    """Write ``fig`` as a PNG, atomically (never a partial file).
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-        Any figure (from this module or from pyplot), e.g. ``ax.figure``; for a
-        subfigure the whole figure is saved.
-    path : str or os.PathLike
-        Output file; its directory must exist.
-    force : bool, default False
-        Overwrite ``path`` if it exists.
-    dpi : float, optional
-        Resolution; the figure's own by default.
-
-    Raises
-    ------
-    OutputExistsError
-        ``path`` exists and ``force`` is false (nothing is rendered then).
-    DataFileError
-        The file cannot be written.
-    TypeError
-        ``fig`` is not a matplotlib figure.
-
-    Examples
-    --------
-    >>> import tempfile, pathlib
-    >>> panels = plot_axis_timeseries([0.0, 0.5, 1.0], [0.0, 45.0, 90.0])
-    >>> out = pathlib.Path(tempfile.mkdtemp()) / "angle.png"
-    >>> save_figure(panels[0].figure, out, dpi=50)
-    >>> out.read_bytes()[:4]
-    b'\\x89PNG'
-    """
-    target = Path(path)
-    if target.exists() and not force:
-        atomic_write_bytes(target, b"", force=False)  # raises OutputExistsError
-    atomic_write_bytes(target, figure_png(fig, dpi=dpi), force=force)
-
-
-def figure_png(fig: Figure | SubFigure, *, dpi: float | None = None) -> bytes:
-    """The PNG bytes of ``fig`` (rendered in memory, nothing written).
-
-    Raises
-    ------
-    TypeError
-        ``fig`` is not a matplotlib figure.
-
-    Examples
-    --------
-    >>> panels = plot_axis_timeseries([0.0, 1.0], [0.0, 90.0])
-    >>> figure_png(panels[0].figure, dpi=20)[:4]
-    b'\\x89PNG'
-    """
-    _require_matplotlib()
-    from matplotlib.figure import Figure, SubFigure
-
-    root = fig.figure if isinstance(fig, SubFigure) else fig  # a SubFigure: its root Figure
-    if not isinstance(root, Figure):
-        raise TypeError(f"save_figure: expected a matplotlib Figure, got {type(fig).__name__}")
-    buf = io.BytesIO()
-    root.savefig(buf, format="png", dpi=root.dpi if dpi is None else dpi)
-    return buf.getvalue()
