@@ -314,7 +314,8 @@ def test_shared_markers(capsys, sim: Path) -> None:
 
 
 @pytest.mark.parametrize("argv", [
-    ["--start", "50", "--stop", "51"],
+    ["--start", "50", "--stop", "50"],
+    ["--start", "60", "--stop", "50"],
     ["--reference-frame", "100000"],
     ["--method", "isa", "--smoothing", "-1"],
 ])
@@ -367,7 +368,7 @@ def test_robust_mean_leaves_out_and_flags_outliers(capsys, sim: Path, tmp_path: 
     assert r1.code == 0 and r2.code == 0, (r1.err, r2.err)
     a, b = (json.loads(p.read_text()) for p in (plain, robust))
     flagged = [row["frame"] for row in b["rows"] if row["outlier"]]
-    assert set(range(60, 66)) <= set(flagged), flagged
+    assert set(range(61, 67)) <= set(flagged), flagged  # rows 60-65 are the file's 61-66
     assert not any(row["outlier"] for row in a["rows"])
     n_out = int(re.search(r"outliers\s+(\d+) axes left out", r2.out).group(1))
     assert n_out == len(flagged)
@@ -402,7 +403,7 @@ def test_a_displaced_marker_is_flagged_by_the_fit_residual(capsys, sim: Path,
     meta, header, cols = _read_json_table(out)
     assert header == FHA_COLUMNS
     flagged = cols["frame"][cols["residual_flag"]]
-    assert flagged.tolist() == list(range(30, 54))
+    assert flagged.tolist() == list(range(31, 55))  # rows 30-53: the file's frames 31-54
     res = meta["fit_residual"]
     assert res["factor"] == 5 and res["flagged_frames"] == 24
     assert np.all(cols["segment_rms"][30:54] > 5 * res["segment_median"])
@@ -417,32 +418,34 @@ def test_a_displaced_marker_is_flagged_by_the_fit_residual(capsys, sim: Path,
 
 
 def test_frame_numbers_are_the_files_after_start(capsys, sim: Path, tmp_path: Path) -> None:
-    """--start 30: the frame column and the report count the file's frames, like time."""
+    """--start 31 (the file's Frame 31, row 30): the frame column and the report count the
+    file's frames (1 to 120 in this file), like time."""
     out = tmp_path / "axes.csv"
-    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "30", "-o", out])
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "31", "-o", out])
     assert r.code == 0, r.err
     _, cols = _read_csv_table(out)
-    np.testing.assert_array_equal(cols["frame"], np.arange(30, 120))
-    np.testing.assert_array_equal(cols["start_frame"], 30)
-    np.testing.assert_allclose(cols["time"], cols["frame"] / 100.0, rtol=1e-12)
-    assert "reference segment at frame 30," in r.out
+    np.testing.assert_array_equal(cols["frame"], np.arange(31, 121))
+    np.testing.assert_array_equal(cols["start_frame"], 31)
+    np.testing.assert_allclose(cols["time"], (cols["frame"] - 1) / 100.0, rtol=1e-12)
+    assert "reference segment at frame 31," in r.out
     assert "90 frames at 100 Hz" in r.out
 
 
 def test_moved_reference_frame_is_said_in_the_first_lines(capsys, sim: Path,
                                                           tmp_path: Path) -> None:
-    """ForearmR2 is missing in frames 50-69: --reference-frame 45 (file frame 55) moves to
-    the next complete frame, 70, and the report says so before the counts."""
+    """ForearmR2 is missing in rows 50-69 (the file's frames 51-70): --reference-frame 56 moves
+    to the next complete frame, 71, and the report says so before the counts."""
     out = tmp_path / "axes.json"
-    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "10",
-                      "--reference-frame", "45", "-o", out])
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "11",
+                      "--reference-frame", "56", "-o", out])
     assert r.code == 0, r.err
     lines = r.out.splitlines()
-    note = ("reference frame: frame 55 (--reference-frame 45) has no complete marker set; "
-            "using frame 70, the next complete one")
+    note = ("reference frame: frame 56 has no complete marker set; using frame 71, the next "
+            "complete one")
     assert note in lines[:5], lines[:6]
-    assert "reference segment at frame 70," in r.out
-    assert _read_json_table(out)[0]["reference_frame"] == 70
+    assert "reference segment at frame 71," in r.out
+    meta = _read_json_table(out)[0]
+    assert meta["reference_frame"] == 71 and meta["first_frame"] == 11
 
 
 def test_a_pattern_without_exact_match_is_matched_ignoring_case(capsys, sim: Path) -> None:

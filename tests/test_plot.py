@@ -348,8 +348,9 @@ def test_html_page_is_self_contained(html_page: Path) -> None:
     assert page.lstrip().lower().startswith("<!doctype html>")
     assert "<script src=" not in page and "<link" not in page  # nothing to fetch
     assert "html test page" in page
-    for words in ("segment markers at frame 20", "reference markers at frame 20",
-                  "mean axis", "helical axes (", "reference pose (frame 20)",
+    # row 20 is the recording's frame 21 (MarkerData.frame_numbers counts from 1)
+    for words in ("segment markers at frame 21", "reference markers at frame 21",
+                  "mean axis", "helical axes (", "reference pose (frame 21)",
                   "rotation from the", "reference pose [deg]", "pitch [mm"):
         assert words in page, words
 

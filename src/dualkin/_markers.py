@@ -6,11 +6,12 @@ import difflib
 import fnmatch
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
 from ._text import one_line, printable, unit_factor
-from .errors import LabelNotFoundError
+from .errors import FrameRangeError, LabelNotFoundError
 
 __all__ = ["MarkerData"]
 
@@ -178,6 +179,68 @@ class MarkerData:
         """Time of each frame in seconds, shape (T,): ``(first_frame + arange(T)) / rate``."""
         return (self.first_frame + np.arange(self.n_frames, dtype=np.float64)) / self.rate
 
+    # ----------------------------------------------------------- frame numbers
+    @property
+    def frame_numbers(self) -> np.ndarray:
+        """The file's number of each frame, shape (T,): ``first_frame + 1 + arange(T)``.
+
+        These are the numbers Nexus and QTM show and that the ``dualkin`` options
+        (``--start``, ``--stop``, ``--reference-frame``) and outputs (the ``frame``
+        column, the report, the figures) use: the C3D header's first frame, or the
+        ``Frame`` column of a TRC or Vicon CSV file, counting from 1.  Python
+        functions (:meth:`frames`, ``reference_frame=`` of
+        :func:`~dualkin.segment_poses` …) take row indices (0-based, in this object)
+        instead; :meth:`rows_of_frames` converts.
+
+        Examples
+        --------
+        >>> md = MarkerData(["A"], np.zeros((4, 1, 3)), 100.0, "mm", first_frame=99)
+        >>> md.frame_numbers.tolist()
+        [100, 101, 102, 103]
+        """
+        return self.first_frame + 1 + np.arange(self.n_frames, dtype=np.int64)
+
+    def rows_of_frames(self, frames: Any) -> Any:
+        """Row indices (0-based, in this object) of the file's frame numbers ``frames``.
+
+        Parameters
+        ----------
+        frames : int or array_like of int
+            Frame numbers as in :attr:`frame_numbers`.
+
+        Returns
+        -------
+        int or ndarray of int
+            ``frames - first_frame - 1``, an int for an int.
+
+        Raises
+        ------
+        FrameRangeError
+            A frame outside the frames held here; the message names the valid range.
+
+        Examples
+        --------
+        >>> md = MarkerData(["A"], np.zeros((4, 1, 3)), 100.0, "mm", first_frame=99)
+        >>> md.rows_of_frames(102), md.rows_of_frames([100, 103]).tolist()
+        (2, [0, 3])
+        >>> md.rows_of_frames(99)
+        Traceback (most recent call last):
+        ...
+        dualkin.errors.FrameRangeError: frame 99 is outside the recording: frames 100 to 103
+        """
+        f = np.asarray(frames)
+        if f.dtype.kind not in "iu" and not (f.dtype.kind == "f" and np.all(f == np.round(f))):
+            raise TypeError(f"frame numbers must be integers, got {frames!r}")
+        f = f.astype(np.int64)
+        lo, hi = self.first_frame + 1, self.first_frame + self.n_frames
+        bad = (f < lo) | (f > hi)
+        if bad.any():
+            first_bad = int(f[bad].reshape(-1)[0])
+            span = f"frames {lo} to {hi}" if self.n_frames else "no frame"
+            raise FrameRangeError(f"frame {first_bad} is outside the recording: {span}")
+        rows = f - lo
+        return int(rows) if rows.ndim == 0 else rows
+
     @property
     def duration(self) -> float:
         """Time spanned by the frames, ``(T - 1) / rate`` seconds (0 for fewer than 2)."""
@@ -284,7 +347,8 @@ class MarkerData:
         ----------
         start, stop : int or None
             Row positions in this object (0 = its first frame, negative counts from
-            the end), not capture frame numbers.
+            the end), not the file's frame numbers (:meth:`rows_of_frames` converts
+            those).
 
         Returns
         -------

@@ -20,6 +20,7 @@ __all__ = [
     "DegenerateMotionError",
     "DegenerateMotionWarning",
     "DualkinError",
+    "FrameRangeError",
     "LabelNotFoundError",
     "LoopClosureWarning",
     "NotConvergedError",
@@ -99,6 +100,10 @@ class DataWarning(UserWarning):
     frame).  The message says which value was used.  Turn it into an error with
     ``warnings.simplefilter("error", dualkin.DataWarning)``.
     """
+
+
+class FrameRangeError(DualkinError, ValueError, IndexError):
+    """A frame number outside the recording (the message names the valid range)."""
 
 
 class LabelNotFoundError(DualkinError, KeyError):

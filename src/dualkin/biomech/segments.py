@@ -61,7 +61,7 @@ class RelativePoses:
         may still be valid (fitted from the remaining markers), it is never
         interpolated.
     reference_frame : int
-        The frame k0 that the poses are relative to.
+        The row k0 (0-based) that the poses are relative to.
     segment, reference : PoseFit
         The cluster fits (lab frame, from the k0 marker positions to frame t);
         ``reference`` is None without a reference segment.
@@ -192,8 +192,9 @@ def segment_poses(markers: Any, reference_markers: Any = None, *, reference_fram
     reference_markers : array_like (T, m, 3) or MarkerData, optional
         Trajectories of the reference segment's markers; None: the laboratory.
     reference_frame : int
-        The frame k0 whose marker positions are the templates (negative counts
-        from the end).  If some marker of either cluster is missing there, or a
+        The row k0 (0-based, negative counts from the end; not the file's frame
+        number: :meth:`MarkerData.rows_of_frames` converts) whose marker positions
+        are the templates.  If some marker of either cluster is missing there, or a
         cluster is collinear or all its markers coincide (zeros written for
         missing markers), the template falls forward: the next frame where all
         markers of both clusters are present and spread is used (or, if there

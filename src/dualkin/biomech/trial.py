@@ -154,9 +154,11 @@ class AxesAnalysis:
         Lines the user must see (markers left out, patterns matched ignoring case,
         reference frame moved …).
     first_frame : int
-        Frame number, in the file, of the first frame analysed (``MarkerData.first_frame``):
-        the ``frame`` column and the frame numbers of the report count the file's frames
-        (0-based), like the ``time`` column.
+        ``MarkerData.first_frame`` of the frames analysed (0-based index in the capture).
+        The ``frame`` column, the report and the JSON ``meta`` number the frames as the
+        file does (:attr:`MarkerData.frame_numbers`: row ``k`` is frame
+        ``first_frame + 1 + k``, what Nexus and QTM show), and ``time`` is
+        ``(frame - 1) / rate``.
     residual_factor : float
         Frames whose cluster fit residual exceeds this many times its median are
         flagged (:meth:`RelativePoses.residual_flag`, default :data:`RESIDUAL_FACTOR`).
@@ -179,6 +181,20 @@ class AxesAnalysis:
     notes: tuple[str, ...] = field(default=())
     first_frame: int = 0
     residual_factor: float = RESIDUAL_FACTOR
+
+    def frame_number(self, rows: Any) -> Any:
+        """The file's frame numbers of rows (0-based) of the frames analysed:
+        ``first_frame + 1 + rows``.
+
+        Examples
+        --------
+        >>> from dualkin.demo import simulate_joint
+        >>> md = simulate_joint(n_frames=50).markers.frames(10, None)   # rows 10… of the demo
+        >>> res = analyse_axes(md, ["ForearmR*"], ["ArmR*"], bootstrap=0)
+        >>> int(res.frame_number(0)), int(res.frame_number(res.rel.reference_frame))
+        (11, 11)
+        """
+        return int(self.first_frame) + 1 + rows
 
     @property
     def n_valid(self) -> int:
@@ -248,7 +264,7 @@ class AxesAnalysis:
             return "\n".join(lines)
         lines += [
             "mean axis (coordinates of the reference segment at frame "
-            f"{self.first_frame + rel.reference_frame}, {units}):",
+            f"{self.frame_number(rel.reference_frame)}, {units}):",
             f"  direction        {_fmt_vec(mean.direction)}",
             f"  point            {_fmt_vec(mean.point, 5 if units == 'm' else 2)} "
             "(waist of the axis bundle)",
@@ -308,10 +324,9 @@ class AxesAnalysis:
         """
         axes, mean = self.axes, self.mean
         d, p = axes.direction, axes.point
-        ff = int(self.first_frame)
         cols: dict[str, np.ndarray] = {
-            "frame": ff + np.asarray(axes.end),
-            "start_frame": ff + np.asarray(axes.start),
+            "frame": self.frame_number(np.asarray(axes.end)),
+            "start_frame": self.frame_number(np.asarray(axes.start)),
             "time": np.asarray(axes.times),
         }
         if isinstance(axes, InstantaneousHelicalAxes):
@@ -360,8 +375,8 @@ class AxesAnalysis:
             "source": self.source, "units": self.units, "method": self.kind,
             "segment": list(self.segment.labels),
             "reference": list(self.reference.labels) if self.reference is not None else None,
-            "first_frame": int(self.first_frame),
-            "reference_frame": int(self.first_frame + self.rel.reference_frame),
+            "first_frame": int(self.frame_number(0)),
+            "reference_frame": int(self.frame_number(self.rel.reference_frame)),
         }
         (ms, ts), (mr, tr) = self.rel.residual_threshold(self.residual_factor)
         meta["fit_residual"] = {
@@ -412,7 +427,8 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
     min_speed, smoothing
         As in :func:`~dualkin.instantaneous_helical_axes` (rad/s; Hz, None or 0 for none).
     reference_frame : int
-        The frame the poses are relative to.
+        The row (0-based, in ``data``; not the file's frame number, which
+        :meth:`MarkerData.rows_of_frames` converts) the poses are relative to.
     sigma : float, optional
         Marker noise per coordinate (default: estimated from the fits).
     robust : bool
@@ -453,12 +469,11 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
     asked = int(reference_frame) % data.n_frames if -data.n_frames <= reference_frame < \
         data.n_frames else int(reference_frame)
     if rel.reference_frame != asked:
-        ff = int(data.first_frame)
+        ff = int(data.first_frame) + 1  # the file's number of row 0
         which = ("the next complete one" if rel.reference_frame > asked
                  else "the first complete one (none after it)")
-        notes.append(f"reference frame: frame {ff + asked} (--reference-frame {reference_frame})"
-                     " has no complete marker set; using frame "
-                     f"{ff + rel.reference_frame}, {which}")
+        notes.append(f"reference frame: frame {ff + asked} has no complete marker set; using "
+                     f"frame {ff + rel.reference_frame}, {which}")
     say("computing helical axes")
     smoothing = smoothing or None
     axes: HelicalAxes | InstantaneousHelicalAxes

@@ -25,7 +25,10 @@ from ._common import (
 )
 
 
-def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str) -> None:
+def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str,
+                         start_help: str = "first frame to use (0-based row)",
+                         stop_help: str = "row to stop before (0-based)",
+                         reference_default: int | None = 0) -> None:
     """The options of the helical-axis analysis shared by ``dualkin axes`` and ``batch``."""
     p.add_argument("--method", choices=("fha", "isa"), default="fha",
                    help="finite helical axes (default) or instantaneous screw axes")
@@ -42,10 +45,51 @@ def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str) 
     p.add_argument("--smoothing", type=nonnegative_float, default=6.0, metavar="HZ",
                    help="isa: cutoff frequency of the twist smoother (default 6 Hz, a common "
                    "choice for human movement; 0: plain central differences)")
-    p.add_argument("--reference-frame", type=int, default=0, metavar="K",
+    p.add_argument("--reference-frame", type=int, default=reference_default, metavar="K",
                    help=reference_frame_help)
-    p.add_argument("--start", type=int, default=None, help="first frame to use (0-based)")
-    p.add_argument("--stop", type=int, default=None, help="frame to stop before (0-based)")
+    p.add_argument("--start", type=int, default=None, metavar="FRAME", help=start_help)
+    p.add_argument("--stop", type=int, default=None, metavar="FRAME", help=stop_help)
+
+
+#: ``dualkin axes`` counts frames as the file does (what Nexus and QTM show).
+FRAME_HELP = {
+    "reference_frame_help": "frame the poses are relative to, as numbered in the file (what "
+    "Nexus and QTM show; default the first frame used; if a marker is missing there, the next "
+    "complete frame, as the report says)",
+    "start_help": "first frame to use, as numbered in the file (default the first)",
+    "stop_help": "last frame to use, as numbered in the file (included; default the last)",
+}
+
+
+def select_frames(data: Any, start: int | None, stop: int | None,
+                  reference_frame: int | None) -> tuple[Any, int]:
+    """The frames ``start``..``stop`` (the file's numbers, both included) of ``data`` and the
+    row of ``reference_frame`` among them; an option outside the recording is a CLIError
+    naming the valid range."""
+    from .._text import printable
+    from ..errors import FrameRangeError
+
+    name = printable(data.source) if data.source else "the recording"
+    first, last = data.first_frame + 1, data.first_frame + data.n_frames
+    for opt, value in (("--start", start), ("--stop", stop)):
+        if value is not None and not first <= value <= last:
+            raise CLIError(f"{opt} {value} is outside the recording: '{name}' has frames "
+                           f"{first} to {last}")
+    lo = 0 if start is None else data.rows_of_frames(start)
+    hi = data.n_frames if stop is None else data.rows_of_frames(stop) + 1
+    if hi - lo < 2:
+        raise CLIError(f"--start {first + lo} --stop {first + hi - 1} select {max(hi - lo, 0)} "
+                       "frame(s); need at least 2")
+    part = data.frames(lo, hi)
+    if reference_frame is None:
+        return part, 0
+    try:
+        return part, int(part.rows_of_frames(reference_frame))
+    except FrameRangeError:
+        where = ("the recording" if part.n_frames == data.n_frames
+                 else "the frames selected by --start/--stop")
+        raise CLIError(f"--reference-frame {reference_frame} is outside {where}: frames "
+                       f"{part.frame_numbers[0]} to {part.frame_numbers[-1]}") from None
 
 
 def add_parser(sub: Any) -> None:
@@ -57,7 +101,8 @@ def add_parser(sub: Any) -> None:
         "the mean axis of the trial, its dispersion and its uncertainty. Axes are expressed in "
         "the reference segment's frame, with the laboratory's coordinates at the reference "
         "frame. Frames with marker gaps are reported, never filled. The table has a row per "
-        "axis; its frame column counts the file's frames (0-based, like the time column), "
+        "axis; its frame column numbers the frames as the file does (like --start, --stop and "
+        "--reference-frame: what Nexus and QTM show), "
         "and the fit residual of each cluster per frame, with frames beyond 5 x its median "
         "flagged (residual_flag). All outputs are written together at the end, or none.",
         epilog="example: dualkin axes trial.c3d --segment 'ForearmR*' --reference 'ArmR*' "
@@ -71,9 +116,7 @@ def add_parser(sub: Any) -> None:
     pa.add_argument("--reference", nargs="+", metavar="PATTERN",
                     help="labels or globs of the reference segment's markers (default: the "
                     "lab); matched like --segment")
-    add_analysis_options(pa, "frame (0-based, after --start) the poses are relative to (default 0; "
-                         "if a marker is missing there, the next complete frame, as the report "
-                         "says)")
+    add_analysis_options(pa, **FRAME_HELP, reference_default=None)
     pa.add_argument("--units", choices=("mm", "m"), default=None,
                     help="length units of the results (default: the file's)")
     pa.add_argument("--sigma", type=positive_float, default=None,
@@ -110,7 +153,7 @@ class AxesArgs:
     max_step: int | None
     min_speed: float
     smoothing: float
-    reference_frame: int
+    reference_frame: int | None
     units: str | None
     start: int | None
     stop: int | None
@@ -138,19 +181,14 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
         progress = Progress()
         progress(f"reading {printable(args.file)}")
         data = read_markers(args.file, units=args.units)
-        if args.start is not None or args.stop is not None:
-            data = data.frames(args.start, args.stop)
         if data.n_frames < 2:
-            raise CLIError(
-                f"'{printable(args.file)}': {data.n_frames} frame(s) selected; need at least 2")
-        if not -data.n_frames <= args.reference_frame < data.n_frames:
-            raise CLIError(f"--reference-frame {args.reference_frame} is outside the "
-                           f"{data.n_frames} frames selected (0 to {data.n_frames - 1})")
+            raise CLIError(f"'{printable(args.file)}': {data.n_frames} frame(s); need at least 2")
+        data, reference_row = select_frames(data, args.start, args.stop, args.reference_frame)
         res = analyse_axes(
             data, args.segment, args.reference, kind=args.method, mode=args.mode,
             min_angle=float(np.radians(args.min_angle)), max_step=args.max_step,
             min_speed=float(np.radians(args.min_speed)), smoothing=args.smoothing or None,
-            reference_frame=args.reference_frame, sigma=args.sigma, robust=args.robust,
+            reference_frame=reference_row, sigma=args.sigma, robust=args.robust,
             bootstrap=args.bootstrap, seed=args.seed, progress=progress)
         progress.done()
         if res.source == "(in memory)":
@@ -177,10 +215,13 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
 
 
 def _render_axes(axes: Any, rel: Any, seg: Any, mean: Any, units: str, isa: bool,
-                 title: str, ref: Any = None, html: bool = False) -> bytes:
+                 title: str, ref: Any = None, html: bool = False,
+                 true_axis: Any = None) -> bytes:
     """The PNG (or the interactive HTML page) of the helical-axes figure, in memory."""
     from ..plot import axes_figure, axes_html, figure_png
 
     if html:
-        return axes_html(axes, rel, seg, ref, mean=mean, title=title, units=units).encode()
-    return figure_png(axes_figure(axes, rel, seg, ref, mean=mean, title=title, units=units))
+        return axes_html(axes, rel, seg, ref, mean=mean, title=title, units=units,
+                         true_axis=true_axis).encode()
+    return figure_png(axes_figure(axes, rel, seg, ref, mean=mean, title=title, units=units,
+                                  true_axis=true_axis))

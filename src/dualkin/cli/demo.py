@@ -74,7 +74,7 @@ def _cmd_demo(ns: argparse.Namespace) -> int:
             arm = data.select(list(ARM_LABELS))
             png = _render_axes(run.axes, run.rel, forearm, run.uncertainty.mean, "mm", False,
                                title="dualkin demo: simulated elbow, forearm relative to the arm",
-                               ref=arm)
+                               ref=arm, true_axis=run.demo.axis_in_lab(run.rel.reference_frame))
             outputs.write_bytes(plot, png)
             lines.append(f"plot: {printable(str(plot))}")
         for out in saves:

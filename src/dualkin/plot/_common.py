@@ -108,17 +108,19 @@ def _view_box(extent_pts: list[np.ndarray], mu: np.ndarray | None, mp: np.ndarra
     return centre - half, centre + half, length
 
 
-def _marker_dots(mk: np.ndarray, frame: int | None) -> tuple[np.ndarray, str]:
-    """Marker positions to draw as dots, and the legend's words for their frame."""
+def _marker_dots(mk: np.ndarray, frame: int | None, first_number: int = 0
+                 ) -> tuple[np.ndarray, str]:
+    """Marker positions to draw as dots (``frame`` a row), and the legend's words for their
+    frame (numbered from ``first_number``)."""
     if mk.shape[0] == 1:
         return mk[0], ""
     present = np.isfinite(mk).all(axis=2)  # (T, n)
     if frame is not None and -mk.shape[0] <= frame < mk.shape[0]:
         k = frame % mk.shape[0]
-        return mk[k], f"at frame {k}"
+        return mk[k], f"at frame {k + first_number}"
     full = np.flatnonzero(present.all(axis=1))
     if len(full):
-        return mk[full[0]], f"at frame {int(full[0])}"
+        return mk[full[0]], f"at frame {int(full[0]) + first_number}"
     first = np.full((mk.shape[1], 3), np.nan)
     for j in range(mk.shape[1]):
         good = np.flatnonzero(present[:, j])
@@ -172,8 +174,15 @@ def _points_of(markers: Any, name: str) -> np.ndarray:
     return pts
 
 
+def _first_number(segment: Any) -> int:
+    """The frame number shown for row 0: the file's (``MarkerData.frame_numbers``) for a
+    MarkerData, 0 (rows) for an array."""
+    ff = getattr(segment, "first_frame", None)
+    return 0 if ff is None else int(ff) + 1
+
+
 def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
-               units: str | None) -> dict[str, Any]:
+               units: str | None, true_axis: Any = None) -> dict[str, Any]:
     """Everything the figures of a helical-axis result show, as plain arrays."""
     seg = _points_of(segment, "segment")
     ref = None if reference is None else _points_of(reference, "reference")
@@ -203,6 +212,12 @@ def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
         reason = "fewer than two frames have a pose (markers missing)"
     # each axis drawn around its point nearest the mean axis, so the bundle overlays it
     points = axes.point if mean is None else axes.closest_points(mean.point)
+    # rows whose frames' cluster fit residual is flagged (RelativePoses.residual_flag)
+    flag = np.asarray(poses.residual_flag(), dtype=bool)
+    flagged = flag[np.asarray(axes.end)] | flag[np.asarray(axes.start)]
+    true_dir = true_pt = None
+    if true_axis is not None:
+        true_dir, true_pt = (np.asarray(v, dtype=np.float64).reshape(3) for v in true_axis)
     return {
         "times": np.asarray(axes.times), "angle": angle, "angle_label": angle_label,
         "pitch": np.asarray(axes.pitch), "translation": translation, "valid": valid,
@@ -214,6 +229,8 @@ def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
         "mean_point": None if mean is None else mean.point,
         "no_axis_reason": reason,
         "reference_pose": not isa and axes.mode == "reference",
+        "first_frame_number": _first_number(segment), "flagged": flagged,
+        "true_direction": true_dir, "true_point": true_pt,
     }
 
 def save_figure(fig: Figure | SubFigure, path: str | os.PathLike[str], *, force: bool = False,

@@ -46,6 +46,9 @@ def plot_axes_3d(
     units: str = "mm",
     reference_markers: Any = None,
     marker_frame: int | None = None,
+    first_frame_number: int = 0,
+    true_direction: Any = None,
+    true_point: Any = None,
 ) -> Axes3D:
     """Draw marker paths and helical axes in 3D, with equal scales on x, y and z.
 
@@ -59,9 +62,9 @@ def plot_axes_3d(
     directions, points : array_like, shape (T, 3), optional
         Unit direction and a point of the helical axis of each frame, in the same
         frame of reference as ``markers``.  Each axis is drawn as a segment of
-        ``length`` centred at its point, coloured by frame index (colour bar
-        "frame"); rows with NaN, or with ``valid`` false, are skipped; at most 300
-        axes are drawn (evenly subsampled).  Give both or neither.
+        ``length`` centred at its point, coloured by frame (colour bar "frame",
+        numbered from ``first_frame_number``); rows with NaN, or with ``valid``
+        false, are skipped; at most 300 axes are drawn (evenly subsampled).  Give both or neither.
     mean_direction, mean_point : array_like, shape (3,), optional
         A mean axis, drawn bold (red) with length 1.4 × ``length``, its point as a
         dot.  Give both or neither.
@@ -81,10 +84,17 @@ def plot_axes_3d(
         in orange: dots at ``marker_frame`` and faint paths (in the reference
         segment's own frame they barely move: the paths show the marker noise).
     marker_frame : int, optional
-        The frame (row of ``markers``) whose positions are drawn as dots, e.g. the
-        reference frame of the poses; the legend says "at frame k".  By default the
-        first frame where every marker is present (each marker's first position if
-        there is none, the legend then says "first seen").
+        The row of ``markers`` whose positions are drawn as dots, e.g. the
+        reference frame of the poses; the legend says "at frame k" (k = row +
+        ``first_frame_number``).  By default the first frame where every marker is
+        present (each marker's first position if there is none, the legend then
+        says "first seen").
+    first_frame_number : int, default 0
+        The number shown for row 0 in the legend and the colour bar, e.g.
+        ``MarkerData.frame_numbers[0]`` to show the file's frame numbers (0: rows).
+    true_direction, true_point : array_like, shape (3,), optional
+        A known axis (a simulation's truth), drawn dashed black beside the estimate.
+        Give both or neither.
 
     Returns
     -------
@@ -93,9 +103,10 @@ def plot_axes_3d(
 
     Notes
     -----
-    The view is a cube around the markers, the mean axis and the middle 90 % of the
-    axis points, so that a few far-away axes (the finite helical axes of tiny
-    rotations are ill-conditioned) do not shrink everything else; axes are clipped
+    The legend is drawn below the view (never over it).  The view is a cube around
+    the markers, the mean axis and the middle 90 % of the axis points, so that a few
+    far-away axes (the finite helical axes of tiny rotations are ill-conditioned) do
+    not shrink everything else; axes are clipped
     to that cube, and the legend counts those left entirely outside.
 
     Raises
@@ -122,7 +133,8 @@ def plot_axes_3d(
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     if ax is None:
-        fig = _new_figure((7.0, 6.0), 100)
+        fig = _new_figure((7.0, 6.5), 100)
+        fig.subplots_adjust(bottom=0.24)  # room for the legend below the view
         ax = cast("Axes3D", fig.add_subplot(projection="3d"))
     if not hasattr(ax, "set_zlim"):
         raise ValueError("ax must be a 3D axes (projection='3d')")
@@ -141,6 +153,9 @@ def plot_axes_3d(
         raise ValueError("give both directions and points, or neither")
     if (mean_direction is None) != (mean_point is None):
         raise ValueError("give both mean_direction and mean_point, or neither")
+    if (true_direction is None) != (true_point is None):
+        raise ValueError("give both true_direction and true_point, or neither")
+    f0 = int(first_frame_number)
 
     rk: np.ndarray | None = None
     if reference_markers is not None:
@@ -179,6 +194,12 @@ def plot_axes_3d(
         mp = np.asarray(mean_point, dtype=np.float64).reshape(3)
         mu = mu / np.linalg.norm(mu)
         extent_pts.append(mp[None])
+    tu = tp = None
+    if true_direction is not None:
+        tu = np.asarray(true_direction, dtype=np.float64).reshape(3)
+        tp = np.asarray(true_point, dtype=np.float64).reshape(3)
+        tu = tu / np.linalg.norm(tu)
+        extent_pts.append(tp[None])
     lo, hi, length = _view_box(extent_pts, mu, mp, length)
 
     # ---- markers
@@ -189,7 +210,7 @@ def plot_axes_3d(
             for j in range(sub.shape[1]):
                 ax.plot(sub[:, j, 0], sub[:, j, 1], sub[:, j, 2], color="0.55", lw=0.8,
                         alpha=0.8, label="marker paths" if j == 0 else None, zorder=1)
-        dots, when = _marker_dots(mk, marker_frame)
+        dots, when = _marker_dots(mk, marker_frame, f0)
         ax.scatter(dots[:, 0], dots[:, 1], dots[:, 2], color="k", s=14, depthshade=False,
                    label=f"segment markers {when}".rstrip(), zorder=3)
     if rk is not None:
@@ -199,7 +220,7 @@ def plot_axes_3d(
             for j in range(sub.shape[1]):
                 ax.plot(sub[:, j, 0], sub[:, j, 1], sub[:, j, 2], color=_REFERENCE_COLOUR,
                         lw=0.6, alpha=0.35, zorder=1)
-        dots, when = _marker_dots(rk, marker_frame)
+        dots, when = _marker_dots(rk, marker_frame, f0)
         ax.scatter(dots[:, 0], dots[:, 1], dots[:, 2], color=_REFERENCE_COLOUR, s=22,
                    depthshade=False, edgecolors="k", linewidths=0.4,
                    label=f"reference markers {when}".rstrip(), zorder=3)
@@ -216,9 +237,9 @@ def plot_axes_3d(
         n_out = int((~keep).sum())
         label += f", {n_out} outside view)" if n_out else ")"
         cmap = colormaps["viridis"]
-        norm = Normalize(0, max(n_total - 1, 1))
+        norm = Normalize(f0, f0 + max(n_total - 1, 1))
         segs = np.stack([a0[keep], a1[keep]], axis=1)
-        coll = Line3DCollection(list(segs), colors=cmap(norm(frames[keep])), linewidths=1.0,
+        coll = Line3DCollection(list(segs), colors=cmap(norm(frames[keep] + f0)), linewidths=1.0,
                                 alpha=0.8, label=label, zorder=2)
         if len(segs):
             ax.add_collection3d(coll)
@@ -233,6 +254,10 @@ def plot_axes_3d(
         e = np.stack([mp - 0.7 * length * mu, mp + 0.7 * length * mu])
         ax.plot(e[:, 0], e[:, 1], e[:, 2], color="C3", lw=3.5, label="mean axis", zorder=4)
         ax.scatter([mp[0]], [mp[1]], [mp[2]], color="C3", s=30, depthshade=False, zorder=4)
+    if tu is not None and tp is not None:
+        e = np.stack([tp - 0.7 * length * tu, tp + 0.7 * length * tu])
+        ax.plot(e[:, 0], e[:, 1], e[:, 2], color="k", lw=2.0, ls="--", label="true axis",
+                zorder=5)
 
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -246,8 +271,9 @@ def plot_axes_3d(
     ax.set_zlabel(f"z [{units}]")
     if title:
         ax.set_title(title)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper left", fontsize="small", framealpha=0.8)
+    if ax.get_legend_handles_labels()[0]:  # below the view, never over it
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.05), ncol=2, fontsize="small",
+                  framealpha=0.8)
     return ax
 
 def _robust_ylim(ax: Axes, y: np.ndarray, colour: str = "C3") -> int:
@@ -283,6 +309,9 @@ def plot_axis_timeseries(
     angle_label: str = "rotation from the\nreference pose [deg]",
     units: str = "mm",
     reference_frame: int | None = None,
+    first_frame_number: int = 0,
+    flagged: Any = None,
+    time_label: str = "time [s]",
 ) -> list[Axes]:
     """Plot angle, pitch and translation against time on stacked panels.
 
@@ -318,8 +347,16 @@ def plot_axis_timeseries(
     units : str, default "mm"
         Length units, used in the y labels.
     reference_frame : int, optional
-        The frame of the reference pose: a dotted vertical line on the angle panel,
-        named in its legend ("reference pose (frame k)").
+        The row of the reference pose: a dotted vertical line on the angle panel,
+        named in its legend ("reference pose (frame k)", k = row +
+        ``first_frame_number``).
+    first_frame_number : int, default 0
+        The number shown for row 0 (e.g. ``MarkerData.frame_numbers[0]``).
+    flagged : array_like of bool, shape (T,), optional
+        Frames flagged by the cluster fit residual (a displaced or swapped marker):
+        marked by a purple band along the top of the angle panel.
+    time_label : str, default "time [s]"
+        x label (e.g. "frame" when ``times`` are frame numbers).
 
     Returns
     -------
@@ -360,6 +397,7 @@ def plot_axis_timeseries(
         series.append((np.where(np.isfinite(y), y, np.nan), label, colour))
     v = _valid_mask(valid, n)
     g = _valid_mask(gap, n) if gap is not None else np.zeros(n, dtype=bool)
+    fl = _valid_mask(flagged, n) if flagged is not None else np.zeros(n, dtype=bool)
 
     if ax is None:
         fig = _new_figure((8.0, 2.2 * len(series) + 0.8), 100)
@@ -389,12 +427,13 @@ def plot_axis_timeseries(
         a.grid(True, alpha=0.3)
         if k < len(axes) - 1:
             a.tick_params(labelbottom=False)
-    axes[-1].set_xlabel("time [s]")
+    axes[-1].set_xlabel(time_label)
     handles: list[Any] = []
     if reference_frame is not None and -n <= reference_frame < n:
         k = reference_frame % n
         handles.append(axes[0].axvline(t[k], color="k", ls=":", lw=1.2,
-                                       label=f"reference pose (frame {k})"))
+                                       label=f"reference pose (frame "
+                                                 f"{k + int(first_frame_number)})"))
     if runs:
         handles.append(Patch(color="0.6", alpha=0.3, label="invalid frames"))
     gap_runs = _runs(g)
@@ -404,6 +443,14 @@ def plot_axis_timeseries(
             axes[0].axvspan(t[start] - dt / 2, t[stop - 1] + dt / 2, ymin=0.0, ymax=0.06,
                             color="C3", alpha=0.8, lw=0, transform=trans)
         handles.append(Patch(color="C3", alpha=0.8, label="marker gaps"))
+    flag_runs = _runs(fl)
+    if flag_runs:
+        trans = axes[0].get_xaxis_transform()
+        for start, stop in flag_runs:
+            axes[0].axvspan(t[start] - dt / 2, t[stop - 1] + dt / 2, ymin=0.94, ymax=1.0,
+                            color="C4", alpha=0.9, lw=0, transform=trans)
+        handles.append(Patch(color="C4", alpha=0.9,
+                             label=f"fit residual flagged ({int(fl.sum())} frames)"))
     if handles:
         axes[0].legend(handles=handles, loc="upper right", fontsize="small")
     if n > 1:
@@ -433,14 +480,18 @@ def helical_axes_figure(
     marker_frame: int | None = None,
     no_axis_reason: str | None = None,
     reference_pose: bool = False,
+    first_frame_number: int = 0,
+    flagged: Any = None,
+    true_direction: Any = None,
+    true_point: Any = None,
 ) -> Figure:
     """One figure: the 3D view (left) and the angle/pitch time series (right).
 
     All arguments are keyword-only; see :func:`plot_axes_3d` (``markers``,
     ``reference_markers``, ``marker_frame``, ``directions``, ``points``, ``mean_*``,
-    ``length``, ``valid``) and :func:`plot_axis_timeseries` (``times``, ``angle``,
-    ``pitch``, ``translation``, ``valid``, ``gap``, ``angle_label``) for their
-    meaning and shapes.
+    ``true_*``, ``length``, ``valid``, ``first_frame_number``) and
+    :func:`plot_axis_timeseries` (``times``, ``angle``, ``pitch``, ``translation``,
+    ``valid``, ``gap``, ``flagged``, ``angle_label``) for their meaning and shapes.
 
     Parameters
     ----------
@@ -485,26 +536,32 @@ def helical_axes_figure(
         title = f"{title}\n{why}" if title else why
     n_panels = 1 + (pitch is not None) + (translation is not None)
     two_lines = bool(title) and "\n" in str(title)
+    top = (0.86 if two_lines else 0.9) if title else 0.95
     gs = fig.add_gridspec(n_panels, 2, width_ratios=(1.2, 1.0), left=0.0, right=0.98,
-                          top=(0.86 if two_lines else 0.9) if title else 0.95, bottom=0.09,
-                          wspace=0.26, hspace=0.1)
-    ax3 = cast("Axes3D", fig.add_subplot(gs[:, 0], projection="3d"))
+                          top=top, bottom=0.09, wspace=0.26, hspace=0.1)
+    # the 3D view leaves room below it for its legend
+    gs3 = fig.add_gridspec(1, 2, width_ratios=(1.2, 1.0), left=0.0, right=0.98, top=top,
+                           bottom=0.24, wspace=0.26)
+    ax3 = cast("Axes3D", fig.add_subplot(gs3[0, 0], projection="3d"))
     plot_axes_3d(markers, directions, points, mean_direction=mean_direction,
                  mean_point=mean_point, length=length, ax=ax3,
                  valid=valid, units=units, reference_markers=reference_markers,
-                 marker_frame=marker_frame)
+                 marker_frame=marker_frame, first_frame_number=first_frame_number,
+                 true_direction=true_direction, true_point=true_point)
     first = fig.add_subplot(gs[0, 1])
     panels = [first] + [fig.add_subplot(gs[i, 1], sharex=first) for i in range(1, n_panels)]
     plot_axis_timeseries(times, angle, pitch, translation=translation, valid=valid, gap=gap,
                          ax=panels, angle_label=angle_label, units=units,
-                         reference_frame=marker_frame if reference_pose else None)
+                         reference_frame=marker_frame if reference_pose else None,
+                         first_frame_number=first_frame_number, flagged=flagged)
     if title:
         fig.suptitle(title)
     return fig
 
 def axes_figure(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
                 mean: Any = None, title: str | None = None, units: str | None = None,
-                figsize: tuple[float, float] = (14.0, 6.5), dpi: float = 100) -> Figure:
+                figsize: tuple[float, float] = (14.0, 6.5), dpi: float = 100,
+                true_axis: Any = None) -> Figure:
     """The figure of a helical-axis analysis: what ``dualkin axes --plot out.png`` draws.
 
     Parameters
@@ -527,6 +584,9 @@ def axes_figure(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
         Length units of the labels (default ``segment.units``, else "mm").
     figsize, dpi
         As in :func:`helical_axes_figure`.
+    true_axis : (array_like, array_like), optional
+        Direction and point of a known axis (a simulation's truth, in the axes'
+        coordinates), drawn dashed black beside the estimate.
 
     Returns
     -------
@@ -534,7 +594,10 @@ def axes_figure(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
         Left: segment markers (grey paths, black dots at the reference frame),
         reference markers (orange), axes coloured by frame, mean axis (red);
         right: rotation from the reference pose (or angular speed), pitch and
-        translation of the valid frames, invalid frames shaded, gaps in red.
+        translation of the valid frames, invalid frames shaded, gaps in red,
+        frames flagged by the cluster fit residual in purple.  Frames are
+        numbered as in the file (:attr:`MarkerData.frame_numbers`) when
+        ``segment`` is a MarkerData, by row otherwise.
 
     Examples
     --------
@@ -547,10 +610,10 @@ def axes_figure(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
     >>> fig = axes_figure(fha, rel, seg, ref, mean=fha.mean())
     >>> [a.get_ylabel() for a in fig.axes[2:]]  # 3D view, colour bar, then the panels
     ['rotation from the\\nreference pose [deg]', 'pitch [mm/rad]', 'translation [mm]']
-    >>> "reference markers at frame 10" in [t.get_text() for t in fig.axes[0].get_legend().texts]
+    >>> "reference markers at frame 11" in [t.get_text() for t in fig.axes[0].get_legend().texts]
     True
-    >>> [t.get_text() for t in fig.axes[2].get_legend().texts]
-    ['reference pose (frame 10)', 'invalid frames', 'marker gaps']
+    >>> [t.get_text() for t in fig.axes[2].get_legend().texts]  # the file's frame numbers
+    ['reference pose (frame 11)', 'invalid frames', 'marker gaps']
     """
-    view = _axes_view(axes, poses, segment, reference, mean, units)
+    view = _axes_view(axes, poses, segment, reference, mean, units, true_axis)
     return helical_axes_figure(title=title, figsize=figsize, dpi=dpi, **view)

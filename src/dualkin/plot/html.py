@@ -21,7 +21,8 @@ from ._common import (
 __all__ = ["axes_html"]
 
 def axes_html(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
-              mean: Any = None, title: str | None = None, units: str | None = None) -> str:
+              mean: Any = None, title: str | None = None, units: str | None = None,
+              true_axis: Any = None) -> str:
     """An interactive page of a helical-axis analysis (plotly), self-contained.
 
     The same content as :func:`axes_figure`, in a page that one can rotate and zoom:
@@ -30,8 +31,8 @@ def axes_html(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
 
     Parameters
     ----------
-    axes, poses, segment, reference, mean, title, units
-        As in :func:`axes_figure`.
+    axes, poses, segment, reference, mean, title, units, true_axis
+        As in :func:`~dualkin.plot.axes_figure`.
 
     Returns
     -------
@@ -55,7 +56,7 @@ def axes_html(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
     >>> page.lstrip().lower().startswith("<!doctype html>"), "<script src=" in page
     (True, False)
     """
-    view = _axes_view(axes, poses, segment, reference, mean, units)
+    view = _axes_view(axes, poses, segment, reference, mean, units, true_axis)
     return _html_page(view, title)
 
 
@@ -107,6 +108,7 @@ def _html_page(view: dict[str, Any], title: str | None) -> str:
         return xyz
 
     k = int(view["marker_frame"])
+    f0 = int(view.get("first_frame_number", 0))
     for cloud, name, colour, width in ((mk, "segment", "#8c8c8c", 2), (rk, "reference",
                                                                           "#ff7f0e", 1)):
         if cloud is None:
@@ -119,7 +121,7 @@ def _html_page(view: dict[str, Any], title: str | None) -> str:
                 line={"color": colour, "width": width}, opacity=0.6,
                 name=f"{name} marker paths", legendgroup=f"{name}-paths",
                 showlegend=j == 0, hoverinfo="skip"), row=1, col=1)
-        dots, when = _marker_dots(cloud, k)
+        dots, when = _marker_dots(cloud, k, f0)
         fig.add_trace(go.Scatter3d(
             x=dots[:, 0], y=dots[:, 1], z=dots[:, 2], mode="markers",
             marker={"size": 4 if name == "segment" else 5,
@@ -131,25 +133,41 @@ def _html_page(view: dict[str, Any], title: str | None) -> str:
         a0, a1, keep = _clip_segments(p[pick] - 0.5 * length * u[pick],
                                       p[pick] + 0.5 * length * u[pick], lo, hi)
         x, y, z = lines3d(a0[keep], a1[keep])
-        by_frame = np.repeat(frames[pick][keep], 3).astype(float)
+        by_frame = (np.repeat(frames[pick][keep], 3) + f0).astype(float).tolist()
+        name = f"helical axes ({len(u)} frames)"
+        # the legend entry is a trace of its own with one colour: plotly.js cannot draw the
+        # swatch of a line coloured per point (it was black, "Invalid color specifier")
+        fig.add_trace(go.Scatter3d(x=[None], y=[None], z=[None], mode="lines",
+                                   line={"color": "#21918c", "width": 3}, name=name,
+                                   legendgroup="axes", hoverinfo="skip"), row=1, col=1)
         fig.add_trace(go.Scatter3d(
-            x=x, y=y, z=z, mode="lines",
-            line={"color": by_frame, "colorscale": "Viridis", "width": 3, "cmin": 0,
-                  "cmax": max(len(valid) - 1, 1), "showscale": True,
+            x=x, y=y, z=z, mode="lines", legendgroup="axes", showlegend=False,
+            line={"color": by_frame, "colorscale": "Viridis", "width": 3, "cmin": f0,
+                  "cmax": f0 + max(len(valid) - 1, 1), "showscale": True,
                   "colorbar": {"title": {"text": "frame", "side": "top"},
                                "orientation": "h", "x": 0.28, "xanchor": "center",
                                "y": -0.02, "yanchor": "top", "len": 0.35,
                                "thickness": 12}},
-            name=f"helical axes ({len(u)} frames)", hoverinfo="skip"), row=1, col=1)
+            name=name, hoverinfo="skip"), row=1, col=1)
     if mu is not None and mp is not None:
         x, y, z = lines3d((mp - 0.7 * length * mu)[None], (mp + 0.7 * length * mu)[None])
         fig.add_trace(go.Scatter3d(x=x, y=y, z=z, mode="lines",
                                    line={"color": "#d62728", "width": 9},
                                    name="mean axis"), row=1, col=1)
+    if view.get("true_direction") is not None:
+        tu = np.asarray(view["true_direction"], dtype=np.float64)
+        tu = tu / np.linalg.norm(tu)
+        tp = np.asarray(view["true_point"], dtype=np.float64)
+        x, y, z = lines3d((tp - 0.7 * length * tu)[None], (tp + 0.7 * length * tu)[None])
+        fig.add_trace(go.Scatter3d(x=x, y=y, z=z, mode="lines",
+                                   line={"color": "black", "width": 5, "dash": "dash"},
+                                   name="true axis"), row=1, col=1)
 
     # ---- time series
     runs = _runs(~valid)
     gaps = _runs(np.asarray(view["gap"], dtype=bool))
+    flagged = (_runs(np.asarray(view["flagged"], dtype=bool))
+               if view.get("flagged") is not None else [])
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     for row, (yv, label, colour) in enumerate(series, start=1):
         fig.add_trace(go.Scatter(x=t, y=yv, mode="lines", line={"color": colour, "width": 1.5},
@@ -161,12 +179,16 @@ def _html_page(view: dict[str, Any], title: str | None) -> str:
         if row == 1 and view.get("reference_pose") and len(t):
             fig.add_vline(x=t[int(view["marker_frame"]) % len(t)], line_dash="dot",
                           line_color="black", row=row, col=2,
-                          annotation_text=f"reference pose (frame {int(view['marker_frame'])})",
+                          annotation_text="reference pose (frame "
+                                          f"{int(view['marker_frame']) % len(t) + f0})",
                           annotation_position="top right")
         if row == 1:
             for start, stop in gaps:
                 fig.add_vrect(x0=t[start] - dt / 2, x1=t[stop - 1] + dt / 2, y0=0, y1=0.06,
                               fillcolor="#d62728", opacity=0.8, line_width=0, row=row, col=2)
+            for start, stop in flagged:  # frames flagged by the cluster fit residual
+                fig.add_vrect(x0=t[start] - dt / 2, x1=t[stop - 1] + dt / 2, y0=0.94, y1=1.0,
+                              fillcolor="#9467bd", opacity=0.9, line_width=0, row=row, col=2)
         lim = _robust_limits(yv) if row > 1 else None
         if lim is not None:
             fig.update_yaxes(range=list(lim), row=row, col=2)
