@@ -256,13 +256,36 @@ def test_axes_synthetic_without_reference_and_json(capsys, sim: Path, tmp_path: 
     assert meta["reference"] is None and header == FHA_COLUMNS_LAB
 
 
-def test_axes_no_valid_axis_is_not_an_error(capsys, sim: Path, tmp_path: Path) -> None:
+def test_axes_no_valid_axis_exits_1_with_the_reason(capsys, sim: Path, tmp_path: Path) -> None:
+    """No valid axis: the report and the table are written (they show why), the exit status
+    is 1 and stderr says why in one line."""
     out = tmp_path / "none.csv"
     r = _run(capsys, ["axes", sim, *SIM_AXES, "--min-angle", "179", "-o", out])
-    assert r.code == 0, r.err
+    assert r.code == 1, r.err
     assert "no valid axis" in r.out and "mean axis" not in r.out
+    assert re.fullmatch(r"dualkin: no valid axis: the rotation from the reference pose never "
+                        r"reaches --min-angle 179 deg \(largest [0-9.]+ deg\)\n", r.err), r.err
     _, cols = _read_csv_table(out)
     assert not cols["valid"].any()
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--method", "isa", "--min-speed", "1e6"])
+    assert r.code == 1 and "never reaches --min-speed 1e+06 deg/s" in r.err, r.err
+
+
+def test_several_plots_are_each_written(capsys, sim: Path, tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    pytest.importorskip("plotly")
+    png, page = tmp_path / "a.png", tmp_path / "a.html"
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--plot", png,
+                      "--plot", page])
+    assert r.code == 0, r.err
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert page.read_text(encoding="utf-8").lstrip().lower().startswith("<!doctype html>")
+    assert f"wrote {png}" in r.out and f"wrote {page}" in r.out
+    # the same file twice is refused before any work
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--plot", tmp_path / "b.png", "--plot",
+                      tmp_path / "b.png"])
+    _assert_one_line_error(r, "same file")
+    assert not (tmp_path / "b.png").exists()
 
 
 def test_label_not_found_names_closest(capsys, sim: Path) -> None:

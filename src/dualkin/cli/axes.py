@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -10,6 +11,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ._common import (
+    EXIT_FAILURE,
     TABLE_SUFFIXES,
     CLIError,
     Progress,
@@ -106,7 +108,8 @@ def add_parser(sub: Any) -> None:
         "and the fit residual of each cluster per frame, with frames beyond 5 x its median "
         "flagged (residual_flag). All outputs are written together at the end, or none.",
         epilog="example: dualkin axes trial.c3d --segment 'ForearmR*' --reference 'ArmR*' "
-        "--min-angle 10 -o elbow.csv --plot elbow.png",
+        "--min-angle 10 -o elbow.csv --plot elbow.png. Exit status: 0; 1 when no axis is "
+        "valid (the report and the outputs are written, and stderr says why); 2 for bad input.",
     )
     pa.add_argument("file", help="a .c3d, .trc or Vicon .csv marker file")
     pa.add_argument("--segment", required=True, nargs="+", metavar="PATTERN",
@@ -133,8 +136,10 @@ def add_parser(sub: Any) -> None:
                     help="seed of the bootstrap (default 0); dualkin batch gives each trial "
                     "its own (its seed column), so --seed SEED reproduces a batch row")
     pa.add_argument("-o", "--output", help="write the per-frame table (.csv or .json)")
-    pa.add_argument("--plot", help="save a figure of the markers, axes and angles: a .png, or "
-                    "an interactive, self-contained .html page (needs plotly)")
+    pa.add_argument("--plot", action="append", default=[], metavar="FILE",
+                    help="save a figure of the markers, axes and angles: a .png, or an "
+                    "interactive, self-contained .html page (needs plotly); repeat to write "
+                    "several (--plot a.png --plot a.html)")
     pa.add_argument("--force", action="store_true", help="overwrite existing outputs")
     pa.set_defaults(func=_cmd_axes)
 
@@ -162,7 +167,7 @@ class AxesArgs:
     bootstrap: int
     seed: int
     output: str | None
-    plot: str | None
+    plot: list[str]
     force: bool
 
 
@@ -174,9 +179,10 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
 
     with output_set(args, [args.file]) as outputs:  # every output checked before any work
         out = outputs.add(args.output, suffixes=TABLE_SUFFIXES)
-        plot = outputs.add(args.plot, suffixes=(".png", ".html"))
-        html = plot is not None and plot.suffix.lower() == ".html"
-        if plot is not None:
+        plots = [outputs.add(p, suffixes=(".png", ".html")) for p in args.plot]
+        for plot in plots:
+            assert plot is not None
+            html = plot.suffix.lower() == ".html"
             need_module("plotly" if html else "matplotlib", f"--plot {plot.suffix.lower()}")
         progress = Progress()
         progress(f"reading {printable(args.file)}")
@@ -194,14 +200,15 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
         if res.source == "(in memory)":
             object.__setattr__(res, "source", str(args.file))
         lines = [res.summary()]
-        if plot is not None:
+        for plot in plots:
+            assert plot is not None
             progress("drawing")
             ref = " ".join(args.reference) if args.reference else "the lab"
             png = _render_axes(res.axes, res.rel, res.segment, res.mean, res.units,
                                res.kind == "isa",
                                title=printable(f"{Path(args.file).name}: "
                                                f"{' '.join(args.segment)} relative to {ref}"),
-                               ref=res.reference, html=html)
+                               ref=res.reference, html=plot.suffix.lower() == ".html")
             progress.done()
             outputs.write_bytes(plot, png)
         if out is not None:
@@ -209,9 +216,35 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
             meta["source"] = str(args.file)
             write_table(out, res.columns(), meta=meta, outputs=outputs)
     # leaving the block committed the outputs: all are in place
-    lines += [f"wrote {printable(str(p))}" for p in (out, plot) if p is not None]
+    lines += [f"wrote {printable(str(p))}" for p in (out, *plots) if p is not None]
     print("\n".join(lines))
+    if res.mean is None:  # the outputs are written (they show why), but there is no result
+        sys.stderr.write(f"dualkin: no valid axis: {printable(no_axis_reason(res, args))}\n")
+        return EXIT_FAILURE
     return 0
+
+
+def no_axis_reason(res: Any, args: AxesArgs) -> str:
+    """Why no axis of the analysis is valid, in terms of the options."""
+    rel, axes = res.rel, res.axes
+    posed = np.asarray(rel.valid, dtype=bool)
+    if int(np.count_nonzero(posed)) < 2:
+        return "fewer than two frames have a pose (markers missing: see dualkin info)"
+    if res.kind == "isa":
+        speed = np.degrees(np.asarray(axes.angular_speed, dtype=np.float64))
+        top = float(np.nanmax(speed)) if np.isfinite(speed).any() else float("nan")
+        if not np.isfinite(top) or top < args.min_speed:
+            return (f"the angular speed never reaches --min-speed {args.min_speed:g} deg/s "
+                    f"(largest {top:.3g} deg/s)")
+    else:
+        angle = np.degrees(np.asarray(axes.angle, dtype=np.float64))
+        top = float(np.nanmax(angle)) if np.isfinite(angle).any() else float("nan")
+        what = ("the rotation from the reference pose" if args.mode == "reference"
+                else "no frame pair's rotation")
+        if not np.isfinite(top) or top < args.min_angle:
+            return (f"{what} never reaches --min-angle {args.min_angle:g} deg (largest "
+                    f"{top:.3g} deg)")
+    return "every frame with enough rotation has a marker gap or no pose"
 
 
 def _render_axes(axes: Any, rel: Any, seg: Any, mean: Any, units: str, isa: bool,
