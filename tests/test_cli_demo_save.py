@@ -75,7 +75,44 @@ def test_save_refuses_to_overwrite_and_bad_names(saved: Path, tmp_path: Path) ->
                             "--force"])
     assert code == 0 and target.read_text().startswith("PathFileType")
     code, out, err = _call(["demo", "--no-plot", "--save", tmp_path / "arm.csv"])
-    assert code == 2 and ".c3d or .trc" in err
+    assert code == 2 and ".c3d or .trc or .npy" in err, err
     code, out, err = _call(["demo", "--no-plot", "--save", tmp_path / "a.trc",
                             tmp_path / "a.trc"])
     assert code == 2 and "same file" in err
+
+
+def test_save_alone_writes_the_readme_inputs(tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """``dualkin demo --save``: the inputs of the README's examples, in the current folder;
+    ``dualkin screw poses.npy`` and ``dualkin handeye robot.csv camera.csv`` run on them."""
+    import dualkin as dk
+    from dualkin.demo import simulate_hand_eye
+    from dualkin.io import read_poses
+
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _call(["demo", "--no-plot", "--bootstrap", "2", "--save"])
+    assert code == 0, err
+    names = ["arm.c3d", "arm.trc", "poses.npy", "robot.csv", "camera.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)
+    for name in names:
+        assert name in out
+    # poses.npy: the forearm relative to the arm, identity at the reference frame
+    T = read_poses(tmp_path / "poses.npy")
+    assert T.shape == (600, 4, 4)
+    np.testing.assert_allclose(T[0], np.eye(4), atol=1e-9)
+    # robot.csv / camera.csv: the simulated stations, which calibrate to the truth
+    he = simulate_hand_eye(20, seed=0)
+    np.testing.assert_allclose(read_poses(tmp_path / "robot.csv"), he.robot.as_matrix(),
+                               rtol=0, atol=1e-15)
+    res = dk.calibrate_hand_eye(dk.Displacement.from_matrix(read_poses(tmp_path / "robot.csv")),
+                                dk.Displacement.from_matrix(read_poses(tmp_path / "camera.csv")))
+    err_X = (he.X @ res.X.inv()).as_exp_coords()
+    assert np.degrees(np.linalg.norm(err_X[:3])) < 2.0
+    for argv in (["screw", "poses.npy", "-o", "s.csv"], ["handeye", "robot.csv", "camera.csv"]):
+        code, out, err = _call(argv)
+        assert code == 0, (argv, err)
+    # a second --save refuses to overwrite, and writes nothing
+    before = {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
+    code, out, err = _call(["demo", "--no-plot", "--bootstrap", "2", "--save"])
+    assert code == 2 and "exists; use --force" in err
+    assert {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir()} == before

@@ -20,7 +20,7 @@ from ._common import (
     read_text,
     show_path,
 )
-from .atomic import atomic_write_bytes, atomic_write_text
+from .atomic import atomic_write_bytes
 
 __all__ = ["MAX_POSE_TEXT_BYTES", "POSE_COLUMNS", "read_poses", "write_poses"]
 
@@ -301,6 +301,17 @@ def write_poses(path: PathLike, T: ArrayLike, *, force: bool = False) -> None:
     >>> read_poses(out).shape
     (1, 4, 4)
     """
+    atomic_write_bytes(path, pose_file_bytes(path, T), force=force)
+
+
+def pose_file_bytes(path: PathLike, T: ArrayLike) -> bytes:
+    """The bytes :func:`write_poses` writes to ``path`` (its suffix picks the format).
+
+    Examples
+    --------
+    >>> pose_file_bytes("p.csv", np.eye(4)).decode().splitlines()[1]
+    '1.0,0.0,0.0,0.0,0.0,1.0,0.0,0.0,0.0,0.0,1.0,0.0,0.0,0.0,0.0,1.0'
+    """
     arr = np.asarray(T, dtype=np.float64)
     if arr.shape == (4, 4):
         arr = arr[None]
@@ -310,14 +321,13 @@ def write_poses(path: PathLike, T: ArrayLike, *, force: bool = False) -> None:
     if suffix == ".npy":
         buf = BytesIO()
         np.save(buf, np.ascontiguousarray(arr), allow_pickle=False)
-        atomic_write_bytes(path, buf.getvalue(), force=force)
-    elif suffix in _TEXT_SUFFIXES:
+        return buf.getvalue()
+    if suffix in _TEXT_SUFFIXES:
         sep = "," if suffix == ".csv" else " "
         lines = [sep.join(POSE_COLUMNS)]
         lines.extend(sep.join(repr(float(v)) for v in pose.ravel()) for pose in arr)
-        atomic_write_text(path, "\n".join(lines) + "\n", force=force)
-    else:
-        raise DataFileError(
-            f"cannot write '{path}': unknown pose file type {suffix or '(none)'!r}; "
-            "supported: .npy, .csv, .txt"
-        )
+        return ("\n".join(lines) + "\n").encode("utf-8")
+    raise DataFileError(
+        f"cannot write '{path}': unknown pose file type {suffix or '(none)'!r}; "
+        "supported: .npy, .csv, .txt"
+    )
