@@ -129,3 +129,52 @@ def printable(text: object) -> str:
         else:
             out.append(ch.encode("unicode_escape", "backslashreplace").decode("ascii"))
     return "".join(out)
+
+
+def summary_repr(obj: object) -> str:
+    """A short ``repr`` of a frozen dataclass of per-frame arrays, summarised like numpy does.
+
+    Arrays longer than a few items show their ends and shape
+    (``array([0.1, 0.2, ..., 0.9], shape=(600,))``, or only shape and dtype when they have
+    several axes); long strings and tuples are cut; other fields use their own ``repr``.
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> import numpy as np
+    >>> @dataclass(frozen=True)
+    ... class Result:
+    ...     angle: np.ndarray
+    ...     point: np.ndarray
+    ...     mode: str
+    ...     __repr__ = summary_repr
+    >>> Result(np.ones(600), np.zeros((600, 3)), "reference")
+    Result(angle=array([1., 1., ..., 1., 1.], shape=(600,)),
+           point=array(shape=(600, 3), dtype=float64), mode='reference')
+    """
+    from dataclasses import fields
+
+    import numpy as np
+
+    parts = []
+    for f in fields(obj):  # type: ignore[arg-type]
+        if not f.repr:
+            continue
+        v = getattr(obj, f.name)
+        if isinstance(v, np.ndarray):
+            if v.ndim == 1 and v.size > 6:
+                body = np.array2string(v, threshold=4, edgeitems=2, precision=4,
+                                       separator=", ")
+                text = f"array({body}, shape={v.shape})"
+            elif v.ndim > 1 and v.size > 6:
+                text = f"array(shape={v.shape}, dtype={v.dtype})"
+            else:
+                text = np.array_repr(v, precision=4)
+        elif isinstance(v, (tuple, list)) and len(v) > 6:
+            text = f"<{type(v).__name__} of {len(v)} items>"
+        else:
+            text = repr(v)
+            if len(text) > 200:
+                text = text[:80] + " ... " + text[-20:]
+        parts.append(f"{f.name}={text}")
+    return f"{type(obj).__name__}({', '.join(parts)})"

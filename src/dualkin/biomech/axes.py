@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from .. import _kernels as K
+from .._text import summary_repr
 from .._validate import freeze as _freeze
 from ..algebra.vector import DualVector
 from .mean_axis import MeanAxis, mean_axis
@@ -129,6 +130,8 @@ class HelicalAxes(_AxesBase):
     reference_frame : int
     """
 
+    __repr__ = summary_repr  # numpy-like summary, not every array in full
+
     small_angle: np.ndarray
     sigma: tuple[float, float]
     mode: str
@@ -170,6 +173,8 @@ class InstantaneousHelicalAxes(_AxesBase):
     reference_frame : int
     min_speed : float
     """
+
+    __repr__ = summary_repr  # numpy-like summary, not every array in full
 
     slow: np.ndarray
     sigma: tuple[float, float]

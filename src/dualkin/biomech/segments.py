@@ -14,6 +14,7 @@ import numpy as np
 from .. import _kernels as K
 from .. import _se3
 from .._backend import CHUNK as _CHUNK
+from .._text import summary_repr
 from .._validate import freeze as _freeze
 from .._validate import tolerance as _tolerance
 from ..errors import DegenerateMarkersError
@@ -77,6 +78,8 @@ class RelativePoses:
         keeps as gaps (:func:`~dualkin.mean_axis_uncertainty`).  None when not
         recorded; ``reference_present`` is None without a reference segment.
     """
+
+    __repr__ = summary_repr  # numpy-like summary, not every array in full
 
     poses: Displacement
     valid: np.ndarray

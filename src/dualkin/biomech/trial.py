@@ -16,7 +16,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._text import printable
+from .._text import printable, summary_repr
 from ..errors import DegenerateMarkersError, LabelNotFoundError
 from .axes import HelicalAxes, InstantaneousHelicalAxes
 from .bootstrap import AxisUncertainty, inverse_variance_weights, mean_axis_uncertainty
@@ -163,6 +163,8 @@ class AxesAnalysis:
         Frames whose cluster fit residual exceeds this many times its median are
         flagged (:meth:`RelativePoses.residual_flag`, default :data:`RESIDUAL_FACTOR`).
     """
+
+    __repr__ = summary_repr  # numpy-like summary, not every array in full
 
     source: str
     n_frames: int

@@ -33,6 +33,7 @@ import numpy as np
 
 from .. import _backend
 from .. import _kernels as K
+from .._text import summary_repr
 from .._validate import freeze
 from .._validate import tolerance as _tolerance
 from ..algebra.vector import DualVector
@@ -119,6 +120,8 @@ class PoseFit:
     >>> print(fit.describe())
     1 of 2 frames have no pose (at batch index (1,)): 1 with no usable marker (at batch index (1,))
     """
+
+    __repr__ = summary_repr  # numpy-like summary, not every array in full
 
     displacement: Displacement
     rms: np.ndarray
