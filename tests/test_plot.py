@@ -316,6 +316,50 @@ def test_a_figure_without_valid_axis_says_why(mpl: ModuleType) -> None:
     assert axes_figure(fha, rel, seg, ref, title="elbow").get_suptitle() == "elbow"
 
 
+def test_the_legend_is_below_the_3d_view_and_the_truth_is_drawn(mpl: ModuleType) -> None:
+    import dualkin as dk
+    from dualkin.plot import axes_figure
+
+    demo = simulate_joint(n_frames=200)
+    seg, ref = demo.markers.select("ForearmR*"), demo.markers.select("ArmR*")
+    rel = dk.segment_poses(seg, ref)
+    fha = dk.finite_helical_axes(rel, min_angle=np.radians(10))
+    fig = axes_figure(fha, rel, seg, ref, mean=fha.mean(),
+                      true_axis=demo.axis_in_lab(rel.reference_frame))
+    fig.canvas.draw()
+    ax3 = fig.axes[0]
+    legend = ax3.get_legend()
+    box, view = legend.get_window_extent(), ax3.get_window_extent()
+    assert box.y1 <= view.y0 + 1, (box, view)  # entirely below the 3D view
+    assert box.y0 >= 0  # and inside the figure
+    assert "true axis" in [t.get_text() for t in legend.texts]
+    true_line = [ln for ln in ax3.lines if ln.get_label() == "true axis"]
+    assert len(true_line) == 1 and true_line[0].get_linestyle() == "--"
+
+
+def test_frames_flagged_by_the_fit_residual_are_marked(mpl: ModuleType) -> None:
+    import dualkin as dk
+    from dualkin.plot import axes_figure
+
+    md = simulate_joint(n_frames=200).markers
+    pts = np.array(md.points)
+    k = md.labels.index("ForearmR1")
+    pts[60:70, k] += [25.0, 0.0, 0.0]  # a displaced marker in 10 frames
+    from dataclasses import replace
+
+    md = replace(md, points=pts)
+    seg, ref = md.select("ForearmR*"), md.select("ArmR*")
+    rel = dk.segment_poses(seg, ref)
+    assert rel.residual_flag().sum() == 10
+    fha = dk.finite_helical_axes(rel, min_angle=np.radians(10))
+    fig = axes_figure(fha, rel, seg, ref, mean=fha.mean())
+    labels = [t.get_text() for t in fig.axes[2].get_legend().texts]
+    assert "fit residual flagged (10 frames)" in labels, labels
+    clean = axes_figure(fha, dk.segment_poses(*(simulate_joint(n_frames=200).markers.select(p)
+                                                for p in ("ForearmR*", "ArmR*"))), seg, ref)
+    assert not any("fit residual" in t.get_text() for t in clean.axes[2].get_legend().texts)
+
+
 # ------------------------------------------------------------------- HTML page
 def _browser() -> str | None:
     import shutil
@@ -366,6 +410,7 @@ def test_html_page_renders_in_a_headless_browser(mpl: ModuleType, html_page: Pat
     cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu",
            "--disable-background-networking", "--disable-component-update", "--disable-sync",
            "--no-first-run", f"--user-data-dir={tmp_path / 'profile'}",
+           "--enable-logging=stderr", "--v=0",  # the page's console on stderr
            f"--screenshot={shot}", "--window-size=1200,900", "--virtual-time-budget=15000",
            html_page.as_uri()]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
@@ -381,3 +426,7 @@ def test_html_page_renders_in_a_headless_browser(mpl: ModuleType, html_page: Pat
     red = (img[..., 0] > 0.75) & (img[..., 1] < 0.3) & (img[..., 2] < 0.3)
     orange = (img[..., 0] > 0.9) & (np.abs(img[..., 1] - 0.5) < 0.1) & (img[..., 2] < 0.2)
     assert red[:, :650].sum() > 50 and orange[:, :650].sum() > 20
+    # plotly.js drew every legend swatch (a line coloured per point made it warn "Invalid color
+    # specifier: Float64Array(3)" and draw the helical axes' swatch black)
+    assert "Invalid color" not in r.stderr, [ln for ln in r.stderr.splitlines()
+                                             if "Invalid color" in ln][:2]
