@@ -430,3 +430,20 @@ def test_html_page_renders_in_a_headless_browser(mpl: ModuleType, html_page: Pat
     # specifier: Float64Array(3)" and draw the helical axes' swatch black)
     assert "Invalid color" not in r.stderr, [ln for ln in r.stderr.splitlines()
                                              if "Invalid color" in ln][:2]
+
+
+def test_without_times_the_x_axis_says_rows(mpl: ModuleType) -> None:
+    """finite_helical_axes(rel) without times numbers the axes by row: the figure must not call
+    them seconds (getting-started's figure did)."""
+    import dualkin as dk
+    from dualkin.plot import axes_figure
+
+    md = simulate_joint(n_frames=120).markers
+    seg, ref = md.select("ForearmR*"), md.select("ArmR*")
+    rel = dk.segment_poses(seg, ref)
+    rows = dk.finite_helical_axes(rel, min_angle=np.radians(10))
+    timed = dk.finite_helical_axes(rel, min_angle=np.radians(10), times=md.times)
+    assert axes_figure(rows, rel, seg, ref).axes[-1].get_xlabel() == "row (no times given)"
+    assert axes_figure(timed, rel, seg, ref).axes[-1].get_xlabel() == "time [s]"
+    direct = dk.finite_helical_axes(seg, ref, min_angle=np.radians(10))  # the MarkerData's times
+    assert axes_figure(direct, rel, seg, ref).axes[-1].get_xlabel() == "time [s]"

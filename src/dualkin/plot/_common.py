@@ -215,6 +215,14 @@ def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
     # rows whose frames' cluster fit residual is flagged (RelativePoses.residual_flag)
     flag = np.asarray(poses.residual_flag(), dtype=bool)
     flagged = flag[np.asarray(axes.end)] | flag[np.asarray(axes.start)]
+    # without times the axes carry row numbers (finite_helical_axes(rel) has no MarkerData)
+    times = np.asarray(axes.times, dtype=np.float64)
+    seg_times = getattr(segment, "times", None)
+    time_label = "time [s]"
+    if seg_times is not None and len(seg_times) == len(poses.valid):
+        expect = np.asarray(seg_times, dtype=np.float64)[np.asarray(axes.end)]
+        if times.shape == expect.shape and not np.allclose(times, expect, rtol=0, atol=1e-9):
+            time_label = "row (no times given)"
     true_dir = true_pt = None
     if true_axis is not None:
         true_dir, true_pt = (np.asarray(v, dtype=np.float64).reshape(3) for v in true_axis)
@@ -230,7 +238,7 @@ def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
         "no_axis_reason": reason,
         "reference_pose": not isa and axes.mode == "reference",
         "first_frame_number": _first_number(segment), "flagged": flagged,
-        "true_direction": true_dir, "true_point": true_pt,
+        "true_direction": true_dir, "true_point": true_pt, "time_label": time_label,
     }
 
 def save_figure(fig: Figure | SubFigure, path: str | os.PathLike[str], *, force: bool = False,

@@ -484,6 +484,7 @@ def helical_axes_figure(
     flagged: Any = None,
     true_direction: Any = None,
     true_point: Any = None,
+    time_label: str = "time [s]",
 ) -> Figure:
     """One figure: the 3D view (left) and the angle/pitch time series (right).
 
@@ -491,7 +492,8 @@ def helical_axes_figure(
     ``reference_markers``, ``marker_frame``, ``directions``, ``points``, ``mean_*``,
     ``true_*``, ``length``, ``valid``, ``first_frame_number``) and
     :func:`plot_axis_timeseries` (``times``, ``angle``, ``pitch``, ``translation``,
-    ``valid``, ``gap``, ``flagged``, ``angle_label``) for their meaning and shapes.
+    ``valid``, ``gap``, ``flagged``, ``angle_label``, ``time_label``) for their meaning
+    and shapes.
 
     Parameters
     ----------
@@ -553,7 +555,8 @@ def helical_axes_figure(
     plot_axis_timeseries(times, angle, pitch, translation=translation, valid=valid, gap=gap,
                          ax=panels, angle_label=angle_label, units=units,
                          reference_frame=marker_frame if reference_pose else None,
-                         first_frame_number=first_frame_number, flagged=flagged)
+                         first_frame_number=first_frame_number, flagged=flagged,
+                         time_label=time_label)
     if title:
         fig.suptitle(title)
     return fig

@@ -202,7 +202,7 @@ def _html_page(view: dict[str, Any], title: str | None) -> str:
                 customdata=yv[out], hovertemplate="%{x:.3f} s: %{customdata:.4g}"),
                 row=row, col=2)
         fig.update_yaxes(title_text=label.replace("\n", "<br>"), row=row, col=2)
-    fig.update_xaxes(title_text="time [s]", row=n, col=2)
+    fig.update_xaxes(title_text=view.get("time_label", "time [s]"), row=n, col=2)
     fig.update_layout(
         title={"text": title or "helical axes"}, template="plotly_white", height=820,
         margin={"l": 10, "r": 10, "t": 60, "b": 90},
