@@ -5,7 +5,9 @@ Build (from the repository root, warnings are errors)::
     python -m sphinx -W --keep-going -b html docs docs/_build/html
 
 The API reference is generated from the docstrings (autosummary + numpydoc); the gallery
-runs every ``examples/plot_*.py`` at build time (sphinx-gallery) and shows its figures.
+runs every ``examples/plot_*.py`` at build time (sphinx-gallery) and shows its figures; the
+CLI reference is generated from the ``dualkin`` parser (``_dualkin_sphinx.py``, which also
+turns API names in the guides into links); formulas are typeset by MathJax.
 """
 
 from __future__ import annotations
@@ -32,9 +34,11 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.intersphinx",
+    "sphinx.ext.mathjax",  # the theory's formulas, typeset in the browser
     "numpydoc",
     "myst_parser",
     "sphinx_gallery.gen_gallery",
+    "_dualkin_sphinx",  # the CLI reference from the parser; API names in guides as links
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
@@ -59,7 +63,7 @@ if os.environ.get("DUALKIN_DOCS_INTERSPHINX"):
                            "numpy": ("https://numpy.org/doc/stable", None)}
 
 # ---- markdown guides (the same files read well on GitHub)
-myst_enable_extensions = ["colon_fence", "deflist"]
+myst_enable_extensions = ["colon_fence", "deflist", "dollarmath", "amsmath"]
 myst_heading_anchors = 3
 
 # ---- gallery: examples/plot_*.py run at build time
@@ -82,11 +86,15 @@ html_title = f"dualkin {release}"
 html_static_path: list[str] = []
 html_theme_options = {
     "navigation_with_keys": False,
-    "header_links_before_dropdown": 4,
+    # the bar: Getting started, User guide, Gallery, API, CLI reference (the rest under them)
+    "header_links_before_dropdown": 5,
+    "navbar_align": "left",
     "show_toc_level": 2,
     "secondary_sidebar_items": ["page-toc"],
     "footer_start": ["copyright"],
     "footer_end": [],
 }
 html_context = {"default_mode": "light"}
+# pages without sub-pages have no section navigation: no empty left sidebar there
+html_sidebars = {"getting-started": [], "cli": []}
 html_show_sourcelink = False

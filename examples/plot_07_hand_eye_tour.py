@@ -6,7 +6,7 @@ A camera on a gripper, simulated stations with a known answer
 (:func:`dualkin.demo.simulate_hand_eye`): the calibration and its 95 % bounds, the same
 stations in millimetres, a SCARA-like robot whose motions cannot determine the camera's
 height, spoiled stations left out by ``robust=True``, and the eye-to-hand set-up.  Run it with
-``python examples/handeye_demo.py`` (a few seconds); every number it prints is compared with
+``python examples/plot_07_hand_eye_tour.py`` (a few seconds); every number it prints is compared with
 the truth of the simulation.
 """
 
