@@ -126,6 +126,11 @@ def _public_target(text: str) -> str | None:
         mod, mod_name, rest = modules[parts[0]], f"dualkin.{parts[0]}", parts[1:]
     else:
         mod, mod_name, rest = dualkin, "dualkin", parts
+        if prefix is None and rest[0] not in dualkin.__all__:  # MarkerData.frames: dualkin.io
+            for name, m in modules.items():
+                if rest[0] in m.__all__:
+                    mod, mod_name = m, f"dualkin.{name}"
+                    break
     if rest[0] not in getattr(mod, "__all__", ()):
         return None
     obj: Any = getattr(mod, rest[0])

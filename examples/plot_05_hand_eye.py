@@ -75,28 +75,25 @@ print(f"rotation mismatch {np.degrees(np.abs(sa.angle - sb.angle)).mean():.2f} d
 # ---------------
 # ``res.X_covariance`` is the (6, 6) covariance of ξ = log(X_true X̂⁻¹), written
 # (rotation, translation); its diagonal gives 95 % bounds per axis.
-if not hasattr(dk, "calibrate_hand_eye"):
-    print("dk.calibrate_hand_eye is not part of this version of dualkin: calibration skipped")
-else:
-    res = dk.calibrate_hand_eye(G_meas, C_meas, setup="eye-in-hand")
-    xi = (X_true @ res.X.inv()).log()
-    err = np.concatenate([xi.real, xi.dual])
-    sd = np.sqrt(np.diag(res.X_covariance))
-    print(f"rotation error of X {np.degrees(np.linalg.norm(xi.real)):.3f} deg, "
-          f"translation error {np.linalg.norm(res.X.translation - X_true.translation):.2f} mm")
-    fig_x = Figure(figsize=(9.0, 3.6))
-    bx1, bx2 = fig_x.add_subplot(1, 2, 1), fig_x.add_subplot(1, 2, 2)
-    names = ["x", "y", "z"]
-    bx1.errorbar(names, np.degrees(err[:3]), yerr=1.96 * np.degrees(sd[:3]), fmt="o", capsize=4)
-    bx1.axhline(0.0, color="0.6", lw=1)
-    bx1.set_ylabel("rotation error of X [deg]")
-    bx2.errorbar(names, err[3:], yerr=1.96 * sd[3:], fmt="o", color="C1", capsize=4)
-    bx2.axhline(0.0, color="0.6", lw=1)
-    bx2.set_ylabel("translation error of X [mm]")
-    fig_x.suptitle("errors of X with their 95 % bounds")
-    fig_x.tight_layout()
-    fig_r = Figure(figsize=(9.0, 3.0))
-    r1 = fig_r.add_subplot()
-    r1.bar(np.arange(N), np.degrees(res.rotation_residuals), color="C0")
-    r1.set_xlabel("station"), r1.set_ylabel("loop rotation residual [deg]")
-    fig_r.tight_layout()
+res = dk.calibrate_hand_eye(G_meas, C_meas, setup="eye-in-hand")
+xi = (X_true @ res.X.inv()).log()
+err = np.concatenate([xi.real, xi.dual])
+sd = np.sqrt(np.diag(res.X_covariance))
+print(f"rotation error of X {np.degrees(np.linalg.norm(xi.real)):.3f} deg, "
+      f"translation error {np.linalg.norm(res.X.translation - X_true.translation):.2f} mm")
+fig_x = Figure(figsize=(9.0, 3.6))
+bx1, bx2 = fig_x.add_subplot(1, 2, 1), fig_x.add_subplot(1, 2, 2)
+names = ["x", "y", "z"]
+bx1.errorbar(names, np.degrees(err[:3]), yerr=1.96 * np.degrees(sd[:3]), fmt="o", capsize=4)
+bx1.axhline(0.0, color="0.6", lw=1)
+bx1.set_ylabel("rotation error of X [deg]")
+bx2.errorbar(names, err[3:], yerr=1.96 * sd[3:], fmt="o", color="C1", capsize=4)
+bx2.axhline(0.0, color="0.6", lw=1)
+bx2.set_ylabel("translation error of X [mm]")
+fig_x.suptitle("errors of X with their 95 % bounds")
+fig_x.tight_layout()
+fig_r = Figure(figsize=(9.0, 3.0))
+r1 = fig_r.add_subplot()
+r1.bar(np.arange(N), np.degrees(res.rotation_residuals), color="C0")
+r1.set_xlabel("station"), r1.set_ylabel("loop rotation residual [deg]")
+fig_r.tight_layout()

@@ -124,11 +124,75 @@ def test_nothing_cites_files_outside_the_repository() -> None:
     assert not bad, bad
 
 
-def test_new_guides_join_the_site_by_themselves() -> None:
-    """docs/index.rst globs the guides, so a new docs/*.md appears without editing it."""
-    index = (DOCS / "index.rst").read_text(encoding="utf-8")
-    assert ":glob:" in index and re.search(r"^\s+\*\s*$", index, re.M)
+def _toctree_entries(rst: Path) -> list[str]:
+    """The entries of the toctrees of ``rst`` ("Title <doc>" gives doc), in order."""
+    entries, inside = [], False
+    for line in rst.read_text(encoding="utf-8").splitlines():
+        if line.startswith(".. toctree::"):
+            inside = True
+        elif inside and line.strip() and not line.startswith(" "):
+            inside = False
+        elif inside and line.startswith("   ") and not line.strip().startswith(":"):
+            m = re.search(r"<([^>]+)>\s*$", line)
+            entries.append(m.group(1) if m else line.strip())
+    return entries
+
+
+def test_the_top_bar_and_every_guide_is_in_the_site() -> None:
+    """The bar holds Getting started, User guide, Gallery, API, CLI reference; every other
+    guide sits under the user guide (the -W build fails on a page in no toctree)."""
+    assert _toctree_entries(DOCS / "index.rst") == [
+        "getting-started", "user-guide", "auto_examples/index", "api/index", "cli"]
+    guides = set(_toctree_entries(DOCS / "user-guide.rst"))
+    assert {"architecture", "performance", "theory", "helical-axes"} <= guides
+    for md in DOCS.glob("*.md"):
+        assert md.stem in guides | {"getting-started"}, f"{md.name} is in no table of contents"
     assert len(list(EXAMPLES.glob("plot_*.py"))) >= 6
+
+
+def test_every_example_is_executed_and_needs_no_file() -> None:
+    """sphinx-gallery runs only plot_*.py: any other script would be a card that is not
+    executed; and no example looks for data beside the repository."""
+    scripts = sorted(p.name for p in EXAMPLES.glob("*.py"))
+    assert scripts and all(name.startswith("plot_") for name in scripts), scripts
+    for path in EXAMPLES.glob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        assert "shared" not in text and "not found" not in text, path.name
+
+
+def test_guides_never_point_outside_the_repository() -> None:
+    for path in [*DOCS.glob("*.md"), *DOCS.glob("*.rst"), ROOT / "README.md"]:
+        text = path.read_text(encoding="utf-8")
+        assert "../shared" not in text and "shared/data" not in text, path.name
+
+
+def test_the_cli_reference_lists_every_option() -> None:
+    """The generated CLI page holds every subcommand and every option of the parser."""
+    pytest.importorskip("sphinx")
+    import argparse
+
+    from dualkin.cli import build_parser
+
+    spec = importlib.util.spec_from_file_location("_dualkin_sphinx", DOCS / "_dualkin_sphinx.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    text = "\n".join(mod.cli_reference_rst())
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert len(sub.choices) >= 6
+    for name, parser in sub.choices.items():
+        assert f"dualkin {name}\n" in text, name
+        for action in parser._actions:
+            for opt in action.option_strings:
+                if opt not in ("-h", "--help"):
+                    assert f"``{opt}``" in text, (name, opt)
+    # API names in the guides become links; other code stays code
+    assert mod._public_target("dk.segment_poses(segment, reference)") == "dualkin.segment_poses"
+    assert (mod._public_target("MarkerData.rows_of_frames")
+            == "dualkin.io.MarkerData.rows_of_frames")
+    assert mod._public_target("dualkin.io.read_markers") == "dualkin.io.read_markers"
+    for text in ("--min-angle", "valid", "dk.no_such_name", "mode=\"reference\"", "np.eye"):
+        assert mod._public_target(text) is None, text
 
 
 # ------------------------------------------------------------------ gallery
@@ -207,5 +271,38 @@ def test_the_site_builds_without_warnings(tmp_path: Path) -> None:
             assert f"{prefix}.{name}" in generated, f"{prefix}.{name} has no page"
     images = list((out / "_images").glob("sphx_glr_plot_*_001.png"))
     assert len(images) >= 6, images
-    for guide in ("getting-started", "helical-axes", "conventions", "theory"):
+    for guide in ("getting-started", "helical-axes", "conventions", "theory", "cli"):
         assert (out / f"{guide}.html").is_file()
+    _check_the_site(out)
+
+
+def _check_the_site(out: Path) -> None:
+    """What the reader sees: the bar, the sidebar, math, links, the CLI page, the gallery."""
+    index = (out / "index.html").read_text(encoding="utf-8")
+    bar = index[index.index("bd-navbar-elements"):]
+    bar = bar[:bar.index("</ul>")]
+    assert re.findall(r'<a class="nav-link[^"]*" href="([^"#]+)"', bar) == [
+        "getting-started.html", "user-guide.html", "auto_examples/index.html", "api/index.html",
+        "cli.html"], bar
+    assert "architecture.html" not in bar and "More" not in bar
+    guide = (out / "helical-axes.html").read_text(encoding="utf-8")
+    nav = guide[guide.index("bd-docs-nav"):]
+    nav = nav[:nav.index("</nav>")]
+    assert "theory.html" in nav and "hand-eye.html" in nav  # the left sidebar is not empty
+    # API names in the guides are links to their pages
+    assert 'href="api/generated/dualkin.segment_poses.html' in guide
+    assert 'href="api/generated/dualkin.finite_helical_axes.html' in guide
+    theory = (out / "theory.html").read_text(encoding="utf-8")
+    assert theory.count('class="math') >= 15 and "mathjax" in theory.lower()
+    cli = (out / "cli.html").read_text(encoding="utf-8")
+    for words in ("dualkin axes", "dualkin handeye", "--reference-frame", "--plot"):
+        assert words in cli, words
+    for page in (out / "auto_examples").glob("plot_*.html"):
+        text = page.read_text(encoding="utf-8")
+        outputs = re.findall(r'sphx-glr-script-out.*?</pre>', text, re.S)
+        assert not any("not found" in o or "skipped" in o for o in outputs), page.name
+    cards = re.findall(r'href="(plot_[^"#]+)\.html"', (out / "auto_examples" / "index.html")
+                       .read_text(encoding="utf-8"))
+    assert cards and (out / "auto_examples" / f"{cards[0]}.html").read_text(
+        encoding="utf-8").count("sphx-glr-script-out") + len(
+        list((out / "_images").glob(f"sphx_glr_{cards[0]}_*.png"))) > 0  # the first card ran
