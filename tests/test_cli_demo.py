@@ -148,3 +148,25 @@ def test_demo_bootstrap_needs_two_replicates(capsys, n) -> None:
     assert r.code == 2
     assert re.match(r"^dualkin: error: demo: argument --bootstrap: expected a whole number >= 2",
                     r.err)
+
+
+def test_demo_figure_draws_the_true_axis(capsys, tmp_path: Path, monkeypatch) -> None:
+    """The demo's figure shows the simulation's axis beside the estimate."""
+    pytest.importorskip("matplotlib")
+    import dualkin.plot.axes
+    from dualkin.demo import simulate_joint
+
+    drawn = {}
+    original = dualkin.plot.axes.helical_axes_figure
+
+    def spy(**kw):
+        drawn.update(kw)
+        return original(**kw)
+
+    monkeypatch.setattr(dualkin.plot.axes, "helical_axes_figure", spy)
+    r = _run(capsys, ["demo", "--plot", tmp_path / "d.png", "--bootstrap", "2"])
+    assert r.code == 0, r.err
+    true_dir, true_pt = simulate_joint(seed=0).axis_in_lab(0)
+    np.testing.assert_allclose(drawn["true_direction"], true_dir)
+    np.testing.assert_allclose(drawn["true_point"], true_pt)
+    assert drawn["first_frame_number"] == 1  # the recording's frames count from 1

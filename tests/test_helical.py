@@ -452,11 +452,12 @@ def test_axes_analysis_reports_the_residual() -> None:
     data = dk.io.MarkerData(md.labels, pts, md.rate, md.units, first_frame=7)
     res = dk.analyse_axes(data, ["ForearmR*"], ["ArmR*"], bootstrap=0)
     cols = res.columns()
-    assert cols["frame"][cols["residual_flag"]].tolist() == list(range(47, 57))
+    # rows 40-49 with first_frame 7: the file's frames 48-57 (frame numbers count from 1)
+    assert cols["frame"][cols["residual_flag"]].tolist() == list(range(48, 58))
     np.testing.assert_array_equal(cols["segment_rms"], res.rel.segment_rms)
     assert "10 frames above 5 x the median flagged" in res.summary()
     assert res.meta()["fit_residual"]["flagged_frames"] == 10
-    assert res.meta()["first_frame"] == 7
+    assert res.meta()["first_frame"] == 8  # the file's number of the first frame analysed
 
 
 def test_segment_poses_checks_only_the_template_frame(rng, monkeypatch):

@@ -188,7 +188,8 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
         progress(f"reading {printable(args.file)}")
         data = read_markers(args.file, units=args.units)
         if data.n_frames < 2:
-            raise CLIError(f"'{printable(args.file)}': {data.n_frames} frame(s); need at least 2")
+            raise CLIError(
+                f"'{printable(args.file)}': {data.n_frames} frame(s) selected; need at least 2")
         data, reference_row = select_frames(data, args.start, args.stop, args.reference_frame)
         res = analyse_axes(
             data, args.segment, args.reference, kind=args.method, mode=args.mode,
