@@ -90,7 +90,7 @@ def ran(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, str]]
                     (folder / d).mkdir(parents=True, exist_ok=True)
                 continue
             code, out, err = _dualkin(command, folder)
-            assert code == 0, (command, err)
+            assert code == 0, (command, err, out)
             printed[command] = out
     return folder, printed
 
