@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
+from ..biomech.trial import AxesOptions
 from ._common import (
     EXIT_FAILURE,
     TABLE_SUFFIXES,
@@ -26,14 +27,43 @@ from ._common import (
     write_table,
 )
 
+#: The options of the analysis (AxesOptions' fields), gathered by :func:`analysis_options`.
+ANALYSIS_OPTIONS = ("kind", "mode", "min_angle", "max_step", "min_speed", "smoothing",
+                    "reference_frame", "sigma", "robust", "bootstrap")
+
+
+class _DeprecatedMethod(argparse.Action):
+    """``--method`` (dualkin 0.1): the old name of ``--kind``, with a one-line note."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        sys.stderr.write("dualkin: note: --method is deprecated (it goes in the next release); "
+                         "use --kind\n")
+        setattr(namespace, self.dest, values)
+
+
+def analysis_options(ns: argparse.Namespace) -> argparse.Namespace:
+    """The namespace with the options of the analysis gathered into one ``analysis``
+    (:class:`~dualkin.biomech.trial.AxesOptions`; degrees and deg/s made radians)."""
+    d = dict(vars(ns))
+    a = {k: d.pop(k) for k in ANALYSIS_OPTIONS}
+    d["analysis"] = AxesOptions(
+        kind=a["kind"], mode=a["mode"], min_angle=float(np.radians(a["min_angle"])),
+        max_step=a["max_step"], min_speed=float(np.radians(a["min_speed"])),
+        smoothing=a["smoothing"] or None, reference_frame=a["reference_frame"],
+        sigma=a["sigma"], robust=a["robust"], bootstrap=a["bootstrap"])
+    return argparse.Namespace(**d)
+
 
 def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str,
                          start_help: str = "first frame to use (0-based row)",
                          stop_help: str = "row to stop before (0-based)",
                          reference_default: int | None = 0) -> None:
     """The options of the helical-axis analysis shared by ``dualkin axes`` and ``batch``."""
-    p.add_argument("--method", choices=("fha", "isa"), default="fha",
+    p.add_argument("--kind", choices=("fha", "isa"), default="fha",
                    help="finite helical axes (default) or instantaneous screw axes")
+    p.add_argument("--method", choices=("fha", "isa"), dest="kind", action=_DeprecatedMethod,
+                   help="deprecated name of --kind")
     p.add_argument("--mode", choices=("reference", "step"), default="reference",
                    help="fha: each frame relative to the reference frame (default), or frame "
                    "pairs at least --min-angle apart")
@@ -152,19 +182,10 @@ class AxesArgs:
     file: str
     segment: list[str]
     reference: list[str] | None
-    method: Literal["fha", "isa"]
-    mode: Literal["reference", "step"]
-    min_angle: float
-    max_step: int | None
-    min_speed: float
-    smoothing: float
-    reference_frame: int | None
+    analysis: AxesOptions
     units: str | None
     start: int | None
     stop: int | None
-    sigma: float | None
-    robust: bool
-    bootstrap: int
     seed: int
     output: str | None
     plot: list[str]
@@ -172,7 +193,9 @@ class AxesArgs:
 
 
 def _cmd_axes(ns: argparse.Namespace) -> int:
-    args = typed(AxesArgs, ns)
+    frame_number = ns.reference_frame  # the file's number (None: the first frame used)
+    ns = argparse.Namespace(**{**vars(ns), "reference_frame": 0})  # its row, found below
+    args = typed(AxesArgs, analysis_options(ns))
     from .._text import printable
     from ..biomech.trial import analyse_axes
     from ..io import read_markers
@@ -190,13 +213,10 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
         if data.n_frames < 2:
             raise CLIError(
                 f"'{printable(args.file)}': {data.n_frames} frame(s) selected; need at least 2")
-        data, reference_row = select_frames(data, args.start, args.stop, args.reference_frame)
-        res = analyse_axes(
-            data, args.segment, args.reference, kind=args.method, mode=args.mode,
-            min_angle=float(np.radians(args.min_angle)), max_step=args.max_step,
-            min_speed=float(np.radians(args.min_speed)), smoothing=args.smoothing or None,
-            reference_frame=reference_row, sigma=args.sigma, robust=args.robust,
-            bootstrap=args.bootstrap, seed=args.seed, progress=progress)
+        data, reference_row = select_frames(data, args.start, args.stop, frame_number)
+        res = analyse_axes(data, args.segment, args.reference,
+                           options=replace(args.analysis, reference_frame=reference_row),
+                           seed=args.seed, progress=progress)
         progress.done()
         if res.source == "(in memory)":
             object.__setattr__(res, "source", str(args.file))
@@ -220,30 +240,32 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
     lines += [f"wrote {printable(str(p))}" for p in (out, *plots) if p is not None]
     print("\n".join(lines))
     if res.mean is None:  # the outputs are written (they show why), but there is no result
-        sys.stderr.write(f"dualkin: no valid axis: {printable(no_axis_reason(res, args))}\n")
+        why = printable(no_axis_reason(res, args.analysis))
+        sys.stderr.write(f"dualkin: no valid axis: {why}\n")
         return EXIT_FAILURE
     return 0
 
 
-def no_axis_reason(res: Any, args: AxesArgs) -> str:
+def no_axis_reason(res: Any, opts: AxesOptions) -> str:
     """Why no axis of the analysis is valid, in terms of the options."""
     rel, axes = res.rel, res.axes
+    min_angle, min_speed = float(np.degrees(opts.min_angle)), float(np.degrees(opts.min_speed))
     posed = np.asarray(rel.valid, dtype=bool)
     if int(np.count_nonzero(posed)) < 2:
         return "fewer than two frames have a pose (markers missing: see dualkin info)"
     if res.kind == "isa":
         speed = np.degrees(np.asarray(axes.angular_speed, dtype=np.float64))
         top = float(np.nanmax(speed)) if np.isfinite(speed).any() else float("nan")
-        if not np.isfinite(top) or top < args.min_speed:
-            return (f"the angular speed never reaches --min-speed {args.min_speed:g} deg/s "
+        if not np.isfinite(top) or top < min_speed:
+            return (f"the angular speed never reaches --min-speed {min_speed:.6g} deg/s "
                     f"(largest {top:.3g} deg/s)")
     else:
         angle = np.degrees(np.asarray(axes.angle, dtype=np.float64))
         top = float(np.nanmax(angle)) if np.isfinite(angle).any() else float("nan")
-        what = ("the rotation from the reference pose" if args.mode == "reference"
+        what = ("the rotation from the reference pose" if opts.mode == "reference"
                 else "no frame pair's rotation")
-        if not np.isfinite(top) or top < args.min_angle:
-            return (f"{what} never reaches --min-angle {args.min_angle:g} deg (largest "
+        if not np.isfinite(top) or top < min_angle:
+            return (f"{what} never reaches --min-angle {min_angle:.6g} deg (largest "
                     f"{top:.3g} deg)")
     return "every frame with enough rotation has a marker gap or no pose"
 
