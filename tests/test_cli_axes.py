@@ -177,11 +177,12 @@ def test_axes_tables(axes_result, name: str) -> None:
     # CSV and JSON hold the same numbers
     for k in expected:
         np.testing.assert_array_equal(cols[k], jcols[k], err_msg=k)
-    # frames and times: both count the file's frames
-    np.testing.assert_array_equal(cols["frame"], res.first_frame + np.arange(n))
-    first = res.first_frame
+    # frames and times: both count the file's frames (its numbers: first_frame + 1 + row)
+    np.testing.assert_array_equal(cols["frame"], res.first_frame + 1 + np.arange(n))
+    first = res.first_frame + 1
     assert np.all((cols["start_frame"] >= first) & (cols["start_frame"] < first + n))
-    np.testing.assert_allclose(cols["time"], cols["frame"] / res.rate, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(cols["time"], (cols["frame"] - 1) / res.rate, rtol=1e-9,
+                               atol=1e-9)
     # the valid frames are finite and consistent
     valid = cols["valid"]
     assert valid.any()
