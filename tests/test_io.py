@@ -212,7 +212,7 @@ def test_summary_lists_every_marker():
     assert any("100 Hz" in ln for ln in lines)
     assert any("6 frames at 100 Hz" in ln and "0.06 s" in ln for ln in lines)
     assert sum(lab in text for lab in LABELS) == 4
-    head = next(ln for ln in lines if "Head" in ln)
+    head = next(ln for ln in lines if "Head" in ln and "missing" in ln)
     assert "1 missing" in head and "16.7%" in head
 
 
@@ -332,7 +332,10 @@ def test_c3d_truncated(tmp_path):
     cut = tmp_path / "cut.c3d"
     cut.write_bytes(data[: len(data) - 1500])
     with pytest.raises(DataFileError, match="truncated"):
-        read_c3d(cut)
+        read_c3d(cut, strict=True)
+    with pytest.warns(DataWarning, match="of 200 announced frames are present"):
+        part = read_c3d(cut)  # the complete frames of an interrupted recording
+    assert 0 < part.n_frames < 200
     cut.write_bytes(data[:600])
     with pytest.raises(DataFileError, match=r"cut\.c3d"):
         read_c3d(cut)
@@ -593,7 +596,12 @@ def test_real_c3d_truncated_copy(tmp_path):
     cut = tmp_path / "cut.c3d"
     cut.write_bytes(data[:200_000])  # ezc3d alone would return 472 frames without a word
     with pytest.raises(DataFileError, match=r"truncated.*3678 frames"):
-        read_c3d(cut)
+        read_c3d(cut, strict=True)
+    with pytest.warns(DataWarning, match=r"\d+ of 3678 announced frames are present"):
+        part = read_c3d(cut)  # the complete frames, said (issue 19)
+    full = read_c3d(_real("kinematics_basket_sprint.c3d"))
+    np.testing.assert_array_equal(part.points, full.points[: part.n_frames])
+    assert 400 < part.n_frames < 3678
 
 
 def test_trc_cut_inside_its_last_row_drops_it(tmp_path) -> None:
