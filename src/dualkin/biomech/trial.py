@@ -16,7 +16,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._text import printable
+from .._text import printable, summary_repr
 from ..errors import DegenerateMarkersError, LabelNotFoundError
 from .axes import HelicalAxes, InstantaneousHelicalAxes
 from .bootstrap import AxisUncertainty, inverse_variance_weights, mean_axis_uncertainty
@@ -155,13 +155,17 @@ class AxesAnalysis:
         Lines the user must see (markers left out, patterns matched ignoring case,
         reference frame moved …).
     first_frame : int
-        Frame number, in the file, of the first frame analysed (``MarkerData.first_frame``):
-        the ``frame`` column and the frame numbers of the report count the file's frames
-        (0-based), like the ``time`` column.
+        ``MarkerData.first_frame`` of the frames analysed (0-based index in the capture).
+        The ``frame`` column, the report and the JSON ``meta`` number the frames as the
+        file does (:attr:`MarkerData.frame_numbers`: row ``k`` is frame
+        ``first_frame + 1 + k``, what Nexus and QTM show), and ``time`` is
+        ``(frame - 1) / rate``.
     residual_factor : float
         Frames whose cluster fit residual exceeds this many times its median are
         flagged (:meth:`RelativePoses.residual_flag`, default :data:`RESIDUAL_FACTOR`).
     """
+
+    __repr__ = summary_repr  # numpy-like summary, not every array in full
 
     source: str
     n_frames: int
@@ -180,6 +184,20 @@ class AxesAnalysis:
     notes: tuple[str, ...] = field(default=())
     first_frame: int = 0
     residual_factor: float = RESIDUAL_FACTOR
+
+    def frame_number(self, rows: Any) -> Any:
+        """The file's frame numbers of rows (0-based) of the frames analysed:
+        ``first_frame + 1 + rows``.
+
+        Examples
+        --------
+        >>> from dualkin.demo import simulate_joint
+        >>> md = simulate_joint(n_frames=50).markers.frames(10, None)   # rows 10… of the demo
+        >>> res = analyse_axes(md, ["ForearmR*"], ["ArmR*"], bootstrap=0)
+        >>> int(res.frame_number(0)), int(res.frame_number(res.rel.reference_frame))
+        (11, 11)
+        """
+        return int(self.first_frame) + 1 + rows
 
     @property
     def n_valid(self) -> int:
@@ -257,7 +275,7 @@ class AxesAnalysis:
             return "\n".join(lines)
         lines += [
             "mean axis (coordinates of the reference segment at frame "
-            f"{self.first_frame + rel.reference_frame}, {units}):",
+            f"{self.frame_number(rel.reference_frame)}, {units}):",
             f"  direction        {_fmt_vec(mean.direction)}",
             f"  point            {_fmt_vec(mean.point, 5 if units == 'm' else 2)} "
             "(waist of the axis bundle)",
@@ -339,10 +357,9 @@ class AxesAnalysis:
         """
         axes, mean = self.axes, self.mean
         d, p = axes.direction, axes.point
-        ff = int(self.first_frame)
         cols: dict[str, np.ndarray] = {
-            "frame": ff + np.asarray(axes.end),
-            "start_frame": ff + np.asarray(axes.start),
+            "frame": self.frame_number(np.asarray(axes.end)),
+            "start_frame": self.frame_number(np.asarray(axes.start)),
             "time": np.asarray(axes.times),
         }
         if isinstance(axes, InstantaneousHelicalAxes):
@@ -391,8 +408,8 @@ class AxesAnalysis:
             "source": self.source, "units": self.units, "kind": self.kind,
             "segment": list(self.segment.labels),
             "reference": list(self.reference.labels) if self.reference is not None else None,
-            "first_frame": int(self.first_frame),
-            "reference_frame": int(self.first_frame + self.rel.reference_frame),
+            "first_frame": int(self.frame_number(0)),
+            "reference_frame": int(self.frame_number(self.rel.reference_frame)),
         }
         (ms, ts), (mr, tr) = self.rel.residual_threshold(self.residual_factor)
         meta["fit_residual"] = {
@@ -610,12 +627,11 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
     asked = int(reference_frame) % data.n_frames if -data.n_frames <= reference_frame < \
         data.n_frames else int(reference_frame)
     if rel.reference_frame != asked:
-        ff = int(data.first_frame)
+        ff = int(data.first_frame) + 1  # the file's number of row 0
         which = ("the next complete one" if rel.reference_frame > asked
                  else "the first complete one (none after it)")
-        notes.append(f"reference frame: frame {ff + asked} (--reference-frame {reference_frame})"
-                     " has no complete marker set; using frame "
-                     f"{ff + rel.reference_frame}, {which}")
+        notes.append(f"reference frame: frame {ff + asked} has no complete marker set; using "
+                     f"frame {ff + rel.reference_frame}, {which}")
     say("computing helical axes")
     smoothing = opts.smoothing
     axes: HelicalAxes | InstantaneousHelicalAxes
