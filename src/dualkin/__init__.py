@@ -140,6 +140,7 @@ __all__ = [
     "DualTensor",
     "DualVector",
     "FrameGraph",
+    "FrameRangeError",
     "HandEyeResult",
     "HelicalAxes",
     "InstantaneousHelicalAxes",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +12,7 @@ import numpy as np
 
 from ..biomech.trial import AxesOptions
 from ._common import (
+    EXIT_FAILURE,
     TABLE_SUFFIXES,
     CLIError,
     Progress,
@@ -54,7 +55,10 @@ def analysis_options(ns: argparse.Namespace) -> argparse.Namespace:
     return argparse.Namespace(**d)
 
 
-def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str) -> None:
+def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str,
+                         start_help: str = "first frame to use (0-based row)",
+                         stop_help: str = "row to stop before (0-based)",
+                         reference_default: int | None = 0) -> None:
     """The options of the helical-axis analysis shared by ``dualkin axes`` and ``batch``."""
     p.add_argument("--kind", choices=("fha", "isa"), default="fha",
                    help="finite helical axes (default) or instantaneous screw axes")
@@ -73,10 +77,51 @@ def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str) 
     p.add_argument("--smoothing", type=nonnegative_float, default=6.0, metavar="HZ",
                    help="isa: cutoff frequency of the twist smoother (default 6 Hz, a common "
                    "choice for human movement; 0: plain central differences)")
-    p.add_argument("--reference-frame", type=int, default=0, metavar="K",
+    p.add_argument("--reference-frame", type=int, default=reference_default, metavar="K",
                    help=reference_frame_help)
-    p.add_argument("--start", type=int, default=None, help="first frame to use (0-based)")
-    p.add_argument("--stop", type=int, default=None, help="frame to stop before (0-based)")
+    p.add_argument("--start", type=int, default=None, metavar="FRAME", help=start_help)
+    p.add_argument("--stop", type=int, default=None, metavar="FRAME", help=stop_help)
+
+
+#: ``dualkin axes`` counts frames as the file does (what Nexus and QTM show).
+FRAME_HELP = {
+    "reference_frame_help": "frame the poses are relative to, as numbered in the file (what "
+    "Nexus and QTM show; default the first frame used; if a marker is missing there, the next "
+    "complete frame, as the report says)",
+    "start_help": "first frame to use, as numbered in the file (default the first)",
+    "stop_help": "last frame to use, as numbered in the file (included; default the last)",
+}
+
+
+def select_frames(data: Any, start: int | None, stop: int | None,
+                  reference_frame: int | None) -> tuple[Any, int]:
+    """The frames ``start``..``stop`` (the file's numbers, both included) of ``data`` and the
+    row of ``reference_frame`` among them; an option outside the recording is a CLIError
+    naming the valid range."""
+    from .._text import printable
+    from ..errors import FrameRangeError
+
+    name = printable(data.source) if data.source else "the recording"
+    first, last = data.first_frame + 1, data.first_frame + data.n_frames
+    for opt, value in (("--start", start), ("--stop", stop)):
+        if value is not None and not first <= value <= last:
+            raise CLIError(f"{opt} {value} is outside the recording: '{name}' has frames "
+                           f"{first} to {last}")
+    lo = 0 if start is None else data.rows_of_frames(start)
+    hi = data.n_frames if stop is None else data.rows_of_frames(stop) + 1
+    if hi - lo < 2:
+        raise CLIError(f"--start {first + lo} --stop {first + hi - 1} select {max(hi - lo, 0)} "
+                       "frame(s); need at least 2")
+    part = data.frames(lo, hi)
+    if reference_frame is None:
+        return part, 0
+    try:
+        return part, int(part.rows_of_frames(reference_frame))
+    except FrameRangeError:
+        where = ("the recording" if part.n_frames == data.n_frames
+                 else "the frames selected by --start/--stop")
+        raise CLIError(f"--reference-frame {reference_frame} is outside {where}: frames "
+                       f"{part.frame_numbers[0]} to {part.frame_numbers[-1]}") from None
 
 
 def add_parser(sub: Any) -> None:
@@ -88,11 +133,13 @@ def add_parser(sub: Any) -> None:
         "the mean axis of the trial, its dispersion and its uncertainty. Axes are expressed in "
         "the reference segment's frame, with the laboratory's coordinates at the reference "
         "frame. Frames with marker gaps are reported, never filled. The table has a row per "
-        "axis; its frame column counts the file's frames (0-based, like the time column), "
+        "axis; its frame column numbers the frames as the file does (like --start, --stop and "
+        "--reference-frame: what Nexus and QTM show), "
         "and the fit residual of each cluster per frame, with frames beyond 5 x its median "
         "flagged (residual_flag). All outputs are written together at the end, or none.",
         epilog="example: dualkin axes trial.c3d --segment 'ForearmR*' --reference 'ArmR*' "
-        "--min-angle 10 -o elbow.csv --plot elbow.png",
+        "--min-angle 10 -o elbow.csv --plot elbow.png. Exit status: 0; 1 when no axis is "
+        "valid (the report and the outputs are written, and stderr says why); 2 for bad input.",
     )
     pa.add_argument("file", help="a .c3d, .trc or Vicon .csv marker file")
     pa.add_argument("--segment", required=True, nargs="+", metavar="PATTERN",
@@ -102,9 +149,7 @@ def add_parser(sub: Any) -> None:
     pa.add_argument("--reference", nargs="+", metavar="PATTERN",
                     help="labels or globs of the reference segment's markers (default: the "
                     "lab); matched like --segment")
-    add_analysis_options(pa, "frame (0-based, after --start) the poses are relative to (default 0; "
-                         "if a marker is missing there, the next complete frame, as the report "
-                         "says)")
+    add_analysis_options(pa, **FRAME_HELP, reference_default=None)
     pa.add_argument("--units", choices=("mm", "m"), default=None,
                     help="length units of the results (default: the file's)")
     pa.add_argument("--sigma", type=positive_float, default=None,
@@ -122,8 +167,10 @@ def add_parser(sub: Any) -> None:
                     help="seed of the bootstrap (default 0); dualkin batch gives each trial "
                     "its own (its seed column), so --seed SEED reproduces a batch row")
     pa.add_argument("-o", "--output", help="write the per-frame table (.csv or .json)")
-    pa.add_argument("--plot", help="save a figure of the markers, axes and angles: a .png, or "
-                    "an interactive, self-contained .html page (needs plotly)")
+    pa.add_argument("--plot", action="append", default=[], metavar="FILE",
+                    help="save a figure of the markers, axes and angles: a .png, or an "
+                    "interactive, self-contained .html page (needs plotly); repeat to write "
+                    "several (--plot a.png --plot a.html)")
     pa.add_argument("--force", action="store_true", help="overwrite existing outputs")
     pa.set_defaults(func=_cmd_axes)
 
@@ -142,11 +189,13 @@ class AxesArgs:
     stop: int | None
     seed: int
     output: str | None
-    plot: str | None
+    plot: list[str]
     force: bool
 
 
 def _cmd_axes(ns: argparse.Namespace) -> int:
+    frame_number = ns.reference_frame  # the file's number (None: the first frame used)
+    ns = argparse.Namespace(**{**vars(ns), "reference_frame": 0})  # its row, found below
     args = typed(AxesArgs, analysis_options(ns))
     from .._text import printable
     from ..biomech.trial import analyse_axes
@@ -154,36 +203,34 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
 
     with output_set(args, [args.file]) as outputs:  # every output checked before any work
         out = outputs.add(args.output, suffixes=TABLE_SUFFIXES)
-        plot = outputs.add(args.plot, suffixes=(".png", ".html"))
-        html = plot is not None and plot.suffix.lower() == ".html"
-        if plot is not None:
+        plots = [outputs.add(p, suffixes=(".png", ".html")) for p in args.plot]
+        for plot in plots:
+            assert plot is not None
+            html = plot.suffix.lower() == ".html"
             need_module("plotly" if html else "matplotlib", f"--plot {plot.suffix.lower()}")
         progress = Progress()
         progress(f"reading {printable(args.file)}")
         data = read_markers(args.file, units=args.units)
-        if args.start is not None or args.stop is not None:
-            data = data.frames(args.start, args.stop)
         if data.n_frames < 2:
             raise CLIError(
                 f"'{printable(args.file)}': {data.n_frames} frame(s) selected; need at least 2")
-        k0 = args.analysis.reference_frame
-        if not -data.n_frames <= k0 < data.n_frames:
-            raise CLIError(f"--reference-frame {k0} is outside the "
-                           f"{data.n_frames} frames selected (0 to {data.n_frames - 1})")
-        res = analyse_axes(data, args.segment, args.reference, options=args.analysis,
+        data, reference_row = select_frames(data, args.start, args.stop, frame_number)
+        res = analyse_axes(data, args.segment, args.reference,
+                           options=replace(args.analysis, reference_frame=reference_row),
                            seed=args.seed, progress=progress)
         progress.done()
         if res.source == "(in memory)":
             object.__setattr__(res, "source", str(args.file))
         lines = [res.summary()]
-        if plot is not None:
+        for plot in plots:
+            assert plot is not None
             progress("drawing")
             ref = " ".join(args.reference) if args.reference else "the lab"
             png = _render_axes(res.axes, res.rel, res.segment, res.mean, res.units,
                                res.kind == "isa",
                                title=printable(f"{Path(args.file).name}: "
                                                f"{' '.join(args.segment)} relative to {ref}"),
-                               ref=res.reference, html=html)
+                               ref=res.reference, html=plot.suffix.lower() == ".html")
             progress.done()
             outputs.write_bytes(plot, png)
         if out is not None:
@@ -191,16 +238,47 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
             meta["source"] = str(args.file)
             write_table(out, res.columns(), meta=meta, outputs=outputs)
     # leaving the block committed the outputs: all are in place
-    lines += [f"wrote {printable(str(p))}" for p in (out, plot) if p is not None]
+    lines += [f"wrote {printable(str(p))}" for p in (out, *plots) if p is not None]
     print("\n".join(lines))
+    if res.mean is None:  # the outputs are written (they show why), but there is no result
+        why = printable(no_axis_reason(res, args.analysis))
+        sys.stderr.write(f"dualkin: no valid axis: {why}\n")
+        return EXIT_FAILURE
     return 0
 
 
+def no_axis_reason(res: Any, opts: AxesOptions) -> str:
+    """Why no axis of the analysis is valid, in terms of the options."""
+    rel, axes = res.rel, res.axes
+    min_angle, min_speed = float(np.degrees(opts.min_angle)), float(np.degrees(opts.min_speed))
+    posed = np.asarray(rel.valid, dtype=bool)
+    if int(np.count_nonzero(posed)) < 2:
+        return "fewer than two frames have a pose (markers missing: see dualkin info)"
+    if res.kind == "isa":
+        speed = np.degrees(np.asarray(axes.angular_speed, dtype=np.float64))
+        top = float(np.nanmax(speed)) if np.isfinite(speed).any() else float("nan")
+        if not np.isfinite(top) or top < min_speed:
+            return (f"the angular speed never reaches --min-speed {min_speed:.6g} deg/s "
+                    f"(largest {top:.3g} deg/s)")
+    else:
+        angle = np.degrees(np.asarray(axes.angle, dtype=np.float64))
+        top = float(np.nanmax(angle)) if np.isfinite(angle).any() else float("nan")
+        what = ("the rotation from the reference pose" if opts.mode == "reference"
+                else "no frame pair's rotation")
+        if not np.isfinite(top) or top < min_angle:
+            return (f"{what} never reaches --min-angle {min_angle:.6g} deg (largest "
+                    f"{top:.3g} deg)")
+    return "every frame with enough rotation has a marker gap or no pose"
+
+
 def _render_axes(axes: Any, rel: Any, seg: Any, mean: Any, units: str, isa: bool,
-                 title: str, ref: Any = None, html: bool = False) -> bytes:
+                 title: str, ref: Any = None, html: bool = False,
+                 true_axis: Any = None) -> bytes:
     """The PNG (or the interactive HTML page) of the helical-axes figure, in memory."""
     from ..plot import axes_figure, axes_html, figure_png
 
     if html:
-        return axes_html(axes, rel, seg, ref, mean=mean, title=title, units=units).encode()
-    return figure_png(axes_figure(axes, rel, seg, ref, mean=mean, title=title, units=units))
+        return axes_html(axes, rel, seg, ref, mean=mean, title=title, units=units,
+                         true_axis=true_axis).encode()
+    return figure_png(axes_figure(axes, rel, seg, ref, mean=mean, title=title, units=units,
+                                  true_axis=true_axis))
