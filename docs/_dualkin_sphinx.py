@@ -121,9 +121,13 @@ def _public_target(text: str) -> str | None:
         return None
     prefix, dotted = m.groups()
     parts = dotted.split(".")
-    modules = {"io": dualkin.io, "plot": dualkin.plot, "demo": dualkin.demo}
+    modules = {name: getattr(dualkin, name) for name in (
+        "io", "plot", "demo", "dual", "kinematics", "estimate", "biomech", "study", "errors")}
     if parts[0] in modules and len(parts) > 1:  # dk.io.read_markers, dualkin.plot.axes_figure
         mod, mod_name, rest = modules[parts[0]], f"dualkin.{parts[0]}", parts[1:]
+        if (rest[0] in dualkin.__all__  # documented under its top-level name
+                and getattr(dualkin, rest[0]) is getattr(mod, rest[0], None)):
+            mod, mod_name = dualkin, "dualkin"
     else:
         mod, mod_name, rest = dualkin, "dualkin", parts
         if prefix is None and rest[0] not in dualkin.__all__:  # MarkerData.frames: dualkin.io

@@ -41,8 +41,8 @@ forearm, arm = md.select("ForearmR*"), md.select("ArmR*")
 k0 = md.rows_of_frames(284)                         # 283
 rel = dk.segment_poses(forearm, arm, reference_frame=k0)
 axes = dk.finite_helical_axes(rel, min_angle=np.radians(10), times=md.times)
-mean = axes.mean(weights=dk.inverse_variance_weights(axes))
-unc = dk.mean_axis_uncertainty(forearm, arm, reference_frame=k0, n_boot=20,
+mean = axes.mean(weights=dk.biomech.inverse_variance_weights(axes))
+unc = dk.biomech.mean_axis_uncertainty(forearm, arm, reference_frame=k0, n_boot=20,
                                min_angle=np.radians(10))
 print(mean)
 print(f"{int(axes.valid.sum())} valid axes of {len(axes)}; {int(axes.gap.sum())} touch the gap")

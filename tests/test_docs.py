@@ -213,8 +213,12 @@ def test_the_cli_reference_lists_every_option() -> None:
     # API names in the guides become links; other code stays code
     assert mod._public_target("dk.segment_poses(segment, reference)") == "dualkin.segment_poses"
     assert (mod._public_target("MarkerData.rows_of_frames")
-            == "dualkin.io.MarkerData.rows_of_frames")
-    assert mod._public_target("dualkin.io.read_markers") == "dualkin.io.read_markers"
+            == "dualkin.MarkerData.rows_of_frames")  # documented at the top level
+    assert mod._public_target("dualkin.io.read_markers") == "dualkin.read_markers"
+    assert mod._public_target("dualkin.io.read_c3d") == "dualkin.io.read_c3d"
+    assert (mod._public_target("dk.kinematics.left_jacobian(psi)")
+            == "dualkin.kinematics.left_jacobian")
+    assert mod._public_target("dk.kinematics.Displacement") == "dualkin.Displacement"
     for text in ("--min-angle", "valid", "dk.no_such_name", "mode=\"reference\"", "np.eye"):
         assert mod._public_target(text) is None, text
 

@@ -140,7 +140,6 @@ __all__ = [
     "DualTensor",
     "DualVector",
     "FrameGraph",
-    "FrameRangeError",
     "HandEyeResult",
     "HelicalAxes",
     "InstantaneousHelicalAxes",
