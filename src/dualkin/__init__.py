@@ -62,6 +62,7 @@ from .biomech import (
     segment_poses,
 )
 from .errors import (
+    ChainError,
     DataFileError,
     DataWarning,
     DegenerateBasisError,
@@ -73,6 +74,7 @@ from .errors import (
     LoopClosureWarning,
     NotConvergedError,
     NotOrthogonalError,
+    URDFError,
     ZeroDivisorError,
 )
 from .estimate import (
@@ -91,12 +93,15 @@ from .estimate import (
     solve_ax_zb,
 )
 from .kinematics import (
+    Chain,
+    ChainJacobian,
     DEFAULT_TOL,
     Displacement,
     DualQuaternion,
     InstantaneousScrew,
     Screw,
     ScrewInterpolator,
+    Singularity,
     acceleration_tensor,
     acceleration_tensor_from_velocity,
     body_to_spatial,
@@ -142,6 +147,9 @@ __all__ = [
     "AxesAnalysis",
     "AxisUncertainty",
     "BatchTable",
+    "Chain",
+    "ChainError",
+    "ChainJacobian",
     "DataFileError",
     "DataWarning",
     "DegenerateBasisError",
@@ -169,6 +177,8 @@ __all__ = [
     "RelativePoses",
     "Screw",
     "ScrewInterpolator",
+    "Singularity",
+    "URDFError",
     "ZeroDivisorError",
     "__version__",
     "acceleration_tensor",

@@ -19,11 +19,13 @@ __all__ = [
     "DegenerateMarkersError",
     "DegenerateMotionError",
     "DegenerateMotionWarning",
+    "ChainError",
     "DualkinError",
     "LabelNotFoundError",
     "LoopClosureWarning",
     "NotConvergedError",
     "NotOrthogonalError",
+    "URDFError",
     "ZeroDivisorError",
     "format_indices",
 ]
@@ -98,6 +100,24 @@ class DataWarning(UserWarning):
     TRC ``NumFrames`` different from the rows present; bytes left over after the last
     frame).  The message says which value was used.  Turn it into an error with
     ``warnings.simplefilter("error", dualkin.DataWarning)``.
+    """
+
+
+class ChainError(DualkinError, ValueError):
+    """A serial chain that cannot be built or used as given.
+
+    Raised by :class:`~dualkin.Chain` for joint tables, screws, limits, masks or
+    configurations of the wrong form (a zero joint axis, a helical joint, a limit with
+    lower > upper, a link name that is not on the robot, a branch without a tip).
+    """
+
+
+class URDFError(ChainError):
+    """A URDF robot description that is not read: hostile, malformed or unsupported.
+
+    Raised by :meth:`~dualkin.Chain.from_urdf` with a one-line message for files too large,
+    documents with a DOCTYPE or entities (never expanded), xacro sources, cycles, missing
+    parents, zero or non-finite axes and origins, and floating or planar joints on the path.
     """
 
 

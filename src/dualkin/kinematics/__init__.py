@@ -6,6 +6,8 @@ Imports only :mod:`dualkin.algebra` and the private helpers at the package root.
 
 from __future__ import annotations
 
+from .chain import Chain
+from .chain_jacobian import ChainJacobian, Singularity
 from .covariance import compose_covariance, invert_covariance
 from .derivatives import derivative_weights, twists_from_displacements
 from .displacement import DEFAULT_TOL, Displacement, sclerp
@@ -29,12 +31,15 @@ from .motion import (
 from .screw import InstantaneousScrew, Screw
 
 __all__ = [
+    "Chain",
+    "ChainJacobian",
     "DEFAULT_TOL",
     "Displacement",
     "DualQuaternion",
     "InstantaneousScrew",
     "Screw",
     "ScrewInterpolator",
+    "Singularity",
     "acceleration_tensor",
     "acceleration_tensor_from_velocity",
     "body_to_spatial",

@@ -1,0 +1,632 @@
+"""Serial chains in dual form: the product of exponentials as a product of displacements.
+
+A chain of n joints maps a configuration q (..., n) to the pose of its tip,
+
+    T(q) = exp(θ₁ S₁) exp(θ₂ S₂) ⋯ exp(θₙ Sₙ) M,
+
+where Sⱼ is joint j's screw at q = 0 in the base frame (a unit line ω + ε p × ω for a revolute
+joint, a free vector ε v for a prismatic one), each factor an orthogonal dual tensor and M the
+home pose of the tip.  The same map is evaluated here as Pinocchio evaluates it, joint frame
+after joint frame (each joint's frame Xⱼ in the previous one, the joint's motion about its own
+axis aⱼ), which needs no exponential of a general screw: the rotation of a revolute joint is
+I + sin θ K + (1 − cos θ) K² with the constant matrices Xⱼ K, Xⱼ K² folded into one product
+per joint (a (3N, 3) × (3, 9) matrix product over the batch).
+
+Mimic joints (URDF ``<mimic>``) move with θⱼ = m qₖ + o: the chain has ``dof`` variables and
+possibly more moving joints.  See ``docs/robots.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .._backend import CHUNK, get_backend
+from ..algebra.vector import DualVector
+from ..errors import ChainError
+from .chain_jacobian import ChainJacobian, Singularity, jacobian_jets, singularity_of
+from .displacement import Displacement
+
+__all__ = ["Chain"]
+
+_KINDS = ("revolute", "continuous", "prismatic")
+_FRAMES = ("spatial", "body", "hybrid")
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+class Chain:
+    """A serial kinematic chain (a robot arm): forward kinematics, Jacobians, IK.
+
+    Build one with :meth:`from_urdf`, :meth:`from_dh` or :meth:`from_screws`.  Every method
+    is batched over leading axes of the configuration ``q`` (shape ``(..., dof)``, radians for
+    revolute joints and metres — the URDF's unit — for prismatic ones).
+
+    Attributes
+    ----------
+    dof : int
+        Number of joint variables.
+    joint_names : tuple of str
+        Names of the variables (the moving joints that are not mimic joints).
+    kinds : tuple of str
+        ``"revolute"``, ``"continuous"`` (a revolute joint without limits) or ``"prismatic"``.
+    limits : ndarray, shape (dof, 2)
+        Lower and upper limits; ±inf where there are none (continuous joints).
+    link_names : tuple of str
+        The child link of each moving joint, then the tip (the frames of ``fk(q, links=True)``).
+
+    Examples
+    --------
+    >>> import numpy as np, dualkin as dk
+    >>> S = dk.DualVector([[0, 0, 1], [0, 0, 1]], [[0, 0, 0], [0, -1, 0]])  # z axes at x=0, 1
+    >>> arm = dk.Chain.from_screws(S, dk.Displacement.from_rotation_translation(np.eye(3),
+    ...                                                                         [2, 0, 0]))
+    >>> arm.fk([np.pi / 2, 0]).translation.round(12)
+    array([0., 2., 0.])
+    >>> arm.jacobian([0, 0], frame="hybrid").as_array()
+    array([[ 0.,  0.],
+           [ 0.,  0.],
+           [ 1.,  1.],
+           [ 0.,  0.],
+           [ 2.,  1.],
+           [ 0.,  0.]])
+    """
+
+    __slots__ = ("_Xa", "_XQ", "_Xp", "_L", "_P", "_cache", "_mult", "_off", "_rev",
+                 "_src", "_tipQ", "_tipp", "base", "joint_names", "kinds", "limits",
+                 "link_names", "moving_names", "name", "tip")
+
+    # ------------------------------------------------------------------ building
+    def __init__(self, *, names: Sequence[str], kinds: Sequence[str], XQ: np.ndarray,
+                 Xp: np.ndarray, axes: np.ndarray, tipQ: np.ndarray, tipp: np.ndarray,
+                 limits: np.ndarray, moving_names: Sequence[str] | None = None,
+                 src: Sequence[int] | None = None, mult: Sequence[float] | None = None,
+                 off: Sequence[float] | None = None, revolute: Sequence[bool] | None = None,
+                 links: tuple[np.ndarray, np.ndarray] | None = None,
+                 link_names: Sequence[str] | None = None, base: str = "base",
+                 tip: str = "tip", name: str = "") -> None:
+        """Low-level constructor (use :meth:`from_urdf`, :meth:`from_dh`, :meth:`from_screws`).
+
+        ``XQ`` (m, 3, 3), ``Xp`` (m, 3): each moving joint's frame in the previous one;
+        ``axes`` (m, 3) unit axes in the joint frames; ``tipQ``, ``tipp``: the tip in the last
+        joint frame; joint j moves by θⱼ = ``mult[j]`` q[``src[j]``] + ``off[j]``.
+        """
+        n = len(names)
+        m = len(XQ)
+        kinds = tuple(kinds)
+        if len(kinds) != n or any(k not in _KINDS for k in kinds):
+            raise ChainError(f"kinds must be {n} of {', '.join(_KINDS)}, got {kinds!r}")
+        src = list(range(n)) if src is None else [int(s) for s in src]
+        if len(src) != m or any(s < 0 or s >= n for s in src):
+            raise ChainError("every moving joint needs the index of its variable")
+        mult = np.ones(m) if mult is None else np.asarray(mult, dtype=float)
+        off = np.zeros(m) if off is None else np.asarray(off, dtype=float)
+        rev = (np.array([kinds[s] != "prismatic" for s in src]) if revolute is None
+               else np.asarray(revolute, dtype=bool))
+        axes = np.asarray(axes, dtype=float).reshape(m, 3)
+        norms = np.linalg.norm(axes, axis=1)
+        if np.any(~np.isfinite(norms)) or np.any(norms < 1e-12):
+            raise ChainError("a joint axis is zero or not finite")
+        axes = axes / norms[:, None]
+        limits = np.array(limits, dtype=float).reshape(n, 2)
+        if np.any(np.isnan(limits)) or np.any(limits[:, 0] > limits[:, 1]):
+            raise ChainError("limits must be (lower, upper) pairs with lower <= upper")
+        for arr in (XQ, Xp, tipQ, tipp, mult, off):
+            if not np.all(np.isfinite(arr)):
+                raise ChainError("joint frames, multipliers and offsets must be finite")
+        XQ = np.asarray(XQ, dtype=float).reshape(m, 3, 3)
+        Xp = np.asarray(Xp, dtype=float).reshape(m, 3)
+        ro = object.__setattr__
+        ro(self, "joint_names", tuple(str(s) for s in names))
+        ro(self, "kinds", kinds)
+        ro(self, "moving_names", tuple(moving_names) if moving_names is not None
+           else self.joint_names)
+        ro(self, "link_names", tuple(link_names) if link_names is not None
+           else (*(f"link{j + 1}" for j in range(m)), tip))
+        if len(self.moving_names) != m or len(self.link_names) != m + 1:
+            raise ChainError("one name per moving joint and per link (plus the tip)")
+        ro(self, "base", base)
+        ro(self, "tip", tip)
+        ro(self, "name", name)
+        P = np.empty((m, 3, 9))
+        for j in range(m):
+            K = _skew(axes[j])
+            P[j, :, 0:3] = XQ[j]
+            P[j, :, 3:6] = XQ[j] @ K
+            P[j, :, 6:9] = XQ[j] @ K @ K
+        if links is None:
+            LQ, Lp = np.broadcast_to(np.eye(3), (m, 3, 3)), np.zeros((m, 3))
+        else:
+            LQ, Lp = np.asarray(links[0], float).reshape(m, 3, 3), np.asarray(
+                links[1], float).reshape(m, 3)
+        for k, v in (("_XQ", XQ), ("_Xp", Xp), ("_Xa", np.einsum("jab,jb->ja", XQ, axes)),
+                     ("_P", P), ("_tipQ", np.asarray(tipQ, float).reshape(3, 3)),
+                     ("_tipp", np.asarray(tipp, float).reshape(3)), ("_mult", mult),
+                     ("_off", off), ("_rev", rev), ("_src", np.asarray(src, dtype=np.int64)),
+                     ("limits", limits), ("_L", (np.array(LQ), np.array(Lp)))):
+            if isinstance(v, tuple):
+                for a in v:
+                    a.setflags(write=False)
+            else:
+                v = np.array(v)
+                v.setflags(write=False)
+            ro(self, k, v)
+        ro(self, "_cache", {})
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("Chain is immutable")
+
+    @classmethod
+    def from_urdf(cls, source: Any, base: str | None = None, tip: str | None = None) -> Chain:
+        """The chain from ``base`` to ``tip`` of a URDF (a file path or the XML text).
+
+        Parameters
+        ----------
+        source : str or path-like or bytes
+            A URDF file, or its text (a string starting with ``<``).
+        base, tip : str, optional
+            Link names; ``base`` defaults to the root link, ``tip`` to the only leaf (a tree
+            with branches — a gripper's fingers, a head beside an arm — needs ``tip``).
+
+        Raises
+        ------
+        URDFError
+            One line for a missing or ambiguous link (listing the links), a hostile or
+            malformed file (DOCTYPE/ENTITY, larger than 32 MiB, cycles, missing parents, zero
+            axes, non-finite numbers), xacro, or a floating/planar joint on the path.
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> urdf = '''<robot name="r"><link name="a"/><link name="b"/>
+        ...   <joint name="j" type="revolute"><parent link="a"/><child link="b"/>
+        ...   <axis xyz="0 0 1"/><limit lower="-1" upper="1"/></joint></robot>'''
+        >>> arm = dk.Chain.from_urdf(urdf)
+        >>> arm.joint_names, arm.limits.tolist()
+        (('j',), [[-1.0, 1.0]])
+        """
+        from .urdf import read_urdf
+
+        path = read_urdf(source, base, tip)
+        joints = path.joints
+        moving = [j.name for j in joints]
+        free = [j for j in joints if j.mimic is None]
+        index = {j.name: i for i, j in enumerate(free)}
+        by_name = {j.name: j for j in joints}
+        src, mult, off = [], [], []
+        for j in joints:
+            m_, o_, cur = 1.0, 0.0, j
+            seen = {j.name}
+            while cur.mimic is not None:
+                target, mm, oo = cur.mimic
+                o_ = o_ + m_ * oo
+                m_ = m_ * mm
+                if target not in by_name:
+                    raise ChainError(f"joint {cur.name!r} mimics {target!r}, which is not on "
+                                     f"the path {path.base!r} -> {path.tip!r}")
+                if target in seen:
+                    raise ChainError(f"mimic joints form a cycle through {target!r}")
+                seen.add(target)
+                cur = by_name[target]
+            if (cur.kind == "prismatic") != (j.kind == "prismatic"):
+                raise ChainError(f"mimic joint {j.name!r} and {cur.name!r} differ in kind")
+            src.append(index[cur.name])
+            mult.append(m_)
+            off.append(o_)
+        if not free:
+            raise ChainError(f"no moving joint between {path.base!r} and {path.tip!r}")
+        return cls(
+            names=[j.name for j in free], kinds=[j.kind for j in free],
+            XQ=np.array([j.rotation for j in joints]).reshape(-1, 3, 3),
+            Xp=np.array([j.translation for j in joints]).reshape(-1, 3),
+            axes=np.array([j.axis for j in joints]).reshape(-1, 3),
+            tipQ=path.tip_rotation, tipp=path.tip_translation,
+            limits=[[j.lower, j.upper] for j in free], moving_names=moving, src=src,
+            mult=mult, off=off, revolute=[j.kind != "prismatic" for j in joints],
+            link_names=[*(j.child for j in joints), path.tip], base=path.base, tip=path.tip,
+            name=path.robot)
+
+    @classmethod
+    def from_screws(cls, screws: DualVector, home: Displacement, *,
+                    kinds: Sequence[str] | str | None = None, limits: Any = None,
+                    names: Sequence[str] | None = None) -> Chain:
+        """The chain of the product of exponentials exp(q₁ S₁) ⋯ exp(qₙ Sₙ) M.
+
+        Parameters
+        ----------
+        screws : DualVector, shape (n,)
+            Each joint's twist at q = 0 in the base frame, (ω, v): a revolute joint's line
+            ω + ε p × ω (‖ω‖ = 1, or the joint's speed ratio), a prismatic joint's ε v.
+        home : Displacement
+            M, the tip's pose at q = 0.
+        kinds : sequence of str or str, optional
+            Per joint ``"revolute"``/``"continuous"``/``"prismatic"`` (or a string such as
+            ``"RRP"``); default: revolute where ω ≠ 0, prismatic where ω = 0.
+        limits : array_like, shape (n, 2), optional
+            Default ±inf.
+
+        Raises
+        ------
+        ChainError
+            For a screw with pitch (ω · v ≠ 0: helical joints are not supported), a zero
+            screw, or kinds that contradict the screws.
+        """
+        if not isinstance(screws, DualVector) or screws.real.ndim != 2:
+            raise ChainError("from_screws: screws must be a DualVector of shape (n,)")
+        if not isinstance(home, Displacement) or home.shape != ():
+            raise ChainError("from_screws: home must be one Displacement")
+        w, v = np.asarray(screws.real, float), np.asarray(screws.dual, float)
+        n = len(w)
+        kinds_t = _parse_kinds(kinds, n, w)
+        XQ, Xp, axes, mult = [], [], [], []
+        prev = np.zeros(3)
+        for j in range(n):
+            nw, nv = float(np.linalg.norm(w[j])), float(np.linalg.norm(v[j]))
+            if kinds_t[j] == "prismatic":
+                if nw > 1e-12 * max(1.0, nv) or nv == 0:
+                    raise ChainError(f"from_screws: prismatic joint {j} needs ω = 0, v ≠ 0")
+                axes.append(v[j] / nv)
+                mult.append(nv)
+                c = prev
+            else:
+                if nw == 0:
+                    raise ChainError(f"from_screws: revolute joint {j} needs ω ≠ 0")
+                u = w[j] / nw
+                if abs(float(u @ v[j])) > 1e-9 * max(1.0, nv):
+                    raise ChainError(f"from_screws: screw {j} has pitch ω·v ≠ 0 "
+                                     "(helical joints are not supported)")
+                axes.append(u)
+                mult.append(nw)
+                c = np.cross(u, v[j] / nw)
+            XQ.append(np.eye(3))
+            Xp.append(c - prev)
+            prev = c
+        lim = np.tile([-math.inf, math.inf], (n, 1)) if limits is None else limits
+        return cls(names=names or [f"q{j + 1}" for j in range(n)], kinds=kinds_t,
+                   XQ=np.array(XQ).reshape(n, 3, 3), Xp=np.array(Xp).reshape(n, 3),
+                   axes=np.array(axes).reshape(n, 3), tipQ=home.rotation,
+                   tipp=np.asarray(home.translation) - prev, limits=lim, mult=mult)
+
+    @classmethod
+    def from_dh(cls, table: Any, convention: str = "standard", *,
+                kinds: Sequence[str] | str | None = None, limits: Any = None,
+                names: Sequence[str] | None = None) -> Chain:
+        """The chain of a Denavit–Hartenberg table.
+
+        Parameters
+        ----------
+        table : array_like, shape (n, 4), or mapping
+            Rows ``(theta, d, a, alpha)`` (or a mapping with those keys, each of length n):
+            θ is the offset added to a revolute joint's variable, d the offset added to a
+            prismatic one's.
+        convention : {"standard", "modified"}
+            Standard (distal): Tᵢ = Rz(θᵢ) Tz(dᵢ) Tx(aᵢ) Rx(αᵢ); modified (proximal, Craig):
+            Tᵢ = Rx(αᵢ) Tx(aᵢ) Rz(θᵢ) Tz(dᵢ), row i holding α_{i−1}, a_{i−1} as Craig's
+            table does (and as the Robotics Toolbox's ``mdh=True`` links).
+        kinds : sequence of str or str, optional
+            Per joint (or a string such as ``"RRPRRR"``); default all revolute.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> planar = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]])  # two links of length 1
+        >>> planar.fk([0, np.pi / 2]).translation.round(12)
+        array([1., 1., 0.])
+        """
+        from .dh import dh_frames
+
+        n, k_t, XQ, Xp, LQ, Lp, tipQ, tipp = dh_frames(table, convention, kinds)
+        lim = np.tile([-math.inf, math.inf], (n, 1)) if limits is None else limits
+        return cls(names=names or [f"q{j + 1}" for j in range(n)], kinds=k_t, XQ=XQ, Xp=Xp,
+                   axes=np.tile([0.0, 0.0, 1.0], (n, 1)), tipQ=tipQ, tipp=tipp, limits=lim,
+                   links=(LQ, Lp))
+
+    # ---------------------------------------------------------------- properties
+    @property
+    def dof(self) -> int:
+        """Number of joint variables."""
+        return len(self.joint_names)
+
+    @property
+    def screws(self) -> DualVector:
+        """Each moving joint's twist at q = 0 in the base frame, DualVector (m,).
+
+        ω + ε p × ω for revolute joints (times the mimic multiplier), ε v for prismatic ones:
+        with θⱼ = m qₖ + o, ``fk(q) = Π exp(qₖ Sⱼ + o Ŝⱼ) @ home`` (m = dof unless mimic).
+        """
+        c = self._cache.get("screws")
+        if c is None:
+            q0 = np.zeros(self.dof)
+            w, pj, _, _ = self._forward(q0[None], joints=True, offsets=False)
+            w, pj = w[0], pj[0]
+            real = np.where(self._rev[:, None], w, 0.0) * self._mult[:, None]
+            dual = np.where(self._rev[:, None], _cross(pj, w), w) * self._mult[:, None]
+            c = DualVector._new(real, dual)
+            self._cache["screws"] = c
+        return c
+
+    @property
+    def home(self) -> Displacement:
+        """M, the tip's pose with every moving joint at θ = 0 (q = 0 unless mimic offsets).
+
+        ``fk(q) = exp(θ₁ S₁) ⋯ exp(θₘ Sₘ) @ home`` with θⱼ = qⱼ (θⱼ = m qₖ + o for a mimic
+        joint, S the unscaled :attr:`screws` divided by m).
+        """
+        *_, Q, p = self._forward(np.zeros((1, self.dof)), offsets=False)
+        return Displacement._new(Q[0], p[0])
+
+    def __repr__(self) -> str:
+        return (f"Chain({self.name or 'robot'}: {self.base} -> {self.tip}, dof={self.dof}, "
+                f"joints={list(self.joint_names)})")
+
+    # ---------------------------------------------------------------- internals
+    def _q(self, q: Any, where: str) -> tuple[np.ndarray, tuple[int, ...]]:
+        a = np.asarray(q)
+        if a.dtype.kind not in "fiub":
+            raise TypeError(f"{where}: q must be a real array, got dtype {a.dtype}")
+        a = a.astype(np.float64, copy=False)
+        if a.ndim == 0 or a.shape[-1] != self.dof:
+            raise ChainError(f"{where}: q must have shape (..., {self.dof}), got {a.shape}")
+        return a.reshape(-1, self.dof), a.shape[:-1]
+
+    def _theta(self, q2: np.ndarray, offsets: bool = True) -> np.ndarray:
+        th = q2[:, self._src] * self._mult
+        return th + self._off if offsets else th
+
+    def _forward(self, q2: np.ndarray, *, joints: bool = False, links: bool = False,
+                 offsets: bool = True) -> tuple[Any, ...]:
+        """The numpy FK of a flat batch: (w, p_joint, Q_tip, p_tip) or link frames.
+
+        ``w`` (B, m, 3): each moving joint's axis in the base frame; ``p_joint``: its frame's
+        origin.  ``links``: also the frames after each joint (lists of (B, 3, 3), (B, 3)).
+        """
+        B = q2.shape[0]
+        th = self._theta(q2, offsets)
+        s, c1 = np.sin(th), 1.0 - np.cos(th)
+        m = len(self._XQ)
+        W = np.empty((B, m, 3)) if joints else None
+        PJ = np.empty((B, m, 3)) if joints else None
+        LQ, LP = [], []
+        Q: np.ndarray | None = None
+        p = np.zeros((B, 3))
+        for j in range(m):
+            if Q is None:
+                p = p + self._Xp[j]
+                w = np.broadcast_to(self._Xa[j], (B, 3))
+            else:
+                p = p + Q @ self._Xp[j]
+                w = Q @ self._Xa[j]
+            if self._rev[j]:
+                if Q is None:
+                    M = np.broadcast_to(self._P[j].reshape(1, 3, 3, 3), (B, 3, 3, 3))
+                else:
+                    M = (Q.reshape(3 * B, 3) @ self._P[j]).reshape(B, 3, 3, 3)
+                Q = M[:, :, 0] + s[:, j, None, None] * M[:, :, 1] + c1[:, j, None, None] * M[
+                    :, :, 2]
+            else:
+                p = p + th[:, j, None] * w
+                Q = (np.broadcast_to(self._XQ[j], (B, 3, 3)).copy() if Q is None
+                     else Q @ self._XQ[j])
+            if joints:
+                W[:, j] = w  # type: ignore[index]
+                PJ[:, j] = p  # type: ignore[index]
+            if links:
+                LQ.append(Q @ self._L[0][j])
+                LP.append(p + Q @ self._L[1][j])
+        assert Q is not None
+        p = p + Q @ self._tipp
+        Q = Q @ self._tipQ
+        if links:
+            return W, PJ, Q, p, LQ, LP
+        return W, PJ, Q, p
+
+    def _numba(self) -> Any:
+        if get_backend() != "numba":
+            return None
+        from .. import _numba_chain
+
+        return _numba_chain
+
+    # ------------------------------------------------------------- kinematics
+    def fk(self, q: Any, *, links: bool = False) -> Displacement:
+        """The tip's pose T(q) in the base frame, batch shape ``q.shape[:-1]``.
+
+        With ``links=True`` the frames of every moving joint's child link then the tip,
+        batch shape ``q.shape[:-1] + (m + 1,)`` (m = dof unless there are mimic joints),
+        named by :attr:`link_names`.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]])
+        >>> arm.fk(np.zeros((4, 3, 2))).shape, arm.fk([0, 0], links=True).shape
+        ((4, 3), (3,))
+        """
+        q2, shape = self._q(q, "fk")
+        nb = self._numba()
+        if links:
+            *_, Q, p, LQ, LP = self._forward(q2, links=True)
+            Qa = np.stack([*LQ, Q], axis=1)
+            pa = np.stack([*LP, p], axis=1)
+            m1 = Qa.shape[1]
+            return Displacement._new(Qa.reshape(*shape, m1, 3, 3), pa.reshape(*shape, m1, 3))
+        if nb is not None:
+            Q, p = nb.fk(self, q2)
+        elif q2.shape[0] > CHUNK:
+            Q, p = np.empty((len(q2), 3, 3)), np.empty((len(q2), 3))
+            for i in range(0, len(q2), CHUNK):
+                _, _, Q[i:i + CHUNK], p[i:i + CHUNK] = self._forward(q2[i:i + CHUNK])
+        else:
+            _, _, Q, p = self._forward(q2)
+        return Displacement._new(Q.reshape(*shape, 3, 3), p.reshape(*shape, 3))
+
+    def _columns(self, q2: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
+        """Jacobian parts (B, n, 3) ω and v in ``frame`` (flat batch)."""
+        if frame not in _FRAMES:
+            raise ChainError(f"frame must be one of {', '.join(_FRAMES)}, got {frame!r}")
+        nb = self._numba()
+        if nb is not None:
+            return nb.jacobian(self, q2, _FRAMES.index(frame))
+        if q2.shape[0] > CHUNK:
+            out_w, out_v = np.empty((len(q2), self.dof, 3)), np.empty((len(q2), self.dof, 3))
+            for i in range(0, len(q2), CHUNK):
+                out_w[i:i + CHUNK], out_v[i:i + CHUNK] = self._columns_np(q2[i:i + CHUNK], frame)
+            return out_w, out_v
+        return self._columns_np(q2, frame)
+
+    def _columns_np(self, q2: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
+        W, PJ, Q, p = self._forward(q2, joints=True)
+        rev = self._rev[None, :, None]
+        if frame == "spatial":
+            v = np.where(rev, _cross(PJ, W), W)
+        else:
+            v = np.where(rev, _cross(W, p[:, None, :] - PJ), W)
+        w = np.where(rev, W, 0.0)
+        if frame == "body":
+            w, v = w @ Q, v @ Q  # rows times Q: Qᵀ applied to each column
+        return self._aggregate(w), self._aggregate(v)
+
+    def _aggregate(self, cols: np.ndarray) -> np.ndarray:
+        """Moving-joint columns (B, m, 3) → variable columns (B, n, 3) (mimic multipliers)."""
+        if len(self._src) == self.dof and np.all(self._src == np.arange(self.dof)) and np.all(
+                self._mult == 1.0):
+            return cols
+        out = np.zeros((cols.shape[0], self.dof, 3))
+        np.add.at(out, (slice(None), self._src), cols * self._mult[None, :, None])
+        return out
+
+    def jacobian(self, q: Any, frame: str = "spatial") -> ChainJacobian:
+        """The geometric Jacobian: column i is the twist of the tip per unit speed of joint i.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., dof)
+        frame : {"spatial", "body", "hybrid"}
+            ``"spatial"``: twists in the base frame, v the velocity of the body point at the
+            base origin (Pinocchio's WORLD); ``"body"``: in the tip frame (Pinocchio's LOCAL,
+            rtb's ``jacobe``); ``"hybrid"``: base axes, v the tip point's velocity (Pinocchio's
+            LOCAL_WORLD_ALIGNED, rtb's ``jacob0``).
+
+        Returns
+        -------
+        ChainJacobian, batch shape (..., dof)
+            A DualVector of the columns; ``.as_array()`` is (..., 6, dof) in (ω, v) order.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]])
+        >>> J = arm.jacobian(np.zeros((5, 2)), frame="body")
+        >>> J.shape, J.as_array().shape, J.frame
+        ((5, 2), (5, 6, 2), 'body')
+        """
+        q2, shape = self._q(q, "jacobian")
+        w, v = self._columns(q2, frame)
+        n = self.dof
+        return ChainJacobian._make(w.reshape(*shape, n, 3), v.reshape(*shape, n, 3), frame)
+
+    def jacobian_derivative(self, q: Any, dq: Any, *higher: Any, frame: str = "spatial",
+                            order: int = 1) -> ChainJacobian:
+        """The time derivative of order ``order`` of the Jacobian along a joint trajectory.
+
+        Müller's Lie-bracket formulas: in the spatial frame J̇ᵢ = Σ_{j<i} [Jⱼ, Jᵢ] q̇ⱼ (the
+        bracket [a, b] = (ω_a × ω_b, ω_a × v_b − ω_b × v_a)); the body and hybrid Jacobians
+        are Ad(P⁻¹) J with P the tip pose (or its translation), whose derivatives follow
+        from d/dt Ad(P⁻¹) X = Ad(P⁻¹)(Ẋ − [V_P, X]).  Higher orders apply the same rules
+        with Leibniz's formula, given ``q̈, q⃛, …`` as ``higher`` (``order − 1`` arrays):
+        the result is exact at every order (no series, no finite differences).
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]])
+        >>> dJ = arm.jacobian_derivative([0.3, 0.2], [1.0, 0.0], frame="hybrid")
+        >>> dJ.as_array().shape
+        (6, 2)
+        """
+        if not isinstance(order, (int, np.integer)) or order < 1:
+            raise ChainError(f"jacobian_derivative: order must be an integer >= 1, got {order!r}")
+        if len(higher) != order - 1:
+            raise ChainError(f"jacobian_derivative: order {order} needs q, dq and "
+                             f"{order - 1} higher derivatives (ddq, ...), got {len(higher)}")
+        if frame not in _FRAMES:
+            raise ChainError(f"frame must be one of {', '.join(_FRAMES)}, got {frame!r}")
+        arrays = [np.asarray(a, dtype=float) for a in (q, dq, *higher)]
+        try:
+            shape = np.broadcast_shapes(*(a.shape for a in arrays))
+        except ValueError:
+            raise ChainError("jacobian_derivative: q and its derivatives do not broadcast "
+                             f"({', '.join(str(a.shape) for a in arrays)})") from None
+        arrays = [np.broadcast_to(a, shape) for a in arrays]
+        q2, bshape = self._q(arrays[0], "jacobian_derivative")
+        ders = [self._theta(a.reshape(-1, self.dof), offsets=False) for a in arrays[1:]]
+        W, PJ, Q, p = self._forward(q2, joints=True)
+        w, v = jacobian_jets(W, PJ, self._rev, Q, p, ders, order, frame)
+        n = self.dof
+        return ChainJacobian._make(self._aggregate(w).reshape(*bshape, n, 3),
+                                   self._aggregate(v).reshape(*bshape, n, 3), frame)
+
+    def manipulability(self, q: Any) -> np.ndarray:
+        """Yoshikawa's manipulability √det(J Jᵀ) of the hybrid (= body) Jacobian, shape (...).
+
+        0 for chains with fewer than 6 joints (J Jᵀ is singular); equal to the Robotics
+        Toolbox's ``manipulability(q)`` (its ``jacob0``, all axes).
+        """
+        q2, shape = self._q(q, "manipulability")
+        if self.dof < 6:
+            return np.zeros(shape)
+        w, v = self._columns(q2, "hybrid")
+        J = np.concatenate([w, v], axis=-1)  # (B, n, 6): Jᵀ
+        det = np.linalg.det(np.swapaxes(J, -1, -2) @ J)
+        return np.sqrt(np.maximum(det, 0.0)).reshape(shape)
+
+    def singularity(self, q: Any, *, tol: float = 1e-6) -> Singularity:
+        """The twists the arm cannot produce at q and the wrenches it resists without effort.
+
+        The spatial Jacobian's columns are the joint lines (twists); where they become
+        linearly dependent (a singular value ≤ ``tol`` times the largest) some twist is out of
+        reach.  See :class:`Singularity`.
+        """
+        J = self.jacobian(q, "spatial")
+        return singularity_of(J, tol, self.joint_names)
+
+    def ik(self, target: Displacement, q0: Any = None, *, position_tol: float = 1e-4,
+           rotation_tol: float = 1e-3, limits: bool = True, restarts: int = 30,
+           seed: Any = None, mask: Any = None, max_iterations: int = 100) -> Any:
+        """Inverse kinematics: configurations whose tip pose is ``target`` (batched LM).
+
+        See :func:`dualkin.kinematics.ik.solve_ik` for the method and the result.
+        """
+        from .ik import solve_ik
+
+        return solve_ik(self, target, q0, position_tol=position_tol, rotation_tol=rotation_tol,
+                        limits=limits, restarts=restarts, seed=seed, mask=mask,
+                        max_iterations=max_iterations)
+
+
+def _parse_kinds(kinds: Any, n: int, w: np.ndarray | None) -> tuple[str, ...]:
+    if kinds is None:
+        if w is None:
+            return ("revolute",) * n
+        return tuple("prismatic" if np.linalg.norm(w[j]) == 0 else "revolute"
+                     for j in range(n))
+    if isinstance(kinds, str):
+        letters = {"R": "revolute", "P": "prismatic", "C": "continuous"}
+        if len(kinds) != n or any(ch not in letters for ch in kinds.upper()):
+            raise ChainError(f"kinds {kinds!r}: expected {n} letters of R, P, C")
+        return tuple(letters[ch] for ch in kinds.upper())
+    out = tuple(str(k) for k in kinds)
+    if len(out) != n or any(k not in _KINDS for k in out):
+        raise ChainError(f"kinds must be {n} of {', '.join(_KINDS)}, got {out!r}")
+    return out
