@@ -219,8 +219,6 @@ class Chain:
                     raise ChainError(f"mimic joints form a cycle through {target!r}")
                 seen.add(target)
                 cur = by_name[target]
-            if (cur.kind == "prismatic") != (j.kind == "prismatic"):
-                raise ChainError(f"mimic joint {j.name!r} and {cur.name!r} differ in kind")
             src.append(index[cur.name])
             mult.append(m_)
             off.append(o_)
