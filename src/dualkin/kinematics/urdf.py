@@ -139,6 +139,43 @@ def _names(names: Any, limit: int = 60) -> str:
     return shown + (f" … ({len(names)} in all)" if len(names) > limit else "")
 
 
+def _parse_joint(el: Any, joints_by_name: dict[str, Any]) -> tuple[Any, ...]:
+    """(origin rotation, origin xyz, unit axis, lower, upper, mimic) of a joint element."""
+    jn, kind = el.get("name"), el.get("type")
+    o = el.find("origin")
+    xyz = _floats(o.get("xyz") if o is not None else None, 3, (0, 0, 0),
+                  f"joint {jn!r} origin xyz")
+    rpy = _floats(o.get("rpy") if o is not None else None, 3, (0, 0, 0),
+                  f"joint {jn!r} origin rpy")
+    if kind not in _MOVING:
+        return _rpy(*rpy), xyz, None, 0.0, 0.0, None
+    a_el = el.find("axis")
+    axis = _floats(a_el.get("xyz") if a_el is not None else None, 3, (1, 0, 0),
+                   f"joint {jn!r} axis")
+    norm = float(np.linalg.norm(axis))
+    if norm < 1e-12:
+        raise URDFError(f"joint {jn!r} has a zero axis")
+    axis = axis / norm
+    lower, upper = -math.inf, math.inf
+    lim = el.find("limit")
+    if kind != "continuous" and lim is not None:
+        lower = _float(lim.get("lower"), 0.0, f"joint {jn!r} limit lower")
+        upper = _float(lim.get("upper"), 0.0, f"joint {jn!r} limit upper")
+        if lower > upper:
+            raise URDFError(f"joint {jn!r}: lower limit {lower} > upper limit {upper}")
+    mimic = None
+    m_el = el.find("mimic")
+    if m_el is not None:
+        src = m_el.get("joint")
+        if src is None or src not in joints_by_name:
+            raise URDFError(f"joint {jn!r} mimics {src!r}, which is not a joint")
+        mimic = (src, _float(m_el.get("multiplier"), 1.0, f"joint {jn!r} mimic multiplier"),
+                 _float(m_el.get("offset"), 0.0, f"joint {jn!r} mimic offset"))
+        if not (math.isfinite(mimic[1]) and math.isfinite(mimic[2])):
+            raise URDFError(f"joint {jn!r}: non-finite mimic multiplier or offset")
+    return _rpy(*rpy), xyz, axis, lower, upper, mimic
+
+
 def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
               max_bytes: int = MAX_BYTES) -> UrdfPath:
     """Read the serial path ``base`` → ``tip`` of a URDF (a path or the XML text).
@@ -209,6 +246,7 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
         if child == parent:
             raise URDFError(f"joint {jn!r} connects link {child!r} to itself (a cycle)")
         parent_of[child] = (parent, el)
+    parsed = {jn: _parse_joint(el, joints_by_name) for jn, el in joints_by_name.items()}
 
     # cycles: every link must reach a root
     state: dict[str, int] = {}
@@ -268,40 +306,11 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
         if kind in _REFUSED:
             raise URDFError(f"joint {jn!r} is {kind}: floating and planar joints are not "
                             "supported in a chain")
-        o = el.find("origin")
-        xyz = _floats(o.get("xyz") if o is not None else None, 3, (0, 0, 0),
-                      f"joint {jn!r} origin xyz")
-        rpy = _floats(o.get("rpy") if o is not None else None, 3, (0, 0, 0),
-                      f"joint {jn!r} origin rpy")
-        Qo = _rpy(*rpy)
+        Qo, xyz, axis, lower, upper, mimic = parsed[jn]
         acc_p = acc_p + acc_Q @ xyz
         acc_Q = acc_Q @ Qo
         if kind == "fixed":
             continue
-        a_el = el.find("axis")
-        axis = _floats(a_el.get("xyz") if a_el is not None else None, 3, (1, 0, 0),
-                       f"joint {jn!r} axis")
-        norm = float(np.linalg.norm(axis))
-        if norm < 1e-12:
-            raise URDFError(f"joint {jn!r} has a zero axis")
-        axis = axis / norm
-        lower, upper = -math.inf, math.inf
-        lim = el.find("limit")
-        if kind != "continuous" and lim is not None:
-            lower = _float(lim.get("lower"), 0.0, f"joint {jn!r} limit lower")
-            upper = _float(lim.get("upper"), 0.0, f"joint {jn!r} limit upper")
-            if lower > upper:
-                raise URDFError(f"joint {jn!r}: lower limit {lower} > upper limit {upper}")
-        mimic = None
-        m_el = el.find("mimic")
-        if m_el is not None:
-            src = m_el.get("joint")
-            if src is None or src not in joints_by_name:
-                raise URDFError(f"joint {jn!r} mimics {src!r}, which is not a joint")
-            mimic = (src, _float(m_el.get("multiplier"), 1.0, f"joint {jn!r} mimic multiplier"),
-                     _float(m_el.get("offset"), 0.0, f"joint {jn!r} mimic offset"))
-            if not (math.isfinite(mimic[1]) and math.isfinite(mimic[2])):
-                raise URDFError(f"joint {jn!r}: non-finite mimic multiplier or offset")
         out.append(UrdfJoint(jn, kind, acc_Q, acc_p, axis, lower, upper, mimic,
                              el.find("child").get("link")))
         acc_Q, acc_p = np.eye(3), np.zeros(3)

@@ -1,0 +1,140 @@
+"""The URDF reader: the path base -> tip of a tree, and hostile or unsupported files, each a
+one-line URDFError (a DualkinError) before any large allocation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dualkin as dk
+from dualkin.kinematics.urdf import MAX_BYTES
+
+J = '<joint name="{n}" type="{t}"><parent link="{p}"/><child link="{c}"/>{extra}</joint>'
+
+
+def urdf(*joints: str, links: str = "a b c d") -> str:
+    ls = "".join(f'<link name="{x}"/>' for x in links.split())
+    return f'<robot name="r">{ls}{"".join(joints)}</robot>'
+
+
+def joint(n, p, c, t="revolute", extra='<axis xyz="0 0 1"/><limit lower="-1" upper="1"/>'):
+    return J.format(n=n, t=t, p=p, c=c, extra=extra)
+
+
+def one(*args, **kw) -> str:
+    return urdf(joint(*args, **kw), links="a b")
+
+
+TREE = urdf(joint("j1", "a", "b"), joint("j2", "b", "c"), joint("j3", "b", "d"))
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc)
+    assert "\n" not in text and text
+    return text
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ('<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lol"><!ENTITY lol2 '
+     '"&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">]><robot name="&lol2;"/>',
+     "DOCTYPE"),
+    ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>'
+     '<robot name="&xxe;"><link name="a"/></robot>', "DOCTYPE"),
+    (urdf(joint("j1", "a", "b"), joint("j2", "b", "a"), links="a b"), "cycle|two joints"),
+    (urdf(joint("j1", "a", "b"), joint("j2", "b", "c"), joint("j3", "c", "b")),
+     "two joints|cycle"),
+    (one("j1", "a", "b", extra='<axis xyz="0 0 0"/>'), "zero axis"),
+    (urdf(joint("j1", "a", "b", extra='<origin xyz="0 nan 0"/><axis xyz="0 0 1"/>')),
+     "non-finite"),
+    (one("j1", "a", "b", extra='<origin xyz="0 0"/>'), "expected 3 numbers"),
+    (one("j1", "ghost", "b"), "parent link 'ghost' is not defined"),
+    (one("j1", "a", "b", t="floating"), "floating"),
+    (one("j1", "a", "b", t="planar"), "planar"),
+    (one("j1", "a", "b", t="screwy"), "unknown type"),
+    ('<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="r"><xacro:macro name="m"/>'
+     '</robot>', "xacro is not parsed"),
+    ('<robot name="r"><xacro:include filename="x"/></robot>', "xacro is not parsed"),
+    ("<robot><link name='a'>", "not valid XML"),
+    ("<sdf><link name='a'/></sdf>", "not <robot>"),
+    (urdf(joint("j1", "a", "b", extra='<axis xyz="0 0 1"/><limit lower="1" upper="-1"/>')),
+     "lower limit"),
+    (urdf(joint("j1", "a", "b", extra='<axis xyz="0 0 1"/><mimic joint="nope"/>')),
+     "not a joint"),
+])
+def test_hostile_urdfs_are_one_line_errors(text, match):
+    with pytest.raises(dk.URDFError, match=match) as info:
+        dk.Chain.from_urdf(text)
+    assert isinstance(info.value, dk.DualkinError) and isinstance(info.value, ValueError)
+    _one_line(info.value)
+
+
+def test_a_gigabyte_file_is_refused_before_reading(tmp_path):
+    big = tmp_path / "big.urdf"
+    with big.open("wb") as fh:  # sparse: no gigabyte is written
+        fh.truncate(1 << 30)
+    with pytest.raises(dk.URDFError, match="more than the limit") as info:
+        dk.Chain.from_urdf(big)
+    _one_line(info.value)
+    text = "<robot>" + " " * (MAX_BYTES + 1) + "</robot>"
+    with pytest.raises(dk.URDFError, match="larger than the limit"):
+        dk.Chain.from_urdf(text)
+
+
+def test_missing_files_and_xacro_files(tmp_path):
+    with pytest.raises(dk.URDFError, match="cannot read"):
+        dk.Chain.from_urdf(tmp_path / "none.urdf")
+    x = tmp_path / "arm.urdf.xacro"
+    x.write_text(TREE)
+    with pytest.raises(dk.URDFError, match="xacro"):
+        dk.Chain.from_urdf(x)
+    with pytest.raises(dk.URDFError, match="not a regular file"):
+        dk.Chain.from_urdf(tmp_path)
+
+
+def test_branches_need_a_tip_and_names_are_listed():
+    with pytest.raises(dk.URDFError, match=r"tip is ambiguous: 2 leaf links below 'a' \(c, d\)"):
+        dk.Chain.from_urdf(TREE)
+    with pytest.raises(dk.URDFError, match=r"no link named 'e' \(tip\); links: a, b, c, d"):
+        dk.Chain.from_urdf(TREE, tip="e")
+    with pytest.raises(dk.URDFError, match="no link named 'z' \\(base\\)"):
+        dk.Chain.from_urdf(TREE, base="z", tip="c")
+    with pytest.raises(dk.URDFError, match="not below base 'c'"):
+        dk.Chain.from_urdf(TREE, base="c", tip="d")
+    ch = dk.Chain.from_urdf(TREE, tip="d")
+    assert ch.joint_names == ("j1", "j3") and ch.link_names == ("b", "d", "d")  # + the tip
+    ch2 = dk.Chain.from_urdf(TREE, base="b", tip="c")
+    assert ch2.joint_names == ("j2",)
+
+
+def test_fixed_joints_fold_and_tags_are_ignored():
+    text = urdf(
+        joint("f0", "a", "b", t="fixed", extra='<origin xyz="1 0 0" rpy="0 0 1.5707963267948966"/>'),
+        joint("j1", "b", "c", extra='<origin xyz="0 1 0"/><axis xyz="0 0 2"/>'
+              '<limit lower="-1" upper="1"/><visual><geometry><mesh filename="x.stl"/>'
+              '</geometry></visual>'),
+        joint("f1", "c", "d", t="fixed", extra='<origin xyz="0 0 3"/>'))
+    ch = dk.Chain.from_urdf(text)
+    assert ch.dof == 1 and ch.tip == "d" and ch.base == "a"
+    np.testing.assert_allclose(ch.fk([0.0]).translation, [0.0, 0.0, 3.0], atol=1e-15)
+    np.testing.assert_allclose(ch.screws.real, [[0, 0, 1]], atol=1e-15)  # axis normalised
+    np.testing.assert_allclose(ch.screws.dual, [[0, 0, 0]], atol=1e-15)  # through (0, 0, z)
+
+
+def test_continuous_joints_have_no_limits():
+    text = urdf(joint("j1", "a", "b", t="continuous", extra='<axis xyz="1 0 0"/>'), links="a b")
+    ch = dk.Chain.from_urdf(text)
+    assert ch.kinds == ("continuous",) and np.all(np.isinf(ch.limits))
+    assert ch.limits[0, 0] < 0 < ch.limits[0, 1]
+
+
+def test_mimic_of_a_joint_off_the_path_is_an_error():
+    text = urdf(joint("j1", "a", "b"), joint("j2", "a", "c"),
+                joint("j3", "c", "d", extra='<axis xyz="0 0 1"/><mimic joint="j1"/>'))
+    with pytest.raises(dk.ChainError, match="not on the path"):
+        dk.Chain.from_urdf(text, tip="d")
+
+
+def test_deeply_nested_xml_is_an_error_or_harmless():
+    text = "<robot name='r'>" + "<a>" * 50000 + "</a>" * 50000 + "<link name='x'/></robot>"
+    with pytest.raises(dk.URDFError):
+        dk.Chain.from_urdf(text)  # one link, no joint: no moving joint between x and x
