@@ -73,10 +73,12 @@ MIMIC = """<robot name="mimic">
   <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
   <joint name="j2" type="revolute"><parent link="a"/><child link="b"/>
-    <origin xyz="0.5 0 0.1" rpy="0.2 0 0"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+    <origin xyz="0.5 0 0.1" rpy="0.2 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/>
   </joint>
   <joint name="j3" type="revolute"><parent link="b"/><child link="c"/>
-    <origin xyz="0.4 0 0" rpy="0 0 0.3"/><axis xyz="0 0.6 0.8"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+    <origin xyz="0.4 0 0" rpy="0 0 0.3"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/>
     <mimic joint="j2" multiplier="-0.5" offset="0.25"/></joint>
   <joint name="j4" type="prismatic"><parent link="c"/><child link="tip"/>
     <origin xyz="0.3 0 0"/><axis xyz="1 0 0"/><limit lower="0" upper="0.2" effort="1" velocity="1"/>
@@ -105,7 +107,7 @@ class PinOracle:
     def _q(self, q: np.ndarray) -> np.ndarray:
         model = self.model
         qp = self.pin.neutral(model)
-        values = dict(zip(self.names, q))
+        values = dict(zip(self.names, q, strict=True))
         for name, (src, m, o) in self.mimic.items():
             values[name] = m * values[src] + o
         for name, qi in values.items():
@@ -147,7 +149,7 @@ class PinOracle:
         pin, model, data = self.pin, self.model, self.data
         qp = self._q(q)
         vp = np.zeros(model.nv)
-        for name, v in zip(self.names, dq):
+        for name, v in zip(self.names, dq, strict=True):
             vp[model.joints[model.getJointId(name)].idx_v] = v
         pin.computeJointJacobiansTimeVariation(model, data, qp, vp)
         pin.updateFramePlacements(model, data)

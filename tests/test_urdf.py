@@ -108,7 +108,8 @@ def test_branches_need_a_tip_and_names_are_listed():
 
 def test_fixed_joints_fold_and_tags_are_ignored():
     text = urdf(
-        joint("f0", "a", "b", t="fixed", extra='<origin xyz="1 0 0" rpy="0 0 1.5707963267948966"/>'),
+        joint("f0", "a", "b", t="fixed",
+              extra='<origin xyz="1 0 0" rpy="0 0 1.5707963267948966"/>'),
         joint("j1", "b", "c", extra='<origin xyz="0 1 0"/><axis xyz="0 0 2"/>'
               '<limit lower="-1" upper="1"/><visual><geometry><mesh filename="x.stl"/>'
               '</geometry></visual>'),

@@ -93,11 +93,12 @@ from .estimate import (
     solve_ax_zb,
 )
 from .kinematics import (
+    DEFAULT_TOL,
     Chain,
     ChainJacobian,
-    DEFAULT_TOL,
     Displacement,
     DualQuaternion,
+    IKResult,
     InstantaneousScrew,
     Screw,
     ScrewInterpolator,
@@ -165,6 +166,7 @@ __all__ = [
     "DualkinError",
     "HandEyeResult",
     "HelicalAxes",
+    "IKResult",
     "InstantaneousHelicalAxes",
     "InstantaneousScrew",
     "LabelNotFoundError",

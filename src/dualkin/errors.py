@@ -13,13 +13,13 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = [
+    "ChainError",
     "DataFileError",
     "DataWarning",
     "DegenerateBasisError",
     "DegenerateMarkersError",
     "DegenerateMotionError",
     "DegenerateMotionWarning",
-    "ChainError",
     "DualkinError",
     "LabelNotFoundError",
     "LoopClosureWarning",

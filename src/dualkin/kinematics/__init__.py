@@ -12,6 +12,7 @@ from .covariance import compose_covariance, invert_covariance
 from .derivatives import derivative_weights, twists_from_displacements
 from .displacement import DEFAULT_TOL, Displacement, sclerp
 from .dualquat import DualQuaternion
+from .ik import IKResult
 from .interpolate import ScrewInterpolator
 from .jacobians import left_jacobian, left_jacobian_inv, right_jacobian, right_jacobian_inv
 from .motion import (
@@ -31,11 +32,12 @@ from .motion import (
 from .screw import InstantaneousScrew, Screw
 
 __all__ = [
+    "DEFAULT_TOL",
     "Chain",
     "ChainJacobian",
-    "DEFAULT_TOL",
     "Displacement",
     "DualQuaternion",
+    "IKResult",
     "InstantaneousScrew",
     "Screw",
     "ScrewInterpolator",

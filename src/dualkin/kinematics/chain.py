@@ -75,33 +75,46 @@ class Chain:
     >>> arm.fk([np.pi / 2, 0]).translation.round(12)
     array([0., 2., 0.])
     >>> arm.jacobian([0, 0], frame="hybrid").as_array()
-    array([[ 0.,  0.],
-           [ 0.,  0.],
-           [ 1.,  1.],
-           [ 0.,  0.],
-           [ 2.,  1.],
-           [ 0.,  0.]])
+    array([[0., 0.],
+           [0., 0.],
+           [1., 1.],
+           [0., 0.],
+           [2., 1.],
+           [0., 0.]])
     """
 
-    __slots__ = ("_Xa", "_XQ", "_Xp", "_L", "_P", "_cache", "_mult", "_off", "_rev",
-                 "_src", "_tipQ", "_tipp", "base", "joint_names", "kinds", "limits",
-                 "link_names", "moving_names", "name", "tip")
+    _Xa: np.ndarray
+    _XQ: np.ndarray
+    _Xp: np.ndarray
+    _L: tuple[np.ndarray, np.ndarray]
+    _P: np.ndarray
+    _cache: dict[str, Any]
+    _mult: np.ndarray
+    _off: np.ndarray
+    _rev: np.ndarray
+    _src: np.ndarray
+    _tipQ: np.ndarray
+    _tipp: np.ndarray
+    base: str
+    joint_names: tuple[str, ...]
+    kinds: tuple[str, ...]
+    limits: np.ndarray
+    link_names: tuple[str, ...]
+    moving_names: tuple[str, ...]
+    name: str
+    tip: str
+    __slots__ = tuple(__annotations__)
 
     # ------------------------------------------------------------------ building
-    def __init__(self, *, names: Sequence[str], kinds: Sequence[str], XQ: np.ndarray,
-                 Xp: np.ndarray, axes: np.ndarray, tipQ: np.ndarray, tipp: np.ndarray,
-                 limits: np.ndarray, moving_names: Sequence[str] | None = None,
-                 src: Sequence[int] | None = None, mult: Sequence[float] | None = None,
-                 off: Sequence[float] | None = None, revolute: Sequence[bool] | None = None,
+    def __init__(self, *, names: Sequence[str], kinds: Sequence[str], XQ: Any, Xp: Any,
+                 axes: Any, tipQ: Any, tipp: Any, limits: Any,
+                 moving_names: Sequence[str] | None = None, src: Sequence[int] | None = None,
+                 mult: Any = None, off: Any = None, revolute: Sequence[bool] | None = None,
                  links: tuple[np.ndarray, np.ndarray] | None = None,
                  link_names: Sequence[str] | None = None, base: str = "base",
                  tip: str = "tip", name: str = "") -> None:
-        """Low-level constructor (use :meth:`from_urdf`, :meth:`from_dh`, :meth:`from_screws`).
-
-        ``XQ`` (m, 3, 3), ``Xp`` (m, 3): each moving joint's frame in the previous one;
-        ``axes`` (m, 3) unit axes in the joint frames; ``tipQ``, ``tipp``: the tip in the last
-        joint frame; joint j moves by θⱼ = ``mult[j]`` q[``src[j]``] + ``off[j]``.
-        """
+        """Low-level (use ``from_*``): joint frames ``XQ``, ``Xp`` in the previous ones, unit
+        ``axes`` in them, the tip in the last; joint j moves by θ = mult[j] q[src[j]] + off[j]."""
         n = len(names)
         m = len(XQ)
         kinds = tuple(kinds)
@@ -164,7 +177,7 @@ class Chain:
             ro(self, k, v)
         ro(self, "_cache", {})
 
-    def __setattr__(self, name: str, value: Any) -> None:
+    def __setattr__(self, name: str, value: Any) -> None:  # frozen
         raise AttributeError("Chain is immutable")
 
     @classmethod
@@ -259,41 +272,21 @@ class Chain:
         ChainError
             For a screw with pitch (ω · v ≠ 0: helical joints are not supported), a zero
             screw, or kinds that contradict the screws.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> slide = dk.Chain.from_screws(dk.DualVector([[0, 0, 0]], [[1, 0, 0]]),
+        ...                              dk.Displacement.identity(), limits=[[0, 0.5]])
+        >>> slide.kinds, slide.fk([0.2]).translation
+        (('prismatic',), array([0.2, 0. , 0. ]))
         """
-        if not isinstance(screws, DualVector) or screws.real.ndim != 2:
-            raise ChainError("from_screws: screws must be a DualVector of shape (n,)")
-        if not isinstance(home, Displacement) or home.shape != ():
-            raise ChainError("from_screws: home must be one Displacement")
-        w, v = np.asarray(screws.real, float), np.asarray(screws.dual, float)
-        n = len(w)
-        kinds_t = _parse_kinds(kinds, n, w)
-        XQ, Xp, axes, mult = [], [], [], []
-        prev = np.zeros(3)
-        for j in range(n):
-            nw, nv = float(np.linalg.norm(w[j])), float(np.linalg.norm(v[j]))
-            if kinds_t[j] == "prismatic":
-                if nw > 1e-12 * max(1.0, nv) or nv == 0:
-                    raise ChainError(f"from_screws: prismatic joint {j} needs ω = 0, v ≠ 0")
-                axes.append(v[j] / nv)
-                mult.append(nv)
-                c = prev
-            else:
-                if nw == 0:
-                    raise ChainError(f"from_screws: revolute joint {j} needs ω ≠ 0")
-                u = w[j] / nw
-                if abs(float(u @ v[j])) > 1e-9 * max(1.0, nv):
-                    raise ChainError(f"from_screws: screw {j} has pitch ω·v ≠ 0 "
-                                     "(helical joints are not supported)")
-                axes.append(u)
-                mult.append(nw)
-                c = np.cross(u, v[j] / nw)
-            XQ.append(np.eye(3))
-            Xp.append(c - prev)
-            prev = c
+        from .dh import screw_frames
+
+        n, kinds_t, XQ, Xp, axes, mult, prev = screw_frames(screws, home, kinds)
         lim = np.tile([-math.inf, math.inf], (n, 1)) if limits is None else limits
         return cls(names=names or [f"q{j + 1}" for j in range(n)], kinds=kinds_t,
-                   XQ=np.array(XQ).reshape(n, 3, 3), Xp=np.array(Xp).reshape(n, 3),
-                   axes=np.array(axes).reshape(n, 3), tipQ=home.rotation,
+                   XQ=XQ, Xp=Xp, axes=axes, tipQ=home.rotation,
                    tipp=np.asarray(home.translation) - prev, limits=lim, mult=mult)
 
     @classmethod
@@ -439,7 +432,6 @@ class Chain:
     # ------------------------------------------------------------- kinematics
     def fk(self, q: Any, *, links: bool = False) -> Displacement:
         """The tip's pose T(q) in the base frame, batch shape ``q.shape[:-1]``.
-
         With ``links=True`` the frames of every moving joint's child link then the tip,
         batch shape ``q.shape[:-1] + (m + 1,)`` (m = dof unless there are mimic joints),
         named by :attr:`link_names`.
@@ -501,7 +493,8 @@ class Chain:
                 self._mult == 1.0):
             return cols
         out = np.zeros((cols.shape[0], self.dof, 3))
-        np.add.at(out, (slice(None), self._src), cols * self._mult[None, :, None])
+        np.add.at(out, (slice(None), self._src),  # type: ignore[arg-type]
+                  cols * self._mult[None, :, None])
         return out
 
     def jacobian(self, q: Any, frame: str = "spatial") -> ChainJacobian:
@@ -580,6 +573,17 @@ class Chain:
 
         0 for chains with fewer than 6 joints (J Jᵀ is singular); equal to the Robotics
         Toolbox's ``manipulability(q)`` (its ``jacob0``, all axes).
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0.3, 0, np.pi / 2], [0, 0, 0.4, 0], [0, 0, 0.3, 0],
+        ...                         [0, 0.2, 0, np.pi / 2], [0, 0.1, 0, -np.pi / 2],
+        ...                         [0, 0.1, 0, 0]])
+        >>> m = arm.manipulability(np.array([[0.1, 0.5, -0.7, 0.3, 0.9, 0.0],
+        ...                                  [0.1, 0.5, 0.0, 0.3, 0.9, 0.0]]))  # 2nd: stretched
+        >>> bool(m[0] > 1e-3), bool(m[1] < 1e-6)
+        (True, True)
         """
         q2, shape = self._q(q, "manipulability")
         if self.dof < 6:
@@ -595,36 +599,38 @@ class Chain:
         The spatial Jacobian's columns are the joint lines (twists); where they become
         linearly dependent (a singular value ≤ ``tol`` times the largest) some twist is out of
         reach.  See :class:`Singularity`.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]])
+        >>> s = arm.singularity([0.3, 0.0])  # stretched: both lines in one plane with the tip
+        >>> int(s.rank), s.twists.shape
+        (2, (4,))
         """
         J = self.jacobian(q, "spatial")
         return singularity_of(J, tol, self.joint_names)
 
     def ik(self, target: Displacement, q0: Any = None, *, position_tol: float = 1e-4,
-           rotation_tol: float = 1e-3, limits: bool = True, restarts: int = 30,
+           rotation_tol: float = 1e-3, limits: bool = True, restarts: int = 50,
            seed: Any = None, mask: Any = None, max_iterations: int = 100) -> Any:
         """Inverse kinematics: configurations whose tip pose is ``target`` (batched LM).
 
-        See :func:`dualkin.kinematics.ik.solve_ik` for the method and the result.
+        Levenberg–Marquardt on the hybrid Jacobian, batched over the targets, with restarts
+        from random configurations within the limits; never leaves them.  ``success`` is
+        decided from a fresh FK: both errors within their tolerances.  See
+        :func:`dualkin.kinematics.ik.solve_ik` for every parameter and :class:`IKResult`.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]], limits=[[-3, 3], [-3, 3]])
+        >>> sol = arm.ik(arm.fk([[0.4, 0.9], [1.0, -0.5]]), seed=0)
+        >>> sol.success, sol.q.shape
+        (array([ True,  True]), (2, 2))
         """
         from .ik import solve_ik
 
         return solve_ik(self, target, q0, position_tol=position_tol, rotation_tol=rotation_tol,
                         limits=limits, restarts=restarts, seed=seed, mask=mask,
                         max_iterations=max_iterations)
-
-
-def _parse_kinds(kinds: Any, n: int, w: np.ndarray | None) -> tuple[str, ...]:
-    if kinds is None:
-        if w is None:
-            return ("revolute",) * n
-        return tuple("prismatic" if np.linalg.norm(w[j]) == 0 else "revolute"
-                     for j in range(n))
-    if isinstance(kinds, str):
-        letters = {"R": "revolute", "P": "prismatic", "C": "continuous"}
-        if len(kinds) != n or any(ch not in letters for ch in kinds.upper()):
-            raise ChainError(f"kinds {kinds!r}: expected {n} letters of R, P, C")
-        return tuple(letters[ch] for ch in kinds.upper())
-    out = tuple(str(k) for k in kinds)
-    if len(out) != n or any(k not in _KINDS for k in out):
-        raise ChainError(f"kinds must be {n} of {', '.join(_KINDS)}, got {out!r}")
-    return out

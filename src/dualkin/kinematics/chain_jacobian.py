@@ -55,12 +55,26 @@ class ChainJacobian(DualVector):
         ``linear_first=True`` gives rows (v, ω), the order of Pinocchio and of the Robotics
         Toolbox (``J_pin = J.as_array(linear_first=True)``; back:
         ``J_pin[..., [3, 4, 5, 0, 1, 2], :]``).
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> dk.Chain.from_dh([[0, 0, 1, 0]] * 3).jacobian([0.1, 0.2, 0.3]).as_array().shape
+        (6, 3)
         """
         A = np.swapaxes(np.concatenate([self.real, self.dual], axis=-1), -1, -2)
         return A[..., _PIN, :] if linear_first else A
 
     def singular_values(self) -> np.ndarray:
-        """Singular values of :meth:`as_array`, shape (..., min(6, n)), largest first."""
+        """Singular values of :meth:`as_array`, shape (..., min(6, n)), largest first.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> J = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]]).jacobian(np.zeros((4, 2)))
+        >>> J.singular_values().shape
+        (4, 2)
+        """
         return np.linalg.svd(self.as_array(), compute_uv=False)
 
 

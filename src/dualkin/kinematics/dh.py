@@ -1,4 +1,5 @@
-"""Denavit–Hartenberg tables (standard and modified) as joint frames of a :class:`Chain`."""
+"""Joint frames of a :class:`~dualkin.Chain` from Denavit–Hartenberg tables (standard and
+modified) and from product-of-exponentials screws."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ import numpy as np
 
 from ..errors import ChainError
 
-__all__ = ["dh_frames"]
+__all__ = ["dh_frames", "parse_kinds", "screw_frames"]
+
+_KINDS = ("revolute", "continuous", "prismatic")
 
 
 def _rz(t: float) -> np.ndarray:
@@ -60,11 +63,9 @@ def dh_frames(table: Any, convention: str, kinds: Any) -> tuple[Any, ...]:
     standard convention the link's a, α) moves into the next joint's frame, and the child
     link frames (``L``) are the DH frames of the table.
     """
-    from .chain import _parse_kinds
-
     t = _table(table)
     n = len(t)
-    k_t = _parse_kinds(kinds, n, None)
+    k_t = parse_kinds(kinds, n, None)
     if convention not in ("standard", "modified"):
         raise ChainError(f"from_dh: convention must be 'standard' or 'modified', "
                          f"got {convention!r}")
@@ -93,3 +94,63 @@ def dh_frames(table: Any, convention: str, kinds: Any) -> tuple[Any, ...]:
         Lp.append(link[1])
     return (n, k_t, np.array(XQ), np.array(Xp), np.array(LQ), np.array(Lp), after[0],
             after[1])
+
+
+def screw_frames(screws: Any, home: Any, kinds: Any) -> tuple[Any, ...]:
+    """(n, kinds, XQ, Xp, axes, mult, last origin) of spatial screws at q = 0.
+
+    Joint j's frame is parallel to the base, at the point of its axis closest to the
+    origin (a prismatic joint's at the previous one); its variable scales by ‖ω‖ (‖v‖).
+    """
+    from ..algebra.vector import DualVector
+    from .displacement import Displacement
+
+    if not isinstance(screws, DualVector) or screws.real.ndim != 2:
+        raise ChainError("from_screws: screws must be a DualVector of shape (n,)")
+    if not isinstance(home, Displacement) or home.shape != ():
+        raise ChainError("from_screws: home must be one Displacement")
+    w, v = np.asarray(screws.real, float), np.asarray(screws.dual, float)
+    n = len(w)
+    kinds_t = parse_kinds(kinds, n, w)
+    XQ, Xp, axes, mult = [], [], [], []
+    prev = np.zeros(3)
+    for j in range(n):
+        nw, nv = float(np.linalg.norm(w[j])), float(np.linalg.norm(v[j]))
+        if kinds_t[j] == "prismatic":
+            if nw > 1e-12 * max(1.0, nv) or nv == 0:
+                raise ChainError(f"from_screws: prismatic joint {j} needs ω = 0, v ≠ 0")
+            axes.append(v[j] / nv)
+            mult.append(nv)
+            c = prev
+        else:
+            if nw == 0:
+                raise ChainError(f"from_screws: revolute joint {j} needs ω ≠ 0")
+            u = w[j] / nw
+            if abs(float(u @ v[j])) > 1e-9 * max(1.0, nv):
+                raise ChainError(f"from_screws: screw {j} has pitch ω·v ≠ 0 "
+                                 "(helical joints are not supported)")
+            axes.append(u)
+            mult.append(nw)
+            c = np.cross(u, v[j] / nw)
+        XQ.append(np.eye(3))
+        Xp.append(c - prev)
+        prev = c
+    return (n, kinds_t, np.array(XQ).reshape(n, 3, 3), np.array(Xp).reshape(n, 3),
+            np.array(axes).reshape(n, 3), mult, prev)
+
+
+def parse_kinds(kinds: Any, n: int, w: np.ndarray | None) -> tuple[str, ...]:
+    if kinds is None:
+        if w is None:
+            return ("revolute",) * n
+        return tuple("prismatic" if np.linalg.norm(w[j]) == 0 else "revolute"
+                     for j in range(n))
+    if isinstance(kinds, str):
+        letters = {"R": "revolute", "P": "prismatic", "C": "continuous"}
+        if len(kinds) != n or any(ch not in letters for ch in kinds.upper()):
+            raise ChainError(f"kinds {kinds!r}: expected {n} letters of R, P, C")
+        return tuple(letters[ch] for ch in kinds.upper())
+    out = tuple(str(k) for k in kinds)
+    if len(out) != n or any(k not in _KINDS for k in out):
+        raise ChainError(f"kinds must be {n} of {', '.join(_KINDS)}, got {out!r}")
+    return out

@@ -29,7 +29,7 @@ __all__ = ["IKResult", "solve_ik"]
 
 #: An attempt restarts after this many iterations without a 1 % fall of its best error
 #: (a local minimum, often against a joint limit: a fresh start is cheaper than creeping).
-STALL_ITERATIONS = 6
+STALL_ITERATIONS = 4
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,15 @@ class IKResult:
     attempts: np.ndarray
 
     def summary(self) -> str:
-        """One line: how many targets converged, and the largest errors of those."""
+        """One line: how many targets converged, and the largest errors of those.
+
+        Examples
+        --------
+        >>> import dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0, 1, 0]] * 6, limits=[[-3, 3]] * 6)
+        >>> arm.ik(arm.fk([0.1] * 6), seed=0, mask="position").summary()[:29]
+        'IK: 1 of 1 targets converged '
+        """
         ok = np.asarray(self.success)
         n, k = ok.size, int(np.count_nonzero(ok))
         text = f"IK: {k} of {n} targets converged"
@@ -123,7 +131,7 @@ def residual(chain: Any, q: np.ndarray, Qt: np.ndarray, pt: np.ndarray,
 
 
 def solve_ik(chain: Any, target: Any, q0: Any = None, *, position_tol: float = 1e-4,
-             rotation_tol: float = 1e-3, limits: bool = True, restarts: int = 30,
+             rotation_tol: float = 1e-3, limits: bool = True, restarts: int = 50,
              seed: Any = None, mask: Any = None, max_iterations: int = 100) -> IKResult:
     """Configurations q (within the joint limits) with ``chain.fk(q)`` ≈ ``target``.
 

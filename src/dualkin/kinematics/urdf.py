@@ -206,12 +206,15 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
     if root.tag != "robot":
         raise URDFError(f"{name}: the root element is <{str(root.tag)[:40]}>, not <robot>")
     robot = root.get("name", "")
-    links = [el.get("name") for el in root.findall("link")]
-    if any(n is None for n in links):
+    raw = [el.get("name") for el in root.findall("link")]
+    if any(n is None for n in raw):
         raise URDFError(f"{name}: a <link> without a name")
+    links: list[str] = [str(n) for n in raw]
     link_set = set(links)
     if len(link_set) != len(links):
-        dup = sorted({n for n in links if links.count(n) > 1})
+        from collections import Counter
+
+        dup = sorted(n for n, k in Counter(links).items() if k > 1)
         raise URDFError(f"{name}: duplicate link names: {_names(dup)}")
     if not links:
         raise URDFError(f"{name}: no links")
@@ -273,7 +276,8 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
         children: dict[str, list[str]] = {}
         for c, (p, _) in parent_of.items():
             children.setdefault(p, []).append(c)
-        stack, leaves = [base], []
+        stack: list[str] = [base]
+        leaves: list[str] = []
         while stack:
             ln = stack.pop()
             kids = children.get(ln, [])
@@ -289,7 +293,7 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
 
     path: list[Any] = []  # joint elements from base to tip
     ln = tip
-    ancestors = []
+    ancestors: list[str] = []
     while ln != base:
         if ln not in parent_of:
             raise URDFError(f"tip {tip!r} is not below base {base!r} (its ancestors: "
