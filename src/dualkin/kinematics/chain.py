@@ -24,9 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from .._backend import CHUNK, get_backend
+from .._backend import get_backend
 from ..algebra.vector import DualVector
 from ..errors import ChainError
+from . import chain_fk
 from .chain_jacobian import ChainJacobian, Singularity, jacobian_jets, singularity_of
 from .displacement import Displacement
 
@@ -377,50 +378,19 @@ class Chain:
 
     def _forward(self, q2: np.ndarray, *, joints: bool = False, links: bool = False,
                  offsets: bool = True) -> tuple[Any, ...]:
-        """The numpy FK of a flat batch: (w, p_joint, Q_tip, p_tip) or link frames.
+        """The numpy FK of a flat batch, batch axis first: (W, PJ (B, m, 3), Q, p[, LQ, LP]).
 
-        ``w`` (B, m, 3): each moving joint's axis in the base frame; ``p_joint``: its frame's
-        origin.  ``links``: also the frames after each joint (lists of (B, 3, 3), (B, 3)).
+        ``W``: each moving joint's axis in the base frame, ``PJ``: its frame's origin;
+        ``links``: also the child-link frames (lists of (B, 3, 3), (B, 3)).
         """
-        B = q2.shape[0]
-        th = self._theta(q2, offsets)
-        s, c1 = np.sin(th), 1.0 - np.cos(th)
-        m = len(self._XQ)
-        W = np.empty((B, m, 3)) if joints else None
-        PJ = np.empty((B, m, 3)) if joints else None
-        LQ, LP = [], []
-        Q: np.ndarray | None = None
-        p = np.zeros((B, 3))
-        for j in range(m):
-            if Q is None:
-                p = p + self._Xp[j]
-                w = np.broadcast_to(self._Xa[j], (B, 3))
-            else:
-                p = p + Q @ self._Xp[j]
-                w = Q @ self._Xa[j]
-            if self._rev[j]:
-                if Q is None:
-                    M = np.broadcast_to(self._P[j].reshape(1, 3, 3, 3), (B, 3, 3, 3))
-                else:
-                    M = (Q.reshape(3 * B, 3) @ self._P[j]).reshape(B, 3, 3, 3)
-                Q = M[:, :, 0] + s[:, j, None, None] * M[:, :, 1] + c1[:, j, None, None] * M[
-                    :, :, 2]
-            else:
-                p = p + th[:, j, None] * w
-                Q = (np.broadcast_to(self._XQ[j], (B, 3, 3)).copy() if Q is None
-                     else Q @ self._XQ[j])
-            if joints:
-                W[:, j] = w  # type: ignore[index]
-                PJ[:, j] = p  # type: ignore[index]
-            if links:
-                LQ.append(Q @ self._L[0][j])
-                LP.append(p + Q @ self._L[1][j])
-        assert Q is not None
-        p = p + Q @ self._tipp
-        Q = Q @ self._tipQ
+        out = chain_fk.forward(self, q2, joints=joints, links=links, offsets=offsets)
+        W, PJ, Q, p = out[:4]
+        res: list[Any] = [None if W is None else W.transpose(2, 0, 1),
+                          None if PJ is None else PJ.transpose(2, 0, 1),
+                          Q.transpose(2, 0, 1), p.T]
         if links:
-            return W, PJ, Q, p, LQ, LP
-        return W, PJ, Q, p
+            res += [[a.transpose(2, 0, 1) for a in out[4]], [a.T for a in out[5]]]
+        return tuple(res)
 
     def _numba(self) -> Any:
         if get_backend() != "numba":
@@ -453,12 +423,15 @@ class Chain:
             return Displacement._new(Qa.reshape(*shape, m1, 3, 3), pa.reshape(*shape, m1, 3))
         if nb is not None:
             Q, p = nb.fk(self, q2)
-        elif q2.shape[0] > CHUNK:
-            Q, p = np.empty((len(q2), 3, 3)), np.empty((len(q2), 3))
-            for i in range(0, len(q2), CHUNK):
-                _, _, Q[i:i + CHUNK], p[i:i + CHUNK] = self._forward(q2[i:i + CHUNK])
+        elif q2.shape[0] <= chain_fk.SMALL:
+            Q, p = chain_fk.small_batch(self, q2, None)
         else:
-            _, _, Q, p = self._forward(q2)
+            Q, p = np.empty((len(q2), 3, 3)), np.empty((len(q2), 3))
+            C = chain_fk.CHUNK
+            for i in range(0, len(q2), C):
+                _, _, Qc, pc = chain_fk.forward(self, q2[i:i + C])
+                Q[i:i + C] = Qc.transpose(2, 0, 1)
+                p[i:i + C] = pc.T
         return Displacement._new(Q.reshape(*shape, 3, 3), p.reshape(*shape, 3))
 
     def _columns(self, q2: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
@@ -468,34 +441,29 @@ class Chain:
         nb = self._numba()
         if nb is not None:
             return nb.jacobian(self, q2, _FRAMES.index(frame))
-        if q2.shape[0] > CHUNK:
+        if q2.shape[0] <= chain_fk.SMALL:
+            return chain_fk.small_batch(self, q2, frame)
+        C = chain_fk.CHUNK
+        if q2.shape[0] > C:
             out_w, out_v = np.empty((len(q2), self.dof, 3)), np.empty((len(q2), self.dof, 3))
-            for i in range(0, len(q2), CHUNK):
-                out_w[i:i + CHUNK], out_v[i:i + CHUNK] = self._columns_np(q2[i:i + CHUNK], frame)
+            for i in range(0, len(q2), C):
+                out_w[i:i + C], out_v[i:i + C] = self._columns_np(q2[i:i + C], frame)
             return out_w, out_v
         return self._columns_np(q2, frame)
 
     def _columns_np(self, q2: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
-        W, PJ, Q, p = self._forward(q2, joints=True)
-        rev = self._rev[None, :, None]
-        if frame == "spatial":
-            v = np.where(rev, _cross(PJ, W), W)
-        else:
-            v = np.where(rev, _cross(W, p[:, None, :] - PJ), W)
-        w = np.where(rev, W, 0.0)
-        if frame == "body":
-            w, v = w @ Q, v @ Q  # rows times Q: Qᵀ applied to each column
-        return self._aggregate(w), self._aggregate(v)
+        return chain_fk.columns(self, q2, frame)[:2]
 
-    def _aggregate(self, cols: np.ndarray) -> np.ndarray:
-        """Moving-joint columns (B, m, 3) → variable columns (B, n, 3) (mimic multipliers)."""
+    def _aggregate(self, cols: np.ndarray, batch_last: bool = False) -> np.ndarray:
+        """Moving-joint columns → variable columns (mimic multipliers): (B, m, 3) → (B, n, 3),
+        or with ``batch_last`` (m, 3, B) → (n, 3, B)."""
         if len(self._src) == self.dof and np.all(self._src == np.arange(self.dof)) and np.all(
                 self._mult == 1.0):
             return cols
-        out = np.zeros((cols.shape[0], self.dof, 3))
-        np.add.at(out, (slice(None), self._src),  # type: ignore[arg-type]
-                  cols * self._mult[None, :, None])
-        return out
+        c = cols if batch_last else cols.transpose(1, 2, 0)
+        out = np.zeros((self.dof, *c.shape[1:]))
+        np.add.at(out, self._src, c * self._mult[:, None, None])
+        return out if batch_last else out.transpose(2, 0, 1)
 
     def jacobian(self, q: Any, frame: str = "spatial") -> ChainJacobian:
         """The geometric Jacobian: column i is the twist of the tip per unit speed of joint i.

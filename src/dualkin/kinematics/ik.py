@@ -114,14 +114,10 @@ def residual(chain: Any, q: np.ndarray, Qt: np.ndarray, pt: np.ndarray,
              jac: bool) -> tuple[np.ndarray, Any]:
     """r (B, 6) = (log(Q* Qᵀ), p* − p) and, with ``jac``, the hybrid Jacobian (B, 6, n)."""
     if jac:
-        W, PJ, Q, p = chain._forward(q, joints=True)
-        rev = chain._rev[None, :, None]
-        from .chain import _cross
+        from .chain_fk import columns
 
-        v = np.where(rev, _cross(W, p[:, None, :] - PJ), W)
-        w = np.where(rev, W, 0.0)
-        J = np.concatenate([chain._aggregate(w), chain._aggregate(v)], axis=-1)  # (B, n, 6)
-        J = np.swapaxes(J, -1, -2)
+        w, v, Q, p = columns(chain, q, "hybrid")
+        J = np.swapaxes(np.concatenate([w, v], axis=-1), -1, -2)  # (B, 6, n)
     else:
         *_, Q, p = chain._forward(q)
         J = None

@@ -1,0 +1,305 @@
+"""The numpy FK and Jacobian of a :class:`~dualkin.Chain`, batch axis last.
+
+Each joint j updates the running rotation Q and origin p of the batch as
+Q ← Q (P0ⱼ + sin θ P1ⱼ + (1 − cos θ) P2ⱼ), p ← p + Q xⱼ (+ θ Q aⱼ for a prismatic joint),
+with the constant blocks P0 = Xⱼ, P1 = Xⱼ K, P2 = Xⱼ K² (K = ãⱼ, the joint's axis in its
+frame, so that Xⱼ exp(θ K) = P0 + sin θ P1 + (1 − cos θ) P2).  The arrays hold the batch on
+their *last* axis — (3, 3, B), (3, B) — so every step is a few whole-array products with
+contiguous operands (no small matrix products per element).  The compiled kernels in
+``dualkin._numba_chain`` evaluate the same formulas per configuration.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = ["SMALL", "columns", "columns_one", "forward", "forward_one", "small_batch"]
+
+#: Batches up to this size take the per-configuration path on the numpy backend.
+SMALL = 4
+
+#: Configurations per chunk of the whole-array path (its temporaries stay in the caches).
+CHUNK = 4096
+
+
+def _mv(Q: np.ndarray, x: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
+    """out = Q x for Q (3, 3, B) and a constant x (3,), summed as :func:`forward_one` sums."""
+    np.multiply(Q[:, 0], x[0], out=out)
+    np.multiply(Q[:, 1], x[1], out=tmp)
+    out += tmp
+    np.multiply(Q[:, 2], x[2], out=tmp)
+    out += tmp
+
+
+def _mm(Q: np.ndarray, M: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
+    """out = Q M for Q (3, 3, B) and M (3, 3, B) or (3, 3, 1)."""
+    np.multiply(Q[:, 0, None, :], M[0], out=out)
+    np.multiply(Q[:, 1, None, :], M[1], out=tmp)
+    out += tmp
+    np.multiply(Q[:, 2, None, :], M[2], out=tmp)
+    out += tmp
+
+
+def _half_angle(th: Any, tan: Any) -> tuple[Any, Any]:
+    """(sin θ, 1 − cos θ) from t = tan(θ/2): one transcendental call, no cancellation."""
+    t = tan(0.5 * th)
+    s = t * (2.0 / (1.0 + t * t))
+    return s, t * s
+
+
+def forward(chain: Any, q2: np.ndarray, *, joints: bool = False, links: bool = False,
+            offsets: bool = True) -> tuple[Any, ...]:
+    """(W, PJ, Q, p[, LQ, LP]) of a flat batch q2 (B, dof), batch axis last.
+
+    ``W``, ``PJ`` (m, 3, B): each moving joint's axis in the base frame and its frame's
+    origin (with ``joints``, else None); ``Q`` (3, 3, B), ``p`` (3, B): the tip; ``LQ``,
+    ``LP``: lists of the child-link frames (with ``links``).  Every step writes into a few
+    buffers allocated once (fresh temporaries of this size cost page faults).
+    """
+    B = q2.shape[0]
+    th = q2[:, chain._src] * chain._mult
+    if offsets:
+        th = th + chain._off
+    th = np.ascontiguousarray(th.T)  # (m, B)
+    s, c1 = _half_angle(th, np.tan)
+    m = len(chain._XQ)
+    W = np.empty((m, 3, B)) if joints else None
+    PJ = np.empty((m, 3, B)) if joints else None
+    LQ: list[np.ndarray] = []
+    LP: list[np.ndarray] = []
+    Q = np.empty((3, 3, B))
+    Qn = np.empty((3, 3, B))
+    M = np.empty((3, 3, B))
+    T = np.empty((3, 3, B))
+    p = np.zeros((3, B))
+    tv = np.empty((3, B))
+    w = np.empty((3, B))
+    first = True
+    P, Xp, Xa, rev = chain._P, chain._Xp, chain._Xa, chain._rev
+
+    for j in range(m):
+        Pj = P[j]
+        if first:
+            p += Xp[j][:, None]
+            w[...] = Xa[j][:, None]
+        else:
+            _mv(Q, Xp[j], w, tv)
+            p += w
+            _mv(Q, Xa[j], w, tv)
+        if rev[j]:
+            np.multiply(Pj[:, 3:6, None], s[j], out=M)
+            np.multiply(Pj[:, 6:9, None], c1[j], out=T)
+            M += T
+            M += Pj[:, 0:3, None]
+            if first:
+                Q, M = M, Q
+            else:
+                _mm(Q, M, Qn, T)
+                Q, Qn = Qn, Q
+        else:
+            np.multiply(w, th[j], out=tv)
+            p += tv
+            if first:
+                Q[...] = Pj[:, 0:3, None]
+            else:
+                _mm(Q, Pj[:, 0:3, None], Qn, T)
+                Q, Qn = Qn, Q
+        first = False
+        if joints:
+            W[j] = w  # type: ignore[index]
+            PJ[j] = p  # type: ignore[index]
+        if links:
+            _mm(Q, chain._L[0][j][:, :, None], Qn, T)
+            LQ.append(Qn.copy())
+            _mv(Q, chain._L[1][j], w, tv)
+            LP.append(p + w)
+    _mv(Q, chain._tipp, w, tv)
+    p += w
+    _mm(Q, chain._tipQ[:, :, None], Qn, T)
+    if links:
+        return W, PJ, Qn, p, LQ, LP
+    return W, PJ, Qn, p
+
+
+def _cross_into(a: np.ndarray, b: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
+    """out = a × b over axis 1 of (m, 3, B) arrays (a1 b2 − a2 b1, …, as columns_one)."""
+    for i, (j, k) in enumerate(((1, 2), (2, 0), (0, 1))):
+        np.multiply(a[:, j], b[:, k], out=out[:, i])
+        np.multiply(a[:, k], b[:, j], out=tmp)
+        out[:, i] -= tmp
+
+
+def columns(chain: Any, q2: np.ndarray, frame: str) -> tuple[np.ndarray, ...]:
+    """(ω, v) Jacobian columns (B, n, 3) in ``frame`` and the tip (Q (B, 3, 3), p (B, 3))."""
+    W, PJ, Q, p = forward(chain, q2, joints=True)
+    m, B = W.shape[0], W.shape[2]
+    rev = chain._rev
+    v = np.empty((m, 3, B))
+    tmp = np.empty((m, B))
+    if frame == "spatial":
+        _cross_into(PJ, W, v, tmp)
+    else:
+        np.subtract(p[None], PJ, out=PJ)  # PJ is ours: reuse it for p_tip − p_j
+        _cross_into(W, PJ, v, tmp)
+    if not rev.all():  # prismatic joints: (0, direction)
+        pr = ~rev
+        v[pr] = W[pr]
+        W[pr] = 0.0
+    w = W
+    if frame == "body":  # Qᵀ applied to each column, summed as columns_one sums
+        wb, vb = np.empty((m, 3, B)), np.empty((m, 3, B))
+        for src, dst in ((w, wb), (v, vb)):
+            for a in range(3):
+                np.multiply(Q[0, a], src[:, 0], out=dst[:, a])
+                np.multiply(Q[1, a], src[:, 1], out=tmp)
+                dst[:, a] += tmp
+                np.multiply(Q[2, a], src[:, 2], out=tmp)
+                dst[:, a] += tmp
+        w, v = wb, vb
+    w, v = chain._aggregate(w, True), chain._aggregate(v, True)  # (n, 3, B)
+    return (np.ascontiguousarray(w.transpose(2, 0, 1)), np.ascontiguousarray(v.transpose(2, 0, 1)),
+            np.ascontiguousarray(Q.transpose(2, 0, 1)), np.ascontiguousarray(p.T))
+
+
+# ------------------------------------------------------------ one configuration
+# Plain Python on scalars: the numba backend compiles these very functions
+# (dualkin._numba_chain), and the numpy backend runs them on nested lists for tiny batches,
+# where whole-array operations would cost more in call overhead than in arithmetic.
+
+def forward_one(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mult: Any,
+             off: Any, tipQ: Any, tipp: Any, Q: Any, p: Any, W: Any, PJ: Any) -> None:
+    """FK of one configuration: Q (3, 3), p (3,) of the tip; W, PJ (m, 3) the joint axes and
+    frame origins (written when W has m rows).  The rotation lives in nine scalars."""
+    m = len(P)
+    want = len(W) == m
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    p0, p1, p2 = 0.0, 0.0, 0.0
+    for j in range(m):
+        th = mult[j] * q[src[j]] + off[j]
+        x0, x1, x2 = Xp[j][0], Xp[j][1], Xp[j][2]
+        p0 += a00 * x0 + a01 * x1 + a02 * x2  # p += (Q x), as the whole-array path
+        p1 += a10 * x0 + a11 * x1 + a12 * x2
+        p2 += a20 * x0 + a21 * x1 + a22 * x2
+        if want or not rev[j]:
+            e0, e1, e2 = Xa[j][0], Xa[j][1], Xa[j][2]
+            w0 = a00 * e0 + a01 * e1 + a02 * e2
+            w1 = a10 * e0 + a11 * e1 + a12 * e2
+            w2 = a20 * e0 + a21 * e1 + a22 * e2
+        else:
+            w0 = w1 = w2 = 0.0
+        Pj = P[j]
+        if rev[j]:
+            t = math.tan(0.5 * th)  # as _half_angle (inlined: numba compiles this function)
+            s = t * (2.0 / (1.0 + t * t))
+            c1 = t * s
+            m00 = s * Pj[0][3] + c1 * Pj[0][6] + Pj[0][0]
+            m01 = s * Pj[0][4] + c1 * Pj[0][7] + Pj[0][1]
+            m02 = s * Pj[0][5] + c1 * Pj[0][8] + Pj[0][2]
+            m10 = s * Pj[1][3] + c1 * Pj[1][6] + Pj[1][0]
+            m11 = s * Pj[1][4] + c1 * Pj[1][7] + Pj[1][1]
+            m12 = s * Pj[1][5] + c1 * Pj[1][8] + Pj[1][2]
+            m20 = s * Pj[2][3] + c1 * Pj[2][6] + Pj[2][0]
+            m21 = s * Pj[2][4] + c1 * Pj[2][7] + Pj[2][1]
+            m22 = s * Pj[2][5] + c1 * Pj[2][8] + Pj[2][2]
+        else:
+            p0 += th * w0
+            p1 += th * w1
+            p2 += th * w2
+            m00, m01, m02 = Pj[0][0], Pj[0][1], Pj[0][2]
+            m10, m11, m12 = Pj[1][0], Pj[1][1], Pj[1][2]
+            m20, m21, m22 = Pj[2][0], Pj[2][1], Pj[2][2]
+        a00, a01, a02 = (a00 * m00 + a01 * m10 + a02 * m20, a00 * m01 + a01 * m11 + a02 * m21,
+                         a00 * m02 + a01 * m12 + a02 * m22)
+        a10, a11, a12 = (a10 * m00 + a11 * m10 + a12 * m20, a10 * m01 + a11 * m11 + a12 * m21,
+                         a10 * m02 + a11 * m12 + a12 * m22)
+        a20, a21, a22 = (a20 * m00 + a21 * m10 + a22 * m20, a20 * m01 + a21 * m11 + a22 * m21,
+                         a20 * m02 + a21 * m12 + a22 * m22)
+        if want:
+            W[j][0], W[j][1], W[j][2] = w0, w1, w2
+            PJ[j][0], PJ[j][1], PJ[j][2] = p0, p1, p2
+    x0, x1, x2 = tipp[0], tipp[1], tipp[2]
+    p[0] = p0 + (a00 * x0 + a01 * x1 + a02 * x2)
+    p[1] = p1 + (a10 * x0 + a11 * x1 + a12 * x2)
+    p[2] = p2 + (a20 * x0 + a21 * x1 + a22 * x2)
+    for b in range(3):
+        t0, t1, t2 = tipQ[0][b], tipQ[1][b], tipQ[2][b]
+        Q[0][b] = a00 * t0 + a01 * t1 + a02 * t2
+        Q[1][b] = a10 * t0 + a11 * t1 + a12 * t2
+        Q[2][b] = a20 * t0 + a21 * t1 + a22 * t2
+
+
+def columns_one(W: Any, PJ: Any, rev: Any, src: Any, mult: Any, Q: Any, p: Any, frame: int,
+             Jw: Any, Jv: Any) -> None:
+    """Jacobian columns (n, 3) × 2 of one configuration from its joint axes and origins."""
+    n = len(Jw)
+    for i in range(n):
+        for a in range(3):
+            Jw[i][a] = 0.0
+            Jv[i][a] = 0.0
+    for j in range(len(W)):
+        w0, w1, w2 = W[j][0], W[j][1], W[j][2]
+        if rev[j]:
+            if frame == 0:  # spatial: p_j × w
+                r0, r1, r2 = PJ[j][0], PJ[j][1], PJ[j][2]
+                v0, v1, v2 = r1 * w2 - r2 * w1, r2 * w0 - r0 * w2, r0 * w1 - r1 * w0
+            else:  # w × (p_tip − p_j)
+                r0, r1, r2 = p[0] - PJ[j][0], p[1] - PJ[j][1], p[2] - PJ[j][2]
+                v0, v1, v2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
+        else:
+            v0, v1, v2 = w0, w1, w2
+            w0, w1, w2 = 0.0, 0.0, 0.0
+        if frame == 1:  # body: Qᵀ
+            w0, w1, w2 = (Q[0][0] * w0 + Q[1][0] * w1 + Q[2][0] * w2,
+                          Q[0][1] * w0 + Q[1][1] * w1 + Q[2][1] * w2,
+                          Q[0][2] * w0 + Q[1][2] * w1 + Q[2][2] * w2)
+            v0, v1, v2 = (Q[0][0] * v0 + Q[1][0] * v1 + Q[2][0] * v2,
+                          Q[0][1] * v0 + Q[1][1] * v1 + Q[2][1] * v2,
+                          Q[0][2] * v0 + Q[1][2] * v1 + Q[2][2] * v2)
+        k, f = src[j], mult[j]
+        Jw[k][0] += f * w0
+        Jw[k][1] += f * w1
+        Jw[k][2] += f * w2
+        Jv[k][0] += f * v0
+        Jv[k][1] += f * v1
+        Jv[k][2] += f * v2
+
+
+def _lists(chain: Any) -> tuple[Any, ...]:
+    a = chain._cache.get("lists")
+    if a is None:
+        a = tuple(x.tolist() for x in (chain._P, chain._XQ, chain._Xp, chain._Xa, chain._rev,
+                                        chain._src, chain._mult, chain._off, chain._tipQ,
+                                        chain._tipp))
+        chain._cache["lists"] = a
+    return a
+
+
+def small_batch(chain: Any, q2: np.ndarray, frame: str | None) -> tuple[np.ndarray, np.ndarray]:
+    """(Q (B, 3, 3), p (B, 3)) or, with a ``frame``, (ω, v) columns (B, n, 3), by
+    :func:`forward_one` per configuration (a few configurations only)."""
+    args = _lists(chain)
+    m, n = len(args[0]), chain.dof
+    B = q2.shape[0]
+    frames = {"spatial": 0, "body": 1, "hybrid": 2}
+    outs_a, outs_b = [], []
+    for qi in q2.tolist():
+        Q = [[0.0] * 3 for _ in range(3)]
+        p = [0.0] * 3
+        W = [[0.0] * 3 for _ in range(m)] if frame is not None else []
+        PJ = [[0.0] * 3 for _ in range(m)] if frame is not None else []
+        forward_one(qi, *args, Q, p, W, PJ)
+        if frame is None:
+            outs_a.append(Q)
+            outs_b.append(p)
+        else:
+            Jw = [[0.0] * 3 for _ in range(n)]
+            Jv = [[0.0] * 3 for _ in range(n)]
+            columns_one(W, PJ, args[4], args[5], args[6], Q, p, frames[frame], Jw, Jv)
+            outs_a.append(Jw)
+            outs_b.append(Jv)
+    shape_a = (B, 3, 3) if frame is None else (B, n, 3)
+    shape_b = (B, 3) if frame is None else (B, n, 3)
+    return np.array(outs_a).reshape(shape_a), np.array(outs_b).reshape(shape_b)
