@@ -41,12 +41,6 @@ def _skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
 class Chain:
     """A serial kinematic chain (a robot arm): forward kinematics, Jacobians, IK.
 
@@ -343,7 +337,7 @@ class Chain:
             w, pj, _, _ = self._forward(q0[None], joints=True, offsets=False)
             w, pj = w[0], pj[0]
             real = np.where(self._rev[:, None], w, 0.0) * self._mult[:, None]
-            dual = np.where(self._rev[:, None], _cross(pj, w), w) * self._mult[:, None]
+            dual = np.where(self._rev[:, None], np.cross(pj, w), w) * self._mult[:, None]
             c = DualVector._new(real, dual)
             self._cache["screws"] = c
         return c
@@ -359,8 +353,7 @@ class Chain:
         return Displacement._new(Q[0], p[0])
 
     def __repr__(self) -> str:
-        return (f"Chain({self.name or 'robot'}: {self.base} -> {self.tip}, dof={self.dof}, "
-                f"joints={list(self.joint_names)})")
+        return f"Chain({self.name or 'robot'}: {self.base} -> {self.tip}, dof={self.dof})"
 
     # ---------------------------------------------------------------- internals
     def _q(self, q: Any, where: str) -> tuple[np.ndarray, tuple[int, ...]]:
@@ -392,11 +385,10 @@ class Chain:
             res += [[a.transpose(2, 0, 1) for a in out[4]], [a.T for a in out[5]]]
         return tuple(res)
 
-    def _numba(self) -> Any:
+    def _numba(self) -> Any:  # the compiled kernels (imports numba: that backend only)
         if get_backend() != "numba":
             return None
         from .. import _numba_chain
-
         return _numba_chain
 
     # ------------------------------------------------------------- kinematics
@@ -447,12 +439,10 @@ class Chain:
         if q2.shape[0] > C:
             out_w, out_v = np.empty((len(q2), self.dof, 3)), np.empty((len(q2), self.dof, 3))
             for i in range(0, len(q2), C):
-                out_w[i:i + C], out_v[i:i + C] = self._columns_np(q2[i:i + C], frame)
+                out_w[i:i + C], out_v[i:i + C], _, _ = chain_fk.columns(self, q2[i:i + C], frame)
             return out_w, out_v
-        return self._columns_np(q2, frame)
-
-    def _columns_np(self, q2: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
-        return chain_fk.columns(self, q2, frame)[:2]
+        w, v, _, _ = chain_fk.columns(self, q2, frame)
+        return w, v
 
     def _aggregate(self, cols: np.ndarray, batch_last: bool = False) -> np.ndarray:
         """Moving-joint columns → variable columns (mimic multipliers): (B, m, 3) → (B, n, 3),

@@ -284,13 +284,14 @@ def small_batch(chain: Any, q2: np.ndarray, frame: str | None) -> tuple[np.ndarr
     m, n = len(args[0]), chain.dof
     B = q2.shape[0]
     frames = {"spatial": 0, "body": 1, "hybrid": 2}
-    outs_a, outs_b = [], []
+    outs_a: list[Any] = []
+    outs_b: list[Any] = []
     for qi in q2.tolist():
         Q = [[0.0] * 3 for _ in range(3)]
         p = [0.0] * 3
         W = [[0.0] * 3 for _ in range(m)] if frame is not None else []
         PJ = [[0.0] * 3 for _ in range(m)] if frame is not None else []
-        forward_one(qi, *args, Q, p, W, PJ)
+        forward_one(qi, *args, Q, p, W, PJ)  # type: ignore[call-arg]
         if frame is None:
             outs_a.append(Q)
             outs_b.append(p)
