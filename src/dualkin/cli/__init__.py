@@ -2,7 +2,8 @@
 
 ``dualkin info FILE``, ``dualkin axes FILE --segment P --reference P``,
 ``dualkin batch INPUTS… --segment P --reference P -o study.csv``, ``dualkin screw POSES``,
-``dualkin handeye ROBOT CAMERA``, ``dualkin demo``.  Errors print one line on stderr and exit
+``dualkin handeye ROBOT CAMERA``, ``dualkin robot ROBOT.urdf``, ``dualkin demo``.  Errors print
+one line on stderr and exit
 with status 2 (bad input) or 1 (anything unexpected); Ctrl-C prints
 ``dualkin: interrupted`` and exits with 130.  Every output of a command is checked
 before any work and all are written together or none (:class:`dualkin.io.OutputSet`),
@@ -21,7 +22,7 @@ import warnings
 from collections.abc import Sequence
 from typing import TextIO
 
-from . import axes, batch, demo, handeye, info, screw
+from . import axes, batch, demo, handeye, info, robot, screw
 from ._common import EXIT_BAD_INPUT, EXIT_FAILURE, CLIError, Parser
 
 __all__ = ["build_parser", "main"]
@@ -35,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"dualkin {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
 
-    for command in (info, screw, axes, batch, handeye, demo):
+    for command in (info, screw, axes, batch, handeye, robot, demo):
         command.add_parser(sub)
     return p
 

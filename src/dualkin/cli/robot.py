@@ -1,0 +1,292 @@
+"""``dualkin robot ROBOT.urdf``: a URDF chain, its FK and IK on files (streamed)."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import IO, Any
+
+import numpy as np
+
+from ._common import CLIError, output_set, positive_float, typed
+
+#: Rows per chunk of the streamed --fk / --ik (memory stays bounded).
+CHUNK_ROWS = 2048
+#: Longest line of an input table (a longer one is an error, not a memory bomb).
+MAX_LINE = 1 << 16
+_SPLIT = re.compile(r"[,;\s]+")
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``dualkin robot``."""
+    pr = sub.add_parser(
+        "robot", help="a URDF chain: joints, screws, FK and IK on files",
+        description="Print the serial chain of a URDF from --base to --tip (joints, kinds, "
+        "limits, each joint's screw at home and the tip's home pose). With --fk Q.csv, write "
+        "the tip pose of each configuration (one row of joint values per line; a header of "
+        "joint names may reorder the columns) as 16 numbers, the 4x4 matrix row-major. With "
+        "--ik POSES.csv (16 or 12 numbers a row), write a configuration per pose, with "
+        "success, the position and rotation errors and the reason. Rows are streamed; the "
+        "output is written atomically and never over an existing file without --force.")
+    pr.add_argument("urdf", help="the robot description (.urdf; xacro is not expanded)")
+    pr.add_argument("--base", help="base link (default: the root)")
+    pr.add_argument("--tip", help="tip link (default: the only leaf; needed for trees)")
+    mode = pr.add_mutually_exclusive_group()
+    mode.add_argument("--fk", metavar="Q.csv", help="configurations to tip poses")
+    mode.add_argument("--ik", metavar="POSES.csv", help="tip poses to configurations")
+    pr.add_argument("-o", "--output", help="the .csv table of --fk or --ik")
+    pr.add_argument("--position-tol", type=positive_float, default=1e-4,
+                    help="IK position tolerance, in the URDF's unit (default 1e-4)")
+    pr.add_argument("--rotation-tol", type=positive_float, default=1e-3,
+                    help="IK rotation tolerance, radians (default 1e-3)")
+    pr.add_argument("--seed", type=int, default=0, help="IK random starts' seed (default 0)")
+    pr.add_argument("--force", action="store_true", help="overwrite an existing output")
+    pr.set_defaults(func=_cmd_robot)
+
+
+@dataclass(frozen=True)
+class RobotArgs:
+    """The options of ``dualkin robot``."""
+
+    urdf: str
+    base: str | None
+    tip: str | None
+    fk: str | None
+    ik: str | None
+    output: str | None
+    position_tol: float
+    rotation_tol: float
+    seed: int
+    force: bool
+
+
+def _rows(path: str, width_ok: tuple[int, ...]) -> Iterator[tuple[list[str] | None,
+                                                                   np.ndarray]]:
+    """Chunks (header or None, values (k, width)) of a numeric table, read line by line."""
+    from .._text import printable
+    from ..io._common import cells_to_array
+
+    name = printable(path)
+    try:
+        fh: IO[str] = open(path, encoding="utf-8", newline="")
+    except OSError as exc:
+        raise CLIError(f"cannot read '{name}': {exc.strerror or exc}") from None
+    header: list[str] | None = None
+    width: int | None = None
+    with fh:
+        lineno = 0
+        rows: list[list[str]] = []
+        lines: list[int] = []
+        while True:
+            try:
+                line = fh.readline(MAX_LINE + 1)
+            except UnicodeDecodeError:
+                raise CLIError(f"'{name}' is not a text table (not UTF-8)") from None
+            if len(line) > MAX_LINE:
+                raise CLIError(f"'{name}': line {lineno + 1} is longer than {MAX_LINE} "
+                               "characters")
+            if not line:
+                break
+            lineno += 1
+            text = line.split("#", 1)[0].strip()
+            if not text:
+                continue
+            cells = [c for c in _SPLIT.split(text) if c != ""]
+            if width is None:
+                if not any(_is_number(c) for c in cells):
+                    if header is not None:
+                        raise CLIError(f"'{name}': line {lineno}: a second header line")
+                    header = cells
+                    continue
+                width = len(header) if header is not None else len(cells)
+                if header is None and width not in width_ok:
+                    raise CLIError(f"'{name}': line {lineno}: {width} values a row, expected "
+                                   + " or ".join(map(str, width_ok)))
+            if len(cells) != width:
+                raise CLIError(f"'{name}': line {lineno}: {len(cells)} values, expected "
+                               f"{width}")
+            rows.append(cells)
+            lines.append(lineno)
+            if len(rows) == CHUNK_ROWS:
+                yield header, _values(rows, width, name, lines, cells_to_array)
+                rows, lines = [], []
+        if rows:
+            yield header, _values(rows, width or 0, name, lines, cells_to_array)
+        elif width is None:
+            raise CLIError(f"'{name}' holds no rows")
+
+
+def _values(rows: list[list[str]], width: int, name: str, lines: list[int],
+            parse: Any) -> np.ndarray:
+    flat = [c for r in rows for c in r]
+    try:
+        return np.asarray(parse(flat, rows, width, f"'{name}'", lines), dtype=float)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+
+
+class _CSV:
+    """Chunks of columns (numbers, booleans, text) as CSV rows onto a binary file."""
+
+    def __init__(self, fh: Any) -> None:
+        self.fh = fh
+        self.started = False
+
+    def write(self, cols: dict[str, np.ndarray]) -> None:
+        import csv
+        import io
+
+        buf = io.StringIO()
+        wr = csv.writer(buf, lineterminator="\n")
+        if not self.started:
+            wr.writerow(list(cols))
+            self.started = True
+        cells = []
+        for a in cols.values():
+            a = np.asarray(a)
+            if a.dtype.kind == "f":
+                cells.append([repr(float(x)) for x in a.tolist()])
+            elif a.dtype == np.bool_:
+                cells.append(["true" if x else "false" for x in a.tolist()])
+            else:
+                cells.append([str(x) for x in a.tolist()])
+        wr.writerows(zip(*cells, strict=True))
+        self.fh.write(buf.getvalue().encode("utf-8"))
+
+
+def _columns(header: list[str] | None, names: list[str], path: str, what: str) -> np.ndarray:
+    """Indices of ``names`` in a header (other columns, e.g. ``index``, are ignored)."""
+    from .._text import printable
+
+    if header is None:
+        return np.arange(len(names))
+    missing = [n for n in names if n not in header]
+    if missing:
+        raise CLIError(f"'{printable(path)}': the header has no column "
+                       f"{', '.join(map(printable, missing[:5]))} ({what}: "
+                       f"{', '.join(map(printable, names))})")
+    return np.array([header.index(n) for n in names])
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _describe(chain: Any) -> str:
+    from .._text import printable
+
+    lines = [f"robot {printable(chain.name or '?')}: {printable(chain.base)} -> "
+             f"{printable(chain.tip)}, {chain.dof} joint variable"
+             + ("s" if chain.dof != 1 else "")
+             + (f" ({len(chain.moving_names)} moving joints, mimic included)"
+                if len(chain.moving_names) != chain.dof else "")]
+    S = chain.screws
+    var = dict(zip(chain.joint_names, range(chain.dof), strict=True))
+    head = (f"  {'joint':<24} {'kind':<11} {'lower':>9} {'upper':>9}   "
+            f"{'screw at home: ω':<26} {'v':<26}")
+    lines.append(head)
+    for j, name in enumerate(chain.moving_names):
+        k = var.get(name)
+        if k is not None:
+            kind, (lo, hi) = chain.kinds[k], chain.limits[k]
+            lim = f"{lo:>9.4g} {hi:>9.4g}"
+        else:
+            src = chain.joint_names[int(chain._src[j])]
+            kind, lim = "mimic", f"{'of ' + printable(src)[:15]:>19}"
+        w = " ".join(f"{x:7.4f}" for x in S.real[j])
+        v = " ".join(f"{x:7.4f}" for x in S.dual[j])
+        lines.append(f"  {printable(name)[:24]:<24} {kind:<11} {lim}   [{w}] [{v}]")
+    M = chain.home
+    lines.append("tip at home: position (" + ", ".join(f"{x:.6g}" for x in M.translation)
+                 + "), rotation rows " + "; ".join(
+                     " ".join(f"{x:.4f}" for x in row) for row in M.rotation))
+    return "\n".join(lines)
+
+
+def _cmd_robot(ns: argparse.Namespace) -> int:
+    args = typed(RobotArgs, ns)
+    from .._text import printable
+    from ..kinematics import Chain
+
+    if args.output is not None and args.fk is None and args.ik is None:
+        raise CLIError("-o needs --fk or --ik")
+    if (args.fk or args.ik) and args.output is None:
+        raise CLIError("--fk and --ik need -o OUTPUT.csv")
+    inputs = [args.urdf] + [p for p in (args.fk, args.ik) if p]
+    with output_set(args, inputs) as outputs:  # checked before any work
+        out = outputs.add(args.output, suffixes=(".csv",)) if args.output else None
+        chain = Chain.from_urdf(args.urdf, base=args.base, tip=args.tip)
+        if out is None:
+            print(_describe(chain))
+            return 0
+        n_rows = n_ok = 0
+        with outputs.open(out) as fh:
+            w = _CSV(fh)
+            if args.fk:
+                n_rows = _stream_fk(chain, args.fk, w)
+            else:
+                assert args.ik is not None
+                n_rows, n_ok = _stream_ik(chain, args.ik, w, args)
+    what = (f"{n_rows} poses" if args.fk else
+            f"{n_rows} configurations ({n_ok} converged, {n_rows - n_ok} not)")
+    print(f"wrote {what} to {printable(str(out))}")
+    return 0
+
+
+def _stream_fk(chain: Any, path: str, w: Any) -> int:
+    from .._text import printable
+
+    n = 0
+    order: np.ndarray | None = None
+    for header, q in _rows(path, (chain.dof,)):
+        if order is None:
+            order = _columns(header, list(chain.joint_names), path, "the joints")
+        T = chain.fk(q[:, order]).as_matrix().reshape(-1, 16)
+        cols: dict[str, np.ndarray] = {}  # a pose file (dualkin screw and --ik read it)
+        for k in range(16):
+            cols[f"t{k // 4}{k % 4}"] = T[:, k]
+        w.write(cols)
+        n += len(q)
+    return n
+
+
+def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int]:
+    from ..kinematics import Displacement
+
+    n = ok = 0
+    rng = np.random.default_rng(args.seed)
+    names = [f"t{k // 4}{k % 4}" for k in range(16)]
+    order: np.ndarray | None = None
+    for header, rows in _rows(path, (16, 12)):
+        if order is None:
+            order = (np.arange(rows.shape[1]) if header is None
+                     else _columns(header, names if "t30" in header else names[:12], path,
+                                   "the matrix entries"))
+        rows = rows[:, order]
+        if rows.shape[1] == 12:
+            rows = np.concatenate([rows, np.tile([0.0, 0.0, 0.0, 1.0], (len(rows), 1))], 1)
+        T = rows.reshape(-1, 4, 4)
+        finite = np.all(np.isfinite(T.reshape(-1, 16)), axis=1)
+        T = np.where(finite[:, None, None], T, np.nan)
+        try:
+            target = Displacement.from_matrix(T)
+        except ValueError as exc:
+            raise CLIError(f"'{path}': rows {n}..{n + len(T) - 1}: {exc}") from None
+        sol = chain.ik(target, position_tol=args.position_tol, rotation_tol=args.rotation_tol,
+                       seed=rng)
+        cols: dict[str, np.ndarray] = {"index": np.arange(n, n + len(T))}
+        for k, name in enumerate(chain.joint_names):
+            cols[name] = sol.q[:, k]
+        cols.update(success=sol.success, position_error=sol.position_error,
+                    rotation_error=sol.rotation_error, iterations=sol.iterations,
+                    reason=sol.reason)
+        w.write(cols)
+        n += len(T)
+        ok += int(np.count_nonzero(sol.success))
+    return n, ok

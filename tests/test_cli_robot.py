@@ -1,0 +1,134 @@
+"""``dualkin robot``: the chain printed, --fk and --ik streamed on files, atomic outputs,
+one-line errors for hostile URDFs and bad tables."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+import dualkin as dk
+from dualkin.cli import main
+from robots import SKEWED
+
+TREE = SKEWED  # a tree: the tip must be named
+
+
+@pytest.fixture
+def urdf(tmp_path):
+    p = tmp_path / "skewed.urdf"
+    p.write_text(SKEWED)
+    return p
+
+
+def _run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_prints_the_chain(urdf, capsys):
+    code, out, err = _run(["robot", urdf, "--tip", "tool"], capsys)
+    assert code == 0 and err == ""
+    assert "base -> tool, 4 joint variables" in out
+    for name in ("j1", "j2", "j3", "j4", "prismatic", "continuous", "tip at home"):
+        assert name in out
+    code, _, err = _run(["robot", urdf], capsys)
+    assert code == 2 and "tip is ambiguous" in err and err.count("\n") == 1
+
+
+def test_fk_then_ik_round_trip(urdf, tmp_path, capsys, rng):
+    chain = dk.Chain.from_urdf(SKEWED, tip="tool")
+    lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -3)
+    hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], 3)
+    q = lo + (hi - lo) * rng.random((30, 4))
+    qf = tmp_path / "q.csv"
+    # a header of joint names in another order reorders the columns
+    cols = ["j3", "j1", "j4", "j2"]
+    idx = [chain.joint_names.index(c) for c in cols]
+    np.savetxt(qf, q[:, idx], delimiter=",", header=",".join(cols), comments="")
+    poses = tmp_path / "poses.csv"
+    code, out, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf, "-o", poses], capsys)
+    assert code == 0, err
+    assert "wrote 30 poses" in out
+    rows = list(csv.DictReader(poses.open()))
+    T = np.array([[float(r[f"t{k // 4}{k % 4}"]) for k in range(16)] for r in rows])
+    np.testing.assert_allclose(T.reshape(-1, 4, 4), chain.fk(q).as_matrix(), atol=1e-15)
+    np.testing.assert_array_equal(dk.io.read_poses(poses), T.reshape(-1, 4, 4))  # a pose file
+    qs = tmp_path / "qs.csv"
+    code, out, err = _run(["robot", urdf, "--tip", "tool", "--ik", poses, "-o", qs], capsys)
+    assert code == 0, err
+    sol = list(csv.DictReader(qs.open()))
+    assert len(sol) == 30 and all(r["success"] == "true" for r in sol)
+    qq = np.array([[float(r[n]) for n in chain.joint_names] for r in sol])
+    np.testing.assert_allclose(chain.fk(qq).translation, chain.fk(q).translation, atol=1e-4)
+    # never over an existing output without --force
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", poses, "-o", qs], capsys)
+    assert code == 2 and "exists" in err
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", poses, "-o", qs, "--force"],
+                        capsys)
+    assert code == 0
+
+
+def test_unreachable_and_missing_rows(urdf, tmp_path, capsys):
+    poses = tmp_path / "p.csv"
+    far = "1,0,0,50, 0,1,0,0, 0,0,1,0\n"
+    poses.write_text("# targets\n" + far + "nan,0,0,0, 0,1,0,0, 0,0,1,0\n")
+    qs = tmp_path / "q.csv"
+    code, out, err = _run(["robot", urdf, "--tip", "tool", "--ik", poses, "-o", qs], capsys)
+    assert code == 0, err
+    assert "2 configurations (0 converged, 2 not)" in out
+    rows = list(csv.DictReader(qs.open()))
+    assert rows[0]["success"] == "false" and "not converged" in rows[0]["reason"]
+    assert rows[1]["reason"] == "target has non-finite entries"
+
+
+def test_bad_tables_leave_no_output(urdf, tmp_path, capsys):
+    qf = tmp_path / "q.csv"
+    out = tmp_path / "poses.csv"
+    good = "0.1,0.1,0.1,0.1\n" * 5000
+    for text, match in [(good + "0.1,0.1,0.1\n", "line 5001: 3 values, expected 4"),
+                        ("0.1,0.2\n", "2 values a row, expected 4"),
+                        (good + "0.1,x,0.1,0.1\n", "line 5001"),
+                        ("a,b,c,d\n0,0,0,0\n", "the header has no column"),
+                        ("", "holds no rows"),
+                        ("1" * 70000 + "\n", "longer than")]:
+        qf.write_text(text)
+        code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf, "-o", out], capsys)
+        assert code == 2 and match in err and err.count("\n") == 1, (match, err)
+        assert not out.exists()
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf], capsys)
+    assert code == 2 and "need -o" in err
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", tmp_path / "none.csv", "-o",
+                         out], capsys)
+    assert code == 2 and "cannot read" in err
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaa">]><robot name="&a;"/>', "DOCTYPE"),
+    ('<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
+     '<parent link="a"/><child link="b"/><axis xyz="0 0 0"/></joint></robot>', "zero axis"),
+    ('<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
+     '<parent link="x"/><child link="b"/></joint></robot>', "not defined"),
+    ('<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="fixed">'
+     '<parent link="a"/><child link="b"/><origin xyz="nan 0 0"/></joint></robot>',
+     "non-finite"),
+    ('<robot name="r"><link name="a"/><link name="b"/>'
+     '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/></joint>'
+     '<joint name="j2" type="revolute"><parent link="b"/><child link="a"/></joint></robot>',
+     "cycle"),
+])
+def test_hostile_urdfs_are_one_line_errors(tmp_path, capsys, text, match):
+    p = tmp_path / "bad.urdf"
+    p.write_text(text)
+    code, _, err = _run(["robot", p], capsys)
+    assert code == 2 and match in err and err.count("\n") == 1 and err.startswith("dualkin: ")
+
+
+def test_huge_urdf_is_refused_before_reading(tmp_path, capsys):
+    p = tmp_path / "huge.urdf"
+    with p.open("wb") as fh:
+        fh.truncate(1 << 30)  # sparse
+    code, _, err = _run(["robot", p], capsys)
+    assert code == 2 and "more than the limit" in err
