@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import best_time, table  # noqa: E402
+from _timing import best_time, table
 
-import dualkin as dk  # noqa: E402
+import dualkin as dk
 
 
 def _robots() -> Path:
@@ -114,7 +114,7 @@ def main() -> None:
     rows.append(["fk", "rtb fkine (batched, SE3 objects)", f"{t_rtb_fk * us:.2f}",
                  f"{t_pin_fk * us:.2f}", f"{t_rtb_fk / t_pin_fk:.2f}×", ""])
     print(table(["op", "dualkin backend", "µs", "Pinocchio loop µs", "ratio", "target"], rows))
-    print(f"\n## One configuration (µs per call)\n")
+    print("\n## One configuration (µs per call)\n")
     rows = []
     for key, ref, name in (("one", t_pin_one, "fk"), ("one_jac", t_pin_one_jac, "jacobian")):
         for backend, target in (("numba", "≤ 6×"), ("numpy", "≤ 100×")):

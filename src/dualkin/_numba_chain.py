@@ -17,8 +17,8 @@ from typing import Any
 import numba
 import numpy as np
 
+from . import _chain_kernels as CK
 from . import _kernels as K
-from .kinematics import chain_fk
 
 __all__ = ["fk", "ik", "jacobian"]
 
@@ -37,8 +37,8 @@ def _pick(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
     return c
 
 
-_forward: Any = _jit(chain_fk.forward_one)
-_columns: Any = _jit(chain_fk.columns_one)
+_forward: Any = _jit(CK.forward_one)
+_columns: Any = _jit(CK.columns_one)
 
 
 @_jit

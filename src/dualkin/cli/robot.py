@@ -240,7 +240,6 @@ def _cmd_robot(ns: argparse.Namespace) -> int:
 
 
 def _stream_fk(chain: Any, path: str, w: Any) -> int:
-    from .._text import printable
 
     n = 0
     order: np.ndarray | None = None
