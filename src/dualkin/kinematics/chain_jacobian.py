@@ -219,6 +219,17 @@ class Singularity:
                 else:
                     text = f"translation along ({_fmt(v / np.linalg.norm(v))})"
                 lines.append(f"  lost twist {i + 1}: {text}")
+                f = np.asarray(self.wrenches.real[idx][i])
+                mo = np.asarray(self.wrenches.dual[idx][i])
+                nf = float(np.linalg.norm(f))
+                if nf > 1e-9:
+                    text = (f"a force along the line through ({_fmt(np.cross(f, mo) / nf**2)}) "
+                            f"along ({_fmt(f / nf)})")
+                    pitch = float(f @ mo) / nf**2
+                    text += f", with moment pitch {pitch:.4g}" if abs(pitch) > 1e-9 else ""
+                else:
+                    text = f"a pure moment about ({_fmt(mo / np.linalg.norm(mo))})"
+                lines.append(f"  resisted without effort: {text}")
             if k:
                 lines.append(f"  smallest singular values: {_fmt(sv[idx][rank[idx]:])}")
             if len(lines) > 200:
