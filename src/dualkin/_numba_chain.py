@@ -72,12 +72,41 @@ def _args(chain: Any) -> tuple[Any, ...]:
     return a
 
 
+_ENTRY: dict[str, Any] = {}
+
+
+def _canonical(q: np.ndarray) -> np.ndarray:
+    """q as a C-contiguous writable float64 array (a copy only when it is not one)."""
+    f = q.flags
+    if q.dtype == np.float64 and f.c_contiguous and f.writeable:
+        return q
+    return np.array(q, dtype=np.float64, order="C")
+
+
+def _call(kernel: Any, name: str, *args: Any) -> None:
+    """Call a kernel through its compiled entry point once its one signature is known.
+
+    The arguments always have the same types (C-contiguous writable float64 inputs and
+    outputs, the chain's read-only arrays), so after the first call (which compiles or loads
+    the cache) the dispatcher's type resolution is skipped: ~1 µs of a single call.
+    """
+    ep = _ENTRY.get(name)
+    if ep is None:
+        kernel(*args)
+        sig = tuple(numba.typeof(a) for a in args)
+        over = kernel.overloads.get(sig)
+        if over is not None:
+            _ENTRY[name] = over.entry_point
+        return
+    ep(*args)
+
+
 def fk(chain: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(Q (B, 3, 3), p (B, 3)) of a flat batch of configurations."""
     B = q.shape[0]
     Q = np.empty((B, 3, 3))
     p = np.empty((B, 3))
-    _fk_batch(np.ascontiguousarray(q), *_args(chain), Q, p)
+    _call(_fk_batch, "fk", _canonical(q), *_args(chain), Q, p)
     return Q, p
 
 
@@ -86,7 +115,8 @@ def jacobian(chain: Any, q: np.ndarray, frame: int) -> tuple[np.ndarray, np.ndar
     B = q.shape[0]
     Jw = np.empty((B, chain.dof, 3))
     Jv = np.empty((B, chain.dof, 3))
-    _jac_batch(np.ascontiguousarray(q), *_args(chain), frame, Jw, Jv)
+    _call(_jac_batch, "jac", _canonical(q), *_args(chain), int(frame),
+          Jw, Jv)
     return Jw, Jv
 
 

@@ -35,6 +35,7 @@ __all__ = ["Chain"]
 
 _KINDS = ("revolute", "continuous", "prismatic")
 _FRAMES = ("spatial", "body", "hybrid")
+_NUMBA: list[Any] = []  # the module of compiled kernels, once loaded
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
@@ -357,7 +358,7 @@ class Chain:
 
     # ---------------------------------------------------------------- internals
     def _q(self, q: Any, where: str) -> tuple[np.ndarray, tuple[int, ...]]:
-        a = np.asarray(q)
+        a = q if type(q) is np.ndarray else np.asarray(q)
         if a.dtype.kind not in "fiub":
             raise TypeError(f"{where}: q must be a real array, got dtype {a.dtype}")
         a = a.astype(np.float64, copy=False)
@@ -388,8 +389,10 @@ class Chain:
     def _numba(self) -> Any:  # the compiled kernels (imports numba: that backend only)
         if get_backend() != "numba":
             return None
-        from .. import _numba_chain
-        return _numba_chain
+        if not _NUMBA:
+            from .. import _numba_chain
+            _NUMBA.append(_numba_chain)
+        return _NUMBA[0]
 
     # ------------------------------------------------------------- kinematics
     def fk(self, q: Any, *, links: bool = False) -> Displacement:
