@@ -98,8 +98,10 @@ from .kinematics import (
     ChainJacobian,
     Displacement,
     DualQuaternion,
+    FrameGraph,
     IKResult,
     InstantaneousScrew,
+    MotionJet,
     Screw,
     ScrewInterpolator,
     Singularity,
@@ -115,6 +117,7 @@ from .kinematics import (
     invert_covariance,
     left_jacobian,
     left_jacobian_inv,
+    planar_invariants,
     point_acceleration,
     point_velocity,
     right_jacobian,
@@ -130,15 +133,16 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str) -> object:
-    # Imported on first use: the file readers and writers (``dk.io``), the batch runner
-    # (``dk.batch_axes``, ``dk.BatchTable``), the demo data and the figures pull in pathlib,
-    # csv, json, hashlib … which the maths does not need (``import dualkin`` stays light).
+    # Imported on first use: the file readers and writers (``dk.io``), the study runner
+    # (``dk.study``, ``dk.batch_axes``, ``dk.BatchTable``), the demo data and the figures pull
+    # in pathlib, csv, json, hashlib … which the maths does not need (``import dualkin`` stays
+    # light).  ``dk.batch`` is the deprecated module of the study runner.
     import importlib
 
-    if name in ("io", "batch", "demo", "plot"):
+    if name in ("io", "batch", "demo", "plot", "study"):
         return importlib.import_module(f".{name}", __name__)
     if name in ("batch_axes", "BatchTable"):
-        return getattr(importlib.import_module(".batch", __name__), name)
+        return getattr(importlib.import_module(".study", __name__), name)
     raise AttributeError(f"module 'dualkin' has no attribute {name!r}")
 
 __all__ = [
@@ -164,6 +168,7 @@ __all__ = [
     "DualTensor",
     "DualVector",
     "DualkinError",
+    "FrameGraph",
     "HandEyeResult",
     "HelicalAxes",
     "IKResult",
@@ -172,6 +177,7 @@ __all__ = [
     "LabelNotFoundError",
     "LoopClosureWarning",
     "MeanAxis",
+    "MotionJet",
     "NotConvergedError",
     "NotOrthogonalError",
     "PoseFit",
@@ -222,6 +228,7 @@ __all__ = [
     "marker_spread",
     "mean_axis",
     "mean_axis_uncertainty",
+    "planar_invariants",
     "point_acceleration",
     "point_velocity",
     "reciprocal_basis",

@@ -12,9 +12,11 @@ from .covariance import compose_covariance, invert_covariance
 from .derivatives import derivative_weights, twists_from_displacements
 from .displacement import DEFAULT_TOL, Displacement, sclerp
 from .dualquat import DualQuaternion
+from .frames import FrameGraph, FrameGraphError
 from .ik import IKResult
 from .interpolate import ScrewInterpolator
 from .jacobians import left_jacobian, left_jacobian_inv, right_jacobian, right_jacobian_inv
+from .jet import IsaMotion, MotionJet
 from .motion import (
     acceleration_tensor,
     acceleration_tensor_from_velocity,
@@ -29,6 +31,7 @@ from .motion import (
     spatial_twist,
     velocity_tensor,
 )
+from .planar import PlanarInvariants, planar_invariants
 from .screw import InstantaneousScrew, Screw
 
 __all__ = [
@@ -37,8 +40,13 @@ __all__ = [
     "ChainJacobian",
     "Displacement",
     "DualQuaternion",
+    "FrameGraph",
+    "FrameGraphError",
     "IKResult",
     "InstantaneousScrew",
+    "IsaMotion",
+    "MotionJet",
+    "PlanarInvariants",
     "Screw",
     "ScrewInterpolator",
     "Singularity",
@@ -54,6 +62,7 @@ __all__ = [
     "invert_covariance",
     "left_jacobian",
     "left_jacobian_inv",
+    "planar_invariants",
     "point_acceleration",
     "point_velocity",
     "right_jacobian",
