@@ -27,6 +27,7 @@ import glob
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -76,44 +77,72 @@ def main() -> None:
             pin.forwardKinematics(model, data, x)
             pin.updateFramePlacement(model, data, fid)
 
+    def pin_frames() -> None:  # every frame's placement (the usual call for a frame pose)
+        for x in qp:
+            pin.framesForwardKinematics(model, data, x)
+
     def pin_jac() -> None:
         for x in qp:
             pin.computeFrameJacobian(model, data, x, fid, pin.LOCAL_WORLD_ALIGNED)
 
     robot = rtb.models.Panda()
     rtb_q = np.clip(q, robot.qlim[0], robot.qlim[1])
-    t_pin_fk = best_time(pin_fk, rep) / args.n
-    t_pin_jac = best_time(pin_jac, rep) / args.n
-    t_rtb_fk = best_time(lambda: robot.fkine(rtb_q), max(1, rep // 2)) / args.n
     x0 = qp[0]
-    t_pin_one = best_time(lambda: (pin.forwardKinematics(model, data, x0),
-                                   pin.updateFramePlacement(model, data, fid)), rep)
-    t_pin_one_jac = best_time(lambda: pin.computeFrameJacobian(
-        model, data, x0, fid, pin.LOCAL_WORLD_ALIGNED), rep)
-    res: dict[str, dict[str, float]] = {}
+
+    def dk_call(backend: str, fn: Any) -> Any:
+        def run() -> None:
+            dk.set_backend(backend)
+            fn()
+        return run
+
+    contenders: dict[str, Any] = {
+        "pin_fk": pin_fk, "pin_frames": pin_frames, "pin_jac": pin_jac,
+        "pin_one": lambda: (pin.forwardKinematics(model, data, x0),
+                            pin.updateFramePlacement(model, data, fid)),
+        "pin_one_jac": lambda: pin.computeFrameJacobian(model, data, x0, fid,
+                                                        pin.LOCAL_WORLD_ALIGNED),
+        "rtb_fk": lambda: robot.fkine(rtb_q),
+    }
     for backend in ("numpy", "numba"):
         dk.set_backend(backend)
         chain.fk(q[:10])
         chain.jacobian(q[:10], "hybrid")
-        res[backend] = {
-            "fk": best_time(lambda: chain.fk(q), rep) / args.n,
-            "jac": best_time(lambda: chain.jacobian(q, "hybrid"), rep) / args.n,
-            "one": best_time(lambda: chain.fk(q[0]), rep),
-            "one_jac": best_time(lambda: chain.jacobian(q[0], "hybrid"), rep),
-        }
+        chain.fk(q[0])
+        chain.jacobian(q[0], "hybrid")
+        contenders[f"{backend}_fk"] = dk_call(backend, lambda: chain.fk(q))
+        contenders[f"{backend}_jac"] = dk_call(backend, lambda: chain.jacobian(q, "hybrid"))
+        contenders[f"{backend}_one"] = dk_call(backend, lambda: chain.fk(q[0]))
+        contenders[f"{backend}_one_jac"] = dk_call(backend, lambda: chain.jacobian(q[0],
+                                                                                  "hybrid"))
+    best = {k: np.inf for k in contenders}
+    for _ in range(rep):  # interleaved rounds: the machine's load hits every contender alike
+        for k, fn in contenders.items():
+            best[k] = min(best[k], best_time(fn, 1, min_time=0.05))
+    per = {k: v / (args.n if not k.endswith(("one", "one_jac")) else 1) for k, v in best.items()}
+    t_pin_fk, t_pin_jac, t_rtb_fk = per["pin_fk"], per["pin_jac"], per["rtb_fk"]
+    t_pin_one, t_pin_one_jac = per["pin_one"], per["pin_one_jac"]
+    res = {b: {"fk": per[f"{b}_fk"], "jac": per[f"{b}_jac"], "one": per[f"{b}_one"],
+               "one_jac": per[f"{b}_one_jac"]} for b in ("numpy", "numba")}
     dk.set_backend("numpy")
     us = 1e6
+    t_pin_frames = per["pin_frames"]
     print(f"## FK and Jacobian, Panda, N = {args.n} (µs per configuration)\n")
+    print("Pinocchio loops: FK = `forwardKinematics` + `updateFramePlacement` (the tip frame "
+          "only), or `framesForwardKinematics` (every frame); Jacobian = "
+          "`computeFrameJacobian` (it runs the FK).\n")
     rows = []
     for name, key, ref, target in (("fk", "fk", t_pin_fk, (0.6, 0.3)),
                                    ("jacobian", "jac", t_pin_jac, (1.0, 0.5))):
         for i, backend in enumerate(("numpy", "numba")):
             t = res[backend][key]
+            alt = (f"{t_pin_frames * us:.2f} ({t / t_pin_frames:.2f}×)" if name == "fk"
+                   else "")
             rows.append([name, backend, f"{t * us:.2f}", f"{ref * us:.2f}",
-                         f"**{t / ref:.2f}×**", f"≤ {target[i]}×"])
+                         f"**{t / ref:.2f}×**", alt, f"≤ {target[i]}×"])
     rows.append(["fk", "rtb fkine (batched, SE3 objects)", f"{t_rtb_fk * us:.2f}",
-                 f"{t_pin_fk * us:.2f}", f"{t_rtb_fk / t_pin_fk:.2f}×", ""])
-    print(table(["op", "dualkin backend", "µs", "Pinocchio loop µs", "ratio", "target"], rows))
+                 f"{t_pin_fk * us:.2f}", f"{t_rtb_fk / t_pin_fk:.2f}×", "", ""])
+    print(table(["op", "dualkin backend", "µs", "Pinocchio loop µs", "ratio",
+                 "framesForwardKinematics loop µs (ratio)", "target"], rows))
     print("\n## One configuration (µs per call)\n")
     rows = []
     for key, ref, name in (("one", t_pin_one, "fk"), ("one_jac", t_pin_one_jac, "jacobian")):

@@ -84,13 +84,16 @@ def forward(chain: Any, q2: np.ndarray, *, joints: bool = False, links: bool = F
 
     for j in range(m):
         Pj = P[j]
+        need_w = joints or not rev[j]  # the axis: for the Jacobian or a slide
         if first:
             p += Xp[j][:, None]
-            w[...] = Xa[j][:, None]
+            if need_w:
+                w[...] = Xa[j][:, None]
         else:
             _mv(Q, Xp[j], w, tv)
             p += w
-            _mv(Q, Xa[j], w, tv)
+            if need_w:
+                _mv(Q, Xa[j], w, tv)
         if rev[j]:
             np.multiply(Pj[:, 3:6, None], s[j], out=M)
             np.multiply(Pj[:, 6:9, None], c1[j], out=T)
