@@ -420,6 +420,9 @@ class Chain:
             Q, p = nb.fk(self, q2)
         elif q2.shape[0] <= chain_fk.SMALL:
             Q, p = chain_fk.small_batch(self, q2, None)
+        elif q2.shape[0] <= chain_fk.CHUNK:  # one chunk: its arrays as views, batch first
+            _, _, Qc, pc = chain_fk.forward(self, q2)
+            Q, p = Qc.transpose(2, 0, 1), pc.T
         else:
             Q, p = np.empty((len(q2), 3, 3)), np.empty((len(q2), 3))
             C = chain_fk.CHUNK

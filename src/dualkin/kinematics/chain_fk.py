@@ -165,8 +165,8 @@ def columns(chain: Any, q2: np.ndarray, frame: str) -> tuple[np.ndarray, ...]:
                 dst[:, a] += tmp
         w, v = wb, vb
     w, v = chain._aggregate(w, True), chain._aggregate(v, True)  # (n, 3, B)
-    return (np.ascontiguousarray(w.transpose(2, 0, 1)), np.ascontiguousarray(v.transpose(2, 0, 1)),
-            np.ascontiguousarray(Q.transpose(2, 0, 1)), np.ascontiguousarray(p.T))
+    # views, batch axis first (no copy: the dual objects take strided arrays as they are)
+    return w.transpose(2, 0, 1), v.transpose(2, 0, 1), Q.transpose(2, 0, 1), p.T
 
 
 def _lists(chain: Any) -> tuple[Any, ...]:
