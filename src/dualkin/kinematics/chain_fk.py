@@ -12,6 +12,7 @@ contiguous operands (no small matrix products per element).  The compiled kernel
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -25,6 +26,22 @@ SMALL = 4
 
 #: Configurations per chunk of the whole-array path (its temporaries stay in the caches).
 CHUNK = 4096
+
+
+_POOL = threading.local()
+
+
+def _work(name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """A work buffer of this thread, reused from call to call (fresh arrays of a few hundred
+    kB are mapped anew by the allocator each time, and their page faults cost more than the
+    arithmetic).  Never returned to the caller."""
+    pool = getattr(_POOL, "d", None)
+    if pool is None or len(pool) > 64:
+        pool = _POOL.d = {}
+    a = pool.get((name, shape))
+    if a is None:
+        a = pool[(name, shape)] = np.empty(shape)
+    return a
 
 
 def _mv(Q: np.ndarray, x: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
@@ -58,27 +75,32 @@ def forward(chain: Any, q2: np.ndarray, *, joints: bool = False, links: bool = F
 
     ``W``, ``PJ`` (m, 3, B): each moving joint's axis in the base frame and its frame's
     origin (with ``joints``, else None); ``Q`` (3, 3, B), ``p`` (3, B): the tip; ``LQ``,
-    ``LP``: lists of the child-link frames (with ``links``).  Every step writes into a few
-    buffers allocated once (fresh temporaries of this size cost page faults).
+    ``LP``: lists of the child-link frames (with ``links``).  Every step writes into work
+    buffers of this thread (:func:`_work`); only the results are fresh arrays.
     """
     B = q2.shape[0]
-    th = q2[:, chain._src] * chain._mult
-    if offsets:
-        th = th + chain._off
-    th = np.ascontiguousarray(th.T)  # (m, B)
-    s, c1 = _half_angle(th, np.tan)
     m = len(chain._XQ)
+    th, s, c1, t = (_work(k, (m, B)) for k in ("th", "s", "c1", "t"))
+    for j in range(m):  # θⱼ = mult qₖ + off, batch last
+        th[j] = q2[:, chain._src[j]]
+    th *= chain._mult[:, None]
+    if offsets:
+        th += chain._off[:, None]
+    # (sin θ, 1 − cos θ) as _half_angle (and forward_one) compute them, in place
+    np.multiply(th, 0.5, out=t)
+    np.tan(t, out=t)
+    np.multiply(t, t, out=s)
+    s += 1.0
+    np.divide(2.0, s, out=s)
+    s *= t
+    np.multiply(t, s, out=c1)
     W = np.empty((m, 3, B)) if joints else None
     PJ = np.empty((m, 3, B)) if joints else None
     LQ: list[np.ndarray] = []
     LP: list[np.ndarray] = []
-    Q = np.empty((3, 3, B))
-    Qn = np.empty((3, 3, B))
-    M = np.empty((3, 3, B))
-    T = np.empty((3, 3, B))
-    p = np.zeros((3, B))
-    tv = np.empty((3, B))
-    w = np.empty((3, B))
+    Q, Qn, M, T = (_work(k, (3, 3, B)) for k in ("Q", "Qn", "M", "T"))
+    p, tv, w = (_work(k, (3, B)) for k in ("p", "tv", "w"))
+    p[...] = 0.0
     first = True
     P, Xp, Xa, rev = chain._P, chain._Xp, chain._Xa, chain._rev
 
@@ -122,11 +144,12 @@ def forward(chain: Any, q2: np.ndarray, *, joints: bool = False, links: bool = F
             _mv(Q, chain._L[1][j], w, tv)
             LP.append(p + w)
     _mv(Q, chain._tipp, w, tv)
-    p += w
-    _mm(Q, chain._tipQ[:, :, None], Qn, T)
+    p_out = p + w  # the results are fresh arrays (the work buffers are reused)
+    Q_out = np.empty((3, 3, B))
+    _mm(Q, chain._tipQ[:, :, None], Q_out, T)
     if links:
-        return W, PJ, Qn, p, LQ, LP
-    return W, PJ, Qn, p
+        return W, PJ, Q_out, p_out, LQ, LP
+    return W, PJ, Q_out, p_out
 
 
 def _cross_into(a: np.ndarray, b: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
@@ -143,7 +166,7 @@ def columns(chain: Any, q2: np.ndarray, frame: str) -> tuple[np.ndarray, ...]:
     m, B = W.shape[0], W.shape[2]
     rev = chain._rev
     v = np.empty((m, 3, B))
-    tmp = np.empty((m, B))
+    tmp = _work("cross", (m, B))
     if frame == "spatial":
         _cross_into(PJ, W, v, tmp)
     else:
