@@ -518,10 +518,11 @@ def test_every_command_has_typed_options_matching_its_parser() -> None:
     import dataclasses
 
     from dualkin import cli
-    from dualkin.cli import axes, batch, demo, handeye, info, screw
+    from dualkin.cli import axes, batch, demo, handeye, info, robot, screw
 
     classes = {"info": info.InfoArgs, "screw": screw.ScrewArgs, "axes": axes.AxesArgs,
-               "batch": batch.BatchArgs, "handeye": handeye.HandEyeArgs, "demo": demo.DemoArgs}
+               "batch": batch.BatchArgs, "handeye": handeye.HandEyeArgs, "demo": demo.DemoArgs,
+               "robot": robot.RobotArgs}
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert set(sub.choices) == set(classes)
