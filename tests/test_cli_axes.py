@@ -180,11 +180,12 @@ def test_axes_tables(axes_result, name: str) -> None:
         if c.dtype.kind == "f":
             c = np.where(np.isfinite(c), c, np.nan)
         np.testing.assert_array_equal(c, jcols[k], err_msg=k)
-    # frames and times: both count the file's frames
-    np.testing.assert_array_equal(cols["frame"], res.first_frame + np.arange(n))
-    first = res.first_frame
+    # frames and times: both count the file's frames (its numbers: first_frame + 1 + row)
+    np.testing.assert_array_equal(cols["frame"], res.first_frame + 1 + np.arange(n))
+    first = res.first_frame + 1
     assert np.all((cols["start_frame"] >= first) & (cols["start_frame"] < first + n))
-    np.testing.assert_allclose(cols["time"], cols["frame"] / res.rate, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(cols["time"], (cols["frame"] - 1) / res.rate, rtol=1e-9,
+                               atol=1e-9)
     # the valid frames are finite and consistent
     valid = cols["valid"]
     assert valid.any()
@@ -259,13 +260,36 @@ def test_axes_synthetic_without_reference_and_json(capsys, sim: Path, tmp_path: 
     assert meta["reference"] is None and header == FHA_COLUMNS_LAB
 
 
-def test_axes_no_valid_axis_is_not_an_error(capsys, sim: Path, tmp_path: Path) -> None:
+def test_axes_no_valid_axis_exits_1_with_the_reason(capsys, sim: Path, tmp_path: Path) -> None:
+    """No valid axis: the report and the table are written (they show why), the exit status
+    is 1 and stderr says why in one line."""
     out = tmp_path / "none.csv"
     r = _run(capsys, ["axes", sim, *SIM_AXES, "--min-angle", "179", "-o", out])
-    assert r.code == 0, r.err
+    assert r.code == 1, r.err
     assert "no valid axis" in r.out and "mean axis" not in r.out
+    assert re.fullmatch(r"dualkin: no valid axis: the rotation from the reference pose never "
+                        r"reaches --min-angle 179 deg \(largest [0-9.]+ deg\)\n", r.err), r.err
     _, cols = _read_csv_table(out)
     assert not cols["valid"].any()
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--kind", "isa", "--min-speed", "1e6"])
+    assert r.code == 1 and "never reaches --min-speed 1e+06 deg/s" in r.err, r.err
+
+
+def test_several_plots_are_each_written(capsys, sim: Path, tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    pytest.importorskip("plotly")
+    png, page = tmp_path / "a.png", tmp_path / "a.html"
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--plot", png,
+                      "--plot", page])
+    assert r.code == 0, r.err
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert page.read_text(encoding="utf-8").lstrip().lower().startswith("<!doctype html>")
+    assert f"wrote {png}" in r.out and f"wrote {page}" in r.out
+    # the same file twice is refused before any work
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--plot", tmp_path / "b.png", "--plot",
+                      tmp_path / "b.png"])
+    _assert_one_line_error(r, "same file")
+    assert not (tmp_path / "b.png").exists()
 
 
 def test_label_not_found_names_closest(capsys, sim: Path) -> None:
@@ -317,7 +341,8 @@ def test_shared_markers(capsys, sim: Path) -> None:
 
 
 @pytest.mark.parametrize("argv", [
-    ["--start", "50", "--stop", "51"],
+    ["--start", "50", "--stop", "50"],
+    ["--start", "60", "--stop", "50"],
     ["--reference-frame", "100000"],
     ["--kind", "isa", "--smoothing", "-1"],
 ])
@@ -370,7 +395,7 @@ def test_robust_mean_leaves_out_and_flags_outliers(capsys, sim: Path, tmp_path: 
     assert r1.code == 0 and r2.code == 0, (r1.err, r2.err)
     a, b = (json.loads(p.read_text()) for p in (plain, robust))
     flagged = [row["frame"] for row in b["rows"] if row["outlier"]]
-    assert set(range(60, 66)) <= set(flagged), flagged
+    assert set(range(61, 67)) <= set(flagged), flagged  # rows 60-65 are the file's 61-66
     assert not any(row["outlier"] for row in a["rows"])
     n_out = int(re.search(r"outliers\s+(\d+) axes left out", r2.out).group(1))
     assert n_out == len(flagged)
@@ -405,7 +430,7 @@ def test_a_displaced_marker_is_flagged_by_the_fit_residual(capsys, sim: Path,
     meta, header, cols = _read_json_table(out)
     assert header == FHA_COLUMNS
     flagged = cols["frame"][cols["residual_flag"]]
-    assert flagged.tolist() == list(range(30, 54))
+    assert flagged.tolist() == list(range(31, 55))  # rows 30-53: the file's frames 31-54
     res = meta["fit_residual"]
     assert res["factor"] == 5 and res["flagged_frames"] == 24
     assert np.all(cols["segment_rms"][30:54] > 5 * res["segment_median"])
@@ -420,32 +445,34 @@ def test_a_displaced_marker_is_flagged_by_the_fit_residual(capsys, sim: Path,
 
 
 def test_frame_numbers_are_the_files_after_start(capsys, sim: Path, tmp_path: Path) -> None:
-    """--start 30: the frame column and the report count the file's frames, like time."""
+    """--start 31 (the file's Frame 31, row 30): the frame column and the report count the
+    file's frames (1 to 120 in this file), like time."""
     out = tmp_path / "axes.csv"
-    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "30", "-o", out])
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "31", "-o", out])
     assert r.code == 0, r.err
     _, cols = _read_csv_table(out)
-    np.testing.assert_array_equal(cols["frame"], np.arange(30, 120))
-    np.testing.assert_array_equal(cols["start_frame"], 30)
-    np.testing.assert_allclose(cols["time"], cols["frame"] / 100.0, rtol=1e-12)
-    assert "reference segment at frame 30," in r.out
+    np.testing.assert_array_equal(cols["frame"], np.arange(31, 121))
+    np.testing.assert_array_equal(cols["start_frame"], 31)
+    np.testing.assert_allclose(cols["time"], (cols["frame"] - 1) / 100.0, rtol=1e-12)
+    assert "reference segment at frame 31," in r.out
     assert "90 frames at 100 Hz" in r.out
 
 
 def test_moved_reference_frame_is_said_in_the_first_lines(capsys, sim: Path,
                                                           tmp_path: Path) -> None:
-    """ForearmR2 is missing in frames 50-69: --reference-frame 45 (file frame 55) moves to
-    the next complete frame, 70, and the report says so before the counts."""
+    """ForearmR2 is missing in rows 50-69 (the file's frames 51-70): --reference-frame 56 moves
+    to the next complete frame, 71, and the report says so before the counts."""
     out = tmp_path / "axes.json"
-    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "10",
-                      "--reference-frame", "45", "-o", out])
+    r = _run(capsys, ["axes", sim, *SIM_AXES, "--bootstrap", "0", "--start", "11",
+                      "--reference-frame", "56", "-o", out])
     assert r.code == 0, r.err
     lines = r.out.splitlines()
-    note = ("reference frame: frame 55 (--reference-frame 45) has no complete marker set; "
-            "using frame 70, the next complete one")
+    note = ("reference frame: frame 56 has no complete marker set; using frame 71, the next "
+            "complete one")
     assert note in lines[:5], lines[:6]
-    assert "reference segment at frame 70," in r.out
-    assert _read_json_table(out)[0]["reference_frame"] == 70
+    assert "reference segment at frame 71," in r.out
+    meta = _read_json_table(out)[0]
+    assert meta["reference_frame"] == 71 and meta["first_frame"] == 11
 
 
 def test_a_pattern_without_exact_match_is_matched_ignoring_case(capsys, sim: Path) -> None:
