@@ -12,7 +12,7 @@ pytest.importorskip("matplotlib")
 
 
 def test_figure_draws_links_axes_and_tip():
-    from dualkin.plot_chain import chain
+    from dualkin.plot import chain
 
     arm = dk.Chain.from_urdf(SKEWED, tip="tool")
     fig = chain(arm, np.zeros((2, 4)))
@@ -29,7 +29,7 @@ def test_figure_draws_links_axes_and_tip():
 
 def test_html_view():
     pytest.importorskip("plotly")
-    from dualkin.plot_chain import chain
+    from dualkin.plot import chain
 
     page = chain(dk.Chain.from_urdf(SKEWED, tip="tool"), np.zeros(4), html=True)
     assert "plotly" in page.lower() and "joint axes" in page

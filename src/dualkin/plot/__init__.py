@@ -30,11 +30,15 @@ from __future__ import annotations
 
 from ._common import figure_png, save_figure
 from .axes import axes_figure, helical_axes_figure, plot_axes_3d, plot_axis_timeseries
+from .chain import chain, chain_figure, chain_html
 from .html import axes_html
 
 __all__ = [
     "axes_figure",
     "axes_html",
+    "chain",
+    "chain_figure",
+    "chain_html",
     "figure_png",
     "helical_axes_figure",
     "plot_axes_3d",

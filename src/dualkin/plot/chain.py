@@ -1,9 +1,8 @@
 """Figures of serial chains: the arm as its joint axes (lines) and links.
 
-``chain_figure(robot, q)`` draws with matplotlib, ``chain_html(robot, q)`` writes an
-interactive page with plotly; ``chain(robot, q, html=False)`` is either. (A module of its
-own while ``dualkin.plot`` becomes a package; it joins it as ``dk.plot.chain`` there.)
-matplotlib and plotly are imported inside the functions.
+``dk.plot.chain(robot, q)`` draws with matplotlib, ``dk.plot.chain(robot, q, html=True)``
+(or :func:`chain_html`) writes an interactive page with plotly. matplotlib and plotly are
+imported inside the functions.
 """
 
 from __future__ import annotations
@@ -49,7 +48,7 @@ def chain_figure(robot: Any, q: Any, *, title: str | None = None, figsize: tuple
     Examples
     --------
     >>> import numpy as np, dualkin as dk
-    >>> from dualkin.plot_chain import chain_figure
+    >>> from dualkin.plot import chain_figure
     >>> arm = dk.Chain.from_dh([[0, 0.3, 0, np.pi / 2], [0, 0, 0.4, 0], [0, 0, 0.3, 0]])
     >>> fig = chain_figure(arm, np.array([[0.0, 0.3, -0.5], [0.5, 0.8, -1.0]]))
     >>> len(fig.axes)
@@ -90,7 +89,7 @@ def chain_html(robot: Any, q: Any, *, title: str | None = None) -> str:
     Examples
     --------
     >>> import numpy as np, dualkin as dk
-    >>> from dualkin.plot_chain import chain_html
+    >>> from dualkin.plot import chain_html
     >>> page = chain_html(dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]]), [0.3, 0.5])
     >>> page.lstrip().lower().startswith("<html") or "<!doctype html>" in page.lower()
     True
@@ -131,8 +130,7 @@ def chain(robot: Any, q: Any, *, html: bool = False, title: str | None = None) -
     Examples
     --------
     >>> import numpy as np, dualkin as dk
-    >>> from dualkin.plot_chain import chain
-    >>> type(chain(dk.Chain.from_dh([[0, 0, 1, 0]]), [0.2])).__name__
+    >>> type(dk.plot.chain(dk.Chain.from_dh([[0, 0, 1, 0]]), [0.2])).__name__
     'Figure'
     """
     return chain_html(robot, q, title=title) if html else chain_figure(robot, q, title=title)
