@@ -62,6 +62,7 @@ from .biomech import (
     segment_poses,
 )
 from .errors import (
+    ChainError,
     DataFileError,
     DataWarning,
     DegenerateBasisError,
@@ -73,6 +74,7 @@ from .errors import (
     LoopClosureWarning,
     NotConvergedError,
     NotOrthogonalError,
+    URDFError,
     ZeroDivisorError,
 )
 from .estimate import (
@@ -92,13 +94,17 @@ from .estimate import (
 )
 from .kinematics import (
     DEFAULT_TOL,
+    Chain,
+    ChainJacobian,
     Displacement,
     DualQuaternion,
     FrameGraph,
+    IKResult,
     InstantaneousScrew,
     MotionJet,
     Screw,
     ScrewInterpolator,
+    Singularity,
     acceleration_tensor,
     acceleration_tensor_from_velocity,
     body_to_spatial,
@@ -145,6 +151,9 @@ __all__ = [
     "AxesAnalysis",
     "AxisUncertainty",
     "BatchTable",
+    "Chain",
+    "ChainError",
+    "ChainJacobian",
     "DataFileError",
     "DataWarning",
     "DegenerateBasisError",
@@ -161,6 +170,7 @@ __all__ = [
     "FrameGraph",
     "HandEyeResult",
     "HelicalAxes",
+    "IKResult",
     "InstantaneousHelicalAxes",
     "InstantaneousScrew",
     "LabelNotFoundError",
@@ -174,6 +184,8 @@ __all__ = [
     "RelativePoses",
     "Screw",
     "ScrewInterpolator",
+    "Singularity",
+    "URDFError",
     "ZeroDivisorError",
     "__version__",
     "acceleration_tensor",

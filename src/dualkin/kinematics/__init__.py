@@ -6,11 +6,14 @@ Imports only :mod:`dualkin.algebra` and the private helpers at the package root.
 
 from __future__ import annotations
 
+from .chain import Chain
+from .chain_jacobian import ChainJacobian, Singularity
 from .covariance import compose_covariance, invert_covariance
 from .derivatives import derivative_weights, twists_from_displacements
 from .displacement import DEFAULT_TOL, Displacement, sclerp
 from .dualquat import DualQuaternion
 from .frames import FrameGraph, FrameGraphError
+from .ik import IKResult
 from .interpolate import ScrewInterpolator
 from .jacobians import left_jacobian, left_jacobian_inv, right_jacobian, right_jacobian_inv
 from .jet import IsaMotion, MotionJet
@@ -33,16 +36,20 @@ from .screw import InstantaneousScrew, Screw
 
 __all__ = [
     "DEFAULT_TOL",
+    "Chain",
+    "ChainJacobian",
     "Displacement",
     "DualQuaternion",
     "FrameGraph",
     "FrameGraphError",
+    "IKResult",
     "InstantaneousScrew",
     "IsaMotion",
     "MotionJet",
     "PlanarInvariants",
     "Screw",
     "ScrewInterpolator",
+    "Singularity",
     "acceleration_tensor",
     "acceleration_tensor_from_velocity",
     "body_to_spatial",
