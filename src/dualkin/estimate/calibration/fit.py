@@ -1,0 +1,450 @@
+"""calibrate_chain: the joint lines, base and tool of a serial chain from measured poses or points.
+
+Gauss–Newton on the error model of :mod:`.model`, weighted by the measurement noise
+(given, or estimated by variance components), with a minimum-norm step in scaled
+coordinates: the parameters the data cannot separate (the base against a common motion of
+every joint line and the tool) are fixed by letting the base absorb them, so the joint
+lines stay as close to the nominal ones as the data allow.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any, Literal
+
+import numpy as np
+
+from ...algebra.vector import DualVector
+from ...errors import DegenerateMotionWarning, NotConvergedError
+from ...kinematics.displacement import Displacement
+from .model import State, adjoint, commuting_complement, point_rows, pose_effects, products
+from .result import ChainCalibration, Identifiability, observability
+
+Kind = Literal["pose", "position", "camera"]
+
+#: Relative singular value below which a combination of parameters is not determined
+#: by the stations (in the noise-weighted, scaled identification Jacobian).
+IDENTIFIABILITY_RCOND = 1e-8
+#: Cost of the base in the minimum-norm gauge (a base change costs 1/BASE_GAUGE² of a joint
+#: or tool change of the same size, so the base absorbs the common motion).
+BASE_GAUGE = 1e3
+#: χ² quantile (99.9 %) per residual dimension used by ``robust=True``.
+_CHI2_999 = {3: 16.266, 6: 22.458}
+
+
+def _as_poses(x: Any, where: str) -> Displacement:
+    if isinstance(x, Displacement):
+        return x
+    a = np.asarray(x, dtype=float)
+    if a.ndim < 2 or a.shape[-2:] != (4, 4):
+        raise ValueError(f"{where}: expected a Displacement or (N, 4, 4) poses, got shape "
+                         f"{a.shape}")
+    return Displacement.from_matrix(a)
+
+
+def _residuals(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
+               kinds: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals (N, d) and their Jacobian (N, d, P) against the full parameter blocks."""
+    point = kind == "position"
+    joints, base, tool, T = pose_effects(state, q, model, kinds, point)
+    blocks = [*joints, base, tool]
+    if point:
+        assert state.x is not None
+        p = (state.B @ products(state.S, q)[-1]).apply(state.x)
+        r = meas - p
+        rows = point_rows(p)  # dp/dδ
+        J = np.concatenate([rows @ b for b in blocks[:-1]] + [tool], axis=-1)
+        return r, -J
+    if kind == "camera":  # measured C = T⁻¹: δ_C = −Ad_C δ_T
+        C = T.inv()
+        AdC = adjoint(C.rotation, C.translation)
+        blocks = [-(AdC @ b) for b in blocks]
+        pred = C
+    else:
+        pred = T
+    rot = (meas @ pred.inv()).rotation
+    w = Displacement._new(rot, np.zeros(rot.shape[:-2] + (3,))).log().real
+    r = np.concatenate([w, meas.translation - pred.translation], axis=-1)
+    t = pred.translation
+    rows = np.zeros(t.shape[:-1] + (6, 6))
+    rows[..., :3, :3] = np.eye(3)
+    rows[..., 3:, :3] = -_skew(t)
+    rows[..., 3:, 3:] = np.eye(3)
+    J = np.concatenate([rows @ b for b in blocks], axis=-1)
+    return r, -J
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    from .model import skew
+
+    return skew(a)
+
+
+def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
+                    tool: Any = None, base: Any = None, rotation_sigma: float | None = None,
+                    translation_sigma: float | None = None, robust: bool = False,
+                    model: Literal["lines", "twists"] = "lines",
+                    setup: Literal["eye-in-hand"] = "eye-in-hand",
+                    max_iterations: int = 60) -> ChainCalibration:
+    """Identify a chain's joint lines, base and tool from measurements at N stations.
+
+    Parameters
+    ----------
+    robot : Chain
+        The nominal model (e.g. from its URDF).
+    q : array_like, shape (N, dof)
+        Joint positions at the stations (the encoders).
+    measured : Displacement (N,), (N, 4, 4) or (N, 3)
+        ``kind="pose"``: the tool's pose in the tracker frame; ``"position"``: the tracked
+        point's position (N, 3); ``"camera"``: target2cam poses of a camera on the flange
+        looking at a fixed target (``setup="eye-in-hand"``; OpenCV's and
+        :func:`~dualkin.calibrate_hand_eye`'s convention).
+    kind : {"pose", "position", "camera"}
+    tool : Displacement, or (3,) for ``kind="position"``, optional
+        The measured frame (or point) in the chain's last frame (its tip); default the tip
+        itself.  With ``kind="camera"``, an initial cam2gripper (default: from
+        :func:`~dualkin.calibrate_hand_eye` on the nominal kinematics).
+    base : Displacement, optional
+        An initial pose of the robot's base in the tracker frame (default: fitted from
+        the nominal model); for ``kind="camera"`` the initial target2base.
+    rotation_sigma, translation_sigma : float, optional
+        Measurement noise per axis (rad; the length unit of the chain); estimated from
+        the residuals when not given.  Noise model as calibrate_hand_eye's: R ← exp(w̃) R,
+        t ← t + e (for positions: p ← p + e, ``translation_sigma``).
+    robust : bool
+        Leave out stations whose residual is beyond the 99.9 % χ² bound (wrong target,
+        a bad tracker frame); ``res.inliers`` says which were kept.
+    model : {"lines", "twists"}
+        "lines" (default): each joint is a line (revolute) or a direction (prismatic)
+        moved rigidly — 4 and 2 parameters, the identifiable ones of He et al. (2010).
+        "twists": each joint's screw is free (6 parameters; also pitch and gain, which
+        real joints do not have and which the data may not determine).
+    setup : {"eye-in-hand"}
+        With ``kind="camera"``.
+    max_iterations : int
+
+    Returns
+    -------
+    ChainCalibration
+
+    Raises
+    ------
+    ValueError
+        For inputs of the wrong shape or kind, non-finite values, fewer than 3 stations.
+    NotConvergedError
+        If Gauss–Newton does not converge.
+
+    Warns
+    -----
+    DegenerateMotionWarning
+        When the stations do not determine some combination of the parameters (a joint
+        that does not move, too few or too similar stations, a tool point on the last
+        joint's axis); ``res.identifiable`` says which, and :meth:`predict_error` is
+        infinite where the prediction depends on them.
+
+    Examples
+    --------
+    A planar 2R arm whose second joint is 2 mm off, measured at 12 stations:
+
+    >>> import numpy as np, dualkin as dk
+    >>> S = dk.DualVector([[0, 0, 1], [0, 0, 1]], [[0, 0, 0], [0, -1, 0]])
+    >>> home = dk.Displacement.from_rotation_translation(np.eye(3), [2, 0, 0])
+    >>> nominal = dk.Chain.from_screws(S, home)
+    >>> true = dk.Chain.from_screws(dk.DualVector(S.real, [[0, 0, 0], [0, -1.002, 0]]), home)
+    >>> q = np.random.default_rng(0).uniform(-1, 1, (12, 2))
+    >>> cal = dk.calibrate_chain(nominal, q, true.fk(q), rotation_sigma=1e-6,
+    ...                          translation_sigma=1e-6)
+    >>> bool(np.allclose(cal.chain.fk([0.3, -0.2]).as_matrix(), true.fk([0.3, -0.2]).as_matrix()))
+    True
+    """
+    if kind not in ("pose", "position", "camera"):
+        raise ValueError(f"calibrate_chain: kind must be 'pose', 'position' or 'camera', "
+                         f"got {kind!r}")
+    if model not in ("lines", "twists"):
+        raise ValueError(f"calibrate_chain: model must be 'lines' or 'twists', got {model!r}")
+    if setup != "eye-in-hand":
+        raise ValueError("calibrate_chain: only setup='eye-in-hand' is supported with "
+                         "kind='camera'")
+    for attr in ("screws", "home", "dof", "kinds", "fk"):
+        if not hasattr(robot, attr):
+            raise TypeError(f"calibrate_chain: robot must be a dk.Chain, got "
+                            f"{type(robot).__name__}")
+    n = robot.dof
+    qa = np.asarray(q, dtype=float)
+    if qa.ndim != 2 or qa.shape[1] != n:
+        raise ValueError(f"calibrate_chain: q must have shape (N, {n}), got {qa.shape}")
+    if not np.all(np.isfinite(qa)):
+        raise ValueError("calibrate_chain: q is not finite at station "
+                         f"{int(np.flatnonzero(~np.isfinite(qa).all(axis=1))[0])}")
+    N = qa.shape[0]
+    if N < 3:
+        raise ValueError(f"calibrate_chain: at least 3 stations are needed, got {N}")
+    kinds = tuple(robot.kinds)
+    S0 = np.concatenate([robot.screws.real, robot.screws.dual], axis=1)
+    if S0.shape[0] != n:
+        raise ValueError("calibrate_chain: chains with mimic joints are not supported yet")
+    M = robot.home
+    point = kind == "position"
+    meas: Any
+    X_hint = None
+    if point:
+        meas = np.asarray(measured, dtype=float)
+        if meas.shape != (N, 3):
+            raise ValueError(f"calibrate_chain: kind='position' needs (N, 3) positions, got "
+                             f"{meas.shape}")
+        if not np.all(np.isfinite(meas)):
+            raise ValueError("calibrate_chain: measured positions are not finite")
+        p_t = np.zeros(3) if tool is None else np.asarray(tool, dtype=float).reshape(3)
+        Tl = Displacement.from_rotation_translation(np.eye(3), p_t)
+        x0 = M.apply(p_t)
+        N0 = M
+    else:
+        meas = _as_poses(measured, "calibrate_chain: measured")
+        if meas.shape != (N,):
+            raise ValueError(f"calibrate_chain: {N} measured poses are needed, got batch "
+                             f"shape {meas.shape}")
+        x0 = None
+        p_t = None
+        if kind == "camera":
+            from ..handeye import calibrate_hand_eye
+
+            G = robot.fk(qa)
+            he = calibrate_hand_eye(G, meas, setup="eye-in-hand") if tool is None or \
+                base is None else None
+            X_hint = tool if tool is not None else he.X  # type: ignore[union-attr]
+            Z = base if base is not None else he.Z  # type: ignore[union-attr]
+            Tl = _as_poses(X_hint, "calibrate_chain: tool")
+            base = _as_poses(Z, "calibrate_chain: base").inv()
+        else:
+            Tl = Displacement.identity() if tool is None else _as_poses(tool, "tool")
+        N0 = M @ Tl
+    P_n = products(S0, qa)[-1]
+    if base is None:
+        if point:
+            from ..points import displacement_from_points
+
+            B0 = displacement_from_points((P_n.apply(x0))[None], meas[None],
+                                          on_invalid="raise")[0]
+        else:
+            B0 = (meas @ (P_n @ N0).inv()).mean(method="chordal")
+    else:
+        B0 = _as_poses(base, "calibrate_chain: base")
+    state = State(S0.copy(), B0, N0, None if x0 is None else x0.copy(),
+                  [Displacement.identity() for _ in range(n)])
+    pts = meas if point else meas.translation
+    L = float(np.sqrt(np.mean(np.sum((pts - pts.mean(axis=0)) ** 2, axis=1)))) or 1.0
+    revolute = [k != "prismatic" for k in kinds]
+
+    d = 3 if point else 6
+    inliers = np.ones(N, dtype=bool)
+    sig_r = rotation_sigma
+    sig_t = translation_sigma
+    for _outer in range(6 if (sig_r is None or sig_t is None or robust) else 1):
+        sr = sig_r if sig_r is not None else (1e-3 if _outer == 0 else est_r)
+        st = sig_t if sig_t is not None else (1e-3 * L if _outer == 0 else est_t)
+        state, basis, it = _gauss_newton(state, qa, meas, kind, model, kinds, revolute, L,
+                                         sr, st, inliers, max_iterations)
+        r, J = _residuals(state, qa, meas, kind, model, kinds)
+        rr = r[inliers]
+        if point:
+            est_t = float(np.sqrt(np.sum(rr**2) / max(rr.size - _rank_used(J, basis, inliers,
+                                                                           sr, st, L, point),
+                                                      1)))
+            est_r = 0.0
+        else:
+            est_r, est_t = _variance_components(r, J, basis, inliers, sr, st, L)
+        if robust:
+            w = np.array([1 / sr**2] * 3 + [1 / st**2] * 3)[:d] if not point else \
+                np.full(3, 1 / st**2)
+            d2 = np.sum(r**2 * w, axis=1)
+            scale = max(float(np.median(d2[inliers])) / (d - 2 / 3), 1.0) if \
+                (sig_r is None or sig_t is None) else 1.0
+            keep = d2 <= _CHI2_999[d] * scale
+            if keep.sum() < max(3, N // 2):
+                keep = d2 <= np.sort(d2)[max(3, N // 2) - 1]
+            if np.array_equal(keep, inliers) and _outer > 0:
+                break
+            inliers = keep
+        elif _outer > 0 and (sig_r is not None or abs(est_r - sr) <= 1e-3 * sr) and \
+                (sig_t is not None or abs(est_t - st) <= 1e-3 * st):
+            break
+    sr = sig_r if sig_r is not None else (est_r if not point else 0.0)
+    st = sig_t if sig_t is not None else est_t
+    r, J = _residuals(state, qa, meas, kind, model, kinds)
+    return _result(robot, state, qa, r, J, basis, inliers, sr, st, L, kind, model, kinds,
+                   revolute, Tl, p_t, M, N0, B0, meas, it)
+
+
+def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Thin SVD of a tall matrix through its QR factor (LAPACK's SVD of a tall matrix was
+    ~1000× slower than QR plus the SVD of R on a busy 2-core machine, from BLAS threading)."""
+    Q, R = np.linalg.qr(A)
+    Ur, s, Vt = np.linalg.svd(R)
+    return Q @ Ur, s, Vt
+
+
+def _normal_svd(A: np.ndarray, rcond: float = 1e-6) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(U, s, V) of the combinations of A above ``rcond`` (relative singular value), from the
+    eigen-decomposition of AᵀA: enough for Gauss–Newton steps and leverages, and far
+    cheaper than any LAPACK factorisation of the tall A on a busy machine.  The rank and the
+    covariance of the result come from the accurate :func:`_svd`."""
+    lam, V = np.linalg.eigh(A.T @ A)
+    lam, V = lam[::-1], V[:, ::-1]
+    keep = lam > (rcond**2) * max(float(lam[0]), np.finfo(float).tiny)
+    s = np.sqrt(lam[keep])
+    V = V[:, keep]
+    U = (A @ V) / s
+    return U, s, V
+
+
+def _weights(sr: float, st: float, point: bool) -> np.ndarray:
+    if point:
+        return np.full(3, 1.0 / st)
+    return np.array([1 / sr] * 3 + [1 / st] * 3)
+
+
+def _basis(state: State, model: str, revolute: list[bool], L: float, point: bool
+           ) -> np.ndarray:
+    """Columns: allowed perturbations in the full blocks (joints 6n, base 6, tool 6 or 3),
+    scaled (v by L, the base by BASE_GAUGE)."""
+    n = state.S.shape[0]
+    cols = []
+    scale6 = np.array([1, 1, 1, L, L, L], dtype=float)
+    size = 6 * n + 6 + (3 if point else 6)
+    for j in range(n):
+        if model == "lines":
+            Zj = commuting_complement(state.S[j], revolute[j], L) * scale6[:, None]
+        else:
+            Zj = np.diag(scale6)
+        for c in Zj.T:
+            v = np.zeros(size)
+            v[6 * j:6 * j + 6] = c
+            cols.append(v)
+    for i in range(6):
+        v = np.zeros(size)
+        v[6 * n + i] = scale6[i] * BASE_GAUGE
+        cols.append(v)
+    for i in range(3 if point else 6):
+        v = np.zeros(size)
+        v[6 * n + 6 + i] = L if point else scale6[i]
+        cols.append(v)
+    return np.stack(cols, axis=1)
+
+
+def _apply(state: State, step: np.ndarray, model: str, point: bool) -> State:
+    n = state.S.shape[0]
+    new = state.copy()
+    for j in range(n):
+        eta = step[6 * j:6 * j + 6]
+        if model == "lines":
+            G = Displacement.exp(DualVector(eta[:3], eta[3:]))
+            A = adjoint(G.rotation, G.translation)
+            new.S[j] = A @ state.S[j]
+            new.G[j] = G @ state.G[j]
+        else:
+            new.S[j] = state.S[j] + eta
+    beta = step[6 * n:6 * n + 6]
+    new.B = Displacement.exp(DualVector(beta[:3], beta[3:])) @ state.B
+    tau = step[6 * n + 6:]
+    if point:
+        assert new.x is not None
+        new.x = state.x + tau  # type: ignore[operator]
+    else:
+        new.N = Displacement.exp(DualVector(tau[:3], tau[3:])) @ state.N
+    return new
+
+
+def _gauss_newton(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
+                  kinds: tuple[str, ...], revolute: list[bool], L: float, sr: float,
+                  st: float, inliers: np.ndarray, max_iterations: int
+                  ) -> tuple[State, np.ndarray, int]:
+    point = kind == "position"
+    w = _weights(sr, st, point)
+    for it in range(1, max_iterations + 1):
+        basis = _basis(state, model, revolute, L, point)
+        r, J = _residuals(state, q, meas, kind, model, kinds)
+        A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
+        b = (r[inliers] * w).reshape(-1)
+        U, s, V = _normal_svd(A)
+        proj = U.T @ b
+        dx = V @ (-proj / s)
+        step = basis @ dx
+        state = _apply(state, step, model, point)
+        dec = float(np.linalg.norm(proj))
+        if dec < 1e-10 * max(1.0, float(np.sqrt(b.size))) or np.max(np.abs(dx)) < 1e-13:
+            return state, _basis(state, model, revolute, L, point), it
+    raise NotConvergedError(f"calibrate_chain: Gauss–Newton did not converge in "
+                            f"{max_iterations} iterations")
+
+
+def _rank_used(J: np.ndarray, basis: np.ndarray, inliers: np.ndarray, sr: float, st: float,
+               L: float, point: bool) -> int:
+    w = _weights(sr, st, point)
+    A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
+    return int(_normal_svd(A)[1].size)
+
+
+def _variance_components(r: np.ndarray, J: np.ndarray, basis: np.ndarray, inliers: np.ndarray,
+                         sr: float, st: float, L: float) -> tuple[float, float]:
+    """σ_r, σ_t from the residuals with the degrees of freedom each group uses (Helmert)."""
+    w = _weights(sr, st, False)
+    A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
+    U = _normal_svd(A)[0]
+    h = np.sum(U**2, axis=1).reshape(-1, 6)  # leverage per residual
+    rr = r[inliers]
+    red_r = rr[:, :3].size - h[:, :3].sum()
+    red_t = rr[:, 3:].size - h[:, 3:].sum()
+    er = float(np.sqrt(np.sum(rr[:, :3] ** 2) / max(red_r, 1e-9)))
+    et = float(np.sqrt(np.sum(rr[:, 3:] ** 2) / max(red_t, 1e-9)))
+    floor_r, floor_t = 1e-15, 1e-15 * L
+    return max(er, floor_r), max(et, floor_t)
+
+
+def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarray,
+            basis: np.ndarray, inliers: np.ndarray, sr: float, st: float, L: float,
+            kind: str, model: str, kinds: tuple[str, ...], revolute: list[bool],
+            Tl: Displacement, p_t: np.ndarray | None, M: Displacement, N0: Displacement,
+            B0: Displacement, meas: Any, iterations: int) -> ChainCalibration:
+    point = kind == "position"
+    n = state.S.shape[0]
+    w = _weights(sr, st, point)
+    A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
+    U, s, Vt = _svd(A)
+    keep = s > IDENTIFIABILITY_RCOND * s[0]
+    rank = int(keep.sum())
+    cov_b = (Vt[keep].T / s[keep] ** 2) @ Vt[keep]
+    cov_full = basis @ cov_b @ basis.T  # base frame for joints/tool, measurement for base
+    null = Vt[~keep].T  # combinations not determined (in basis coordinates)
+    expected = _expected_rank(kinds, model, point)
+    ident = Identifiability.from_null(rank, expected, basis @ null if null.size else
+                                      np.zeros((basis.shape[0], 0)), robot.joint_names,
+                                      n, point, q)
+    if ident.messages:
+        warnings.warn(DegenerateMotionWarning("calibrate_chain: " + "; ".join(ident.messages)),
+                      stacklevel=3)
+    # the chain: screws in the base frame, home from N and the tool offset
+    screws = DualVector(state.S[:, :3], state.S[:, 3:])
+    if point:
+        assert state.x is not None and p_t is not None
+        home = Displacement.from_rotation_translation(M.rotation, state.x - M.rotation @ p_t)
+    else:
+        home = state.N @ Tl.inv()
+    from ...kinematics.chain import Chain
+
+    chain = Chain.from_screws(screws, home, kinds=kinds, limits=robot.limits,
+                              names=robot.joint_names)
+    return ChainCalibration._build(
+        chain=chain, robot=robot, state=state, base=state.B, tool=Tl, cov_full=cov_full,
+        identifiable=ident, observability=observability(s[keep], int(inliers.sum())),
+        residuals=r, inliers=inliers, rotation_sigma=sr, translation_sigma=st, kind=kind,
+        point=point, nominal_S=np.concatenate([robot.screws.real, robot.screws.dual], 1),
+        nominal_N=N0, nominal_B=B0, iterations=iterations, null=basis @ null if null.size
+        else np.zeros((basis.shape[0], 0)), p_t=p_t)
+
+
+def _expected_rank(kinds: tuple[str, ...], model: str, point: bool) -> int:
+    if model == "twists":
+        return 6 * len(kinds) + (3 if point else 6)
+    r = sum(k != "prismatic" for k in kinds)
+    p = len(kinds) - r
+    return 4 * r + 2 * p + (3 if point else 6)
