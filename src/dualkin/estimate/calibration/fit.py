@@ -239,9 +239,10 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     inliers = np.ones(N, dtype=bool)
     sig_r = rotation_sigma
     sig_t = translation_sigma
+    est_r, est_t = 1e-3, 1e-3 * L
     for _outer in range(6 if (sig_r is None or sig_t is None or robust) else 1):
-        sr = sig_r if sig_r is not None else (1e-3 if _outer == 0 else est_r)
-        st = sig_t if sig_t is not None else (1e-3 * L if _outer == 0 else est_t)
+        sr = sig_r if sig_r is not None else est_r
+        st = sig_t if sig_t is not None else est_t
         state, basis, it = _gauss_newton(state, qa, meas, kind, model, kinds, revolute, L,
                                          sr, st, inliers, max_iterations)
         r, J = _residuals(state, qa, meas, kind, model, kinds)
@@ -348,7 +349,7 @@ def _apply(state: State, step: np.ndarray, model: str, point: bool) -> State:
     tau = step[6 * n + 6:]
     if point:
         assert new.x is not None
-        new.x = state.x + tau  # type: ignore[operator]
+        new.x = new.x + tau
     else:
         new.N = Displacement.exp(DualVector(tau[:3], tau[3:])) @ state.N
     return new
@@ -409,7 +410,7 @@ def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarra
     n = state.S.shape[0]
     w = _weights(sr, st, point)
     A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
-    U, s, Vt = _svd(A)
+    _, s, Vt = _svd(A)
     keep = s > IDENTIFIABILITY_RCOND * s[0]
     rank = int(keep.sum())
     cov_b = (Vt[keep].T / s[keep] ** 2) @ Vt[keep]

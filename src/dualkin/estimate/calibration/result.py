@@ -143,26 +143,25 @@ class ChainCalibration:
         The measurement noise used (given or estimated).
     """
 
-    __slots__ = (
-        "_cov_full",
-        "_kind",
-        "_null",
-        "_p_t",
-        "_point",
-        "_state",
-        "base",
-        "chain",
-        "covariance",
-        "identifiable",
-        "inliers",
-        "iterations",
-        "observability",
-        "parameters",
-        "residuals",
-        "rotation_sigma",
-        "tool",
-        "translation_sigma",
-    )
+    chain: Any
+    base: Displacement
+    tool: Displacement
+    parameters: CalibrationParameters
+    covariance: np.ndarray
+    identifiable: Identifiability
+    observability: Observability
+    residuals: np.ndarray
+    inliers: np.ndarray
+    rotation_sigma: float
+    translation_sigma: float
+    iterations: int
+    _cov_full: np.ndarray
+    _state: Any
+    _kind: str
+    _point: bool
+    _null: np.ndarray
+    _p_t: Any
+    __slots__ = tuple(__annotations__)
 
     @classmethod
     def _build(cls, *, chain: Any, robot: Any, state: Any, base: Displacement,
@@ -270,8 +269,9 @@ class ChainCalibration:
         res = self.residuals[self.inliers]
         lines = [f"chain calibration ({self._kind}): {n_in} of {self.inliers.size} stations"]
         if res.shape[1] == 6:
-            lines.append(f"  residual RMS: rotation {np.degrees(np.sqrt(np.mean(res[:, :3]**2))):.4g}"
-                         f" deg, translation {np.sqrt(np.mean(res[:, 3:]**2)):.4g}")
+            rot = float(np.degrees(np.sqrt(np.mean(res[:, :3] ** 2))))
+            lines.append(f"  residual RMS: rotation {rot:.4g} deg, translation "
+                         f"{np.sqrt(np.mean(res[:, 3:] ** 2)):.4g}")
         else:
             lines.append(f"  residual RMS: {np.sqrt(np.mean(res**2)):.4g}")
         lines.append("  " + self.identifiable.describe().replace("\n", "\n  "))
