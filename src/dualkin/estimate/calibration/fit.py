@@ -2,9 +2,11 @@
 
 Gauss–Newton on the error model of :mod:`.model`, weighted by the measurement noise
 (given, or estimated by variance components), with a minimum-norm step in scaled
-coordinates: the parameters the data cannot separate (the base against a common motion of
-every joint line and the tool) are fixed by letting the base absorb them, so the joint
-lines stay as close to the nominal ones as the data allow.
+coordinates.  The base is never separable from a common motion of every joint line and the
+tool; dualkin fixes this gauge the way robot models are written: the first joint's line
+keeps its nominal place in the robot's base frame (it defines that frame) and the base pose
+absorbs the rest (the rotation about and the slide along that line, which are the first
+joint's offset and its position along its axis).
 """
 
 from __future__ import annotations
@@ -154,7 +156,10 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     >>> q = np.random.default_rng(0).uniform(-1, 1, (12, 2))
     >>> cal = dk.calibrate_chain(nominal, q, true.fk(q), rotation_sigma=1e-6,
     ...                          translation_sigma=1e-6)
-    >>> bool(np.allclose(cal.chain.fk([0.3, -0.2]).as_matrix(), true.fk([0.3, -0.2]).as_matrix()))
+    >>> T = cal.base @ cal.chain.fk([0.3, -0.2])      # in the measurement frame
+    >>> bool(np.allclose(T.as_matrix(), true.fk([0.3, -0.2]).as_matrix()))
+    True
+    >>> bool(np.allclose(cal.chain.screws.dual[1], [0.0, -1.002, 0.0]))   # joint 2, 2 mm off
     True
     """
     if kind not in ("pose", "position", "camera"):
@@ -313,6 +318,8 @@ def _basis(state: State, model: str, revolute: list[bool], L: float, point: bool
     scale6 = np.array([1, 1, 1, L, L, L], dtype=float)
     size = 6 * n + 6 + (3 if point else 6)
     for j in range(n):
+        if model == "lines" and j == 0:
+            continue  # the first joint's line defines the base frame: the base absorbs it
         if model == "lines":
             Zj = commuting_complement(state.S[j], revolute[j], L) * scale6[:, None]
         else:

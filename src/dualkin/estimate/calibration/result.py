@@ -67,8 +67,9 @@ class Identifiability:
         """The undetermined combinations in words."""
         lines = [f"rank {self.rank} of {self.expected} identifiable combinations"]
         lines.append("the base pose is redundant with a common motion of every joint line "
-                     "and the tool (6 combinations): the base absorbs it, the joint lines stay "
-                     "as close to the nominal ones as the data allow")
+                     "and the tool (6 combinations): the first joint's line keeps its nominal "
+                     "place in the base frame and the base absorbs its error, with the rotation "
+                     "about and the slide along that line")
         lines.append("joint offsets are redundant with the lines of the joints after them "
                      "(and the first joint's with the base rotation about its axis): they are "
                      "not separate parameters")
