@@ -10,7 +10,6 @@ import pytest
 
 import dualkin as dk
 from dualkin.estimate.calibration.model import adjoint
-
 from robots import SKEWED, robot_path
 
 ARMS = [("panda_description/urdf/panda.urdf", "panda_link0", "panda_hand"),
@@ -132,7 +131,7 @@ def test_error_bars_hold():
     rng = np.random.default_rng(11)
     inside, sq, pred = [], [], []
     for _ in range(120):
-        cal, err, cov = _trial(nominal, rng)
+        _cal, err, cov = _trial(nominal, rng)
         m2 = np.einsum("ki,kij,kj->k", err, np.linalg.inv(cov), err)
         inside.append(np.mean(m2 <= 7.815))  # 95 % of χ²(3)
         sq.append(np.mean(np.sum(err**2, axis=1)))
