@@ -269,3 +269,19 @@ def test_bad_input():
     bad[2, 1] = np.nan
     with pytest.raises(ValueError, match="not finite"):
         dk.calibrate_chain(arm, bad, arm.fk(q))
+
+
+def test_the_calibrated_chain_goes_back_to_urdf(tmp_path):
+    nominal = dk.Chain.from_urdf(robot_path(ARMS[0][0]), base=ARMS[0][1], tip=ARMS[0][2])
+    rng = np.random.default_rng(29)
+    real = perturbed(nominal, rng)
+    q, qn = _q(nominal, rng, 30), _q(nominal, rng, 10)
+    cal = dk.calibrate_chain(nominal, q, real.fk(q), rotation_sigma=1e-7,
+                             translation_sigma=1e-7)
+    path = tmp_path / "calibrated.urdf"
+    cal.chain.to_urdf(path)
+    again = dk.Chain.from_urdf(path, base=ARMS[0][1], tip=ARMS[0][2])
+    np.testing.assert_allclose(again.fk(qn).as_matrix(), cal.chain.fk(qn).as_matrix(),
+                               atol=1e-12)
+    assert again.joint_names == nominal.joint_names
+    np.testing.assert_array_equal(again.limits, nominal.limits)

@@ -357,6 +357,43 @@ class Chain:
         *_, Q, p = self._forward(np.zeros((1, self.dof)), offsets=False)
         return Displacement._new(Q[0], p[0])
 
+    def to_urdf(self, path: Any = None, *, name: str | None = None) -> str:
+        """The chain as URDF text (and written to ``path``, atomically, when given).
+
+        Each joint frame is parallel to the base frame and sits on the joint's axis, so a
+        calibrated chain (:func:`~dualkin.calibrate_chain`) goes back to the tools that read
+        URDF; :meth:`from_urdf` of the text gives the same forward kinematics to rounding.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> S = dk.DualVector([[0, 0, 1], [0, 0, 1]], [[0, 0, 0], [0, -1, 0]])
+        >>> arm = dk.Chain.from_screws(S, dk.Displacement.from_rotation_translation(
+        ...     np.eye(3), [2, 0, 0]))
+        >>> again = dk.Chain.from_urdf(arm.to_urdf(), base="base", tip=arm.tip)
+        >>> bool(np.allclose(again.fk([0.4, -1.0]).as_matrix(), arm.fk([0.4, -1.0]).as_matrix()))
+        True
+        """
+        import os
+        import tempfile
+
+        from .urdf_write import chain_to_urdf
+
+        text = chain_to_urdf(self, name)
+        if path is not None:
+            target = os.fspath(path)
+            fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(target)) or ".",
+                                       prefix=".urdf-", suffix=".tmp")
+            try:
+                with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                    fh.write(text)
+                os.replace(tmp, target)
+            except BaseException:
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
+                raise
+        return text
+
     def __repr__(self) -> str:
         return (f"Chain({self.name or 'robot'}: {self.base} -> {self.tip}, dof={self.dof}, "
                 f"joints={list(self.joint_names)})")
