@@ -58,7 +58,7 @@ def chain_to_urdf(chain: Any, name: str | None = None) -> str:
         else:
             nw = np.linalg.norm(w[j])
             u = w[j] / nw
-            if abs(nw - 1) > 1e-9 or abs(u @ v[j]) > 1e-9 * max(1.0, np.linalg.norm(v[j])):
+            if abs(nw - 1) > 1e-9 or abs(u @ v[j]) > 1e-9 * max(1.0, float(np.linalg.norm(v[j]))):
                 raise DualkinError(f"chain_to_urdf: joint {chain.joint_names[j]} has a pitch or "
                                    "a speed ratio other than 1, which URDF cannot express")
             c = np.cross(u, v[j])  # the axis point nearest the origin

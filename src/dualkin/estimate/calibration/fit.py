@@ -441,6 +441,10 @@ def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarra
 
     chain = Chain.from_screws(screws, home, kinds=kinds, limits=robot.limits,
                               names=robot.joint_names)
+    for attr in ("link_names", "base", "tip", "name"):  # the nominal model's frame names
+        if hasattr(robot, attr) and (attr != "link_names" or
+                                     len(robot.link_names) == len(chain.link_names)):
+            object.__setattr__(chain, attr, getattr(robot, attr))
     return ChainCalibration._build(
         chain=chain, robot=robot, state=state, base=state.B, tool=Tl, cov_full=cov_full,
         identifiable=ident, observability=observability(s[keep], int(inliers.sum())),
