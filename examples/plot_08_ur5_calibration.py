@@ -32,7 +32,7 @@ def moved(chain, rng):
         lines.append(G @ s)
     off = rng.normal(size=chain.dof) * np.radians(0.15)
     T, out = dk.Displacement.identity(), []
-    for s, o in zip(lines, off):
+    for s, o in zip(lines, off, strict=True):
         out.append(T @ s)
         T = T @ dk.Displacement.exp(s * o)
     S = dk.DualVector(np.array([x.real for x in out]), np.array([x.dual for x in out]))
