@@ -285,3 +285,24 @@ def test_the_calibrated_chain_goes_back_to_urdf(tmp_path):
                                atol=1e-12)
     assert again.joint_names == nominal.joint_names
     np.testing.assert_array_equal(again.limits, nominal.limits)
+
+
+def test_a_known_base_identifies_the_first_joint_too():
+    nominal = _small_arm()
+    rng = np.random.default_rng(31)
+    real = perturbed(nominal, rng)  # the first joint's line is off as well
+    q, qn = _q(nominal, rng, 30), _q(nominal, rng, 10)
+    cal = dk.calibrate_chain(nominal, q, real.fk(q), base=dk.Displacement.identity(),
+                             rotation_sigma=1e-7, translation_sigma=1e-7)
+    assert cal.base.allclose(dk.Displacement.identity())
+    assert cal.identifiable.rank == cal.identifiable.expected
+    np.testing.assert_allclose(cal.chain.fk(qn).as_matrix(), real.fk(qn).as_matrix(), atol=1e-9)
+    assert "given" in cal.identifiable.describe()
+    # a point on the last joint's axis: that joint is named
+    u = nominal.screws.real[-1]
+    axis_pt = np.cross(u, nominal.screws.dual[-1])  # a point on the last axis, base frame
+    tp = nominal.home.inv().apply(axis_pt + 0.1 * u)
+    with pytest.warns(dk.DegenerateMotionWarning, match="axis"):
+        res = dk.calibrate_chain(nominal, q, nominal.fk(q).apply(tp), kind="position", tool=tp,
+                                 translation_sigma=1e-6)
+    assert res.identifiable.rank < res.identifiable.expected

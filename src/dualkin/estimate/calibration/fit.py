@@ -107,8 +107,12 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
         itself.  With ``kind="camera"``, an initial cam2gripper (default: from
         :func:`~dualkin.calibrate_hand_eye` on the nominal kinematics).
     base : Displacement, optional
-        An initial pose of the robot's base in the tracker frame (default: fitted from
-        the nominal model); for ``kind="camera"`` the initial target2base.
+        The robot base's pose in the tracker frame when it is known (e.g. the identity
+        when the tracker measures in the base frame): it is held fixed, and every joint
+        line, the first one included, is identified in it.  None (default): the base is
+        estimated too; then the first joint's line keeps its nominal place in the robot's
+        base frame (it defines that frame) and the base absorbs its error.  For
+        ``kind="camera"``: target2base, known.
     rotation_sigma, translation_sigma : float, optional
         Measurement noise per axis (rad; the length unit of the chain); estimated from
         the residuals when not given.  Noise model as calibrate_hand_eye's: R ← exp(w̃) R,
@@ -190,6 +194,7 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
         raise ValueError("calibrate_chain: chains with mimic joints are not supported yet")
     M = robot.home
     point = kind == "position"
+    base_fixed = base is not None
     meas: Any
     X_hint = None
     if point:
@@ -249,7 +254,7 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
         sr = sig_r if sig_r is not None else est_r
         st = sig_t if sig_t is not None else est_t
         state, basis, it = _gauss_newton(state, qa, meas, kind, model, kinds, revolute, L,
-                                         sr, st, inliers, max_iterations)
+                                         sr, st, inliers, max_iterations, base_fixed)
         r, J = _residuals(state, qa, meas, kind, model, kinds)
         rr = r[inliers]
         if point:
@@ -278,7 +283,7 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     st = sig_t if sig_t is not None else est_t
     r, J = _residuals(state, qa, meas, kind, model, kinds)
     return _result(robot, state, qa, r, J, basis, inliers, sr, st, L, kind, model, kinds,
-                   revolute, Tl, p_t, M, N0, B0, meas, it)
+                   revolute, Tl, p_t, M, N0, B0, meas, it, base_fixed)
 
 
 def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -309,8 +314,8 @@ def _weights(sr: float, st: float, point: bool) -> np.ndarray:
     return np.array([1 / sr] * 3 + [1 / st] * 3)
 
 
-def _basis(state: State, model: str, revolute: list[bool], L: float, point: bool
-           ) -> np.ndarray:
+def _basis(state: State, model: str, revolute: list[bool], L: float, point: bool,
+           base_fixed: bool = False) -> np.ndarray:
     """Columns: allowed perturbations in the full blocks (joints 6n, base 6, tool 6 or 3),
     scaled (v by L, the base by BASE_GAUGE)."""
     n = state.S.shape[0]
@@ -318,7 +323,7 @@ def _basis(state: State, model: str, revolute: list[bool], L: float, point: bool
     scale6 = np.array([1, 1, 1, L, L, L], dtype=float)
     size = 6 * n + 6 + (3 if point else 6)
     for j in range(n):
-        if model == "lines" and j == 0:
+        if model == "lines" and j == 0 and not base_fixed:
             continue  # the first joint's line defines the base frame: the base absorbs it
         if model == "lines":
             Zj = commuting_complement(state.S[j], revolute[j], L) * scale6[:, None]
@@ -328,7 +333,7 @@ def _basis(state: State, model: str, revolute: list[bool], L: float, point: bool
             v = np.zeros(size)
             v[6 * j:6 * j + 6] = c
             cols.append(v)
-    for i in range(6):
+    for i in range(0 if base_fixed else 6):
         v = np.zeros(size)
         v[6 * n + i] = scale6[i] * BASE_GAUGE
         cols.append(v)
@@ -364,12 +369,12 @@ def _apply(state: State, step: np.ndarray, model: str, point: bool) -> State:
 
 def _gauss_newton(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
                   kinds: tuple[str, ...], revolute: list[bool], L: float, sr: float,
-                  st: float, inliers: np.ndarray, max_iterations: int
-                  ) -> tuple[State, np.ndarray, int]:
+                  st: float, inliers: np.ndarray, max_iterations: int,
+                  base_fixed: bool = False) -> tuple[State, np.ndarray, int]:
     point = kind == "position"
     w = _weights(sr, st, point)
     for it in range(1, max_iterations + 1):
-        basis = _basis(state, model, revolute, L, point)
+        basis = _basis(state, model, revolute, L, point, base_fixed)
         r, J = _residuals(state, q, meas, kind, model, kinds)
         A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
         b = (r[inliers] * w).reshape(-1)
@@ -380,7 +385,7 @@ def _gauss_newton(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
         state = _apply(state, step, model, point)
         dec = float(np.linalg.norm(proj))
         if dec < 1e-10 * max(1.0, float(np.sqrt(b.size))) or np.max(np.abs(dx)) < 1e-13:
-            return state, _basis(state, model, revolute, L, point), it
+            return state, _basis(state, model, revolute, L, point, base_fixed), it
     raise NotConvergedError(f"calibrate_chain: Gauss–Newton did not converge in "
                             f"{max_iterations} iterations")
 
@@ -412,7 +417,8 @@ def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarra
             basis: np.ndarray, inliers: np.ndarray, sr: float, st: float, L: float,
             kind: str, model: str, kinds: tuple[str, ...], revolute: list[bool],
             Tl: Displacement, p_t: np.ndarray | None, M: Displacement, N0: Displacement,
-            B0: Displacement, meas: Any, iterations: int) -> ChainCalibration:
+            B0: Displacement, meas: Any, iterations: int,
+            base_fixed: bool = False) -> ChainCalibration:
     point = kind == "position"
     n = state.S.shape[0]
     w = _weights(sr, st, point)
@@ -424,9 +430,18 @@ def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarra
     cov_full = basis @ cov_b @ basis.T  # base frame for joints/tool, measurement for base
     null = Vt[~keep].T  # combinations not determined (in basis coordinates)
     expected = _expected_rank(kinds, model, point)
+    extra: tuple[str, ...] = ()
+    if point and kinds[-1] != "prismatic" and state.x is not None:
+        u = state.S[-1, :3] / np.linalg.norm(state.S[-1, :3])
+        foot = np.cross(u, state.S[-1, 3:])  # the axis point nearest the origin
+        off = state.x - foot
+        if np.linalg.norm(off - (off @ u) * u) <= 1e-6 * L:
+            extra = (f"the measured point lies on joint {robot.joint_names[-1]}'s axis: its "
+                     "rotation does not move the point, so its line is not identifiable from "
+                     "positions (put the point off that axis)",)
     ident = Identifiability.from_null(rank, expected, basis @ null if null.size else
                                       np.zeros((basis.shape[0], 0)), robot.joint_names,
-                                      n, point, q)
+                                      n, point, q, base_known=base_fixed, extra=extra)
     if ident.messages:
         warnings.warn(DegenerateMotionWarning("calibrate_chain: " + "; ".join(ident.messages)),
                       stacklevel=3)

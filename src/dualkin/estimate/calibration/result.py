@@ -57,6 +57,7 @@ class Identifiability:
     rank: int
     expected: int
     messages: tuple[str, ...]
+    base_known: bool = False
 
     @property
     def complete(self) -> bool:
@@ -66,10 +67,14 @@ class Identifiability:
     def describe(self) -> str:
         """The undetermined combinations in words."""
         lines = [f"rank {self.rank} of {self.expected} identifiable combinations"]
-        lines.append("the base pose is redundant with a common motion of every joint line "
-                     "and the tool (6 combinations): the first joint's line keeps its nominal "
-                     "place in the base frame and the base absorbs its error, with the rotation "
-                     "about and the slide along that line")
+        if self.base_known:
+            lines.append("the base pose was given (held fixed): every joint line is identified "
+                         "in it")
+        else:
+            lines.append("the base pose is redundant with a common motion of every joint line "
+                         "and the tool (6 combinations): the first joint's line keeps its "
+                         "nominal place in the base frame and the base absorbs its error, with "
+                         "the rotation about and the slide along that line")
         lines.append("joint offsets are redundant with the lines of the joints after them "
                      "(and the first joint's with the base rotation about its axis): they are "
                      "not separate parameters")
@@ -78,8 +83,9 @@ class Identifiability:
 
     @classmethod
     def from_null(cls, rank: int, expected: int, null: np.ndarray, names: Any, n: int,
-                  point: bool, q: np.ndarray) -> Identifiability:
-        msgs = []
+                  point: bool, q: np.ndarray, base_known: bool = False,
+                  extra: tuple[str, ...] = ()) -> Identifiability:
+        msgs = list(extra)
         names = list(names)
         still = [names[j] for j in range(n) if np.ptp(q[:, j]) <= 1e-12]
         for nm in still:
@@ -102,7 +108,7 @@ class Identifiability:
             msgs.append(f"the stations do not determine {k} combination(s) of the parameters "
                         f"(involving {what}): add stations that move those joints more, or "
                         "differently")
-        return cls(rank, expected, tuple(msgs))
+        return cls(rank, expected, tuple(msgs), base_known)
 
 
 @dataclass(frozen=True, eq=False)
