@@ -306,3 +306,13 @@ def test_a_known_base_identifies_the_first_joint_too():
         res = dk.calibrate_chain(nominal, q, nominal.fk(q).apply(tp), kind="position", tool=tp,
                                  translation_sigma=1e-6)
     assert res.identifiable.rank < res.identifiable.expected
+
+
+def test_the_guide_runs():
+    import doctest
+    from pathlib import Path
+
+    guide = Path(__file__).resolve().parents[1] / "docs" / "robot-calibration.md"
+    res = doctest.testfile(str(guide), module_relative=False,
+                           optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
+    assert res.attempted >= 5 and res.failed == 0
