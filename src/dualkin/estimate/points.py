@@ -209,8 +209,10 @@ def _block_status(a: np.ndarray, b: np.ndarray, w: np.ndarray, min_markers: int,
     W = Σ w, the centroids c0, c1 (m, 3), the six centred coordinate arrays
     (n, m), the diagonals of both clouds' covariances, n_used and reason.
     """
-    at = np.ascontiguousarray(a.transpose(2, 1, 0))  # (3, n, m): contiguous rows
-    bt = np.ascontiguousarray(b.transpose(2, 1, 0))
+    # (3, n, m): contiguous rows, always a private copy (centred in place below; a view
+    # of a read-only or of the caller's array must never be written)
+    at = np.array(a.transpose(2, 1, 0), order="C")
+    bt = np.array(b.transpose(2, 1, 0), order="C")
     present = np.isfinite(at[0])
     for x in (at[1], at[2], bt[0], bt[1], bt[2]):
         present &= np.isfinite(x)
