@@ -5,9 +5,9 @@ Hand-eye calibration: conventions, uncertainty, degeneracy, outliers
 A camera on a gripper, simulated stations with a known answer
 (:func:`dualkin.demo.simulate_hand_eye`): the calibration and its 95 % bounds, the same
 stations in millimetres, a SCARA-like robot whose motions cannot determine the camera's
-height, spoiled stations left out by ``robust=True``, and the eye-to-hand set-up.  Run it with
-``python examples/plot_07_hand_eye_tour.py`` (a few seconds); every number it prints is compared with
-the truth of the simulation.
+height, spoiled stations left out by ``robust=True``, and the eye-to-hand set-up.  Run it
+with ``python examples/plot_07_hand_eye_tour.py`` (a few seconds); every number it prints is
+compared with the truth of the simulation.
 """
 
 from __future__ import annotations
