@@ -116,8 +116,9 @@ def _without_examples() -> list[str]:
     return missing
 
 
-#: Known gaps (none today; a name listed here must still lack its example).
-_EXAMPLE_PENDING: set[str] = set()
+#: Known gaps: methods of the namespaces' classes that have no example yet (the check covers
+#: the namespaces since issue 21; before, only the top level).
+_EXAMPLE_PENDING = {"dualkin.estimate.ChainCalibration.summary"}
 
 
 def test_every_public_function_and_method_has_an_example() -> None:

@@ -41,7 +41,8 @@ OLD_TOP_LEVEL = [
 
 
 def test_the_top_level_is_short_and_resolves_without_warnings() -> None:
-    assert 30 <= len(dk.__all__) <= 45, len(dk.__all__)
+    names = [n for n in dk.__all__ if n not in NAMESPACES]
+    assert 30 <= len(names) <= 45, len(names)  # about 40 besides the namespaces
     assert len(set(dk.__all__)) == len(dk.__all__)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
