@@ -16,10 +16,11 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ... import _se3
 from ...algebra.vector import DualVector
 from ...errors import DegenerateMotionWarning, NotConvergedError
 from ...kinematics.displacement import Displacement
-from .model import State, adjoint, commuting_complement, point_rows, pose_effects, products
+from .model import State, adjoint, commuting_complements, point_rows, pose_effects, products
 from .result import ChainCalibration, Identifiability, observability
 
 Kind = Literal["pose", "position", "camera"]
@@ -44,36 +45,40 @@ def _as_poses(x: Any, where: str) -> Displacement:
     return Displacement.from_matrix(a)
 
 
+def _stack_blocks(joints: np.ndarray, *rest: np.ndarray) -> np.ndarray:
+    """(N, d, 6n + …): the joint blocks (n, N, d, 6) side by side, then the others."""
+    n, N, d = joints.shape[:3]
+    return np.concatenate([joints.transpose(1, 2, 0, 3).reshape(N, d, 6 * n), *rest],
+                          axis=-1)
+
+
 def _residuals(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
                kinds: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Residuals (N, d) and their Jacobian (N, d, P) against the full parameter blocks."""
     point = kind == "position"
-    joints, base, tool, T = pose_effects(state, q, model, kinds, point)
-    blocks = [*joints, base, tool]
+    joints, base, tool, T, BP = pose_effects(state, q, model, kinds, point)
     if point:
         assert state.x is not None
-        p = (state.B @ products(state.S, q)[-1]).apply(state.x)
+        p = BP.apply(state.x)
         r = meas - p
-        rows = point_rows(p)  # dp/dδ
-        J = np.concatenate([rows @ b for b in blocks[:-1]] + [tool], axis=-1)
-        return r, -J
+        rows = point_rows(p)  # dp/dδ; the base block is rows itself (rows @ I)
+        return r, -_stack_blocks(rows @ joints, rows, tool)
     if kind == "camera":  # measured C = T⁻¹: δ_C = −Ad_C δ_T
         C = T.inv()
         AdC = adjoint(C.rotation, C.translation)
-        blocks = [-(AdC @ b) for b in blocks]
+        joints, base, tool = -(AdC @ joints), -(AdC @ base), -(AdC @ tool)
         pred = C
     else:
         pred = T
-    rot = (meas @ pred.inv()).rotation
-    w = Displacement._new(rot, np.zeros(rot.shape[:-2] + (3,))).log().real
+    rot = np.ascontiguousarray((meas @ pred.inv()).rotation)
+    w = _se3.log_rotation_flat(rot)[0]
     r = np.concatenate([w, meas.translation - pred.translation], axis=-1)
     t = pred.translation
     rows = np.zeros(t.shape[:-1] + (6, 6))
     rows[..., :3, :3] = np.eye(3)
     rows[..., 3:, :3] = -_skew(t)
     rows[..., 3:, 3:] = np.eye(3)
-    J = np.concatenate([rows @ b for b in blocks], axis=-1)
-    return r, -J
+    return r, -_stack_blocks(rows @ joints, rows @ base, rows @ tool)
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
@@ -235,7 +240,7 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     else:
         B0 = _as_poses(base, "calibrate_chain: base")
     state = State(S0.copy(), B0, N0, None if x0 is None else x0.copy(),
-                  [Displacement.identity() for _ in range(n)])
+                  Displacement.identity((n,)))
     pts = meas if point else meas.translation
     L = float(np.sqrt(np.mean(np.sum((pts - pts.mean(axis=0)) ** 2, axis=1)))) or 1.0
     revolute = [k != "prismatic" for k in kinds]
@@ -245,12 +250,13 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     sig_r = rotation_sigma
     sig_t = translation_sigma
     est_r, est_t = 1e-3, 1e-3 * L
+    cache = None  # the basis, residuals and Jacobian at the current state
     for _outer in range(6 if (sig_r is None or sig_t is None or robust) else 1):
         sr = sig_r if sig_r is not None else est_r
         st = sig_t if sig_t is not None else est_t
-        state, basis, it = _gauss_newton(state, qa, meas, kind, model, kinds, revolute, L,
-                                         sr, st, inliers, max_iterations)
-        r, J = _residuals(state, qa, meas, kind, model, kinds)
+        state, cache, it = _gauss_newton(state, qa, meas, kind, model, kinds, revolute, L,
+                                         sr, st, inliers, max_iterations, cache)
+        basis, r, J = cache
         rr = r[inliers]
         if point:
             est_t = float(np.sqrt(np.sum(rr**2) / max(rr.size - _rank_used(J, basis, inliers,
@@ -276,17 +282,35 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
             break
     sr = sig_r if sig_r is not None else (est_r if not point else 0.0)
     st = sig_t if sig_t is not None else est_t
-    r, J = _residuals(state, qa, meas, kind, model, kinds)
+    basis, r, J = cache
     return _result(robot, state, qa, r, J, basis, inliers, sr, st, L, kind, model, kinds,
                    revolute, Tl, p_t, M, N0, B0, meas, it)
 
 
-def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Thin SVD of a tall matrix through its QR factor (LAPACK's SVD of a tall matrix was
-    ~1000× slower than QR plus the SVD of R on a busy 2-core machine, from BLAS threading)."""
-    Q, R = np.linalg.qr(A)
-    Ur, s, Vt = np.linalg.svd(R)
-    return Q @ Ur, s, Vt
+# No call below hands BLAS or LAPACK a matrix with the stations' rows: OpenBLAS splits such
+# calls over threads (its thresholds are ~1e4 elements for a matrix-vector product, ~3e5
+# multiply-adds for a matrix product), and on a busy machine the spinning threads made one
+# calibration 5-50x slower in CPU time (a 36 x 36 eigh alone: 0.1 ms to 50 ms).  Products
+# over the rows are einsums (numpy's own loops) or stacks of per-station products; the
+# factorisations are of small m x m matrices only.
+
+def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(s, Vᵀ) of a tall matrix A: the SVD of its R factor, from QR factors of blocks of rows
+    (TSQR: each block's R, stacked, has the same R as A)."""
+    rows = max(2 * A.shape[1], 8)
+    while A.shape[0] > rows:
+        A = np.concatenate([np.linalg.qr(A[i:i + rows], mode="r")
+                            for i in range(0, A.shape[0], rows)])
+    _, s, Vt = np.linalg.svd(np.linalg.qr(A, mode="r"))
+    return s, Vt
+
+
+def _normal_eig(A: np.ndarray, rcond: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """(s, V) of the combinations of A above ``rcond`` (relative singular value), from the
+    eigen-decomposition of AᵀA (its SVD: AᵀA is symmetric positive semi-definite)."""
+    _, lam, Vt = np.linalg.svd(np.einsum("ki,kj->ij", A, A))
+    keep = lam > (rcond**2) * max(float(lam[0]), np.finfo(float).tiny)
+    return np.sqrt(lam[keep]), Vt[keep].T
 
 
 def _normal_svd(A: np.ndarray, rcond: float = 1e-6) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -294,13 +318,15 @@ def _normal_svd(A: np.ndarray, rcond: float = 1e-6) -> tuple[np.ndarray, np.ndar
     eigen-decomposition of AᵀA: enough for Gauss–Newton steps and leverages, and far
     cheaper than any LAPACK factorisation of the tall A on a busy machine.  The rank and the
     covariance of the result come from the accurate :func:`_svd`."""
-    lam, V = np.linalg.eigh(A.T @ A)
-    lam, V = lam[::-1], V[:, ::-1]
-    keep = lam > (rcond**2) * max(float(lam[0]), np.finfo(float).tiny)
-    s = np.sqrt(lam[keep])
-    V = V[:, keep]
-    U = (A @ V) / s
+    s, V = _normal_eig(A, rcond)
+    U = np.einsum("ki,ij->kj", A, V) / s
     return U, s, V
+
+
+def _design(J: np.ndarray, inliers: np.ndarray, w: np.ndarray, basis: np.ndarray
+            ) -> np.ndarray:
+    """The weighted identification Jacobian (rows, m) in basis coordinates."""
+    return np.matmul(J[inliers] * w[:, None], basis).reshape(-1, basis.shape[1])
 
 
 def _weights(sr: float, st: float, point: bool) -> np.ndarray:
@@ -314,43 +340,36 @@ def _basis(state: State, model: str, revolute: list[bool], L: float, point: bool
     """Columns: allowed perturbations in the full blocks (joints 6n, base 6, tool 6 or 3),
     scaled (v by L, the base by BASE_GAUGE)."""
     n = state.S.shape[0]
-    cols = []
     scale6 = np.array([1, 1, 1, L, L, L], dtype=float)
     size = 6 * n + 6 + (3 if point else 6)
-    for j in range(n):
-        if model == "lines" and j == 0:
-            continue  # the first joint's line defines the base frame: the base absorbs it
-        if model == "lines":
-            Zj = commuting_complement(state.S[j], revolute[j], L) * scale6[:, None]
-        else:
-            Zj = np.diag(scale6)
-        for c in Zj.T:
-            v = np.zeros(size)
-            v[6 * j:6 * j + 6] = c
-            cols.append(v)
-    for i in range(6):
-        v = np.zeros(size)
-        v[6 * n + i] = scale6[i] * BASE_GAUGE
-        cols.append(v)
-    for i in range(3 if point else 6):
-        v = np.zeros(size)
-        v[6 * n + 6 + i] = L if point else scale6[i]
-        cols.append(v)
-    return np.stack(cols, axis=1)
+    if model == "lines":  # the first joint's line defines the base frame: the base absorbs it
+        Z = [np.empty((6, 0))] + commuting_complements(state.S[1:], revolute[1:], L)
+        Z = [z * scale6[:, None] for z in Z]
+    else:
+        Z = [np.diag(scale6)] * n
+    m = sum(z.shape[1] for z in Z) + 6 + (3 if point else 6)
+    out = np.zeros((size, m))
+    c = 0
+    for j, z in enumerate(Z):
+        out[6 * j:6 * j + 6, c:c + z.shape[1]] = z
+        c += z.shape[1]
+    i = np.arange(6)
+    out[6 * n + i, c + i] = scale6 * BASE_GAUGE
+    i = np.arange(3 if point else 6)
+    out[6 * n + 6 + i, c + 6 + i] = L if point else scale6[i]
+    return out
 
 
 def _apply(state: State, step: np.ndarray, model: str, point: bool) -> State:
     n = state.S.shape[0]
     new = state.copy()
-    for j in range(n):
-        eta = step[6 * j:6 * j + 6]
-        if model == "lines":
-            G = Displacement.exp(DualVector(eta[:3], eta[3:]))
-            A = adjoint(G.rotation, G.translation)
-            new.S[j] = A @ state.S[j]
-            new.G[j] = G @ state.G[j]
-        else:
-            new.S[j] = state.S[j] + eta
+    eta = step[:6 * n].reshape(n, 6)
+    if model == "lines":  # every joint line moved at once: S_j ← Ad(exp ηⱼ) S_j
+        GQ, Gr = _se3.exp(np.ascontiguousarray(eta[:, :3]), np.ascontiguousarray(eta[:, 3:]))
+        new.S = np.matmul(adjoint(GQ, Gr), state.S[:, :, None])[..., 0]
+        new.G = Displacement._new(GQ, Gr) @ state.G
+    else:
+        new.S = state.S + eta
     beta = step[6 * n:6 * n + 6]
     new.B = Displacement.exp(DualVector(beta[:3], beta[3:])) @ state.B
     tau = step[6 * n + 6:]
@@ -364,40 +383,43 @@ def _apply(state: State, step: np.ndarray, model: str, point: bool) -> State:
 
 def _gauss_newton(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
                   kinds: tuple[str, ...], revolute: list[bool], L: float, sr: float,
-                  st: float, inliers: np.ndarray, max_iterations: int
-                  ) -> tuple[State, np.ndarray, int]:
+                  st: float, inliers: np.ndarray, max_iterations: int,
+                  cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                  ) -> tuple[State, tuple[np.ndarray, np.ndarray, np.ndarray], int]:
+    """Gauss–Newton from ``state``; returns the final state, (basis, r, J) there, and the
+    iterations.  ``cache``: (basis, r, J) at ``state`` if already known."""
     point = kind == "position"
     w = _weights(sr, st, point)
     for it in range(1, max_iterations + 1):
-        basis = _basis(state, model, revolute, L, point)
-        r, J = _residuals(state, q, meas, kind, model, kinds)
-        A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
+        if cache is None:
+            basis = _basis(state, model, revolute, L, point)
+            r, J = _residuals(state, q, meas, kind, model, kinds)
+        else:
+            (basis, r, J), cache = cache, None
+        A = _design(J, inliers, w, basis)
         b = (r[inliers] * w).reshape(-1)
         U, s, V = _normal_svd(A)
-        proj = U.T @ b
+        proj = np.einsum("ki,k->i", U, b)
         dx = V @ (-proj / s)
         step = basis @ dx
         state = _apply(state, step, model, point)
         dec = float(np.linalg.norm(proj))
         if dec < 1e-10 * max(1.0, float(np.sqrt(b.size))) or np.max(np.abs(dx)) < 1e-13:
-            return state, _basis(state, model, revolute, L, point), it
+            return state, (_basis(state, model, revolute, L, point),
+                           *_residuals(state, q, meas, kind, model, kinds)), it
     raise NotConvergedError(f"calibrate_chain: Gauss–Newton did not converge in "
                             f"{max_iterations} iterations")
 
 
 def _rank_used(J: np.ndarray, basis: np.ndarray, inliers: np.ndarray, sr: float, st: float,
                L: float, point: bool) -> int:
-    w = _weights(sr, st, point)
-    A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
-    return int(_normal_svd(A)[1].size)
+    return int(_normal_eig(_design(J, inliers, _weights(sr, st, point), basis))[0].size)
 
 
 def _variance_components(r: np.ndarray, J: np.ndarray, basis: np.ndarray, inliers: np.ndarray,
                          sr: float, st: float, L: float) -> tuple[float, float]:
     """σ_r, σ_t from the residuals with the degrees of freedom each group uses (Helmert)."""
-    w = _weights(sr, st, False)
-    A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
-    U = _normal_svd(A)[0]
+    U = _normal_svd(_design(J, inliers, _weights(sr, st, False), basis))[0]
     h = np.sum(U**2, axis=1).reshape(-1, 6)  # leverage per residual
     rr = r[inliers]
     red_r = rr[:, :3].size - h[:, :3].sum()
@@ -415,9 +437,7 @@ def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarra
             B0: Displacement, meas: Any, iterations: int) -> ChainCalibration:
     point = kind == "position"
     n = state.S.shape[0]
-    w = _weights(sr, st, point)
-    A = (J[inliers] * w[None, :, None]).reshape(-1, J.shape[-1]) @ basis
-    _, s, Vt = _svd(A)
+    s, Vt = _svd(_design(J, inliers, _weights(sr, st, point), basis))
     keep = s > IDENTIFIABILITY_RCOND * s[0]
     rank = int(keep.sum())
     cov_b = (Vt[keep].T / s[keep] ** 2) @ Vt[keep]

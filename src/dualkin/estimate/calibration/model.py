@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import _se3
 from ...algebra.vector import DualVector
 from ...kinematics.displacement import Displacement
 from ...kinematics.jacobians import left_jacobian
@@ -60,21 +61,36 @@ class State:
     B: Displacement
     N: Displacement  # the measured frame at q = 0, in the base frame
     x: np.ndarray | None  # the measured point at q = 0 in the base frame (kind "position")
-    G: list[Displacement]  # per joint: S_j = Ad(G_j) S_j(nominal) (model "lines")
+    G: Displacement  # (n,): S_j = Ad(G_j) S_j(nominal) (model "lines")
 
     def copy(self) -> State:
         return State(self.S.copy(), self.B, self.N, None if self.x is None else self.x.copy(),
-                     list(self.G))
+                     self.G)
+
+
+def products_flat(S: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """P_0 = I, P_j = exp(q₁S₁)⋯exp(q_jS_j) as flat arrays Q (n+1, N, 3, 3), ρ (n+1, N, 3).
+
+    Every joint's exponentials in one batched call (the per-joint calls dominated the
+    calibration's time at tens of stations), then the running products.
+    """
+    n, N = S.shape[0], q.shape[0]
+    qt = q.T[:, :, None]
+    EQ, Er = _se3.exp((S[:, None, :3] * qt).reshape(-1, 3), (S[:, None, 3:] * qt).reshape(-1, 3))
+    EQ, Er = EQ.reshape(n, N, 3, 3), Er.reshape(n, N, 3)
+    PQ = np.empty((n + 1, N, 3, 3))
+    Pr = np.empty((n + 1, N, 3))
+    PQ[0] = np.eye(3)
+    Pr[0] = 0.0
+    for j in range(n):
+        PQ[j + 1], Pr[j + 1] = _se3.compose(PQ[j], Pr[j], EQ[j], Er[j])
+    return PQ, Pr
 
 
 def products(S: np.ndarray, q: np.ndarray) -> list[Displacement]:
     """P_0 = I, P_j = exp(q₁S₁)⋯exp(q_jS_j), each batch (N,)."""
-    N = q.shape[0]
-    out = [Displacement.identity((N,))]
-    for j in range(S.shape[0]):
-        E = Displacement.exp(DualVector(S[j, :3] * q[:, j, None], S[j, 3:] * q[:, j, None]))
-        out.append(out[-1] @ E)
-    return out
+    PQ, Pr = products_flat(S, q)
+    return [Displacement._new(PQ[j], Pr[j]) for j in range(PQ.shape[0])]
 
 
 def commuting_complement(s: np.ndarray, revolute: bool, L: float) -> np.ndarray:
@@ -83,48 +99,67 @@ def commuting_complement(s: np.ndarray, revolute: bool, L: float) -> np.ndarray:
     In the scaled coordinates (ω, v/L) the twists that commute with s — for a revolute
     joint s itself and (0, u), for a prismatic one (u, ·) and (0, ·) — are removed.
     """
-    if revolute:
-        u = s[:3] / np.linalg.norm(s[:3])
-        C = np.stack([np.concatenate([u, s[3:] / np.linalg.norm(s[:3]) / L]),
-                      np.concatenate([np.zeros(3), u])], axis=1)
-    else:
-        u = s[3:] / np.linalg.norm(s[3:])
-        C = np.concatenate([np.concatenate([u, np.zeros(3)])[:, None],
-                            np.vstack([np.zeros((3, 3)), np.eye(3)])], axis=1)
-    Uc, sv, _ = np.linalg.svd(C, full_matrices=True)
-    r = int(np.sum(sv > 1e-12))
-    return Uc[:, r:]
+    return commuting_complements(s[None], [revolute], L)[0]
+
+
+def commuting_complements(S: np.ndarray, revolute: list[bool], L: float) -> list[np.ndarray]:
+    """:func:`commuting_complement` of every joint (n, 6), one batched SVD per joint kind."""
+    n = S.shape[0]
+    out: list[np.ndarray] = [np.empty((6, 0))] * n
+    rev = np.flatnonzero(revolute)
+    pri = np.flatnonzero(~np.asarray(revolute, dtype=bool))
+    groups = []
+    if rev.size:
+        w = S[rev, :3]
+        nw = np.linalg.norm(w, axis=1)[:, None]
+        u = w / nw
+        C = np.zeros((rev.size, 6, 2))
+        C[:, :3, 0] = u
+        C[:, 3:, 0] = S[rev, 3:] / nw / L
+        C[:, 3:, 1] = u
+        groups.append((rev, C))
+    if pri.size:
+        u = S[pri, 3:] / np.linalg.norm(S[pri, 3:], axis=1)[:, None]
+        C = np.zeros((pri.size, 6, 4))
+        C[:, :3, 0] = u
+        C[:, 3:, 1:] = np.eye(3)
+        groups.append((pri, C))
+    for idx, C in groups:
+        Uc, sv, _ = np.linalg.svd(C, full_matrices=True)
+        for k, j in enumerate(idx):
+            out[j] = Uc[k][:, int(np.sum(sv[k] > 1e-12)):]
+    return out
 
 
 def pose_effects(state: State, q: np.ndarray, model: str, kinds: tuple[str, ...],
-                 point: bool) -> tuple[list[np.ndarray], np.ndarray, np.ndarray,
+                 point: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, Displacement,
                                        Displacement]:
-    """δ per parameter block: joints [(N, 6, 6)], base (N, 6, 6), tool (N, 6, 6 or 3).
+    """δ per parameter block: joints (n, N, 6, 6), base (N, 6, 6), tool (N, 6, 6 or 3).
 
-    Returns the blocks and the predicted poses T_k (measurement frame).  For a point
-    measurement the tool block maps τ_v (3) to the point's displacement (N, 3, 3).
+    Returns the blocks, the predicted poses T_k (measurement frame) and B P_n (the last
+    link's frame in the measurement frame).  For a point measurement the tool block maps
+    τ_v (3) to the point's displacement (N, 3, 3).
     """
-    P = products(state.S, q)
+    PQ, Pr = products_flat(state.S, q)
     AdB = adjoint(state.B.rotation, state.B.translation)
-    Ad = [adjoint(p.rotation, p.translation) for p in P]
-    joints = []
-    for j in range(state.S.shape[0]):
-        if model == "lines":
-            M = Ad[j] - Ad[j + 1]
-        else:
+    Ad = adjoint(PQ, Pr)  # (n + 1, N, 6, 6)
+    if model == "lines":
+        joints = AdB @ (Ad[:-1] - Ad[1:])
+    else:
+        joints = np.empty(Ad[1:].shape)
+        for j in range(state.S.shape[0]):
             xi = DualVector(state.S[j, :3] * q[:, j, None], state.S[j, 3:] * q[:, j, None])
             Jl = left_jacobian(xi).as_block_matrix()
-            M = Ad[j] @ Jl * q[:, j, None, None]
-        joints.append(AdB @ M)
+            joints[j] = AdB @ (Ad[j] @ Jl * q[:, j, None, None])
     base = np.broadcast_to(np.eye(6), (q.shape[0], 6, 6))
-    T = state.B @ P[-1] @ state.N
+    BP = state.B @ Displacement._new(PQ[-1], Pr[-1])
+    T = BP @ state.N
     if point:
         assert state.x is not None
-        Rn = (state.B @ P[-1]).rotation
-        tool = Rn  # x ← x + τ_v moves the point by R_{B P_n} τ_v
+        tool = BP.rotation  # x ← x + τ_v moves the point by R_{B P_n} τ_v
     else:
         tool = AdB @ Ad[-1]
-    return joints, base, tool, T
+    return joints, base, tool, T, BP
 
 
 def point_rows(p: np.ndarray) -> np.ndarray:

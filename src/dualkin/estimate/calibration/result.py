@@ -245,16 +245,15 @@ class ChainCalibration:
         single = q.ndim == 1
         q2 = q.reshape(-1, q.shape[-1])
         st = self._state
-        joints, base, tool, T = pose_effects(st, q2, "lines" if True else "", (), self._point)
-        if self._point:
-            from .model import products
+        joints, base, tool, T, BP = pose_effects(st, q2, "lines", (), self._point)
+        from .fit import _stack_blocks
 
-            p = (st.B @ products(st.S, q2)[-1]).apply(st.x)
-            rows = point_rows(p)
-            Jp = np.concatenate([rows @ b for b in [*joints, base]] + [tool], axis=-1)
+        if self._point:
+            rows = point_rows(BP.apply(st.x))
+            Jp = _stack_blocks(rows @ joints, rows @ base, tool)
         else:
             rows = point_rows(T.translation)
-            Jp = np.concatenate([rows @ b for b in [*joints, base, tool]], axis=-1)
+            Jp = _stack_blocks(rows @ joints, rows @ base, rows @ tool)
         cov = Jp @ self._cov_full @ np.swapaxes(Jp, -1, -2)
         if self._null.size:
             nn = self._null / np.linalg.norm(self._null, axis=0, keepdims=True)

@@ -27,13 +27,13 @@ def _candidate_rows(robot: Any, q: np.ndarray, kind: str, tool: Any) -> np.ndarr
     if point:
         p_t = np.zeros(3) if tool is None else np.asarray(tool, dtype=float).reshape(3)
         state = State(S0.copy(), Displacement.identity(), M, M.apply(p_t),
-                      [Displacement.identity()] * n)
+                      Displacement.identity((n,)))
         meas: Any = (products(S0, q)[-1]).apply(state.x)
         pts = meas
     else:
         Tl = Displacement.identity() if tool is None else tool
         state = State(S0.copy(), Displacement.identity(), M @ Tl, None,
-                      [Displacement.identity()] * n)
+                      Displacement.identity((n,)))
         meas = products(S0, q)[-1] @ state.N
         pts = meas.translation
     L = float(np.sqrt(np.mean(np.sum((pts - pts.mean(axis=0)) ** 2, axis=1)))) or 1.0
