@@ -250,7 +250,8 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     sig_r = rotation_sigma
     sig_t = translation_sigma
     est_r, est_t = 1e-3, 1e-3 * L
-    cache = None  # the basis, residuals and Jacobian at the current state
+    # the basis, residuals and Jacobian at the current state
+    cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     for _outer in range(6 if (sig_r is None or sig_t is None or robust) else 1):
         sr = sig_r if sig_r is not None else est_r
         st = sig_t if sig_t is not None else est_t
@@ -282,6 +283,7 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
             break
     sr = sig_r if sig_r is not None else (est_r if not point else 0.0)
     st = sig_t if sig_t is not None else est_t
+    assert cache is not None
     basis, r, J = cache
     return _result(robot, state, qa, r, J, basis, inliers, sr, st, L, kind, model, kinds,
                    revolute, Tl, p_t, M, N0, B0, meas, it)
