@@ -307,10 +307,24 @@ def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return s, Vt
 
 
+#: Multiply-adds per matrix product in :func:`_gram` (OpenBLAS threads above 4 × 65536).
+_GEMM_BUDGET = 65536
+
+
+def _gram(A: np.ndarray) -> np.ndarray:
+    """AᵀA as a sum over blocks of rows, each product below OpenBLAS's threading threshold."""
+    m = A.shape[1]
+    rows = max(1, _GEMM_BUDGET // max(m * m, 1))
+    M = A[:rows].T @ A[:rows]
+    for i in range(rows, A.shape[0], rows):
+        M += A[i:i + rows].T @ A[i:i + rows]
+    return M
+
+
 def _normal_eig(A: np.ndarray, rcond: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
     """(s, V) of the combinations of A above ``rcond`` (relative singular value), from the
     eigen-decomposition of AᵀA (its SVD: AᵀA is symmetric positive semi-definite)."""
-    _, lam, Vt = np.linalg.svd(np.einsum("ki,kj->ij", A, A))
+    _, lam, Vt = np.linalg.svd(_gram(A))
     keep = lam > (rcond**2) * max(float(lam[0]), np.finfo(float).tiny)
     return np.sqrt(lam[keep]), Vt[keep].T
 
@@ -363,24 +377,32 @@ def _basis(state: State, model: str, revolute: list[bool], L: float, point: bool
 
 
 def _apply(state: State, step: np.ndarray, model: str, point: bool) -> State:
+    """The state moved by a step: S_j ← Ad(exp ηⱼ) S_j ("lines") or S_j + ηⱼ, B ← exp(β) B,
+    N ← exp(τ) N (a point: x ← x + τ), every exponential in one batched call."""
     n = state.S.shape[0]
-    new = state.copy()
-    eta = step[:6 * n].reshape(n, 6)
-    if model == "lines":  # every joint line moved at once: S_j ← Ad(exp ηⱼ) S_j
-        GQ, Gr = _se3.exp(np.ascontiguousarray(eta[:, :3]), np.ascontiguousarray(eta[:, 3:]))
-        new.S = np.matmul(adjoint(GQ, Gr), state.S[:, :, None])[..., 0]
-        new.G = Displacement._new(GQ, Gr) @ state.G
+    lines = model == "lines"
+    tw = step[:6 * n + 6] if lines else step[6 * n:6 * n + 6]
+    if not point:
+        tw = np.concatenate([tw, step[6 * n + 6:]])
+    tw = tw.reshape(-1, 6)
+    EQ, Er = _se3.exp(np.ascontiguousarray(tw[:, :3]), np.ascontiguousarray(tw[:, 3:]))
+    k = n if lines else 0
+    if lines:  # every joint line moved at once
+        S = np.matmul(adjoint(EQ[:n], Er[:n]), state.S[:, :, None])[..., 0]
+        G = Displacement._new(EQ[:n], Er[:n]) @ state.G
     else:
-        new.S = state.S + eta
-    beta = step[6 * n:6 * n + 6]
-    new.B = Displacement.exp(DualVector(beta[:3], beta[3:])) @ state.B
-    tau = step[6 * n + 6:]
+        S, G = state.S + step[:6 * n].reshape(n, 6), state.G
+
+    def moved(i: int, D: Displacement) -> Displacement:
+        Q, r = _se3.compose(EQ[i:i + 1], Er[i:i + 1], D.rotation.reshape(1, 3, 3),
+                            D.translation.reshape(1, 3))
+        return Displacement._new(Q[0], r[0])
+
+    B = moved(k, state.B)
     if point:
-        assert new.x is not None
-        new.x = new.x + tau
-    else:
-        new.N = Displacement.exp(DualVector(tau[:3], tau[3:])) @ state.N
-    return new
+        assert state.x is not None
+        return State(S, B, state.N, state.x + step[6 * n + 6:], G)
+    return State(S, B, moved(k + 1, state.N), None, G)
 
 
 def _gauss_newton(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
@@ -400,8 +422,8 @@ def _gauss_newton(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
             (basis, r, J), cache = cache, None
         A = _design(J, inliers, w, basis)
         b = (r[inliers] * w).reshape(-1)
-        U, s, V = _normal_svd(A)
-        proj = np.einsum("ki,k->i", U, b)
+        s, V = _normal_eig(A)
+        proj = (np.einsum("ki,k->i", A, b) @ V) / s  # Uᵀb, U = A V / s
         dx = V @ (-proj / s)
         step = basis @ dx
         state = _apply(state, step, model, point)
