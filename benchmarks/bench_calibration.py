@@ -282,12 +282,14 @@ def main() -> None:
         e_rk = rms(theirs["pred_" + kind] - true)
         per = [rms(ours["pred_" + kind][r] - true[r]) / rms(theirs["pred_" + kind][r] - true[r])
                for r in range(true.shape[0])]
+        dev = float(np.max(np.abs(np.subtract(per, 1))))
         gm = float(np.sqrt(np.mean(np.trace(ours["cov_" + kind], axis1=-2, axis2=-1))))
         t_dk, t_rk = np.median(ours["time_" + kind]), np.median(theirs["time_" + kind])
         rows.append([
             "full poses" if kind == "pose" else "positions", f"{1e3 * before:.2f}",
             f"{1e3 * e_dk:.4f}", f"{1e3 * e_rk:.4f}", f"**{e_dk / e_rk:.4f}×**",
-            f"{min(per):.4f}–{max(per):.4f}", f"{1e3 * gm:.4f}", f"**{e_dk / gm:.3f}**",
+            f"{min(per):.4f}–{max(per):.4f} (max deviation {dev:.1e})",
+            f"{1e3 * gm:.4f}", f"**{e_dk / gm:.3f}**",
             f"{1e3 * t_dk:.1f}", f"{1e3 * t_rk:.0f}", f"**{t_dk / t_rk:.3f}×**",
             f"{int(np.median(theirs['iter_' + kind]))}"])
     print(table(["measured", "before (mm)", "dualkin held-out RMS (mm)",
