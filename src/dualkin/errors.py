@@ -21,6 +21,7 @@ __all__ = [
     "DegenerateMotionError",
     "DegenerateMotionWarning",
     "DualkinError",
+    "FrameRangeError",
     "LabelNotFoundError",
     "LoopClosureWarning",
     "NotConvergedError",
@@ -119,6 +120,10 @@ class URDFError(ChainError):
     documents with a DOCTYPE or entities (never expanded), xacro sources, cycles, missing
     parents, zero or non-finite axes and origins, and floating or planar joints on the path.
     """
+
+
+class FrameRangeError(DualkinError, ValueError, IndexError):
+    """A frame number outside the recording (the message names the valid range)."""
 
 
 class LabelNotFoundError(DualkinError, KeyError):

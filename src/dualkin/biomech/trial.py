@@ -11,21 +11,22 @@ table and the metadata that the command line writes — the CLI itself does no m
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Literal
 
 import numpy as np
 
-from .._text import printable
+from .._text import printable, summary_repr
 from ..errors import DegenerateMarkersError, LabelNotFoundError
 from .axes import HelicalAxes, InstantaneousHelicalAxes
 from .bootstrap import AxisUncertainty, inverse_variance_weights, mean_axis_uncertainty
+from .error_model import NoiseCheck, noise_check, sigma_contradiction
 from .fha import finite_helical_axes
 from .isa import instantaneous_helical_axes
 from .mean_axis import MeanAxis
 from .segments import RESIDUAL_FACTOR, RelativePoses, segment_poses
 
-__all__ = ["AxesAnalysis", "analyse_axes", "select_cluster"]
+__all__ = ["AxesAnalysis", "AxesOptions", "analyse_axes", "select_cluster"]
 
 
 def _fmt_vec(v: Any, prec: int = 4) -> str:
@@ -154,13 +155,17 @@ class AxesAnalysis:
         Lines the user must see (markers left out, patterns matched ignoring case,
         reference frame moved …).
     first_frame : int
-        Frame number, in the file, of the first frame analysed (``MarkerData.first_frame``):
-        the ``frame`` column and the frame numbers of the report count the file's frames
-        (0-based), like the ``time`` column.
+        ``MarkerData.first_frame`` of the frames analysed (0-based index in the capture).
+        The ``frame`` column, the report and the JSON ``meta`` number the frames as the
+        file does (:attr:`MarkerData.frame_numbers`: row ``k`` is frame
+        ``first_frame + 1 + k``, what Nexus and QTM show), and ``time`` is
+        ``(frame - 1) / rate``.
     residual_factor : float
         Frames whose cluster fit residual exceeds this many times its median are
         flagged (:meth:`RelativePoses.residual_flag`, default :data:`RESIDUAL_FACTOR`).
     """
+
+    __repr__ = summary_repr  # numpy-like summary, not every array in full
 
     source: str
     n_frames: int
@@ -179,6 +184,20 @@ class AxesAnalysis:
     notes: tuple[str, ...] = field(default=())
     first_frame: int = 0
     residual_factor: float = RESIDUAL_FACTOR
+
+    def frame_number(self, rows: Any) -> Any:
+        """The file's frame numbers of rows (0-based) of the frames analysed:
+        ``first_frame + 1 + rows``.
+
+        Examples
+        --------
+        >>> from dualkin.demo import simulate_joint
+        >>> md = simulate_joint(n_frames=50).markers.frames(10, None)   # rows 10… of the demo
+        >>> res = analyse_axes(md, ["ForearmR*"], ["ArmR*"], bootstrap=0)
+        >>> int(res.frame_number(0)), int(res.frame_number(res.rel.reference_frame))
+        (11, 11)
+        """
+        return int(self.first_frame) + 1 + rows
 
     @property
     def n_valid(self) -> int:
@@ -216,6 +235,14 @@ class AxesAnalysis:
         return (f"fit residual: {med}; {n} frames above {self.residual_factor:g} x the median "
                 "flagged (residual_flag: a marker displaced or swapped?)")
 
+    @property
+    def noise_check(self) -> NoiseCheck | None:
+        """The axes' scatter and the fits' residuals against marker noise
+        (:func:`~dualkin.biomech.error_model.noise_check`); None without a mean axis."""
+        if self.mean is None:
+            return None
+        return noise_check(self.rel, self.axes, self.mean)
+
     def summary(self) -> str:
         """The text report of ``dualkin axes``: recording, clusters, counts, mean axis, errors.
 
@@ -248,7 +275,7 @@ class AxesAnalysis:
             return "\n".join(lines)
         lines += [
             "mean axis (coordinates of the reference segment at frame "
-            f"{self.first_frame + rel.reference_frame}, {units}):",
+            f"{self.frame_number(rel.reference_frame)}, {units}):",
             f"  direction        {_fmt_vec(mean.direction)}",
             f"  point            {_fmt_vec(mean.point, 5 if units == 'm' else 2)} "
             "(waist of the axis bundle)",
@@ -275,14 +302,36 @@ class AxesAnalysis:
         if np.isfinite(err).any():
             lines.append(f"  expected error   {np.nanmedian(err):.2f} deg per axis (median, "
                          f"marker noise {axes.sigma[0]:.2g}/{axes.sigma[1]:.2g} {units})")
+        chk = self.noise_check
         unc = self.uncertainty
+        if chk is not None and chk.message is not None:
+            tail = ("; the uncertainty below includes the artefact the fit residuals show"
+                    if unc is not None and unc.noise == "residual" else "")
+            lines.append(f"  warning: {chk.message}{tail}")
         if unc is not None:
-            lines.append(
-                f"  uncertainty      direction {unc.direction_rms_deg:.2f} deg RMS "
-                f"(95 %: {unc.direction_95_deg:.2f}), position {unc.position_rms:.3g} {units} "
-                f"RMS (95 %: {unc.position_95:.3g}) from marker noise; parametric bootstrap, "
-                f"{unc.n} replicates"
-            )
+            if unc.noise == "residual":
+                rs = unc.residual_sigma
+                res = f"{rs[0]:.2g}" + (f"/{rs[1]:.2g}" if self.reference is not None else "")
+                mk = f"{unc.sigma[0]:.2g}" + (f"/{unc.sigma[1]:.2g}" if self.reference is not None
+                                             else "")
+                lines.append(
+                    f"  uncertainty      direction {unc.direction_rms_deg:.2f} deg RMS "
+                    f"(95 %: {unc.direction_95_deg:.2f}), position {unc.position_rms:.3g} "
+                    f"{units} RMS (95 %: {unc.position_95:.3g}); bootstrap of the fit residuals "
+                    f"({res} {units} RMS per coordinate, their time structure kept), {unc.n} "
+                    "replicates")
+                lines.append(
+                    f"  marker precision direction {unc.marker_direction_rms_deg:.2f} "
+                    f"deg RMS (95 %: {unc.marker_direction_95_deg:.2f}), position "
+                    f"{unc.marker_position_rms:.3g} {units} RMS (95 %: "
+                    f"{unc.marker_position_95:.3g}): what the marker noise alone "
+                    f"({mk} {units}) would allow")
+            else:
+                lines.append(
+                    f"  uncertainty      direction {unc.direction_rms_deg:.2f} deg RMS "
+                    f"(95 %: {unc.direction_95_deg:.2f}), position {unc.position_rms:.3g} "
+                    f"{units} RMS (95 %: {unc.position_95:.3g}) from marker noise only; "
+                    f"parametric bootstrap, {unc.n} replicates")
         elif self.uncertainty_note:
             lines.append(f"  uncertainty      not available ({self.uncertainty_note})")
         return "\n".join(lines)
@@ -308,10 +357,9 @@ class AxesAnalysis:
         """
         axes, mean = self.axes, self.mean
         d, p = axes.direction, axes.point
-        ff = int(self.first_frame)
         cols: dict[str, np.ndarray] = {
-            "frame": ff + np.asarray(axes.end),
-            "start_frame": ff + np.asarray(axes.start),
+            "frame": self.frame_number(np.asarray(axes.end)),
+            "start_frame": self.frame_number(np.asarray(axes.start)),
             "time": np.asarray(axes.times),
         }
         if isinstance(axes, InstantaneousHelicalAxes):
@@ -353,15 +401,15 @@ class AxesAnalysis:
         >>> res = analyse_axes(simulate_joint(n_frames=120).markers, ["ForearmR*"], ["ArmR*"],
         ...                    min_angle=np.radians(10), bootstrap=0)
         >>> meta = res.meta()
-        >>> meta["units"], meta["method"], meta["reference"]
+        >>> meta["units"], meta["kind"], meta["reference"]
         ('mm', 'fha', ['ArmR1', 'ArmR2', 'ArmR3', 'ArmR4'])
         """
         meta: dict[str, Any] = {
-            "source": self.source, "units": self.units, "method": self.kind,
+            "source": self.source, "units": self.units, "kind": self.kind,
             "segment": list(self.segment.labels),
             "reference": list(self.reference.labels) if self.reference is not None else None,
-            "first_frame": int(self.first_frame),
-            "reference_frame": int(self.first_frame + self.rel.reference_frame),
+            "first_frame": int(self.frame_number(0)),
+            "reference_frame": int(self.frame_number(self.rel.reference_frame)),
         }
         (ms, ts), (mr, tr) = self.rel.residual_threshold(self.residual_factor)
         meta["fit_residual"] = {
@@ -379,24 +427,137 @@ class AxesAnalysis:
                 "angular_spread_deg": mean.angular_spread_deg,
                 "distance_spread": mean.distance_spread, "n": mean.n,
                 "robust": bool(self.robust),
-                "uncertainty": None if unc is None else {
-                    "direction_rms_deg": unc.direction_rms_deg,
-                    "direction_95_deg": unc.direction_95_deg,
-                    "position_rms": unc.position_rms, "position_95": unc.position_95,
-                    "replicates": unc.n},
+                "uncertainty": None if unc is None else _uncertainty_meta(unc),
             }
+            chk = self.noise_check
+            if chk is not None:
+                meta["noise_check"] = {
+                    "scatter_ratio": _finite(chk.scatter_ratio),
+                    "residual_ratio": _finite(chk.residual_ratio),
+                    "factor": chk.factor, "warning": chk.message}
         return meta
 
 
+@dataclass(frozen=True)
+class AxesOptions:
+    """The options of one trial's helical-axis analysis: what :func:`analyse_axes`, ``dualkin
+    axes``, :func:`dualkin.study.batch_axes` and ``dualkin batch`` share (declared here only).
+
+    Angles in radians, speeds in rad/s, lengths in the data's units.  Frozen and picklable (it
+    travels to the workers of a batch).
+
+    Attributes
+    ----------
+    kind : {"fha", "isa"}
+        Finite helical axes (default) or instantaneous ones.
+    mode : {"reference", "step"}
+        fha: each frame relative to the reference frame, or frame pairs (as in
+        :func:`~dualkin.finite_helical_axes`).
+    min_angle : float
+        fha: smallest rotation of a valid axis, rad (default 5 degrees).
+    max_step : int or None
+        fha, ``mode="step"``: largest frame step searched (None: no limit).
+    min_speed : float
+        isa: smallest angular speed of a valid axis, rad/s (default 30 deg/s).
+    smoothing : float or None
+        isa: cut-off frequency of the twist smoother, Hz (default 6; None or 0: none, stored
+        as None).
+    reference_frame : int
+        The frame the poses are relative to.
+    sigma : float or None
+        Marker noise per coordinate (None: estimated from the fits); it sets the per-axis
+        errors, the weights and the marker-noise-only precision, not the headline
+        uncertainty (which comes from the fit residuals).
+    robust : bool
+        Leave outlying axes out of the mean axis.
+    bootstrap : int
+        Replicates of the parametric bootstrap of the mean axis (0: none; default 20).
+    residual_factor : float
+        Frames whose cluster fit residual exceeds this many times its median are flagged (the
+        ``residual_flag`` column; default 5).
+
+    Raises
+    ------
+    ValueError
+        ``kind`` or ``mode`` not one of the choices.
+
+    Examples
+    --------
+    >>> opts = AxesOptions(kind="isa", smoothing=0)
+    >>> opts.kind, opts.smoothing, opts.bootstrap
+    ('isa', None, 20)
+    >>> opts.replace(bootstrap=0).bootstrap
+    0
+    """
+
+    kind: Literal["fha", "isa"] = "fha"
+    mode: Literal["reference", "step"] = "reference"
+    min_angle: float = float(np.radians(5.0))
+    max_step: int | None = None
+    min_speed: float = float(np.radians(30.0))
+    smoothing: float | None = 6.0
+    reference_frame: int = 0
+    sigma: float | None = None
+    robust: bool = False
+    bootstrap: int = 20
+    residual_factor: float = RESIDUAL_FACTOR
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("fha", "isa"):
+            raise ValueError(f"kind must be 'fha' or 'isa', got {self.kind!r}")
+        if self.mode not in ("reference", "step"):
+            raise ValueError(f"mode must be 'reference' or 'step', got {self.mode!r}")
+        put = object.__setattr__
+        put(self, "min_angle", float(self.min_angle))
+        put(self, "min_speed", float(self.min_speed))
+        put(self, "smoothing", float(self.smoothing) if self.smoothing else None)
+        put(self, "reference_frame", int(self.reference_frame))
+        put(self, "robust", bool(self.robust))
+        put(self, "bootstrap", int(self.bootstrap))
+        put(self, "residual_factor", float(self.residual_factor))
+
+    def replace(self, **changes: Any) -> AxesOptions:
+        """A copy with ``changes`` (field names of :class:`AxesOptions`).
+
+        Raises
+        ------
+        TypeError
+            A name that is not an option.
+        """
+        names = [f.name for f in fields(self)]
+        bad = [k for k in changes if k not in names]
+        if bad:
+            raise TypeError(f"unknown analysis option {bad[0]!r}; the options are "
+                            f"{', '.join(names)}")
+        return replace(self, **changes)
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def _uncertainty_meta(unc: AxisUncertainty) -> dict[str, Any]:
+    """The uncertainty of the JSON metadata: the headline bound and the marker-noise-only one."""
+    out: dict[str, Any] = {
+        "direction_rms_deg": unc.direction_rms_deg, "direction_95_deg": unc.direction_95_deg,
+        "position_rms": unc.position_rms, "position_95": unc.position_95,
+        "replicates": unc.n, "noise_model": unc.noise,
+        "marker_noise": [unc.sigma[0], unc.sigma[1]],
+    }
+    if unc.noise == "residual":
+        out.update({
+            "residual_sigma": [unc.residual_sigma[0], unc.residual_sigma[1]],
+            "marker_direction_rms_deg": unc.marker_direction_rms_deg,
+            "marker_direction_95_deg": unc.marker_direction_95_deg,
+            "marker_position_rms": unc.marker_position_rms,
+            "marker_position_95": unc.marker_position_95,
+        })
+    return out
+
+
 def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | None = None, *,
-                 kind: Literal["fha", "isa"] = "fha",
-                 mode: Literal["reference", "step"] = "reference",
-                 min_angle: float = float(np.radians(5.0)), max_step: int | None = None,
-                 min_speed: float = float(np.radians(30.0)), smoothing: float | None = 6.0,
-                 reference_frame: int = 0, sigma: float | None = None, robust: bool = False,
-                 bootstrap: int = 20, seed: int | None = 0,
-                 residual_factor: float = RESIDUAL_FACTOR,
-                 progress: Any = None) -> AxesAnalysis:
+                 options: AxesOptions | None = None, seed: int | None = 0,
+                 progress: Any = None, **changes: Any) -> AxesAnalysis:
     """Helical axes of one trial: select the clusters, fit, compute axes, mean and uncertainty.
 
     Parameters
@@ -405,31 +566,32 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         The recording (at least 2 frames).
     segment, reference : sequence of str
         Label patterns of the moving and the reference cluster (``reference`` None: the lab).
-    kind : {"fha", "isa"}
-        Finite helical axes (default) or instantaneous ones.
-    mode, min_angle, max_step
-        As in :func:`~dualkin.finite_helical_axes` (angles in radians).
-    min_speed, smoothing
-        As in :func:`~dualkin.instantaneous_helical_axes` (rad/s; Hz, None or 0 for none).
-    reference_frame : int
-        The frame the poses are relative to.
-    sigma : float, optional
-        Marker noise per coordinate (default: estimated from the fits).
-    robust : bool
-        Leave outlying axes out of the mean axis.
-    bootstrap : int
-        Replicates of the parametric bootstrap of the mean axis (0: none).
+    options : AxesOptions, optional
+        The options of the analysis (default: ``AxesOptions()``).
     seed : int, optional
         Seed of the bootstrap.
-    residual_factor : float
-        Frames whose cluster fit residual exceeds this many times its median are
-        flagged (the ``residual_flag`` column; default 5).
     progress : callable, optional
         Called with a short message before each stage.
+    **changes
+        Fields of :class:`AxesOptions` that replace those of ``options``: ``kind`` ("fha" or
+        "isa"), ``mode``, ``min_angle``, ``max_step`` (as in
+        :func:`~dualkin.finite_helical_axes`, radians), ``min_speed``, ``smoothing`` (as in
+        :func:`~dualkin.instantaneous_helical_axes`, rad/s and Hz), ``reference_frame``,
+        ``sigma``, ``robust``, ``bootstrap`` (replicates, default 20; 0: none),
+        ``residual_factor``.
 
     Returns
     -------
     AxesAnalysis
+
+    Raises
+    ------
+    ValueError
+        Among others: a ``sigma`` that contradicts the fits by more than 10× (above what
+        their residuals to the reference template allow, or below the frame-to-frame noise:
+        :func:`~dualkin.biomech.error_model.sigma_contradiction`), e.g. in other units.
+    TypeError
+        A keyword that is not an option.
 
     Examples
     --------
@@ -438,7 +600,15 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
     ...                    min_angle=np.radians(10), bootstrap=0)
     >>> res.n_valid, res.mean is not None
     (480, True)
+    >>> opts = AxesOptions(kind="isa", bootstrap=0)
+    >>> analyse_axes(simulate_joint(seed=0).markers, ["ForearmR*"], ["ArmR*"],
+    ...              options=opts).kind
+    'isa'
     """
+    opts = (options if options is not None else AxesOptions()).replace(**changes)
+    kind, mode, sigma, robust = opts.kind, opts.mode, opts.sigma, opts.robust
+    min_angle, max_step, min_speed = opts.min_angle, opts.max_step, opts.min_speed
+    reference_frame, bootstrap = opts.reference_frame, opts.bootstrap
     say = progress if progress is not None else (lambda msg: None)
     if data.n_frames < 2:
         raise ValueError(f"{data.n_frames} frame(s) selected; need at least 2")
@@ -450,28 +620,29 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         raise ValueError(f"--segment and --reference share markers: {shared}")
     say(f"fitting {data.n_frames} poses")
     rel = segment_poses(seg, ref, reference_frame=reference_frame)
+    if sigma is not None:
+        bad = sigma_contradiction(rel, sigma, str(data.units))
+        if bad is not None:
+            raise ValueError(bad)
     asked = int(reference_frame) % data.n_frames if -data.n_frames <= reference_frame < \
         data.n_frames else int(reference_frame)
     if rel.reference_frame != asked:
-        ff = int(data.first_frame)
+        ff = int(data.first_frame) + 1  # the file's number of row 0
         which = ("the next complete one" if rel.reference_frame > asked
                  else "the first complete one (none after it)")
-        notes.append(f"reference frame: frame {ff + asked} (--reference-frame {reference_frame})"
-                     " has no complete marker set; using frame "
-                     f"{ff + rel.reference_frame}, {which}")
+        notes.append(f"reference frame: frame {ff + asked} has no complete marker set; using "
+                     f"frame {ff + rel.reference_frame}, {which}")
     say("computing helical axes")
-    smoothing = smoothing or None
+    smoothing = opts.smoothing
     axes: HelicalAxes | InstantaneousHelicalAxes
     if kind == "isa":
         axes = instantaneous_helical_axes(rel, times=data.times, smoothing=smoothing,
                                           min_speed=float(min_speed), sigma=sigma)
         kw: dict[str, Any] = {"smoothing": smoothing, "min_speed": float(min_speed)}
-    elif kind == "fha":
+    else:
         axes = finite_helical_axes(rel, mode=mode, min_angle=float(min_angle),
                                    max_step=max_step, times=data.times, sigma=sigma)
         kw = {"mode": mode, "min_angle": float(min_angle), "max_step": max_step}
-    else:
-        raise ValueError(f"kind must be 'fha' or 'isa', got {kind!r}")
     mean = unc = note = None
     if np.any(axes.valid):
         mean = axes.mean(weights=inverse_variance_weights(axes), robust=robust)
@@ -480,7 +651,8 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
             try:
                 unc = mean_axis_uncertainty(  # the fitted poses: no second fit of the data
                     rel, kind=kind, n_boot=bootstrap, sigma=sigma, times=data.times,
-                    robust=robust, seed=seed, **kw)
+                    robust=robust, seed=seed,
+                    markers=(seg.points, None if ref is None else ref.points), **kw)
             except ValueError as exc:
                 note = str(exc)
     return AxesAnalysis(
@@ -488,5 +660,5 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         rate=float(data.rate), units=str(data.units), kind=kind, mode=mode, segment=seg,
         reference=ref, rel=rel, axes=axes, mean=mean, uncertainty=unc, uncertainty_note=note,
         robust=bool(robust), notes=tuple(notes), first_frame=int(data.first_frame),
-        residual_factor=float(residual_factor),
+        residual_factor=opts.residual_factor,
     )
