@@ -316,3 +316,22 @@ def test_the_guide_runs():
     res = doctest.testfile(str(guide), module_relative=False,
                            optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
     assert res.attempted >= 5 and res.failed == 0
+
+
+def test_twists_model():
+    nominal = _small_arm()
+    rng = np.random.default_rng(37)
+    real = perturbed(nominal, rng)
+    q, qn = _q(nominal, rng, 40), _q(nominal, rng, 10)
+    meas = dk.Displacement.exp(dk.DualVector(rng.normal(size=(40, 3)) * 1e-5,
+                                             rng.normal(size=(40, 3)) * 1e-5)) @ real.fk(q)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", dk.DegenerateMotionWarning)
+        cal = dk.calibrate_chain(nominal, q, meas, model="twists")
+    err = np.linalg.norm(cal.fk(qn).translation - real.fk(qn).translation, axis=1)
+    assert np.sqrt(np.mean(err**2)) < 1e-4
+    if cal.chain is None:
+        assert "cal.fk" in cal.identifiable.describe()
+    else:
+        np.testing.assert_allclose((cal.base @ cal.chain.fk(qn)).as_matrix(),
+                                   cal.fk(qn).as_matrix(), atol=1e-9)

@@ -502,14 +502,24 @@ def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarra
         home = Displacement.from_rotation_translation(M.rotation, state.x - M.rotation @ p_t)
     else:
         home = state.N @ Tl.inv()
+    from ...errors import ChainError
     from ...kinematics.chain import Chain
 
-    chain = Chain.from_screws(screws, home, kinds=kinds, limits=robot.limits,
-                              names=robot.joint_names)
-    for attr in ("link_names", "base", "tip", "name"):  # the nominal model's frame names
-        if hasattr(robot, attr) and (attr != "link_names" or
-                                     len(robot.link_names) == len(chain.link_names)):
-            object.__setattr__(chain, attr, getattr(robot, attr))
+    try:
+        chain: Any = Chain.from_screws(screws, home, kinds=kinds, limits=robot.limits,
+                                       names=robot.joint_names)
+    except ChainError:
+        # model="twists": screws with a pitch or a speed ratio, which a Chain cannot hold
+        chain = None
+        ident = Identifiability(ident.rank, ident.expected, (*ident.messages,
+                                "the identified screws have a pitch or a speed ratio, which a "
+                                "Chain cannot hold: cal.chain is None, use cal.fk(q)"),
+                                ident.base_known)
+    if chain is not None:
+        for attr in ("link_names", "base", "tip", "name"):  # the nominal model's frame names
+            if hasattr(robot, attr) and (attr != "link_names" or
+                                         len(robot.link_names) == len(chain.link_names)):
+                object.__setattr__(chain, attr, getattr(robot, attr))
     return ChainCalibration._build(
         chain=chain, robot=robot, state=state, base=state.B, tool=Tl, cov_full=cov_full,
         identifiable=ident, observability=observability(s[keep], int(inliers.sum())),

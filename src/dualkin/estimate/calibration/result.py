@@ -228,6 +228,35 @@ class ChainCalibration:
                 f"{self.inliers.size} stations, rank {self.identifiable.rank}/"
                 f"{self.identifiable.expected})")
 
+    def fk(self, q: Any) -> Displacement:
+        """The calibrated model's pose of the measured frame in the measurement frame.
+
+        base @ Π exp(qⱼ Sⱼ) @ N with the identified screws, base and tool: the same as
+        ``cal.base @ cal.chain.fk(q) @ cal.tool`` when :attr:`chain` exists (it is None
+        for ``model="twists"`` screws with a pitch).
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> S = dk.DualVector([[0, 0, 1], [0, 0, 1]], [[0, 0, 0], [0, -1, 0]])
+        >>> arm = dk.Chain.from_screws(S, dk.Displacement.from_rotation_translation(
+        ...     np.eye(3), [2, 0, 0]))
+        >>> q = np.random.default_rng(1).uniform(-1, 1, (20, 2))
+        >>> cal = dk.calibrate_chain(arm, q, arm.fk(q), rotation_sigma=1e-6,
+        ...                          translation_sigma=1e-6)
+        >>> bool(np.allclose(cal.fk(q).as_matrix(), arm.fk(q).as_matrix()))
+        True
+        """
+        from .model import products
+
+        qa = np.asarray(q, dtype=float)
+        q2 = qa.reshape(-1, qa.shape[-1])
+        st = self._state
+        T = st.B @ products(st.S, q2)[-1] @ st.N
+        if self._point:
+            T = T @ self.tool.inv()  # N is the home of the chain for a measured point
+        return T.reshape(qa.shape[:-1])
+
     def predict_error(self, q_new: Any) -> np.ndarray:
         """Covariance (M, 3, 3) of the predicted tool position at new configurations.
 
