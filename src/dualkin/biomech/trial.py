@@ -26,7 +26,7 @@ from .isa import instantaneous_helical_axes
 from .mean_axis import MeanAxis
 from .segments import RESIDUAL_FACTOR, RelativePoses, segment_poses
 
-__all__ = ["AxesAnalysis", "AxesOptions", "analyse_axes", "select_cluster"]
+__all__ = ["AxesAnalysis", "AxesOptions", "analyse_axes", "select_cluster", "select_frames"]
 
 
 def _fmt_vec(v: Any, prec: int = 4) -> str:
@@ -117,6 +117,81 @@ def select_cluster(data: Any, patterns: Sequence[str], role: str,
             "at least 3"
         )
     return sel
+
+
+def select_frames(data: Any, start: int | None = None, stop: int | None = None,
+                  reference_frame: int | None = None) -> tuple[Any, int]:
+    """The frames ``start`` … ``stop`` of a recording, and the row of ``reference_frame``
+    among them, all three given as the file's frame numbers: what ``dualkin axes`` and
+    ``dualkin batch`` (and :func:`dualkin.study.batch_axes`) do with their frame options.
+
+    Parameters
+    ----------
+    data : MarkerData
+        The recording.
+    start, stop : int, optional
+        The first and the last frame used (both included), numbered as in the file
+        (:attr:`MarkerData.frame_numbers`: row ``k`` is frame ``first_frame + 1 + k``, what
+        Nexus and QTM show); default the first and the last frame.
+    reference_frame : int, optional
+        The file's number of the frame the poses are relative to; default the first frame
+        used.
+
+    Returns
+    -------
+    part : MarkerData
+        The frames ``start`` … ``stop``.
+    row : int
+        The row of ``reference_frame`` in ``part`` (the ``reference_frame`` of
+        :class:`AxesOptions`).
+
+    Raises
+    ------
+    FrameRangeError
+        ``start``, ``stop`` or ``reference_frame`` outside the recording (or the reference
+        outside the frames selected); the one-line message names the option and the valid
+        range.
+    ValueError
+        Fewer than 2 frames (in the file, or selected).
+
+    Examples
+    --------
+    >>> from dualkin.io import MarkerData
+    >>> md = MarkerData(["A"], np.zeros((10, 1, 3)), 100.0, "mm", first_frame=99)
+    >>> part, row = select_frames(md, 102, 105, reference_frame=103)
+    >>> part.frame_numbers.tolist(), row
+    ([102, 103, 104, 105], 1)
+    >>> select_frames(md, start=5)
+    Traceback (most recent call last):
+    ...
+    dualkin.errors.FrameRangeError: --start 5 is outside the recording: '(in memory)' has frames 100 to 109
+    """
+    from ..errors import FrameRangeError
+
+    name = printable(data.source) if data.source else "(in memory)"
+    if data.n_frames < 2:
+        raise ValueError(f"'{name}': {data.n_frames} frame(s) selected; need at least 2")
+    first, last = data.first_frame + 1, data.first_frame + data.n_frames
+    for opt, value in (("--start", start), ("--stop", stop)):
+        if value is not None and not first <= value <= last:
+            raise FrameRangeError(f"{opt} {value} is outside the recording: '{name}' has "
+                                  f"frames {first} to {last}")
+    lo = 0 if start is None else data.rows_of_frames(start)
+    hi = data.n_frames if stop is None else data.rows_of_frames(stop) + 1
+    if hi - lo < 2:
+        raise ValueError(f"--start {first + lo} --stop {first + hi - 1} select "
+                         f"{max(hi - lo, 0)} frame(s); need at least 2")
+    part = data.frames(lo, hi)
+    if reference_frame is None:
+        return part, 0
+    try:
+        return part, int(part.rows_of_frames(reference_frame))
+    except FrameRangeError:
+        where = ("the recording" if part.n_frames == data.n_frames
+                 else "the frames selected by --start/--stop")
+        raise FrameRangeError(f"--reference-frame {reference_frame} is outside {where}: "
+                              f"frames {part.frame_numbers[0]} to "
+                              f"{part.frame_numbers[-1]}") from None
 
 
 @dataclass(frozen=True, eq=False)

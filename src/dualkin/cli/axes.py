@@ -93,37 +93,6 @@ FRAME_HELP = {
 }
 
 
-def select_frames(data: Any, start: int | None, stop: int | None,
-                  reference_frame: int | None) -> tuple[Any, int]:
-    """The frames ``start``..``stop`` (the file's numbers, both included) of ``data`` and the
-    row of ``reference_frame`` among them; an option outside the recording is a CLIError
-    naming the valid range."""
-    from .._text import printable
-    from ..errors import FrameRangeError
-
-    name = printable(data.source) if data.source else "the recording"
-    first, last = data.first_frame + 1, data.first_frame + data.n_frames
-    for opt, value in (("--start", start), ("--stop", stop)):
-        if value is not None and not first <= value <= last:
-            raise CLIError(f"{opt} {value} is outside the recording: '{name}' has frames "
-                           f"{first} to {last}")
-    lo = 0 if start is None else data.rows_of_frames(start)
-    hi = data.n_frames if stop is None else data.rows_of_frames(stop) + 1
-    if hi - lo < 2:
-        raise CLIError(f"--start {first + lo} --stop {first + hi - 1} select {max(hi - lo, 0)} "
-                       "frame(s); need at least 2")
-    part = data.frames(lo, hi)
-    if reference_frame is None:
-        return part, 0
-    try:
-        return part, int(part.rows_of_frames(reference_frame))
-    except FrameRangeError:
-        where = ("the recording" if part.n_frames == data.n_frames
-                 else "the frames selected by --start/--stop")
-        raise CLIError(f"--reference-frame {reference_frame} is outside {where}: frames "
-                       f"{part.frame_numbers[0]} to {part.frame_numbers[-1]}") from None
-
-
 def add_parser(sub: Any) -> None:
     """Register ``dualkin axes``."""
     pa = sub.add_parser(
@@ -198,7 +167,7 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
     ns = argparse.Namespace(**{**vars(ns), "reference_frame": 0})  # its row, found below
     args = typed(AxesArgs, analysis_options(ns))
     from .._text import printable
-    from ..biomech.trial import analyse_axes
+    from ..biomech.trial import analyse_axes, select_frames
     from ..io import read_markers
 
     with output_set(args, [args.file]) as outputs:  # every output checked before any work
@@ -211,9 +180,6 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
         progress = Progress()
         progress(f"reading {printable(args.file)}")
         data = read_markers(args.file, units=args.units)
-        if data.n_frames < 2:
-            raise CLIError(
-                f"'{printable(args.file)}': {data.n_frames} frame(s) selected; need at least 2")
         data, reference_row = select_frames(data, args.start, args.stop, frame_number)
         res = analyse_axes(data, args.segment, args.reference,
                            options=replace(args.analysis, reference_frame=reference_row),

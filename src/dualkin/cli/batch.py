@@ -22,7 +22,7 @@ from ._common import (
     positive_float,
     typed,
 )
-from .axes import add_analysis_options, analysis_options
+from .axes import FRAME_HELP, add_analysis_options, analysis_options
 
 positive_int = number(int, 1, strict=False)
 
@@ -52,6 +52,10 @@ def _epilog() -> str:
         "laboratory's when there is no --reference). Units, frame, column descriptions and "
         "options are also in the table's metadata: the sidecar STUDY.csv.json of a .csv, the "
         "'meta' object of a .json, the 'dualkin' key of a .parquet schema.",
+        "frames: --start, --stop (included) and --reference-frame are each file's frame "
+        "numbers (what Nexus and QTM show), as in dualkin axes; so are the first_frame, "
+        "last_frame and reference_frame columns. A frame outside a trial's recording makes "
+        "that trial an error row naming its frames.",
         "failures: a bad or unreadable file gets a row with status 'error' and the message "
         "dualkin axes would print; the batch goes on, and exits with status 1 (the table is "
         "still written); 0 when every trial is ok.",
@@ -95,8 +99,7 @@ def add_parser(sub: Any) -> None:
                     help="labels or globs of the moving segment's markers, e.g. 'ForearmR*'")
     pb.add_argument("--reference", nargs="+", metavar="PATTERN",
                     help="labels or globs of the reference segment's markers (default: the lab)")
-    add_analysis_options(pb, "frame (0-based, after --start) the poses are relative to "
-                         "(default 0; if a marker is missing there, the next complete frame)")
+    add_analysis_options(pb, **FRAME_HELP, reference_default=None)
     pb.add_argument("--units", choices=("mm", "m"), default="mm",
                     help="length units of the table; every file is converted (default mm)")
     pb.add_argument("--sigma", type=positive_float, default=None,
@@ -206,6 +209,7 @@ class BatchArgs:
     units: Literal["mm", "m"]
     start: int | None
     stop: int | None
+    reference_frame: int | None
     seed: int
     ext: list[str]
     output: str
@@ -220,7 +224,11 @@ class BatchArgs:
 
 
 def _cmd_batch(ns: argparse.Namespace) -> int:
-    args = typed(BatchArgs, analysis_options(ns))
+    # --reference-frame is each file's frame number (None: the first frame used), found per
+    # trial; the analysis' reference_frame (a row) is set from it in the workers
+    frame_number = ns.reference_frame
+    ns = analysis_options(argparse.Namespace(**{**vars(ns), "reference_frame": 0}))
+    args = typed(BatchArgs, argparse.Namespace(**vars(ns), reference_frame=frame_number))
     from .._text import printable
     from ..study.inputs import manifest_columns
     from ..study.run import OUTPUT_FORMATS, BatchInterrupted, batch_axes
@@ -263,7 +271,7 @@ def _cmd_batch(ns: argparse.Namespace) -> int:
         table = batch_axes(
             args.inputs, args.segment, args.reference, manifest=args.manifest,
             options=args.analysis, seed=args.seed, units=args.units, start=args.start,
-            stop=args.stop, extensions=args.ext, workers=args.workers, client=client,
+            stop=args.stop, reference_frame=args.reference_frame, extensions=args.ext, workers=args.workers, client=client,
             output=out, force=args.force, resume=args.resume, chunk=args.chunk,
             plots=args.plots, progress=bar)
     except BatchInterrupted as exc:

@@ -19,7 +19,8 @@ __all__ = [
 ]
 
 FORMAT_NAME = "dualkin batch table"
-FORMAT_VERSION = 1
+#: 2: frames are the file's numbers (``options["frame_numbering"]``; were 0-based rows in 1).
+FORMAT_VERSION = 2
 
 _S, _I, _F = "str", "int", "float"
 #: The output columns: name → (type, unit, description).  ``L`` stands for the length units of
@@ -37,7 +38,10 @@ COLUMNS: Mapping[str, tuple[str, str, str]] = MappingProxyType({
               "'dualkin: error: ' (empty when ok)"),
     "frames": (_I, "", "frames analysed"),
     "rate": (_F, "Hz", "sampling rate"),
-    "reference_frame": (_I, "", "frame (0-based, after start) at which the reference "
+    "first_frame": (_I, "", "the first frame analysed, as numbered in the file (what Nexus "
+                    "and QTM show; start)"),
+    "last_frame": (_I, "", "the last frame analysed, as numbered in the file (stop)"),
+    "reference_frame": (_I, "", "the frame, as numbered in the file, at which the reference "
                         "segment's frame has the laboratory's coordinates"),
     "valid_axes": (_I, "", "frames with a valid axis"),
     "axes_in_mean": (_I, "", "axes averaged into the mean axis (valid_axes - n_outliers)"),
@@ -80,7 +84,8 @@ COLUMNS: Mapping[str, tuple[str, str, str]] = MappingProxyType({
 })
 HEAD = ("file", "trial")
 IDENTITY = ("segment", "reference", "status", "error")
-RESULTS = ("frames", "rate", "reference_frame", "valid_axes", "axes_in_mean", "n_outliers",
+RESULTS = ("frames", "rate", "first_frame", "last_frame", "reference_frame", "valid_axes",
+            "axes_in_mean", "n_outliers",
             "direction_x", "direction_y", "direction_z", "point_x", "point_y", "point_z",
             "angular_spread_deg", "distance_spread", "pitch_median", "expected_error_deg",
             "scatter_ratio", "residual_ratio", "noise_warning")

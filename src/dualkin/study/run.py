@@ -9,6 +9,7 @@ import os
 import re
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from numbers import Integral
 from pathlib import Path
 from typing import Any, Literal
 
@@ -19,7 +20,7 @@ from . import executors
 from .columns import COMPUTED, HEAD, IDENTITY, RESULTS, UNCERTAINTY, table_meta
 from .inputs import KNOWN_EXTENSIONS, PathLike, Trial, collect_trials, patterns
 from .table import BatchTable
-from .trials import StudyOptions, error_line
+from .trials import FRAME_NUMBERING, StudyOptions, error_line
 
 __all__ = ["OUTPUT_FORMATS", "BatchInterrupted", "batch_axes"]
 
@@ -47,6 +48,7 @@ def batch_axes(
     units: Literal["mm", "m"] = "mm",
     start: int | None = None,
     stop: int | None = None,
+    reference_frame: int | None = None,
     extensions: Sequence[str] = KNOWN_EXTENSIONS,
     workers: int | None = None,
     client: Any = None,
@@ -78,13 +80,25 @@ def batch_axes(
         The analysis of every trial (:class:`~dualkin.biomech.trial.AxesOptions`: angles in
         radians, speeds in rad/s, smoothing in Hz, sigma in ``units``); default
         ``AxesOptions(bootstrap=0)`` — no bootstrap, as each replicate costs about one more
-        analysis.  A bootstrap adds the uncertainty columns.
+        analysis.  A bootstrap adds the uncertainty columns.  Its ``reference_frame`` (a row
+        of one recording in memory) must stay 0: give ``reference_frame`` below.
     seed : int, default 0
         Study-wide seed: trial ``t`` uses ``trial_seed(t, seed)`` (the ``seed`` column).
     units : {"mm", "m"}, default "mm"
         Length units of the table (every file is converted).
     start, stop : int, optional
-        Frames ``start:stop`` of each recording.
+        The first and the last frame of each recording to use, **both included**, as
+        numbered in the file (:attr:`MarkerData.frame_numbers`: the C3D header's first
+        frame, the TRC/CSV ``Frame`` column, what Nexus and QTM show) — the numbers of
+        ``dualkin batch --start/--stop`` and ``dualkin axes``, not rows: this function reads
+        the files, whose first frames may differ.  Default: the first, the last frame.  A
+        frame outside a recording makes that trial an error row naming its valid range.
+    reference_frame : int, optional
+        The frame the poses are relative to, as numbered in the file (like ``start``; default
+        the first frame used; if a marker is missing there, the next complete frame, as
+        ``notes`` says).  Outside the frames used: an error row.  (In
+        :func:`~dualkin.biomech.trial.analyse_axes`, which takes a recording already in
+        memory, ``reference_frame`` is a row; :meth:`MarkerData.rows_of_frames` converts.)
     extensions : sequence of str
         What directories are searched for (default ``.c3d``, ``.trc``).
     workers : int, optional
@@ -111,8 +125,8 @@ def batch_axes(
     **changes
         Fields of :class:`~dualkin.biomech.trial.AxesOptions` that replace those of
         ``options``, as in :func:`~dualkin.biomech.trial.analyse_axes`: ``kind``, ``mode``,
-        ``min_angle``, ``max_step``, ``min_speed``, ``smoothing``, ``reference_frame``,
-        ``sigma``, ``robust``, ``bootstrap`` …
+        ``min_angle``, ``max_step``, ``min_speed``, ``smoothing``, ``sigma``, ``robust``,
+        ``bootstrap`` … (``reference_frame`` is the parameter above, a file's frame number).
 
     Returns
     -------
@@ -125,7 +139,8 @@ def batch_axes(
         A keyword that is not an option.
     ValueError, DataFileError
         Bad options, a bad manifest, nothing to analyse, an output that exists (without
-        ``force``/``resume``) or that resume cannot use.
+        ``force``/``resume``) or that resume cannot use (other options, or a table of an
+        older dualkin, whose frame options and columns counted 0-based rows).
     BatchInterrupted
         Ctrl-C (a KeyboardInterrupt); its ``table`` holds the rows done (written to ``output``).
 
@@ -139,6 +154,20 @@ def batch_axes(
     >>> t = batch_axes(folder, "ForearmR*", "ArmR*", workers=1)
     >>> t[0]["status"], t[0]["error"].split(": ")[1]
     ('error', "the first line should start with 'PathFileType', found 'not a TRC file'")
+
+    Frames are the file's numbers, in and out (a recording trimmed to start at frame 101):
+
+    >>> from dataclasses import replace
+    >>> from dualkin.io import write_trc
+    >>> trimmed = pathlib.Path(tempfile.mkdtemp()) / "trimmed.trc"
+    >>> write_trc(trimmed, replace(simulate_joint(n_frames=60).markers, first_frame=100))
+    >>> (r,) = batch_axes(trimmed, "ForearmR*", "ArmR*", start=110, stop=150,
+    ...                   reference_frame=120, workers=1)
+    >>> r["status"], r["frames"], r["first_frame"], r["last_frame"], r["reference_frame"]
+    ('ok', 41, 110, 150, 120)
+    >>> (r,) = batch_axes(trimmed, "ForearmR*", "ArmR*", start=10, workers=1)
+    >>> r["error"]  # doctest: +ELLIPSIS
+    "--start 10 is outside the recording: '...trimmed.trc' has frames 101 to 160"
     """
     if isinstance(inputs, (str, os.PathLike)):
         inputs = [inputs]
@@ -154,9 +183,17 @@ def batch_axes(
         raise ValueError("give workers (local processes) or client (Dask), not both")
     if workers is not None and int(workers) < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
+    if analysis.reference_frame != 0:
+        raise ValueError("batch_axes: give the reference frame as reference_frame= (the "
+                         "file's frame number), not in options (a row of one recording)")
+    frames = {"start": start, "stop": stop, "reference_frame": reference_frame}
+    for name, value in frames.items():
+        if value is not None and (isinstance(value, bool) or not isinstance(value, Integral)):
+            raise TypeError(f"{name} must be a frame number (an integer) or None, got "
+                            f"{value!r}")
     exts = tuple(e.lower() if e.startswith(".") else "." + e.lower() for e in extensions)
-    opts = StudyOptions(analysis=analysis, units=units, start=start, stop=stop,
-                        plots=plots is not None)
+    opts = StudyOptions(analysis=analysis, units=units, plots=plots is not None,
+                        **{k: None if v is None else int(v) for k, v in frames.items()})
     own = [] if output is None else [Path(output), sidecar_path(Path(output))]
     trials, extras = collect_trials(inputs, manifest, patterns(segment, "segment"),
                                      patterns(reference, "reference"), exts, int(seed), own)
@@ -332,13 +369,16 @@ def _require_matplotlib() -> None:
 
 
 def _check_resumable(out: Path, meta: dict[str, Any], options: dict[str, Any]) -> None:
-    """Refuse to resume a table made with other options (tables of dualkin 0.1 state the
-    kind of axes as ``method``: read as ``kind``)."""
+    """Refuse to resume a table made with other options, or by an older dualkin whose frame
+    options and columns counted 0-based rows (its options do not state ``frame_numbering``:
+    its rows cannot be mixed with rows that count the file's frame numbers)."""
     old = meta.get("options")
     if not isinstance(old, dict):
         raise DataFileError(f"cannot resume '{out}': its metadata has no options")
-    if "kind" not in old and "method" in old:
-        old = {("kind" if k == "method" else k): v for k, v in old.items()}
+    if old.get("frame_numbering") != FRAME_NUMBERING:
+        raise ValueError(f"cannot resume '{out}': its start, stop and reference_frame count "
+                         f"0-based rows (written by dualkin {meta.get('dualkin', '0.1')}), "
+                         "this version the file's frame numbers; use --force to start again")
     diff = [k for k in options if old.get(k) != options[k]]
     if diff:
         k = diff[0]

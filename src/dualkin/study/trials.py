@@ -16,7 +16,13 @@ from ..biomech.trial import AxesOptions
 from ..errors import DualkinError
 from .inputs import Trial
 
-__all__ = ["StudyOptions", "error_line", "failure", "run_trial"]
+__all__ = ["FRAME_NUMBERING", "StudyOptions", "error_line", "failure", "run_trial"]
+
+#: How the frame options and columns of a study count frames, as stated in the table's
+#: options (``frame_numbering``): the file's frame numbers.  Tables without it (dualkin 0.1
+#: and later versions before this one) counted 0-based rows after ``start``; resume refuses
+#: them.
+FRAME_NUMBERING = "file"
 
 
 @dataclass(frozen=True)
@@ -27,13 +33,18 @@ class StudyOptions:
     Attributes
     ----------
     analysis : AxesOptions
-        The options of :func:`~dualkin.biomech.trial.analyse_axes`.
+        The options of :func:`~dualkin.biomech.trial.analyse_axes`; its ``reference_frame``
+        (a row) is set per trial from ``reference_frame`` below.
     units : {"mm", "m"}
         Length units of the table (every file is converted).
     start, stop : int or None
-        Frames ``start:stop`` of each recording.
+        The first and the last frame of each recording used (both included), as numbered in
+        the file (what Nexus and QTM show; None: the first, the last).
     plots : bool
         Draw each ok trial's figure.
+    reference_frame : int or None
+        The file's number of the frame the poses are relative to (None: the first frame
+        used).
     """
 
     analysis: AxesOptions
@@ -41,6 +52,7 @@ class StudyOptions:
     start: int | None
     stop: int | None
     plots: bool = False
+    reference_frame: int | None = None
 
     def meta(self, seed: int) -> dict[str, Any]:
         """The options as stated in (and compared against by resume) the table's metadata."""
@@ -49,14 +61,11 @@ class StudyOptions:
             "kind": a.kind, "mode": a.mode,
             "min_angle_deg": float(np.degrees(a.min_angle)), "max_step": a.max_step,
             "min_speed_deg_s": float(np.degrees(a.min_speed)),
-            "smoothing_hz": a.smoothing, "reference_frame": a.reference_frame,
+            "smoothing_hz": a.smoothing, "reference_frame": self.reference_frame,
             "sigma": a.sigma, "robust": a.robust, "bootstrap": a.bootstrap,
             "seed": int(seed), "units": self.units, "start": self.start, "stop": self.stop,
+            "frame_numbering": FRAME_NUMBERING,
         }
-
-
-class TrialError(ValueError):
-    """A trial's data cannot be analysed (the message is the row's error)."""
 
 
 def _error_text(exc: object) -> str:
@@ -80,18 +89,16 @@ def error_line(exc: BaseException) -> str:
 
 def _analyse(trial: Trial, opts: StudyOptions) -> tuple[Any, bytes | None]:
     """Read and analyse one trial exactly as ``dualkin axes`` does; the figure if asked."""
+    from dataclasses import replace
+
     from .._text import printable
-    from ..biomech.trial import analyse_axes
+    from ..biomech.trial import analyse_axes, select_frames
     from ..io import read_markers
 
     data = read_markers(trial.file, units=opts.units)
-    if opts.start is not None or opts.stop is not None:
-        data = data.frames(opts.start, opts.stop)
-    if data.n_frames < 2:
-        raise TrialError(f"'{printable(trial.file)}': {data.n_frames} frame(s) selected; "
-                          "need at least 2")
-    res = analyse_axes(data, trial.segment, trial.reference, options=opts.analysis,
-                       seed=trial.seed)
+    data, row = select_frames(data, opts.start, opts.stop, opts.reference_frame)
+    res = analyse_axes(data, trial.segment, trial.reference,
+                       options=replace(opts.analysis, reference_frame=row), seed=trial.seed)
     png = None
     if opts.plots:
         from ..plot import axes_figure, figure_png
@@ -110,7 +117,10 @@ def _result_columns(res: Any, opts: StudyOptions) -> dict[str, Any]:
     nan = float("nan")
     row: dict[str, Any] = {
         "frames": int(res.n_frames), "rate": float(res.rate),
-        "reference_frame": int(res.rel.reference_frame), "valid_axes": res.n_valid,
+        "first_frame": int(res.frame_number(0)),
+        "last_frame": int(res.frame_number(res.n_frames - 1)),
+        "reference_frame": int(res.frame_number(res.rel.reference_frame)),
+        "valid_axes": res.n_valid,
         "axes_in_mean": 0 if mean is None else int(mean.n),
         "n_outliers": 0 if mean is None or mean.outliers is None
         else int(np.count_nonzero(mean.outliers)),
