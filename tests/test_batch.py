@@ -26,6 +26,7 @@ import dualkin as dk
 from dualkin import study as S
 from dualkin.cli import main
 from dualkin.study import executors, inputs, trials
+from cli_helpers import _assert_one_line_error, _run
 from studyfiles import SUBJECT_AXES, make_study, write_bad_files
 
 SEG, REF = ["--segment", "ForearmR*"], ["--reference", "ArmR*"]
@@ -791,33 +792,60 @@ def test_method_is_a_deprecated_alias_of_kind(study, tmp_path, capsys) -> None:
     assert outs["--method"].meta["options"]["kind"] == "isa"
 
 
-def test_resume_reads_tables_of_dualkin_0_1(study, tmp_path) -> None:
-    """A table written by 0.1: options say "method", JSON cells say "inf" for infinity.
-    --resume reuses its rows; reading turns the strings back into floats."""
+def _old_table(study, tmp_path, ext=".json"):
+    """A table as dualkin 0.1 wrote it: options say "method" and nothing of frame_numbering
+    (its start, stop, reference_frame count 0-based rows); JSON cells say "inf"."""
     root, _, _ = study
     files = [root / "data" / "S01" / f"elbow_{k}.trc" for k in (2, 3)]
     out = tmp_path / "old.json"
-    first = dk.batch_axes(files, "ForearmR*", "ArmR*", workers=1, output=out)
+    dk.batch_axes(files, "ForearmR*", "ArmR*", workers=1, output=out)
     doc = json.loads(out.read_text())
     opts = doc["meta"]["options"]
+    del opts["frame_numbering"]
+    opts["reference_frame"] = 0  # the old default: row 0 after start
     doc["meta"]["options"] = {("method" if k == "kind" else k): v for k, v in opts.items()}
+    doc["meta"]["format_version"] = 1
+    for r in doc["rows"]:
+        r["reference_frame"] = 0
+        del r["first_frame"], r["last_frame"]
     doc["rows"][0]["pitch_median"] = "inf"
     doc["rows"][1]["pitch_median"] = "-inf"
     out.write_text(json.dumps(doc, indent=1))
+    return files, out
+
+
+def test_tables_of_dualkin_0_1_are_read(study, tmp_path) -> None:
+    """Reading turns the strings "inf" back into floats."""
+    _, out = _old_table(study, tmp_path)
     old = S.BatchTable.read(out)
     assert old[0]["pitch_median"] == math.inf and old[1]["pitch_median"] == -math.inf
+
+
+def test_resume_refuses_tables_that_count_rows(study, tmp_path, capsys) -> None:
+    """A table whose options do not state the file's frame numbering (dualkin 0.1, and main
+    before this change) counts rows in start, stop and its reference_frame column: resume
+    refuses to mix it with rows counting the file's frames (one line; --force starts again)."""
+    files, out = _old_table(study, tmp_path)
+    before = out.read_text()
+    with pytest.raises(ValueError, match=r"its start, stop and reference_frame count 0-based "
+                       r"rows \(written by dualkin .*\), this version the file's frame "
+                       r"numbers; use --force to start again"):
+        dk.batch_axes(files, "ForearmR*", "ArmR*", workers=1, output=out, resume=True)
+    r = _run(capsys, ["batch", *files, *SEG, *REF, "--workers", "1", "-o", out, "--resume"])
+    _assert_one_line_error(r, f"cannot resume '{out}': its start, stop and reference_frame "
+                           "count 0-based rows")
+    assert out.read_text() == before  # untouched
+    t = dk.batch_axes(files, "ForearmR*", "ArmR*", workers=1, output=out, force=True)
+    assert t.computed == 2 and t.meta["options"]["frame_numbering"] == "file"
+    assert t.meta["format_version"] == 2
+    assert [r["reference_frame"] for r in t] == [1, 1]  # the file's first frame
+    # a table of this version resumes; other options are still refused
     t = dk.batch_axes(files, "ForearmR*", "ArmR*", workers=1, output=out, resume=True)
     assert (t.computed, t.reused) == (0, 2)
-    assert t.meta["options"]["kind"] == "fha"
-    # written back strictly: null, never the string "inf" (nor the token Infinity)
-    text = out.read_text()
-    json.loads(text, parse_constant=lambda c: pytest.fail(c))
-    assert '"inf"' not in text and '"-inf"' not in text
-    assert math.isnan(S.BatchTable.read(out)[0]["pitch_median"])
-    assert first[0]["seed"] == t[0]["seed"]
-    # other options are still refused
     with pytest.raises(ValueError, match="it was made with kind = 'fha', this run asks 'isa'"):
         dk.batch_axes(files, "ForearmR*", "ArmR*", kind="isa", output=out, resume=True)
+    with pytest.raises(ValueError, match="it was made with start = None, this run asks 5"):
+        dk.batch_axes(files, "ForearmR*", "ArmR*", start=5, output=out, resume=True)
 
 
 def test_text_cells_with_commas_and_quotes_round_trip(tmp_path) -> None:
