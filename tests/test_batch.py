@@ -23,10 +23,10 @@ import numpy as np
 import pytest
 
 import dualkin as dk
+from cli_helpers import _assert_one_line_error, _run
 from dualkin import study as S
 from dualkin.cli import main
 from dualkin.study import executors, inputs, trials
-from cli_helpers import _assert_one_line_error, _run
 from studyfiles import SUBJECT_AXES, make_study, write_bad_files
 
 SEG, REF = ["--segment", "ForearmR*"], ["--reference", "ArmR*"]

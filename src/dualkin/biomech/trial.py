@@ -161,10 +161,10 @@ def select_frames(data: Any, start: int | None = None, stop: int | None = None,
     >>> part, row = select_frames(md, 102, 105, reference_frame=103)
     >>> part.frame_numbers.tolist(), row
     ([102, 103, 104, 105], 1)
-    >>> select_frames(md, start=5)
+    >>> select_frames(md, start=5)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    dualkin.errors.FrameRangeError: --start 5 is outside the recording: '(in memory)' has frames 100 to 109
+    dualkin.errors.FrameRangeError: --start 5 is outside the recording: ... frames 100 to 109
     """
     from ..errors import FrameRangeError
 

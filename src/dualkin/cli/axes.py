@@ -14,7 +14,6 @@ from ..biomech.trial import AxesOptions
 from ._common import (
     EXIT_FAILURE,
     TABLE_SUFFIXES,
-    CLIError,
     Progress,
     bootstrap_count,
     need_module,

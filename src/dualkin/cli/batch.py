@@ -271,7 +271,8 @@ def _cmd_batch(ns: argparse.Namespace) -> int:
         table = batch_axes(
             args.inputs, args.segment, args.reference, manifest=args.manifest,
             options=args.analysis, seed=args.seed, units=args.units, start=args.start,
-            stop=args.stop, reference_frame=args.reference_frame, extensions=args.ext, workers=args.workers, client=client,
+            stop=args.stop, reference_frame=args.reference_frame, extensions=args.ext,
+            workers=args.workers, client=client,
             output=out, force=args.force, resume=args.resume, chunk=args.chunk,
             plots=args.plots, progress=bar)
     except BatchInterrupted as exc:
