@@ -54,10 +54,21 @@ def analysis_options(ns: argparse.Namespace) -> argparse.Namespace:
     return argparse.Namespace(**d)
 
 
-def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str,
-                         start_help: str = "first frame to use (0-based row)",
-                         stop_help: str = "row to stop before (0-based)",
-                         reference_default: int | None = 0) -> None:
+#: ``dualkin axes`` and ``batch`` count frames as the file does (what Nexus and QTM show).
+FRAME_HELP = {
+    "reference_frame_help": "frame the poses are relative to, as numbered in the file (what "
+    "Nexus and QTM show; default the first frame used; if a marker is missing there, the next "
+    "complete frame, as the report says)",
+    "start_help": "first frame to use, as numbered in the file (default the first)",
+    "stop_help": "last frame to use, as numbered in the file (included; default the last)",
+}
+
+
+def add_analysis_options(p: argparse.ArgumentParser,
+                         reference_frame_help: str = FRAME_HELP["reference_frame_help"],
+                         start_help: str = FRAME_HELP["start_help"],
+                         stop_help: str = FRAME_HELP["stop_help"],
+                         reference_default: int | None = None) -> None:
     """The options of the helical-axis analysis shared by ``dualkin axes`` and ``batch``."""
     p.add_argument("--kind", choices=("fha", "isa"), default="fha",
                    help="finite helical axes (default) or instantaneous screw axes")
@@ -80,16 +91,6 @@ def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str,
                    help=reference_frame_help)
     p.add_argument("--start", type=int, default=None, metavar="FRAME", help=start_help)
     p.add_argument("--stop", type=int, default=None, metavar="FRAME", help=stop_help)
-
-
-#: ``dualkin axes`` counts frames as the file does (what Nexus and QTM show).
-FRAME_HELP = {
-    "reference_frame_help": "frame the poses are relative to, as numbered in the file (what "
-    "Nexus and QTM show; default the first frame used; if a marker is missing there, the next "
-    "complete frame, as the report says)",
-    "start_help": "first frame to use, as numbered in the file (default the first)",
-    "stop_help": "last frame to use, as numbered in the file (included; default the last)",
-}
 
 
 def add_parser(sub: Any) -> None:
@@ -117,7 +118,7 @@ def add_parser(sub: Any) -> None:
     pa.add_argument("--reference", nargs="+", metavar="PATTERN",
                     help="labels or globs of the reference segment's markers (default: the "
                     "lab); matched like --segment")
-    add_analysis_options(pa, **FRAME_HELP, reference_default=None)
+    add_analysis_options(pa)
     pa.add_argument("--units", choices=("mm", "m"), default=None,
                     help="length units of the results (default: the file's)")
     pa.add_argument("--sigma", type=positive_float, default=None,

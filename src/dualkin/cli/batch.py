@@ -99,7 +99,9 @@ def add_parser(sub: Any) -> None:
                     help="labels or globs of the moving segment's markers, e.g. 'ForearmR*'")
     pb.add_argument("--reference", nargs="+", metavar="PATTERN",
                     help="labels or globs of the reference segment's markers (default: the lab)")
-    add_analysis_options(pb, **FRAME_HELP, reference_default=None)
+    # frames: the file's numbers, as in dualkin axes
+    add_analysis_options(pb, reference_frame_help=FRAME_HELP["reference_frame_help"].replace(
+        "as the report says", "as the notes column says"))
     pb.add_argument("--units", choices=("mm", "m"), default="mm",
                     help="length units of the table; every file is converted (default mm)")
     pb.add_argument("--sigma", type=positive_float, default=None,
