@@ -538,7 +538,11 @@ class AxesOptions:
         isa: cut-off frequency of the twist smoother, Hz (default 6; None or 0: none, stored
         as None).
     reference_frame : int
-        The frame the poses are relative to.
+        The row (0-based, in the recording analysed; negative counts from the end) the poses
+        are relative to — a row, not the file's frame number:
+        :meth:`MarkerData.rows_of_frames` converts.  ``dualkin axes``, ``dualkin batch`` and
+        :func:`dualkin.study.batch_axes` take the file's number and set this row per
+        recording (:func:`select_frames`).
     sigma : float or None
         Marker noise per coordinate (None: estimated from the fits); it sets the per-axis
         errors, the weights and the marker-noise-only precision, not the headline
@@ -651,9 +655,11 @@ def analyse_axes(data: Any, segment: Sequence[str], reference: Sequence[str] | N
         Fields of :class:`AxesOptions` that replace those of ``options``: ``kind`` ("fha" or
         "isa"), ``mode``, ``min_angle``, ``max_step`` (as in
         :func:`~dualkin.finite_helical_axes`, radians), ``min_speed``, ``smoothing`` (as in
-        :func:`~dualkin.instantaneous_helical_axes`, rad/s and Hz), ``reference_frame``,
-        ``sigma``, ``robust``, ``bootstrap`` (replicates, default 20; 0: none),
-        ``residual_factor``.
+        :func:`~dualkin.instantaneous_helical_axes`, rad/s and Hz), ``reference_frame`` (a
+        row of ``data``, 0-based, not the file's frame number:
+        ``data.rows_of_frames(number)`` converts; :func:`select_frames` selects frames by
+        their numbers), ``sigma``, ``robust``, ``bootstrap`` (replicates, default 20; 0:
+        none), ``residual_factor``.
 
     Returns
     -------

@@ -19,7 +19,9 @@ returns a :class:`BatchTable`: one record per trial with the trial's mean axis, 
 Units: every length is in ``units`` (default mm, whatever the files use), angles in degrees.
 Coordinates: each trial's axis is expressed in its reference segment's frame, with the
 laboratory's coordinates at the trial's ``reference_frame`` (the laboratory frame when there is
-no reference segment).  See ``docs/batch.md``.
+no reference segment).  Frames: ``start``, ``stop`` (included), ``reference_frame`` and the
+``first_frame``, ``last_frame`` and ``reference_frame`` columns are each file's frame numbers
+(what Nexus and QTM show), as on the command line.  See ``docs/batch.md``.
 
 Modules: :mod:`~dualkin.study.inputs` (files, directories, patterns, the manifest, seeds),
 :mod:`~dualkin.study.trials` (one trial, as ``dualkin axes`` runs it),
