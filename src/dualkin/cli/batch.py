@@ -211,7 +211,6 @@ class BatchArgs:
     units: Literal["mm", "m"]
     start: int | None
     stop: int | None
-    reference_frame: int | None
     seed: int
     ext: list[str]
     output: str
@@ -229,8 +228,8 @@ def _cmd_batch(ns: argparse.Namespace) -> int:
     # --reference-frame is each file's frame number (None: the first frame used), found per
     # trial; the analysis' reference_frame (a row) is set from it in the workers
     frame_number = ns.reference_frame
-    ns = analysis_options(argparse.Namespace(**{**vars(ns), "reference_frame": 0}))
-    args = typed(BatchArgs, argparse.Namespace(**vars(ns), reference_frame=frame_number))
+    args = typed(BatchArgs, analysis_options(
+        argparse.Namespace(**{**vars(ns), "reference_frame": 0})))
     from .._text import printable
     from ..study.inputs import manifest_columns
     from ..study.run import OUTPUT_FORMATS, BatchInterrupted, batch_axes
@@ -273,7 +272,7 @@ def _cmd_batch(ns: argparse.Namespace) -> int:
         table = batch_axes(
             args.inputs, args.segment, args.reference, manifest=args.manifest,
             options=args.analysis, seed=args.seed, units=args.units, start=args.start,
-            stop=args.stop, reference_frame=args.reference_frame, extensions=args.ext,
+            stop=args.stop, reference_frame=frame_number, extensions=args.ext,
             workers=args.workers, client=client,
             output=out, force=args.force, resume=args.resume, chunk=args.chunk,
             plots=args.plots, progress=bar)
