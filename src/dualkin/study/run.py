@@ -136,7 +136,8 @@ def batch_axes(
     Raises
     ------
     TypeError
-        A keyword that is not an option.
+        A keyword that is not an option; ``start``, ``stop`` or ``reference_frame`` not an
+        integer.
     ValueError, DataFileError
         Bad options, a bad manifest, nothing to analyse, an output that exists (without
         ``force``/``resume``) or that resume cannot use (other options, or a table of an
