@@ -20,7 +20,15 @@ from ... import _se3
 from ...algebra.vector import DualVector
 from ...errors import DegenerateMotionWarning, NotConvergedError
 from ...kinematics.displacement import Displacement
-from .model import State, adjoint, commuting_complements, point_rows, pose_effects, products
+from .model import (
+    State,
+    _stack_blocks,
+    adjoint,
+    commuting_complements,
+    point_rows,
+    pose_effects,
+    products,
+)
 from .result import ChainCalibration, Identifiability, observability
 
 Kind = Literal["pose", "position", "camera"]
@@ -43,13 +51,6 @@ def _as_poses(x: Any, where: str) -> Displacement:
         raise ValueError(f"{where}: expected a Displacement or (N, 4, 4) poses, got shape "
                          f"{a.shape}")
     return Displacement.from_matrix(a)
-
-
-def _stack_blocks(joints: np.ndarray, *rest: np.ndarray) -> np.ndarray:
-    """(N, d, 6n + …): the joint blocks (n, N, d, 6) side by side, then the others."""
-    n, N, d = joints.shape[:3]
-    return np.concatenate([joints.transpose(1, 2, 0, 3).reshape(N, d, 6 * n), *rest],
-                          axis=-1)
 
 
 def _residuals(state: State, q: np.ndarray, meas: Any, kind: str, model: str,

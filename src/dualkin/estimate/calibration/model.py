@@ -168,3 +168,11 @@ def point_rows(p: np.ndarray) -> np.ndarray:
     out[..., :, :3] = -skew(p)
     out[..., :, 3:] = np.eye(3)
     return out
+
+
+def _stack_blocks(joints: np.ndarray, *rest: np.ndarray) -> np.ndarray:
+    """(N, d, 6n + …): the joint blocks (n, N, d, 6) side by side, then the others (shared by
+    the fit and the result's covariance, which would otherwise import each other)."""
+    n, N, d = joints.shape[:3]
+    return np.concatenate([joints.transpose(1, 2, 0, 3).reshape(N, d, 6 * n), *rest],
+                          axis=-1)

@@ -281,7 +281,7 @@ class ChainCalibration:
         q2 = q.reshape(-1, q.shape[-1])
         st = self._state
         joints, base, tool, T, BP = pose_effects(st, q2, "lines", (), self._point)
-        from .fit import _stack_blocks
+        from .model import _stack_blocks
 
         if self._point:
             rows = point_rows(BP.apply(st.x))
