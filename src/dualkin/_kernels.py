@@ -8,6 +8,7 @@ threshold.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from functools import cache, lru_cache
 from math import comb, factorial
@@ -136,21 +137,15 @@ def _patch(x: np.ndarray, threshold: float | tuple[float, float],
 
 
 def sinc(x: np.ndarray) -> np.ndarray:
-    """sin(x)/x, 1 at 0 (series 1 − x²/6 + x⁴/120 below 2e-3)."""
+    """sin(x)/x, 1 at 0 (:func:`sinc_series` below :data:`SMALL`)."""
     x = np.asarray(x)
-    return _patch(x, _SMALL, lambda y: np.sin(y) / y,
-                  lambda y2: 1.0 - y2 / 6.0 + y2 * y2 / 120.0)
+    return _patch(x, _SMALL, sinc_closed, sinc_series)
 
 
 def cosc(x: np.ndarray) -> np.ndarray:
     """(1 − cos x)/x², ½ at 0.  Closed form written as 2 sin²(x/2)/x² (no cancellation)."""
     x = np.asarray(x)
-
-    def closed(y: np.ndarray) -> np.ndarray:
-        h = np.sin(0.5 * y) / y
-        return 2.0 * h * h
-
-    return _patch(x, _SMALL, closed, lambda y2: 0.5 - y2 / 24.0 + y2 * y2 / 720.0)
+    return _patch(x, _SMALL, cosc_closed, cosc_series)
 
 
 def sinc3(x: np.ndarray) -> np.ndarray:
@@ -163,8 +158,7 @@ def sinc3(x: np.ndarray) -> np.ndarray:
     relative there, the closed form ~7e-7).
     """
     x = np.asarray(x)
-    return _patch(x, (0.05, 1.0), lambda y: (y - np.sin(y)) / (y * y * y),
-                  lambda y2: 1.0 / 6.0 - y2 / 120.0 + y2 * y2 / 5040.0 - y2 * y2 * y2 / 362880.0)
+    return _patch(x, (SMALL_CANCEL, SMALL_CANCEL_F32), sinc3_closed, sinc3_series)
 
 
 def log_coeff(x: np.ndarray) -> np.ndarray:
@@ -177,24 +171,7 @@ def log_coeff(x: np.ndarray) -> np.ndarray:
     omitted term x⁸/47900160 < 1e-18 relative), below 1.0 in float32 (2.5e-7).
     """
     x = np.asarray(x)
-
-    def closed(y: np.ndarray) -> np.ndarray:
-        h = 0.5 * y
-        return (1.0 - h * np.cos(h) / np.sin(h)) / (y * y)
-
-    return _patch(x, (0.05, 1.0), closed,
-                  lambda y2: 1.0 / 12.0 + y2 / 720.0 + y2 * y2 / 30240.0 + y2 * y2 * y2 / 1209600.0)
-
-
-def half_cot_half(x: np.ndarray) -> np.ndarray:
-    """(x/2) cot(x/2), 1 at 0 (series 1 − x²/12 − x⁴/720 below 2e-3)."""
-    x = np.asarray(x)
-
-    def closed(y: np.ndarray) -> np.ndarray:
-        h = 0.5 * y
-        return h * np.cos(h) / np.sin(h)
-
-    return _patch(x, _SMALL, closed, lambda y2: 1.0 - y2 / 12.0 - y2 * y2 / 720.0)
+    return _patch(x, (SMALL_CANCEL, SMALL_CANCEL_F32), log_coeff_closed, log_coeff_series)
 
 
 # ----------------------------------------------------------------------------
@@ -358,7 +335,7 @@ def dot4(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 # branch rules (which formula where) use the thresholds named here, in both.
 # ----------------------------------------------------------------------------
 
-#: Series threshold of sinc, cosc and half_cot_half (float64).
+#: Series threshold of sinc, cosc and arc_ratio (float64).
 SMALL = _SMALL
 #: Series threshold of sinc3 and log_coeff in float64 (their closed forms cancel).
 SMALL_CANCEL = 0.05
@@ -375,6 +352,11 @@ QCP_MAX_ITER = 60
 #: Marker fit (QCP): the pivot of the adjugate, relative to λ₀³, below which the
 #: top eigenvalue of Horn's matrix is (nearly) double and the frame goes to the SVD.
 QCP_FALLBACK = 1e-10
+
+
+def sinc_closed(y: Any) -> Any:
+    """sin x / x (closed form, above :data:`SMALL`)."""
+    return np.sin(y) / y
 
 
 def sinc_series(y2: Any) -> Any:
@@ -629,3 +611,192 @@ def cloud_surely_spread(c00: Any, c11: Any, c22: Any, c01: Any, c02: Any, c12: A
     # p1 > 0: a cloud of coincident markers (all at one point, e.g. zeros written for missing
     # markers) has no spread at all; 0 >= 0 must not pass it as spread.
     return (p2 >= 3.0 * tol * tol * (p1 * p1)) & (p1 > 0.0)
+
+
+def rotation_newton_step(m00: Any, m01: Any, m02: Any, m10: Any, m11: Any, m12: Any,
+                         m20: Any, m21: Any, m22: Any, g0: Any, g1: Any,
+                         g2: Any) -> tuple[Any, Any, Any]:
+    """The Newton step δ of a rotation fit: (tr B I − B) δ = g, B = sym M.
+
+    For the fit maximising Σ w x1ᵀ Q x0 from a rotation Q₀ (a = Q₀ x0): with
+    M = Q₀ S (S = Σ w x0 x1ᵀ) and g = Σ w a × (x1 − a), exp(δ̃) Q₀ is the
+    Newton iterate (the Hessian of Σ w x1ᵀ exp(δ̃) a at 0 is −(tr B I − B)).
+    Solved by the adjugate (the matrix is positive definite where the
+    optimum is unique); NaN or inf where it is singular.
+    """
+    b01, b02, b12 = 0.5 * (m01 + m10), 0.5 * (m02 + m20), 0.5 * (m12 + m21)
+    h00, h11, h22 = m11 + m22, m00 + m22, m00 + m11
+    a00 = h11 * h22 - b12 * b12
+    a01 = b01 * h22 + b02 * b12  # H = tr B I − B: off-diagonal entries −b_ij
+    a02 = b01 * b12 + b02 * h11
+    a11 = h00 * h22 - b02 * b02
+    a12 = h00 * b12 + b01 * b02
+    a22 = h00 * h11 - b01 * b01
+    det = h00 * a00 - b01 * a01 - b02 * a02
+    return ((a00 * g0 + a01 * g1 + a02 * g2) / det,
+            (a01 * g0 + a11 * g1 + a12 * g2) / det,
+            (a02 * g0 + a12 * g1 + a22 * g2) / det)
+
+
+# ----------------------------------------------------------------------------
+# One pose at a time: the SE(3) exponential and logarithm of a single pose, on
+# plain Python floats (math, no numpy call on the way), compiled as they are by
+# dualkin._numba for the batch kernels of the numba backend.  They are assembled
+# from the branch-free formulas above and below — the very ones the numpy batch
+# path (dualkin._so3, dualkin._se3) evaluates on whole arrays — with the same
+# thresholds and branch rules, in the same order of operations.
+# ----------------------------------------------------------------------------
+
+
+def rodrigues_entries(sa: Any, cb: Any, ca: Any, w0: Any, w1: Any,
+                      w2: Any) -> tuple[Any, ...]:
+    """The 9 entries (row major) of cos α I + sinc α ω̃ + cosc α ω ωᵀ (from sa, cb, ca)."""
+    bw0, bw1, bw2 = cb * w0, cb * w1, cb * w2
+    aw0, aw1, aw2 = sa * w0, sa * w1, sa * w2
+    t01, t02, t12 = bw0 * w1, bw0 * w2, bw1 * w2
+    return (bw0 * w0 + ca, t01 - aw2, t02 + aw1,
+            t01 + aw2, bw1 * w1 + ca, t12 - aw0,
+            t02 - aw1, t12 + aw0, bw2 * w2 + ca)
+
+
+def series_cross_terms(b: Any, c: Any, w0: Any, w1: Any, w2: Any, v0: Any, v1: Any,
+                       v2: Any) -> tuple[Any, Any, Any]:
+    """v + b ω × v + c ω × (ω × v): ρ = V v (b = cosc, c = sinc3), v = V⁻¹ρ (b = −½, c = k)."""
+    x0 = w1 * v2 - w2 * v1
+    x1 = w2 * v0 - w0 * v2
+    x2 = w0 * v1 - w1 * v0
+    y0 = w1 * x2 - w2 * x1
+    y1 = w2 * x0 - w0 * x2
+    y2 = w0 * x1 - w1 * x0
+    return v0 + (x0 * b + y0 * c), v1 + (x1 * b + y1 * c), v2 + (x2 * b + y2 * c)
+
+
+def pick_scalar(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
+    """a if k0, else b if k1, else c (the ``pick`` of :func:`near_pi_omega` for one pose)."""
+    if k0:
+        return a
+    if k1:
+        return b
+    return c
+
+
+def exp_pose_factors(a2: float) -> tuple[float, float, float, float, float]:
+    """(α, sinc α, cosc α, cos α, sinc3 α) of one pose from α² (the series branches included)."""
+    alpha = math.sqrt(a2)
+    sa, cb, ca, sc3 = exp_factors(alpha, math.tan(0.25 * alpha))
+    if alpha < SMALL_CANCEL:
+        sc3 = sinc3_series(a2)
+        if alpha < SMALL:
+            sa = sinc_series(a2)
+            cb = cosc_series(a2)
+    return alpha, sa, cb, ca, sc3
+
+
+def so3_exp_entries(w0: float, w1: float, w2: float) -> tuple[float, ...]:
+    """The 9 entries (row major) of exp(ω̃) for one ω (floats)."""
+    a2 = w0 * w0
+    a2 += w1 * w1
+    a2 += w2 * w2
+    _, sa, cb, ca, _ = exp_pose_factors(a2)
+    return rodrigues_entries(sa, cb, ca, w0, w1, w2)
+
+
+def se3_exp_entries(w0: float, w1: float, w2: float, v0: float, v1: float,
+                    v2: float) -> tuple[float, ...]:
+    """exp(ω + ε v) of one pose: the 9 entries of Q (row major), then ρ (12 floats)."""
+    a2 = w0 * w0
+    a2 += w1 * w1
+    a2 += w2 * w2
+    _, sa, cb, ca, sc3 = exp_pose_factors(a2)
+    q = rodrigues_entries(sa, cb, ca, w0, w1, w2)
+    r0, r1, r2 = series_cross_terms(cb, sc3, w0, w1, w2, v0, v1, v2)
+    return (q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], r0, r1, r2)
+
+
+def so3_log_entries(q00: float, q01: float, q02: float, q10: float, q11: float, q12: float,
+                    q20: float, q21: float, q22: float
+                    ) -> tuple[float, float, float, float, float, float]:
+    """(ω0, ω1, ω2, α, s, c) of one rotation: ω = log Q, s = ‖vect Q‖, c = ½(tr Q − 1).
+
+    The rule of :func:`dualkin._so3.log_rotation`: α = atan2(s, c); ω = vect Q · α/s
+    where c ≥ :data:`NEAR_PI_COS`, the axis of the symmetric part below (and the
+    sign rule at π where s ≤ :data:`PI_NOISE`).  NaN in, NaN out.
+    """
+    c = q00 + q11
+    c += q22
+    c -= 1.0
+    c *= 0.5
+    c = min(max(c, -1.0), 1.0)
+    x0 = (q21 - q12) * 0.5
+    x1 = (q02 - q20) * 0.5
+    x2 = (q10 - q01) * 0.5
+    t = x0 * x0
+    t += x1 * x1
+    t += x2 * x2
+    s = math.sqrt(t)
+    alpha = math.atan2(s, c)
+    if s == 0:
+        ratio = alpha if math.isnan(alpha) else 1.0  # α = 0: ω = 0; NaN stays NaN
+    else:
+        ratio = alpha / s
+    o0, o1, o2 = x0 * ratio, x1 * ratio, x2 * ratio
+    if c < NEAR_PI_COS:
+        o0, o1, o2 = near_pi_omega(q00, q01, q02, q10, q11, q12, q20, q21, q22, c, alpha,
+                                   o0, o1, o2, s > PI_NOISE, pick_scalar)
+        o0, o1, o2 = float(o0), float(o1), float(o2)
+    return o0, o1, o2, alpha, s, c
+
+
+def log_translation_coeff(alpha: float, s: float, c: float) -> float:
+    """k = (1/α²)(1 − (α/2)cot(α/2)) of one pose, from α and (s, c) of :func:`so3_log_entries`."""
+    if not alpha >= SMALL_CANCEL:
+        return alpha if math.isnan(alpha) else log_coeff_series(alpha * alpha)
+    r = math.sqrt(s * s + c * c)
+    if c > 0:
+        hch = log_half_cot_pos(alpha, s, c, r)
+    else:
+        hch = log_half_cot_neg(alpha, s, c, r)
+    return log_coeff_from_half_cot(alpha, hch)
+
+
+def se3_log_entries(q00: float, q01: float, q02: float, q10: float, q11: float, q12: float,
+                    q20: float, q21: float, q22: float, r0: float, r1: float,
+                    r2: float) -> tuple[float, ...]:
+    """log(Q, ρ) of one pose: (ω0, ω1, ω2, v0, v1, v2, α), v = V⁻¹ρ."""
+    w0, w1, w2, alpha, s, c = so3_log_entries(q00, q01, q02, q10, q11, q12, q20, q21, q22)
+    k = log_translation_coeff(alpha, s, c)
+    v0, v1, v2 = series_cross_terms(-0.5, k, w0, w1, w2, r0, r1, r2)
+    return w0, w1, w2, v0, v1, v2, alpha
+
+
+def se3_exp_pose(w: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
+    """exp(ω + ε v) of one pose: (Q (3, 3), ρ (3,)) float64, from ω, v of 3 numbers each.
+
+    The single-pose formula of the library (:func:`se3_exp_entries`, the one that
+    the batch paths evaluate too), for callers that hold one pose (inner loops of
+    solvers).
+    """
+    e = se3_exp_entries(*(float(x) for x in w), *(float(x) for x in v))
+    return np.array(e[:9]).reshape(3, 3), np.array(e[9:])
+
+
+def se3_log_pose(R: Any, t: Any) -> tuple[np.ndarray, np.ndarray, float]:
+    """log of one pose (Q (3, 3), ρ (3,)): (ω (3,), v (3,), α) float64.
+
+    The single-pose formula of the library (:func:`se3_log_entries`).
+    """
+    q = np.asarray(R, dtype=np.float64).ravel().tolist()
+    r = np.asarray(t, dtype=np.float64).ravel().tolist()
+    e = se3_log_entries(*q, *r)
+    return np.array(e[:3]), np.array(e[3:6]), e[6]
+
+
+def so3_exp_pose(w: Any) -> np.ndarray:
+    """exp(ω̃) of one rotation vector: Q (3, 3) float64 (:func:`so3_exp_entries`)."""
+    return np.array(so3_exp_entries(*(float(x) for x in w))).reshape(3, 3)
+
+
+def so3_log_pose(R: Any) -> tuple[np.ndarray, float]:
+    """log of one rotation Q (3, 3): (ω (3,), α) float64 (:func:`so3_log_entries`)."""
+    e = so3_log_entries(*np.asarray(R, dtype=np.float64).ravel().tolist())
+    return np.array(e[:3]), e[3]

@@ -15,6 +15,7 @@ inf/NaN, as in numpy).
 from __future__ import annotations
 
 import math
+import types
 from typing import Any
 
 import numba
@@ -26,139 +27,71 @@ __all__ = ["apply", "compose", "exp", "fit_points", "inverse", "log"]
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
-_exp_factors = _jit(K.exp_factors)
-_sinc_series = _jit(K.sinc_series)
-_cosc_series = _jit(K.cosc_series)
-_sinc3_series = _jit(K.sinc3_series)
-_log_half_cot_pos = _jit(K.log_half_cot_pos)
-_log_half_cot_neg = _jit(K.log_half_cot_neg)
-_log_coeff_from_half_cot = _jit(K.log_coeff_from_half_cot)
-_log_coeff_series = _jit(K.log_coeff_series)
-_near_pi_omega = _jit(K.near_pi_omega)
-_sym3_top = _jit(K.sym3_top_eigenvalues)
-_surely_spread = _jit(K.cloud_surely_spread)
-_horn_quartic = _jit(K.horn_quartic)
-_horn_matrix = _jit(K.horn_matrix)
-_newton_step = _jit(K.newton_step)
-_horn_adj_diag = _jit(K.horn_adjugate_diagonal)
-_cross4 = _jit(K.cross4)
-_quat_to_matrix = _jit(K.quat_to_matrix_entries)
 
-_SMALL = K.SMALL
-_CANCEL = K.SMALL_CANCEL
-_NEAR_PI_COS = K.NEAR_PI_COS
-_PI_NOISE = K.PI_NOISE
+def _compile(names: tuple[str, ...]) -> dict[str, Any]:
+    """numba.njit of the functions ``names`` of :mod:`dualkin._kernels`, as they are written.
+
+    Each is compiled from its own code with a copy of the module's globals in which
+    every function named here is replaced by its compiled version, so that the
+    per-pose functions (which call the formula functions) compile as one.
+    """
+    scope = dict(vars(K))
+    out = {}
+    for name in names:
+        f = getattr(K, name)
+        g = types.FunctionType(f.__code__, scope, name, f.__defaults__, f.__closure__)
+        g.__qualname__ = f.__qualname__
+        g.__module__ = f.__module__
+        out[name] = scope[name] = _jit(g)
+    return out
+
+
+_C = _compile((
+    "exp_factors", "sinc_series", "cosc_series", "sinc3_series", "log_half_cot_pos",
+    "log_half_cot_neg", "log_coeff_from_half_cot", "log_coeff_series", "pick_scalar",
+    "near_pi_omega", "rodrigues_entries", "series_cross_terms", "exp_pose_factors",
+    "so3_exp_entries", "se3_exp_entries", "so3_log_entries", "log_translation_coeff",
+    "se3_log_entries", "sym3_top_eigenvalues", "cloud_surely_spread", "horn_quartic",
+    "horn_matrix", "newton_step", "horn_adjugate_diagonal", "cross4", "quat_to_matrix_entries",
+    "rotation_newton_step",
+))
+_se3_exp = _C["se3_exp_entries"]
+_se3_log = _C["se3_log_entries"]
+_so3_exp = _C["so3_exp_entries"]
+_sym3_top = _C["sym3_top_eigenvalues"]
+_surely_spread = _C["cloud_surely_spread"]
+_horn_quartic = _C["horn_quartic"]
+_horn_matrix = _C["horn_matrix"]
+_newton_step = _C["newton_step"]
+_horn_adj_diag = _C["horn_adjugate_diagonal"]
+_cross4 = _C["cross4"]
+_quat_to_matrix = _C["quat_to_matrix_entries"]
+_rotation_newton_step = _C["rotation_newton_step"]
+
 _RTOL = K.QCP_NEWTON_RTOL
 _MAX_ITER = K.QCP_MAX_ITER
 _FALLBACK = K.QCP_FALLBACK
 _OK, _NO_MARKERS, _TOO_FEW, _COLLINEAR = 0, 1, 2, 3
 
 
-@_jit
-def _pick(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
-    if k0:
-        return a
-    if k1:
-        return b
-    return c
-
-
 # ---------------------------------------------------------------- exp, log
 @_jit
 def exp(w: Any, v: Any, Q: Any, rho: Any) -> None:  # pragma: no cover - compiled
-    """Q, ρ = exp(ω + ε v) per pose (float64, flat (N, 3) inputs)."""
+    """Q, ρ = exp(ω + ε v) per pose (float64, flat (N, 3) inputs): K.se3_exp_entries."""
     for n in range(w.shape[0]):
-        w0, w1, w2 = w[n, 0], w[n, 1], w[n, 2]
-        a2 = w0 * w0
-        a2 += w1 * w1
-        a2 += w2 * w2
-        alpha = math.sqrt(a2)
-        sa, cb, ca, sc3 = _exp_factors(alpha, math.tan(0.25 * alpha))
-        if alpha < _CANCEL:
-            sc3 = _sinc3_series(a2)
-            if alpha < _SMALL:
-                sa = _sinc_series(a2)
-                cb = _cosc_series(a2)
-        bw0, bw1, bw2 = cb * w0, cb * w1, cb * w2
-        aw0, aw1, aw2 = sa * w0, sa * w1, sa * w2
-        t = bw0 * w1
-        Q[n, 0, 1] = t - aw2
-        Q[n, 1, 0] = t + aw2
-        t = bw0 * w2
-        Q[n, 0, 2] = t + aw1
-        Q[n, 2, 0] = t - aw1
-        t = bw1 * w2
-        Q[n, 1, 2] = t - aw0
-        Q[n, 2, 1] = t + aw0
-        Q[n, 0, 0] = bw0 * w0 + ca
-        Q[n, 1, 1] = bw1 * w1 + ca
-        Q[n, 2, 2] = bw2 * w2 + ca
-        v0, v1, v2 = v[n, 0], v[n, 1], v[n, 2]
-        x0 = w1 * v2 - w2 * v1
-        x1 = w2 * v0 - w0 * v2
-        x2 = w0 * v1 - w1 * v0
-        y0 = w1 * x2 - w2 * x1
-        y1 = w2 * x0 - w0 * x2
-        y2 = w0 * x1 - w1 * x0
-        rho[n, 0] = v0 + (x0 * cb + y0 * sc3)
-        rho[n, 1] = v1 + (x1 * cb + y1 * sc3)
-        rho[n, 2] = v2 + (x2 * cb + y2 * sc3)
-
-
-@_jit
-def _log_rotation(Q: Any, n: int) -> tuple[float, float, float, float, float, float]:
-    """(ω0, ω1, ω2, α, s, c) of pose n."""
-    q00, q01, q02 = Q[n, 0, 0], Q[n, 0, 1], Q[n, 0, 2]
-    q10, q11, q12 = Q[n, 1, 0], Q[n, 1, 1], Q[n, 1, 2]
-    q20, q21, q22 = Q[n, 2, 0], Q[n, 2, 1], Q[n, 2, 2]
-    c = q00 + q11
-    c += q22
-    c -= 1.0
-    c *= 0.5
-    c = min(max(c, -1.0), 1.0)
-    x0 = (q21 - q12) * 0.5
-    x1 = (q02 - q20) * 0.5
-    x2 = (q10 - q01) * 0.5
-    t = x0 * x0
-    t += x1 * x1
-    t += x2 * x2
-    s = math.sqrt(t)
-    alpha = math.atan2(s, c)
-    ratio = alpha / s
-    if s == 0 and not math.isnan(alpha):
-        ratio = 1.0
-    o0, o1, o2 = x0 * ratio, x1 * ratio, x2 * ratio
-    if c < _NEAR_PI_COS:
-        o0, o1, o2 = _near_pi_omega(q00, q01, q02, q10, q11, q12, q20, q21, q22, c, alpha,
-                                    o0, o1, o2, s > _PI_NOISE, _pick)
-    return o0, o1, o2, alpha, s, c
+        (Q[n, 0, 0], Q[n, 0, 1], Q[n, 0, 2], Q[n, 1, 0], Q[n, 1, 1], Q[n, 1, 2], Q[n, 2, 0],
+         Q[n, 2, 1], Q[n, 2, 2], rho[n, 0], rho[n, 1], rho[n, 2]) = _se3_exp(
+            w[n, 0], w[n, 1], w[n, 2], v[n, 0], v[n, 1], v[n, 2])
 
 
 @_jit
 def log(Q: Any, rho: Any, omega: Any, v: Any, alpha_out: Any) -> None:  # pragma: no cover
-    """ω, v, α = log(Q, ρ) per pose (float64)."""
+    """ω, v, α = log(Q, ρ) per pose (float64): K.se3_log_entries."""
     for n in range(Q.shape[0]):
-        w0, w1, w2, alpha, s, c = _log_rotation(Q, n)
-        r = math.sqrt(s * s + c * c)
-        if c > 0:
-            hch = _log_half_cot_pos(alpha, s, c, r)
-        else:
-            hch = _log_half_cot_neg(alpha, s, c, r)
-        k = _log_coeff_from_half_cot(alpha, hch)
-        if not alpha >= _CANCEL:
-            k = alpha if math.isnan(alpha) else _log_coeff_series(alpha * alpha)
-        r0, r1, r2 = rho[n, 0], rho[n, 1], rho[n, 2]
-        x0 = w1 * r2 - w2 * r1
-        x1 = w2 * r0 - w0 * r2
-        x2 = w0 * r1 - w1 * r0
-        y0 = w1 * x2 - w2 * x1
-        y1 = w2 * x0 - w0 * x2
-        y2 = w0 * x1 - w1 * x0
-        omega[n, 0], omega[n, 1], omega[n, 2] = w0, w1, w2
-        v[n, 0] = r0 + (x0 * -0.5 + y0 * k)
-        v[n, 1] = r1 + (x1 * -0.5 + y1 * k)
-        v[n, 2] = r2 + (x2 * -0.5 + y2 * k)
-        alpha_out[n] = alpha
+        (omega[n, 0], omega[n, 1], omega[n, 2], v[n, 0], v[n, 1], v[n, 2],
+         alpha_out[n]) = _se3_log(Q[n, 0, 0], Q[n, 0, 1], Q[n, 0, 2], Q[n, 1, 0], Q[n, 1, 1],
+                                  Q[n, 1, 2], Q[n, 2, 0], Q[n, 2, 1], Q[n, 2, 2], rho[n, 0],
+                                  rho[n, 1], rho[n, 2])
 
 
 # ------------------------------------------------------ compose, apply, inv
@@ -222,6 +155,7 @@ def fit_points(a: Any, b: Any, w: Any, min_markers: int, collinear_tol: float, Q
     S = np.empty(9)
     C = np.empty(12)
     e = np.empty(9)
+    M = np.empty(9)
     for f in range(N):
         used = 0
         W = 0.0
@@ -342,6 +276,31 @@ def fit_points(a: Any, b: Any, w: Any, min_markers: int, collinear_tol: float, Q
          e[8]) = _quat_to_matrix(q0, q1, q2, q3)
         if stuck or not pivot > _FALLBACK * lam0 * lam0 * lam0:
             svd[f] = True
+        else:  # one Newton step of the rotation, its gradient from the residuals
+            g0, g1, g2 = 0.0, 0.0, 0.0
+            for j in range(m):
+                a0 = e[0] * x[0, j] + e[1] * x[1, j] + e[2] * x[2, j]
+                a1 = e[3] * x[0, j] + e[4] * x[1, j] + e[5] * x[2, j]
+                a2 = e[6] * x[0, j] + e[7] * x[1, j] + e[8] * x[2, j]
+                r0, r1, r2 = x[3, j] - a0, x[4, j] - a1, x[5, j] - a2
+                wj = wt[j]
+                g0 += wj * (a1 * r2 - a2 * r1)
+                g1 += wj * (a2 * r0 - a0 * r2)
+                g2 += wj * (a0 * r1 - a1 * r0)
+            for i in range(3):
+                for kk in range(3):
+                    M[3 * i + kk] = (e[3 * i] * S[kk] + e[3 * i + 1] * S[3 + kk]
+                                     + e[3 * i + 2] * S[6 + kk])
+            d0, d1, d2 = _rotation_newton_step(M[0], M[1], M[2], M[3], M[4], M[5], M[6], M[7],
+                                               M[8], g0, g1, g2)
+            if math.isfinite(d0) and math.isfinite(d1) and math.isfinite(d2):
+                E = _so3_exp(d0, d1, d2)
+                for i in range(3):
+                    for kk in range(3):
+                        M[3 * i + kk] = (E[3 * i] * e[kk] + E[3 * i + 1] * e[3 + kk]
+                                         + E[3 * i + 2] * e[6 + kk])
+                for i in range(9):
+                    e[i] = M[i]
         for i in range(3):
             for kk in range(3):
                 Q[f, i, kk] = e[3 * i + kk]

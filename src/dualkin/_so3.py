@@ -6,14 +6,19 @@ eq. 30 are handled: see :func:`log_rotation`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
+from . import _backend
 from . import _kernels as K
-from . import _se3
 
 __all__ = [
     "exp_rotation",
+    "exp_rotation_flat",
     "log_rotation",
+    "log_rotation_flat",
     "matrix_from_quat",
     "nearest_rotation",
     "quat_from_matrix",
@@ -21,15 +26,70 @@ __all__ = [
 ]
 
 
+def _chunks(n: int) -> range:
+    return range(0, n, _backend.CHUNK)
+
+
+def run_chunked(n: int, fn: Callable[..., Any], *arrays: np.ndarray) -> None:
+    """fn(*(a[s:e] for a in arrays)) over the chunks of n elements (:data:`_backend.CHUNK`)."""
+    if n <= _backend.CHUNK:
+        fn(*arrays)
+        return
+    for s in _chunks(n):
+        e = min(n, s + _backend.CHUNK)
+        fn(*(a[s:e] for a in arrays))
+
+
+def small_thresholds(dtype: np.dtype[Any]) -> tuple[float, float]:
+    """The series thresholds (SMALL, SMALL_CANCEL) for a dtype (float32: a wider cancel range)."""
+    return K.SMALL, (K.SMALL_CANCEL_F32 if dtype == np.float32 else K.SMALL_CANCEL)
+
+
+def exp_factors_rows(w0: np.ndarray, w1: np.ndarray, w2: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(α², sinc α, cosc α, cos α, sinc3 α) of rows ω (numpy form of K.exp_pose_factors)."""
+    a2 = w0 * w0
+    a2 += w1 * w1
+    a2 += w2 * w2
+    alpha = np.sqrt(a2)
+    small, cancel = small_thresholds(a2.dtype)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sa, cb, ca, sc3 = K.exp_factors(alpha, np.tan(0.25 * alpha))
+    lo = np.flatnonzero(alpha < cancel)
+    if lo.size:
+        y2 = a2[lo]
+        sc3[lo] = K.sinc3_series(y2)
+        lo2 = lo[alpha[lo] < small]
+        if lo2.size:
+            y2 = a2[lo2]
+            sa[lo2] = K.sinc_series(y2)
+            cb[lo2] = K.cosc_series(y2)
+    return a2, sa, cb, ca, sc3
+
+
+def _exp_rotation_block(w: np.ndarray, Q: np.ndarray) -> None:
+    w0, w1, w2 = np.ascontiguousarray(w.T)
+    _, sa, cb, ca, _ = exp_factors_rows(w0, w1, w2)
+    np.copyto(Q.reshape(-1, 9), np.stack(K.rodrigues_entries(sa, cb, ca, w0, w1, w2), axis=-1))
+
+
+def exp_rotation_flat(w: np.ndarray) -> np.ndarray:
+    """Q (N, 3, 3) = exp(ω̃) of flat rotation vectors ω (N, 3) (numpy path, chunked)."""
+    Q = np.empty((w.shape[0], 3, 3), dtype=w.dtype)
+    run_chunked(w.shape[0], _exp_rotation_block, w, Q)
+    return Q
+
+
 def exp_rotation(omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rodrigues: Q = cos α I + sinc(α) ω̃ + cosc(α) ω ωᵀ, α = ‖ω‖.
 
     Returns ``(Q, alpha)`` with Q of shape (..., 3, 3) and alpha of shape (...).
-    The rotation part of :func:`dualkin._se3.exp` (one formula for both).
+    The rotation part of :func:`dualkin._se3.exp` (one formula for both:
+    :func:`dualkin._kernels.rodrigues_entries`).
     """
     shape = omega.shape[:-1]
     w = omega.reshape(-1, 3)
-    Q, _ = _se3.exp(w, np.zeros_like(w))
+    Q = exp_rotation_flat(w)
     alpha = np.sqrt(w[:, 0] * w[:, 0] + w[:, 1] * w[:, 1] + w[:, 2] * w[:, 2])
     return Q.reshape(shape + (3, 3)), alpha.reshape(shape)
 
@@ -37,6 +97,72 @@ def exp_rotation(omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 #: Below this sin α (≈ 4 ulp of the entries of Q), vect Q is rounding noise:
 #: the rotation is π within rounding and the sign rule of log_rotation applies.
 _PI_NOISE = K.PI_NOISE
+
+
+def log_rotation_block(Q: np.ndarray, omega: np.ndarray, alpha: np.ndarray, s: np.ndarray,
+                       c: np.ndarray) -> tuple[np.ndarray, ...]:
+    """ω, α, and the (s, c) = (‖vect Q‖, ½(tr Q − 1)) the angle was taken from.
+
+    The numpy form of :func:`dualkin._kernels.so3_log_entries` (same steps, whole
+    arrays; the near-π branch only on the poses that need it).  Returns the rows
+    ω (3, m) (a contiguous copy of what is written to omega).
+    """
+    m = Q.shape[0]
+    q = np.ascontiguousarray(Q.reshape(m, 9).T)  # (9, m): contiguous rows
+    q00, q01, q02, q10, q11, q12, q20, q21, q22 = q
+    np.add(q00, q11, out=c)
+    c += q22
+    c -= 1.0
+    c *= 0.5
+    np.clip(c, -1.0, 1.0, out=c)
+    x0 = q21 - q12
+    x0 *= 0.5
+    x1 = q02 - q20
+    x1 *= 0.5
+    x2 = q10 - q01
+    x2 *= 0.5
+    t = x0 * x0
+    t += x1 * x1
+    t += x2 * x2
+    np.sqrt(t, out=s)
+    np.arctan2(s, c, out=alpha)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.divide(alpha, s, out=t)
+    zero = np.flatnonzero(s == 0)
+    if zero.size:
+        ratio[zero[~np.isnan(alpha[zero])]] = 1.0  # α = 0: ω = 0; NaN input stays NaN
+    x0 *= ratio
+    x1 *= ratio
+    x2 *= ratio
+    near = np.flatnonzero(c < K.NEAR_PI_COS)
+    if near.size:
+        qn = q[:, near]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            o0, o1, o2 = K.near_pi_omega(qn[0], qn[1], qn[2], qn[3], qn[4], qn[5], qn[6],
+                                         qn[7], qn[8], c[near], alpha[near], x0[near], x1[near],
+                                         x2[near], s[near] > K.PI_NOISE, _pick_numpy)
+        x0[near] = o0
+        x1[near] = o1
+        x2[near] = o2
+    w = np.stack((x0, x1, x2))
+    np.copyto(omega, w.T)
+    return tuple(w)
+
+
+def _pick_numpy(k0: np.ndarray, a: Any, k1: np.ndarray, b: Any, c: Any) -> Any:
+    """Per element: a where k0, else b where k1, else c."""
+    return np.where(k0, a, np.where(k1, b, c))
+
+
+def log_rotation_flat(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(ω (N, 3), α (N,), s, c) of flat rotations Q (N, 3, 3) (numpy path, chunked)."""
+    n = Q.shape[0]
+    omega = np.empty((n, 3), dtype=Q.dtype)
+    alpha = np.empty(n, dtype=Q.dtype)
+    s = np.empty(n, dtype=Q.dtype)
+    c = np.empty(n, dtype=Q.dtype)
+    run_chunked(n, log_rotation_block, Q, omega, alpha, s, c)
+    return omega, alpha, s, c
 
 
 def log_rotation(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -60,7 +186,7 @@ def log_rotation(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ``Displacement.screw`` everywhere.
     """
     batch = Q.shape[:-2]
-    omega, alpha, _, _ = _se3.log_rotation_flat(Q.reshape(-1, 3, 3))
+    omega, alpha, _, _ = log_rotation_flat(Q.reshape(-1, 3, 3))
     with np.errstate(invalid="ignore", divide="ignore"):
         u = omega / alpha[..., None]
     return u.reshape(batch + (3,)), alpha.reshape(batch), omega.reshape(batch + (3,))

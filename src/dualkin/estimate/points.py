@@ -31,7 +31,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .. import _backend
+from .. import _backend, _so3
 from .. import _kernels as K
 from .._validate import freeze
 from .._validate import tolerance as _tolerance
@@ -311,6 +311,31 @@ def _qcp_block(S: tuple[np.ndarray, ...], lam0: np.ndarray, todo: np.ndarray
     return Q, svd
 
 
+def _newton_refine(Q: np.ndarray, S: tuple[np.ndarray, ...], xs: list[np.ndarray],
+                   wu: np.ndarray | None, todo: np.ndarray) -> np.ndarray:
+    """One Newton step of the rotations Q (m, 3, 3) of the frames ``todo``, in place.
+
+    QCP's quaternion is as accurate as the characteristic quartic's root, which
+    loses ~eps·(s₁/s₂)⁴ on thin clusters (s₁ ≥ s₂ the cloud's singular values).
+    The step maximises Σ w x1ᵀ exp(δ̃) Q x0 by Newton's method from Q
+    (:func:`dualkin._kernels.rotation_newton_step`), its gradient g = Σ w a × (x1 − a),
+    a = Q x0, taken from the residuals themselves (never from S, whose rounding
+    would cost eps·(s₁/s₂)²): exp(δ̃) Q is then exact to the data's own rounding.
+    A non-finite step (a singular Hessian) leaves Q as it is.
+    """
+    a = [Q[:, i, 0] * xs[0] + Q[:, i, 1] * xs[1] + Q[:, i, 2] * xs[2] for i in range(3)]
+    r = [xs[3 + i] - a[i] for i in range(3)]
+    crs = (a[1] * r[2] - a[2] * r[1], a[2] * r[0] - a[0] * r[2], a[0] * r[1] - a[1] * r[0])
+    g = [(c if wu is None else wu * c).sum(axis=0) for c in crs]
+    Sm = np.stack(S, axis=-1).reshape(-1, 3, 3)
+    M = np.matmul(Q, Sm).reshape(-1, 9)
+    d = np.stack(K.rotation_newton_step(*M.T, *g), axis=-1)
+    ok = todo & np.isfinite(d).all(axis=-1)
+    if np.any(ok):
+        Q[ok] = np.matmul(_so3.exp_rotation_flat(np.ascontiguousarray(d[ok])), Q[ok])
+    return Q
+
+
 _UPPER4 = ((0, 0), (0, 1), (0, 2), (0, 3), (1, 1), (1, 2), (1, 3), (2, 2), (2, 3), (3, 3))
 _OTHER_ROWS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
 
@@ -335,6 +360,8 @@ def _fit_block(a: np.ndarray, b: np.ndarray, w: np.ndarray, method: str, min_mar
         if np.any(svd):
             H = np.stack(S, axis=-1).reshape(m, 3, 3)[svd]
             Q[svd] = _proper_svd_rotation(H)
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                Q = _newton_refine(Q, S, xs, wu, valid & ~svd)
         rho = c1 - K.matvec(Q, c0)
         r2 = np.zeros_like(xs[0])
         for i in range(3):

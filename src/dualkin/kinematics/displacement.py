@@ -1069,7 +1069,7 @@ class Displacement(DualTensor):
         >>> Displacement.identity(2).magnitude()
         (array([0., 0.]), array([0., 0.]))
         """
-        _, alpha, _, _ = _se3.log_rotation_flat(self._real.reshape(-1, 3, 3))
+        _, alpha, _, _ = _so3.log_rotation_flat(self._real.reshape(-1, 3, 3))
         return alpha.reshape(self.shape), np.asarray(K.norm(self.translation))
 
 
