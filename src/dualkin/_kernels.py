@@ -400,10 +400,18 @@ def sym3_top_eigenvalues(c00: Any, c11: Any, c22: Any, c01: Any, c02: Any,
                          c12: Any) -> tuple[Any, Any, Any]:
     """(p, l1, l2): mean eigenvalue and the two largest eigenvalues of a symmetric 3×3.
 
-    Closed form (trigonometric): with B = (C − p I)/q, q = √(tr (C − pI)²/6),
-    λ = p + 2q cos(φ + 2πk/3), φ = acos(det B / 2)/3.  Valid where q > 0 (the
-    caller sets l1 = l2 = p where q = 0).  The absolute error of each λ is
-    ~ eps · λ₁, enough for the ratio test s₂/s₁ ≥ collinear_tol.
+    The trigonometric closed form (B = (C − p I)/q, q = √(tr (C − pI)²/6),
+    λ = p + 2q cos(φ + 2πk/3), φ = acos(det B / 2)/3) is used for the isolated root
+    only — λ₁ where det B ≥ 0, λ₃ otherwise — where it is well conditioned
+    (|dλ/d det B| ≤ 2q/9); its other roots lose √eps where two of them are close
+    (7e-9·λ₁ on thin rods).  The other two come from deflation: v, the unit
+    eigenvector of the isolated root (the largest cross product of two rows of
+    C − λI, chosen with :func:`pick_where`), completed to an orthonormal basis
+    (v, e, f) without a branch (Duff et al. 2017); they are the eigenvalues of the 2×2
+    compression [e, f]ᵀ C [e, f] (stable closed form).  By interlacing these are right
+    to θ²·gap for a v off by θ, so the absolute error of l1 and l2 is a few eps · λ₁
+    (tested against mpmath).  Where q = 0 (C = p I) the closed form is 0/0 and the
+    deflation falls back to v = e₀: l1 = l2 = p.
     """
     p = (c00 + c11 + c22) / 3.0
     d0, d1, d2 = c00 - p, c11 - p, c22 - p
@@ -413,10 +421,56 @@ def sym3_top_eigenvalues(c00: Any, c11: Any, c22: Any, c01: Any, c02: Any,
     r = 0.5 * det / (q * q * q)
     r = np.minimum(np.maximum(r, -1.0), 1.0)
     phi = np.arccos(r) / 3.0
-    l1 = p + 2.0 * q * np.cos(phi)
-    l3 = p + 2.0 * q * np.cos(phi + 2.0943951023931953)  # + 2π/3
-    l2 = 3.0 * p - l1 - l3
+    top = r >= 0.0  # λ₁ is the isolated root (else λ₃ is): its closed form is well conditioned
+    iso = p + 2.0 * q * np.cos(phi + pick_where(top, 0.0, top, 0.0, 2.0943951023931953))  # + 2π/3
+    # the eigenvector of the isolated root: the largest cross product of two rows of C − iso I
+    a0, a1, a2 = c00 - iso, c11 - iso, c22 - iso
+    x0, x1, x2 = c01 * c12 - c02 * a1, c02 * c01 - a0 * c12, a0 * a1 - c01 * c01  # r0 × r1
+    y0, y1, y2 = c01 * a2 - c02 * c12, c02 * c02 - a0 * a2, a0 * c12 - c01 * c02  # r0 × r2
+    z0, z1, z2 = a1 * a2 - c12 * c12, c12 * c02 - c01 * a2, c01 * c12 - a1 * c02  # r1 × r2
+    nx = x0 * x0 + x1 * x1 + x2 * x2
+    ny = y0 * y0 + y1 * y1 + y2 * y2
+    nz = z0 * z0 + z1 * z1 + z2 * z2
+    kx = np.logical_and(nx >= ny, nx >= nz)
+    ky = ny >= nz
+    v0 = pick_where(kx, x0, ky, y0, z0)
+    v1 = pick_where(kx, x1, ky, y1, z1)
+    v2 = pick_where(kx, x2, ky, y2, z2)
+    n = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    ok = n > 0.0  # v = 0: the root is (numerically) double; any unit v is then as good
+    n = pick_where(ok, n, ok, 1.0, 1.0)
+    v0 = pick_where(ok, v0 / n, ok, 1.0, 1.0)
+    v1 = pick_where(ok, v1 / n, ok, 0.0, 0.0)
+    v2 = pick_where(ok, v2 / n, ok, 0.0, 0.0)
+    # (e, f): an orthonormal basis of v⊥ without a branch (Duff et al. 2017)
+    sg = np.copysign(1.0, v2)
+    h = -1.0 / (sg + v2)
+    g = v0 * v1 * h
+    e0, e1, e2 = 1.0 + sg * v0 * v0 * h, sg * g, -sg * v0
+    f0, f1, f2 = g, sg + v1 * v1 * h, -v1
+    ce0 = c00 * e0 + c01 * e1 + c02 * e2
+    ce1 = c01 * e0 + c11 * e1 + c12 * e2
+    ce2 = c02 * e0 + c12 * e1 + c22 * e2
+    m11 = e0 * ce0 + e1 * ce1 + e2 * ce2
+    m12 = f0 * ce0 + f1 * ce1 + f2 * ce2
+    m22 = (f0 * (c00 * f0 + c01 * f1 + c02 * f2) + f1 * (c01 * f0 + c11 * f1 + c12 * f2)
+           + f2 * (c02 * f0 + c12 * f1 + c22 * f2))
+    hd = 0.5 * (m11 - m22)
+    mid = 0.5 * (m11 + m22)
+    rad = np.sqrt(hd * hd + m12 * m12)
+    l1 = pick_where(top, iso, top, iso, mid + rad)
+    l2 = pick_where(top, mid + rad, top, mid + rad, mid - rad)
+    l2 = np.minimum(l2, l1)
     return p, l1, l2
+
+
+def pick_where(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
+    """Per element: a where k0, else b where k1, else c.
+
+    The selection of the branch-free formulas.  The numba backend compiles them with
+    this name bound to :func:`pick_scalar` (its one-pose form).
+    """
+    return np.where(k0, a, np.where(k1, b, c))
 
 
 def horn_quartic(sxx: Any, sxy: Any, sxz: Any, syx: Any, syy: Any, syz: Any, szx: Any,
@@ -535,22 +589,32 @@ def horn_matrix(sxx: Any, sxy: Any, sxz: Any, syx: Any, syy: Any, syz: Any, szx:
 NEAR_PI_COS = -0.9
 
 
-def exp_factors(alpha: Any, t: Any) -> tuple[Any, Any, Any, Any]:
-    """(sin α/α, (1 − cos α)/α², cos α, (α − sin α)/α³) from t = tan(α/4).
+def half_angle(t: Any) -> tuple[Any, Any]:
+    """(sin(α/2), cos(α/2)) from t = tan(α/4): (2t/(1 + t²), (1 − t²)/(1 + t²)).
 
     One transcendental call per pose (tan is a vectorised numpy loop; sin and
-    cos are not): h = sin(α/2) = 2t/(1 + t²), k = cos(α/2) = (1 − t²)/(1 + t²),
-    sin α = 2hk, cos α = 1 − 2h², 1 − cos α = 2h² (no cancellation).  For
-    α ≤ π, t ∈ [0, 1]: h is accurate to a few ulp relative, k and sin α to a
-    few ulp absolute.  The first two factors need their series below
-    :data:`SMALL`, the last below :data:`SMALL_CANCEL`.
+    cos are not).  For α ≤ π, t ∈ [0, 1]: sin(α/2) is accurate to a few ulp
+    relative, cos(α/2) to a few ulp absolute.
     """
     u = 1.0 + t * t
-    h = 2.0 * t / u
-    k = (1.0 - t * t) / u
+    return 2.0 * t / u, (1.0 - t * t) / u
+
+
+def exp_cos(h: Any) -> Any:
+    """cos α = 1 − 2 sin²(α/2) from h = sin(α/2)."""
+    return 1.0 - 2.0 * h * h
+
+
+def exp_factors(alpha: Any, h: Any, k: Any) -> tuple[Any, Any, Any, Any]:
+    """(sin α/α, (1 − cos α)/α², cos α, (α − sin α)/α³) from h, k = :func:`half_angle`.
+
+    sin α = 2hk, cos α = 1 − 2h², 1 − cos α = 2h² (no cancellation).  The first
+    two factors need their series below :data:`SMALL`, the last below
+    :data:`SMALL_CANCEL` (where cos α alone is :func:`exp_cos`).
+    """
     s = 2.0 * h * k
     r = h / alpha
-    return s / alpha, 2.0 * r * r, 1.0 - 2.0 * h * h, (alpha - s) / (alpha * alpha * alpha)
+    return s / alpha, 2.0 * r * r, exp_cos(h), (alpha - s) / (alpha * alpha * alpha)
 
 
 def log_half_cot_pos(alpha: Any, s: Any, c: Any, r: Any) -> Any:
@@ -575,22 +639,22 @@ def log_coeff_from_half_cot(alpha: Any, hch: Any) -> Any:
 
 def near_pi_omega(q00: Any, q01: Any, q02: Any, q10: Any, q11: Any, q12: Any, q20: Any,
                   q21: Any, q22: Any, c: Any, alpha: Any, x0: Any, x1: Any, x2: Any,
-                  signed: Any, pick: Callable[..., Any]) -> tuple[Any, Any, Any]:
+                  signed: Any) -> tuple[Any, Any, Any]:
     """ω near π from the symmetric part ½(Q + Qᵀ) − cos α I = (1 − cos α) u uᵀ.
 
     The column of the largest diagonal pivot gives ±u (first of equal pivots);
     its sign follows vect Q = (x0, x1, x2) where ``signed`` (sin α above
     :data:`PI_NOISE`), else the largest-magnitude component of u is made
-    positive (the column's pivot is positive, which is that rule).
-    ``pick(k0, k1, a, b, c)`` selects a where k0, else b where k1, else c.
+    positive (the column's pivot is positive, which is that rule).  The column is
+    selected with :func:`pick_where`.
     """
     d0, d1, d2 = q00 - c, q11 - c, q22 - c
     s01, s02, s12 = 0.5 * (q01 + q10), 0.5 * (q02 + q20), 0.5 * (q12 + q21)
     k0 = np.logical_and(d0 >= d1, d0 >= d2)
     k1 = np.logical_and(np.logical_not(k0), d1 >= d2)
-    c0 = pick(k0, d0, k1, s01, s02)
-    c1 = pick(k0, s01, k1, d1, s12)
-    c2 = pick(k0, s02, k1, s12, d2)
+    c0 = pick_where(k0, d0, k1, s01, s02)
+    c1 = pick_where(k0, s01, k1, d1, s12)
+    c2 = pick_where(k0, s02, k1, s12, d2)
     f = alpha / np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
     flip = np.logical_and(c0 * x0 + c1 * x1 + c2 * x2 < 0, signed)
     f = f * (1.0 - 2.0 * flip)
@@ -672,7 +736,7 @@ def series_cross_terms(b: Any, c: Any, w0: Any, w1: Any, w2: Any, v0: Any, v1: A
 
 
 def pick_scalar(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
-    """a if k0, else b if k1, else c (the ``pick`` of :func:`near_pi_omega` for one pose)."""
+    """a if k0, else b if k1, else c: :func:`pick_where` for one pose (the numba backend)."""
     if k0:
         return a
     if k1:
@@ -683,12 +747,12 @@ def pick_scalar(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
 def exp_pose_factors(a2: float) -> tuple[float, float, float, float, float]:
     """(α, sinc α, cosc α, cos α, sinc3 α) of one pose from α² (the series branches included)."""
     alpha = math.sqrt(a2)
-    sa, cb, ca, sc3 = exp_factors(alpha, math.tan(0.25 * alpha))
+    h, k = half_angle(math.tan(0.25 * alpha))
+    if alpha < SMALL:
+        return alpha, sinc_series(a2), cosc_series(a2), exp_cos(h), sinc3_series(a2)
+    sa, cb, ca, sc3 = exp_factors(alpha, h, k)
     if alpha < SMALL_CANCEL:
         sc3 = sinc3_series(a2)
-        if alpha < SMALL:
-            sa = sinc_series(a2)
-            cb = cosc_series(a2)
     return alpha, sa, cb, ca, sc3
 
 
@@ -742,7 +806,7 @@ def so3_log_entries(q00: float, q01: float, q02: float, q10: float, q11: float, 
     o0, o1, o2 = x0 * ratio, x1 * ratio, x2 * ratio
     if c < NEAR_PI_COS:
         o0, o1, o2 = near_pi_omega(q00, q01, q02, q10, q11, q12, q20, q21, q22, c, alpha,
-                                   o0, o1, o2, s > PI_NOISE, pick_scalar)
+                                   o0, o1, o2, s > PI_NOISE)
         o0, o1, o2 = float(o0), float(o1), float(o2)
     return o0, o1, o2, alpha, s, c
 

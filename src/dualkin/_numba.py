@@ -32,7 +32,8 @@ def _compile(names: tuple[str, ...]) -> dict[str, Any]:
     """numba.njit of the functions ``names`` of :mod:`dualkin._kernels`, as they are written.
 
     Each is compiled from its own code with a copy of the module's globals in which
-    every function named here is replaced by its compiled version, so that the
+    every function named here is replaced by its compiled version (and
+    ``pick_where``, the selection on whole arrays, by ``pick_scalar``), so that the
     per-pose functions (which call the formula functions) compile as one.
     """
     scope = dict(vars(K))
@@ -43,11 +44,13 @@ def _compile(names: tuple[str, ...]) -> dict[str, Any]:
         g.__qualname__ = f.__qualname__
         g.__module__ = f.__module__
         out[name] = scope[name] = _jit(g)
+    scope["pick_where"] = out["pick_scalar"]  # the selection of one pose
     return out
 
 
 _C = _compile((
-    "exp_factors", "sinc_series", "cosc_series", "sinc3_series", "log_half_cot_pos",
+    "half_angle", "exp_cos", "exp_factors", "sinc_series", "cosc_series", "sinc3_series",
+    "log_half_cot_pos",
     "log_half_cot_neg", "log_coeff_from_half_cot", "log_coeff_series", "pick_scalar",
     "near_pi_omega", "rodrigues_entries", "series_cross_terms", "exp_pose_factors",
     "so3_exp_entries", "se3_exp_entries", "so3_log_entries", "log_translation_coeff",

@@ -54,7 +54,7 @@ def exp_factors_rows(w0: np.ndarray, w1: np.ndarray, w2: np.ndarray
     alpha = np.sqrt(a2)
     small, cancel = small_thresholds(a2.dtype)
     with np.errstate(invalid="ignore", divide="ignore"):
-        sa, cb, ca, sc3 = K.exp_factors(alpha, np.tan(0.25 * alpha))
+        sa, cb, ca, sc3 = K.exp_factors(alpha, *K.half_angle(np.tan(0.25 * alpha)))
     lo = np.flatnonzero(alpha < cancel)
     if lo.size:
         y2 = a2[lo]
@@ -140,18 +140,13 @@ def log_rotation_block(Q: np.ndarray, omega: np.ndarray, alpha: np.ndarray, s: n
         with np.errstate(invalid="ignore", divide="ignore"):
             o0, o1, o2 = K.near_pi_omega(qn[0], qn[1], qn[2], qn[3], qn[4], qn[5], qn[6],
                                          qn[7], qn[8], c[near], alpha[near], x0[near], x1[near],
-                                         x2[near], s[near] > K.PI_NOISE, _pick_numpy)
+                                         x2[near], s[near] > K.PI_NOISE)
         x0[near] = o0
         x1[near] = o1
         x2[near] = o2
     w = np.stack((x0, x1, x2))
     np.copyto(omega, w.T)
     return tuple(w)
-
-
-def _pick_numpy(k0: np.ndarray, a: Any, k1: np.ndarray, b: Any, c: Any) -> Any:
-    """Per element: a where k0, else b where k1, else c."""
-    return np.where(k0, a, np.where(k1, b, c))
 
 
 def log_rotation_flat(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

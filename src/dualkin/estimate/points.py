@@ -250,7 +250,8 @@ def _block_status(a: np.ndarray, b: np.ndarray, w: np.ndarray, min_markers: int,
         diag.append(C[:3])
         check = np.flatnonzero(~K.cloud_surely_spread(*C, collinear_tol))
         if check.size:  # the closed-form eigenvalues only where the cheap test cannot tell
-            pm, l1, l2 = K.sym3_top_eigenvalues(*(c[check] for c in C))
+            c00, c11, c22, c01, c02, c12 = (c[check] for c in C)
+            pm, l1, l2 = K.sym3_top_eigenvalues(c00, c11, c22, c01, c02, c12)
             collinear[check[~(_cloud_ratio(pm, l1, l2) >= collinear_tol)]] = True
     reason[(reason == 0) & collinear] = PoseStatus.COLLINEAR
     return wu, W, cs[0], cs[1], xs, diag, n_used, reason, wt
