@@ -8,6 +8,8 @@ scipy's ``Rotation.align_vectors``.
 from __future__ import annotations
 
 import warnings
+import zlib
+from typing import Any
 
 import numpy as np
 import pytest
@@ -487,3 +489,114 @@ def test_fit_is_chunked_and_chunking_changes_nothing(monkeypatch: pytest.MonkeyP
     b = (R.log().dual, dk.Displacement.exp(psi).rotation)
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+# ---------------------------------------- the QCP accuracy bank: thin, flat, near-collinear
+def _shaped_cluster(rng: np.random.Generator, sv: tuple[float, ...], n: int = 6,
+                    size: float = 100.0) -> np.ndarray:
+    """n markers whose centred cloud has exactly the singular values size·sv, in a random pose."""
+    x = rng.standard_normal((n, 3))
+    x -= x.mean(axis=0)
+    U = np.linalg.svd(x, full_matrices=False)[0]  # orthonormal columns, each of mean 0
+    R0 = dk.Displacement.random(rng).rotation
+    return (U * (size * np.asarray(sv))) @ R0.T + rng.uniform(-500, 500, 3)
+
+
+def _mp_kabsch_rotation(p0: np.ndarray, p1: np.ndarray) -> Any:
+    """The least-squares rotation of the float64 markers, at 40 digits (Horn's eigenvector)."""
+    mpmath = pytest.importorskip("mpmath")
+    with mpmath.workdps(40):
+        P0, P1 = mpmath.matrix(p0.tolist()), mpmath.matrix(p1.tolist())
+        n = p0.shape[0]
+        c0 = [mpmath.fsum(P0[j, i] for j in range(n)) / n for i in range(3)]
+        c1 = [mpmath.fsum(P1[j, i] for j in range(n)) / n for i in range(3)]
+        S = [[mpmath.fsum((P0[j, a] - c0[a]) * (P1[j, b] - c1[b]) for j in range(n))
+              for b in range(3)] for a in range(3)]
+        (sxx, sxy, sxz), (syx, syy, syz), (szx, szy, szz) = S
+        N = mpmath.matrix([[sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
+                           [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
+                           [szx - sxz, sxy + syx, syy - sxx - szz, syz + szy],
+                           [sxy - syx, szx + sxz, syz + szy, szz - sxx - syy]])
+        E, V = mpmath.eigsy(N)
+        k = max(range(4), key=lambda i: E[i])
+        w, x, y, z = (V[i, k] for i in range(4))
+        return mpmath.matrix([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                              [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                              [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _mp_angle(Q: np.ndarray, Qm: Any) -> float:
+    """The angle of Qᵀ Q_mp, in mpmath (no float64 rounding of the small difference)."""
+    import mpmath
+
+    with mpmath.workdps(40):
+        D = mpmath.matrix(Q.tolist()).T * Qm
+        c = (D[0, 0] + D[1, 1] + D[2, 2] - 1) / 2
+        s = mpmath.sqrt((D[2, 1] - D[1, 2]) ** 2 + (D[0, 2] - D[2, 0]) ** 2
+                        + (D[1, 0] - D[0, 1]) ** 2) / 2
+        return float(mpmath.atan2(s, c))
+
+
+#: Noise-free clusters (singular values of the centred cloud, relative; markers): none is
+#: flagged collinear at the default COLLINEAR_TOL = 1e-3.
+QCP_BANK = {
+    "round": ((1.0, 1.0, 1.0), 6),
+    "elongated 10:1": ((1.0, 0.1, 0.1), 6),
+    "elongated 100:1": ((1.0, 0.01, 0.01), 6),
+    "elongated 1000:1": ((1.0, 1.001e-3, 1.001e-3), 6),
+    "elongated 1000:1, flat section": ((1.0, 1.001e-3, 2e-4), 6),
+    "flat": ((1.0, 1.0, 0.0), 5),
+    "flat 100:1": ((1.0, 0.01, 0.0), 5),
+    "near-collinear triangle": ((1.0, 1.5e-3, 0.0), 3),
+    "near-collinear 4 markers": ((1.0, 1.2e-3, 0.0), 4),
+}
+
+
+@pytest.fixture(params=["numpy", "numba"])
+def fit_backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> Any:
+    """Each marker-fit path: the numpy one, and the compiled kernel for every batch size."""
+    from dualkin import _backend
+
+    if request.param == "numba":
+        pytest.importorskip("numba")
+        monkeypatch.setattr(_backend, "NUMBA_MIN_BATCH", 1)
+        dk.set_backend("numba")
+    yield request.param
+    dk.set_backend("numpy")
+
+
+@pytest.mark.parametrize("name", list(QCP_BANK))
+def test_qcp_bank_against_mpmath(name: str, fit_backend: str) -> None:
+    """Noise-free thin, flat and near-collinear clusters: the fitted rotation is the 40-digit
+    least-squares rotation of the same float64 markers to ≤ 1e-12 rad (QCP alone was off by up
+    to 3e-5 rad at 1000:1; the Newton step after it brings every case to ~1e-14)."""
+    sv, n = QCP_BANK[name]
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    p0 = np.stack([_shaped_cluster(rng, sv, n) for _ in range(4)])
+    T = dk.Displacement.random(rng, 4, translation_scale=300.0)
+    p1 = T[:, None].apply(p0)
+    fit = dk.fit_displacement(p0, p1)
+    assert fit.valid.all(), fit.describe()
+    for k in range(4):
+        err = _mp_angle(fit.displacement.rotation[k], _mp_kabsch_rotation(p0[k], p1[k]))
+        assert err <= 1e-12, f"{name}, frame {k}: {err:.3g} rad"
+    assert np.all(fit.rms <= 1e-12 * 500)
+
+
+@pytest.mark.parametrize("shape", ["rod", "strip"])
+@pytest.mark.parametrize("side", [1.0 + 1e-4, 1.0 - 1e-4])
+def test_collinear_flag_is_exactly_the_singular_value_ratio(shape: str, side: float,
+                                                            fit_backend: str) -> None:
+    """A frame is flagged iff s₂/s₁ < collinear_tol, to 1e-4 relative of the cut, on thin rods
+    (s₂ = s₃, where the old eigenvalues were off by 0.35 % of the ratio) and strips (s₃ = 0)."""
+    rng = np.random.default_rng(7)
+    tol = dk.estimate.points.COLLINEAR_TOL
+    s2 = tol * side
+    sv = (1.0, s2, s2) if shape == "rod" else (1.0, s2, 0.0)
+    p0 = np.stack([_shaped_cluster(rng, sv, 6) for _ in range(16)])
+    p1 = dk.Displacement.random(rng, 16)[:, None].apply(p0)
+    s = np.linalg.svd(p0 - p0.mean(axis=-2, keepdims=True), compute_uv=False)
+    assert np.all((s[:, 1] / s[:, 0] < tol) == (side < 1))  # the clusters are what they claim
+    fit = dk.fit_displacement(p0, p1)
+    want = PoseStatus.COLLINEAR if side < 1 else PoseStatus.OK
+    assert np.all(fit.reason == want), fit.reason
