@@ -496,6 +496,57 @@ class TestValidation:
         assert "(2,)" in msg and "(0,)" not in msg and "(1,)" not in msg, msg
         assert _mentions(msg, -1.0) or _mentions(msg, 2.0), msg
 
+    @pytest.mark.parametrize("ctor", ["from_matrix", "from_rotation_translation", "from_tensor"])
+    def test_within_tol_is_projected_to_the_nearest_rotation(self, ctor: str) -> None:
+        """A block 1e-7 off orthogonal (within tol) becomes its polar factor: R @ R.inv() = I to
+        rounding (was 4e-7 off); blocks orthogonal to rounding are kept bit for bit."""
+        Q, rho = _good_batch((5,))
+        rng = np.random.default_rng(3)
+        noisy = Q + 1e-7 * rng.uniform(-1, 1, Q.shape)
+        noisy[1] = Q[1]  # exact: kept as given
+        if ctor == "from_matrix":
+            R = D.from_matrix(_matrices(noisy, rho))
+        elif ctor == "from_rotation_translation":
+            R = D.from_rotation_translation(noisy, rho)
+        else:
+            R = D.from_tensor(dk.DualTensor(noisy, np_skew(rho) @ noisy))
+        G = np.swapaxes(R.rotation, -1, -2) @ R.rotation
+        assert np.abs(G - np.eye(3)).max() <= 1e-15
+        assert np.all(np.linalg.det(R.rotation) > 0)
+        np.testing.assert_array_equal(R.rotation[1], Q[1])
+        U, _, Vt = np.linalg.svd(noisy)
+        np.testing.assert_allclose(R.rotation, U @ Vt, atol=2e-16)  # the polar factor
+        # ρ is kept (from_tensor: ρ = vee(D Qᵀ) of the given, unprojected Q)
+        atol = 1e-6 if ctor == "from_tensor" else 0.0
+        np.testing.assert_allclose(R.translation, rho, rtol=0, atol=atol * np.abs(rho).max())
+        I = (R @ R.inv()).as_matrix()
+        assert np.abs(I - np.eye(4)).max() <= 2e-15 * (1 + np.abs(rho).max())
+
+    def test_projection_keeps_nan_per_element(self) -> None:
+        Q, rho = _good_batch((3,))
+        noisy = Q + 1e-7
+        noisy[0, 1, 2] = np.nan
+        R = D.from_rotation_translation(noisy, rho)
+        assert np.isnan(R.rotation[0, 1, 2]) and np.isfinite(np.delete(R.rotation[0], 5)).all()
+        assert np.abs(R.rotation[1:].swapaxes(-1, -2) @ R.rotation[1:] - np.eye(3)).max() < 1e-15
+
+    def test_projection_with_a_loose_tol_still_reaches_the_polar_factor(self) -> None:
+        rng = np.random.default_rng(5)
+        Q, rho = _good_batch((4,))
+        noisy = Q + 0.2 * rng.uniform(-1, 1, Q.shape)
+        R = D.from_rotation_translation(noisy, rho, tol=10.0)
+        U, _, Vt = np.linalg.svd(noisy)
+        np.testing.assert_allclose(R.rotation, U @ Vt, atol=1e-14)
+
+    def test_det_message_is_not_misleading(self) -> None:
+        """A matrix barely outside tol in det but inside in QᵀQ cannot exist; a reflection is
+        named as one, never as "det Q = 1"."""
+        with pytest.raises(dk.NotOrthogonalError, match=r"a reflection.*det Q = -1 < 0"):
+            D.from_matrix(np.diag([1.0, 1.0, -1.0, 1.0]))
+        Q = np.diag([1.0 - 4.9e-7] * 3)  # |QᵀQ − I| ≤ 1e-6 but det = 1 − 1.5e-6: accepted
+        R = D.from_rotation_translation(Q, [0.0, 0.0, 0.0])
+        np.testing.assert_allclose(R.rotation, np.eye(3), atol=1e-16)
+
     def test_bad_bottom_row(self) -> None:
         T = _matrices(*_good_batch((3, 2)))
         T[1, 0, 3, 1] = 0.01

@@ -29,9 +29,10 @@ from .screw import Screw
 __all__ = ["DEFAULT_TOL", "Displacement", "sclerp"]
 
 #: Default tolerance of the orthogonality checks (max-abs deviation of QᵀQ
-#: from I, of det Q from 1, of sym(ρ̃) from 0 relative to 1 + ‖ρ‖, and of
-#: the bottom row of a 4×4 from (0, 0, 0, 1)).  float32 input uses at least
-#: 1e-4.
+#: from I, of sym(ρ̃) from 0 relative to 1 + ‖ρ‖, and of the bottom row of a
+#: 4×4 from (0, 0, 0, 1); det Q must be positive).  float32 input uses at least
+#: 1e-4.  A rotation block accepted within it is projected to the nearest
+#: rotation (see ``Displacement.from_matrix``).
 DEFAULT_TOL = 1e-6
 
 
@@ -69,12 +70,13 @@ def _gram_deviations(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> list[np.nda
                                 K.dot(a, b), K.dot(a, c), K.dot(b, c))]
 
 
-def _check_rotation(Q: np.ndarray, tol: float, where: str) -> None:
-    """Raise NotOrthogonalError unless Q is in SO(3) within tol.
+def _check_rotation(Q: np.ndarray, tol: float, where: str) -> np.ndarray:
+    """Raise NotOrthogonalError unless Q is in SO(3) within tol; return max|QᵀQ − I| (...).
 
     NaN stays per element: the entries of QᵀQ, QQᵀ and det Q that involve a NaN are
     not checked, every other entry is (so 2I or a shear with one NaN entry is still
-    refused).
+    refused).  Within tol, |det Q − 1| ≤ 1.5 tol + O(tol²) follows, so the determinant is
+    checked for its sign only (a reflection has det Q = −1).
     Infinite entries get their own message.
     """
     check_core_shape(Q, (3, 3), f"{where}: rotation")
@@ -88,12 +90,49 @@ def _check_rotation(Q: np.ndarray, tol: float, where: str) -> None:
             dev = np.where(partial, np.fmax(dev, rows), dev)
         det = np.asarray(K.dot(c0, K.cross(c1, c2)))
         bad_o = dev > tol
-        bad_d = ~bad_o & (np.abs(det - 1.0) > tol)
+        bad_d = ~bad_o & (det < 0)
     raise_at_worst(bad_o, dev, lambda w, at: (
         f"{where}: not a rotation {at}; worst at index {w}: "
         f"max|QᵀQ − I| = {float(dev[w]):.3g} > tol {tol:g}"))
     raise_at_worst(bad_d, np.abs(det - 1), lambda w, at: (
-        f"{where}: orthogonal but not proper (det Q = {float(det[w]):.6g}, a reflection?) {at}"))
+        f"{where}: a reflection, not a rotation (orthogonal with det Q = {float(det[w]):.6g} "
+        f"< 0) {at}"))
+    return np.asarray(dev)
+
+
+#: Rotation blocks off orthogonal by at most this many ulps (max|QᵀQ − I|) are used as
+#: given; those off by more (but within ``tol``) are projected to the nearest rotation.
+EXACT_ULPS = 64
+
+
+def _projected(Q: np.ndarray, dev: np.ndarray) -> np.ndarray:
+    """Q with each element off orthogonal by more than rounding replaced by its polar factor.
+
+    The polar factor (the nearest rotation in the Frobenius norm, as scipy's
+    ``from_matrix`` takes it) by Newton–Schulz steps X ← X(3I − XᵀX)/2, which act on the
+    singular values only (σ ← σ(3 − σ²)/2) and converge quadratically: from 1e-6 off to
+    rounding in three steps.  Elements within :data:`EXACT_ULPS` ulps, and elements with
+    a NaN entry (NaN stays per element), are kept as they are.  A tol so large that the
+    steps have not converged after 8 (max|QᵀQ − I| ≳ 1) goes to the SVD instead.
+    """
+    fix = dev > EXACT_ULPS * np.finfo(Q.dtype).eps
+    if not np.any(fix):
+        return Q
+    fix &= ~np.isnan(Q).any(axis=(-2, -1))
+    if not np.any(fix):
+        return Q
+    X = np.array(Q[fix])
+    eye = np.eye(3, dtype=Q.dtype)
+    for _ in range(8):
+        G = np.matmul(np.swapaxes(X, -1, -2), X)
+        X = np.matmul(X, 1.5 * eye - 0.5 * G)
+        if float(np.max(np.abs(G - eye))) <= 16 * np.finfo(Q.dtype).eps:
+            break
+    else:
+        X = _so3.nearest_rotation(np.array(Q[fix]))[0]
+    out = np.array(Q)
+    out[fix] = X
+    return out
 
 
 class Displacement(DualTensor):
@@ -300,7 +339,9 @@ class Displacement(DualTensor):
                                   tol: float | None = None) -> Displacement:
         """From Q, shape (..., 3, 3), and ρ, shape (..., 3): x ↦ Q x + ρ.
 
-        NaN entries stay per element, as in :meth:`from_matrix`.
+        NaN entries stay per element, as in :meth:`from_matrix`; a Q off orthogonal
+        by more than rounding but within ``tol`` is projected to the nearest
+        rotation, as there.
 
         Raises
         ------
@@ -327,8 +368,8 @@ class Displacement(DualTensor):
         t = _tol_for(dt, tol, where)
         if Q.ndim >= 2:
             _refuse_infinite(where, (Q, 2), (rho, 1))
-        _check_rotation(Q, t, where)
-        return cls._new(Q, rho, copy=True)
+        dev = _check_rotation(Q, t, where)
+        return cls._new(_projected(Q, dev), rho, copy=True)
 
     @classmethod
     def from_matrix(cls, matrix: Any, *, tol: float | None = None,
@@ -346,10 +387,15 @@ class Displacement(DualTensor):
         tol : float, optional
             Tolerance of the checks (default :data:`DEFAULT_TOL`).
         project : bool, default False
-            False: the 3×3 block must be a rotation within ``tol`` (it is used
-            as given).  True: the 3×3 block is replaced by the proper rotation
-            nearest to it in the Frobenius norm (the polar factor by SVD, with
-            the determinant fixed to +1: any reflection is moved to the smallest
+            False: the 3×3 block must be a rotation within ``tol``.  A block
+            off orthogonal by more than rounding (max|QᵀQ − I| above 64 ulps) but
+            within ``tol`` is replaced by the nearest rotation (its polar factor,
+            as scipy's ``RigidTransform.from_matrix`` does), so that
+            ``R @ R.inv()`` is the identity to rounding; blocks orthogonal to
+            rounding are used as given, bit for bit.  True: the 3×3 block is
+            replaced by the proper rotation nearest to it in the Frobenius
+            norm, whatever its deviation (the polar factor by SVD, with the
+            determinant fixed to +1: any reflection is moved to the smallest
             singular direction), and the translation column is kept.  The
             bottom row is then set to (0, 0, 0, 1); a bottom row that deviates
             by more than ``tol`` gives a ``UserWarning`` (the matrix is not an
@@ -378,7 +424,18 @@ class Displacement(DualTensor):
         >>> Displacement.from_matrix(np.diag([1.0, 1.0, -1.0, 1.0]))  # a mirror, not a rotation
         Traceback (most recent call last):
             ...
-        dualkin.errors.NotOrthogonalError: from_matrix: orthogonal but not proper (det Q = -1, ...
+        dualkin.errors.NotOrthogonalError: from_matrix: a reflection, not a rotation (orthogonal ...
+
+        A rotation block written with 7 decimals (~1e-7 off orthogonal) is accepted
+        and projected onto the nearest rotation:
+
+        >>> c, s = np.cos(0.3), np.sin(0.3)
+        >>> T7 = np.round([[c, -s, 0, 1], [s, c, 0, 2], [0, 0, 1, 3], [0, 0, 0, 1]], 7)
+        >>> R7 = Displacement.from_matrix(T7)
+        >>> bool(np.abs(R7.rotation.T @ R7.rotation - np.eye(3)).max() < 1e-15)
+        True
+        >>> bool(np.abs(R7.rotation - T7[:3, :3]).max() < 1e-7)  # moved by its rounding error
+        True
 
         A noisy rotation block is projected to the nearest rotation:
 
@@ -420,8 +477,8 @@ class Displacement(DualTensor):
             rho = np.where(np.isnan(Q[..., 0, :]).any(axis=-1, keepdims=True), np.nan, rho)
             return cls._new(Q, rho)
         Q = np.ascontiguousarray(T[..., :3, :3])
-        _check_rotation(Q, t, "from_matrix")
-        return cls._new(Q, rho)
+        dev = _check_rotation(Q, t, "from_matrix")
+        return cls._new(_projected(Q, dev), rho)
 
     @classmethod
     def from_tensor(cls, tensor: DualTensor, *, tol: float | None = None) -> Displacement:
@@ -455,7 +512,7 @@ class Displacement(DualTensor):
         Q, D = tensor.real, tensor.dual
         t = _tol_for(Q.dtype, tol, "from_tensor")
         _refuse_infinite("from_tensor", (Q, 2), (D, 2))
-        _check_rotation(Q, t, "from_tensor")
+        qdev = _check_rotation(Q, t, "from_tensor")
         with np.errstate(over="ignore", invalid="ignore"):
             M = K.matmul(D, np.swapaxes(Q, -1, -2))
             rho = K.vee(M)
@@ -466,7 +523,7 @@ class Displacement(DualTensor):
         raise_at_worst(bad, dev, lambda w, at: (
             f"from_tensor: dual part is not ρ̃Q (Du(R)Qᵀ not skew) {at}; worst at index {w}: "
             f"|sym|/(1+|ρ|) = {float(dev[w]):.3g} > tol {t:g}"))
-        return cls._new(np.array(Q), rho)
+        return cls._new(np.array(_projected(Q, qdev)), rho)
 
     @classmethod
     def from_dual_quaternion(cls, dq: Any, *, scalar_first: bool = True,
