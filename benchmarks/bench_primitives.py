@@ -2,8 +2,15 @@
 
 Usage::
 
-    python benchmarks/bench_primitives.py              # 1e3, 1e5, 1e6 poses
-    python benchmarks/bench_primitives.py 1000 100000  # chosen sizes
+    python benchmarks/bench_primitives.py              # one pose, then 1e3, 1e5, 1e6 poses
+    python benchmarks/bench_primitives.py 1000 100000  # one pose, then the chosen sizes
+    python benchmarks/bench_primitives.py 1            # one pose only
+
+One pose (batch shape ()): dualkin (numpy and numba backends) against scipy's single
+``RigidTransform`` and pytransform3d's single-transform functions
+(``transform_from_exponential_coordinates``, ``exponential_coordinates_from_transform``,
+``concat``, ``transform``, ``invert_transform``), µs per call, and the ratio to the faster of
+the two (the target: ≤ 1).
 
 For exp, log, compose, apply and inv, at each size: dualkin with the numpy backend and with the
 numba backend (``dk.set_backend``), a hand-written single-thread numba kernel of the textbook
@@ -19,6 +26,7 @@ are checked against dualkin first.
 from __future__ import annotations
 
 import math
+import sys
 
 import numba
 import numpy as np
@@ -194,14 +202,68 @@ def run(n: int) -> list[list[str]]:
     return rows
 
 
+def run_single(rounds: int = 9) -> list[list[str]]:
+    """One pose (batch shape ()): µs per call of each operation, ours against the peers'
+    single-transform functions, and ours / the faster peer (the issue's target: ≤ 1)."""
+    import pytransform3d.transformations as pt
+    from scipy.spatial.transform import RigidTransform
+
+    R, B = dk.Displacement.random(0), dk.Displacement.random(1)
+    psi = R.log()
+    x = np.concatenate([psi.real, psi.dual])
+    p = np.array([0.3, -1.2, 2.0])
+    ph = np.append(p, 1.0)
+    T, TB = R.as_matrix(), B.as_matrix()
+    ra, rb = RigidTransform.from_matrix(T), RigidTransform.from_matrix(TB)
+    ops = {
+        "exp": (lambda: dk.Displacement.exp(psi), lambda: RigidTransform.from_exp_coords(x),
+                lambda: pt.transform_from_exponential_coordinates(x)),
+        "log": (R.log, ra.as_exp_coords, lambda: pt.exponential_coordinates_from_transform(T)),
+        "compose": (lambda: R @ B, lambda: ra * rb, lambda: pt.concat(TB, T)),
+        "apply": (lambda: R.apply(p), lambda: ra.apply(p), lambda: pt.transform(T, ph)),
+        "inv": (R.inv, ra.inv, lambda: pt.invert_transform(T)),
+    }
+    for f_dk, _, _ in ops.values():  # compile and load the kernels before timing
+        _backend._state["backend"] = "numba"
+        f_dk()
+        _backend._state["backend"] = "numpy"
+
+    def numba(f):
+        def g() -> None:
+            _backend._state["backend"] = "numba"
+            try:
+                f()
+            finally:
+                _backend._state["backend"] = "numpy"
+        return g
+
+    rows = []
+    for name, (f_dk, f_sp, f_pt) in ops.items():
+        t = interleaved({"numpy": f_dk, "numba": numba(f_dk), "scipy": f_sp, "pt3d": f_pt},
+                        rounds, min_time=0.01)
+        best = min(t["scipy"], t["pt3d"])
+        rows.append([name, f"{t['numpy'] * 1e6:.2f}", f"{t['numba'] * 1e6:.2f}",
+                     f"{t['scipy'] * 1e6:.2f}", f"{t['pt3d'] * 1e6:.2f}",
+                     f"{t['numpy'] / best:.2f}", f"{t['numba'] / best:.2f}"])
+    return rows
+
+
 def main() -> None:
-    sizes = argv_sizes([1000, 100000, 1000000])
+    args = sys.argv[1:]
+    single_only = args == ["1"]
     print(environment())
     print(f"numba backend above {_backend.NUMBA_MIN_BATCH} poses; numpy chunks of "
-          f"{_backend.CHUNK}")
+          f"{_backend.CHUNK}; per-pose path below {_backend.SMALL_BATCH} poses")
+    print("\none pose (batch shape ()), µs per call:")
+    print(table(["op", "numpy", "numba", "scipy", "pt3d", "numpy / faster peer",
+                 "numba / faster peer"], run_single()))
+    if single_only:
+        return
+    sizes = argv_sizes([1000, 100000, 1000000])
     rows = []
     for n in sizes:
         rows += run(n)
+    print("\nbatches, ns per pose:")
     print(table(["n", "op", "numpy", "numba", "hand numba", "scipy", "pt3d", "copy floor",
                  "scipy/numpy", "numba vs hand (or floor)"], rows))
 

@@ -4,7 +4,9 @@
 read at import) routes the per-pose primitives (log, exp, compose, apply, inv)
 and the marker fit to fused kernels in :mod:`dualkin._numba`, for batches of at
 least :data:`NUMBA_MIN_BATCH` elements; smaller batches stay on numpy, where the
-kernels would not pay for their call overhead.  numba is imported only the
+kernels would not pay for their call overhead — except batches below
+:data:`SMALL_BATCH` (a single pose), which take the per-pose path on either
+backend: plain-float formulas with numpy, the compiled kernels with numba.  numba is imported only the
 first time a kernel is needed (``import dualkin`` never loads it).
 
 Long batches are evaluated in chunks of :data:`CHUNK` elements on the numpy
@@ -19,13 +21,20 @@ import warnings
 from types import ModuleType
 from typing import Literal
 
-__all__ = ["CHUNK", "NUMBA_MIN_BATCH", "get_backend", "numba_kernels", "set_backend", "use_numba"]
+__all__ = ["CHUNK", "NUMBA_MIN_BATCH", "SMALL_BATCH", "get_backend", "numba_kernels",
+           "set_backend", "use_numba"]
 
 #: Batch elements per chunk of the numpy path's long evaluations (fits, log, exp).
 CHUNK = 8192
 
 #: Smallest batch (number of poses or frames) for which the numba kernels are used.
 NUMBA_MIN_BATCH = 2048
+
+#: Batches of fewer poses than this (float64) take the per-pose path: the one-pose formulas of
+#: :mod:`dualkin._kernels` on plain Python floats (the compiled kernels with the numba
+#: backend), whose cost is a few µs per pose, where the whole-array path pays ~100 numpy calls
+#: of fixed overhead whatever the batch size.
+SMALL_BATCH = 32
 
 _NAMES = ("numpy", "numba")
 _state: dict[str, object] = {"backend": "numpy", "module": None}
@@ -91,6 +100,11 @@ def get_backend() -> str:
 def use_numba(n: int) -> bool:
     """Whether a batch of ``n`` elements goes to the numba kernels."""
     return _state["backend"] == "numba" and n >= NUMBA_MIN_BATCH
+
+
+def numba_on() -> bool:
+    """Whether the numba backend is selected (whatever the batch size)."""
+    return _state["backend"] == "numba"
 
 
 def numba_kernels() -> ModuleType:

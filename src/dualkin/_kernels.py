@@ -431,8 +431,8 @@ def sym3_top_eigenvalues(c00: Any, c11: Any, c22: Any, c01: Any, c02: Any,
     nx = x0 * x0 + x1 * x1 + x2 * x2
     ny = y0 * y0 + y1 * y1 + y2 * y2
     nz = z0 * z0 + z1 * z1 + z2 * z2
-    kx = np.logical_and(nx >= ny, nx >= nz)
-    ky = ny >= nz
+    kx = (nx >= ny) & (nx >= nz)
+    ky = ny >= nz  # consulted only where kx is False
     v0 = pick_where(kx, x0, ky, y0, z0)
     v1 = pick_where(kx, x1, ky, y1, z1)
     v2 = pick_where(kx, x2, ky, y2, z2)
@@ -468,8 +468,11 @@ def pick_where(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
     """Per element: a where k0, else b where k1, else c.
 
     The selection of the branch-free formulas.  The numba backend compiles them with
-    this name bound to :func:`pick_scalar` (its one-pose form).
+    this name bound to :func:`pick_scalar` (its one-pose form); a plain bool ``k0``
+    (one pose on plain floats) takes that form too.
     """
+    if isinstance(k0, (bool, np.bool_)):
+        return pick_scalar(k0, a, k1, b, c)
     return np.where(k0, a, np.where(k1, b, c))
 
 
@@ -650,13 +653,13 @@ def near_pi_omega(q00: Any, q01: Any, q02: Any, q10: Any, q11: Any, q12: Any, q2
     """
     d0, d1, d2 = q00 - c, q11 - c, q22 - c
     s01, s02, s12 = 0.5 * (q01 + q10), 0.5 * (q02 + q20), 0.5 * (q12 + q21)
-    k0 = np.logical_and(d0 >= d1, d0 >= d2)
-    k1 = np.logical_and(np.logical_not(k0), d1 >= d2)
+    k0 = (d0 >= d1) & (d0 >= d2)
+    k1 = d1 >= d2  # consulted only where k0 is False
     c0 = pick_where(k0, d0, k1, s01, s02)
     c1 = pick_where(k0, s01, k1, d1, s12)
     c2 = pick_where(k0, s02, k1, s12, d2)
     f = alpha / np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-    flip = np.logical_and(c0 * x0 + c1 * x1 + c2 * x2 < 0, signed)
+    flip = (c0 * x0 + c1 * x1 + c2 * x2 < 0) & signed
     f = f * (1.0 - 2.0 * flip)
     return c0 * f, c1 * f, c2 * f
 

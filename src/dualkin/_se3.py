@@ -9,7 +9,11 @@ the near-π axis extraction only on the poses that need it.  With
 ``set_backend("numba")`` and batches of at least ``NUMBA_MIN_BATCH`` poses,
 float64 work goes to the fused kernels of :mod:`dualkin._numba`, which
 compile the same formulas of :mod:`dualkin._kernels` (same thresholds, same
-branches).
+branches).  Batches of fewer than :data:`dualkin._backend.SMALL_BATCH` poses (a
+single pose) take the per-pose path: exp and log by the one-pose formulas of
+:mod:`dualkin._kernels` on plain floats (the compiled kernels with the numba
+backend), compose, apply and inv by a few whole-batch numpy calls (the same
+operations, in the same order, as the chunked path).
 """
 
 from __future__ import annotations
@@ -29,6 +33,11 @@ def _fast(n: int, *arrays: np.ndarray) -> bool:
     return _backend.use_numba(n) and all(a.dtype == np.float64 for a in arrays)
 
 
+def _small(n: int, *arrays: np.ndarray) -> bool:
+    """A batch for the per-pose path (float64, fewer than :data:`_backend.SMALL_BATCH` poses)."""
+    return n < _backend.SMALL_BATCH and all(a.dtype == np.float64 for a in arrays)
+
+
 # -------------------------------------------------------------------- exp
 def _exp_block(w: np.ndarray, v: np.ndarray, Q: np.ndarray, rho: np.ndarray) -> None:
     w0, w1, w2 = np.ascontiguousarray(w.T)  # (3, m): every operation on contiguous rows
@@ -42,9 +51,13 @@ def _exp_block(w: np.ndarray, v: np.ndarray, Q: np.ndarray, rho: np.ndarray) -> 
 def exp(w: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(Q (N, 3, 3), ρ (N, 3)) = exp(ω + ε v) for flat ω, v (N, 3) of one dtype."""
     n = w.shape[0]
+    if _small(n, w, v) and not _backend.numba_on():  # the one-pose formula, plain floats
+        e = np.array([K.se3_exp_entries(*a, *b) for a, b in zip(w.tolist(), v.tolist(),
+                                                                 strict=True)]).reshape(n, 12)
+        return e[:, :9].reshape(n, 3, 3), e[:, 9:]
     Q = np.empty((n, 3, 3), dtype=w.dtype)
     rho = np.empty((n, 3), dtype=w.dtype)
-    if _fast(n, w, v):
+    if _fast(n, w, v) or _small(n, w, v):
         _backend.numba_kernels().exp(w, v, Q, rho)
     else:
         _run(n, _exp_block, w, v, Q, rho)
@@ -76,10 +89,15 @@ def _log_block(Q: np.ndarray, rho: np.ndarray, omega: np.ndarray, v: np.ndarray,
 def log(Q: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(ω, v, α) = log of flat displacements Q (N, 3, 3), ρ (N, 3) of one dtype."""
     n = Q.shape[0]
+    if _small(n, Q, rho) and not _backend.numba_on():  # the one-pose formula, plain floats
+        e = np.array([K.se3_log_entries(*q, *r) for q, r in zip(Q.reshape(n, 9).tolist(),
+                                                                 rho.tolist(), strict=True)])
+        e = e.reshape(n, 7)
+        return e[:, :3], e[:, 3:6], e[:, 6]
     omega = np.empty((n, 3), dtype=Q.dtype)
     v = np.empty((n, 3), dtype=Q.dtype)
     alpha = np.empty(n, dtype=Q.dtype)
-    if _fast(n, Q, rho):
+    if _fast(n, Q, rho) or _small(n, Q, rho):
         _backend.numba_kernels().log(Q, rho, omega, v, alpha)
     else:
         _run(n, _log_block, Q, rho, omega, v, alpha)
@@ -101,9 +119,11 @@ def compose(QA: np.ndarray, rA: np.ndarray, QB: np.ndarray,
             rB: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(Q_A Q_B, ρ_A + Q_A ρ_B) of flat displacements of one length and dtype."""
     n = QA.shape[0]
+    if n < _backend.SMALL_BATCH and not _backend.numba_on():  # a few numpy calls, not ~20
+        return np.matmul(QA, QB), rA + K.matvec(QA, rB)
     Q = np.empty((n, 3, 3), dtype=QA.dtype)
     rho = np.empty((n, 3), dtype=QA.dtype)
-    if _fast(n, QA, rA, QB, rB):
+    if _fast(n, QA, rA, QB, rB) or _small(n, QA, rA, QB, rB):
         _backend.numba_kernels().compose(QA, rA, QB, rB, Q, rho)
     else:
         _run(n, _compose_block, QA, rA, QB, rB, Q, rho)
@@ -123,8 +143,10 @@ def _apply_block(Q: np.ndarray, rho: np.ndarray, p: np.ndarray, out: np.ndarray)
 def apply(Q: np.ndarray, rho: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Q p + ρ for flat Q (N, 3, 3), ρ (N, 3) and points p (N, 3) of one dtype."""
     n = Q.shape[0]
+    if n < _backend.SMALL_BATCH and not _backend.numba_on():
+        return K.matvec(Q, p) + rho
     out = np.empty((n, 3), dtype=Q.dtype)
-    if _fast(n, Q, rho, p):
+    if _fast(n, Q, rho, p) or _small(n, Q, rho, p):
         _backend.numba_kernels().apply(Q, rho, p, out)
     else:
         _run(n, _apply_block, Q, rho, p, out)
@@ -143,9 +165,12 @@ def _inverse_block(Q: np.ndarray, rho: np.ndarray, Qt: np.ndarray, r: np.ndarray
 def inverse(Q: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(Qᵀ, −Qᵀ ρ) of flat displacements."""
     n = Q.shape[0]
+    if n < _backend.SMALL_BATCH and not _backend.numba_on():
+        Qt = np.swapaxes(Q, -1, -2)
+        return Qt, -K.matvec(Qt, rho)
     Qt = np.empty((n, 3, 3), dtype=Q.dtype)
     r = np.empty((n, 3), dtype=Q.dtype)
-    if _fast(n, Q, rho):
+    if _fast(n, Q, rho) or _small(n, Q, rho):
         _backend.numba_kernels().inverse(Q, rho, Qt, r)
     else:
         _run(n, _inverse_block, Q, rho, Qt, r)
