@@ -210,6 +210,19 @@ class Displacement(DualTensor):
         object.__setattr__(obj, "_dual_cache", None)
         return obj
 
+    @classmethod
+    def _wrap(cls, Q: np.ndarray, rho: np.ndarray) -> Displacement:
+        """The fast internal constructor: Q (..., 3, 3) and ρ (..., 3) of one batch shape and
+        float dtype, fresh results of the kernels (not reachable by the caller), valid by
+        construction — wrapped read-only as they are, with no check, view or copy."""
+        Q.flags.writeable = False
+        rho.flags.writeable = False
+        obj = object.__new__(cls)
+        object.__setattr__(obj, "_real", Q)
+        object.__setattr__(obj, "_rho", rho)
+        object.__setattr__(obj, "_dual_cache", None)
+        return obj
+
     @property
     def _dual(self) -> np.ndarray:  # type: ignore[override]
         d = self._dual_cache
@@ -718,7 +731,7 @@ class Displacement(DualTensor):
         w, v = psi.real, psi.dual
         shape = w.shape[:-1]
         Q, rho = _se3.exp(w.reshape(-1, 3), v.reshape(-1, 3))
-        return cls._new(Q.reshape(shape + (3, 3)), rho.reshape(shape + (3,)))
+        return cls._wrap(Q.reshape(shape + (3, 3)), rho.reshape(shape + (3,)))
 
     # ------------------------------------------------------------ exports
     def as_matrix(self) -> np.ndarray:
@@ -928,7 +941,7 @@ class Displacement(DualTensor):
         """
         shape = self.shape
         Qt, r = _se3.inverse(self._real.reshape(-1, 3, 3), self._rho.reshape(-1, 3))
-        return Displacement._new(Qt.reshape(shape + (3, 3)), r.reshape(shape + (3,)))
+        return Displacement._wrap(Qt.reshape(shape + (3, 3)), r.reshape(shape + (3,)))
 
     def __matmul__(self, other: Any) -> Any:
         """``A @ B`` composes (B first); ``R @ line`` moves a line or a twist."""
@@ -937,7 +950,7 @@ class Displacement(DualTensor):
                 shape = self.shape
                 Q, rho = _se3.compose(self._real.reshape(-1, 3, 3), self._rho.reshape(-1, 3),
                                       other._real.reshape(-1, 3, 3), other._rho.reshape(-1, 3))
-                return Displacement._new(Q.reshape(shape + (3, 3)), rho.reshape(shape + (3,)))
+                return Displacement._wrap(Q.reshape(shape + (3, 3)), rho.reshape(shape + (3,)))
             return Displacement._new(
                 K.matmul(self._real, other._real),
                 self.translation + K.matvec(self._real, other.translation),
@@ -1023,6 +1036,16 @@ class Displacement(DualTensor):
         array([[1., 0., 1.],
                [0., 0., 6.]])
         """
+        Q = self._real
+        if (type(points) is np.ndarray and points.shape == (3,) and Q.ndim == 2
+                and points.dtype == np.float64 and Q.dtype == np.float64):
+            # one pose, one point: plain floats, in the order of K.matvec (the same rounding)
+            q00, q01, q02, q10, q11, q12, q20, q21, q22 = Q.ravel().tolist()
+            p0, p1, p2 = points.tolist()
+            r0, r1, r2 = self._rho.tolist()
+            return np.array([q00 * p0 + q01 * p1 + q02 * p2 + r0,
+                             q10 * p0 + q11 * p1 + q12 * p2 + r1,
+                             q20 * p0 + q21 * p1 + q22 * p2 + r2])
         p = as_float_array(points, result_dtype(self._real, points))
         if p.ndim >= 1 and p.shape[-1] == 3:
             try:
