@@ -206,3 +206,47 @@ def test_rotation_newton_step_solves_its_system(rng: np.random.Generator) -> Non
         want = np.linalg.solve(np.trace(B) * np.eye(3) - B, g)
         got = np.array(K.rotation_newton_step(*M.ravel().tolist(), *g.tolist()))
         assert np.allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+# ------------------------------------------------ small batches: the per-pose path
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_small_batches_equal_the_whole_array_path(backend: str,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """One pose, and batches below SMALL_BATCH, take the per-pose path: log, exp, compose,
+    apply and inv equal the whole-array path's results on the bank to rounding."""
+    import dualkin as dk
+    from dualkin import _backend
+
+    if backend == "numba":
+        pytest.importorskip("numba")
+        monkeypatch.setattr(_backend, "NUMBA_MIN_BATCH", 10**9)  # big batches: numpy
+        dk.set_backend("numba")
+    try:
+        cases = bank()
+        assert len(cases) > _backend.SMALL_BATCH
+        big = dk.Displacement.from_rotation_translation(np.stack([c.Q for c in cases]),
+                                                        np.stack([c.rho for c in cases]))
+        other = big[::-1]
+        scale = np.array([c.scale for c in cases])
+        psi = big.log()
+        E = dk.Displacement.exp(psi)
+        C, I = big @ other, big.inv()
+        p = np.random.default_rng(0).standard_normal((len(cases), 3))
+        P = big.apply(p)
+        for k in range(len(cases)):
+            for one, ob in ((big[k], other[k]), (big[k:k + 1], other[k:k + 1])):
+                s = scale[k]
+                lg = one.log()
+                assert np.max(np.abs(lg.real - psi.real[k])) <= 1e-15 * s
+                assert np.max(np.abs(lg.dual - psi.dual[k])) <= 1e-15 * s
+                e = dk.Displacement.exp(psi[k] if one.ndim == 0 else psi[k:k + 1])
+                assert np.max(np.abs(e.as_matrix() - E[k].as_matrix())) <= 1e-15 * s
+                # np.matmul's 3×3 products may round differently for one matrix and many
+                assert np.max(np.abs(np.squeeze((one @ ob).as_matrix()) - C[k].as_matrix())
+                              ) <= 4 * EPS * (s + scale[::-1][k])
+                np.testing.assert_array_equal(np.squeeze(one.inv().as_matrix()),
+                                              I[k].as_matrix())
+                pk = p[k] if one.ndim == 0 else p[k:k + 1]
+                np.testing.assert_array_equal(np.squeeze(one.apply(pk)), P[k])
+    finally:
+        dk.set_backend("numpy")

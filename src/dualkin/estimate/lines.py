@@ -43,16 +43,6 @@ def _polar_rotation(A: np.ndarray) -> np.ndarray:
     return U @ Vt
 
 
-def _eig_ratio(C: np.ndarray) -> np.ndarray:
-    """√(λ₂/λ₁) of symmetric PSD matrices C (λ₁ ≥ λ₂ ≥ λ₃): s₂/s₁ of the cloud, shape (...)."""
-    lam = np.linalg.eigvalsh(C)
-    l1 = lam[..., 2]
-    l2 = np.clip(lam[..., 1], 0.0, None)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        r = np.sqrt(l2 / l1)
-    return np.where(l1 > 0, r, 0.0)
-
-
 def _lines_least_squares(d0: np.ndarray, m0: np.ndarray, d1: np.ndarray, m1: np.ndarray,
                          w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Q from Kabsch on directions, then ρ from the moments (normal equations).

@@ -337,10 +337,6 @@ def _newton_refine(Q: np.ndarray, S: tuple[np.ndarray, ...], xs: list[np.ndarray
     return Q
 
 
-_UPPER4 = ((0, 0), (0, 1), (0, 2), (0, 3), (1, 1), (1, 2), (1, 3), (2, 2), (2, 3), (3, 3))
-_OTHER_ROWS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
-
-
 def _fit_block(a: np.ndarray, b: np.ndarray, w: np.ndarray, method: str, min_markers: int,
                collinear_tol: float, unit_weights: bool = False) -> tuple[np.ndarray, ...]:
     """Q (m, 3, 3), ρ (m, 3), rms, n_used, reason of a block of m frames (numpy path)."""
