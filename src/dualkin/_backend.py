@@ -6,8 +6,9 @@ and the marker fit to fused kernels in :mod:`dualkin._numba`, for batches of at
 least :data:`NUMBA_MIN_BATCH` elements; smaller batches stay on numpy, where the
 kernels would not pay for their call overhead — except batches below
 :data:`SMALL_BATCH` (a single pose), which take the per-pose path on either
-backend: plain-float formulas with numpy, the compiled kernels with numba.  numba is imported only the
-first time a kernel is needed (``import dualkin`` never loads it).
+backend: plain-float formulas with numpy, the compiled kernels with numba.
+numba is imported only the first time a kernel is needed (``import dualkin``
+never loads it).
 
 Long batches are evaluated in chunks of :data:`CHUNK` elements on the numpy
 path: the temporaries of a chunk stay in the CPU caches and memory stays bounded
