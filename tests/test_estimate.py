@@ -541,6 +541,8 @@ def _mp_angle(Q: np.ndarray, Qm: Any) -> float:
 #: flagged collinear at the default COLLINEAR_TOL = 1e-3.
 QCP_BANK = {
     "round": ((1.0, 1.0, 1.0), 6),
+    "elongated 7:1 (just spread enough to skip the Newton step)": ((1.0, 0.14, 0.14), 6),
+    "flat 5.5:1 (just spread enough to skip the Newton step)": ((1.0, 0.18, 0.0), 5),
     "elongated 10:1": ((1.0, 0.1, 0.1), 6),
     "elongated 100:1": ((1.0, 0.01, 0.01), 6),
     "elongated 1000:1": ((1.0, 1.001e-3, 1.001e-3), 6),

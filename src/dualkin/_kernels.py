@@ -349,6 +349,13 @@ PI_NOISE = 4 * float(np.finfo(np.float64).eps)
 QCP_NEWTON_RTOL = 1e-10
 #: Marker fit (QCP): most Newton steps (a frame still moving then goes to the SVD).
 QCP_MAX_ITER = 60
+#: Marker fit: the Newton step of the rotation after QCP is taken on the frames where
+#: either cloud is not surely spread at this s₂/s₁ (:func:`cloud_surely_spread`, a
+#: sufficient test: the clouds it passes have s₂/s₁ ≥ 0.12 (rods) to 0.18 (flat)).  QCP's
+#: rotation error grows like eps·(s₁/s₂)⁴: ≤ 5e-13 rad at s₂/s₁ = 0.1 on noise-free
+#: clusters (worst of 120), ~1e-13 at 0.12, 3e-5 at 1e-3; the step brings it to the data's
+#: rounding, ~eps·s₁/s₂.  Round clusters (most marker plates) skip the step.
+QCP_REFINE_RATIO = 0.1
 #: Marker fit (QCP): the pivot of the adjugate, relative to λ₀³, below which the
 #: top eigenvalue of Horn's matrix is (nearly) double and the frame goes to the SVD.
 QCP_FALLBACK = 1e-10

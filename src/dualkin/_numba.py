@@ -74,6 +74,7 @@ _rotation_newton_step = _C["rotation_newton_step"]
 _RTOL = K.QCP_NEWTON_RTOL
 _MAX_ITER = K.QCP_MAX_ITER
 _FALLBACK = K.QCP_FALLBACK
+_REFINE = K.QCP_REFINE_RATIO
 _OK, _NO_MARKERS, _TOO_FEW, _COLLINEAR = 0, 1, 2, 3
 
 
@@ -215,9 +216,12 @@ def fit_points(a: Any, b: Any, w: Any, min_markers: int, collinear_tol: float, Q
                 for k in range(3):
                     S[3 * i + k] += wxi * x[3 + k, j]
         collinear = False
+        thin = False
         for o in range(2):
             c00, c11, c22 = C[6 * o], C[6 * o + 1], C[6 * o + 2]
             c01, c02, c12 = C[6 * o + 3], C[6 * o + 4], C[6 * o + 5]
+            if not _surely_spread(c00, c11, c22, c01, c02, c12, _REFINE):
+                thin = True
             if not _surely_spread(c00, c11, c22, c01, c02, c12, collinear_tol):
                 pm, l1, l2 = _sym3_top(c00, c11, c22, c01, c02, c12)
                 if not _cloud_ratio(pm, l1, l2) >= collinear_tol:
@@ -279,7 +283,7 @@ def fit_points(a: Any, b: Any, w: Any, min_markers: int, collinear_tol: float, Q
          e[8]) = _quat_to_matrix(q0, q1, q2, q3)
         if stuck or not pivot > _FALLBACK * lam0 * lam0 * lam0:
             svd[f] = True
-        else:  # one Newton step of the rotation, its gradient from the residuals
+        elif thin:  # one Newton step of the rotation, its gradient from the residuals
             g0, g1, g2 = 0.0, 0.0, 0.0
             for j in range(m):
                 a0 = e[0] * x[0, j] + e[1] * x[1, j] + e[2] * x[2, j]

@@ -204,7 +204,9 @@ def _block_status(a: np.ndarray, b: np.ndarray, w: np.ndarray, min_markers: int,
     weights and no missing marker, the products by w (exactly 1) are skipped.
     Returns the weights wt (n, m) (0 where unusable) or None for unit weights,
     W = Σ w, the centroids c0, c1 (m, 3), the six centred coordinate arrays
-    (n, m), the diagonals of both clouds' covariances, n_used and reason.
+    (n, m), the diagonals of both clouds' covariances, n_used, reason, the weights
+    and ``thin``: the frames where a cloud is not surely spread at
+    :data:`~dualkin._kernels.QCP_REFINE_RATIO` (their QCP rotation gets a Newton step).
     """
     at = np.ascontiguousarray(a.transpose(2, 1, 0))  # (3, n, m): contiguous rows
     bt = np.ascontiguousarray(b.transpose(2, 1, 0))
@@ -242,19 +244,21 @@ def _block_status(a: np.ndarray, b: np.ndarray, w: np.ndarray, min_markers: int,
             xs.append(pi)
         cs.append(c)
     collinear = np.zeros(m, dtype=bool)
+    thin = np.zeros(m, dtype=bool)
     diag = []
     for x, y, z in (xs[:3], xs[3:]):
         wx, wy = mul(x), mul(y)
         C = ((wx * x).sum(0), (wy * y).sum(0), (mul(z) * z).sum(0), (wx * y).sum(0),
              (wx * z).sum(0), (wy * z).sum(0))
         diag.append(C[:3])
+        thin |= ~K.cloud_surely_spread(*C, K.QCP_REFINE_RATIO)
         check = np.flatnonzero(~K.cloud_surely_spread(*C, collinear_tol))
         if check.size:  # the closed-form eigenvalues only where the cheap test cannot tell
             c00, c11, c22, c01, c02, c12 = (c[check] for c in C)
             pm, l1, l2 = K.sym3_top_eigenvalues(c00, c11, c22, c01, c02, c12)
             collinear[check[~(_cloud_ratio(pm, l1, l2) >= collinear_tol)]] = True
     reason[(reason == 0) & collinear] = PoseStatus.COLLINEAR
-    return wu, W, cs[0], cs[1], xs, diag, n_used, reason, wt
+    return wu, W, cs[0], cs[1], xs, diag, n_used, reason, wt, thin
 
 
 def _cloud_ratio(p: np.ndarray, l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
@@ -313,8 +317,8 @@ def _qcp_block(S: tuple[np.ndarray, ...], lam0: np.ndarray, todo: np.ndarray
 
 
 def _newton_refine(Q: np.ndarray, S: tuple[np.ndarray, ...], xs: list[np.ndarray],
-                   wu: np.ndarray | None, todo: np.ndarray) -> np.ndarray:
-    """One Newton step of the rotations Q (m, 3, 3) of the frames ``todo``, in place.
+                   wu: np.ndarray | None) -> np.ndarray:
+    """One Newton step of the rotations Q (m, 3, 3) of m frames (the thin ones of a block).
 
     QCP's quaternion is as accurate as the characteristic quartic's root, which
     loses ~eps·(s₁/s₂)⁴ on thin clusters (s₁ ≥ s₂ the cloud's singular values).
@@ -324,24 +328,33 @@ def _newton_refine(Q: np.ndarray, S: tuple[np.ndarray, ...], xs: list[np.ndarray
     would cost eps·(s₁/s₂)²): exp(δ̃) Q is then exact to the data's own rounding.
     A non-finite step (a singular Hessian) leaves Q as it is.
     """
-    a = [Q[:, i, 0] * xs[0] + Q[:, i, 1] * xs[1] + Q[:, i, 2] * xs[2] for i in range(3)]
+    m = Q.shape[0]
+    q = np.ascontiguousarray(Q.reshape(m, 9).T)  # (9, m): the entries as contiguous rows
+    a = [q[3 * i] * xs[0] + q[3 * i + 1] * xs[1] + q[3 * i + 2] * xs[2] for i in range(3)]
     r = [xs[3 + i] - a[i] for i in range(3)]
     crs = (a[1] * r[2] - a[2] * r[1], a[2] * r[0] - a[0] * r[2], a[0] * r[1] - a[1] * r[0])
     g = [(c if wu is None else wu * c).sum(axis=0) for c in crs]
-    Sm = np.stack(S, axis=-1).reshape(-1, 3, 3)
-    M = np.matmul(Q, Sm).reshape(-1, 9)
-    d = np.stack(K.rotation_newton_step(*M.T, *g), axis=-1)
-    ok = todo & np.isfinite(d).all(axis=-1)
-    if np.any(ok):
-        Q[ok] = np.matmul(_so3.exp_rotation_flat(np.ascontiguousarray(d[ok])), Q[ok])
-    return Q
+    M = [q[3 * i] * S[k] + q[3 * i + 1] * S[3 + k] + q[3 * i + 2] * S[6 + k]
+         for i in range(3) for k in range(3)]  # M = Q S
+    d0, d1, d2 = K.rotation_newton_step(*M, *g)
+    ok = np.isfinite(d0) & np.isfinite(d1) & np.isfinite(d2)
+    if not np.any(ok):
+        return Q
+    d0, d1, d2 = (np.where(ok, d, 0.0) for d in (d0, d1, d2))
+    _, sa, cb, ca, _ = _so3.exp_factors_rows(d0, d1, d2)
+    E = K.rodrigues_entries(sa, cb, ca, d0, d1, d2)
+    out = np.stack([E[3 * i] * q[k] + E[3 * i + 1] * q[3 + k] + E[3 * i + 2] * q[6 + k]
+                    for i in range(3) for k in range(3)], axis=-1).reshape(m, 3, 3)
+    if not np.all(ok):
+        out[~ok] = Q[~ok]
+    return out
 
 
 def _fit_block(a: np.ndarray, b: np.ndarray, w: np.ndarray, method: str, min_markers: int,
                collinear_tol: float, unit_weights: bool = False) -> tuple[np.ndarray, ...]:
     """Q (m, 3, 3), ρ (m, 3), rms, n_used, reason of a block of m frames (numpy path)."""
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        wu, W, c0, c1, xs, diag, n_used, reason, w = _block_status(
+        wu, W, c0, c1, xs, diag, n_used, reason, w, thin = _block_status(
             a, b, w, min_markers, collinear_tol, unit_weights)
     valid = reason == 0
     m = w.shape[1]  # w is marker-major (n, m)
@@ -357,8 +370,12 @@ def _fit_block(a: np.ndarray, b: np.ndarray, w: np.ndarray, method: str, min_mar
         if np.any(svd):
             H = np.stack(S, axis=-1).reshape(m, 3, 3)[svd]
             Q[svd] = _proper_svd_rotation(H)
-        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-                Q = _newton_refine(Q, S, xs, wu, valid & ~svd)
+        idx = np.flatnonzero(valid & ~svd & thin)
+        if idx.size:
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                Q[idx] = _newton_refine(Q[idx], tuple(x[idx] for x in S),
+                                        [x[:, idx] for x in xs],
+                                        None if wu is None else wu[:, idx])
         rho = c1 - K.matvec(Q, c0)
         r2 = np.zeros_like(xs[0])
         for i in range(3):
