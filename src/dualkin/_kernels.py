@@ -755,14 +755,20 @@ def pick_scalar(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
 
 
 def exp_pose_factors(a2: float) -> tuple[float, float, float, float, float]:
-    """(α, sinc α, cosc α, cos α, sinc3 α) of one pose from α² (the series branches included)."""
+    """(α, sinc α, cosc α, cos α, sinc3 α) of one pose from α² (the series branches included).
+
+    The closed forms everywhere, then the series where they apply (a branch-free body the
+    compiler vectorises); below :data:`SMALL` the closed forms are evaluated at α = 1 (their
+    values are replaced: on plain floats a division by α = 0 would raise).
+    """
     alpha = math.sqrt(a2)
     h, k = half_angle(math.tan(0.25 * alpha))
-    if alpha < SMALL:
-        return alpha, sinc_series(a2), cosc_series(a2), exp_cos(h), sinc3_series(a2)
-    sa, cb, ca, sc3 = exp_factors(alpha, h, k)
+    sa, cb, ca, sc3 = exp_factors(alpha if alpha >= SMALL else 1.0, h, k)
     if alpha < SMALL_CANCEL:
         sc3 = sinc3_series(a2)
+        if alpha < SMALL:
+            sa = sinc_series(a2)
+            cb = cosc_series(a2)
     return alpha, sa, cb, ca, sc3
 
 

@@ -43,9 +43,12 @@ def _exp_block(w: np.ndarray, v: np.ndarray, Q: np.ndarray, rho: np.ndarray) -> 
     w0, w1, w2 = np.ascontiguousarray(w.T)  # (3, m): every operation on contiguous rows
     v0, v1, v2 = np.ascontiguousarray(v.T)
     _, sa, cb, ca, sc3 = _so3.exp_factors_rows(w0, w1, w2)
-    np.copyto(Q.reshape(-1, 9), np.stack(K.rodrigues_entries(sa, cb, ca, w0, w1, w2), axis=-1))
+    Qf = Q.reshape(-1, 9)
+    for i, e in enumerate(K.rodrigues_entries(sa, cb, ca, w0, w1, w2)):
+        Qf[:, i] = e
     # ρ = v + cosc α (ω × v) + sinc3 α (ω × (ω × v))
-    np.copyto(rho, np.stack(K.series_cross_terms(cb, sc3, w0, w1, w2, v0, v1, v2), axis=-1))
+    for i, e in enumerate(K.series_cross_terms(cb, sc3, w0, w1, w2, v0, v1, v2)):
+        rho[:, i] = e
 
 
 def exp(w: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -83,7 +86,7 @@ def _log_block(Q: np.ndarray, rho: np.ndarray, omega: np.ndarray, v: np.ndarray,
         k[lo] = np.where(np.isnan(a), a, K.log_coeff_series(a * a))
     # v = ρ − ½ ω × ρ + k ω × (ω × ρ)
     r0, r1, r2 = np.ascontiguousarray(rho.T)
-    np.copyto(v, np.stack(K.series_cross_terms(-0.5, k, w0, w1, w2, r0, r1, r2), axis=-1))
+    np.copyto(v, np.stack(K.series_cross_terms(-0.5, k, w0, w1, w2, r0, r1, r2)).T)
 
 
 def log(Q: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

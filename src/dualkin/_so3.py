@@ -70,7 +70,7 @@ def exp_factors_rows(w0: np.ndarray, w1: np.ndarray, w2: np.ndarray
 def _exp_rotation_block(w: np.ndarray, Q: np.ndarray) -> None:
     w0, w1, w2 = np.ascontiguousarray(w.T)
     _, sa, cb, ca, _ = exp_factors_rows(w0, w1, w2)
-    np.copyto(Q.reshape(-1, 9), np.stack(K.rodrigues_entries(sa, cb, ca, w0, w1, w2), axis=-1))
+    np.copyto(Q.reshape(-1, 9), np.stack(K.rodrigues_entries(sa, cb, ca, w0, w1, w2)).T)
 
 
 def exp_rotation_flat(w: np.ndarray) -> np.ndarray:
