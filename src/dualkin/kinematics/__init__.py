@@ -10,8 +10,10 @@ from .covariance import compose_covariance, invert_covariance
 from .derivatives import derivative_weights, twists_from_displacements
 from .displacement import DEFAULT_TOL, Displacement, sclerp
 from .dualquat import DualQuaternion
+from .frames import FrameGraph, FrameGraphError
 from .interpolate import ScrewInterpolator
 from .jacobians import left_jacobian, left_jacobian_inv, right_jacobian, right_jacobian_inv
+from .jet import IsaMotion, MotionJet
 from .motion import (
     acceleration_tensor,
     acceleration_tensor_from_velocity,
@@ -26,13 +28,19 @@ from .motion import (
     spatial_twist,
     velocity_tensor,
 )
+from .planar import PlanarInvariants, planar_invariants
 from .screw import InstantaneousScrew, Screw
 
 __all__ = [
     "DEFAULT_TOL",
     "Displacement",
     "DualQuaternion",
+    "FrameGraph",
+    "FrameGraphError",
     "InstantaneousScrew",
+    "IsaMotion",
+    "MotionJet",
+    "PlanarInvariants",
     "Screw",
     "ScrewInterpolator",
     "acceleration_tensor",
@@ -47,6 +55,7 @@ __all__ = [
     "invert_covariance",
     "left_jacobian",
     "left_jacobian_inv",
+    "planar_invariants",
     "point_acceleration",
     "point_velocity",
     "right_jacobian",
