@@ -169,7 +169,7 @@ def inverse(Q: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(Qᵀ, −Qᵀ ρ) of flat displacements."""
     n = Q.shape[0]
     if n < _backend.SMALL_BATCH and not _backend.numba_on():
-        Qt = np.swapaxes(Q, -1, -2)
+        Qt = np.ascontiguousarray(np.swapaxes(Q, -1, -2))  # a fresh array, never a view
         return Qt, -K.matvec(Qt, rho)
     Qt = np.empty((n, 3, 3), dtype=Q.dtype)
     r = np.empty((n, 3), dtype=Q.dtype)
