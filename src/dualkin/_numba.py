@@ -26,6 +26,7 @@ from . import _kernels as K
 __all__ = ["apply", "compose", "exp", "fit_points", "inverse", "log"]
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
+_jit_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 
 
 def _compile(names: tuple[str, ...]) -> dict[str, Any]:
@@ -43,7 +44,7 @@ def _compile(names: tuple[str, ...]) -> dict[str, Any]:
         g = types.FunctionType(f.__code__, scope, name, f.__defaults__, f.__closure__)
         g.__qualname__ = f.__qualname__
         g.__module__ = f.__module__
-        out[name] = scope[name] = _jit(g)
+        out[name] = scope[name] = _jit_inline(g)
     scope["pick_where"] = out["pick_scalar"]  # the selection of one pose
     return out
 
