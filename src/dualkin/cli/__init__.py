@@ -2,7 +2,8 @@
 
 ``dualkin info FILE``, ``dualkin axes FILE --segment P --reference P``,
 ``dualkin batch INPUTS… --segment P --reference P -o study.csv``, ``dualkin screw POSES``,
-``dualkin handeye ROBOT CAMERA``, ``dualkin demo``.  Errors print one line on stderr and exit
+``dualkin handeye ROBOT CAMERA``, ``dualkin robot ROBOT.urdf``, ``dualkin demo``.  Errors print
+one line on stderr and exit
 with status 2 (bad input) or 1 (anything unexpected); Ctrl-C prints
 ``dualkin: interrupted`` and exits with 130.  Every output of a command is checked
 before any work and all are written together or none (:class:`dualkin.io.OutputSet`),
@@ -21,7 +22,7 @@ import warnings
 from collections.abc import Sequence
 from typing import TextIO
 
-from . import axes, batch, demo, handeye, info, screw
+from . import axes, batch, demo, handeye, info, robot, screw
 from ._common import EXIT_BAD_INPUT, EXIT_FAILURE, CLIError, Parser
 
 __all__ = ["build_parser", "main"]
@@ -35,20 +36,43 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"dualkin {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
 
-    for command in (info, screw, axes, batch, handeye, demo):
+    for command in (info, screw, axes, batch, handeye, robot, demo):
         command.add_parser(sub)
+    for name in _READS_MARKERS:  # one option, the same everywhere: the commands' own
+        sub.choices[name].add_argument(  # options stay theirs (main takes it off)
+            "--strict", dest=_STRICT, action="store_true",
+            help="refuse a marker file that holds fewer frames than it announces (an "
+                 "interrupted recording), instead of reading its complete frames")
     return p
 
 
-def _show_warning(message: Warning | str, category: type[Warning], filename: str,
-                  lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
-    """Warnings as one line each: ``dualkin: warning: ...`` (no file names, no source)."""
-    from .._text import one_line, printable
+#: The subcommands that read one marker file and take ``--strict``.
+_READS_MARKERS = ("info", "axes")
+_STRICT = "_strict_input"
 
-    try:
-        (file or sys.stderr).write(f"dualkin: warning: {printable(one_line(message, 500))}\n")
-    except (OSError, ValueError):
-        pass
+
+class _Warnings:
+    """Warnings said by a command, printed as one ``dualkin: warning: ...`` line each once it
+    has finished (no file names, no source lines): an error line is never preceded by them."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def show(self, message: Warning | str, category: type[Warning], filename: str,
+             lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
+        from .._text import one_line, printable
+
+        text = f"dualkin: warning: {printable(one_line(message, 500))}\n"
+        if text not in self.lines:
+            self.lines.append(text)
+
+    def flush(self) -> None:
+        try:
+            for text in self.lines:
+                sys.stderr.write(text)
+        except (OSError, ValueError):
+            pass
+        self.lines.clear()
 
 
 def _error_text(exc: BaseException) -> str:
@@ -74,16 +98,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .. import _interrupt
 
         _interrupt.install()
+    said = _Warnings()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            warnings.showwarning = _show_warning
+            warnings.showwarning = said.show
             parser = build_parser()
             try:
                 args = parser.parse_args(list(argv) if argv is not None else None)
             except SystemExit as exc:  # --help, --version and usage errors: the status
                 return int(exc.code) if isinstance(exc.code, int) else EXIT_BAD_INPUT
-            return int(args.func(args))
+            strict = bool(getattr(args, _STRICT, False))
+            if hasattr(args, _STRICT):
+                delattr(args, _STRICT)
+            from ..io.read import strict_reading
+
+            with strict_reading(strict):
+                status = int(args.func(args))
+        said.flush()
+        return status
     except BrokenPipeError:  # e.g. `dualkin info f.c3d | head`: the reader left; stay quiet
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)
