@@ -23,7 +23,7 @@ import numpy as np
 
 from . import _kernels as K
 
-__all__ = ["apply", "compose", "exp", "fit_points", "inverse", "log"]
+__all__ = ["apply", "compiled", "compose", "exp", "fit_points", "inverse", "log"]
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 _jit_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
@@ -59,6 +59,13 @@ _C = _compile((
     "horn_matrix", "newton_step", "horn_adjugate_diagonal", "cross4", "quat_to_matrix_entries",
     "rotation_newton_step",
 ))
+
+
+def compiled(name: str) -> Any:
+    """The compiled form of the :mod:`dualkin._kernels` function ``name`` (for other kernels)."""
+    return _C[name]
+
+
 _se3_exp = _C["se3_exp_entries"]
 _se3_log = _C["se3_log_entries"]
 _so3_exp = _C["so3_exp_entries"]

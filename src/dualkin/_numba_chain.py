@@ -19,22 +19,14 @@ import numpy as np
 
 from . import _chain_kernels as CK
 from . import _kernels as K
+from . import _numba
 
 __all__ = ["fk", "ik", "jacobian"]
 
 _jit: Any = numba.njit(cache=True, error_model="numpy", nogil=True)
-_near_pi_omega: Any = _jit(K.near_pi_omega)
+_near_pi_omega: Any = _numba.compiled("near_pi_omega")  # _kernels' formula, compiled once
 _NEAR_PI_COS = K.NEAR_PI_COS
 _PI_NOISE = K.PI_NOISE
-
-
-@_jit
-def _pick(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
-    if k0:
-        return a
-    if k1:
-        return b
-    return c
 
 
 _forward: Any = _jit(CK.forward_one)
@@ -150,7 +142,7 @@ def _residual(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mul
     x2 *= ratio
     if c < _NEAR_PI_COS:
         x0, x1, x2 = _near_pi_omega(e00, e01, e02, e10, e11, e12, e20, e21, e22, c, alpha,
-                                    x0, x1, x2, s > _PI_NOISE, _pick)
+                                    x0, x1, x2, s > _PI_NOISE)
     r[0], r[1], r[2] = x0, x1, x2
     r[3], r[4], r[5] = pt[0] - p[0], pt[1] - p[1], pt[2] - p[2]
 

@@ -28,6 +28,10 @@ __all__ = ["apply", "compose", "exp", "inverse", "log"]
 
 _run = _so3.run_chunked
 
+#: The rotation logarithm of flat rotations lives in :mod:`dualkin._so3` (``_se3`` builds on
+#: ``_so3``); this name stays for the callers that reach it through ``_se3``.
+log_rotation_flat = _so3.log_rotation_flat
+
 
 def _fast(n: int, *arrays: np.ndarray) -> bool:
     return _backend.use_numba(n) and all(a.dtype == np.float64 for a in arrays)

@@ -211,8 +211,9 @@ def _block_status(a: np.ndarray, b: np.ndarray, w: np.ndarray, min_markers: int,
     and ``thin``: the frames where a cloud is not surely spread at
     :data:`~dualkin._kernels.QCP_REFINE_RATIO` (their QCP rotation gets a Newton step).
     """
-    at = np.ascontiguousarray(a.transpose(2, 1, 0))  # (3, n, m): contiguous rows
-    bt = np.ascontiguousarray(b.transpose(2, 1, 0))
+    # (3, n, m): contiguous rows, always a copy (written below: never the caller's array)
+    at = np.array(a.transpose(2, 1, 0), order="C")
+    bt = np.array(b.transpose(2, 1, 0), order="C")
     present = np.isfinite(at[0])
     for x in (at[1], at[2], bt[0], bt[1], bt[2]):
         present &= np.isfinite(x)

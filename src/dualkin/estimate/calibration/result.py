@@ -251,7 +251,7 @@ class ChainCalibration:
         single = q.ndim == 1
         q2 = q.reshape(-1, q.shape[-1])
         st = self._state
-        joints, base, tool, T = pose_effects(st, q2, "lines" if True else "", (), self._point)
+        joints, base, tool, T = pose_effects(st, q2, "lines", (), self._point)
         if self._point:
             from .model import products
 
