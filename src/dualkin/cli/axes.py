@@ -14,7 +14,6 @@ from ..biomech.trial import AxesOptions
 from ._common import (
     EXIT_FAILURE,
     TABLE_SUFFIXES,
-    CLIError,
     Progress,
     bootstrap_count,
     need_module,
@@ -55,10 +54,21 @@ def analysis_options(ns: argparse.Namespace) -> argparse.Namespace:
     return argparse.Namespace(**d)
 
 
-def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str,
-                         start_help: str = "first frame to use (0-based row)",
-                         stop_help: str = "row to stop before (0-based)",
-                         reference_default: int | None = 0) -> None:
+#: ``dualkin axes`` and ``batch`` count frames as the file does (what Nexus and QTM show).
+FRAME_HELP = {
+    "reference_frame_help": "frame the poses are relative to, as numbered in the file (what "
+    "Nexus and QTM show; default the first frame used; if a marker is missing there, the next "
+    "complete frame, as the report says)",
+    "start_help": "first frame to use, as numbered in the file (default the first)",
+    "stop_help": "last frame to use, as numbered in the file (included; default the last)",
+}
+
+
+def add_analysis_options(p: argparse.ArgumentParser,
+                         reference_frame_help: str = FRAME_HELP["reference_frame_help"],
+                         start_help: str = FRAME_HELP["start_help"],
+                         stop_help: str = FRAME_HELP["stop_help"],
+                         reference_default: int | None = None) -> None:
     """The options of the helical-axis analysis shared by ``dualkin axes`` and ``batch``."""
     p.add_argument("--kind", choices=("fha", "isa"), default="fha",
                    help="finite helical axes (default) or instantaneous screw axes")
@@ -81,47 +91,6 @@ def add_analysis_options(p: argparse.ArgumentParser, reference_frame_help: str,
                    help=reference_frame_help)
     p.add_argument("--start", type=int, default=None, metavar="FRAME", help=start_help)
     p.add_argument("--stop", type=int, default=None, metavar="FRAME", help=stop_help)
-
-
-#: ``dualkin axes`` counts frames as the file does (what Nexus and QTM show).
-FRAME_HELP = {
-    "reference_frame_help": "frame the poses are relative to, as numbered in the file (what "
-    "Nexus and QTM show; default the first frame used; if a marker is missing there, the next "
-    "complete frame, as the report says)",
-    "start_help": "first frame to use, as numbered in the file (default the first)",
-    "stop_help": "last frame to use, as numbered in the file (included; default the last)",
-}
-
-
-def select_frames(data: Any, start: int | None, stop: int | None,
-                  reference_frame: int | None) -> tuple[Any, int]:
-    """The frames ``start``..``stop`` (the file's numbers, both included) of ``data`` and the
-    row of ``reference_frame`` among them; an option outside the recording is a CLIError
-    naming the valid range."""
-    from .._text import printable
-    from ..errors import FrameRangeError
-
-    name = printable(data.source) if data.source else "the recording"
-    first, last = data.first_frame + 1, data.first_frame + data.n_frames
-    for opt, value in (("--start", start), ("--stop", stop)):
-        if value is not None and not first <= value <= last:
-            raise CLIError(f"{opt} {value} is outside the recording: '{name}' has frames "
-                           f"{first} to {last}")
-    lo = 0 if start is None else data.rows_of_frames(start)
-    hi = data.n_frames if stop is None else data.rows_of_frames(stop) + 1
-    if hi - lo < 2:
-        raise CLIError(f"--start {first + lo} --stop {first + hi - 1} select {max(hi - lo, 0)} "
-                       "frame(s); need at least 2")
-    part = data.frames(lo, hi)
-    if reference_frame is None:
-        return part, 0
-    try:
-        return part, int(part.rows_of_frames(reference_frame))
-    except FrameRangeError:
-        where = ("the recording" if part.n_frames == data.n_frames
-                 else "the frames selected by --start/--stop")
-        raise CLIError(f"--reference-frame {reference_frame} is outside {where}: frames "
-                       f"{part.frame_numbers[0]} to {part.frame_numbers[-1]}") from None
 
 
 def add_parser(sub: Any) -> None:
@@ -149,7 +118,7 @@ def add_parser(sub: Any) -> None:
     pa.add_argument("--reference", nargs="+", metavar="PATTERN",
                     help="labels or globs of the reference segment's markers (default: the "
                     "lab); matched like --segment")
-    add_analysis_options(pa, **FRAME_HELP, reference_default=None)
+    add_analysis_options(pa)
     pa.add_argument("--units", choices=("mm", "m"), default=None,
                     help="length units of the results (default: the file's)")
     pa.add_argument("--sigma", type=positive_float, default=None,
@@ -198,7 +167,7 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
     ns = argparse.Namespace(**{**vars(ns), "reference_frame": 0})  # its row, found below
     args = typed(AxesArgs, analysis_options(ns))
     from .._text import printable
-    from ..biomech.trial import analyse_axes
+    from ..biomech.trial import analyse_axes, select_frames
     from ..io import read_markers
 
     with output_set(args, [args.file]) as outputs:  # every output checked before any work
@@ -211,9 +180,6 @@ def _cmd_axes(ns: argparse.Namespace) -> int:
         progress = Progress()
         progress(f"reading {printable(args.file)}")
         data = read_markers(args.file, units=args.units)
-        if data.n_frames < 2:
-            raise CLIError(
-                f"'{printable(args.file)}': {data.n_frames} frame(s) selected; need at least 2")
         data, reference_row = select_frames(data, args.start, args.stop, frame_number)
         res = analyse_axes(data, args.segment, args.reference,
                            options=replace(args.analysis, reference_frame=reference_row),

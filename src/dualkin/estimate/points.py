@@ -211,7 +211,8 @@ def _block_status(a: np.ndarray, b: np.ndarray, w: np.ndarray, min_markers: int,
     and ``thin``: the frames where a cloud is not surely spread at
     :data:`~dualkin._kernels.QCP_REFINE_RATIO` (their QCP rotation gets a Newton step).
     """
-    # (3, n, m): contiguous rows, always a copy (written below: never the caller's array)
+    # (3, n, m): contiguous rows, always a private copy (centred in place below; a view
+    # of a read-only or of the caller's array must never be written)
     at = np.array(a.transpose(2, 1, 0), order="C")
     bt = np.array(b.transpose(2, 1, 0), order="C")
     present = np.isfinite(at[0])
