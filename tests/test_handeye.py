@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import dualkin as dk
 from dualkin.demo import simulate_hand_eye
-from dualkin.estimate.handeye import _pose, api, covariance, inputs, model, robust
+from dualkin.estimate.handeye import api, covariance, inputs, model, robust
 
 CHI2_6_95 = 12.591587243743977
 
@@ -941,20 +941,3 @@ def test_loops_that_only_ml_closes_are_told_to_use_ml() -> None:
                                    False, "dual-tensor", big, big, tC, np.ones(12, bool))
     assert note is not None and "with the maximum-likelihood refinement (method='ml') they "\
         "close" in note
-
-
-@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-8, 2e-3, 0.05, 1.0, np.pi - 1e-8, np.pi])
-def test_one_pose_update_equals_the_library_exp(angle: float) -> None:
-    """The solver's scalar exp(ξ) ∘ (R, t) (one pose a step) agrees with the batch kernel on
-    the edge-case bank, on both sides of every series threshold."""
-    from dualkin import _se3
-
-    rng = np.random.default_rng(3)
-    u = rng.normal(size=3)
-    xi = np.concatenate([angle * u / np.linalg.norm(u), rng.normal(size=3)])
-    R = np.asarray(dk.Displacement.random(rng).rotation)
-    t = rng.normal(size=3)
-    E, rho = _se3.exp(xi[None, :3].copy(), xi[None, 3:].copy())
-    R1, t1 = _pose.left_update(R, t, xi)
-    np.testing.assert_allclose(R1, E[0] @ R, atol=4e-15)
-    np.testing.assert_allclose(t1, E[0] @ t + rho[0], atol=4e-15)

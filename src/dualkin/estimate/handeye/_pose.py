@@ -1,38 +1,24 @@
-"""One-pose SO(3)/SE(3) pieces of the hand-eye solver still waiting for a shared kernel.
+"""One-pose SO(3)/SE(3) pieces of the hand-eye solver.
 
-Everything else of the solver's rotation arithmetic is the library's own (:mod:`dualkin._so3`,
-:mod:`dualkin._se3`, :mod:`dualkin._kernels`); what is here has no kernel equivalent yet and
-uses the kernels' factors and thresholds, so that it can be swapped without a change of result.
+The solver's rotation arithmetic is the library's own (:mod:`dualkin._so3`, :mod:`dualkin._se3`,
+:mod:`dualkin._kernels`): the exp update is the single-pose kernel; the inverse left Jacobian
+below uses the kernels' factors and thresholds.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from ... import _kernels as K
 
 
-# TODO(kernels): replace with _kernels per-pose exp
 def left_update(R: np.ndarray, t: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """exp(ξ) ∘ (R, t) with ξ = (ω, v) in dualkin's exp coordinates (one 6-vector).
 
-    One pose, so scalar arithmetic with the library's factors and thresholds (the batch
-    kernels' per-call overhead is 10× the work here)."""
-    w, v = xi[:3], xi[3:]
-    a2 = float(w @ w)
-    a = math.sqrt(a2)
-    if a < K.SMALL:
-        s1, s2 = K.sinc_series(a2), K.cosc_series(a2)
-    else:
-        s1, s2 = math.sin(a) / a, float(K.cosc_closed(a))
-    s3 = K.sinc3_series(a2) if a < K.SMALL_CANCEL else float(K.sinc3_closed(a))
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    W2 = W @ W
-    E = np.eye(3) + s1 * W + s2 * W2
-    V = np.eye(3) + s2 * W + s3 * W2
-    return E @ R, E @ t + V @ v
+    One pose: the library's single-pose exp (:func:`dualkin._kernels.se3_exp_pose`, the
+    formula every batch path evaluates too), then one composition."""
+    E, rho = K.se3_exp_pose(xi[:3], xi[3:])
+    return E @ R, E @ t + rho
 
 
 # TODO(kernels): replace with a batched SO(3) inverse left Jacobian of _kernels when one exists
