@@ -20,122 +20,25 @@ from .. import _kernels as K
 from .. import _se3, _so3
 from .._base import as_float_array, batch_key, result_dtype
 from .._validate import check_core_shape, raise_at_worst, worst_index
-from .._validate import tolerance as _tolerance
 from ..algebra.tensor import DualTensor
 from ..algebra.vector import DualVector
 from ..errors import NotOrthogonalError, format_indices
+from ._checks import (
+    DEFAULT_TOL,
+    _check_rotation,
+    _max_ignoring_nan,
+    _projected,
+    _refuse_infinite,
+    _tol_for,
+)
+from ._conversions import DisplacementConversions
 from .screw import Screw
 
 __all__ = ["DEFAULT_TOL", "Displacement", "sclerp"]
 
-#: Default tolerance of the orthogonality checks (max-abs deviation of QᵀQ
-#: from I, of sym(ρ̃) from 0 relative to 1 + ‖ρ‖, and of the bottom row of a
-#: 4×4 from (0, 0, 0, 1); det Q must be positive).  float32 input uses at least
-#: 1e-4.  A rotation block accepted within it is projected to the nearest
-#: rotation (see ``Displacement.from_matrix``).
-DEFAULT_TOL = 1e-6
 
 
-def _tol_for(dtype: np.dtype[Any], tol: float | None, where: str) -> float:
-    t = DEFAULT_TOL if tol is None else _tolerance(tol, "tol", where)
-    return max(t, 1e-4) if dtype == np.float32 else t
-
-
-def _refuse_infinite(where: str, *parts: tuple[np.ndarray, int]) -> None:
-    """Raise NotOrthogonalError where a batch element has an infinite entry.
-
-    ``parts`` are (array, number of trailing non-batch axes), each checked in turn.
-    """
-    for a, core in parts:
-        inf = np.isinf(a)
-        bad = inf.any(axis=tuple(range(-core, 0))) if core and inf.ndim >= core else inf
-        if np.any(bad):
-            raise NotOrthogonalError(
-                f"{where}: infinite entries {format_indices(bad)}; a rigid displacement has "
-                "finite entries"
-            )
-
-
-def _max_ignoring_nan(parts: list[Any]) -> np.ndarray:
-    """Elementwise max of the arrays, ignoring NaN (NaN only where all are NaN)."""
-    out = np.array(parts[0], dtype=np.result_type(parts[0], np.float32), copy=True)
-    for p in parts[1:]:
-        np.fmax(out, p, out=out)
-    return out
-
-
-def _gram_deviations(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> list[np.ndarray]:
-    """|entries of GᵀG − I| for the three vectors a, b, c (NaN where a NaN is involved)."""
-    return [np.abs(g) for g in (K.dot(a, a) - 1.0, K.dot(b, b) - 1.0, K.dot(c, c) - 1.0,
-                                K.dot(a, b), K.dot(a, c), K.dot(b, c))]
-
-
-def _check_rotation(Q: np.ndarray, tol: float, where: str) -> np.ndarray:
-    """Raise NotOrthogonalError unless Q is in SO(3) within tol; return max|QᵀQ − I| (...).
-
-    NaN stays per element: the entries of QᵀQ, QQᵀ and det Q that involve a NaN are
-    not checked, every other entry is (so 2I or a shear with one NaN entry is still
-    refused).  Within tol, |det Q − 1| ≤ 1.5 tol + O(tol²) follows, so the determinant is
-    checked for its sign only (a reflection has det Q = −1).
-    Infinite entries get their own message.
-    """
-    check_core_shape(Q, (3, 3), f"{where}: rotation")
-    _refuse_infinite(where, (Q, 2))
-    c0, c1, c2 = Q[..., :, 0], Q[..., :, 1], Q[..., :, 2]
-    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: dev = inf, refused
-        dev = _max_ignoring_nan(_gram_deviations(c0, c1, c2))
-        partial = np.isnan(Q).any(axis=(-2, -1))
-        if np.any(partial):  # QQᵀ = I too: the rows check the entries the columns cannot
-            rows = _max_ignoring_nan(_gram_deviations(Q[..., 0, :], Q[..., 1, :], Q[..., 2, :]))
-            dev = np.where(partial, np.fmax(dev, rows), dev)
-        det = np.asarray(K.dot(c0, K.cross(c1, c2)))
-        bad_o = dev > tol
-        bad_d = ~bad_o & (det < 0)
-    raise_at_worst(bad_o, dev, lambda w, at: (
-        f"{where}: not a rotation {at}; worst at index {w}: "
-        f"max|QᵀQ − I| = {float(dev[w]):.3g} > tol {tol:g}"))
-    raise_at_worst(bad_d, np.abs(det - 1), lambda w, at: (
-        f"{where}: a reflection, not a rotation (orthogonal with det Q = {float(det[w]):.6g} "
-        f"< 0) {at}"))
-    return np.asarray(dev)
-
-
-#: Rotation blocks off orthogonal by at most this many ulps (max|QᵀQ − I|) are used as
-#: given; those off by more (but within ``tol``) are projected to the nearest rotation.
-EXACT_ULPS = 64
-
-
-def _projected(Q: np.ndarray, dev: np.ndarray) -> np.ndarray:
-    """Q with each element off orthogonal by more than rounding replaced by its polar factor.
-
-    The polar factor (the nearest rotation in the Frobenius norm, as scipy's
-    ``from_matrix`` takes it) by Newton–Schulz steps X ← X(3I − XᵀX)/2, which act on the
-    singular values only (σ ← σ(3 − σ²)/2) and converge quadratically: from 1e-6 off to
-    rounding in three steps.  Elements within :data:`EXACT_ULPS` ulps, and elements with
-    a NaN entry (NaN stays per element), are kept as they are.  A tol so large that the
-    steps have not converged after 8 (max|QᵀQ − I| ≳ 1) goes to the SVD instead.
-    """
-    fix = dev > EXACT_ULPS * np.finfo(Q.dtype).eps
-    if not np.any(fix):
-        return Q
-    fix &= ~np.isnan(Q).any(axis=(-2, -1))
-    if not np.any(fix):
-        return Q
-    X = np.array(Q[fix])
-    eye = np.eye(3, dtype=Q.dtype)
-    for _ in range(8):
-        G = np.matmul(np.swapaxes(X, -1, -2), X)
-        X = np.matmul(X, 1.5 * eye - 0.5 * G)
-        if float(np.max(np.abs(G - eye))) <= 16 * np.finfo(Q.dtype).eps:
-            break
-    else:
-        X = _so3.nearest_rotation(np.array(Q[fix]))[0]
-    out = np.array(Q)
-    out[fix] = X
-    return out
-
-
-class Displacement(DualTensor):
+class Displacement(DisplacementConversions, DualTensor):
     """Batched rigid displacements x ↦ Q x + ρ as dual tensors R = Q + ε ρ̃ Q.
 
     Build one with a ``from_*`` constructor, :meth:`exp`, :meth:`identity` or
@@ -539,152 +442,6 @@ class Displacement(DualTensor):
         return cls._new(np.array(_projected(Q, qdev)), rho)
 
     @classmethod
-    def from_dual_quaternion(cls, dq: Any, *, scalar_first: bool = True,
-                             tol: float | None = None) -> Displacement:
-        """From unit dual quaternions q_r + ε q_d, shape (..., 8).
-
-        Layout: the real (rotation) quaternion, then the dual one, each
-        ``(w, x, y, z)`` if ``scalar_first`` else ``(x, y, z, w)``.  The
-        translation is t = 2 vec(q_d q_r*), i.e. q_d = ½ (0, t) q_r — the
-        convention of scipy's ``RigidTransform.from_dual_quat`` and of
-        pytransform3d's ``transform_from_dual_quaternion``.
-
-        NaN entries stay per element (the pose is NaN).
-
-        Raises
-        ------
-        NotOrthogonalError
-            If ‖q_r‖ differs from 1 or q_r · q_d from 0 by more than ``tol``, or
-            an entry is infinite.
-        ValueError
-            A ``tol`` that is not a finite number > 0.
-
-        Examples
-        --------
-        >>> R = Displacement.from_dual_quaternion([1.0, 0, 0, 0, 0, 0.5, 1.0, 1.5])  # q_r = 1
-        >>> R.translation
-        array([1., 2., 3.])
-        >>> c = np.sqrt(0.5)  # 90° about z, no translation, in scipy's (x, y, z, w) order
-        >>> R = Displacement.from_dual_quaternion([0, 0, c, c, 0, 0, 0, 0], scalar_first=False)
-        >>> print(np.array2string(R.apply([1.0, 0.0, 0.0]), precision=6, suppress_small=True))
-        [0. 1. 0.]
-        """
-        a = as_float_array(dq)
-        if a.ndim < 1 or a.shape[-1] != 8:
-            raise ValueError(f"from_dual_quaternion: expected shape (..., 8), got {a.shape}")
-        qr, qd = a[..., :4], a[..., 4:]
-        if not scalar_first:
-            qr = np.roll(qr, 1, axis=-1)
-            qd = np.roll(qd, 1, axis=-1)
-        t = _tol_for(a.dtype, tol, "from_dual_quaternion")
-        _refuse_infinite("from_dual_quaternion", (a, 1))
-        with np.errstate(over="ignore", invalid="ignore"):  # huge entries: refused below
-            nr = np.sqrt(K.dot4(qr, qr))
-            dot = K.dot4(qr, qd)
-            ortho = np.abs(dot) / (1.0 + np.sqrt(K.dot4(qd, qd)))
-            dev = np.fmax(np.abs(nr - 1.0), ortho)
-            bad = dev > t
-        raise_at_worst(bad, dev, lambda w, at: (
-            f"from_dual_quaternion: not a unit dual quaternion {at}; worst at index {w}: "
-            f"|q_r| = {float(nr[w]):.6g}, q_r·q_d = {float(dot[w]):.3g} (need |q_r| = 1, "
-            f"q_r·q_d = 0 within tol {t:g})"))
-        qr = qr / nr[..., None]
-        conj = qr * np.array([1, -1, -1, -1], dtype=qr.dtype)
-        rho = 2.0 * _so3.quat_mul(qd, conj)[..., 1:]
-        return cls._new(_so3.matrix_from_quat(qr), rho)
-
-    @classmethod
-    def from_quaternion_translation(cls, quaternion: Any, translation: Any, *,
-                                    scalar_first: bool = True,
-                                    tol: float | None = None) -> Displacement:
-        """From unit quaternions (..., 4) and translations (..., 3): x ↦ Q x + ρ.
-
-        ``scalar_first`` selects (w, x, y, z) (default; pytransform3d's "pq" order after
-        the position) or (x, y, z, w) (scipy's default).
-
-        NaN entries stay per element.
-
-        Raises
-        ------
-        NotOrthogonalError
-            If a quaternion's norm differs from 1 by more than ``tol``, or an entry
-            is infinite.
-        ValueError
-            A ``tol`` that is not a finite number > 0.
-
-        Examples
-        --------
-        >>> c = np.sqrt(0.5)  # 90° about z
-        >>> R = Displacement.from_quaternion_translation([c, 0.0, 0.0, c], [1.0, 2.0, 3.0])
-        >>> print(np.array2string(R.apply([1.0, 0.0, 0.0]), precision=6, suppress_small=True))
-        [1. 3. 3.]
-        >>> Displacement.from_quaternion_translation([0.0, 0.0, c, c], [1.0, 2.0, 3.0],
-        ...                                          scalar_first=False).allclose(R)
-        True
-        """
-        dt = result_dtype(quaternion, translation)
-        q = as_float_array(quaternion, dt)
-        rho = as_float_array(translation, dt)
-        check_core_shape(q, (4,), "from_quaternion_translation: quaternion")
-        check_core_shape(rho, (3,), "from_quaternion_translation: translation")
-        if not scalar_first:
-            q = np.roll(q, 1, axis=-1)
-        t = _tol_for(dt, tol, "from_quaternion_translation")
-        _refuse_infinite("from_quaternion_translation", (q, 1), (rho, 1))
-        with np.errstate(over="ignore", invalid="ignore"):
-            nq = np.sqrt(K.dot4(q, q))
-            dq = np.abs(nq - 1.0)
-            bad = dq > t
-        raise_at_worst(bad, dq, lambda w, at: (
-            f"from_quaternion_translation: not a unit quaternion {at}; worst at index {w}: "
-            f"|q| = {float(nq[w]):.6g} (tol {t:g})"))
-        return cls._new(_so3.matrix_from_quat(q / nq[..., None]), rho, copy=True)
-
-    @classmethod
-    def from_exp_coords(cls, coords: Any) -> Displacement:
-        """From SE(3) exponential coordinates (ω, v), shape (..., 6): ``exp(ω + ε v)``.
-
-        The layout of scipy's ``RigidTransform.from_exp_coords`` and of
-        modern_robotics' ``se3ToVec``; the inverse of :meth:`as_exp_coords`.
-
-        Examples
-        --------
-        >>> R = Displacement.from_exp_coords([0.0, 0.0, np.pi / 2, 0.0, 0.0, 1.0])
-        >>> print(np.array2string(R.as_matrix(), precision=6, suppress_small=True))  # 90°, 1 up
-        [[ 0. -1.  0.  0.]
-         [ 1.  0.  0.  0.]
-         [ 0.  0.  1.  1.]
-         [ 0.  0.  0.  1.]]
-        >>> Displacement.from_exp_coords([0.0, 0.0, 0.0, 1.0, 2.0, 3.0]).translation  # ω = 0: ρ = v
-        array([1., 2., 3.])
-        """
-        x = as_float_array(coords)
-        if x.ndim < 1 or x.shape[-1] != 6:
-            raise ValueError(f"from_exp_coords: expected shape (..., 6), got {x.shape}")
-        return cls.exp(DualVector._new(np.ascontiguousarray(x[..., :3]),
-                                       np.ascontiguousarray(x[..., 3:])))
-
-    @classmethod
-    def from_scipy(cls, transform: Any) -> Displacement:
-        """From a ``scipy.spatial.transform.RigidTransform`` (single or batched).
-
-        Examples
-        --------
-        >>> from scipy.spatial.transform import RigidTransform, Rotation
-        >>> rot = Rotation.from_euler("z", 90, degrees=True)
-        >>> R = Displacement.from_scipy(RigidTransform.from_components([1.0, 2.0, 3.0], rot))
-        >>> print(np.array2string(R.apply([1.0, 0.0, 0.0]), precision=6, suppress_small=True))
-        [1. 3. 3.]
-        """
-        try:
-            m = transform.as_matrix()
-        except AttributeError:
-            raise TypeError(
-                f"from_scipy: expected a scipy RigidTransform, got {type(transform).__name__}"
-            ) from None
-        return cls.from_matrix(m)
-
-    @classmethod
     def from_screw(cls, screw: Screw) -> Displacement:
         """The displacement of a :class:`Screw`: exp(α u) with α = angle + ε translation.
 
@@ -753,47 +510,6 @@ class Displacement(DualTensor):
         out[..., 3, 3] = 1.0
         return out
 
-    def as_dual_quaternion(self, *, scalar_first: bool = True) -> np.ndarray:
-        """Unit dual quaternions (q_r, q_d), shape (..., 8), canonical with w_r ≥ 0.
-
-        q_d = ½ (0, ρ) q_r; see :meth:`from_dual_quaternion` for the layout.
-
-        Examples
-        --------
-        >>> R = Displacement.from_rotation_translation(np.eye(3), [1.0, 2.0, 3.0])
-        >>> R.as_dual_quaternion()  # q_r = (1, 0, 0, 0), q_d = ½ (0, ρ)
-        array([1. , 0. , 0. , 0. , 0. , 0.5, 1. , 1.5])
-        >>> R.as_dual_quaternion(scalar_first=False)
-        array([0. , 0. , 0. , 1. , 0.5, 1. , 1.5, 0. ])
-        >>> Displacement.from_dual_quaternion(R.as_dual_quaternion()) == R
-        True
-        """
-        qr = _so3.quat_from_matrix(self._real)
-        rho = self.translation
-        t = np.concatenate([np.zeros_like(rho[..., :1]), rho], axis=-1)
-        qd = 0.5 * _so3.quat_mul(t, qr)
-        if not scalar_first:
-            qr = np.roll(qr, -1, axis=-1)
-            qd = np.roll(qd, -1, axis=-1)
-        return np.concatenate([qr, qd], axis=-1)
-
-    def as_quaternion_translation(self, *, scalar_first: bool = True
-                                  ) -> tuple[np.ndarray, np.ndarray]:
-        """(unit quaternions (..., 4) with w ≥ 0, translations (..., 3)).
-
-        Examples
-        --------
-        >>> c = np.sqrt(0.5)  # -q is the same rotation (90° about z) as q
-        >>> R = Displacement.from_quaternion_translation([-c, 0.0, 0.0, -c], [1.0, 2.0, 3.0])
-        >>> q, t = R.as_quaternion_translation()
-        >>> bool(np.allclose(q, [c, 0.0, 0.0, c])), t  # returned with w ≥ 0
-        (True, array([1., 2., 3.]))
-        """
-        q = _so3.quat_from_matrix(self._real)
-        if not scalar_first:
-            q = np.roll(q, -1, axis=-1)
-        return q, np.array(self.translation)
-
     def as_adjoint_matrix(self) -> np.ndarray:
         """The 6×6 adjoint [[Q, 0], [ρ̃Q, Q]] acting on twists (ω, v), shape (..., 6, 6).
 
@@ -814,37 +530,6 @@ class Displacement(DualTensor):
         out[..., 3:, 3:] = self._real
         out[..., 3:, :3] = self._dual
         return out
-
-    def as_exp_coords(self) -> np.ndarray:
-        """SE(3) exponential coordinates (ω, v) = log, shape (..., 6) (scipy's layout).
-
-        Examples
-        --------
-        >>> Displacement.from_rotation_translation(np.eye(3), [1.0, 2.0, 3.0]).as_exp_coords()
-        array([0., 0., 0., 1., 2., 3.])
-        >>> R = Displacement.from_exp_coords([0.0, 0.0, 0.5, 0.0, 0.0, 1.0])
-        >>> print(np.array2string(R.as_exp_coords(), precision=6, suppress_small=True))
-        [0.  0.  0.5 0.  0.  1. ]
-        """
-        psi = self.log()
-        return np.concatenate([psi.real, psi.dual], axis=-1)
-
-    def as_scipy(self) -> Any:
-        """The same displacements as a ``scipy.spatial.transform.RigidTransform`` (scipy ≥ 1.16).
-
-        Examples
-        --------
-        >>> tf = Displacement.from_rotation_translation(np.eye(3), [1.0, 2.0, 3.0]).as_scipy()
-        >>> type(tf).__name__, tf.apply([0.0, 0.0, 0.0])
-        ('RigidTransform', array([1., 2., 3.]))
-        >>> Displacement.identity(4).as_scipy().single
-        False
-        """
-        try:
-            from scipy.spatial.transform import RigidTransform
-        except ImportError as exc:  # pragma: no cover - scipy < 1.16
-            raise ImportError("as_scipy needs scipy >= 1.16 (RigidTransform)") from exc
-        return RigidTransform.from_matrix(self.as_matrix())
 
     def _log_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(u, alpha, omega, v): axis (NaN at α = 0), angle, ω = αu, v = V⁻¹ρ."""

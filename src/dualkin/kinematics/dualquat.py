@@ -20,7 +20,8 @@ from .._base import DualArray, as_float_array, result_dtype
 from .._validate import raise_at_worst
 from ..algebra.number import DualNumber, _scalar_operand, scale
 from ..errors import ZeroDivisorError, format_indices
-from .displacement import Displacement, _refuse_infinite, _tol_for
+from ._checks import _refuse_infinite, _tol_for
+from .displacement import Displacement
 from .screw import Screw
 
 __all__ = ["DualQuaternion"]
