@@ -138,7 +138,7 @@ def trimmed_urdf(path: Path, base: str, tip: str, out: Path) -> Path:
 
 def perturbed(chain: dk.Chain, rng: np.random.Generator) -> dk.Chain:
     """The 'real' arm: each joint line moved by a twist of the sizes above, encoder offsets,
-    the home pose off (as tests/test_calibration.py's ``perturbed``)."""
+    the home pose off (as tests/estimate/test_calibration.py's ``perturbed``)."""
     S = np.concatenate([chain.screws.real, chain.screws.dual], axis=1)
     n = S.shape[0]
 

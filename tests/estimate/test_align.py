@@ -17,7 +17,7 @@ import pytest
 
 import dualkin as dk
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "handeye"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "handeye"
 CHI2_6_95 = 12.591587243743977  # χ²₆ 95 % quantile
 REAL_ROBOT = DATA / "robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv"
 REAL_CAMERA = DATA / "robot_arm_complete_bag_color_and_ir_target_ir.csv"

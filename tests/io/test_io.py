@@ -23,7 +23,7 @@ from dualkin.io import (
     write_poses,
 )
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 
 LABELS = ("Sub:ArmR1", "Sub:ArmR2", "Sub:ForearmR1", "Head")
 

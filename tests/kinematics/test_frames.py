@@ -165,7 +165,7 @@ def test_the_guide_runs():
     import doctest
     from pathlib import Path
 
-    guide = Path(__file__).resolve().parents[1] / "docs" / "frames.md"
+    guide = Path(__file__).resolve().parents[2] / "docs" / "frames.md"
     res = doctest.testfile(str(guide), module_relative=False,
                            optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
     assert res.attempted >= 4 and res.failed == 0

@@ -14,7 +14,7 @@ from dualkin.cli import main
 from dualkin.demo import simulate_hand_eye
 
 ERROR_LINE = re.compile(r"^dualkin: error: \S.*\n\Z")
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "handeye"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "handeye"
 
 
 def write_quat(path: Path, P: dk.Displacement, t: np.ndarray | None = None,

@@ -21,7 +21,7 @@ import c3dgen as g
 from dualkin.errors import DataFileError, DataWarning
 from dualkin.io import MarkerData, printable, read_c3d, read_markers
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 REAL = ["kinematics_racing_propulsion.c3d", "kinematics_basket_sprint.c3d",
         "kinematics_tennis_serve.c3d"]
 

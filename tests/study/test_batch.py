@@ -31,7 +31,7 @@ from studyfiles import SUBJECT_AXES, make_study, write_bad_files
 
 SEG, REF = ["--segment", "ForearmR*"], ["--reference", "ArmR*"]
 N_BOOT = 3
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _has(module: str) -> bool:

@@ -302,7 +302,7 @@ def test_the_guide_runs():
     import doctest
     from pathlib import Path
 
-    guide = Path(__file__).resolve().parents[1] / "docs" / "higher-order.md"
+    guide = Path(__file__).resolve().parents[2] / "docs" / "higher-order.md"
     res = doctest.testfile(str(guide), module_relative=False,
                            optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
     assert res.attempted > 5 and res.failed == 0

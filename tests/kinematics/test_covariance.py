@@ -228,7 +228,7 @@ def test_worked_example_in_the_docs() -> None:
     import doctest
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "docs" / "se3-calculus.md"
+    path = Path(__file__).resolve().parents[2] / "docs" / "se3-calculus.md"
     result = doctest.testfile(str(path), module_relative=False,
                               optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
     assert result.attempted > 20 and result.failed == 0
