@@ -270,3 +270,20 @@ def nearest_rotation(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if not np.all(finite):
         Q = np.where(finite[..., None, None], Q, np.nan)
     return Q, np.asarray(unique)
+
+
+def left_jacobian_inv(r: np.ndarray) -> np.ndarray:
+    """Inverse left Jacobian of SO(3), I − ½ r̃ + c(α) r̃² with c the log series factor, (..., 3, 3).
+
+    d log(exp(δ) M)/dδ at δ = 0 for log M = r: the real part of
+    :func:`dualkin.kinematics.left_jacobian_inv` (the same factor,
+    :func:`~dualkin._kernels.log_coeff`), for solvers that need only the rotation (the
+    hand-eye loops).
+    """
+    a2 = np.einsum("...i,...i->...", r, r)
+    S = K.skew(r)
+    if np.all(a2 < K.SMALL_CANCEL ** 2):  # all on the series branch (small loop residuals)
+        c = np.asarray(K.log_coeff_series(a2))[..., None, None]
+    else:
+        c = np.asarray(K.log_coeff(np.sqrt(a2)))[..., None, None]
+    return np.eye(3) - 0.5 * S + c * (S @ S)

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from test_displacement import make, np_rodrigues, np_skew, poses, unit
 
 import dualkin as dk
 from strategies import SCALES, over_shapes, seeds
-from test_displacement import make, np_rodrigues, np_skew, poses, unit
 
 EPS = np.finfo(np.float64).eps
 D = dk.Displacement

@@ -19,17 +19,3 @@ def left_update(R: np.ndarray, t: np.ndarray, xi: np.ndarray) -> tuple[np.ndarra
     formula every batch path evaluates too), then one composition."""
     E, rho = K.se3_exp_pose(xi[:3], xi[3:])
     return E @ R, E @ t + rho
-
-
-# TODO(kernels): replace with a batched SO(3) inverse left Jacobian of _kernels when one exists
-# (kinematics.jacobians.left_jacobian_inv(r).real is this formula, but it also computes the
-# dual part: 7x slower, and this runs at every Gauss-Newton iteration on every station).
-def jl_inv(r: np.ndarray) -> np.ndarray:
-    """Inverse left Jacobian of SO(3): d log(exp(δ) M)/dδ at δ = 0, log M = r."""
-    a2 = np.einsum("...i,...i->...", r, r)
-    S = K.skew(r)
-    if np.all(a2 < K.SMALL_CANCEL ** 2):  # all on the series branch (small loop residuals)
-        c = np.asarray(K.log_coeff_series(a2))[..., None, None]
-    else:
-        c = np.asarray(K.log_coeff(np.sqrt(a2)))[..., None, None]
-    return np.eye(3) - 0.5 * S + c * (S @ S)

@@ -15,7 +15,6 @@ import numpy as np
 
 from ... import _kernels as K
 from ... import _so3
-from ._pose import jl_inv
 from .inputs import _sigma_pair
 
 #: The one cut-off of "not determined": a direction whose eigenvalue, relative to the largest,
@@ -78,7 +77,7 @@ def _loop(p: _Problem, RX: np.ndarray, tX: np.ndarray, RZ: np.ndarray, tZ: np.nd
     lever = K.matvec(p.RG, q)               # from the gripper origin, in the base frame
     rt = lever + p.tG - tZ
     return np.concatenate([rR, rt], axis=1), {"M": M, "RGX": RGX, "q": q, "lever": lever,
-                                               "rR": rR, "Jl": jl_inv(rR)}
+                                               "rR": rR, "Jl": _so3.left_jacobian_inv(rR)}
 
 
 def _jacobian(p: _Problem, aux: dict[str, np.ndarray], tZ: np.ndarray) -> np.ndarray:
