@@ -118,7 +118,7 @@ def _without_examples() -> list[str]:
 
 #: Known gaps: methods of the namespaces' classes that have no example yet (the check covers
 #: the namespaces since issue 21; before, only the top level).
-_EXAMPLE_PENDING = {"dualkin.estimate.ChainCalibration.summary"}
+_EXAMPLE_PENDING: set[str] = set()
 
 
 def test_every_public_function_and_method_has_an_example() -> None:

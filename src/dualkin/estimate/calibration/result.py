@@ -299,7 +299,18 @@ class ChainCalibration:
         return cov[0] if single else cov
 
     def summary(self) -> str:
-        """A short report."""
+        """A short report: stations kept, residuals, identifiability, observability.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0.3, 0, np.pi / 2], [0, 0, 0.4, 0], [0, 0, 0.3, 0]])
+        >>> q = np.random.default_rng(0).uniform(-1.5, 1.5, (30, 3))
+        >>> cal = dk.calibrate_chain(arm, q, arm.fk(q), rotation_sigma=1e-6,
+        ...                          translation_sigma=1e-6)
+        >>> print(cal.summary().splitlines()[0])
+        chain calibration (pose): 30 of 30 stations
+        """
         n_in = int(self.inliers.sum())
         res = self.residuals[self.inliers]
         lines = [f"chain calibration ({self._kind}): {n_in} of {self.inliers.size} stations"]
