@@ -114,7 +114,7 @@ def test_a_joint_that_does_not_move():
     assert np.all(np.isfinite(cov))
 
 
-def _trial(nominal, rng, n_st=40, sigma=3e-5, kind="position"):
+def _trial(nominal, rng, n_st=40, sigma=3e-5, kind="position", with_real=False):
     real = perturbed(nominal, rng, rot_deg=0.3, trans=1e-3)
     q, qn = _q(nominal, rng, n_st), _q(nominal, rng, 20)
     tp = np.array([0.05, 0.02, 0.1])
@@ -123,23 +123,52 @@ def _trial(nominal, rng, n_st=40, sigma=3e-5, kind="position"):
         warnings.simplefilter("ignore", dk.errors.DegenerateMotionWarning)
         cal = dk.calibrate_chain(nominal, q, meas, kind="position", tool=tp)
     err = (cal.base @ cal.chain.fk(qn)).apply(tp) - real.fk(qn).apply(tp)
+    if with_real:
+        return cal, err, cal.predict_error(qn), real
     return cal, err, cal.predict_error(qn)
+
+
+def _ad(s: np.ndarray) -> np.ndarray:
+    """ad of the twist s = (ω, v) on (ω, v): [s, x] = ad_s x."""
+    from dualkin.estimate.calibration.model import skew
+
+    out = np.zeros((6, 6))
+    out[:3, :3] = skew(s[:3])
+    out[3:, :3] = skew(s[3:])
+    out[3:, 3:] = skew(s[:3])
+    return out
 
 
 def test_error_bars_hold():
     nominal = _small_arm()
     rng = np.random.default_rng(11)
-    inside, sq, pred = [], [], []
-    for _ in range(120):
-        _cal, err, cov = _trial(nominal, rng)
+    inside, sq, pred, lines = [], [], [], []
+    for _ in range(200):
+        cal, err, cov, real = _trial(nominal, rng, with_real=True)
         m2 = np.einsum("ki,kij,kj->k", err, np.linalg.inv(cov), err)
         inside.append(np.mean(m2 <= 7.815))  # 95 % of χ²(3)
         sq.append(np.mean(np.sum(err**2, axis=1)))
         pred.append(np.mean(np.trace(cov, axis1=1, axis2=2)))
+        # each joint line's 6×6 block (measurement frame = the real arm's base frame here):
+        # line_true ≈ line_est − ad(line_est) η, so the line's change has covariance
+        # ad C adᵀ (rank 4: a line has 4 parameters); the first line is the base's gauge
+        AdB = adjoint(cal.base.rotation, cal.base.translation)
+        St = np.concatenate([real.screws.real, real.screws.dual], axis=1)
+        Se = np.concatenate([cal.chain.screws.real, cal.chain.screws.dual], axis=1)
+        for j in range(1, nominal.dof):
+            s_e = AdB @ Se[j]
+            ad = _ad(s_e)
+            C = cal.covariance[6 * j:6 * j + 6, 6 * j:6 * j + 6]
+            U, sv, _ = np.linalg.svd(ad @ C @ ad.T)
+            assert int(np.sum(sv > 1e-9 * sv[0])) == 4
+            d = U[:, :4].T @ (St[j] - s_e)
+            lines.append(float(np.sum(d**2 / sv[:4])) <= 9.488)  # 95 % of χ²(4)
     coverage = float(np.mean(inside))
-    assert 0.90 <= coverage <= 0.985, coverage
+    assert 0.92 <= coverage <= 0.98, coverage
     ratio = np.sqrt(np.mean(sq) / np.mean(pred))
     assert 0.9 <= ratio <= 1.1, ratio  # the held-out error is the Gauss–Markov one
+    line_coverage = float(np.mean(lines))
+    assert 0.92 <= line_coverage <= 0.98, line_coverage
 
 
 def test_robust_finds_stations_on_a_wrong_target():

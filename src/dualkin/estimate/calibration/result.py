@@ -182,14 +182,21 @@ class ChainCalibration:
         set_ = object.__setattr__
         AdB = adjoint(state.B.rotation, state.B.translation)
         size = 6 * (n + 2)
+        # A line (or the tool) in the measurement frame is B · line: perturbed on the left by
+        # the base's twist β plus its own twist carried to the measurement frame, Ad_B η.
         T = np.zeros((size, cov_full.shape[0]))
+        eye6 = np.eye(6)
         for j in range(n):
             T[6 * j:6 * j + 6, 6 * j:6 * j + 6] = AdB
-        T[6 * n:6 * n + 6, 6 * n:6 * n + 6] = np.eye(6)
+            T[6 * j:6 * j + 6, 6 * n:6 * n + 6] = eye6
+        T[6 * n:6 * n + 6, 6 * n:6 * n + 6] = eye6
         if point:
+            xb = state.B.apply(state.x)
             T[6 * n + 9:6 * n + 12, 6 * n + 6:6 * n + 9] = state.B.rotation
+            T[6 * n + 9:6 * n + 12, 6 * n:6 * n + 6] = point_rows(xb[None])[0]
         else:
             T[6 * n + 6:, 6 * n + 6:] = AdB
+            T[6 * n + 6:, 6 * n:6 * n + 6] = eye6
         cov = T @ cov_full @ T.T
         cov = 0.5 * (cov + cov.T)
         # identified errors
