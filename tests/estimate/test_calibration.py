@@ -359,6 +359,10 @@ def test_twists_model():
         cal = dk.calibrate_chain(nominal, q, meas, model="twists")
     err = np.linalg.norm(cal.fk(qn).translation - real.fk(qn).translation, axis=1)
     assert np.sqrt(np.mean(err**2)) < 1e-4
+    # the twists model's own Jacobian is propagated (it was the lines model's: all inf)
+    cov = cal.predict_error(qn)
+    assert np.isfinite(cov).all()
+    assert np.all(np.sqrt(np.trace(cov, axis1=1, axis2=2)) < 1e-3)
     if cal.chain is None:
         assert "cal.fk" in cal.identifiable.describe()
     else:

@@ -527,7 +527,7 @@ def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarra
         residuals=r, inliers=inliers, rotation_sigma=sr, translation_sigma=st, kind=kind,
         point=point, nominal_S=np.concatenate([robot.screws.real, robot.screws.dual], 1),
         nominal_N=N0, nominal_B=B0, iterations=iterations, null=basis @ null if null.size
-        else np.zeros((basis.shape[0], 0)), p_t=p_t)
+        else np.zeros((basis.shape[0], 0)), p_t=p_t, model=model)
 
 
 def _expected_rank(kinds: tuple[str, ...], model: str, point: bool) -> int:

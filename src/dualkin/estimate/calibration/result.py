@@ -165,6 +165,7 @@ class ChainCalibration:
     _cov_full: np.ndarray
     _state: Any
     _kind: str
+    _model: str
     _point: bool
     _null: np.ndarray
     _p_t: Any
@@ -176,7 +177,8 @@ class ChainCalibration:
                observability: Observability, residuals: np.ndarray, inliers: np.ndarray,
                rotation_sigma: float, translation_sigma: float, kind: str, point: bool,
                nominal_S: np.ndarray, nominal_N: Displacement, nominal_B: Displacement,
-               iterations: int, null: np.ndarray, p_t: Any) -> ChainCalibration:
+               iterations: int, null: np.ndarray, p_t: Any,
+               model: str = "lines") -> ChainCalibration:
         obj = object.__new__(cls)
         n = state.S.shape[0]
         set_ = object.__setattr__
@@ -220,7 +222,8 @@ class ChainCalibration:
                      ("rotation_sigma", float(rotation_sigma)),
                      ("translation_sigma", float(translation_sigma)), ("parameters", params),
                      ("iterations", iterations), ("_cov_full", cov_full), ("_state", state),
-                     ("_kind", kind), ("_point", point), ("_null", null), ("_p_t", p_t)):
+                     ("_kind", kind), ("_model", model), ("_point", point), ("_null", null),
+                     ("_p_t", p_t)):
             if isinstance(v, np.ndarray):
                 v = np.array(v)
                 v.setflags(write=False)
@@ -287,7 +290,7 @@ class ChainCalibration:
         single = q.ndim == 1
         q2 = q.reshape(-1, q.shape[-1])
         st = self._state
-        joints, base, tool, T, BP = pose_effects(st, q2, "lines", (), self._point)
+        joints, base, tool, T, BP = pose_effects(st, q2, self._model, (), self._point)
         from .model import _stack_blocks
 
         if self._point:
