@@ -136,20 +136,9 @@ class Motion:
         if key in self.__dict__:
             return self.__dict__[key]
         n = self.n
+        B = inverse(self).T
         with mp.workdps(DPS + 10):
             T = self.T
-            Q0, r0 = T[0][:3, :3], T[0][:3, 3]
-            inv0 = _zeros(0)[0]
-            inv0[:3, :3] = Q0.T
-            inv0[:3, 3] = -Q0.T.dot(r0)
-            inv0[3, 3] = mpf(1)
-            B = _zeros(n)
-            B[0] = inv0
-            for d in range(1, n + 1):
-                acc = T[1].dot(B[d - 1])
-                for i in range(2, d + 1):
-                    acc = acc + T[i].dot(B[d - i])
-                B[d] = -inv0.dot(acc)
             Td = _zeros(n)
             for d in range(n):
                 Td[d] = T[d + 1] * (d + 1)
