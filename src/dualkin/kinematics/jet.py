@@ -684,27 +684,6 @@ def _dual_curvature(jet: MotionJet) -> DualNumber:
 
 
 # ------------------------------------------------------------------ helpers
-def _skew_c(a: np.ndarray) -> np.ndarray:
-    """ã component-first: (3, 3, ...) from a (3, ...)."""
-    out = np.zeros((3, 3) + a.shape[1:], dtype=a.dtype)
-    out[0, 1], out[0, 2] = -a[2], a[1]
-    out[1, 0], out[1, 2] = a[2], -a[0]
-    out[2, 0], out[2, 1] = -a[1], a[0]
-    return out
-
-
-def _skew_mul_c(w: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """w̃ M component-first: w (3, ...), M (3, 3, ...) (rows first) → (3, 3, ...)."""
-    out = np.empty(M.shape, dtype=np.result_type(w, M))
-    np.multiply(w[1], M[2], out=out[0])
-    out[0] -= w[2] * M[1]
-    np.multiply(w[2], M[0], out=out[1])
-    out[1] -= w[0] * M[2]
-    np.multiply(w[0], M[1], out=out[2])
-    out[2] -= w[1] * M[0]
-    return out
-
-
 def _cross_c(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b component-first: (3, ...)."""
     return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
