@@ -93,17 +93,13 @@ def products(S: np.ndarray, q: np.ndarray) -> list[Displacement]:
     return [Displacement._new(PQ[j], Pr[j]) for j in range(PQ.shape[0])]
 
 
-def commuting_complement(s: np.ndarray, revolute: bool, L: float) -> np.ndarray:
-    """Orthonormal basis (6, m) of the perturbations that move the line s (scaled metric).
-
-    In the scaled coordinates (ω, v/L) the twists that commute with s — for a revolute
-    joint s itself and (0, u), for a prismatic one (u, ·) and (0, ·) — are removed.
-    """
-    return commuting_complements(s[None], [revolute], L)[0]
-
-
 def commuting_complements(S: np.ndarray, revolute: list[bool], L: float) -> list[np.ndarray]:
-    """:func:`commuting_complement` of every joint (n, 6), one batched SVD per joint kind."""
+    """Per joint (S is (n, 6)): an orthonormal basis (6, m) of the perturbations that move its
+    line, in the scaled metric; one batched SVD per joint kind.
+
+    In the scaled coordinates (ω, v/L) the twists that commute with the screw — for a revolute
+    joint the screw itself and (0, u), for a prismatic one (u, ·) and (0, ·) — are removed.
+    """
     n = S.shape[0]
     out: list[np.ndarray] = [np.empty((6, 0))] * n
     rev = np.flatnonzero(revolute)

@@ -47,7 +47,7 @@ def _candidate_rows(robot: Any, q: np.ndarray, kind: str, tool: Any) -> np.ndarr
     return A @ V
 
 
-def _score(G: np.ndarray, index: str, count: int) -> np.ndarray:
+def _score(G: np.ndarray, index: str) -> np.ndarray:
     lam = np.clip(np.linalg.eigvalsh(G), 0.0, None)
     s = np.sqrt(lam)[..., ::-1]
     tiny = np.finfo(float).tiny
@@ -112,8 +112,8 @@ def select_calibration_poses(robot: Any, candidates: Any, n: int, *,
     G = np.eye(m) * eps
     chosen: list[int] = []
     free = np.ones(q.shape[0], dtype=bool)
-    for k in range(int(n)):
-        score = _score(G[None] + H, index, k + 1)
+    for _ in range(int(n)):
+        score = _score(G[None] + H, index)
         score = np.where(free, score, -np.inf)
         best = int(np.argmax(score))
         chosen.append(best)
