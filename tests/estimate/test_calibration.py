@@ -130,7 +130,7 @@ def _trial(nominal, rng, n_st=40, sigma=3e-5, kind="position", with_real=False):
 
 def _ad(s: np.ndarray) -> np.ndarray:
     """ad of the twist s = (ω, v) on (ω, v): [s, x] = ad_s x."""
-    from dualkin.estimate.calibration.model import skew
+    from dualkin._kernels import skew
 
     out = np.zeros((6, 6))
     out[:3, :3] = skew(s[:3])

@@ -16,6 +16,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ... import _kernels as K
 from ... import _se3
 from ...algebra.vector import DualVector
 from ...errors import DegenerateMotionWarning, NotConvergedError
@@ -77,15 +78,9 @@ def _residuals(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
     t = pred.translation
     rows = np.zeros(t.shape[:-1] + (6, 6))
     rows[..., :3, :3] = np.eye(3)
-    rows[..., 3:, :3] = -_skew(t)
+    rows[..., 3:, :3] = -K.skew(t)
     rows[..., 3:, 3:] = np.eye(3)
     return r, -_stack_blocks(rows @ joints, rows @ base, rows @ tool)
-
-
-def _skew(a: np.ndarray) -> np.ndarray:
-    from .model import skew
-
-    return skew(a)
 
 
 def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import _kernels as K
 from ... import _se3
 from ...algebra.vector import DualVector
 from ...kinematics.displacement import Displacement
@@ -39,17 +40,7 @@ def adjoint(Q: np.ndarray, t: np.ndarray) -> np.ndarray:
     out = np.zeros(Q.shape[:-2] + (6, 6))
     out[..., :3, :3] = Q
     out[..., 3:, 3:] = Q
-    tx = np.zeros(t.shape[:-1] + (3, 3))
-    tx[..., 0, 1], tx[..., 0, 2], tx[..., 1, 2] = -t[..., 2], t[..., 1], -t[..., 0]
-    tx[..., 1, 0], tx[..., 2, 0], tx[..., 2, 1] = t[..., 2], -t[..., 1], t[..., 0]
-    out[..., 3:, :3] = tx @ Q
-    return out
-
-
-def skew(a: np.ndarray) -> np.ndarray:
-    out = np.zeros(a.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -a[..., 2], a[..., 1], -a[..., 0]
-    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = a[..., 2], -a[..., 1], a[..., 0]
+    out[..., 3:, :3] = K.skew(np.asarray(t, dtype=float)) @ Q
     return out
 
 
@@ -161,7 +152,7 @@ def pose_effects(state: State, q: np.ndarray, model: str, kinds: tuple[str, ...]
 def point_rows(p: np.ndarray) -> np.ndarray:
     """d p / d δ for a point p moved by the left perturbation δ: [−p̃, I], (N, 3, 6)."""
     out = np.zeros(p.shape[:-1] + (3, 6))
-    out[..., :, :3] = -skew(p)
+    out[..., :, :3] = -K.skew(p)
     out[..., :, 3:] = np.eye(3)
     return out
 
