@@ -725,12 +725,24 @@ def rotation_newton_step(m00: Any, m01: Any, m02: Any, m10: Any, m11: Any, m12: 
 def rodrigues_entries(sa: Any, cb: Any, ca: Any, w0: Any, w1: Any,
                       w2: Any) -> tuple[Any, ...]:
     """The 9 entries (row major) of cos α I + sinc α ω̃ + cosc α ω ωᵀ (from sa, cb, ca)."""
+    # Written with augmented assignments on fresh temporaries: in place on arrays (the numpy
+    # batch path allocates no more than it must), plain rebinding on floats; same arithmetic.
     bw0, bw1, bw2 = cb * w0, cb * w1, cb * w2
     aw0, aw1, aw2 = sa * w0, sa * w1, sa * w2
     t01, t02, t12 = bw0 * w1, bw0 * w2, bw1 * w2
-    return (bw0 * w0 + ca, t01 - aw2, t02 + aw1,
-            t01 + aw2, bw1 * w1 + ca, t12 - aw0,
-            t02 - aw1, t12 + aw0, bw2 * w2 + ca)
+    q01, q02, q12 = t01 - aw2, t02 + aw1, t12 - aw0
+    t01 += aw2
+    t02 -= aw1
+    t12 += aw0
+    bw0 *= w0
+    bw0 += ca
+    bw1 *= w1
+    bw1 += ca
+    bw2 *= w2
+    bw2 += ca
+    return (bw0, q01, q02,
+            t01, bw1, q12,
+            t02, t12, bw2)
 
 
 def series_cross_terms(b: Any, c: Any, w0: Any, w1: Any, w2: Any, v0: Any, v1: Any,
@@ -742,7 +754,20 @@ def series_cross_terms(b: Any, c: Any, w0: Any, w1: Any, w2: Any, v0: Any, v1: A
     y0 = w1 * x2 - w2 * x1
     y1 = w2 * x0 - w0 * x2
     y2 = w0 * x1 - w1 * x0
-    return v0 + (x0 * b + y0 * c), v1 + (x1 * b + y1 * c), v2 + (x2 * b + y2 * c)
+    # v + (b x + c y), in place on the fresh temporaries x, y (see rodrigues_entries)
+    x0 *= b
+    y0 *= c
+    x0 += y0
+    x0 += v0
+    x1 *= b
+    y1 *= c
+    x1 += y1
+    x1 += v1
+    x2 *= b
+    y2 *= c
+    x2 += y2
+    x2 += v2
+    return x0, x1, x2
 
 
 def pick_scalar(k0: Any, a: Any, k1: Any, b: Any, c: Any) -> Any:
