@@ -7,8 +7,10 @@ Usage::
 
 Rows (results checked against pytransform3d before timing):
 
-- static lookup, 10 edges: ``g.get("f0", "f10")`` (cached after the first call; the uncached
-  row clears the cache each call) | ``tm.get_transform("f10", "f0")``
+- static lookup, 10 edges: ``g.get("f0", "f10")`` (its result is kept after the first call;
+  one row drops the result each call, keeping the path as TransformManager keeps its
+  shortest paths; one row drops both, the first lookup after a change of the graph) |
+  ``tm.get_transform("f10", "f0")``
 - time-series lookup per sample: one frame with a 100-sample time series behind 3 static
   edges, ``g.get(a, b, times=t)`` for M samples in one call, divided by M |
   ``ttm.get_transform_at_time(b, a, t)`` per sample (ScLERP in both)
@@ -23,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import best_time, environment, table
+from _timing import best_time, environment, interleaved, table
 
 import dualkin as dk
 
@@ -47,18 +49,26 @@ def main(argv: list[str] | None = None) -> None:
     assert np.allclose(g.get("f0", "f10").as_matrix(), tm.get_transform("f10", "f0"),
                        atol=1e-12)
 
-    def uncached() -> None:
+    def uncached() -> None:  # the result is not kept, the path is (as TransformManager's)
         g._cache.clear()
         g.get("f0", "f10")
 
+    def first() -> None:  # nothing kept: the first lookup after the graph changed
+        g._cache.clear()
+        g._routes.clear()
+        g.get("f0", "f10")
+
     rows = []
-    t_ours = best_time(lambda: g.get("f0", "f10"), repeats)
-    t_unc = best_time(uncached, repeats)
-    t_tm = best_time(lambda: tm.get_transform("f10", "f0"), repeats)
+    best = interleaved({"cached": lambda: g.get("f0", "f10"), "uncached": uncached,
+                        "first": first, "tm": lambda: tm.get_transform("f10", "f0")},
+                       rounds=repeats)
+    t_ours, t_unc, t_first, t_tm = (best[k] for k in ("cached", "uncached", "first", "tm"))
     rows.append(["static lookup, 10 edges (cached)", f"{t_ours * 1e6:.2f}", f"{t_tm * 1e6:.1f}",
                  f"{t_ours / t_tm:.3f}"])
-    rows.append(["static lookup, 10 edges (first)", f"{t_unc * 1e6:.1f}", f"{t_tm * 1e6:.1f}",
-                 f"{t_unc / t_tm:.3f}"])
+    rows.append(["static lookup, 10 edges (result not kept, path known)",
+                 f"{t_unc * 1e6:.1f}", f"{t_tm * 1e6:.1f}", f"{t_unc / t_tm:.3f}"])
+    rows.append(["static lookup, 10 edges (first after a change: path search too)",
+                 f"{t_first * 1e6:.1f}", f"{t_tm * 1e6:.1f}", f"{t_first / t_tm:.3f}"])
 
     # a time series behind three static edges
     xi = dk.DualVector([0.1, -0.4, 1.0], [0.3, 0.2, -0.5])

@@ -169,3 +169,21 @@ def test_the_guide_runs():
     res = doctest.testfile(str(guide), module_relative=False,
                            optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
     assert res.attempted >= 4 and res.failed == 0
+
+
+def test_replacing_an_edge_renews_every_lookup_through_it():
+    rng = np.random.default_rng(7)
+    A, B, C, D = (dk.Displacement.random(rng) for _ in range(4))
+    g = dk.FrameGraph()
+    g.add("a", "b", A)
+    g.add("b", "c", B)
+    assert g.get("a", "c").allclose(A @ B, atol=1e-14)
+    assert g.get("c", "a").allclose((A @ B).inv(), atol=1e-14)
+    g.add("b", "c", C)  # replaced: the kept path and result must not be reused
+    assert g.get("a", "c").allclose(A @ C, atol=1e-14)
+    g.add("c", "b", D)  # replaced by the edge the other way round
+    assert g.get("a", "c").allclose(A @ D.inv(), atol=1e-14)
+    assert g.get("c", "a").allclose(D @ A.inv(), atol=1e-14)
+    g.add("c", "b", (np.array([0.0, 1.0]), dk.Displacement.random(rng, (2,))))
+    with pytest.raises(FrameGraphError, match="time series"):
+        g.get("a", "c")  # a static result must not survive an edge turned time series

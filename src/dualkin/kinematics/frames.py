@@ -11,6 +11,7 @@ perturbation, which is propagated along the path with
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections import deque
 from collections.abc import Hashable, Iterator
@@ -117,6 +118,10 @@ class FrameGraph:
         self._edges: dict[tuple[Hashable, Hashable], _Edge] = {}
         self._adj: dict[Hashable, dict[Hashable, tuple[Hashable, Hashable]]] = {}
         self._cache: dict[tuple[Hashable, Hashable], Displacement] = {}
+        # (a, b) -> (path, the 4×4 matrices along it, or None when an edge is not one static
+        # pose); cleared with the results whenever the graph changes
+        self._routes: dict[tuple[Hashable, Hashable],
+                           tuple[list[Hashable], list[np.ndarray] | None]] = {}
 
     # ---------------------------------------------------------------- building
     def add(self, parent: Hashable, child: Hashable, pose: Any, *, covariance: Any = None,
@@ -194,6 +199,7 @@ class FrameGraph:
         self._adj.setdefault(parent, {})[child] = key
         self._adj.setdefault(child, {})[parent] = key
         self._cache.clear()
+        self._routes.clear()
 
     def add_chain(self, base: Hashable, robot: Any, q: Any, *, times: Any = None,
                   kind: Literal["linear", "cubic"] = "linear") -> None:
@@ -304,22 +310,34 @@ class FrameGraph:
             raise FrameGraphError(f"frames {a!r} and {b!r} are not connected")
         return p
 
-    def _static_product(self, p: list[Hashable]) -> Displacement | None:
-        """The product along a path of static edges as plain (Q, ρ) arithmetic; None if
-        an edge is a time series."""
-        mats = []
+    def _route(self, a: Hashable, b: Hashable
+               ) -> tuple[list[Hashable], list[np.ndarray] | None]:
+        """The path from a to b and its edges' 4×4 matrices (None unless every edge is a
+        single static pose), found once per state of the graph."""
+        key = (a, b)
+        hit = self._routes.get(key)
+        if hit is not None:
+            return hit
+        p = self.path(a, b)
+        mats: list[np.ndarray] | None = []
         for u, w in itertools.pairwise(p):
             ekey = self._adj[u][w]
             m = self._edges[ekey].mats
             if m is None:
+                mats = None
                 break
-            mats.append(m[0] if ekey == (u, w) else m[1])
-        else:
+            mats.append(m[0] if ekey == (u, w) else m[1])  # type: ignore[union-attr]
+        self._routes[key] = (p, mats)
+        return p, mats
+
+    def _static_product(self, p: list[Hashable], mats: list[np.ndarray] | None
+                        ) -> Displacement | None:
+        """The product along a path of static edges as plain (Q, ρ) arithmetic; None if
+        an edge is a time series."""
+        if mats is not None:
             if not mats:
                 return Displacement.identity()
-            M = mats[0]
-            for m2 in mats[1:]:
-                M = M @ m2
+            M = functools.reduce(np.dot, mats)  # 2-D dot: the cheapest small product
             return Displacement._new(M[:3, :3].copy(), M[:3, 3].copy())
         Q: np.ndarray | None = None
         rho: np.ndarray | None = None
@@ -377,9 +395,9 @@ class FrameGraph:
             hit = self._cache.get(key)
             if hit is not None:
                 return hit
-        p = self.path(a, b)
+        p, mats = self._route(a, b)
         if t is None and not covariance:
-            fast = self._static_product(p)
+            fast = self._static_product(p, mats)
             if fast is not None:
                 self._cache[key] = fast
                 return fast
