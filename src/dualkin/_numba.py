@@ -23,33 +23,36 @@ import numpy as np
 
 from . import _kernels as K
 
-__all__ = ["apply", "compiled", "compose", "exp", "fit_points", "inverse", "log"]
+__all__ = ["apply", "compile_functions", "compiled", "compose", "exp", "fit_points", "inverse",
+           "log"]
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 _jit_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 
 
-def _compile(names: tuple[str, ...]) -> dict[str, Any]:
-    """numba.njit of the functions ``names`` of :mod:`dualkin._kernels`, as they are written.
+def compile_functions(module: types.ModuleType, names: tuple[str, ...]) -> dict[str, Any]:
+    """numba.njit of the functions ``names`` of ``module``, as they are written.
 
     Each is compiled from its own code with a copy of the module's globals in which
-    every function named here is replaced by its compiled version (and
-    ``pick_where``, the selection on whole arrays, by ``pick_scalar``), so that the
-    per-pose functions (which call the formula functions) compile as one.
+    every function named here is replaced by its compiled version (and, for
+    :mod:`dualkin._kernels`, ``pick_where``, the selection on whole arrays, by
+    ``pick_scalar``), so that the per-pose functions (which call the formula functions)
+    compile as one.
     """
-    scope = dict(vars(K))
+    scope = dict(vars(module))
     out = {}
     for name in names:
-        f = getattr(K, name)
+        f = getattr(module, name)
         g = types.FunctionType(f.__code__, scope, name, f.__defaults__, f.__closure__)
         g.__qualname__ = f.__qualname__
         g.__module__ = f.__module__
         out[name] = scope[name] = _jit_inline(g)
-    scope["pick_where"] = out["pick_scalar"]  # the selection of one pose
+    if "pick_scalar" in out:
+        scope["pick_where"] = out["pick_scalar"]  # the selection of one pose
     return out
 
 
-_C = _compile((
+_C = compile_functions(K, (
     "half_angle", "exp_cos", "exp_factors", "sinc_series", "cosc_series", "sinc3_series",
     "log_half_cot_pos",
     "log_half_cot_neg", "log_coeff_from_half_cot", "log_coeff_series", "pick_scalar",

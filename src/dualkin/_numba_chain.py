@@ -29,37 +29,168 @@ _NEAR_PI_COS = K.NEAR_PI_COS
 _PI_NOISE = K.PI_NOISE
 
 
-_forward: Any = _jit(CK.forward_one)
-_columns: Any = _jit(CK.columns_one)
+_CK = _numba.compile_functions(CK, (
+    "joint_sc", "joint_rotation", "row_times", "mat_vec", "forward_one", "joint_column",
+    "columns_one"))
+_forward: Any = _CK["forward_one"]
+_columns: Any = _CK["columns_one"]
+_joint_sc: Any = _CK["joint_sc"]
+_joint_rotation: Any = _CK["joint_rotation"]
+_row_times: Any = _CK["row_times"]
+_mat_vec: Any = _CK["mat_vec"]
+_joint_column: Any = _CK["joint_column"]
+
+#: Configurations per block of the batch kernels: the block's work rows (~25 kB with the
+#: Jacobian's joint axes and origins of a 7-joint arm) stay in the L1/L2 caches, and every
+#: step of forward_one becomes a loop over the block that the compiler vectorises.
+_L = 64
+
+
+@_jit
+def _forward_block(q: Any, i0: int, nb: int, P: Any, Xp: Any, Xa: Any, rev: Any, src: Any,
+                   mult: Any, off: Any, a: Any, pp: Any, s: Any, c1: Any, th: Any, w: Any,
+                   W: Any, PJ: Any) -> None:
+    """forward_one for the configurations i0 … i0 + nb − 1 at once, batch last: the running
+    rotation a (9, L) and origin pp (3, L); W, PJ (m, 3, L) written when W has m rows."""
+    m = P.shape[0]
+    want = W.shape[0] == m
+    for k in range(nb):
+        a[0, k], a[1, k], a[2, k] = 1.0, 0.0, 0.0
+        a[3, k], a[4, k], a[5, k] = 0.0, 1.0, 0.0
+        a[6, k], a[7, k], a[8, k] = 0.0, 0.0, 1.0
+        pp[0, k], pp[1, k], pp[2, k] = 0.0, 0.0, 0.0
+    for j in range(m):
+        x0, x1, x2 = Xp[j, 0], Xp[j, 1], Xp[j, 2]
+        for k in range(nb):
+            d0, d1, d2 = _mat_vec(a[0, k], a[1, k], a[2, k], a[3, k], a[4, k], a[5, k],
+                                  a[6, k], a[7, k], a[8, k], x0, x1, x2)
+            pp[0, k] += d0
+            pp[1, k] += d1
+            pp[2, k] += d2
+        mj, oj, sj = mult[j], off[j], src[j]
+        for k in range(nb):
+            th[k] = mj * q[i0 + k, sj] + oj
+        if want or not rev[j]:
+            e0, e1, e2 = Xa[j, 0], Xa[j, 1], Xa[j, 2]
+            for k in range(nb):
+                w[0, k], w[1, k], w[2, k] = _mat_vec(a[0, k], a[1, k], a[2, k], a[3, k],
+                                                     a[4, k], a[5, k], a[6, k], a[7, k],
+                                                     a[8, k], e0, e1, e2)
+        if rev[j]:
+            for k in range(nb):
+                s[k], c1[k] = _joint_sc(th[k])
+        else:
+            for k in range(nb):
+                s[k] = 0.0
+                c1[k] = 0.0
+                pp[0, k] += th[k] * w[0, k]
+                pp[1, k] += th[k] * w[1, k]
+                pp[2, k] += th[k] * w[2, k]
+        Pj = P[j]  # as a tuple: the compiler keeps the constants in registers over the loop
+        Pt = (Pj[0], Pj[1], Pj[2], Pj[3], Pj[4], Pj[5], Pj[6], Pj[7], Pj[8], Pj[9], Pj[10],
+              Pj[11], Pj[12], Pj[13], Pj[14], Pj[15], Pj[16], Pj[17], Pj[18], Pj[19], Pj[20],
+              Pj[21], Pj[22], Pj[23], Pj[24], Pj[25], Pj[26])
+        for k in range(nb):
+            m00, m01, m02, m10, m11, m12, m20, m21, m22 = _joint_rotation(s[k], c1[k], Pt)
+            a[0, k], a[1, k], a[2, k] = _row_times(a[0, k], a[1, k], a[2, k], m00, m01, m02,
+                                                   m10, m11, m12, m20, m21, m22)
+            a[3, k], a[4, k], a[5, k] = _row_times(a[3, k], a[4, k], a[5, k], m00, m01, m02,
+                                                   m10, m11, m12, m20, m21, m22)
+            a[6, k], a[7, k], a[8, k] = _row_times(a[6, k], a[7, k], a[8, k], m00, m01, m02,
+                                                   m10, m11, m12, m20, m21, m22)
+        if want:
+            for c in range(3):
+                for k in range(nb):
+                    W[j, c, k] = w[c, k]
+                    PJ[j, c, k] = pp[c, k]
+
+
+@_jit
+def _tip_block(i0: int, nb: int, a: Any, pp: Any, tipQ: Any, tipp: Any, Q: Any,
+               p: Any) -> None:
+    """Q[i0 + k], p[i0 + k] of the tip from the block's last frame, as forward_one ends."""
+    x0, x1, x2 = tipp[0], tipp[1], tipp[2]
+    t00, t01, t02 = tipQ[0, 0], tipQ[0, 1], tipQ[0, 2]
+    t10, t11, t12 = tipQ[1, 0], tipQ[1, 1], tipQ[1, 2]
+    t20, t21, t22 = tipQ[2, 0], tipQ[2, 1], tipQ[2, 2]
+    for k in range(nb):
+        i = i0 + k
+        d0, d1, d2 = _mat_vec(a[0, k], a[1, k], a[2, k], a[3, k], a[4, k], a[5, k], a[6, k],
+                              a[7, k], a[8, k], x0, x1, x2)
+        p[i, 0] = pp[0, k] + d0
+        p[i, 1] = pp[1, k] + d1
+        p[i, 2] = pp[2, k] + d2
+        Q[i, 0, 0], Q[i, 0, 1], Q[i, 0, 2] = _row_times(a[0, k], a[1, k], a[2, k], t00, t01,
+                                                        t02, t10, t11, t12, t20, t21, t22)
+        Q[i, 1, 0], Q[i, 1, 1], Q[i, 1, 2] = _row_times(a[3, k], a[4, k], a[5, k], t00, t01,
+                                                        t02, t10, t11, t12, t20, t21, t22)
+        Q[i, 2, 0], Q[i, 2, 1], Q[i, 2, 2] = _row_times(a[6, k], a[7, k], a[8, k], t00, t01,
+                                                        t02, t10, t11, t12, t20, t21, t22)
 
 
 @_jit
 def _fk_batch(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mult: Any,
               off: Any, tipQ: Any, tipp: Any, Q: Any, p: Any) -> None:
-    W = np.empty((0, 3))
-    for i in range(q.shape[0]):
-        _forward(q[i], P, XQ, Xp, Xa, rev, src, mult, off, tipQ, tipp, Q[i], p[i], W, W)
+    a = np.empty((9, _L))
+    pp = np.empty((3, _L))
+    s = np.empty(_L)
+    c1 = np.empty(_L)
+    th = np.empty(_L)
+    w = np.empty((3, _L))
+    W = np.empty((0, 3, _L))
+    for i0 in range(0, q.shape[0], _L):
+        nb = min(_L, q.shape[0] - i0)
+        _forward_block(q, i0, nb, P, Xp, Xa, rev, src, mult, off, a, pp, s, c1, th, w, W, W)
+        _tip_block(i0, nb, a, pp, tipQ, tipp, Q, p)
 
 
 @_jit
 def _jac_batch(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mult: Any,
                off: Any, tipQ: Any, tipp: Any, frame: int, Jw: Any, Jv: Any) -> None:
     m = P.shape[0]
-    W = np.empty((m, 3))
-    PJ = np.empty((m, 3))
-    Q = np.empty((3, 3))
-    p = np.empty(3)
-    for i in range(q.shape[0]):
-        _forward(q[i], P, XQ, Xp, Xa, rev, src, mult, off, tipQ, tipp, Q, p, W, PJ)
-        _columns(W, PJ, rev, src, mult, Q, p, frame, Jw[i], Jv[i])
+    n = Jw.shape[1]
+    a = np.empty((9, _L))
+    pp = np.empty((3, _L))
+    s = np.empty(_L)
+    c1 = np.empty(_L)
+    th = np.empty(_L)
+    w = np.empty((3, _L))
+    W = np.empty((m, 3, _L))
+    PJ = np.empty((m, 3, _L))
+    Qb = np.empty((_L, 3, 3))
+    pb = np.empty((_L, 3))
+    for i0 in range(0, q.shape[0], _L):
+        nb = min(_L, q.shape[0] - i0)
+        _forward_block(q, i0, nb, P, Xp, Xa, rev, src, mult, off, a, pp, s, c1, th, w, W, PJ)
+        _tip_block(0, nb, a, pp, tipQ, tipp, Qb, pb)
+        for k in range(nb):  # columns_one, joint after joint
+            for i in range(n):
+                for c in range(3):
+                    Jw[i0 + k, i, c] = 0.0
+                    Jv[i0 + k, i, c] = 0.0
+        for j in range(m):
+            kk, f, rj = src[j], mult[j], rev[j]
+            for k in range(nb):
+                w0, w1, w2, v0, v1, v2 = _joint_column(
+                    W[j, 0, k], W[j, 1, k], W[j, 2, k], PJ[j, 0, k], PJ[j, 1, k], PJ[j, 2, k],
+                    pb[k, 0], pb[k, 1], pb[k, 2], rj, frame, Qb[k, 0, 0], Qb[k, 0, 1],
+                    Qb[k, 0, 2], Qb[k, 1, 0], Qb[k, 1, 1], Qb[k, 1, 2], Qb[k, 2, 0],
+                    Qb[k, 2, 1], Qb[k, 2, 2])
+                i = i0 + k
+                Jw[i, kk, 0] += f * w0
+                Jw[i, kk, 1] += f * w1
+                Jw[i, kk, 2] += f * w2
+                Jv[i, kk, 0] += f * v0
+                Jv[i, kk, 1] += f * v1
+                Jv[i, kk, 2] += f * v2
 
 
 def _args(chain: Any) -> tuple[Any, ...]:
     a = chain._cache.get("numba")
     if a is None:
         a = tuple(np.ascontiguousarray(x) for x in (
-            chain._P, chain._XQ, chain._Xp, chain._Xa, chain._rev, chain._src, chain._mult,
-            chain._off, chain._tipQ, chain._tipp))
+            chain._P.reshape(len(chain._P), 27), chain._XQ, chain._Xp, chain._Xa, chain._rev,
+            chain._src, chain._mult, chain._off, chain._tipQ, chain._tipp))
         chain._cache["numba"] = a
     return a
 

@@ -46,6 +46,37 @@ def test_kernels_equal_numpy(k, rng, batch_shape):
         np.testing.assert_allclose(b.as_array(), a.as_array(), rtol=0, atol=1e-14)
 
 
+@pytest.mark.parametrize("size", [0, 1, 63, 64, 65, 129, 300])
+def test_batch_kernels_across_block_edges_equal_the_one_configuration_kernel(size, rng):
+    """The batch kernels run blocks of configurations; every size around a block edge gives
+    the per-configuration formula's bits (the numpy path's few-configuration route)."""
+    from dualkin.kinematics import chain_fk
+
+    for chain in _chains():
+        q = random_q(chain, rng, (size,))
+        want_Q = np.empty((size, 3, 3))
+        want_p = np.empty((size, 3))
+        want_J = {}
+        for i in range(size):  # the plain-Python per-configuration formula
+            Q, p = chain_fk.small_batch(chain, q[i:i + 1], None)
+            want_Q[i], want_p[i] = Q[0], p[0]
+        for f in ("spatial", "body", "hybrid"):
+            cols = [chain_fk.small_batch(chain, q[i:i + 1], f) for i in range(size)]
+            want_J[f] = (np.array([c[0][0] for c in cols]).reshape(size, chain.dof, 3),
+                         np.array([c[1][0] for c in cols]).reshape(size, chain.dof, 3))
+        dk.set_backend("numba")
+        try:
+            T = chain.fk(q)
+            J = {f: chain.jacobian(q, f) for f in want_J}
+        finally:
+            dk.set_backend("numpy")
+        np.testing.assert_array_equal(T.rotation, want_Q)
+        np.testing.assert_array_equal(T.translation, want_p)
+        for f, (w, v) in want_J.items():
+            np.testing.assert_array_equal(J[f].real, w, err_msg=f)
+            np.testing.assert_array_equal(J[f].dual, v, err_msg=f)
+
+
 def test_numba_ik_solves_and_keeps_limits(rng, numba_backend):
     chain = dk.Chain.from_urdf(robot_path(ROBOTS[0][0]), base="panda_link0", tip="panda_hand_tcp")
     target = chain.fk(random_q(chain, rng, (200,)))

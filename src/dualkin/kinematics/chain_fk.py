@@ -62,13 +62,6 @@ def _mm(Q: np.ndarray, M: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
     out += tmp
 
 
-def _half_angle(th: Any, tan: Any) -> tuple[Any, Any]:
-    """(sin θ, 1 − cos θ) from t = tan(θ/2): one transcendental call, no cancellation."""
-    t = tan(0.5 * th)
-    s = t * (2.0 / (1.0 + t * t))
-    return s, t * s
-
-
 def forward(chain: Any, q2: np.ndarray, *, joints: bool = False, links: bool = False,
             offsets: bool = True) -> tuple[Any, ...]:
     """(W, PJ, Q, p[, LQ, LP]) of a flat batch q2 (B, dof), batch axis last.
@@ -86,7 +79,7 @@ def forward(chain: Any, q2: np.ndarray, *, joints: bool = False, links: bool = F
     th *= chain._mult[:, None]
     if offsets:
         th += chain._off[:, None]
-    # (sin θ, 1 − cos θ) as _half_angle (and forward_one) compute them, in place
+    # (sin θ, 1 − cos θ) as joint_sc of _chain_kernels computes them, in place
     np.multiply(th, 0.5, out=t)
     np.tan(t, out=t)
     np.multiply(t, t, out=s)
@@ -195,9 +188,9 @@ def columns(chain: Any, q2: np.ndarray, frame: str) -> tuple[np.ndarray, ...]:
 def _lists(chain: Any) -> tuple[Any, ...]:
     a = chain._cache.get("lists")
     if a is None:
-        a = tuple(x.tolist() for x in (chain._P, chain._XQ, chain._Xp, chain._Xa, chain._rev,
-                                        chain._src, chain._mult, chain._off, chain._tipQ,
-                                        chain._tipp))
+        a = tuple(x.tolist() for x in (chain._P.reshape(len(chain._P), 27), chain._XQ,
+                                        chain._Xp, chain._Xa, chain._rev, chain._src,
+                                        chain._mult, chain._off, chain._tipQ, chain._tipp))
         chain._cache["lists"] = a
     return a
 
