@@ -89,11 +89,11 @@ def main() -> None:
     rtb_q = np.clip(q, robot.qlim[0], robot.qlim[1])
     x0 = qp[0]
 
-    def dk_call(backend: str, fn: Any) -> Any:
-        def run() -> None:
-            dk.set_backend(backend)
-            fn()
-        return run
+    backend_of: dict[str, str] = {}  # the backend each dualkin contender runs with
+
+    def dk_call(backend: str, key: str, fn: Any) -> Any:
+        backend_of[key] = backend
+        return fn
 
     contenders: dict[str, Any] = {
         "pin_fk": pin_fk, "pin_frames": pin_frames, "pin_jac": pin_jac,
@@ -109,14 +109,17 @@ def main() -> None:
         chain.jacobian(q[:10], "hybrid")
         chain.fk(q[0])
         chain.jacobian(q[0], "hybrid")
-        contenders[f"{backend}_fk"] = dk_call(backend, lambda: chain.fk(q))
-        contenders[f"{backend}_jac"] = dk_call(backend, lambda: chain.jacobian(q, "hybrid"))
-        contenders[f"{backend}_one"] = dk_call(backend, lambda: chain.fk(q[0]))
-        contenders[f"{backend}_one_jac"] = dk_call(backend, lambda: chain.jacobian(q[0],
-                                                                                  "hybrid"))
+        q0 = q[0].copy()  # one configuration, as Pinocchio's x0
+        for key, fn in ((f"{backend}_fk", lambda: chain.fk(q)),
+                        (f"{backend}_jac", lambda: chain.jacobian(q, "hybrid")),
+                        (f"{backend}_one", lambda q0=q0: chain.fk(q0)),
+                        (f"{backend}_one_jac", lambda q0=q0: chain.jacobian(q0, "hybrid"))):
+            contenders[key] = dk_call(backend, key, fn)
     best = {k: np.inf for k in contenders}
     for _ in range(rep):  # interleaved rounds: the machine's load hits every contender alike
         for k, fn in contenders.items():
+            if k in backend_of:  # set once per timing, not inside the timed calls
+                dk.set_backend(backend_of[k])  # type: ignore[arg-type]
             best[k] = min(best[k], best_time(fn, 1, min_time=0.05))
     per = {k: v / (args.n if not k.endswith(("one", "one_jac")) else 1) for k, v in best.items()}
     t_pin_fk, t_pin_jac, t_rtb_fk = per["pin_fk"], per["pin_jac"], per["rtb_fk"]

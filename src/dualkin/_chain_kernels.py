@@ -56,8 +56,8 @@ def mat_vec(a00: float, a01: float, a02: float, a10: float, a11: float, a12: flo
             a20 * x0 + a21 * x1 + a22 * x2)
 
 
-def forward_one(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mult: Any,
-                off: Any, tipQ: Any, tipp: Any, Q: Any, p: Any, W: Any, PJ: Any) -> None:
+def forward_one(q: Any, P: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mult: Any, off: Any,
+                tipQ: Any, tipp: Any, Q: Any, p: Any, W: Any, PJ: Any) -> None:
     """FK of one configuration: Q (3, 3), p (3,) of the tip; W, PJ (m, 3) the joint axes and
     frame origins (written when W has m rows).  The rotation lives in nine scalars."""
     m = len(P)

@@ -24,6 +24,7 @@ from . import _numba
 __all__ = ["fk", "ik", "jacobian"]
 
 _jit: Any = numba.njit(cache=True, error_model="numpy", nogil=True)
+_jit_inline: Any = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 _near_pi_omega: Any = _numba.compiled("near_pi_omega")  # _kernels' formula, compiled once
 _NEAR_PI_COS = K.NEAR_PI_COS
 _PI_NOISE = K.PI_NOISE
@@ -44,6 +45,9 @@ _joint_column: Any = _CK["joint_column"]
 #: Jacobian's joint axes and origins of a 7-joint arm) stay in the L1/L2 caches, and every
 #: step of forward_one becomes a loop over the block that the compiler vectorises.
 _L = 64
+#: Below this many configurations the batch kernels run forward_one per configuration (the
+#: blocks' vector loops cost more to set up than one configuration's arithmetic).
+_FEW = 8
 
 
 @_jit
@@ -128,9 +132,22 @@ def _tip_block(i0: int, nb: int, a: Any, pp: Any, tipQ: Any, tipp: Any, Q: Any,
                                                         t02, t10, t11, t12, t20, t21, t22)
 
 
+@_jit_inline
+def _unpack(F: Any, I: Any, T: Any) -> tuple[Any, ...]:
+    """The chain's constants (P, Xp, Xa, rev, src, mult, off, tipQ, tipp) from the packed
+    arrays of :func:`_args` (views: nothing is copied)."""
+    return (F[:, 0:27], F[:, 27:30], F[:, 30:33], I[1], I[0], F[:, 33], F[:, 34], T[0:3],
+            T[3])
+
+
 @_jit
-def _fk_batch(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mult: Any,
-              off: Any, tipQ: Any, tipp: Any, Q: Any, p: Any) -> None:
+def _fk_batch(q: Any, F: Any, I: Any, T: Any, Q: Any, p: Any) -> None:
+    P, Xp, Xa, rev, src, mult, off, tipQ, tipp = _unpack(F, I, T)
+    if q.shape[0] < _FEW:  # forward_one itself: no block set-up for a few configurations
+        W0 = np.empty((0, 3))
+        for i in range(q.shape[0]):
+            _forward(q[i], P, Xp, Xa, rev, src, mult, off, tipQ, tipp, Q[i], p[i], W0, W0)
+        return
     a = np.empty((9, _L))
     pp = np.empty((3, _L))
     s = np.empty(_L)
@@ -145,10 +162,19 @@ def _fk_batch(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mul
 
 
 @_jit
-def _jac_batch(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mult: Any,
-               off: Any, tipQ: Any, tipp: Any, frame: int, Jw: Any, Jv: Any) -> None:
+def _jac_batch(q: Any, F: Any, I: Any, T: Any, frame: int, Jw: Any, Jv: Any) -> None:
+    P, Xp, Xa, rev, src, mult, off, tipQ, tipp = _unpack(F, I, T)
     m = P.shape[0]
     n = Jw.shape[1]
+    if q.shape[0] < _FEW:
+        W1 = np.empty((m, 3))
+        PJ1 = np.empty((m, 3))
+        Q1 = np.empty((3, 3))
+        p1 = np.empty(3)
+        for i in range(q.shape[0]):
+            _forward(q[i], P, Xp, Xa, rev, src, mult, off, tipQ, tipp, Q1, p1, W1, PJ1)
+            _columns(W1, PJ1, rev, src, mult, Q1, p1, frame, Jw[i], Jv[i])
+        return
     a = np.empty((9, _L))
     pp = np.empty((3, _L))
     s = np.empty(_L)
@@ -186,11 +212,18 @@ def _jac_batch(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mu
 
 
 def _args(chain: Any) -> tuple[Any, ...]:
+    """The chain's constants packed in three arrays (F (m, 35): the rows P, the offsets Xp,
+    the axes Xa, the mimic multipliers and offsets; I (2, m): the joint variable of each
+    joint and whether it turns; T (4, 3): the tip's rotation and origin), so that a call
+    of a kernel unboxes few arguments (each costs ~0.1 µs of a single configuration)."""
     a = chain._cache.get("numba")
     if a is None:
-        a = tuple(np.ascontiguousarray(x) for x in (
-            chain._P.reshape(len(chain._P), 27), chain._XQ, chain._Xp, chain._Xa, chain._rev,
-            chain._src, chain._mult, chain._off, chain._tipQ, chain._tipp))
+        m = len(chain._P)
+        F = np.concatenate([chain._P.reshape(m, 27), chain._Xp, chain._Xa,
+                            chain._mult[:, None], chain._off[:, None]], axis=1)
+        I = np.stack([chain._src, chain._rev]).astype(np.int64)
+        T = np.concatenate([chain._tipQ, chain._tipp[None]], axis=0)
+        a = tuple(np.ascontiguousarray(x) for x in (F, I, T))
         chain._cache["numba"] = a
     return a
 
@@ -245,11 +278,11 @@ def jacobian(chain: Any, q: np.ndarray, frame: int) -> tuple[np.ndarray, np.ndar
 
 # ------------------------------------------------------------------------- IK
 @_jit
-def _residual(q: Any, P: Any, XQ: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mult: Any,
+def _residual(q: Any, P: Any, Xp: Any, Xa: Any, rev: Any, src: Any, mult: Any,
               off: Any, tipQ: Any, tipp: Any, Qt: Any, pt: Any, Q: Any, p: Any, W: Any,
               PJ: Any, Jw: Any, Jv: Any, r: Any) -> None:
     """r (6,) = (log(Q* Qᵀ), p* − p) and the hybrid Jacobian columns at q."""
-    _forward(q, P, XQ, Xp, Xa, rev, src, mult, off, tipQ, tipp, Q, p, W, PJ)
+    _forward(q, P, Xp, Xa, rev, src, mult, off, tipQ, tipp, Q, p, W, PJ)
     _columns(W, PJ, rev, src, mult, Q, p, 2, Jw, Jv)
     e00 = Qt[0, 0] * Q[0, 0] + Qt[0, 1] * Q[0, 1] + Qt[0, 2] * Q[0, 2]
     e01 = Qt[0, 0] * Q[1, 0] + Qt[0, 1] * Q[1, 1] + Qt[0, 2] * Q[1, 2]
@@ -338,9 +371,9 @@ def _lm_step(Jw: Any, Jv: Any, r: Any, sw: Any, mu: float, held: Any, dq: Any, A
 
 @_jit
 def _ik_batch(Qt: Any, pt: Any, starts: Any, lo: Any, hi: Any, sw: Any, tol: Any,
-              max_iter: int, stall_max: int, bad: Any, P: Any, XQ: Any, Xp: Any, Xa: Any,
-              rev: Any, src: Any, mult: Any, off: Any, tipQ: Any, tipp: Any, q_out: Any,
+              max_iter: int, stall_max: int, bad: Any, F: Any, I: Any, T: Any, q_out: Any,
               it_out: Any, att_out: Any) -> None:
+    P, Xp, Xa, rev, src, mult, off, tipQ, tipp = _unpack(F, I, T)
     R1, B, n = starts.shape
     m = P.shape[0]
     W = np.empty((m, 3))
@@ -380,7 +413,7 @@ def _ik_batch(Qt: Any, pt: Any, starts: Any, lo: Any, hi: Any, sw: Any, tol: Any
             it = 0
             solved = False
             while True:
-                _residual(q, P, XQ, Xp, Xa, rev, src, mult, off, tipQ, tipp, Qt[b], pt[b], Q,
+                _residual(q, P, Xp, Xa, rev, src, mult, off, tipQ, tipp, Qt[b], pt[b], Q,
                           p, W, PJ, Jw, Jv, r)
                 cost = 0.0
                 pos = 0.0

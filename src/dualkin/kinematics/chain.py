@@ -85,6 +85,7 @@ class Chain:
     _L: tuple[np.ndarray, np.ndarray]
     _P: np.ndarray
     _cache: dict[str, Any]
+    _shape1: tuple[int]
     _mult: np.ndarray
     _off: np.ndarray
     _rev: np.ndarray
@@ -172,6 +173,7 @@ class Chain:
                 v.setflags(write=False)
             ro(self, k, v)
         ro(self, "_cache", {})
+        ro(self, "_shape1", (len(self.joint_names),))  # the shape of one configuration
 
     def __setattr__(self, name: str, value: Any) -> None:  # frozen
         raise AttributeError("Chain is immutable")
@@ -395,6 +397,8 @@ class Chain:
 
     # ---------------------------------------------------------------- internals
     def _q(self, q: Any, where: str) -> tuple[np.ndarray, tuple[int, ...]]:
+        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape1:
+            return q[None], ()  # one configuration, as it comes (the common call)
         a = q if type(q) is np.ndarray else np.asarray(q)
         if a.dtype.kind not in "fiub":
             raise TypeError(f"{where}: q must be a real array, got dtype {a.dtype}")
@@ -467,7 +471,10 @@ class Chain:
                 _, _, Qc, pc = chain_fk.forward(self, q2[i:i + C])
                 Q[i:i + C] = Qc.transpose(2, 0, 1)
                 p[i:i + C] = pc.T
-        return Displacement._new(Q.reshape(*shape, 3, 3), p.reshape(*shape, 3))
+        # fresh arrays of this call, never seen by the caller: wrapped as they are
+        if not shape:
+            return Displacement._wrap(Q[0], p[0])
+        return Displacement._wrap(Q.reshape(shape + (3, 3)), p.reshape(shape + (3,)))
 
     def _columns(self, q2: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
         """Jacobian parts (B, n, 3) ω and v in ``frame`` (flat batch)."""

@@ -188,9 +188,9 @@ def columns(chain: Any, q2: np.ndarray, frame: str) -> tuple[np.ndarray, ...]:
 def _lists(chain: Any) -> tuple[Any, ...]:
     a = chain._cache.get("lists")
     if a is None:
-        a = tuple(x.tolist() for x in (chain._P.reshape(len(chain._P), 27), chain._XQ,
-                                        chain._Xp, chain._Xa, chain._rev, chain._src,
-                                        chain._mult, chain._off, chain._tipQ, chain._tipp))
+        a = tuple(x.tolist() for x in (chain._P.reshape(len(chain._P), 27), chain._Xp,
+                                        chain._Xa, chain._rev, chain._src, chain._mult,
+                                        chain._off, chain._tipQ, chain._tipp))
         chain._cache["lists"] = a
     return a
 
@@ -216,7 +216,7 @@ def small_batch(chain: Any, q2: np.ndarray, frame: str | None) -> tuple[np.ndarr
         else:
             Jw = [[0.0] * 3 for _ in range(n)]
             Jv = [[0.0] * 3 for _ in range(n)]
-            columns_one(W, PJ, args[4], args[5], args[6], Q, p, frames[frame], Jw, Jv)
+            columns_one(W, PJ, args[3], args[4], args[5], Q, p, frames[frame], Jw, Jv)
             outs_a.append(Jw)
             outs_b.append(Jv)
     shape_a = (B, 3, 3) if frame is None else (B, n, 3)

@@ -118,12 +118,13 @@ class Displacement(DisplacementConversions, DualTensor):
         """The fast internal constructor: Q (..., 3, 3) and ρ (..., 3) of one batch shape and
         float dtype, fresh results of the kernels (not reachable by the caller), valid by
         construction — wrapped read-only as they are, with no check, view or copy."""
-        Q.flags.writeable = False
-        rho.flags.writeable = False
+        Q.setflags(write=False)  # (cheaper than assigning flags.writeable)
+        rho.setflags(write=False)
         obj = object.__new__(cls)
-        object.__setattr__(obj, "_real", Q)
-        object.__setattr__(obj, "_rho", rho)
-        object.__setattr__(obj, "_dual_cache", None)
+        _set = object.__setattr__
+        _set(obj, "_real", Q)
+        _set(obj, "_rho", rho)
+        _set(obj, "_dual_cache", None)
         return obj
 
     @property
