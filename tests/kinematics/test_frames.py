@@ -187,3 +187,80 @@ def test_replacing_an_edge_renews_every_lookup_through_it():
     g.add("c", "b", (np.array([0.0, 1.0]), dk.Displacement.random(rng, (2,))))
     with pytest.raises(FrameGraphError, match="time series"):
         g.get("a", "c")  # a static result must not survive an edge turned time series
+
+
+def test_paths_of_a_forest_built_in_any_order_equal_breadth_first_search():
+    """Trees joined in every order (each join re-roots a tree) give the one path of each pair,
+    compared with a plain breadth-first search; a refused edge or a bad pose changes nothing."""
+    from collections import deque
+
+    rng = np.random.default_rng(11)
+    names = [f"n{i}" for i in range(30)] + [None, 0, ("t", 1)]  # any hashable is a frame
+    g = dk.FrameGraph()
+    adj: dict = {}
+    order = list(rng.permutation(len(names) - 1))
+    for k in order:  # join names[k + 1] to a random earlier-joined or new frame
+        a, b = names[int(k) + 1], names[int(rng.integers(0, int(k) + 1))]
+        if a in adj and b in adj:
+            continue  # might close a cycle; the refusal is tested below
+        if rng.random() < 0.5:
+            a, b = b, a
+        g.add(a, b, dk.Displacement.random(rng))
+        adj.setdefault(a, set()).add(b)
+        adj.setdefault(b, set()).add(a)
+
+    def bfs(a, b):
+        prev = {a: a}
+        todo = deque([a])
+        while todo:
+            u = todo.popleft()
+            for w in adj[u]:
+                if w not in prev:
+                    prev[w] = u
+                    todo.append(w)
+        if b not in prev:
+            return None
+        out = [b]
+        while out[-1] != a:
+            out.append(prev[out[-1]])
+        return out[::-1]
+
+    frames = list(adj)
+    for a in frames:
+        for b in frames:
+            want = bfs(a, b)
+            if want is None:
+                with pytest.raises(FrameGraphError, match="not connected"):
+                    g.path(a, b)
+            else:
+                assert g.path(a, b) == want
+    a, b = frames[0], frames[-1]
+    if bfs(a, b) is not None and b not in adj[a]:
+        with pytest.raises(FrameGraphError, match="already connected"):
+            g.add(a, b, dk.Displacement.identity())
+    before = {(u, w): g.path(u, w) for u in frames[:5] for w in frames[:5] if bfs(u, w)}
+    edge = next((u, w) for u in frames for w in adj[u])
+    pose = g.get(*edge)
+    with pytest.raises((TypeError, ValueError)):
+        g.add(edge[1], edge[0], "not a pose")  # would replace an edge the other way round
+    np.testing.assert_array_equal(g.get(*edge).as_matrix(), pose.as_matrix())  # still there
+    assert {(u, w): g.path(u, w) for (u, w) in before} == before
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_joining_two_trees_at_inner_frames(flip):
+    rng = np.random.default_rng(12)
+    g = dk.FrameGraph()
+    T = {}
+    for a, b in [("x0", "x1"), ("x1", "x2"), ("x2", "x3"), ("y0", "y1"), ("y1", "y2")]:
+        T[(a, b)] = dk.Displacement.random(rng)
+        g.add(a, b, T[(a, b)])
+    J = dk.Displacement.random(rng)
+    if flip:
+        g.add("y1", "x2", J.inv())
+    else:
+        g.add("x2", "y1", J)
+    assert g.path("x0", "y0") == ["x0", "x1", "x2", "y1", "y0"]
+    assert g.path("y2", "x3") == ["y2", "y1", "x2", "x3"]
+    want = T[("x0", "x1")] @ T[("x1", "x2")] @ J @ T[("y0", "y1")].inv()
+    assert g.get("x0", "y0").allclose(want, atol=1e-12)

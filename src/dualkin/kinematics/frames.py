@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 import itertools
-from collections import deque
 from collections.abc import Hashable, Iterator
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -26,6 +25,10 @@ from .displacement import Displacement
 from .interpolate import ScrewInterpolator
 
 __all__ = ["FrameGraph", "FrameGraphError"]
+
+
+#: The parent of a tree's root in FrameGraph._up (a frame may be named anything, None too).
+_ROOT: Any = object()
 
 
 class FrameGraphError(DualkinError, LookupError):
@@ -122,6 +125,10 @@ class FrameGraph:
         # pose); cleared with the results whenever the graph changes
         self._routes: dict[tuple[Hashable, Hashable],
                            tuple[list[Hashable], list[np.ndarray] | None]] = {}
+        # the graph is a forest (a second path between two frames is refused): each frame's
+        # neighbour towards the root of its tree (_ROOT at a root), so that a path is two
+        # climbs to the common ancestor
+        self._up: dict[Hashable, Hashable] = {}
 
     # ---------------------------------------------------------------- building
     def add(self, parent: Hashable, child: Hashable, pose: Any, *, covariance: Any = None,
@@ -165,15 +172,13 @@ class FrameGraph:
         if parent == child:
             raise FrameGraphError(f"{where}: a frame cannot be its own parent")
         key = (parent, child)
-        if key not in self._edges and (child, parent) not in self._edges \
-                and parent in self._adj and child in self._adj \
+        joined = key not in self._edges and (child, parent) not in self._edges
+        if joined and parent in self._adj and child in self._adj \
                 and self._find(parent, child) is not None:
             raise FrameGraphError(
                 f"{where}: {parent!r} and {child!r} are already connected "
                 f"(through {' → '.join(map(repr, self.path(parent, child)))}); "
                 "a second path would let two poses disagree")
-        if (child, parent) in self._edges:
-            del self._edges[(child, parent)]
         if isinstance(pose, tuple):
             if len(pose) not in (2, 3):
                 raise TypeError(f"{where}: a time series is (times, poses) or "
@@ -195,9 +200,16 @@ class FrameGraph:
             cov = None if covariance is None else _as_cov(covariance, p.shape, where)
             mats = (p.as_matrix(), p.inv().as_matrix()) if p.shape == () else None
             edge = _Edge(parent, child, p, None, None, cov, mats)
+        # the graph changes only now that the edge is valid (a bad pose leaves it as it was)
+        self._edges.pop((child, parent), None)
         self._edges[key] = edge
         self._adj.setdefault(parent, {})[child] = key
         self._adj.setdefault(child, {})[parent] = key
+        self._up.setdefault(parent, _ROOT)
+        self._up.setdefault(child, _ROOT)
+        if joined:  # two trees become one: child's tree hangs from parent, rooted at child
+            self._reroot(child)
+            self._up[child] = parent
         self._cache.clear()
         self._routes.clear()
 
@@ -275,21 +287,34 @@ class FrameGraph:
                                   if self._adj else f"unknown frame {frame!r}: the graph is "
                                   "empty")
 
+    def _reroot(self, f: Hashable) -> None:
+        """Make f the root of its tree (reverse the links from f to the old root)."""
+        up = self._up
+        prev: Hashable = _ROOT
+        x: Hashable = f
+        while x is not _ROOT:
+            nxt = up[x]
+            up[x] = prev
+            prev, x = x, nxt
+
     def _find(self, a: Hashable, b: Hashable) -> list[Hashable] | None:
-        prev: dict[Hashable, Hashable | None] = {a: None}
-        todo = deque([a])
-        while todo:
-            u = todo.popleft()
-            if u == b:
-                out = [u]
-                while prev[out[-1]] is not None:
-                    out.append(prev[out[-1]])
-                return out[::-1]
-            for w in self._adj[u]:
-                if w not in prev:
-                    prev[w] = u
-                    todo.append(w)
-        return None
+        """The path a … b (the one path of a forest), or None if they are not connected."""
+        up = self._up
+        climb_a: list[Hashable] = []
+        at: dict[Hashable, int] = {}
+        x: Hashable = a
+        while x is not _ROOT:
+            at[x] = len(climb_a)
+            climb_a.append(x)
+            x = up[x]
+        climb_b: list[Hashable] = []
+        y: Hashable = b
+        while y not in at:
+            if y is _ROOT:
+                return None
+            climb_b.append(y)
+            y = up[y]
+        return climb_a[:at[y] + 1] + climb_b[::-1]
 
     def path(self, a: Hashable, b: Hashable) -> list[Hashable]:
         """The frames from ``a`` to ``b``, both included.
@@ -337,8 +362,9 @@ class FrameGraph:
         if mats is not None:
             if not mats:
                 return Displacement.identity()
-            M = functools.reduce(np.dot, mats)  # 2-D dot: the cheapest small product
-            return Displacement._new(M[:3, :3].copy(), M[:3, 3].copy())
+            # ndarray.dot of 2-D arrays: the cheapest call for a small product (no dispatch)
+            M = functools.reduce(np.ndarray.dot, mats)
+            return Displacement._wrap(M[:3, :3], M[:3, 3])  # views of a fresh array
         Q: np.ndarray | None = None
         rho: np.ndarray | None = None
         for u, w in itertools.pairwise(p):
