@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import dualkin as dk
 from dualkin.demo import ARM_LABELS, FOREARM_LABELS, JointDemo, simulate_joint
 from dualkin.io import MarkerData
 from dualkin.kinematics.displacement import Displacement
@@ -69,7 +70,9 @@ def test_custom_sizes() -> None:
     d = simulate_joint(n_frames=50, rate=250.0, cycles=1.0, range_deg=(0.0, 90.0), pitch=0.0)
     assert d.markers.points.shape == (50, 8, 3) and d.markers.rate == 250.0
     assert d.angles[0] == 0.0 and np.degrees(d.angles.max()) == pytest.approx(90.0, abs=0.5)
-    assert np.all(d.translations == 0.0)
+    assert np.all(d.slides == 0.0)
+    with pytest.warns(dk.errors.DualkinDeprecationWarning, match="JointDemo.slides"):
+        assert np.all(d.translations == 0.0)
 
 
 def test_deterministic_with_seed() -> None:

@@ -97,8 +97,11 @@ def test_fha_error_formula():
     # distance and slide add in quadrature
     _, pD = dk.biomech.fha_error(0.5, 4, 50.0, al, distance=100.0)
     assert_close(pD, p * np.sqrt(1 + 0.75 * 4), rtol=1e-14)
-    _, pd = dk.biomech.fha_error(0.5, 4, 50.0, al, translation=10.0)
+    _, pd = dk.biomech.fha_error(0.5, 4, 50.0, al, slide=10.0)
     assert np.all(pd > p)
+    with pytest.warns(dk.errors.DualkinDeprecationWarning, match="slide="):
+        _, old = dk.biomech.fha_error(0.5, 4, 50.0, al, translation=10.0)
+    np.testing.assert_array_equal(old, pd)
 
 
 def test_marker_spread():

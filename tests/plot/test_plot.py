@@ -12,6 +12,7 @@ from types import ModuleType
 import numpy as np
 import pytest
 
+import dualkin as dk
 from dualkin.demo import JointDemo, simulate_joint
 from dualkin.io import OutputExistsError
 
@@ -90,7 +91,7 @@ def test_figure_png(
     ax = _truth_axes(demo, rng)
     fig = helical_axes_figure(
         times=demo.times, angle=demo.angles_deg, pitch=np.full(200, demo.pitch),
-        translation=demo.translations, mean_direction=demo.axis_direction,
+        slide=demo.slides, mean_direction=demo.axis_direction,
         mean_point=demo.axis_point, title="test figure", figsize=(9.0, 5.0), dpi=80,
         directions=ax["directions"], points=ax["points"], valid=ax["valid"],
         markers=ax["markers"],
@@ -193,10 +194,13 @@ def test_timeseries_panels(mpl: ModuleType) -> None:
     pitch[11] = np.inf
     valid = np.ones(100, dtype=bool)
     valid[20:30] = False
-    axes = plot_axis_timeseries(t, 50 * t, pitch, translation=t, valid=valid)
+    axes = plot_axis_timeseries(t, 50 * t, pitch, slide=t, valid=valid)
     assert len(axes) == 3
     assert [a.get_ylabel() for a in axes] == ["rotation from the\nreference pose [deg]",
-                                              "pitch [mm/rad]", "translation [mm]"]
+                                              "pitch [mm/rad]", "slide [mm]"]
+    with pytest.warns(dk.errors.DualkinDeprecationWarning, match="slide="):
+        old = plot_axis_timeseries(t, 50 * t, pitch, translation=t, valid=valid)
+    np.testing.assert_array_equal(old[2].lines[0].get_ydata(), axes[2].lines[0].get_ydata())
     assert axes[1].get_ylim()[1] < 10.0
     # the spike is marked at the top edge, and named in the panel's legend
     assert [t.get_text() for t in axes[1].get_legend().get_texts()] == [
@@ -207,7 +211,7 @@ def test_timeseries_panels(mpl: ModuleType) -> None:
     assert legend is not None
     assert [t.get_text() for t in legend.get_texts()] == ["invalid frames"]
     assert len(plot_axis_timeseries(t, t)) == 1
-    # invalid frames are not drawn in the pitch and translation panels
+    # invalid frames are not drawn in the pitch and slide panels
     for a in axes[1:]:
         y = np.asarray(a.lines[0].get_ydata(), dtype=float)
         assert np.isnan(y[20:30]).all() and np.isfinite(y[:10]).all()

@@ -43,6 +43,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .._deprecate import warn_renamed
 from .._markers import MarkerData
 from ..kinematics.displacement import Displacement
 from ..kinematics.screw import Screw
@@ -146,15 +147,21 @@ class JointDemo:
         return np.degrees(self.angles)
 
     @property
-    def translations(self) -> np.ndarray:
+    def slides(self) -> np.ndarray:
         """True slide along the axis from full extension, ``pitch * angles`` in mm, shape (T,)."""
         return self.pitch * self.angles
+
+    @property
+    def translations(self) -> np.ndarray:
+        """Deprecated name of :attr:`slides`."""
+        warn_renamed("JointDemo.translations", "JointDemo.slides", stacklevel=2)
+        return self.slides
 
     @property
     def screw(self) -> Screw:
         """The true screws of ``relative_poses``, shape (T,): the hinge, angles, slides."""
         return Screw.from_point_direction(
-            self.axis_point, self.axis_direction, self.angles, self.translations
+            self.axis_point, self.axis_direction, self.angles, self.slides
         )
 
     def axis_in_lab(self, frame: int | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .. import _kernels as K
+from .._deprecate import warn_renamed
 from ..kinematics.displacement import Displacement
 from ..kinematics.screw import InstantaneousScrew, Screw
 from .segments import RelativePoses
@@ -59,7 +60,7 @@ def marker_spread(markers: Any) -> np.ndarray:
 
 
 def fha_error(sigma: Any, n_markers: Any, spread: Any, angle: Any, *, distance: Any = 0.0,
-              translation: Any = 0.0) -> tuple[np.ndarray, np.ndarray]:
+              slide: Any = 0.0, translation: Any = None) -> tuple[np.ndarray, np.ndarray]:
     """First-order error of a finite helical axis caused by marker noise.
 
     Parameters
@@ -76,8 +77,10 @@ def fha_error(sigma: Any, n_markers: Any, spread: Any, angle: Any, *, distance: 
         Rotation angle α of the finite displacement, radians.
     distance : array_like, optional
         Distance D from the cluster centroid to the axis (default 0).
-    translation : array_like, optional
+    slide : array_like, optional
         Slide d along the axis (default 0, a hinge).
+    translation : array_like, optional
+        Deprecated name of ``slide``.
 
     Returns
     -------
@@ -126,7 +129,10 @@ def fha_error(sigma: Any, n_markers: Any, spread: Any, angle: Any, *, distance: 
     r = np.asarray(spread, dtype=np.float64)
     a = np.asarray(angle, dtype=np.float64)
     D = np.asarray(distance, dtype=np.float64)
-    d = np.asarray(translation, dtype=np.float64)
+    if translation is not None:
+        warn_renamed("fha_error(translation=...)", "slide= (the slide along the axis)")
+        slide = translation
+    d = np.asarray(slide, dtype=np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):
         h = 2.0 * np.sin(0.5 * np.abs(a))
         base = s / (np.sqrt(m) * h)
@@ -163,7 +169,7 @@ def _errors(rel: RelativePoses | None, poses: Displacement, start: np.ndarray, e
         # (the centroid's trajectory once, then picked: no copy of the poses per axis)
         c = poses.apply(c0)[start] if moving else np.broadcast_to(c0, (K_, 3))
         D = screws.distance_to(c)
-        de, pe = fha_error(s, m, r, effective_angle, distance=D, translation=slide)
+        de, pe = fha_error(s, m, r, effective_angle, distance=D, slide=slide)
         de2 += de**2
         pe2 += pe**2
     if len(sig) == 1:

@@ -194,7 +194,7 @@ def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
     if isa:
         angle = np.degrees(axes.angular_speed)
         angle_label = "angular speed [deg/s]"
-        translation = None
+        slide = None
         reason = (f"the angular speed never reaches {np.degrees(axes.min_speed):.3g} deg/s "
                   "(min_speed)")
     else:
@@ -207,7 +207,7 @@ def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
             angle_label = "rotation within\nthe frame pair [deg]"
             reason = (f"no frame pair rotates by {np.degrees(axes.min_angle):.3g} deg "
                       "(min_angle)")
-        translation = np.asarray(axes.slide)
+        slide = np.asarray(axes.slide)
     if int(np.count_nonzero(poses.valid)) < 2:
         reason = "fewer than two frames have a pose (markers missing)"
     # each axis drawn around its point nearest the mean axis, so the bundle overlays it
@@ -228,7 +228,7 @@ def _axes_view(axes: Any, poses: Any, segment: Any, reference: Any, mean: Any,
         true_dir, true_pt = (np.asarray(v, dtype=np.float64).reshape(3) for v in true_axis)
     return {
         "times": np.asarray(axes.times), "angle": angle, "angle_label": angle_label,
-        "pitch": np.asarray(axes.pitch), "translation": translation, "valid": valid,
+        "pitch": np.asarray(axes.pitch), "slide": slide, "valid": valid,
         "gap": np.asarray(axes.gap), "directions": axes.direction, "points": points,
         "markers": _in_reference(poses, seg),
         "reference_markers": None if ref is None else _in_reference(poses, ref),

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from .._deprecate import warn_renamed
 from ._common import (
     _MAX_AXES,
     _MAX_MARKER_FRAMES,
@@ -302,7 +303,7 @@ def plot_axis_timeseries(
     angle: Any,
     pitch: Any = None,
     *,
-    translation: Any = None,
+    slide: Any = None,
     valid: Any = None,
     gap: Any = None,
     ax: Axes | Sequence[Axes] | None = None,
@@ -312,8 +313,9 @@ def plot_axis_timeseries(
     first_frame_number: int = 0,
     flagged: Any = None,
     time_label: str = "time [s]",
+    translation: Any = None,
 ) -> list[Axes]:
-    """Plot angle, pitch and translation against time on stacked panels.
+    """Plot angle, pitch and slide against time on stacked panels.
 
     Parameters
     ----------
@@ -328,17 +330,17 @@ def plot_axis_timeseries(
         of tiny rotations) would flatten the curve, the y range is the band between
         the 1st and 99th percentiles of the valid frames (padded by 15 %) and the
         points beyond it are marked by red triangles at the panel's edge.
-    translation : array_like, shape (T,), optional
+    slide : array_like, shape (T,), optional
         Slide along the axis, in ``units``; a further panel, drawn like the pitch.
     valid : array_like of bool, shape (T,), optional
         Frames flagged false are shaded grey on every panel, and left out of the
-        pitch and translation panels (the angle panel shows every frame: it is the
+        pitch and slide panels (the angle panel shows every frame: it is the
         context).
     gap : array_like of bool, shape (T,), optional
         Frames with a missing marker, marked by a red band under the angle panel's
         axis (they may still be valid: gaps are reported, never filled).
     ax : Axes or sequence of Axes, optional
-        One axes per panel (1 + pitch given + translation given), top to bottom; a
+        One axes per panel (1 + pitch given + slide given), top to bottom; a
         new figure with an Agg canvas if None.
     angle_label : str, default "rotation from the\\nreference pose [deg]"
         y label of the angle panel (the finite helical axes of mode "reference"
@@ -357,6 +359,8 @@ def plot_axis_timeseries(
         marked by a purple band along the top of the angle panel.
     time_label : str, default "time [s]"
         x label (e.g. "frame" when ``times`` are frame numbers).
+    translation : array_like, optional
+        Deprecated name of ``slide``.
 
     Returns
     -------
@@ -381,13 +385,16 @@ def plot_axis_timeseries(
     _require_matplotlib()
     from matplotlib.patches import Patch
 
+    if translation is not None:
+        warn_renamed("plot_axis_timeseries(translation=...)", "slide=")
+        slide = translation
     t = np.asarray(times, dtype=np.float64).reshape(-1)
     n = len(t)
     series: list[tuple[np.ndarray, str, str]] = []
     for values, label, name, colour in (
         (angle, angle_label, "angle", "C0"),
         (pitch, f"pitch [{units}/rad]", "pitch", "C1"),
-        (translation, f"translation [{units}]", "translation", "C2"),
+        (slide, f"slide [{units}]", "slide", "C2"),
     ):
         if values is None:
             continue
@@ -413,7 +420,7 @@ def plot_axis_timeseries(
     dt = float(np.median(np.diff(t))) if n > 1 else 1.0
     runs = _runs(~v)
     for k, (a, (y, label, colour)) in enumerate(zip(axes, series, strict=True)):
-        if k > 0:  # pitch and translation of valid frames only; the angle is the context
+        if k > 0:  # pitch and slide of valid frames only; the angle is the context
             y = np.where(v, y, np.nan)
         a.plot(t, y, color=colour, lw=1.3)
         for start, stop in runs:
@@ -465,7 +472,7 @@ def helical_axes_figure(
     points: Any,
     markers: Any = None,
     pitch: Any = None,
-    translation: Any = None,
+    slide: Any = None,
     valid: Any = None,
     gap: Any = None,
     mean_direction: Any = None,
@@ -485,13 +492,14 @@ def helical_axes_figure(
     true_direction: Any = None,
     true_point: Any = None,
     time_label: str = "time [s]",
+    translation: Any = None,
 ) -> Figure:
     """One figure: the 3D view (left) and the angle/pitch time series (right).
 
     All arguments are keyword-only; see :func:`plot_axes_3d` (``markers``,
     ``reference_markers``, ``marker_frame``, ``directions``, ``points``, ``mean_*``,
     ``true_*``, ``length``, ``valid``, ``first_frame_number``) and
-    :func:`plot_axis_timeseries` (``times``, ``angle``, ``pitch``, ``translation``,
+    :func:`plot_axis_timeseries` (``times``, ``angle``, ``pitch``, ``slide``,
     ``valid``, ``gap``, ``flagged``, ``angle_label``, ``time_label``) for their meaning
     and shapes.
 
@@ -536,7 +544,10 @@ def helical_axes_figure(
     if _no_valid_axis(directions, points, valid):
         why = "no valid axis" + (f": {no_axis_reason}" if no_axis_reason else "")
         title = f"{title}\n{why}" if title else why
-    n_panels = 1 + (pitch is not None) + (translation is not None)
+    if translation is not None:
+        warn_renamed("helical_axes_figure(translation=...)", "slide=")
+        slide = translation
+    n_panels = 1 + (pitch is not None) + (slide is not None)
     two_lines = bool(title) and "\n" in str(title)
     top = (0.86 if two_lines else 0.9) if title else 0.95
     gs = fig.add_gridspec(n_panels, 2, width_ratios=(1.2, 1.0), left=0.0, right=0.98,
@@ -552,7 +563,7 @@ def helical_axes_figure(
                  true_direction=true_direction, true_point=true_point)
     first = fig.add_subplot(gs[0, 1])
     panels = [first] + [fig.add_subplot(gs[i, 1], sharex=first) for i in range(1, n_panels)]
-    plot_axis_timeseries(times, angle, pitch, translation=translation, valid=valid, gap=gap,
+    plot_axis_timeseries(times, angle, pitch, slide=slide, valid=valid, gap=gap,
                          ax=panels, angle_label=angle_label, units=units,
                          reference_frame=marker_frame if reference_pose else None,
                          first_frame_number=first_frame_number, flagged=flagged,
@@ -597,7 +608,7 @@ def axes_figure(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
         Left: segment markers (grey paths, black dots at the reference frame),
         reference markers (orange), axes coloured by frame, mean axis (red);
         right: rotation from the reference pose (or angular speed), pitch and
-        translation of the valid frames, invalid frames shaded, gaps in red,
+        slide of the valid frames, invalid frames shaded, gaps in red,
         frames flagged by the cluster fit residual in purple.  Frames are
         numbered as in the file (:attr:`MarkerData.frame_numbers`) when
         ``segment`` is a MarkerData, by row otherwise.
@@ -612,7 +623,7 @@ def axes_figure(axes: Any, poses: Any, segment: Any, reference: Any = None, *,
     >>> fha = dk.finite_helical_axes(rel, min_angle=np.radians(10))
     >>> fig = axes_figure(fha, rel, seg, ref, mean=fha.mean())
     >>> [a.get_ylabel() for a in fig.axes[2:]]  # 3D view, colour bar, then the panels
-    ['rotation from the\\nreference pose [deg]', 'pitch [mm/rad]', 'translation [mm]']
+    ['rotation from the\\nreference pose [deg]', 'pitch [mm/rad]', 'slide [mm]']
     >>> "reference markers at frame 11" in [t.get_text() for t in fig.axes[0].get_legend().texts]
     True
     >>> [t.get_text() for t in fig.axes[2].get_legend().texts]  # the file's frame numbers

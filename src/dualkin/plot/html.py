@@ -72,8 +72,8 @@ def _html_page(view: dict[str, Any], title: str | None) -> str:
     valid = np.asarray(view["valid"], dtype=bool)
     series = [(np.asarray(view["angle"], dtype=np.float64), view["angle_label"], "#1f77b4")]
     series.append((np.where(valid, view["pitch"], np.nan), f"pitch [{units}/rad]", "#ff7f0e"))
-    if view["translation"] is not None:
-        series.append((np.where(valid, view["translation"], np.nan), f"translation [{units}]",
+    if view["slide"] is not None:
+        series.append((np.where(valid, view["slide"], np.nan), f"slide [{units}]",
                        "#2ca02c"))
     n = len(series)
     specs: list[list[dict[str, Any] | None]] = [[{"type": "scene", "rowspan": n}, {"type": "xy"}]]
