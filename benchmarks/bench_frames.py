@@ -59,16 +59,27 @@ def main(argv: list[str] | None = None) -> None:
         g.get("f0", "f10")
 
     rows = []
+    M9 = tm.get_transform("f10", "f9")
+
+    def tm_first() -> None:  # TransformManager after a change: it re-finds its paths
+        tm.add_transform("f10", "f9", M9)
+        tm.get_transform("f10", "f0")
+
     best = interleaved({"cached": lambda: g.get("f0", "f10"), "uncached": uncached,
-                        "first": first, "tm": lambda: tm.get_transform("f10", "f0")},
-                       rounds=repeats)
+                        "first": first, "tm": lambda: tm.get_transform("f10", "f0"),
+                        "tm_add": lambda: tm.add_transform("f10", "f9", M9),
+                        "tm_first": tm_first}, rounds=repeats)
     t_ours, t_unc, t_first, t_tm = (best[k] for k in ("cached", "uncached", "first", "tm"))
+    t_tm_first = best["tm_first"] - best["tm_add"]  # the lookup only, not the add
     rows.append(["static lookup, 10 edges (cached)", f"{t_ours * 1e6:.2f}", f"{t_tm * 1e6:.1f}",
                  f"{t_ours / t_tm:.3f}"])
     rows.append(["static lookup, 10 edges (result not kept, path known)",
                  f"{t_unc * 1e6:.1f}", f"{t_tm * 1e6:.1f}", f"{t_unc / t_tm:.3f}"])
     rows.append(["static lookup, 10 edges (first after a change: path search too)",
                  f"{t_first * 1e6:.1f}", f"{t_tm * 1e6:.1f}", f"{t_first / t_tm:.3f}"])
+    rows.append(["the same against TransformManager's first lookup after a change",
+                 f"{t_first * 1e6:.1f}", f"{t_tm_first * 1e6:.1f}",
+                 f"{t_first / t_tm_first:.3f}"])
 
     # a time series behind three static edges
     xi = dk.DualVector([0.1, -0.4, 1.0], [0.3, 0.2, -0.5])

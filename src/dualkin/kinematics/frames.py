@@ -15,7 +15,7 @@ import functools
 import itertools
 from collections.abc import Hashable, Iterator
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 
@@ -120,6 +120,8 @@ class FrameGraph:
     def __init__(self) -> None:
         self._edges: dict[tuple[Hashable, Hashable], _Edge] = {}
         self._adj: dict[Hashable, dict[Hashable, tuple[Hashable, Hashable]]] = {}
+        # _step[u][w]: the 4×4 of T_uw when the edge is one static pose (else None)
+        self._step: dict[Hashable, dict[Hashable, np.ndarray | None]] = {}
         self._cache: dict[tuple[Hashable, Hashable], Displacement] = {}
         # (a, b) -> (path, the 4×4 matrices along it, or None when an edge is not one static
         # pose); cleared with the results whenever the graph changes
@@ -205,6 +207,9 @@ class FrameGraph:
         self._edges[key] = edge
         self._adj.setdefault(parent, {})[child] = key
         self._adj.setdefault(child, {})[parent] = key
+        m = edge.mats
+        self._step.setdefault(parent, {})[child] = None if m is None else m[0]
+        self._step.setdefault(child, {})[parent] = None if m is None else m[1]
         self._up.setdefault(parent, _ROOT)
         self._up.setdefault(child, _ROOT)
         if joined:  # two trees become one: child's tree hangs from parent, rooted at child
@@ -344,14 +349,9 @@ class FrameGraph:
         if hit is not None:
             return hit
         p = self.path(a, b)
-        mats: list[np.ndarray] | None = []
-        for u, w in itertools.pairwise(p):
-            ekey = self._adj[u][w]
-            m = self._edges[ekey].mats
-            if m is None:
-                mats = None
-                break
-            mats.append(m[0] if ekey == (u, w) else m[1])  # type: ignore[union-attr]
+        step = self._step
+        steps = [step[u][w] for u, w in itertools.pairwise(p)]
+        mats = None if any(m is None for m in steps) else cast("list[np.ndarray]", steps)
         self._routes[key] = (p, mats)
         return p, mats
 
