@@ -606,13 +606,22 @@ def half_angle(t: Any) -> tuple[Any, Any]:
     cos are not).  For α ≤ π, t ∈ [0, 1]: sin(α/2) is accurate to a few ulp
     relative, cos(α/2) to a few ulp absolute.
     """
-    u = 1.0 + t * t
-    return 2.0 * t / u, (1.0 - t * t) / u
+    tt = t * t  # in place on fresh temporaries (see rodrigues_entries); same arithmetic
+    u = tt + 1.0
+    h = 2.0 * t
+    h /= u
+    tt *= -1.0
+    tt += 1.0  # 1 − t²
+    tt /= u
+    return h, tt
 
 
 def exp_cos(h: Any) -> Any:
     """cos α = 1 − 2 sin²(α/2) from h = sin(α/2)."""
-    return 1.0 - 2.0 * h * h
+    c = -2.0 * h  # −(2h)h + 1 = 1 − 2h·h to the bit, in place on the temporary
+    c *= h
+    c += 1.0
+    return c
 
 
 def exp_factors(alpha: Any, h: Any, k: Any) -> tuple[Any, Any, Any, Any]:
@@ -622,9 +631,18 @@ def exp_factors(alpha: Any, h: Any, k: Any) -> tuple[Any, Any, Any, Any]:
     two factors need their series below :data:`SMALL`, the last below
     :data:`SMALL_CANCEL` (where cos α alone is :func:`exp_cos`).
     """
-    s = 2.0 * h * k
+    s = 2.0 * h
+    s *= k
     r = h / alpha
-    return s / alpha, 2.0 * r * r, exp_cos(h), (alpha - s) / (alpha * alpha * alpha)
+    sa = s / alpha
+    cb = 2.0 * r
+    cb *= r
+    a3 = alpha * alpha
+    a3 *= alpha
+    s *= -1.0
+    s += alpha  # α − sin α
+    s /= a3
+    return sa, cb, exp_cos(h), s
 
 
 def log_half_cot_pos(alpha: Any, s: Any, c: Any, r: Any) -> Any:
