@@ -164,3 +164,36 @@ def test_help_says_frames_are_the_files_numbers(capsys) -> None:
     assert "--start, --stop (included) and --reference-frame are each file's frame numbers" \
         in text
     assert "last frame to use, as numbered in the file" in text
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_strict_reaches_every_trial_of_a_batch(capsys, tmp_path, workers) -> None:
+    """``dualkin batch --strict`` refuses an interrupted recording (an error row naming it),
+    also in worker processes; without it the complete frames are read, with a warning."""
+    import c3dgen as g
+
+    md = simulate_joint(n_frames=N, seed=3, cycles=1.0).markers
+    folder = tmp_path / "in"
+    folder.mkdir()
+    (folder / "cut.c3d").write_bytes(g.Spec(md.points, list(md.labels), rate=md.rate,
+                                            header_frames=N + 50, point_frames=N + 50).build())
+    write_trc(folder / "whole.trc", md)
+    out = tmp_path / "strict.csv"
+    r = _run(capsys, ["batch", folder, *SEG, "--strict", "--workers", workers, "-o", out])
+    assert r.code != 2, r.err
+    rows = _rows(out)
+    assert rows["whole.trc"]["status"] == "ok"
+    assert rows["cut.c3d"]["status"] == "error"
+    assert f"announces {N + 50} frames, only {N} are complete" in rows["cut.c3d"]["error"]
+    assert S.BatchTable.read(out).meta["options"]["strict"] is True
+    out2 = tmp_path / "lenient.csv"
+    r = _run(capsys, ["batch", folder, *SEG, "--workers", workers, "-o", out2])
+    assert r.code == 0, r.err
+    assert _rows(out2)["cut.c3d"]["status"] == "ok"
+    assert "strict" not in S.BatchTable.read(out2).meta["options"]
+    # the Python API: strict=True, and the context of strict_reading
+    t = dk.study.batch_axes(folder / "cut.c3d", "ForearmR*", "ArmR*", strict=True, workers=1)
+    assert t[0]["status"] == "error"
+    with dk.io.read.strict_reading():
+        t = dk.study.batch_axes(folder / "cut.c3d", "ForearmR*", "ArmR*", workers=1)
+    assert t[0]["status"] == "error"

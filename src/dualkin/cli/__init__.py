@@ -46,8 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-#: The subcommands that read one marker file and take ``--strict``.
-_READS_MARKERS = ("info", "axes")
+#: The subcommands that read marker files and take ``--strict`` (batch hands it to its workers).
+_READS_MARKERS = ("info", "axes", "batch")
 _STRICT = "_strict_input"
 
 

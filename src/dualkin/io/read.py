@@ -14,7 +14,7 @@ from .c3d import read_c3d
 from .trc import read_trc
 from .vicon import read_vicon_csv
 
-__all__ = ["MARKER_READERS", "read_markers", "strict_reading"]
+__all__ = ["MARKER_READERS", "read_markers", "strict_default", "strict_reading"]
 
 #: Reader of each supported (lower-case) extension; each takes ``strict=``.
 MARKER_READERS: dict[str, Callable[..., MarkerData]] = {
@@ -43,6 +43,18 @@ def strict_reading(strict: bool = True) -> Iterator[None]:
         yield
     finally:
         _STRICT.reset(token)
+
+
+def strict_default() -> bool:
+    """Whether :func:`read_markers` is strict by default here (inside :func:`strict_reading`).
+
+    Examples
+    --------
+    >>> with strict_reading():
+    ...     strict_default()
+    True
+    """
+    return _STRICT.get()
 
 
 def read_markers(path: PathLike, *, units: str | None = None,

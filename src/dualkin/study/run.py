@@ -50,6 +50,7 @@ def batch_axes(
     stop: int | None = None,
     reference_frame: int | None = None,
     extensions: Sequence[str] = KNOWN_EXTENSIONS,
+    strict: bool | None = None,
     workers: int | None = None,
     client: Any = None,
     output: PathLike | None = None,
@@ -101,6 +102,11 @@ def batch_axes(
         memory, ``reference_frame`` is a row; :meth:`MarkerData.rows_of_frames` converts.)
     extensions : sequence of str
         What directories are searched for (default ``.c3d``, ``.trc``).
+    strict : bool, optional
+        Refuse a file that holds fewer frames than it announces (an interrupted recording:
+        that trial's row is an error) instead of reading its complete frames with a
+        warning; as :func:`~dualkin.io.read_markers`.  None: as set by
+        :func:`~dualkin.io.read.strict_reading` around the call (the CLI's ``--strict``).
     workers : int, optional
         Local worker processes (default: the CPUs available); 1 runs in this process.
     client : dask.distributed.Client, optional
@@ -193,7 +199,12 @@ def batch_axes(
             raise TypeError(f"{name} must be a frame number (an integer) or None, got "
                             f"{value!r}")
     exts = tuple(e.lower() if e.startswith(".") else "." + e.lower() for e in extensions)
+    if strict is None:
+        from ..io.read import strict_default
+
+        strict = strict_default()
     opts = StudyOptions(analysis=analysis, units=units, plots=plots is not None,
+                        strict=bool(strict),
                         **{k: None if v is None else int(v) for k, v in frames.items()})
     own = [] if output is None else [Path(output), sidecar_path(Path(output))]
     trials, extras = collect_trials(inputs, manifest, patterns(segment, "segment"),

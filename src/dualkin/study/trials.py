@@ -45,6 +45,8 @@ class StudyOptions:
     reference_frame : int or None
         The file's number of the frame the poses are relative to (None: the first frame
         used).
+    strict : bool
+        Refuse a file with fewer frames than it announces (``read_markers(strict=True)``).
     """
 
     analysis: AxesOptions
@@ -53,6 +55,7 @@ class StudyOptions:
     stop: int | None
     plots: bool = False
     reference_frame: int | None = None
+    strict: bool = False
 
     def meta(self, seed: int) -> dict[str, Any]:
         """The options as stated in (and compared against by resume) the table's metadata."""
@@ -65,6 +68,7 @@ class StudyOptions:
             "sigma": a.sigma, "robust": a.robust, "bootstrap": a.bootstrap,
             "seed": int(seed), "units": self.units, "start": self.start, "stop": self.stop,
             "frame_numbering": FRAME_NUMBERING,
+            **({"strict": True} if self.strict else {}),  # (tables before it have no key)
         }
 
 
@@ -95,7 +99,7 @@ def _analyse(trial: Trial, opts: StudyOptions) -> tuple[Any, bytes | None]:
     from ..biomech.trial import analyse_axes, select_frames
     from ..io import read_markers
 
-    data = read_markers(trial.file, units=opts.units)
+    data = read_markers(trial.file, units=opts.units, strict=opts.strict)
     data, row = select_frames(data, opts.start, opts.stop, opts.reference_frame)
     res = analyse_axes(data, trial.segment, trial.reference,
                        options=replace(opts.analysis, reference_frame=row), seed=trial.seed)
