@@ -204,9 +204,12 @@ def _html_page(view: dict[str, Any], title: str | None) -> str:
         fig.update_yaxes(title_text=label.replace("\n", "<br>"), row=row, col=2)
     fig.update_xaxes(title_text=view.get("time_label", "time [s]"), row=n, col=2)
     fig.update_layout(
-        title={"text": title or "helical axes"}, template="plotly_white", height=820,
-        margin={"l": 10, "r": 10, "t": 60, "b": 90},
-        legend={"x": 0.0, "y": 1.0, "bgcolor": "rgba(255,255,255,0.7)"},
+        title={"text": title or "helical axes", "y": 0.985, "yanchor": "top"},
+        template="plotly_white", height=840,
+        margin={"l": 10, "r": 10, "t": 130, "b": 90},
+        # one row above the panels, under the title: never over the 3-D view or the curves
+        legend={"orientation": "h", "x": 0.0, "xanchor": "left", "y": 1.01,
+                "yanchor": "bottom", "bgcolor": "rgba(255,255,255,0.7)"},
         scene={"xaxis": {"title": {"text": f"x [{units}]"}, "range": [lo[0], hi[0]]},
                "yaxis": {"title": {"text": f"y [{units}]"}, "range": [lo[1], hi[1]]},
                "zaxis": {"title": {"text": f"z [{units}]"}, "range": [lo[2], hi[2]]},
