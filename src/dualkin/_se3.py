@@ -59,9 +59,13 @@ def exp(w: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(Q (N, 3, 3), ρ (N, 3)) = exp(ω + ε v) for flat ω, v (N, 3) of one dtype."""
     n = w.shape[0]
     if _small(n, w, v) and not _backend.numba_on():  # the one-pose formula, plain floats
-        e = np.array([K.se3_exp_entries(*a, *b) for a, b in zip(w.tolist(), v.tolist(),
-                                                                 strict=True)]).reshape(n, 12)
-        return e[:, :9].reshape(n, 3, 3), e[:, 9:]
+        try:
+            e = np.array([K.se3_exp_entries(*a, *b) for a, b in zip(w.tolist(), v.tolist(),
+                                                                     strict=True)]).reshape(n, 12)
+        except ValueError:  # math.tan(±inf): the whole-array path gives NaN, as for batches
+            pass
+        else:
+            return e[:, :9].reshape(n, 3, 3), e[:, 9:]
     Q = np.empty((n, 3, 3), dtype=w.dtype)
     rho = np.empty((n, 3), dtype=w.dtype)
     if _fast(n, w, v) or _small(n, w, v):

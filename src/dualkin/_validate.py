@@ -19,6 +19,8 @@ __all__ = [
     "check_core_shape",
     "freeze",
     "frozen_array",
+    "frozen_getstate",
+    "frozen_setstate",
     "raise_at_worst",
     "tolerance",
     "worst_index",
@@ -75,6 +77,69 @@ def freeze(obj: Any) -> None:
     for name, value in vars(obj).items():
         if isinstance(value, np.ndarray):
             object.__setattr__(obj, name, frozen_array(value))
+
+
+def _slot_names(cls: type) -> list[str]:
+    names: list[str] = []
+    for klass in cls.__mro__:
+        slots = klass.__dict__.get("__slots__", ())
+        for name in (slots,) if isinstance(slots, str) else slots:
+            if name not in ("__dict__", "__weakref__") and name not in names:
+                names.append(name)
+    return names
+
+
+def frozen_getstate(obj: Any, reset: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The state of a frozen object with ``__slots__`` for pickle and copy: every set
+    slot (and ``__dict__`` entry), with the fields in ``reset`` replaced (e.g. caches)."""
+    state = dict(getattr(obj, "__dict__", {}))
+    for name in _slot_names(type(obj)):
+        if hasattr(obj, name):
+            state[name] = getattr(obj, name)
+    state.update(reset or {})
+    return state
+
+
+def _read_only(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        value.setflags(write=False)  # unpickled arrays own their data
+    elif isinstance(value, (tuple, list)):
+        for v in value:
+            _read_only(v)
+    elif isinstance(value, dict):
+        for v in value.values():
+            _read_only(v)
+    return value
+
+
+def frozen_setstate(obj: Any, state: Any) -> None:
+    """Restore :func:`frozen_getstate`'s state past a frozen ``__setattr__``; arrays are
+    read-only again.
+
+    Examples
+    --------
+    >>> import copy, pickle, numpy as np, dualkin as dk
+    >>> class Frozen:
+    ...     __slots__ = ("a",)
+    ...     def __init__(self, a):
+    ...         object.__setattr__(self, "a", a)
+    ...     def __setattr__(self, name, value):
+    ...         raise AttributeError("immutable")
+    ...     __getstate__ = frozen_getstate
+    ...     __setstate__ = frozen_setstate
+    >>> b = copy.deepcopy(Frozen(np.arange(3.0)))
+    >>> b.a, b.a.flags.writeable
+    (array([0., 1., 2.]), False)
+    >>> arm = pickle.loads(pickle.dumps(dk.Chain.from_dh([[0, 0, 1, 0]])))
+    >>> arm.fk([0.0]).translation, arm.limits.flags.writeable
+    (array([1., 0., 0.]), False)
+    """
+    if isinstance(state, tuple) and len(state) == 2:  # (__dict__, slots): the default form
+        merged = {**(state[0] or {}), **(state[1] or {})}
+    else:
+        merged = dict(state)
+    for name, value in merged.items():
+        object.__setattr__(obj, name, _read_only(value))
 
 
 def check_core_shape(a: np.ndarray, core: tuple[int, ...], what: str) -> None:

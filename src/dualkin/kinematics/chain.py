@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .._backend import get_backend
+from .._validate import frozen_getstate, frozen_setstate
 from ..algebra.vector import DualVector
 from ..errors import ChainError
 from . import chain_fk
@@ -177,6 +178,11 @@ class Chain:
 
     def __setattr__(self, name: str, value: Any) -> None:  # frozen
         raise AttributeError("Chain is immutable")
+
+    def __getstate__(self) -> dict[str, Any]:  # pickle and copy (the caches are rebuilt)
+        return frozen_getstate(self, {"_cache": {}})
+
+    __setstate__ = frozen_setstate
 
     @classmethod
     def from_urdf(cls, source: Any, base: str | None = None, tip: str | None = None) -> Chain:

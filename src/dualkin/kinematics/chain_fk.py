@@ -204,21 +204,28 @@ def small_batch(chain: Any, q2: np.ndarray, frame: str | None) -> tuple[np.ndarr
     frames = {"spatial": 0, "body": 1, "hybrid": 2}
     outs_a: list[Any] = []
     outs_b: list[Any] = []
-    for qi in q2.tolist():
-        Q = [[0.0] * 3 for _ in range(3)]
-        p = [0.0] * 3
-        W = [[0.0] * 3 for _ in range(m)] if frame is not None else []
-        PJ = [[0.0] * 3 for _ in range(m)] if frame is not None else []
-        forward_one(qi, *args, Q, p, W, PJ)  # type: ignore[call-arg]
+    try:
+        for qi in q2.tolist():
+            Q = [[0.0] * 3 for _ in range(3)]
+            p = [0.0] * 3
+            W = [[0.0] * 3 for _ in range(m)] if frame is not None else []
+            PJ = [[0.0] * 3 for _ in range(m)] if frame is not None else []
+            forward_one(qi, *args, Q, p, W, PJ)  # type: ignore[call-arg]
+            if frame is None:
+                outs_a.append(Q)
+                outs_b.append(p)
+            else:
+                Jw = [[0.0] * 3 for _ in range(n)]
+                Jv = [[0.0] * 3 for _ in range(n)]
+                columns_one(W, PJ, args[3], args[4], args[5], Q, p, frames[frame], Jw, Jv)
+                outs_a.append(Jw)
+                outs_b.append(Jv)
+    except ValueError:  # math.tan(±inf): the whole-array path gives NaN, as for batches
         if frame is None:
-            outs_a.append(Q)
-            outs_b.append(p)
-        else:
-            Jw = [[0.0] * 3 for _ in range(n)]
-            Jv = [[0.0] * 3 for _ in range(n)]
-            columns_one(W, PJ, args[3], args[4], args[5], Q, p, frames[frame], Jw, Jv)
-            outs_a.append(Jw)
-            outs_b.append(Jv)
+            _, _, Qc, pc = forward(chain, q2)
+            return Qc.transpose(2, 0, 1), pc.T
+        w, v, _, _ = columns(chain, q2, frame)
+        return w, v
     shape_a = (B, 3, 3) if frame is None else (B, n, 3)
     shape_b = (B, 3) if frame is None else (B, n, 3)
     return np.array(outs_a).reshape(shape_a), np.array(outs_b).reshape(shape_b)

@@ -27,8 +27,20 @@ from .interpolate import ScrewInterpolator
 __all__ = ["FrameGraph", "FrameGraphError"]
 
 
-#: The parent of a tree's root in FrameGraph._up (a frame may be named anything, None too).
-_ROOT: Any = object()
+class _Root:
+    """The parent of a tree's root in FrameGraph._up (a frame may be named anything, None
+    too): one object, which pickle and copy keep as that object (by its module name)."""
+
+    __slots__ = ()
+
+    def __reduce__(self) -> str:
+        return "_ROOT"
+
+    def __repr__(self) -> str:
+        return "<root>"
+
+
+_ROOT: Any = _Root()
 
 
 class FrameGraphError(DualkinError, LookupError):

@@ -30,6 +30,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .._validate import frozen_getstate, frozen_setstate
 from ..algebra.tensor import DualTensor
 from ..algebra.vector import DualVector
 from ..errors import NotConvergedError
@@ -257,6 +258,9 @@ class ScrewInterpolator:
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("ScrewInterpolator is immutable")
+
+    __getstate__ = frozen_getstate  # pickle and copy
+    __setstate__ = frozen_setstate
 
     # ------------------------------------------------------------ access
     @property

@@ -29,7 +29,7 @@ import numpy as np
 from .. import _kernels as K
 from .._base import as_float_array, result_dtype
 from .._so3 import nearest_rotation
-from .._validate import freeze
+from .._validate import freeze, frozen_getstate, frozen_setstate
 from ..algebra.number import DualNumber
 from ..algebra.tensor import DualTensor
 from ..algebra.vector import DualVector
@@ -271,6 +271,9 @@ class MotionJet:
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("MotionJet is immutable")
+
+    __getstate__ = frozen_getstate  # pickle and copy
+    __setstate__ = frozen_setstate
 
     def __getitem__(self, key: Any) -> MotionJet:
         R = self._R[key]

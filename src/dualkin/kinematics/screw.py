@@ -16,6 +16,7 @@ import numpy as np
 from .. import _kernels as K
 from .._base import as_float_array, batch_key, result_dtype
 from .._deprecate import warn_renamed
+from .._validate import frozen_getstate, frozen_setstate
 from ..algebra.number import DualNumber
 from ..algebra.vector import DualVector
 
@@ -52,6 +53,9 @@ class _ScrewBase:
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError(f"{type(self).__name__} is immutable")
+
+    __getstate__ = frozen_getstate  # pickle and copy
+    __setstate__ = frozen_setstate
 
     # ----------------------------------------------------------- batch
     @property

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..._validate import freeze
+from ..._validate import freeze, frozen_getstate, frozen_setstate
 from ...algebra.vector import DualVector
 from ...kinematics.displacement import Displacement
 from .model import adjoint, point_rows, pose_effects
@@ -232,6 +232,9 @@ class ChainCalibration:
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("ChainCalibration is immutable")
+
+    __getstate__ = frozen_getstate  # pickle and copy
+    __setstate__ = frozen_setstate
 
     def __repr__(self) -> str:
         return (f"ChainCalibration({self._kind}, {int(self.inliers.sum())} of "
