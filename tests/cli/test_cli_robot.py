@@ -82,6 +82,25 @@ def test_unreachable_and_missing_rows(urdf, tmp_path, capsys):
     rows = list(csv.DictReader(qs.open()))
     assert rows[0]["success"] == "false" and "not converged" in rows[0]["reason"]
     assert rows[1]["reason"] == "target has non-finite entries"
+    # the --ik table goes back into --fk: its joint columns are read, the text ones skipped
+    # (a reason with commas is quoted, one with blanks is not)
+    back = tmp_path / "back.csv"
+    code, out, err = _run(["robot", urdf, "--tip", "tool", "--fk", qs, "-o", back], capsys)
+    assert code == 0, err
+    chain = dk.Chain.from_urdf(SKEWED, tip="tool")
+    q = np.array([[float(r[n]) for n in chain.joint_names] for r in rows])
+    T = np.loadtxt(back, delimiter=",", skiprows=1).reshape(-1, 4, 4)
+    np.testing.assert_array_equal(T[0], chain.fk(q[0]).as_matrix())
+    assert np.isnan(T[1, :3]).all()
+
+
+def test_picked_columns_name_a_bad_cell(urdf, tmp_path, capsys):
+    qf = tmp_path / "q.csv"
+    qf.write_text("time,j1,j2,j3,j4,note\n0,0.1,0.1,0.1,0.1,\"a, b\"\n1,0.1,x,0.1,0.1,c d\n")
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf, "-o",
+                         tmp_path / "o.csv"], capsys)
+    assert code == 2 and "line 3: column j2 is 'x', not a number" in err
+    assert err.count("\n") == 1 and not (tmp_path / "o.csv").exists()
 
 
 def test_bad_tables_leave_no_output(urdf, tmp_path, capsys):

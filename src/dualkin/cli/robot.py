@@ -19,6 +19,17 @@ MAX_LINE = 1 << 16
 _SPLIT = re.compile(r"[,;\s]+")
 
 
+def _cells(text: str) -> list[str]:
+    """The non-empty cells of a line: a line with commas is CSV (quoted cells, and text cells
+    with blanks such as the ``reason`` of an --ik table, stay one cell); other lines split
+    at semicolons and blanks."""
+    if "," not in text:
+        return [c for c in _SPLIT.split(text) if c != ""]
+    import csv
+
+    return [c for c in (c.strip() for c in next(csv.reader([text]))) if c != ""]
+
+
 def add_parser(sub: Any) -> None:
     """Register ``dualkin robot``."""
     pr = sub.add_parser(
@@ -26,7 +37,8 @@ def add_parser(sub: Any) -> None:
         description="Print the serial chain of a URDF from --base to --tip (joints, kinds, "
         "limits, each joint's screw at home and the tip's home pose). With --fk Q.csv, write "
         "the tip pose of each configuration (one row of joint values per line; a header of "
-        "joint names may reorder the columns) as 16 numbers, the 4x4 matrix row-major. With "
+        "joint names may reorder the columns; only those are read, so --ik's output goes "
+        "back in) as 16 numbers, the 4x4 matrix row-major. With "
         "--ik POSES.csv (16 or 12 numbers a row), write a configuration per pose, with "
         "success, the position and rotation errors and the reason. Rows are streamed; the "
         "output is written atomically and never over an existing file without --force.")
@@ -62,9 +74,13 @@ class RobotArgs:
     force: bool
 
 
-def _rows(path: str, width_ok: tuple[int, ...]) -> Iterator[tuple[list[str] | None,
-                                                                   np.ndarray]]:
-    """Chunks (header or None, values (k, width)) of a numeric table, read line by line."""
+def _rows(path: str, width_ok: tuple[int, ...],
+          pick: Any = None) -> Iterator[tuple[list[str] | None, np.ndarray]]:
+    """Chunks (header or None, values (k, width)) of a numeric table, read line by line.
+
+    With a header, ``pick(header)`` gives the indices of the columns to read (the others,
+    e.g. ``success`` and ``reason`` of an --ik table, may hold text); the values are then
+    those columns, in that order."""
     from .._text import printable
     from ..io._common import cells_to_array
 
@@ -75,6 +91,7 @@ def _rows(path: str, width_ok: tuple[int, ...]) -> Iterator[tuple[list[str] | No
         raise CLIError(f"cannot read '{name}': {exc.strerror or exc}") from None
     header: list[str] | None = None
     width: int | None = None
+    idx: list[int] | None = None  # the picked columns of a header
     with fh:
         lineno = 0
         rows: list[list[str]] = []
@@ -93,12 +110,14 @@ def _rows(path: str, width_ok: tuple[int, ...]) -> Iterator[tuple[list[str] | No
             text = line.split("#", 1)[0].strip()
             if not text:
                 continue
-            cells = [c for c in _SPLIT.split(text) if c != ""]
+            cells = _cells(text)
             if width is None:
                 if not any(_is_number(c) for c in cells):
                     if header is not None:
                         raise CLIError(f"'{name}': line {lineno}: a second header line")
                     header = cells
+                    if pick is not None:
+                        idx = [int(i) for i in pick(header)]
                     continue
                 width = len(header) if header is not None else len(cells)
                 if header is None and width not in width_ok:
@@ -107,23 +126,35 @@ def _rows(path: str, width_ok: tuple[int, ...]) -> Iterator[tuple[list[str] | No
             if len(cells) != width:
                 raise CLIError(f"'{name}': line {lineno}: {len(cells)} values, expected "
                                f"{width}")
+            if idx is not None:
+                cells = [cells[i] for i in idx]
             rows.append(cells)
             lines.append(lineno)
             if len(rows) == CHUNK_ROWS:
-                yield header, _values(rows, width, name, lines, cells_to_array)
+                yield header, _values(rows, name, lines, header, idx, cells_to_array)
                 rows, lines = [], []
         if rows:
-            yield header, _values(rows, width or 0, name, lines, cells_to_array)
+            yield header, _values(rows, name, lines, header, idx, cells_to_array)
         elif width is None:
             raise CLIError(f"'{name}' holds no rows")
 
 
-def _values(rows: list[list[str]], width: int, name: str, lines: list[int],
-            parse: Any) -> np.ndarray:
+def _values(rows: list[list[str]], name: str, lines: list[int], header: list[str] | None,
+            idx: list[int] | None, parse: Any) -> np.ndarray:
+    from .._text import printable
+
     flat = [c for r in rows for c in r]
+    width = len(rows[0])
     try:
         return np.asarray(parse(flat, rows, width, f"'{name}'", lines), dtype=float)
     except ValueError as exc:
+        if header is None or idx is None:
+            raise CLIError(str(exc)) from None
+        for cells, line in zip(rows, lines, strict=True):  # name the picked column
+            for cell, i in zip(cells, idx, strict=True):
+                if cell.strip() and not _is_number(cell):
+                    raise CLIError(f"'{name}': line {line}: column {printable(header[i])} is "
+                                   f"'{printable(cell)}', not a number") from None
         raise CLIError(str(exc)) from None
 
 
@@ -242,11 +273,12 @@ def _cmd_robot(ns: argparse.Namespace) -> int:
 def _stream_fk(chain: Any, path: str, w: Any) -> int:
 
     n = 0
-    order: np.ndarray | None = None
-    for header, q in _rows(path, (chain.dof,)):
-        if order is None:
-            order = _columns(header, list(chain.joint_names), path, "the joints")
-        T = chain.fk(q[:, order]).as_matrix().reshape(-1, 16)
+
+    def pick(header: list[str]) -> np.ndarray:
+        return _columns(header, list(chain.joint_names), path, "the joints")
+
+    for _, q in _rows(path, (chain.dof,), pick):
+        T = chain.fk(q).as_matrix().reshape(-1, 16)
         cols: dict[str, np.ndarray] = {}  # a pose file (dualkin screw and --ik read it)
         for k in range(16):
             cols[f"t{k // 4}{k % 4}"] = T[:, k]
@@ -261,13 +293,12 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
     n = ok = 0
     rng = np.random.default_rng(args.seed)
     names = [f"t{k // 4}{k % 4}" for k in range(16)]
-    order: np.ndarray | None = None
-    for header, rows in _rows(path, (16, 12)):
-        if order is None:
-            order = (np.arange(rows.shape[1]) if header is None
-                     else _columns(header, names if "t30" in header else names[:12], path,
-                                   "the matrix entries"))
-        rows = rows[:, order]
+
+    def pick(header: list[str]) -> np.ndarray:
+        return _columns(header, names if "t30" in header else names[:12], path,
+                        "the matrix entries")
+
+    for _, rows in _rows(path, (16, 12), pick):
         if rows.shape[1] == 12:
             rows = np.concatenate([rows, np.tile([0.0, 0.0, 0.0, 1.0], (len(rows), 1))], 1)
         T = rows.reshape(-1, 4, 4)
