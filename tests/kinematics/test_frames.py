@@ -132,6 +132,30 @@ def test_add_chain_with_a_stand_in_robot():
     np.testing.assert_allclose(np.linalg.norm(mid.translation), 2.0, atol=1e-12)
 
 
+def test_add_chain_is_all_or_nothing_and_takes_a_prefix(rng):
+    from robots import SKEWED
+
+    arm = dk.Chain.from_urdf(SKEWED, base="base", tip="tool")
+    q = rng.uniform(-0.2, 0.2, arm.dof)
+    g = dk.FrameGraph()
+    g.add_chain("r1", arm, q)
+    before = {(a, b): g.get(a, b) for a in g.frames for b in ("r1",)}
+    with pytest.raises(FrameGraphError, match="already connected"):
+        g.add_chain("r2", arm, q)  # the same link names: refused, and nothing was added
+    assert "r2" not in g and sorted(g.frames) == sorted(["r1", *arm.link_names])
+    for (a, b), T in before.items():
+        assert g.get(a, b).allclose(T)
+    with pytest.raises(FrameGraphError, match="unknown frame 'r2'"):
+        g.get("r1", "r2")
+    g.add_chain("r2", arm, q, prefix="right_")  # two arms of one URDF
+    g.add("world", "r1", dk.Displacement.identity())
+    g.add("world", "r2", dk.Displacement.from_rotation_translation(np.eye(3), [0, 1.0, 0]))
+    d = g.get("tool", "right_tool").translation
+    np.testing.assert_allclose(arm.fk(q).rotation @ d, [0, 1.0, 0], atol=1e-12)
+    with pytest.raises(FrameGraphError, match="is a link of the chain"):
+        g.add_chain("tool", arm, q)  # the base must be the frame the chain hangs from
+
+
 def test_errors():
     g = dk.FrameGraph()
     I = dk.Displacement.identity()

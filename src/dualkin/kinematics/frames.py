@@ -231,7 +231,7 @@ class FrameGraph:
         self._routes.clear()
 
     def add_chain(self, base: Hashable, robot: Any, q: Any, *, times: Any = None,
-                  kind: Literal["linear", "cubic"] = "linear") -> None:
+                  kind: Literal["linear", "cubic"] = "linear", prefix: str = "") -> None:
         """Add every link of a serial chain as a frame attached to ``base``.
 
         Parameters
@@ -246,6 +246,15 @@ class FrameGraph:
         times : array_like, shape (T,), keyword-only
         kind : {"linear", "cubic"}, keyword-only
             Interpolation of a time series.
+        prefix : str, keyword-only
+            Prepended to every link name (``"left_"``: two arms of one URDF in one graph).
+
+        Raises
+        ------
+        FrameGraphError
+            If ``base`` is one of the link names, or a link is already connected to the
+            graph other than through ``base`` (the graph is then left as it was: all the
+            links are added, or none).
 
         Examples
         --------
@@ -264,19 +273,34 @@ class FrameGraph:
         array([0., 1., 0.])
         """
         names = list(getattr(robot, "link_names", []))
+        if prefix:
+            names = [f"{prefix}{n}" for n in names]
         qa = np.asarray(q, dtype=float)
         Ts = robot.fk(qa, links=True)
         if not names or len(names) != Ts.shape[-1]:
             raise TypeError("FrameGraph.add_chain: robot.link_names must name each frame of "
                             f"robot.fk(q, links=True) ({Ts.shape[-1]}), got {names!r}")
-        for i, name in enumerate(names):
-            if name == base:
-                continue
-            pose = Ts[..., i]
-            if times is None:
-                self.add(base, name, pose)
-            else:
-                self.add(base, name, (np.asarray(times, dtype=float), pose), kind=kind)
+        if base in names:
+            raise FrameGraphError(
+                f"FrameGraph.add_chain: the base frame {base!r} is a link of the chain (its "
+                f"links: {', '.join(map(repr, names))}); give the frame the chain's base "
+                "link is attached to")
+        # all the links or none: a refused edge (a link already connected to the graph
+        # elsewhere, e.g. a second robot with the same link names) leaves the graph as it was
+        saved = (dict(self._edges), {k: dict(v) for k, v in self._adj.items()},
+                 {k: dict(v) for k, v in self._step.items()}, dict(self._up))
+        try:
+            for i, name in enumerate(names):
+                pose = Ts[..., i]
+                if times is None:
+                    self.add(base, name, pose)
+                else:
+                    self.add(base, name, (np.asarray(times, dtype=float), pose), kind=kind)
+        except BaseException:
+            self._edges, self._adj, self._step, self._up = saved
+            self._cache.clear()
+            self._routes.clear()
+            raise
 
     # ---------------------------------------------------------------- queries
     @property
