@@ -36,6 +36,7 @@ def test_prints_the_chain(urdf, capsys):
         assert name in out
     code, _, err = _run(["robot", urdf], capsys)
     assert code == 2 and "tip is ambiguous" in err and err.count("\n") == 1
+    assert err.endswith("give --tip\n")  # the option, not the library's keyword
 
 
 def test_fk_then_ik_round_trip(urdf, tmp_path, capsys, rng):

@@ -97,6 +97,8 @@ def test_branches_need_a_tip_and_names_are_listed():
         dk.Chain.from_urdf(TREE)
     with pytest.raises(dk.errors.URDFError, match=r"no link named 'e' \(tip\); links: a, b, c, d"):
         dk.Chain.from_urdf(TREE, tip="e")
+    with pytest.raises(dk.errors.URDFError, match=r"no link below 'c': the base is a leaf"):
+        dk.Chain.from_urdf(TREE, base="c")
     with pytest.raises(dk.errors.URDFError, match="no link named 'z' \\(base\\)"):
         dk.Chain.from_urdf(TREE, base="z", tip="c")
     with pytest.raises(dk.errors.URDFError, match="not below base 'c'"):

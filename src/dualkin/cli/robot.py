@@ -243,6 +243,7 @@ def _describe(chain: Any) -> str:
 def _cmd_robot(ns: argparse.Namespace) -> int:
     args = typed(RobotArgs, ns)
     from .._text import printable
+    from ..errors import URDFError
     from ..kinematics import Chain
 
     if args.output is not None and args.fk is None and args.ik is None:
@@ -252,7 +253,13 @@ def _cmd_robot(ns: argparse.Namespace) -> int:
     inputs = [args.urdf] + [p for p in (args.fk, args.ik) if p]
     with output_set(args, inputs) as outputs:  # checked before any work
         out = outputs.add(args.output, suffixes=(".csv",)) if args.output else None
-        chain = Chain.from_urdf(args.urdf, base=args.base, tip=args.tip)
+        try:
+            chain = Chain.from_urdf(args.urdf, base=args.base, tip=args.tip)
+        except URDFError as exc:  # the library's hint names its keywords, here the options
+            text = str(exc)
+            for key in ("tip", "base"):
+                text = text.replace(f"give {key}=", f"give --{key}")
+            raise CLIError(text) from None
         if out is None:
             print(_describe(chain))
             return 0

@@ -284,6 +284,9 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
             if not kids and ln != base:
                 leaves.append(ln)
             stack.extend(kids)
+        if not leaves:
+            raise URDFError(f"no link below {base!r}: the base is a leaf of the tree "
+                            f"(links: {_names(links)})")
         if len(leaves) != 1:
             raise URDFError(f"tip is ambiguous: {len(leaves)} leaf links below {base!r} "
                             f"({_names(leaves)}): give tip=")
