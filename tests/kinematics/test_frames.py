@@ -176,6 +176,15 @@ def test_errors():
         g.add("a", "q", "not a pose")
     with pytest.raises(ValueError, match="symmetric"):
         g.add("a", "q", I, covariance=np.triu(np.ones((6, 6))))
+    # refused when added, naming the edge (compose_covariance refused it at the lookup)
+    with pytest.raises(ValueError, match=r"add\('a', 'q'\): covariance is not positive semi"):
+        g.add("a", "q", I, covariance=-np.eye(6))
+    ts = np.array([0.0, 1.0])
+    with pytest.raises(ValueError, match=r"not positive semi-definite at batch index \(1,\)"):
+        g.add("a", "q", (ts, dk.Displacement.identity((2,)), np.stack([np.eye(6), -np.eye(6)])))
+    with pytest.raises(ValueError, match=r"batch shape \(3,\) does not broadcast to the poses"):
+        g.add("a", "q", I, covariance=np.broadcast_to(np.eye(6), (3, 6, 6)))
+    assert "q" not in g
     # replacing an edge, also from the other side, is allowed
     T = dk.Displacement.exp(dk.DualVector([0, 0, 1.0], [0, 0, 0]))
     g.add("b", "a", T)

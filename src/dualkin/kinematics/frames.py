@@ -20,6 +20,7 @@ from typing import Any, Literal, cast
 import numpy as np
 
 from ..errors import DualkinError
+from .covariance import _as_cov as _checked_cov
 from .covariance import compose_covariance, invert_covariance
 from .displacement import Displacement
 from .interpolate import ScrewInterpolator
@@ -98,16 +99,17 @@ def _as_cov(cov: Any, batch: tuple[int, ...], where: str) -> np.ndarray:
     if c.shape[-2:] != (6, 6):
         raise ValueError(f"{where}: covariance must have shape (..., 6, 6), got {c.shape}")
     try:
-        np.broadcast_shapes(c.shape[:-2], batch)
+        joint = np.broadcast_shapes(c.shape[:-2], batch)
     except ValueError:
+        joint = None
+    if joint != batch:  # the covariances must broadcast to the poses (not widen them)
         raise ValueError(f"{where}: covariance batch shape {c.shape[:-2]} does not broadcast "
-                         f"with the poses' {batch}") from None
+                         f"to the poses' {batch}")
     if not np.all(np.isfinite(c)):
         raise ValueError(f"{where}: covariance is not finite")
-    if np.max(np.abs(c - np.swapaxes(c, -1, -2)), initial=0.0) > 1e-9 * max(
-            1.0, float(np.max(np.abs(c), initial=0.0))):
-        raise ValueError(f"{where}: covariance is not symmetric")
-    return c
+    # symmetric and positive semi-definite, as compose_covariance will need it: said now,
+    # naming the edge, not at a lookup
+    return _checked_cov(c, f"{where}: covariance")
 
 
 class FrameGraph:
