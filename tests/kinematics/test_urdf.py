@@ -101,8 +101,16 @@ def test_branches_need_a_tip_and_names_are_listed():
         dk.Chain.from_urdf(TREE, base="c")
     with pytest.raises(dk.errors.URDFError, match="no link named 'z' \\(base\\)"):
         dk.Chain.from_urdf(TREE, base="z", tip="c")
-    with pytest.raises(dk.errors.URDFError, match="not below base 'c'"):
-        dk.Chain.from_urdf(TREE, base="c", tip="d")
+    # between two branches the path climbs to their common ancestor: j2 walked up, j3 down
+    across = dk.Chain.from_urdf(TREE, base="c", tip="d")
+    assert across.joint_names == ("j2", "j3") and across.link_names == ("b", "d", "d")
+    q = np.array([0.3, -0.8])
+    to_c = dk.Chain.from_urdf(TREE, base="b", tip="c").fk(q[:1])
+    to_d = dk.Chain.from_urdf(TREE, base="b", tip="d").fk(q[1:])
+    assert across.fk(q).allclose(to_c.inv() @ to_d)
+    two = urdf(joint("j1", "a", "b"), joint("j2", "c", "d"))
+    with pytest.raises(dk.errors.URDFError, match="in different trees"):
+        dk.Chain.from_urdf(two, base="b", tip="d")
     ch = dk.Chain.from_urdf(TREE, tip="d")
     assert ch.joint_names == ("j1", "j3") and ch.link_names == ("b", "d", "d")  # + the tip
     ch2 = dk.Chain.from_urdf(TREE, base="b", tip="c")

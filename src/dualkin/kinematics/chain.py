@@ -194,7 +194,9 @@ class Chain:
             A URDF file, or its text (a string starting with ``<``).
         base, tip : str, optional
             Link names; ``base`` defaults to the root link, ``tip`` to the only leaf (a tree
-            with branches — a gripper's fingers, a head beside an arm — needs ``tip``).
+            with branches — a gripper's fingers, a head beside an arm — needs ``tip``).  On
+            two branches (a sole and a hand), the path climbs from ``base`` to their common
+            ancestor, the joints on the way up moving by −q, then goes down to ``tip``.
 
         Raises
         ------
@@ -236,11 +238,17 @@ class Chain:
                     raise ChainError(f"mimic joints form a cycle through {target!r}")
                 seen.add(target)
                 cur = by_name[target]
+            sign = -1.0 if j.reversed else 1.0  # walked up: the motion is by −θ
             src.append(index[cur.name])
-            mult.append(m_)
-            off.append(o_)
+            mult.append(sign * m_)
+            off.append(sign * o_)
         if not free:
             raise ChainError(f"no moving joint between {path.base!r} and {path.tip!r}")
+        links = None  # each link frame in its joint's frame after the motion
+        if any(j.reversed for j in joints):
+            eye = (np.eye(3), np.zeros(3))
+            links = (np.array([(j.link or eye)[0] for j in joints]),
+                     np.array([(j.link or eye)[1] for j in joints]))
         return cls(
             names=[j.name for j in free], kinds=[j.kind for j in free],
             XQ=np.array([j.rotation for j in joints]).reshape(-1, 3, 3),
@@ -249,8 +257,8 @@ class Chain:
             tipQ=path.tip_rotation, tipp=path.tip_translation,
             limits=[[j.lower, j.upper] for j in free], moving_names=moving, src=src,
             mult=mult, off=off, revolute=[j.kind != "prismatic" for j in joints],
-            link_names=[*(j.child for j in joints), path.tip], base=path.base, tip=path.tip,
-            name=path.robot)
+            links=links, link_names=[*(j.child for j in joints), path.tip], base=path.base,
+            tip=path.tip, name=path.robot)
 
     @classmethod
     def from_screws(cls, screws: DualVector, home: Displacement, *,

@@ -45,7 +45,12 @@ class UrdfJoint:
     lower: float
     upper: float
     mimic: tuple[str, float, float] | None  # (joint, multiplier, offset)
-    child: str
+    child: str  # the link after the joint along the path (the URDF parent when reversed)
+    #: walked from its child link up to its parent (a path through a common ancestor): the
+    #: motion is by −θ, and ``link`` (rotation, translation) is the link frame in the frame
+    #: after the motion (the inverse of the joint's origin; identity when not reversed)
+    reversed: bool = False
+    link: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -294,26 +299,42 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
     elif tip not in link_set:
         raise URDFError(f"no link named {tip!r} (tip); links: {_names(links)}")
 
-    path: list[Any] = []  # joint elements from base to tip
-    ln = tip
-    ancestors: list[str] = []
-    while ln != base:
-        if ln not in parent_of:
-            raise URDFError(f"tip {tip!r} is not below base {base!r} (its ancestors: "
-                            f"{', '.join(ancestors) or 'none'})")
-        ln, el = parent_of[ln]
-        ancestors.append(ln)
-        path.append(el)
-    path.reverse()
+    def up_from(ln: str) -> list[str]:  # ln, its parent, …, the root
+        chain_ = [ln]
+        while ln in parent_of:
+            ln = parent_of[ln][0]
+            chain_.append(ln)
+        return chain_
+
+    above_base = up_from(base)
+    above_tip = up_from(tip)
+    common = next((ln for ln in above_tip if ln in set(above_base)), None)
+    if common is None:
+        raise URDFError(f"base {base!r} and tip {tip!r} are in different trees (roots "
+                        f"{above_base[-1]!r} and {above_tip[-1]!r}): no path joins them")
+    # the path: up from the base to the common ancestor (joints walked from child to
+    # parent), then down to the tip
+    up = [parent_of[ln][1] for ln in above_base[:above_base.index(common)]]
+    down = [parent_of[ln][1] for ln in above_tip[:above_tip.index(common)]][::-1]
 
     acc_Q, acc_p = np.eye(3), np.zeros(3)
     out: list[UrdfJoint] = []
-    for el in path:
+    for el, rev in [*((e, True) for e in up), *((e, False) for e in down)]:
         jn, kind = el.get("name"), el.get("type")
         if kind in _REFUSED:
             raise URDFError(f"joint {jn!r} is {kind}: floating and planar joints are not "
                             "supported in a chain")
         Qo, xyz, axis, lower, upper, mimic = parsed[jn]
+        if rev:  # child → parent: (X R(θ))⁻¹ = R(−θ) X⁻¹, X⁻¹ = (Qoᵀ, −Qoᵀ xyz)
+            Xi_Q, Xi_p = Qo.T, -(Qo.T @ xyz)
+            if kind == "fixed":
+                acc_p = acc_p + acc_Q @ Xi_p
+                acc_Q = acc_Q @ Xi_Q
+                continue
+            out.append(UrdfJoint(jn, kind, acc_Q, acc_p, axis, lower, upper, mimic,
+                                 el.find("parent").get("link"), True, (Xi_Q, Xi_p)))
+            acc_Q, acc_p = Xi_Q, Xi_p
+            continue
         acc_p = acc_p + acc_Q @ xyz
         acc_Q = acc_Q @ Qo
         if kind == "fixed":
