@@ -264,3 +264,14 @@ def test_joining_two_trees_at_inner_frames(flip):
     assert g.path("y2", "x3") == ["y2", "y1", "x2", "x3"]
     want = T[("x0", "x1")] @ T[("x1", "x2")] @ J @ T[("y0", "y1")].inv()
     assert g.get("x0", "y0").allclose(want, atol=1e-12)
+
+
+def test_a_frame_unequal_to_itself_cannot_be_its_own_parent():
+    """A frame named by NaN (x != x, yet one dict key) is still one frame: a self-edge is
+    refused, as for any name (it would make the forest's parent link a loop)."""
+    g = dk.FrameGraph()
+    x = float("nan")
+    with pytest.raises(FrameGraphError, match="its own parent"):
+        g.add(x, x, dk.Displacement.identity())
+    g.add("a", x, dk.Displacement.identity())
+    assert g.path(x, "a") == [x, "a"]

@@ -171,7 +171,7 @@ class FrameGraph:
         True
         """
         where = f"FrameGraph.add({parent!r}, {child!r})"
-        if parent == child:
+        if parent is child or parent == child:  # (a NaN name is one dict key, yet != itself)
             raise FrameGraphError(f"{where}: a frame cannot be its own parent")
         key = (parent, child)
         joined = key not in self._edges and (child, parent) not in self._edges
