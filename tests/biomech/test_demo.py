@@ -71,8 +71,9 @@ def test_custom_sizes() -> None:
     assert d.markers.points.shape == (50, 8, 3) and d.markers.rate == 250.0
     assert d.angles[0] == 0.0 and np.degrees(d.angles.max()) == pytest.approx(90.0, abs=0.5)
     assert np.all(d.slides == 0.0)
-    with pytest.warns(dk.errors.DualkinDeprecationWarning, match="JointDemo.slides"):
+    with pytest.warns(dk.errors.DualkinDeprecationWarning, match="JointDemo.slides") as rec:
         assert np.all(d.translations == 0.0)
+    assert rec[0].filename == __file__  # the user's line (seen under the default filters)
 
 
 def test_deterministic_with_seed() -> None:

@@ -154,7 +154,7 @@ class JointDemo:
     @property
     def translations(self) -> np.ndarray:
         """Deprecated name of :attr:`slides`."""
-        warn_renamed("JointDemo.translations", "JointDemo.slides", stacklevel=2)
+        warn_renamed("JointDemo.translations", "JointDemo.slides", stacklevel=3)
         return self.slides
 
     @property
