@@ -102,6 +102,9 @@ def test_fha_error_formula():
     with pytest.warns(dk.errors.DualkinDeprecationWarning, match="slide="):
         _, old = dk.biomech.fha_error(0.5, 4, 50.0, al, translation=10.0)
     np.testing.assert_array_equal(old, pd)
+    with pytest.warns(dk.errors.DualkinDeprecationWarning), \
+            pytest.raises(TypeError, match="not also translation"):  # never one silently
+        dk.biomech.fha_error(0.5, 4, 50.0, al, slide=10.0, translation=5.0)
 
 
 def test_marker_spread():

@@ -104,6 +104,22 @@ def test_figure_png(
     assert not list(tmp_path.glob(".*.tmp"))  # no temporary file left
 
 
+def test_figure_translation_keyword_deprecated(mpl: ModuleType) -> None:
+    from dualkin.plot import helical_axes_figure
+
+    t = np.linspace(0.0, 1.0, 20)
+    u = np.tile([0.0, 0.0, 1.0], (20, 1))
+    with pytest.warns(dk.errors.DualkinDeprecationWarning, match="slide="):
+        fig = helical_axes_figure(times=t, angle=t, directions=u, points=u * 0, translation=t)
+    with_slide = helical_axes_figure(times=t, angle=t, directions=u, points=u * 0, slide=t)
+    without = helical_axes_figure(times=t, angle=t, directions=u, points=u * 0)
+    assert len(fig.axes) == len(with_slide.axes) == len(without.axes) + 1  # the slide panel
+    with pytest.warns(dk.errors.DualkinDeprecationWarning), \
+            pytest.raises(TypeError, match="not also translation"):
+        helical_axes_figure(times=t, angle=t, directions=u, points=u * 0, slide=t,
+                            translation=2 * t)
+
+
 def test_no_pyplot_and_backend_untouched() -> None:
     r = _run(
         "import sys, numpy as np\n"
@@ -201,6 +217,9 @@ def test_timeseries_panels(mpl: ModuleType) -> None:
     with pytest.warns(dk.errors.DualkinDeprecationWarning, match="slide="):
         old = plot_axis_timeseries(t, 50 * t, pitch, translation=t, valid=valid)
     np.testing.assert_array_equal(old[2].lines[0].get_ydata(), axes[2].lines[0].get_ydata())
+    with pytest.warns(dk.errors.DualkinDeprecationWarning), \
+            pytest.raises(TypeError, match="not also translation"):
+        plot_axis_timeseries(t, 50 * t, pitch, slide=t, translation=2 * t)
     assert axes[1].get_ylim()[1] < 10.0
     # the spike is marked at the top edge, and named in the panel's legend
     assert [t.get_text() for t in axes[1].get_legend().get_texts()] == [

@@ -60,7 +60,7 @@ def marker_spread(markers: Any) -> np.ndarray:
 
 
 def fha_error(sigma: Any, n_markers: Any, spread: Any, angle: Any, *, distance: Any = 0.0,
-              slide: Any = 0.0, translation: Any = None) -> tuple[np.ndarray, np.ndarray]:
+              slide: Any = None, translation: Any = None) -> tuple[np.ndarray, np.ndarray]:
     """First-order error of a finite helical axis caused by marker noise.
 
     Parameters
@@ -131,8 +131,10 @@ def fha_error(sigma: Any, n_markers: Any, spread: Any, angle: Any, *, distance: 
     D = np.asarray(distance, dtype=np.float64)
     if translation is not None:
         warn_renamed("fha_error(translation=...)", "slide= (the slide along the axis)")
+        if slide is not None:
+            raise TypeError("fha_error: give slide, not also translation")
         slide = translation
-    d = np.asarray(slide, dtype=np.float64)
+    d = np.asarray(0.0 if slide is None else slide, dtype=np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):
         h = 2.0 * np.sin(0.5 * np.abs(a))
         base = s / (np.sqrt(m) * h)

@@ -387,6 +387,8 @@ def plot_axis_timeseries(
 
     if translation is not None:
         warn_renamed("plot_axis_timeseries(translation=...)", "slide=")
+        if slide is not None:
+            raise TypeError("plot_axis_timeseries: give slide, not also translation")
         slide = translation
     t = np.asarray(times, dtype=np.float64).reshape(-1)
     n = len(t)
@@ -546,6 +548,8 @@ def helical_axes_figure(
         title = f"{title}\n{why}" if title else why
     if translation is not None:
         warn_renamed("helical_axes_figure(translation=...)", "slide=")
+        if slide is not None:
+            raise TypeError("helical_axes_figure: give slide, not also translation")
         slide = translation
     n_panels = 1 + (pitch is not None) + (slide is not None)
     two_lines = bool(title) and "\n" in str(title)
