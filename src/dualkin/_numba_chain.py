@@ -243,8 +243,9 @@ def _call(kernel: Any, name: str, *args: Any) -> None:
     """Call a kernel through its compiled entry point once its one signature is known.
 
     The arguments always have the same types (C-contiguous writable float64 inputs and
-    outputs, the chain's read-only arrays), so after the first call (which compiles or loads
-    the cache) the dispatcher's type resolution is skipped: ~1 µs of a single call.
+    outputs, the chain's packed arrays of :func:`_args`), so after the first call (which
+    compiles or loads the cache) the dispatcher's type resolution is skipped: ~1 µs of a
+    single call.
     """
     ep = _ENTRY.get(name)
     if ep is None:

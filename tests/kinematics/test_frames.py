@@ -275,3 +275,17 @@ def test_a_frame_unequal_to_itself_cannot_be_its_own_parent():
         g.add(x, x, dk.Displacement.identity())
     g.add("a", x, dk.Displacement.identity())
     assert g.path(x, "a") == [x, "a"]
+
+
+def test_a_lookup_never_exposes_a_writable_edge():
+    g = dk.FrameGraph()
+    T = dk.Displacement.random(np.random.default_rng(13))
+    g.add("a", "b", T)
+    for x, y in (("a", "b"), ("b", "a")):
+        R = g.get(x, y)
+        for arr in (R.rotation, R.translation):
+            base = arr
+            while base is not None:
+                assert not base.flags.writeable
+                base = base.base
+    assert g.get("a", "b").allclose(T, atol=0)

@@ -200,7 +200,11 @@ class FrameGraph:
         else:
             p = _as_pose(pose, where)
             cov = None if covariance is None else _as_cov(covariance, p.shape, where)
-            mats = (p.as_matrix(), p.inv().as_matrix()) if p.shape == () else None
+            mats = None
+            if p.shape == ():  # read-only: one-edge lookups return views of them
+                mats = (p.as_matrix(), p.inv().as_matrix())
+                for m in mats:
+                    m.setflags(write=False)
             edge = _Edge(parent, child, p, None, None, cov, mats)
         # the graph changes only now that the edge is valid (a bad pose leaves it as it was)
         self._edges.pop((child, parent), None)
@@ -364,7 +368,7 @@ class FrameGraph:
                 return Displacement.identity()
             # ndarray.dot of 2-D arrays: the cheapest call for a small product (no dispatch)
             M = functools.reduce(np.ndarray.dot, mats)
-            return Displacement._wrap(M[:3, :3], M[:3, 3])  # views of a fresh array
+            return Displacement._wrap(M[:3, :3], M[:3, 3])  # views (of an edge's own, for one edge)
         Q: np.ndarray | None = None
         rho: np.ndarray | None = None
         for u, w in itertools.pairwise(p):
