@@ -203,8 +203,8 @@ class FrameGraph:
             mats = None
             if p.shape == ():  # read-only: one-edge lookups return views of them
                 mats = (p.as_matrix(), p.inv().as_matrix())
-                for m in mats:
-                    m.setflags(write=False)
+                for mat in mats:
+                    mat.setflags(write=False)
             edge = _Edge(parent, child, p, None, None, cov, mats)
         # the graph changes only now that the edge is valid (a bad pose leaves it as it was)
         self._edges.pop((child, parent), None)
