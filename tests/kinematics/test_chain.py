@@ -276,3 +276,22 @@ def test_bad_configurations_and_frames():
     assert np.all(np.isnan(nan.translation))
     with pytest.raises(AttributeError):
         arm.kinds = ()  # type: ignore[misc]
+
+
+def test_a_chain_pickles_and_copies_for_worker_processes():
+    import copy
+    import pickle
+
+    arm = dk.Chain.from_dh([[0, 0.3, 0.1, 1.0], [0.2, 0, 0.5, -0.4], [0, 0.1, 0, 0.3]],
+                           kinds="RPR", limits=[[-1, 1], [0, 0.5], [-2, 2]])
+    q = np.random.default_rng(0).uniform(-0.4, 0.4, (5, 3))
+    arm.fk(q)  # a filled cache is not pickled
+    for other in (pickle.loads(pickle.dumps(arm)), copy.deepcopy(arm), copy.copy(arm)):
+        assert other.joint_names == arm.joint_names and other.kinds == arm.kinds
+        np.testing.assert_array_equal(other.fk(q).as_matrix(), arm.fk(q).as_matrix())
+        np.testing.assert_array_equal(other.jacobian(q, "body").as_array(),
+                                      arm.jacobian(q, "body").as_array())
+        np.testing.assert_array_equal(other.limits, arm.limits)
+        assert not other.limits.flags.writeable and not other._P.flags.writeable
+        with pytest.raises(AttributeError, match="immutable"):
+            other.name = "x"
