@@ -121,4 +121,6 @@ def test_non_finite_targets_and_bad_arguments(rng):
         chain.ik(T[0], mask="orientation")
     with pytest.raises(dk.errors.ChainError, match="q0"):
         chain.ik(T[0], q0=np.zeros(3))
+    with pytest.raises(TypeError, match=r"target must be a Displacement .* got list"):
+        chain.ik([T[0], T[0]])  # (was numpy's "setting an array element with a sequence")
     assert "1 of 2 targets converged" in sol.summary()

@@ -176,7 +176,12 @@ def solve_ik(chain: Any, target: Any, q0: Any = None, *, position_tol: float = 1
     if not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
         raise ValueError(f"ik: max_iterations must be an integer >= 1, got {max_iterations!r}")
     if not isinstance(target, Displacement):
-        target = Displacement.from_matrix(np.asarray(target, dtype=float))
+        try:
+            arr = np.asarray(target, dtype=float)
+        except (TypeError, ValueError):  # e.g. a list of Displacements
+            raise TypeError("ik: target must be a Displacement or an array (..., 4, 4) of "
+                            f"matrices, got {type(target).__name__}") from None
+        target = Displacement.from_matrix(arr)
     wmask = _mask(mask)
     shape = target.shape
     n = chain.dof
