@@ -152,3 +152,18 @@ def test_huge_urdf_is_refused_before_reading(tmp_path, capsys):
         fh.truncate(1 << 30)  # sparse
     code, _, err = _run(["robot", p], capsys)
     assert code == 2 and "more than the limit" in err
+
+
+def test_a_variable_off_the_path_is_listed(tmp_path, capsys):
+    p = tmp_path / "gripper.urdf"
+    p.write_text('<robot name="g"><link name="a"/><link name="b"/><link name="c"/>'
+                 '<joint name="left" type="prismatic"><parent link="a"/><child link="b"/>'
+                 '<axis xyz="0 1 0"/><limit lower="0" upper="0.04"/></joint>'
+                 '<joint name="right" type="prismatic"><parent link="a"/><child link="c"/>'
+                 '<axis xyz="0 -1 0"/><limit lower="0" upper="0.04"/>'
+                 '<mimic joint="left"/></joint></robot>')
+    code, out, err = _run(["robot", p, "--tip", "c"], capsys)
+    assert code == 0, err
+    assert "a -> c, 1 joint variable" in out
+    assert "right" in out and "mimic" in out
+    assert "left" in out and "off the path" in out

@@ -89,6 +89,27 @@ def test_skewed_axes_prismatic_continuous_fixed_equal_pinocchio(rng):
                 dJp[f], atol=1e-12)
 
 
+def test_a_finger_that_mimics_the_other_finger_equals_pinocchio(rng):
+    # the Panda's right finger mimics the left one's joint, which is off the path
+    chain, _ = _chain("panda_description/urdf/panda.urdf", "panda_link0", "panda_rightfinger")
+    assert chain.joint_names[-1] == "panda_finger_joint1"
+    assert chain.moving_names[-1] == "panda_finger_joint2"
+    pin = PinOracle(robot_path("panda_description/urdf/panda.urdf"), "panda_link0",
+                    "panda_rightfinger", chain.joint_names,
+                    mimic={"panda_finger_joint2": ("panda_finger_joint1", 1.0, 0.0)})
+    q = random_q(chain, rng, (6,))
+    T = chain.fk(q).as_matrix()
+    for i in range(len(q)):
+        M, Jp = pin.fk_jac(q[i])
+        np.testing.assert_allclose(T[i], M, rtol=0, atol=1e-12)
+        for f in FRAMES:
+            np.testing.assert_allclose(chain.jacobian(q[i], f).as_array(linear_first=True),
+                                       Jp[f], rtol=0, atol=1e-12, err_msg=f)
+    sol = chain.ik(chain.fk(q), seed=0)
+    assert sol.success.all()
+    assert np.all((sol.q >= chain.limits[:, 0]) & (sol.q <= chain.limits[:, 1]))
+
+
 def test_mimic_joints_follow_their_source(rng):
     chain = dk.Chain.from_urdf(MIMIC)
     assert chain.joint_names == ("j1", "j2") and chain.moving_names == ("j1", "j2", "j3", "j4")

@@ -139,11 +139,27 @@ def test_continuous_joints_have_no_limits():
     assert ch.limits[0, 0] < 0 < ch.limits[0, 1]
 
 
-def test_mimic_of_a_joint_off_the_path_is_an_error():
+def test_mimic_of_a_joint_off_the_path_makes_it_a_variable():
+    # a gripper's finger mimics the motor joint of the other finger: that joint is a variable
+    # of the chain, moving the tip only through its mimic joint
     text = urdf(joint("j1", "a", "b"), joint("j2", "a", "c"),
-                joint("j3", "c", "d", extra='<axis xyz="0 0 1"/><mimic joint="j1"/>'))
-    with pytest.raises(dk.errors.ChainError, match="not on the path"):
-        dk.Chain.from_urdf(text, tip="d")
+                joint("j3", "c", "d", extra='<axis xyz="0 1 0"/><limit lower="-2" upper="2"/>'
+                      '<mimic joint="j1" multiplier="2" offset="0.1"/>'))
+    ch = dk.Chain.from_urdf(text, tip="d")
+    assert ch.joint_names == ("j2", "j1") and ch.moving_names == ("j2", "j3")
+    assert ch.limits.tolist() == [[-1.0, 1.0], [-1.0, 1.0]]  # j1's own limits
+    direct = dk.Chain.from_urdf(urdf(joint("j2", "a", "c"), joint(
+        "j3", "c", "d", extra='<axis xyz="0 1 0"/><limit lower="-2" upper="2"/>'),
+        links="a c d"), tip="d")
+    q = np.array([0.4, -0.3])
+    assert ch.fk(q).allclose(direct.fk([0.4, 2 * -0.3 + 0.1]))
+    J, Jd = ch.jacobian(q, "body").as_array(), direct.jacobian([0.4, -0.5], "body").as_array()
+    np.testing.assert_allclose(J, Jd * [1.0, 2.0], atol=1e-15)
+    fixed = urdf(joint("j1", "a", "b", t="fixed", extra=""),
+                 joint("j3", "b", "c", extra='<axis xyz="0 0 1"/><mimic joint="j1"/>'),
+                 links="a b c")
+    with pytest.raises(dk.errors.URDFError, match="'j1' is mimicked but is fixed"):
+        dk.Chain.from_urdf(fixed)
 
 
 def test_deeply_nested_xml_is_an_error_or_harmless():

@@ -233,6 +233,11 @@ def _describe(chain: Any) -> str:
         w = " ".join(f"{x:7.4f}" for x in S.real[j])
         v = " ".join(f"{x:7.4f}" for x in S.dual[j])
         lines.append(f"  {printable(name)[:24]:<24} {kind:<11} {lim}   [{w}] [{v}]")
+    for k, name in enumerate(chain.joint_names):  # off the path: moves its mimic joints only
+        if name not in chain.moving_names:
+            lo, hi = chain.limits[k]
+            lines.append(f"  {printable(name)[:24]:<24} {chain.kinds[k]:<11} {lo:>9.4g} "
+                         f"{hi:>9.4g}   (off the path: moves the joints that mimic it)")
     M = chain.home
     lines.append("tip at home: position (" + ", ".join(f"{x:.6g}" for x in M.translation)
                  + "), rotation rows " + "; ".join(

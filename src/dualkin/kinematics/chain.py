@@ -220,9 +220,11 @@ class Chain:
         path = read_urdf(source, base, tip)
         joints = path.joints
         moving = [j.name for j in joints]
-        free = [j for j in joints if j.mimic is None]
+        # the variables: the joints of the path that mimic none, then the joints off the path
+        # that joints on it mimic (moving only through them)
+        free = [j for j in (*joints, *path.sources) if j.mimic is None]
         index = {j.name: i for i, j in enumerate(free)}
-        by_name = {j.name: j for j in joints}
+        by_name = {j.name: j for j in (*joints, *path.sources)}
         src, mult, off = [], [], []
         for j in joints:
             m_, o_, cur = 1.0, 0.0, j
@@ -231,9 +233,6 @@ class Chain:
                 target, mm, oo = cur.mimic
                 o_ = o_ + m_ * oo
                 m_ = m_ * mm
-                if target not in by_name:
-                    raise ChainError(f"joint {cur.name!r} mimics {target!r}, which is not on "
-                                     f"the path {path.base!r} -> {path.tip!r}")
                 if target in seen:
                     raise ChainError(f"mimic joints form a cycle through {target!r}")
                 seen.add(target)

@@ -63,6 +63,9 @@ class UrdfPath:
     joints: tuple[UrdfJoint, ...]
     tip_rotation: np.ndarray  # (3, 3): the tip frame in the last moving joint's frame
     tip_translation: np.ndarray
+    #: joints off the path that joints on it mimic (a gripper's motor joint on another finger):
+    #: variables of the chain that move only through their mimic joints
+    sources: tuple[UrdfJoint, ...] = ()
 
 
 def _rpy(r: float, p: float, y: float) -> np.ndarray:
@@ -342,4 +345,20 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
         out.append(UrdfJoint(jn, kind, acc_Q, acc_p, axis, lower, upper, mimic,
                              el.find("child").get("link")))
         acc_Q, acc_p = np.eye(3), np.zeros(3)
-    return UrdfPath(robot, base, tip, tuple(out), acc_Q, acc_p)
+    on_path = {j.name for j in out}
+    sources: dict[str, UrdfJoint] = {}
+    todo = [j.mimic[0] for j in out if j.mimic is not None]
+    while todo:
+        jn = todo.pop(0)
+        if jn in on_path or jn in sources:
+            continue
+        el = joints_by_name[jn]
+        kind = el.get("type")
+        if kind not in _MOVING:
+            raise URDFError(f"joint {jn!r} is mimicked but is {kind}: not a joint variable")
+        _, _, axis, lower, upper, mimic = parsed[jn]
+        sources[jn] = UrdfJoint(jn, kind, np.eye(3), np.zeros(3), axis, lower, upper, mimic,
+                                el.find("child").get("link"))
+        if mimic is not None:
+            todo.append(mimic[0])
+    return UrdfPath(robot, base, tip, tuple(out), acc_Q, acc_p, tuple(sources.values()))
