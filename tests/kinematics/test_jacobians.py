@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import dualkin as dk
-from dualkin import _kernels as K
+from dualkin import _dseries as DS
 from dualkin.kinematics.jacobians import body_acceleration_term
 from strategies import BATCH_SHAPES, arrays, batch_shapes, dual_tensors, seeds
 
@@ -374,12 +374,12 @@ def _mp_even(name: str, order: int, x: float) -> float:
 @pytest.mark.parametrize(
     "name,order,fn",
     [
-        ("sinc", 1, K.sinc_d1),
-        ("cosc", 1, K.cosc_d1),
-        ("cosc", 2, K.cosc_d2),
-        ("sinc3", 1, K.sinc3_d1),
-        ("sinc3", 2, K.sinc3_d2),
-        ("log_coeff", 1, K.log_coeff_d1),
+        ("sinc", 1, DS.sinc_d1),
+        ("cosc", 1, DS.cosc_d1),
+        ("cosc", 2, DS.cosc_d2),
+        ("sinc3", 1, DS.sinc3_d1),
+        ("sinc3", 2, DS.sinc3_d2),
+        ("log_coeff", 1, DS.log_coeff_d1),
     ],
 )
 def test_d_factors_against_mpmath(name: str, order: int, fn: object) -> None:
@@ -406,14 +406,14 @@ def test_d_factors_against_mpmath(name: str, order: int, fn: object) -> None:
 def test_arc_ratio_factors() -> None:
     mpmath.mp.dps = 40
     xs = np.array([1e-10, 1e-4, 0.3, 0.49, 0.51, 1.0, 2.0, 3.0])
-    for x, a, b in zip(xs, K.arc_ratio(xs), K.arc_ratio_dcos(xs), strict=True):
+    for x, a, b in zip(xs, DS.arc_ratio(xs), DS.arc_ratio_dcos(xs), strict=True):
         t = mpmath.mpf(float(x))
         wa = t / mpmath.sin(t)
         wb = (t * mpmath.cos(t) - mpmath.sin(t)) / mpmath.sin(t) ** 3
         assert abs(a - float(wa)) <= 1e-15 * abs(float(wa))
         assert abs(b - float(wb)) <= 1e-14 * abs(float(wb))
-    assert K.arc_ratio(np.array(0.0)) == 1.0
-    assert K.arc_ratio_dcos(np.array(0.0)) == pytest.approx(-1 / 3, rel=1e-15)
+    assert DS.arc_ratio(np.array(0.0)) == 1.0
+    assert DS.arc_ratio_dcos(np.array(0.0)) == pytest.approx(-1 / 3, rel=1e-15)
 
 
 @pytest.mark.parametrize("shape", BATCH_SHAPES, ids=str)

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _dseries as DS
 from .. import _kernels as K
 from .._base import DualArray, as_float_array, result_dtype
 from .._validate import raise_at_worst
@@ -311,7 +312,7 @@ class DualQuaternion(DualArray):
         a = K.norm(vr)
         vv = K.dot(vr, vd)
         c, f = np.cos(a), K.sinc(a)
-        cd, fd = -vv * f, vv * K.sinc_d1(a)
+        cd, fd = -vv * f, vv * DS.sinc_d1(a)
         real = np.concatenate([c[..., None], f[..., None] * vr], axis=-1)
         dual = np.concatenate([cd[..., None], f[..., None] * vd + fd[..., None] * vr], axis=-1)
         e = np.exp(self._real[..., :1])
@@ -347,8 +348,8 @@ class DualQuaternion(DualArray):
         vr, vd = u.real[..., 1:], u.dual[..., 1:]
         s = K.norm(vr)
         phi = np.arctan2(s, wr)
-        f = K.arc_ratio(phi)
-        fd = wd * K.arc_ratio_dcos(phi)
+        f = DS.arc_ratio(phi)
+        fd = wd * DS.arc_ratio_dcos(phi)
         lr, ld = f[..., None] * vr, f[..., None] * vd + fd[..., None] * vr
         full_turn = (s == 0) & (wr < 0)
         if np.any(full_turn):

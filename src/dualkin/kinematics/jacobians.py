@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _dseries as DS
 from .. import _kernels as K
 from .._base import as_float_array
 from ..algebra.number import DualNumber
@@ -96,8 +97,8 @@ def left_jacobian(psi: Any) -> DualTensor:
            [-1. ,  0.5,  0. ]])
     """
     psi = as_screw_vector(psi)
-    return _series2(psi, dual_factor(K.cosc, K.cosc_d1, psi),
-                    dual_factor(K.sinc3, K.sinc3_d1, psi))
+    return _series2(psi, dual_factor(K.cosc, DS.cosc_d1, psi),
+                    dual_factor(K.sinc3, DS.sinc3_d1, psi))
 
 
 def right_jacobian(psi: Any) -> DualTensor:
@@ -126,8 +127,8 @@ def right_jacobian(psi: Any) -> DualTensor:
     True
     """
     psi = as_screw_vector(psi)
-    return _series2(psi, -dual_factor(K.cosc, K.cosc_d1, psi),
-                    dual_factor(K.sinc3, K.sinc3_d1, psi))
+    return _series2(psi, -dual_factor(K.cosc, DS.cosc_d1, psi),
+                    dual_factor(K.sinc3, DS.sinc3_d1, psi))
 
 
 def left_jacobian_inv(psi: Any) -> DualTensor:
@@ -155,7 +156,7 @@ def left_jacobian_inv(psi: Any) -> DualTensor:
     True
     """
     psi = as_screw_vector(psi)
-    return _series2(psi, -0.5, dual_factor(K.log_coeff, K.log_coeff_d1, psi))
+    return _series2(psi, -0.5, dual_factor(K.log_coeff, DS.log_coeff_d1, psi))
 
 
 def right_jacobian_inv(psi: Any) -> DualTensor:
@@ -181,13 +182,13 @@ def right_jacobian_inv(psi: Any) -> DualTensor:
     ((2,), True)
     """
     psi = as_screw_vector(psi)
-    return _series2(psi, 0.5, dual_factor(K.log_coeff, K.log_coeff_d1, psi))
+    return _series2(psi, 0.5, dual_factor(K.log_coeff, DS.log_coeff_d1, psi))
 
 
 def acceleration_term_factors(p: DualVector) -> tuple[DualNumber, DualNumber, DualNumber]:
     """(D cosc(α̂), D sinc3(α̂), sinc3(α̂)) of p, for :func:`body_acceleration_term`."""
-    return (dual_factor(K.cosc_d1, K.cosc_d2, p), dual_factor(K.sinc3_d1, K.sinc3_d2, p),
-            dual_factor(K.sinc3, K.sinc3_d1, p))
+    return (dual_factor(DS.cosc_d1, DS.cosc_d2, p), dual_factor(DS.sinc3_d1, DS.sinc3_d2, p),
+            dual_factor(K.sinc3, DS.sinc3_d1, p))
 
 
 def body_acceleration_term(p: DualVector, p_dot: DualVector,

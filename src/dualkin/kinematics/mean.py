@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from .. import _dseries as DS
 from .. import _kernels as K
 from .. import _so3
 from .._base import as_float_array
@@ -87,7 +88,7 @@ def _sum_left_jacobian_inv(psi: DualVector, w: np.ndarray) -> DualTensor:
     dual dyads with dual weights u_i = w_i c(α̂_i) (two 3×n by n×3 products)
     rather than n dual 3×3 products.  Weights sum to 1.
     """
-    u = dual_factor(K.log_coeff, K.log_coeff_d1, psi) * w
+    u = dual_factor(K.log_coeff, DS.log_coeff_d1, psi) * w
     om, v = psi.real, psi.dual
     dd_real = np.einsum("n,ni,nj->ij", u.real, om, om)
     uv = np.einsum("n,ni,nj->ij", u.real, om, v)
