@@ -246,3 +246,11 @@ def test_import_and_help_never_load_numba(backend: str) -> None:
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        env={**os.environ, "DUALKIN_BACKEND": backend})
     assert r.returncode == 0, r.stderr
+
+
+def test_no_source_file_is_over_900_lines() -> None:
+    """Small modules with obvious names (issue 21): a file that grows past 900 lines is split."""
+    src = Path(__file__).resolve().parents[1] / "src" / "dualkin"
+    long = {str(p.relative_to(src)): n for p in src.rglob("*.py")
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > 900}
+    assert not long, f"split these modules: {long}"
