@@ -316,3 +316,24 @@ def test_a_chain_pickles_and_copies_for_worker_processes():
         assert not other.limits.flags.writeable and not other._P.flags.writeable
         with pytest.raises(AttributeError, match="immutable"):
             other.name = "x"
+
+
+def test_a_jacobian_stays_one_only_while_its_joint_axis_is_whole():
+    """J[..., j], J[:, 1:], J[..., [2, 1, 0]] or J.reshape(12) are twists, not Jacobians: as
+    ChainJacobians their as_array would take a batch axis for the joints."""
+    import pickle
+
+    arm = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0.2, 1, 0.3], [0.1, 0, 0.5, 0]])
+    q = np.random.default_rng(2).normal(size=(4, 3))
+    J = arm.jacobian(q, frame="body")
+    kept = [J[1], J[1:3], J[::-1], J[None], J.reshape(2, 2, 3), J.broadcast_to((2, 4, 3)),
+            J[..., [0, 1, 2]], J.astype(np.float32), pickle.loads(pickle.dumps(J))]
+    for x in kept:
+        assert type(x) is type(J) and x.frame == "body" and x.shape[-1] == 3
+    np.testing.assert_array_equal(J[1].as_array(), J.as_array()[1])
+    lost = [J[..., 0], J[:, 1:], J[..., [2, 1, 0]], J.reshape(12), J[1, 2]]
+    for x in lost:
+        assert type(x) is dk.DualVector
+    np.testing.assert_array_equal(J[..., 0].real, J.real[:, 0])
+    single = arm.jacobian(q[0], frame="hybrid")
+    assert [type(c) for c in single] == [dk.DualVector] * 3  # its columns, one per joint

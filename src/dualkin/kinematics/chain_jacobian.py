@@ -49,6 +49,67 @@ class ChainJacobian(DualVector):
         """The frame of the twists: "spatial", "body" or "hybrid"."""
         return getattr(self, "_frame", None)
 
+    # The last batch axis runs over the joints. An operation that keeps it whole keeps the
+    # ChainJacobian (and its frame); one that indexes, merges or stretches it gives plain
+    # twists (a DualVector), never a "Jacobian" whose columns are not the joints.
+    def _as(self, w: np.ndarray, v: np.ndarray, joints_kept: bool) -> DualVector:
+        if joints_kept:
+            return ChainJacobian._make(w, v, self.frame)  # type: ignore[arg-type]
+        return DualVector._new(w, v)
+
+    def __getitem__(self, key: Any) -> DualVector:  # type: ignore[override]
+        """Index the batch axes; J[i] picks configuration i, J[..., j] joint j's twists.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> J = dk.Chain.from_dh([[0, 0, 1, 0]] * 3).jacobian(np.zeros((4, 3)))
+        >>> type(J[1]).__name__, J[1].shape, type(J[..., 0]).__name__, J[..., 0].shape
+        ('ChainJacobian', (3,), 'DualVector', (4,))
+        """
+        k = self._key(key)
+        n = self.shape[-1] if self.shape else 0
+        # the joint numbers, with a core axis of length 1 for the key's core slice
+        cols = np.broadcast_to(np.arange(n)[:, None], self.shape + (1,))[k][..., 0]
+        kept = bool(cols.ndim >= 1 and cols.shape[-1] == n
+                    and np.array_equal(cols, np.broadcast_to(np.arange(n), cols.shape)))
+        return self._as(self._real[k], self._dual[k], kept)
+
+    def reshape(self, *shape: Any) -> DualVector:  # type: ignore[override]
+        """Reshape the batch axes; a ChainJacobian still if the joint axis stays last and whole.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> J = dk.Chain.from_dh([[0, 0, 1, 0]] * 3).jacobian(np.zeros((4, 3)))
+        >>> type(J.reshape(2, 2, 3)).__name__, type(J.reshape(12)).__name__
+        ('ChainJacobian', 'DualVector')
+        """
+        out = DualVector.reshape(self, *shape)
+        kept = bool(out.shape and self.shape and out.shape[-1] == self.shape[-1])
+        return self._as(out.real, out.dual, kept)
+
+    def broadcast_to(self, shape: int | tuple[int, ...]) -> DualVector:  # type: ignore[override]
+        """Broadcast the batch axes; a ChainJacobian still if the joint axis is unchanged.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> J = dk.Chain.from_dh([[0, 0, 1, 0]] * 3).jacobian(np.zeros(3))
+        >>> J.broadcast_to((5, 3)).as_array().shape
+        (5, 6, 3)
+        """
+        out = DualVector.broadcast_to(self, shape)
+        kept = bool(out.shape and self.shape and out.shape[-1] == self.shape[-1])
+        return self._as(out.real, out.dual, kept)
+
+    def astype(self, dtype: Any) -> ChainJacobian:
+        out = DualVector.astype(self, dtype)
+        return ChainJacobian._make(out.real, out.dual, self.frame)  # type: ignore[arg-type]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (ChainJacobian._make, (np.array(self._real), np.array(self._dual), self.frame))
+
     def as_array(self, *, linear_first: bool = False) -> np.ndarray:
         """The Jacobian matrix, shape (..., 6, n): rows (ω, v) (dualkin's order).
 
