@@ -121,6 +121,10 @@ def test_non_finite_targets_and_bad_arguments(rng):
         chain.ik(T[0], mask="orientation")
     with pytest.raises(dk.errors.ChainError, match="q0"):
         chain.ik(T[0], q0=np.zeros(3))
+    q0 = np.zeros((2, chain.dof))
+    q0[1, -1] = np.nan
+    with pytest.raises(dk.errors.ChainError, match=r"q0 must be finite, got nan at index \(1, "):
+        chain.ik(T, q0=q0)  # (was accepted, and the start clipped into the limits as NaN)
     with pytest.raises(TypeError, match=r"target must be a Displacement .* got list"):
         chain.ik([T[0], T[0]])  # (was numpy's "setting an array element with a sequence")
     assert "1 of 2 targets converged" in sol.summary()

@@ -147,7 +147,8 @@ def test_mimic_of_a_joint_off_the_path_makes_it_a_variable():
                       '<mimic joint="j1" multiplier="2" offset="0.1"/>'))
     ch = dk.Chain.from_urdf(text, tip="d")
     assert ch.joint_names == ("j2", "j1") and ch.moving_names == ("j2", "j3")
-    assert ch.limits.tolist() == [[-1.0, 1.0], [-1.0, 1.0]]  # j1's own limits
+    # j1's own limits [-1, 1], narrowed by j3's: 2 q + 0.1 in [-2, 2] needs q <= 0.95
+    assert ch.limits.tolist() == [[-1.0, 1.0], [-1.0, 0.95]]
     direct = dk.Chain.from_urdf(urdf(joint("j2", "a", "c"), joint(
         "j3", "c", "d", extra='<axis xyz="0 1 0"/><limit lower="-2" upper="2"/>'),
         links="a c d"), tip="d")
@@ -160,6 +161,25 @@ def test_mimic_of_a_joint_off_the_path_makes_it_a_variable():
                  links="a b c")
     with pytest.raises(dk.errors.URDFError, match="'j1' is mimicked but is fixed"):
         dk.Chain.from_urdf(fixed)
+
+
+def test_a_mimic_joints_own_limits_narrow_its_source_variable():
+    """IK never leaves the limits: of the variables, and of the joints that follow them."""
+    lim = '<limit lower="-1" upper="1"/>'
+    text = urdf(joint("j1", "a", "b", extra=f'<axis xyz="0 0 1"/>{lim}'),
+                joint("j2", "b", "c", extra='<axis xyz="0 1 0"/><limit lower="0" upper="0.5"/>'
+                      '<mimic joint="j1" multiplier="-2" offset="0.1"/>'), links="a b c")
+    ch = dk.Chain.from_urdf(text, tip="c")
+    # -2 q + 0.1 in [0, 0.5]  <=>  q in [-0.2, 0.05]
+    np.testing.assert_allclose(ch.limits, [[-0.2, 0.05]], rtol=0, atol=1e-16)
+    target = ch.fk([0.7])  # reachable by j1 alone, not within j2's limits
+    sol = ch.ik(target, seed=0)
+    assert not sol.success and -0.2 <= sol.q[0] <= 0.05
+    bad = urdf(joint("j1", "a", "b", extra=f'<axis xyz="0 0 1"/>{lim}'),
+               joint("j2", "b", "c", extra='<axis xyz="0 1 0"/><limit lower="3" upper="4"/>'
+                     '<mimic joint="j1"/>'), links="a b c")
+    with pytest.raises(dk.errors.ChainError, match=r"'j2' mimics 'j1'.*allow no value"):
+        dk.Chain.from_urdf(bad, tip="c")
 
 
 def test_deeply_nested_xml_is_an_error_or_harmless():

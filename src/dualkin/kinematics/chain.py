@@ -226,6 +226,7 @@ class Chain:
         index = {j.name: i for i, j in enumerate(free)}
         by_name = {j.name: j for j in (*joints, *path.sources)}
         src, mult, off = [], [], []
+        lims = {j.name: (j.lower, j.upper) for j in free}
         for j in joints:
             m_, o_, cur = 1.0, 0.0, j
             seen = {j.name}
@@ -241,6 +242,14 @@ class Chain:
             src.append(index[cur.name])
             mult.append(sign * m_)
             off.append(sign * o_)
+            if cur is not j and m_ != 0.0:  # a mimic joint's own limits narrow its source's
+                a, b = sorted(((j.lower - o_) / m_, (j.upper - o_) / m_))
+                lims[cur.name] = (max(lims[cur.name][0], a), min(lims[cur.name][1], b))
+                if lims[cur.name][0] > lims[cur.name][1]:
+                    raise ChainError(
+                        f"joint {j.name!r} mimics {cur.name!r} ({m_:g} q + {o_:g}) but its "
+                        f"limits [{j.lower:g}, {j.upper:g}] allow no value within "
+                        f"{cur.name!r}'s")
         if not free:
             raise ChainError(f"no moving joint between {path.base!r} and {path.tip!r}")
         links = None  # each link frame in its joint's frame after the motion
@@ -254,7 +263,7 @@ class Chain:
             Xp=np.array([j.translation for j in joints]).reshape(-1, 3),
             axes=np.array([j.axis for j in joints]).reshape(-1, 3),
             tipQ=path.tip_rotation, tipp=path.tip_translation,
-            limits=[[j.lower, j.upper] for j in free], moving_names=moving, src=src,
+            limits=[lims[j.name] for j in free], moving_names=moving, src=src,
             mult=mult, off=off, revolute=[j.kind != "prismatic" for j in joints],
             links=links, link_names=[*(j.child for j in joints), path.tip], base=path.base,
             tip=path.tip, name=path.robot)

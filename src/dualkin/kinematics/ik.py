@@ -196,6 +196,10 @@ def solve_ik(chain: Any, target: Any, q0: Any = None, *, position_tol: float = 1
         q0a = np.asarray(q0, dtype=float)
         if q0a.ndim == 0 or q0a.shape[-1] != n:
             raise ChainError(f"ik: q0 must have shape (..., {n}), got {q0a.shape}")
+        if not np.isfinite(q0a).all():
+            at = tuple(int(i) for i in np.argwhere(~np.isfinite(q0a))[0])
+            raise ChainError(f"ik: q0 must be finite, got {q0a[at]} at index {at} (joint "
+                             f"{chain.joint_names[at[-1]]!r}); leave q0 out for random starts")
         try:
             starts[0] = np.broadcast_to(q0a, (*shape, n)).reshape(B, n)
         except ValueError:
