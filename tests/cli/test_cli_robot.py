@@ -51,7 +51,7 @@ def test_fk_then_ik_round_trip(urdf, tmp_path, capsys, rng):
     np.savetxt(qf, q[:, idx], delimiter=",", header=",".join(cols), comments="")
     poses = tmp_path / "poses.csv"
     code, out, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf, "-o", poses], capsys)
-    assert code == 0, err
+    assert code == 0 and err == "", err  # within the limits: no warning
     assert "wrote 30 poses" in out
     rows = list(csv.DictReader(poses.open()))
     T = np.array([[float(r[f"t{k // 4}{k % 4}"]) for k in range(16)] for r in rows])
@@ -80,6 +80,8 @@ def test_unreachable_and_missing_rows(urdf, tmp_path, capsys):
     code, out, err = _run(["robot", urdf, "--tip", "tool", "--ik", poses, "-o", qs], capsys)
     assert code == 0, err
     assert "2 configurations (0 converged, 2 not)" in out
+    assert err == ("dualkin: warning: 2 of 2 targets did not converge within the tolerances: "
+                   "their rows have success false and a reason\n")
     rows = list(csv.DictReader(qs.open()))
     assert rows[0]["success"] == "false" and "not converged" in rows[0]["reason"]
     assert rows[1]["reason"] == "target has non-finite entries"
@@ -93,6 +95,21 @@ def test_unreachable_and_missing_rows(urdf, tmp_path, capsys):
     T = np.loadtxt(back, delimiter=",", skiprows=1).reshape(-1, 4, 4)
     np.testing.assert_array_equal(T[0], chain.fk(q[0]).as_matrix())
     assert np.isnan(T[1, :3]).all()
+
+
+def test_fk_outside_the_limits_says_so(urdf, tmp_path, capsys):
+    chain = dk.Chain.from_urdf(SKEWED, tip="tool")
+    q = np.zeros((3, chain.dof))
+    j = int(np.flatnonzero(np.isfinite(chain.limits[:, 1]))[0])
+    q[1, j] = chain.limits[j, 1] + 0.5
+    qf = tmp_path / "q.csv"
+    np.savetxt(qf, q, delimiter=",", header=",".join(chain.joint_names), comments="")
+    out = tmp_path / "p.csv"
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf, "-o", out], capsys)
+    assert code == 0 and out.exists()
+    assert err.count("\n") == 1 and err.startswith(
+        "dualkin: warning: 1 of 3 configurations are outside the joint limits (the first: "
+        f"configuration 1, {chain.joint_names[j]} = {q[1, j]:g} not in ")
 
 
 def test_picked_columns_name_a_bad_cell(urdf, tmp_path, capsys):

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import re
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import IO, Any
 
 import numpy as np
 
+from ..errors import DataWarning
 from ._common import CLIError, output_set, positive_float, typed
 
 #: Rows per chunk of the streamed --fk / --ik (memory stays bounded).
@@ -289,13 +291,29 @@ def _stream_fk(chain: Any, path: str, w: Any) -> int:
     def pick(header: list[str]) -> np.ndarray:
         return _columns(header, list(chain.joint_names), path, "the joints")
 
+    lo, hi = chain.limits[:, 0], chain.limits[:, 1]
+    outside = 0
+    first: tuple[int, int, float] | None = None  # (row, joint, value) of the first one
     for _, q in _rows(path, (chain.dof,), pick):
+        off = (q < lo) | (q > hi)
+        bad = np.flatnonzero(off.any(axis=1))
+        if bad.size:
+            outside += int(bad.size)
+            if first is None:
+                j = int(np.flatnonzero(off[bad[0]])[0])
+                first = (n + int(bad[0]), j, float(q[bad[0], j]))
         T = chain.fk(q).as_matrix().reshape(-1, 16)
         cols: dict[str, np.ndarray] = {}  # a pose file (dualkin screw and --ik read it)
         for k in range(16):
             cols[f"t{k // 4}{k % 4}"] = T[:, k]
         w.write(cols)
         n += len(q)
+    if first is not None:
+        r, j, v = first
+        warnings.warn(
+            f"{outside} of {n} configurations are outside the joint limits (the first: "
+            f"configuration {r}, {chain.joint_names[j]} = {v:g} not in [{lo[j]:g}, {hi[j]:g}]); "
+            "their poses are written as computed", DataWarning, stacklevel=2)
     return n
 
 
@@ -331,4 +349,7 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
         w.write(cols)
         n += len(T)
         ok += int(np.count_nonzero(sol.success))
+    if ok < n:
+        warnings.warn(f"{n - ok} of {n} targets did not converge within the tolerances: their "
+                      "rows have success false and a reason", DataWarning, stacklevel=2)
     return n, ok
