@@ -58,8 +58,8 @@ def _one_line(exc: BaseException) -> str:
     ("<sdf><link name='a'/></sdf>", "not <robot>"),
     (urdf(joint("j1", "a", "b", extra='<axis xyz="0 0 1"/><limit lower="1" upper="-1"/>')),
      "lower limit"),
-    (urdf(joint("j1", "a", "b", extra='<axis xyz="0 0 1"/><mimic joint="nope"/>')),
-     "not a joint"),
+    (urdf(joint("j1", "a", "b", extra='<axis xyz="0 0 1"/><mimic joint="nope"/>'),
+          links="a b"), "not a joint"),
 ])
 def test_hostile_urdfs_are_one_line_errors(text, match):
     with pytest.raises(dk.errors.URDFError, match=match) as info:
@@ -186,3 +186,14 @@ def test_deeply_nested_xml_is_an_error_or_harmless():
     text = "<robot name='r'>" + "<a>" * 50000 + "</a>" * 50000 + "<link name='x'/></robot>"
     with pytest.raises(dk.errors.URDFError):
         dk.Chain.from_urdf(text)  # one link, no joint: no moving joint between x and x
+
+
+def test_a_broken_mimic_elsewhere_blocks_no_other_chain():
+    """One hand's finger mimicking a joint that does not exist (a real robot file has one)
+    leaves the arm usable; a chain through that finger is an error naming it."""
+    text = urdf(joint("j1", "a", "b"), joint("j2", "b", "c"),
+                joint("j3", "b", "d", extra='<axis xyz="0 1 0"/><mimic joint="nope"/>'))
+    arm = dk.Chain.from_urdf(text, tip="c")
+    assert arm.joint_names == ("j1", "j2")
+    with pytest.raises(dk.errors.URDFError, match="joint 'j3' mimics 'nope', which is not a"):
+        dk.Chain.from_urdf(text, tip="d")

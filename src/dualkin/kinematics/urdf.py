@@ -147,7 +147,7 @@ def _names(names: Any, limit: int = 60) -> str:
     return shown + (f" … ({len(names)} in all)" if len(names) > limit else "")
 
 
-def _parse_joint(el: Any, joints_by_name: dict[str, Any]) -> tuple[Any, ...]:
+def _parse_joint(el: Any) -> tuple[Any, ...]:
     """(origin rotation, origin xyz, unit axis, lower, upper, mimic) of a joint element."""
     jn, kind = el.get("name"), el.get("type")
     o = el.find("origin")
@@ -174,9 +174,8 @@ def _parse_joint(el: Any, joints_by_name: dict[str, Any]) -> tuple[Any, ...]:
     mimic = None
     m_el = el.find("mimic")
     if m_el is not None:
-        src = m_el.get("joint")
-        if src is None or src not in joints_by_name:
-            raise URDFError(f"joint {jn!r} mimics {src!r}, which is not a joint")
+        src = m_el.get("joint")  # checked when the chain uses the joint (see _path), so that
+        # a broken mimic elsewhere in the file (another hand's finger) blocks no other chain
         mimic = (src, _float(m_el.get("multiplier"), 1.0, f"joint {jn!r} mimic multiplier"),
                  _float(m_el.get("offset"), 0.0, f"joint {jn!r} mimic offset"))
         if not (math.isfinite(mimic[1]) and math.isfinite(mimic[2])):
@@ -257,7 +256,7 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
         if child == parent:
             raise URDFError(f"joint {jn!r} connects link {child!r} to itself (a cycle)")
         parent_of[child] = (parent, el)
-    parsed = {jn: _parse_joint(el, joints_by_name) for jn, el in joints_by_name.items()}
+    parsed = {jn: _parse_joint(el) for jn, el in joints_by_name.items()}
 
     # cycles: every link must reach a root
     state: dict[str, int] = {}
@@ -347,18 +346,20 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
         acc_Q, acc_p = np.eye(3), np.zeros(3)
     on_path = {j.name for j in out}
     sources: dict[str, UrdfJoint] = {}
-    todo = [j.mimic[0] for j in out if j.mimic is not None]
+    todo = [(j.name, j.mimic[0]) for j in out if j.mimic is not None]
     while todo:
-        jn = todo.pop(0)
+        who, jn = todo.pop(0)
         if jn in on_path or jn in sources:
             continue
-        el = joints_by_name[jn]
-        kind = el.get("type")
+        src_el = joints_by_name.get(jn)
+        if src_el is None:
+            raise URDFError(f"joint {who!r} mimics {jn!r}, which is not a joint")
+        kind = src_el.get("type")
         if kind not in _MOVING:
             raise URDFError(f"joint {jn!r} is mimicked but is {kind}: not a joint variable")
         _, _, axis, lower, upper, mimic = parsed[jn]
         sources[jn] = UrdfJoint(jn, kind, np.eye(3), np.zeros(3), axis, lower, upper, mimic,
-                                el.find("child").get("link"))
+                                src_el.find("child").get("link"))
         if mimic is not None:
-            todo.append(mimic[0])
+            todo.append((jn, mimic[0]))
     return UrdfPath(robot, base, tip, tuple(out), acc_Q, acc_p, tuple(sources.values()))
