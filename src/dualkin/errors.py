@@ -22,6 +22,7 @@ __all__ = [
     "DegenerateMotionWarning",
     "DualkinDeprecationWarning",
     "DualkinError",
+    "FrameGraphError",
     "FrameRangeError",
     "LabelNotFoundError",
     "LoopClosureWarning",
@@ -119,6 +120,14 @@ class URDFError(ChainError):
     Raised by :meth:`~dualkin.Chain.from_urdf` with a one-line message for files too large,
     documents with a DOCTYPE or entities (never expanded), xacro sources, cycles, missing
     parents, zero or non-finite axes and origins, and floating or planar joints on the path.
+    """
+
+
+class FrameGraphError(DualkinError, LookupError):
+    """An unknown frame, frames that are not connected, or an edge that would close a cycle.
+
+    Raised by :class:`~dualkin.FrameGraph`; the message names the frames (and lists the
+    known ones for an unknown name).
     """
 
 

@@ -261,6 +261,11 @@ def test_ur5_wrist_and_elbow_singularities_name_the_lost_twist():
     w = s.wrenches[0]
     np.testing.assert_allclose(w.real @ J.dual.T + w.dual @ J.real.T, 0, atol=1e-9)
     assert "rank 5 of 6" in s.describe() and "lost twist 1" in s.describe()
+    import re
+
+    lines = s.describe().splitlines()
+    body = [x for x in lines if "singular values" not in x]  # those are shown as they are
+    assert not re.search(r"e-(1[3-9]|[2-9]\d)", "\n".join(body)), lines  # no rounding noise
     # elbow: q3 = 0 (arm stretched)
     s2 = chain.singularity(np.array([0.3, -1.0, 0.0, 0.4, 1.0, 0.7]))
     assert s2.rank == 5

@@ -157,6 +157,9 @@ def test_add_chain_is_all_or_nothing_and_takes_a_prefix(rng):
 
 
 def test_errors():
+    assert dk.errors.FrameGraphError is FrameGraphError  # one class, in dk.errors too
+    assert issubclass(FrameGraphError, dk.errors.DualkinError) and issubclass(FrameGraphError,
+                                                                              LookupError)
     g = dk.FrameGraph()
     I = dk.Displacement.identity()
     with pytest.raises(FrameGraphError, match="empty"):

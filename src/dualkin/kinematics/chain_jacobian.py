@@ -292,7 +292,8 @@ class Singularity:
                     text = f"a pure moment about ({_fmt(mo / np.linalg.norm(mo))})"
                 lines.append(f"  resisted without effort: {text}")
             if k:
-                lines.append(f"  smallest singular values: {_fmt(sv[idx][rank[idx]:])}")
+                small = ", ".join(f"{float(x):.3g}" for x in sv[idx][rank[idx]:])
+                lines.append(f"  smallest singular values: {small}")  # as they are
             if len(lines) > 200:
                 lines.append("  …")
                 break
@@ -300,7 +301,10 @@ class Singularity:
 
 
 def _fmt(a: Any) -> str:
-    return ", ".join(f"{float(x):.4g}" for x in np.ravel(a))
+    """Entries to 4 digits; rounding noise (below 1e-12 of the largest, or of 1) reads 0."""
+    x = np.ravel(np.asarray(a, dtype=float))
+    noise = 1e-12 * max(1.0, float(np.max(np.abs(x), initial=0.0)))
+    return ", ".join("0" if abs(v) < noise else f"{v:.4g}" for v in x.tolist())
 
 
 def singularity_of(J: ChainJacobian, tol: float, names: tuple[str, ...]) -> Singularity:

@@ -19,7 +19,7 @@ from typing import Any, Literal, cast
 
 import numpy as np
 
-from ..errors import DualkinError
+from ..errors import FrameGraphError
 from .covariance import _as_cov as _checked_cov
 from .covariance import compose_covariance, invert_covariance
 from .displacement import Displacement
@@ -43,9 +43,6 @@ class _Root:
 
 _ROOT: Any = _Root()
 
-
-class FrameGraphError(DualkinError, LookupError):
-    """An unknown frame, frames that are not connected, or an edge that would close a cycle."""
 
 
 @dataclass(frozen=True, eq=False)
