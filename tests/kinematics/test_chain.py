@@ -234,8 +234,10 @@ def test_dh_equals_the_robotics_toolbox(model, convention, rng):
                                    J0, atol=1e-12)
         np.testing.assert_allclose(chain.jacobian(q[i], "body").as_array(linear_first=True),
                                    robot.jacobe(q[i]), atol=1e-12)
-        np.testing.assert_allclose(chain.manipulability(q[i]), robot.manipulability(q[i]),
-                                   rtol=1e-10, atol=1e-14)
+        for axes in ("all", "trans", "rot"):
+            np.testing.assert_allclose(chain.manipulability(q[i], axes=axes),
+                                       robot.manipulability(q[i], axes=axes),
+                                       rtol=1e-10, atol=1e-14, err_msg=axes)
     # links: the DH frames of the table
     links = chain.fk(q[0], links=True).as_matrix()
     for j, A in enumerate(robot.fkine_all(q[0])[1:]):
@@ -245,6 +247,21 @@ def test_dh_equals_the_robotics_toolbox(model, convention, rng):
 def test_manipulability_is_zero_below_six_joints():
     arm = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]])
     assert arm.manipulability(np.ones((3, 2))).tolist() == [0.0, 0.0, 0.0]
+    assert arm.manipulability(np.ones((3, 2)), axes="trans").tolist() == [0.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="axes is 'all', 'trans' or 'rot'"):
+        arm.manipulability(np.ones(2), axes="xyz")
+
+
+def test_translational_manipulability_of_a_three_joint_arm_equals_rtb():
+    rtb = pytest.importorskip("roboticstoolbox", reason="the Robotics Toolbox is the oracle")
+    dh = [[0, 0.3, 0, np.pi / 2], [0, 0, 0.4, 0], [0, 0, 0.3, 0]]
+    arm = dk.Chain.from_dh(dh)
+    robot = rtb.DHRobot([rtb.RevoluteDH(d=d, a=a, alpha=al, offset=th) for th, d, a, al in dh])
+    q = np.random.default_rng(3).uniform(-1.5, 1.5, (6, 3))
+    got = arm.manipulability(q, axes="trans")
+    want = [robot.manipulability(x, axes="trans") for x in q]
+    np.testing.assert_allclose(got, want, rtol=1e-10)
+    assert np.all(got > 1e-3)  # (the whole 6 × 3 Jacobian has no 6-D volume)
 
 
 # ---------------------------------------------------------------- singularities

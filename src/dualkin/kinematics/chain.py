@@ -598,11 +598,13 @@ class Chain:
         return ChainJacobian._make(self._aggregate(w).reshape(*bshape, n, 3),
                                    self._aggregate(v).reshape(*bshape, n, 3), frame)
 
-    def manipulability(self, q: Any) -> np.ndarray:
-        """Yoshikawa's manipulability √det(J Jᵀ) of the hybrid (= body) Jacobian, shape (...).
+    def manipulability(self, q: Any, *, axes: str = "all") -> np.ndarray:
+        """Yoshikawa's manipulability √det(J Jᵀ) of the hybrid Jacobian, shape (...).
 
-        0 for chains with fewer than 6 joints (J Jᵀ is singular); equal to the Robotics
-        Toolbox's ``manipulability(q)`` (its ``jacob0``, all axes).
+        ``axes="all"``: the whole 6 × n Jacobian, 0 for chains with fewer than 6 joints
+        (J Jᵀ is singular); ``"trans"``: its linear rows only, the tip point's velocity in the
+        base axes (0 below 3 joints); ``"rot"``: its angular rows only. Equal to the Robotics
+        Toolbox's ``manipulability(q, axes=...)`` (its ``jacob0``).
 
         Examples
         --------
@@ -614,12 +616,19 @@ class Chain:
         ...                                  [0.1, 0.5, 0.0, 0.3, 0.9, 0.0]]))  # 2nd: stretched
         >>> bool(m[0] > 1e-3), bool(m[1] < 1e-6)
         (True, True)
+        >>> arm3 = dk.Chain.from_dh([[0, 0.3, 0, np.pi / 2], [0, 0, 0.4, 0], [0, 0, 0.3, 0]])
+        >>> q3 = [0.1, 0.5, -0.7]
+        >>> float(arm3.manipulability(q3)), round(float(arm3.manipulability(q3, axes="trans")), 4)
+        (0.0, 0.0499)
         """
+        rows = {"all": slice(0, 6), "rot": slice(0, 3), "trans": slice(3, 6)}
+        if axes not in rows:
+            raise ValueError(f"manipulability: axes is 'all', 'trans' or 'rot', got {axes!r}")
         q2, shape = self._q(q, "manipulability")
-        if self.dof < 6:
+        if self.dof < (6 if axes == "all" else 3):
             return np.zeros(shape)
         w, v = self._columns(q2, "hybrid")
-        J = np.concatenate([w, v], axis=-1)  # (B, n, 6): Jᵀ
+        J = np.concatenate([w, v], axis=-1)[..., rows[axes]]  # (B, n, k): Jᵀ
         det = np.linalg.det(np.swapaxes(J, -1, -2) @ J)
         return np.sqrt(np.maximum(det, 0.0)).reshape(shape)
 
