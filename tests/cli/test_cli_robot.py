@@ -184,3 +184,18 @@ def test_a_variable_off_the_path_is_listed(tmp_path, capsys):
     assert "a -> c, 1 joint variable" in out
     assert "right" in out and "mimic" in out
     assert "left" in out and "off the path" in out
+
+
+def test_a_bad_target_or_a_doubled_column_is_named(urdf, tmp_path, capsys):
+    poses = tmp_path / "p.csv"
+    poses.write_text("1,0,0,0, 0,1,0,0, 0,0,1,0\n2,0,0,0, 0,1,0,0, 0,0,1,0\n")
+    code, out, err = _run(["robot", urdf, "--tip", "tool", "--ik", poses, "-o",
+                           tmp_path / "q.csv"], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1, err
+    assert "target 1 (data row 2): not a rotation" in err and "batch index" not in err
+    assert not (tmp_path / "q.csv").exists()
+    qf = tmp_path / "q2.csv"
+    qf.write_text("j1,j2,j1,j3,j4\n0,0,0,0,0\n")
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf, "-o", tmp_path / "o.csv"],
+                        capsys)
+    assert code == 2 and "the header names column j1 2 times" in err

@@ -195,6 +195,10 @@ def _columns(header: list[str] | None, names: list[str], path: str, what: str) -
 
     if header is None:
         return np.arange(len(names))
+    twice = [n for n in names if header.count(n) > 1]
+    if twice:
+        raise CLIError(f"'{printable(path)}': the header names column "
+                       f"{printable(twice[0])} {header.count(twice[0])} times")
     missing = [n for n in names if n not in header]
     if missing:
         raise CLIError(f"'{printable(path)}': the header has no column "
@@ -318,6 +322,7 @@ def _stream_fk(chain: Any, path: str, w: Any) -> int:
 
 
 def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int]:
+    from .._text import printable
     from ..kinematics import Displacement
 
     n = ok = 0
@@ -336,8 +341,16 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
         T = np.where(finite[:, None, None], T, np.nan)
         try:
             target = Displacement.from_matrix(T)
-        except ValueError as exc:
-            raise CLIError(f"'{path}': rows {n}..{n + len(T) - 1}: {exc}") from None
+        except ValueError:
+            for i in range(len(T)):  # name the first bad target (the error path only)
+                try:
+                    Displacement.from_matrix(T[i])
+                except ValueError as exc:
+                    msg = str(exc).replace("from_matrix: ", "").replace(
+                        " at batch index ()", "").replace("; worst at index ()", ";")
+                    raise CLIError(f"'{printable(path)}': target {n + i} (data row {n + i + 1}"
+                                   f"): {msg}") from None
+            raise
         sol = chain.ik(target, position_tol=args.position_tol, rotation_tol=args.rotation_tol,
                        seed=rng)
         cols: dict[str, np.ndarray] = {"index": np.arange(n, n + len(T))}
