@@ -199,3 +199,33 @@ def test_a_bad_target_or_a_doubled_column_is_named(urdf, tmp_path, capsys):
     code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf, "-o", tmp_path / "o.csv"],
                         capsys)
     assert code == 2 and "the header names column j1 2 times" in err
+
+
+def test_npy_inputs(urdf, tmp_path, capsys, rng):
+    chain = dk.Chain.from_urdf(SKEWED, tip="tool")
+    lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -3)
+    hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], 3)
+    q = lo + (hi - lo) * rng.random((7, chain.dof))  # within the limits: reachable
+    qn = tmp_path / "q.npy"
+    np.save(qn, q)
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qn, "-o", tmp_path / "p.csv"],
+                        capsys)
+    assert code == 0, err
+    T = np.loadtxt(tmp_path / "p.csv", delimiter=",", skiprows=1).reshape(-1, 4, 4)
+    np.testing.assert_array_equal(T, chain.fk(q).as_matrix())
+    pn = tmp_path / "p.npy"
+    np.save(pn, chain.fk(q).as_matrix())
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", pn, "-o", tmp_path / "q.csv"],
+                        capsys)
+    assert code == 0, err
+    rows = list(csv.DictReader((tmp_path / "q.csv").open()))
+    assert len(rows) == 7 and all(r["success"] == "true" for r in rows)
+    np.save(qn, q[:, :2])  # the wrong width, a pickle: one-line errors, no output
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qn, "-o", tmp_path / "x.csv"],
+                        capsys)
+    assert code == 2 and "expected an array of shape (T, 4) or (4,), got (7, 2)" in err
+    np.save(qn, np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qn, "-o", tmp_path / "x.csv"],
+                        capsys)
+    assert code == 2 and "must be numbers" in err and err.count("\n") == 1
+    assert not (tmp_path / "x.csv").exists()

@@ -42,14 +42,16 @@ def add_parser(sub: Any) -> None:
         "joint names may reorder the columns; only those are read, so --ik's output goes "
         "back in) as 16 numbers, the 4x4 matrix row-major. With "
         "--ik POSES.csv (16 or 12 numbers a row), write a configuration per pose, with "
-        "success, the position and rotation errors and the reason. Rows are streamed; the "
+        "success, the position and rotation errors and the reason. Either input may also be a "
+        ".npy array: (N, dof) configurations, or (N, 4, 4) poses. Rows are streamed; the "
         "output is written atomically and never over an existing file without --force.")
     pr.add_argument("urdf", help="the robot description (.urdf; xacro is not expanded)")
     pr.add_argument("--base", help="base link (default: the root)")
     pr.add_argument("--tip", help="tip link (default: the only leaf; needed for trees)")
     mode = pr.add_mutually_exclusive_group()
-    mode.add_argument("--fk", metavar="Q.csv", help="configurations to tip poses")
-    mode.add_argument("--ik", metavar="POSES.csv", help="tip poses to configurations")
+    mode.add_argument("--fk", metavar="Q.csv", help="configurations to tip poses (.csv or .npy)")
+    mode.add_argument("--ik", metavar="POSES.csv",
+                      help="tip poses to configurations (.csv or .npy)")
     pr.add_argument("-o", "--output", help="the .csv table of --fk or --ik")
     pr.add_argument("--position-tol", type=positive_float, default=1e-4,
                     help="IK position tolerance, in the URDF's unit (default 1e-4)")
@@ -76,15 +78,22 @@ class RobotArgs:
     force: bool
 
 
-def _rows(path: str, width_ok: tuple[int, ...],
-          pick: Any = None) -> Iterator[tuple[list[str] | None, np.ndarray]]:
+def _rows(path: str, width_ok: tuple[int, ...], pick: Any = None,
+          npy: Any = None) -> Iterator[tuple[list[str] | None, np.ndarray]]:
     """Chunks (header or None, values (k, width)) of a numeric table, read line by line.
 
     With a header, ``pick(header)`` gives the indices of the columns to read (the others,
     e.g. ``success`` and ``reason`` of an --ik table, may hold text); the values are then
-    those columns, in that order."""
+    those columns, in that order.  A ``.npy`` file is read whole by ``npy()`` (the hardened
+    reader of dualkin.io: its header checked against its size) and given in chunks."""
     from .._text import printable
     from ..io._common import cells_to_array
+
+    if npy is not None and path.lower().endswith(".npy"):
+        values = npy()
+        for i in range(0, len(values), CHUNK_ROWS):
+            yield None, values[i:i + CHUNK_ROWS]
+        return
 
     name = printable(path)
     try:
@@ -298,7 +307,12 @@ def _stream_fk(chain: Any, path: str, w: Any) -> int:
     lo, hi = chain.limits[:, 0], chain.limits[:, 1]
     outside = 0
     first: tuple[int, int, float] | None = None  # (row, joint, value) of the first one
-    for _, q in _rows(path, (chain.dof,), pick):
+    from ..io.poses import read_npy_rows
+
+    def npy() -> np.ndarray:
+        return read_npy_rows(path, chain.dof, "configurations")
+
+    for _, q in _rows(path, (chain.dof,), pick, npy):
         off = (q < lo) | (q > hi)
         bad = np.flatnonzero(off.any(axis=1))
         if bad.size:
@@ -333,7 +347,12 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
         return _columns(header, names if "t30" in header else names[:12], path,
                         "the matrix entries")
 
-    for _, rows in _rows(path, (16, 12), pick):
+    from ..io.poses import read_poses
+
+    def npy() -> np.ndarray:
+        return read_poses(path).reshape(-1, 16)
+
+    for _, rows in _rows(path, (16, 12), pick, npy):
         if rows.shape[1] == 12:
             rows = np.concatenate([rows, np.tile([0.0, 0.0, 0.0, 1.0], (len(rows), 1))], 1)
         T = rows.reshape(-1, 4, 4)

@@ -29,7 +29,7 @@ from .atomic import atomic_write_bytes
 if TYPE_CHECKING:
     from ..kinematics.displacement import Displacement
 
-__all__ = ["MAX_POSE_TEXT_BYTES", "POSE_COLUMNS", "read_poses", "write_poses"]
+__all__ = ["MAX_POSE_TEXT_BYTES", "POSE_COLUMNS", "read_npy_rows", "read_poses", "write_poses"]
 
 #: Header written by :func:`write_poses` for CSV files: the 16 entries, row-major.
 POSE_COLUMNS: tuple[str, ...] = tuple(f"T{i}{j}" for i in range(4) for j in range(4))
@@ -45,7 +45,10 @@ def _split(line: str) -> list[str]:
     return _SEPARATORS.split(line.strip())
 
 
-def _read_npy(path: Path, name: str) -> np.ndarray:
+def _read_npy(path: Path, name: str, core: tuple[int, ...] = (4, 4),
+              what: str = "poses") -> np.ndarray:
+    """A (T, *core) float64 array from a .npy file (or one of shape ``core``), hardened: the
+    header is read and checked against the file's size before anything is allocated."""
     data = read_bytes(path)  # a regular file, its size checked
     where = f"cannot read '{name}' as a .npy array"
     if data[:2] == b"PK":  # an .npz archive renamed .npy
@@ -60,32 +63,51 @@ def _read_npy(path: Path, name: str) -> np.ndarray:
     except Exception as exc:  # ValueError (bad magic or header), EOFError (truncated)…
         raise DataFileError(f"{where}: {one_line(exc)}") from exc
     if dtype.hasobject or dtype.kind not in "biuf":
-        raise DataFileError(f"cannot read '{name}': poses must be numbers, not {dtype}")
+        raise DataFileError(f"cannot read '{name}': {what} must be numbers, not {dtype}")
     shape = tuple(int(d) for d in shape)
     if any(d < 0 for d in shape):
         raise DataFileError(f"{where}: its header declares the negative shape {shape}")
-    if shape == (4, 4):
-        shape = (1, 4, 4)
-    if len(shape) != 3 or shape[1:] != (4, 4):
+    if shape == core:
+        shape = (1, *core)
+    if len(shape) != 1 + len(core) or shape[1:] != core:
+        one = ", ".join(map(str, core)) + ("," if len(core) == 1 else "")
         raise DataFileError(
-            f"cannot read '{name}': expected an array of shape (T, 4, 4) or (4, 4), "
-            f"got {shape}"
+            f"cannot read '{name}': expected an array of shape (T, {', '.join(map(str, core))})"
+            f" or ({one}), got {shape}"
         )
     if shape[0] == 0:
-        raise DataFileError(f"cannot read '{name}': the file holds no poses (shape {shape})")
+        raise DataFileError(f"cannot read '{name}': the file holds no {what} (shape {shape})")
+    size = int(np.prod(core))
     offset = buf.tell()
-    need = shape[0] * 16 * dtype.itemsize  # checked against the bytes before any allocation
+    need = shape[0] * size * dtype.itemsize  # checked against the bytes before any allocation
     if need > len(data) - offset:
         raise DataFileError(
-            f"{where}: the file is truncated (its header announces {shape[0]} poses, "
-            f"{(len(data) - offset) // (16 * dtype.itemsize)} are complete)"
+            f"{where}: the file is truncated (its header announces {shape[0]} {what}, "
+            f"{(len(data) - offset) // (size * dtype.itemsize)} are complete)"
         )
-    arr = np.frombuffer(data, dtype=dtype, count=shape[0] * 16, offset=offset)
-    arr = arr.reshape(shape[::-1]).transpose(2, 1, 0) if fortran else arr.reshape(shape)
+    arr = np.frombuffer(data, dtype=dtype, count=shape[0] * size, offset=offset)
+    axes = tuple(range(len(shape)))[::-1]
+    arr = arr.reshape(shape[::-1]).transpose(axes) if fortran else arr.reshape(shape)
     with np.errstate(over="ignore", invalid="ignore"):
         out = np.array(arr, dtype=np.float64)
-    check_values(out.reshape(len(out), -1), f"cannot read '{name}' as poses")
+    check_values(out.reshape(len(out), -1), f"cannot read '{name}' as {what}")
     return out
+
+
+def read_npy_rows(path: PathLike, width: int, what: str = "rows") -> np.ndarray:
+    """Rows (T, width) of numbers from a ``.npy`` file, read as :func:`read_poses` reads one
+    (its size checked against the header first, no pickles, finite numbers).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "q.npy"
+    >>> np.save(f, np.zeros((5, 7)))
+    >>> read_npy_rows(f, 7, "configurations").shape
+    (5, 7)
+    """
+    p = check_readable(path)
+    return _read_npy(p, show_path(path), (int(width),), what)
 
 
 #: Largest text pose file read (bytes).  Text rows cost far more to parse than a binary
