@@ -68,7 +68,7 @@ def exp(w: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return e[:, :9].reshape(n, 3, 3), e[:, 9:]
     Q = np.empty((n, 3, 3), dtype=w.dtype)
     rho = np.empty((n, 3), dtype=w.dtype)
-    if _fast(n, w, v) or _small(n, w, v):
+    if _fast(n, w, v) or (_small(n, w, v) and _backend.numba_on()):
         _backend.numba_kernels().exp(w, v, Q, rho)
     else:
         _run(n, _exp_block, w, v, Q, rho)
