@@ -325,3 +325,15 @@ def test_a_lookup_never_exposes_a_writable_edge():
                 assert not base.flags.writeable
                 base = base.base
     assert g.get("a", "b").allclose(T, atol=0)
+
+
+def test_float32_edges_compose_in_float64():
+    rng = np.random.default_rng(14)
+    A, B = (dk.Displacement.random(rng).astype(np.float32) for _ in range(2))
+    g = dk.FrameGraph()
+    g.add("a", "b", A)
+    g.add("b", "c", B)
+    for x, y, want in (("a", "c", A @ B), ("c", "a", (A @ B).inv()), ("a", "b", A)):
+        got = g.get(x, y)
+        assert got.rotation.dtype == np.float64
+        np.testing.assert_allclose(got.as_matrix(), want.as_matrix(), atol=1e-6)

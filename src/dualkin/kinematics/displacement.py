@@ -114,12 +114,14 @@ class Displacement(DisplacementConversions, DualTensor):
         return obj
 
     @classmethod
-    def _wrap(cls, Q: np.ndarray, rho: np.ndarray) -> Displacement:
+    def _wrap(cls, Q: np.ndarray, rho: np.ndarray, readonly: bool = False) -> Displacement:
         """The fast internal constructor: Q (..., 3, 3) and ρ (..., 3) of one batch shape and
         float dtype, fresh results of the kernels (not reachable by the caller), valid by
-        construction — wrapped read-only as they are, with no check, view or copy."""
-        Q.setflags(write=False)  # (cheaper than assigning flags.writeable)
-        rho.setflags(write=False)
+        construction — wrapped read-only as they are, with no check, view or copy
+        (``readonly``: the caller made them read-only already)."""
+        if not readonly:
+            Q.setflags(write=False)  # (cheaper than assigning flags.writeable)
+            rho.setflags(write=False)
         obj = object.__new__(cls)
         _set = object.__setattr__
         _set(obj, "_real", Q)

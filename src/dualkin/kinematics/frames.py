@@ -11,7 +11,6 @@ perturbation, which is propagated along the path with
 
 from __future__ import annotations
 
-import functools
 import itertools
 from collections.abc import Hashable, Iterator
 from dataclasses import dataclass
@@ -213,7 +212,9 @@ class FrameGraph:
             cov = None if covariance is None else _as_cov(covariance, p.shape, where)
             mats = None
             if p.shape == ():  # read-only: one-edge lookups return views of them
-                mats = (p.as_matrix(), p.inv().as_matrix())
+                # float64 (a float32 pose too): lookups compose in float64 into float64 buffers
+                mats = (np.asarray(p.as_matrix(), dtype=np.float64),
+                        np.asarray(p.inv().as_matrix(), dtype=np.float64))
                 for mat in mats:
                     mat.setflags(write=False)
             edge = _Edge(parent, child, p, None, None, cov, mats)
@@ -396,14 +397,11 @@ class FrameGraph:
 
     def _static_product(self, p: list[Hashable], mats: list[np.ndarray] | None
                         ) -> Displacement | None:
-        """The product along a path of static edges as plain (Q, ρ) arithmetic; None if
-        an edge is a time series."""
-        if mats is not None:
-            if not mats:
-                return Displacement.identity()
-            # ndarray.dot of 2-D arrays: the cheapest call for a small product (no dispatch)
-            M = functools.reduce(np.ndarray.dot, mats)
-            return Displacement._wrap(M[:3, :3], M[:3, 3])  # views (of an edge's own, for one edge)
+        """The product along a path of static edges with batched poses as plain (Q, ρ)
+        arithmetic; None if an edge is a time series.  (Single poses, ``mats``, are
+        multiplied in :meth:`get`.)"""
+        if mats is not None and not mats:  # a == b
+            return Displacement.identity()
         Q: np.ndarray | None = None
         rho: np.ndarray | None = None
         for u, w in itertools.pairwise(p):
@@ -454,18 +452,31 @@ class FrameGraph:
         >>> C.shape
         (6, 6)
         """
-        t = None if times is None else np.asarray(times, dtype=float)
         key = (a, b)
-        if t is None and not covariance:
+        if times is None and not covariance:  # the static lookup: kept, or a few products
             hit = self._cache.get(key)
             if hit is not None:
                 return hit
-        p, mats = self._route(a, b)
-        if t is None and not covariance:
-            fast = self._static_product(p, mats)
+            p, mats = self._routes.get(key) or self._route(a, b)
+            if mats:
+                # ndarray.dot of 2-D arrays: the cheapest call for a small product (no
+                # dispatch); the result's blocks are views of M, made read-only once
+                M = mats[0]
+                if len(mats) > 1:  # into two fresh buffers in turn (out=: no allocation each)
+                    out, spare = np.empty((4, 4)), np.empty((4, 4))
+                    for m in mats[1:]:
+                        M = M.dot(m, out)
+                        out, spare = spare, out
+                M.setflags(write=False)
+                fast = Displacement._wrap(M[:3, :3], M[:3, 3], readonly=True)
+            else:
+                fast = self._static_product(p, mats)  # type: ignore[assignment]
             if fast is not None:
                 self._cache[key] = fast
                 return fast
+        else:
+            p, _ = self._route(a, b)
+        t = None if times is None else np.asarray(times, dtype=float)
         pose: Displacement | None = None
         cov: np.ndarray | None = None
         static = True
