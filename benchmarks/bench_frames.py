@@ -9,7 +9,8 @@ Rows (results checked against pytransform3d before timing):
 
 - static lookup, 10 edges: ``g.get("f0", "f10")`` (its result is kept after the first call;
   one row drops the result each call, keeping the path as TransformManager keeps its
-  shortest paths; one row drops both, the first lookup after a change of the graph) |
+  shortest paths; one row drops both, the first lookup after a change of the graph; one row
+  replaces an edge's pose, then looks up through it, as TransformManager's re-added edge) |
   ``tm.get_transform("f10", "f0")``
 - time-series lookup per sample: one frame with a 100-sample time series behind 3 static
   edges, ``g.get(a, b, times=t)`` for M samples in one call, divided by M |
@@ -65,12 +66,20 @@ def main(argv: list[str] | None = None) -> None:
         tm.add_transform("f10", "f9", M9)
         tm.get_transform("f10", "f0")
 
+    T9 = g.get("f9", "f10")
+
+    def replaced() -> None:  # one edge's pose replaced, then the lookup through it
+        g.add("f9", "f10", T9)
+        g.get("f0", "f10")
+
     best = interleaved({"cached": lambda: g.get("f0", "f10"), "uncached": uncached,
                         "first": first, "tm": lambda: tm.get_transform("f10", "f0"),
                         "tm_add": lambda: tm.add_transform("f10", "f9", M9),
-                        "tm_first": tm_first}, rounds=repeats)
+                        "tm_first": tm_first, "add": lambda: g.add("f9", "f10", T9),
+                        "replaced": replaced}, rounds=repeats)
     t_ours, t_unc, t_first, t_tm = (best[k] for k in ("cached", "uncached", "first", "tm"))
     t_tm_first = best["tm_first"] - best["tm_add"]  # the lookup only, not the add
+    t_repl = best["replaced"] - best["add"]
     rows.append(["static lookup, 10 edges (cached)", f"{t_ours * 1e6:.2f}", f"{t_tm * 1e6:.1f}",
                  f"{t_ours / t_tm:.3f}"])
     rows.append(["static lookup, 10 edges (result not kept, path known)",
@@ -80,6 +89,10 @@ def main(argv: list[str] | None = None) -> None:
     rows.append(["the same against TransformManager's first lookup after a change",
                  f"{t_first * 1e6:.1f}", f"{t_tm_first * 1e6:.1f}",
                  f"{t_first / t_tm_first:.3f}"])
+    rows.append(["one edge replaced, then the lookup (the lookup only; the add: "
+                 f"{best['add'] * 1e6:.1f} / {best['tm_add'] * 1e6:.1f} µs)",
+                 f"{t_repl * 1e6:.1f}", f"{t_tm_first * 1e6:.1f}",
+                 f"{t_repl / t_tm_first:.3f}"])
 
     # a time series behind three static edges
     xi = dk.DualVector([0.1, -0.4, 1.0], [0.3, 0.2, -0.5])

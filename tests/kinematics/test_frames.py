@@ -225,6 +225,67 @@ def test_replacing_an_edge_renews_every_lookup_through_it():
         g.get("a", "c")  # a static result must not survive an edge turned time series
 
 
+def test_kept_lookups_equal_a_graph_built_anew_while_edges_come_and_change(rng):
+    """Kept paths and results survive new edges and renew on replaced ones: after every
+    change, every lookup equals that of a graph built anew from the same edges (static
+    single poses, batches of poses and time series, replaced in either direction)."""
+    names = [f"f{i}" for i in range(9)]
+    tree = {names[i]: names[int(rng.integers(0, i))] for i in range(1, 9)}
+    t = np.array([0.0, 1.0])
+
+    def pose(kind: int):
+        if kind == 0:
+            return dk.Displacement.random(rng)
+        if kind == 1:
+            return dk.Displacement.random(rng, (3,))
+        return (t, dk.Displacement.random(rng, (2,)))
+
+    g = dk.FrameGraph()
+    edges: dict = {}  # (parent, child) as added -> pose
+
+    def compare() -> None:
+        fresh = dk.FrameGraph()
+        for (u, w), x in edges.items():
+            fresh.add(u, w, x)
+        for a in list(g):
+            for b in list(g):
+                if fresh._find(a, b) is None:
+                    continue
+                try:  # the static lookup first (a lookup at times keeps its result too)
+                    want = fresh.get(a, b)
+                except FrameGraphError:  # a time series on the path
+                    with pytest.raises(FrameGraphError, match="time series"):
+                        g.get(a, b)
+                else:
+                    for _ in range(2):  # composed, then kept
+                        assert g.get(a, b).allclose(want, atol=1e-12), (a, b)
+                assert g.get(a, b, times=0.3).allclose(fresh.get(a, b, times=0.3),
+                                                       atol=1e-12), (a, b)
+
+    order = list(tree)
+    rng.shuffle(order)
+    for child in order:  # the tree grows in a random order (trees join), with lookups kept
+        parent = tree[child]
+        x = pose(int(rng.integers(0, 2)))
+        if rng.random() < 0.5:
+            g.add(parent, child, x)
+            edges[(parent, child)] = x
+        else:
+            g.add(child, parent, x)
+            edges[(child, parent)] = x
+        compare()
+    for _ in range(25):  # edges replaced: another kind, either direction
+        child = order[int(rng.integers(0, len(order)))]
+        parent = tree[child]
+        x = pose(int(rng.choice(3, p=[0.6, 0.2, 0.2])))
+        edges.pop((parent, child), None)
+        edges.pop((child, parent), None)
+        u, w = (parent, child) if rng.random() < 0.5 else (child, parent)
+        g.add(u, w, x)
+        edges[(u, w)] = x
+        compare()
+
+
 def test_paths_of_a_forest_built_in_any_order_equal_breadth_first_search():
     """Trees joined in every order (each join re-roots a tree) give the one path of each pair,
     compared with a plain breadth-first search; a refused edge or a bad pose changes nothing."""

@@ -134,9 +134,12 @@ class FrameGraph:
         self._step: dict[Hashable, dict[Hashable, np.ndarray | None]] = {}
         self._cache: dict[tuple[Hashable, Hashable], Displacement] = {}
         # (a, b) -> (path, the 4×4 matrices along it, or None when an edge is not one static
-        # pose); cleared with the results whenever the graph changes
+        # pose); a replaced edge renews the matrices of the paths through it and drops their
+        # kept results (_renew)
         self._routes: dict[tuple[Hashable, Hashable],
                            tuple[list[Hashable], list[np.ndarray] | None]] = {}
+        # an edge's key in _edges -> the keys of the kept paths through it
+        self._through: dict[tuple[Hashable, Hashable], list[tuple[Hashable, Hashable]]] = {}
         # the graph is a forest (a second path between two frames is refused): each frame's
         # neighbour towards the root of its tree (_ROOT at a root), so that a path is two
         # climbs to the common ancestor
@@ -213,8 +216,13 @@ class FrameGraph:
             mats = None
             if p.shape == ():  # read-only: one-edge lookups return views of them
                 # float64 (a float32 pose too): lookups compose in float64 into float64 buffers
-                mats = (np.asarray(p.as_matrix(), dtype=np.float64),
-                        np.asarray(p.inv().as_matrix(), dtype=np.float64))
+                M = np.asarray(p.as_matrix(), dtype=np.float64)
+                Mi = np.zeros((4, 4))  # the inverse: [Qᵀ, -Qᵀρ; 0, 1]
+                Mi[:3, :3] = Qt = M[:3, :3].T
+                Mi[:3, 3] = Qt.dot(M[:3, 3])
+                Mi[:3, 3] *= -1.0
+                Mi[3, 3] = 1.0
+                mats = (M, Mi)
                 for mat in mats:
                     mat.setflags(write=False)
             edge = _Edge(parent, child, p, None, None, cov, mats)
@@ -231,8 +239,31 @@ class FrameGraph:
         if joined:  # two trees become one: child's tree hangs from parent, rooted at child
             self._reroot(child)
             self._up[child] = parent
-        self._cache.clear()
-        self._routes.clear()
+        else:
+            self._renew(parent, child)
+        # a new edge changes no kept path or result: a forest's paths are unique, and every
+        # kept one joins frames that were connected before
+
+    def _renew(self, parent: Hashable, child: Hashable) -> None:
+        """After the edge parent–child was replaced: drop the kept results whose path
+        runs through it and renew the matrices of the kept paths (the paths stay)."""
+        step = self._step
+        routes = self._routes
+        through = self._through  # the edge may have been added the other way round before
+        keys = through.pop((child, parent), []) + through.pop((parent, child), [])
+        if keys:
+            through[parent, child] = keys
+        for rk in keys:
+            p, mats = routes[rk]
+            self._cache.pop(rk, None)
+            i, j = p.index(parent), p.index(child)
+            new = step[parent][child] if j == i + 1 else step[child][parent]
+            if new is None:
+                routes[rk] = (p, None)
+            elif mats is not None:
+                mats[min(i, j)] = new
+            else:
+                routes[rk] = self._steps(p)
 
     def add_chain(self, base: Hashable, robot: Any, q: Any, *, times: Any = None,
                   kind: Literal["linear", "cubic"] = "linear", prefix: str = "") -> None:
@@ -304,6 +335,7 @@ class FrameGraph:
             self._edges, self._adj, self._step, self._up = saved
             self._cache.clear()
             self._routes.clear()
+            self._through.clear()
             raise
 
     # ---------------------------------------------------------------- queries
@@ -383,16 +415,23 @@ class FrameGraph:
     def _route(self, a: Hashable, b: Hashable
                ) -> tuple[list[Hashable], list[np.ndarray] | None]:
         """The path from a to b and its edges' 4×4 matrices (None unless every edge is a
-        single static pose), found once per state of the graph."""
+        single static pose), found once: a forest's paths never change, and a replaced
+        edge renews the matrices (_renew)."""
         key = (a, b)
         hit = self._routes.get(key)
         if hit is not None:
             return hit
-        p = self.path(a, b)
+        hit = self._routes[key] = self._steps(self.path(a, b))
+        adj, through = self._adj, self._through
+        for u, w in itertools.pairwise(hit[0]):
+            through.setdefault(adj[u][w], []).append(key)
+        return hit
+
+    def _steps(self, p: list[Hashable]) -> tuple[list[Hashable], list[np.ndarray] | None]:
+        """The path p with its edges' 4×4 matrices (None unless every edge is static)."""
         step = self._step
         steps = [step[u][w] for u, w in itertools.pairwise(p)]
         mats = None if any(m is None for m in steps) else cast("list[np.ndarray]", steps)
-        self._routes[key] = (p, mats)
         return p, mats
 
     def _static_product(self, p: list[Hashable], mats: list[np.ndarray] | None
