@@ -433,8 +433,9 @@ def test_covariance_is_the_cramer_rao_bound_of_the_full_model(setup: str) -> Non
     information inverted.  The X block must equal ``X_covariance`` (noise levels given)."""
     n, sr, st_ = 8, np.radians(0.5), 1e-3
     d = simulate_hand_eye(n, setup=setup, seed=21)
-    res = dk.calibrate_hand_eye(d.robot_true, d.camera_true, setup=setup,
-                                rotation_sigma=sr, translation_sigma=st_)
+    with pytest.warns(dk.errors.DataWarning, match="scatter unlike the given noise"):
+        res = dk.calibrate_hand_eye(d.robot_true, d.camera_true, setup=setup,  # noise-free
+                                    rotation_sigma=sr, translation_sigma=st_)
     RG, tG = np.asarray(d.robot_true.rotation), np.asarray(d.robot_true.translation)
     RX, tX = np.asarray(d.X.rotation), np.asarray(d.X.translation)
     RZ, tZ = np.asarray(d.Z.rotation), np.asarray(d.Z.translation)
@@ -590,7 +591,9 @@ def test_robust_masks_spoiled_stations() -> None:
         d = simulate_hand_eye(25, outliers=0.2, seed=seed)
         clean = simulate_hand_eye(25, seed=seed)  # same geometry and noise draws are not
         res = dk.calibrate_hand_eye(d.robot, d.camera, robust=True)
-        naive = dk.calibrate_hand_eye(d.robot, d.camera)
+        with warnings.catch_warnings():  # the naive fit of spoiled stations: loops open
+            warnings.simplefilter("ignore", dk.errors.LoopClosureWarning)
+            naive = dk.calibrate_hand_eye(d.robot, d.camera)
         found = ~res.inliers
         assert found[d.outliers].mean() >= 0.6
         assert found[~d.outliers].mean() <= 0.1
@@ -863,7 +866,8 @@ def test_loops_that_do_not_close_are_said_and_the_convention_named() -> None:
     from dualkin.demo import simulate_hand_eye
 
     d = simulate_hand_eye(20, seed=1)
-    with pytest.warns(dk.errors.LoopClosureWarning, match="camera poses inverted"):
+    with pytest.warns(dk.errors.LoopClosureWarning, match="camera poses inverted"), \
+            pytest.warns(dk.errors.DegenerateMotionWarning, match="loops do not close"):
         res = dk.calibrate_hand_eye(d.robot, d.camera.inv())
     assert any("do not close" in m for m in res.messages)
     assert "do not close" in res.summary()

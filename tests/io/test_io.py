@@ -146,7 +146,8 @@ def test_partial_nan_becomes_full_gap():
 
 
 def test_labels_made_unique():
-    md = MarkerData(["A", "A", " ", "B "], np.zeros((1, 4, 3)), 10, "m")
+    with pytest.warns(DataWarning, match="renamed to keep labels unique"):
+        md = MarkerData(["A", "A", " ", "B "], np.zeros((1, 4, 3)), 10, "m")
     assert md.labels == ("A", "A_2", "M003", "B")
 
 
@@ -254,7 +255,7 @@ def test_trc_errors(tmp_path):
     path = _write_trc(tmp_path / "x.trc", _points())
     lines = path.read_text().splitlines()
     lines[7] = lines[7].replace("0.5", "abc", 1) if "0.5" in lines[7] else lines[7] + "\tabc"
-    bad.write_text("\n".join(lines))
+    bad.write_text("\n".join(lines) + "\n")
     with pytest.raises(DataFileError, match=r"line 8"):
         read_trc(bad)
     bad.write_text("\n".join(lines[:6]))
@@ -617,7 +618,8 @@ def test_trc_cut_inside_its_last_row_drops_it(tmp_path) -> None:
     cut = cut[: cut.rindex("\t") - 30]  # inside the last row, a few cells short
     bad = tmp_path / "cut.trc"
     bad.write_text(cut)
-    with pytest.warns(DataWarning, match="ends inside its last row"):
+    with pytest.warns(DataWarning, match="ends inside its last row"), \
+            pytest.warns(DataWarning, match="39 of 40 announced frames"):
         got = _io.read_markers(bad)
     assert got.n_frames == data.n_frames - 1
     np.testing.assert_allclose(got.points, data.points[:-1], atol=1e-4, equal_nan=True)

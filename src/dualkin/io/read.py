@@ -93,7 +93,7 @@ def read_markers(path: PathLike, *, units: str | None = None,
     >>> import tempfile, pathlib
     >>> from dualkin.io import MarkerData, write_trc
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "trial.trc"
-    >>> write_trc(path, MarkerData(["A", "B", "C"], np.zeros((5, 3, 3)), rate=50, units="mm"))
+    >>> write_trc(path, MarkerData(["A", "B", "C"], np.ones((5, 3, 3)), rate=50, units="mm"))
     >>> read_markers(path, units="m")
     MarkerData(3 markers x 5 frames at 50 Hz in m from '...trial.trc')
     """

@@ -153,7 +153,9 @@ class HandEyeResult:
         >>> rng = np.random.default_rng(1)
         >>> X = dk.Displacement.exp(dk.DualVector([0.1, -0.2, 0.3], [0.02, 0.05, 0.1]))
         >>> G = dk.Displacement.random(rng, (8,))
-        >>> C = X.inv() @ G.inv()                          # target at the base origin
+        >>> noise = dk.Displacement.exp(dk.DualVector(rng.normal(0, 1e-3, (8, 3)),
+        ...                                           rng.normal(0, 1e-3, (8, 3))))
+        >>> C = X.inv() @ G.inv() @ noise                  # target at the base origin
         >>> rot, trans = dk.calibrate_hand_eye(G, C, rotation_sigma=1e-3,
         ...                                    translation_sigma=1e-3).bounds()
         >>> rot.shape, bool(np.all(rot > 0)), bool(np.all(trans > 0))
