@@ -9,8 +9,9 @@ Rows (results checked against pytransform3d before timing):
 
 - static lookup, 10 edges: ``g.get("f0", "f10")`` (its result is kept after the first call;
   one row drops the result each call, keeping the path as TransformManager keeps its
-  shortest paths; one row drops both, the first lookup after a change of the graph; one row
-  replaces an edge's pose, then looks up through it, as TransformManager's re-added edge) |
+  shortest paths; one row drops both, a pair's first lookup (paths are kept for good: a
+  forest's paths never change); one row replaces an edge's pose, then looks up through it,
+  against TransformManager's lookup after a re-added edge) |
   ``tm.get_transform("f10", "f0")``
 - time-series lookup per sample: one frame with a 100-sample time series behind 3 static
   edges, ``g.get(a, b, times=t)`` for M samples in one call, divided by M |
@@ -54,9 +55,8 @@ def main(argv: list[str] | None = None) -> None:
         g._cache.clear()
         g.get("f0", "f10")
 
-    def first() -> None:  # nothing kept: the first lookup after the graph changed
-        g._cache.clear()
-        g._routes.clear()
+    def first() -> None:  # nothing kept: the first lookup of the pair (path search too)
+        g._forget()
         g.get("f0", "f10")
 
     rows = []
@@ -73,18 +73,20 @@ def main(argv: list[str] | None = None) -> None:
         g.get("f0", "f10")
 
     best = interleaved({"cached": lambda: g.get("f0", "f10"), "uncached": uncached,
-                        "first": first, "tm": lambda: tm.get_transform("f10", "f0"),
+                        "first": first, "forget": g._forget,
+                        "tm": lambda: tm.get_transform("f10", "f0"),
                         "tm_add": lambda: tm.add_transform("f10", "f9", M9),
                         "tm_first": tm_first, "add": lambda: g.add("f9", "f10", T9),
                         "replaced": replaced}, rounds=repeats)
-    t_ours, t_unc, t_first, t_tm = (best[k] for k in ("cached", "uncached", "first", "tm"))
+    t_ours, t_unc, t_tm = (best[k] for k in ("cached", "uncached", "tm"))
+    t_first = best["first"] - best["forget"]  # the lookup only, not the dropping
     t_tm_first = best["tm_first"] - best["tm_add"]  # the lookup only, not the add
     t_repl = best["replaced"] - best["add"]
     rows.append(["static lookup, 10 edges (cached)", f"{t_ours * 1e6:.2f}", f"{t_tm * 1e6:.1f}",
                  f"{t_ours / t_tm:.3f}"])
     rows.append(["static lookup, 10 edges (result not kept, path known)",
                  f"{t_unc * 1e6:.1f}", f"{t_tm * 1e6:.1f}", f"{t_unc / t_tm:.3f}"])
-    rows.append(["static lookup, 10 edges (first after a change: path search too)",
+    rows.append(["static lookup, 10 edges (the pair's first: path search too)",
                  f"{t_first * 1e6:.1f}", f"{t_tm * 1e6:.1f}", f"{t_first / t_tm:.3f}"])
     rows.append(["the same against TransformManager's first lookup after a change",
                  f"{t_first * 1e6:.1f}", f"{t_tm_first * 1e6:.1f}",

@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Hashable, Iterator
 from dataclasses import dataclass
-from typing import Any, Literal, cast
+from typing import Any, Literal
 
 import numpy as np
 
@@ -138,8 +138,9 @@ class FrameGraph:
         # kept results (_renew)
         self._routes: dict[tuple[Hashable, Hashable],
                            tuple[list[Hashable], list[np.ndarray] | None]] = {}
-        # an edge's key in _edges -> the keys of the kept paths through it
-        self._through: dict[tuple[Hashable, Hashable], list[tuple[Hashable, Hashable]]] = {}
+        # a frame -> the keys of the kept paths through it (in a tree, a path through both
+        # ends of an edge runs through the edge)
+        self._through: dict[Hashable, list[tuple[Hashable, Hashable]]] = {}
         # the graph is a forest (a second path between two frames is refused): each frame's
         # neighbour towards the root of its tree (_ROOT at a root), so that a path is two
         # climbs to the common ancestor
@@ -236,6 +237,8 @@ class FrameGraph:
         self._step.setdefault(child, {})[parent] = None if m is None else m[1]
         self._up.setdefault(parent, _ROOT)
         self._up.setdefault(child, _ROOT)
+        self._through.setdefault(parent, [])
+        self._through.setdefault(child, [])
         if joined:  # two trees become one: child's tree hangs from parent, rooted at child
             self._reroot(child)
             self._up[child] = parent
@@ -249,12 +252,10 @@ class FrameGraph:
         runs through it and renew the matrices of the kept paths (the paths stay)."""
         step = self._step
         routes = self._routes
-        through = self._through  # the edge may have been added the other way round before
-        keys = through.pop((child, parent), []) + through.pop((parent, child), [])
-        if keys:
-            through[parent, child] = keys
-        for rk in keys:
+        for rk in self._through.get(child, ()):
             p, mats = routes[rk]
+            if parent not in p:
+                continue
             self._cache.pop(rk, None)
             i, j = p.index(parent), p.index(child)
             new = step[parent][child] if j == i + 1 else step[child][parent]
@@ -333,10 +334,17 @@ class FrameGraph:
                     self.add(base, name, (np.asarray(times, dtype=float), pose), kind=kind)
         except BaseException:
             self._edges, self._adj, self._step, self._up = saved
-            self._cache.clear()
-            self._routes.clear()
-            self._through.clear()
+            self._forget()
             raise
+
+    def _forget(self) -> None:
+        """Drop every kept path and result (they are found again when looked up)."""
+        self._cache.clear()
+        self._routes.clear()
+        for keys in self._through.values():
+            keys.clear()
+        for f in self._adj:
+            self._through.setdefault(f, [])
 
     # ---------------------------------------------------------------- queries
     @property
@@ -421,17 +429,24 @@ class FrameGraph:
         hit = self._routes.get(key)
         if hit is not None:
             return hit
-        hit = self._routes[key] = self._steps(self.path(a, b))
-        adj, through = self._adj, self._through
-        for u, w in itertools.pairwise(hit[0]):
-            through.setdefault(adj[u][w], []).append(key)
+        p = self.path(a, b)
+        hit = self._routes[key] = self._steps(p)
+        through = self._through
+        for f in p:
+            through[f].append(key)
         return hit
 
     def _steps(self, p: list[Hashable]) -> tuple[list[Hashable], list[np.ndarray] | None]:
         """The path p with its edges' 4×4 matrices (None unless every edge is static)."""
         step = self._step
-        steps = [step[u][w] for u, w in itertools.pairwise(p)]
-        mats = None if any(m is None for m in steps) else cast("list[np.ndarray]", steps)
+        mats: list[np.ndarray] = []
+        u = p[0]
+        for w in p[1:]:
+            m = step[u][w]
+            if m is None:
+                return p, None
+            mats.append(m)
+            u = w
         return p, mats
 
     def _static_product(self, p: list[Hashable], mats: list[np.ndarray] | None
