@@ -398,3 +398,21 @@ def test_float32_edges_compose_in_float64():
         got = g.get(x, y)
         assert got.rotation.dtype == np.float64
         np.testing.assert_allclose(got.as_matrix(), want.as_matrix(), atol=1e-6)
+
+
+def test_what_is_kept_is_bounded(monkeypatch, rng):
+    """A graph that keeps growing and is looked up pair after pair keeps at most _KEEP paths,
+    and its lookups stay right after everything kept was dropped."""
+    from dualkin.kinematics import frames
+
+    monkeypatch.setattr(frames, "_KEEP", 8)
+    g = dk.FrameGraph()
+    poses = [dk.Displacement.random(rng) for _ in range(30)]
+    for i, T in enumerate(poses):
+        g.add(i, i + 1, T)
+        want = dk.Displacement.identity()
+        for j in range(i, -1, -1):
+            want = poses[j] @ want
+            assert g.get(j, i + 1).allclose(want, atol=1e-12)
+        assert len(g._routes) <= 8 and len(g._cache) <= 8
+        assert sum(map(len, g._through.values())) <= 8 * (i + 2)

@@ -27,6 +27,11 @@ from .interpolate import ScrewInterpolator
 __all__ = ["FrameGraph", "FrameGraphError"]
 
 
+#: At most this many paths (and their results) are kept; beyond, all are dropped and found
+#: again as they are looked up.
+_KEEP = 4096
+
+
 class _Root:
     """The parent of a tree's root in FrameGraph._up (a frame may be named anything, None
     too): one object, which pickle and copy keep as that object (by its module name)."""
@@ -430,6 +435,8 @@ class FrameGraph:
         if hit is not None:
             return hit
         p = self.path(a, b)
+        if len(self._routes) >= _KEEP:  # a bound on what is kept (a graph that keeps growing)
+            self._forget()
         hit = self._routes[key] = self._steps(p)
         through = self._through
         for f in p:
