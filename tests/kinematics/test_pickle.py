@@ -95,6 +95,13 @@ def test_frame_graph_roundtrips():
         g.get("world", "lab")
     with pytest.raises(dk.kinematics.FrameGraphError, match="already connected"):
         h.add("lab", "world", dk.Displacement.identity())
+    # a static edge's inverse is made when first walked backwards, in a copy too
+    A = dk.Displacement.exp(XI)
+    k = dk.FrameGraph()
+    k.add("a", "b", A)
+    k2 = pickle.loads(pickle.dumps(k))
+    assert k2.get("b", "a").allclose(A.inv(), atol=1e-15)
+    assert copy.deepcopy(k).get("b", "a").allclose(A.inv(), atol=1e-15)
 
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])

@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Hashable, Iterator
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 
@@ -45,6 +45,30 @@ class _Root:
         return "<root>"
 
 
+class _Inverse:
+    """In FrameGraph._step, for an edge walked backwards: its 4×4 inverse, made when a path
+    first needs it (one object, kept by pickle and copy as that object)."""
+
+    __slots__ = ()
+
+    def __reduce__(self) -> str:
+        return "_INVERSE"
+
+
+_INVERSE = _Inverse()
+
+
+def _inverse4(M: np.ndarray) -> np.ndarray:
+    """The inverse of a rigid 4×4, [Qᵀ, -Qᵀρ; 0, 1], read-only."""
+    Mi = np.zeros((4, 4))
+    Mi[:3, :3] = Qt = M[:3, :3].T
+    Mi[:3, 3] = Qt.dot(M[:3, 3])
+    Mi[:3, 3] *= -1.0
+    Mi[3, 3] = 1.0
+    Mi.setflags(write=False)
+    return Mi
+
+
 _ROOT: Any = _Root()
 
 
@@ -57,7 +81,7 @@ class _Edge:
     interp: ScrewInterpolator | None  # time series
     times: np.ndarray | None
     cov: np.ndarray | None  # (..., 6, 6) static, or (T, ..., 6, 6) for a time series
-    mats: tuple[np.ndarray, np.ndarray] | None = None  # a single static pose: 4×4 and inverse
+    mat: np.ndarray | None = None  # a single static pose: its 4×4 (float64, read-only)
 
     def at(self, t: np.ndarray | None, want_cov: bool) -> tuple[Displacement, np.ndarray | None]:
         if self.interp is None:
@@ -135,8 +159,9 @@ class FrameGraph:
     def __init__(self) -> None:
         self._edges: dict[tuple[Hashable, Hashable], _Edge] = {}
         self._adj: dict[Hashable, dict[Hashable, tuple[Hashable, Hashable]]] = {}
-        # _step[u][w]: the 4×4 of T_uw when the edge is one static pose (else None)
-        self._step: dict[Hashable, dict[Hashable, np.ndarray | None]] = {}
+        # _step[u][w]: the 4×4 of T_uw when the edge is one static pose (else None);
+        # _INVERSE until a path walking the edge backwards needs it
+        self._step: dict[Hashable, dict[Hashable, np.ndarray | _Inverse | None]] = {}
         self._cache: dict[tuple[Hashable, Hashable], Displacement] = {}
         # (a, b) -> (path, the 4×4 matrices along it, or None when an edge is not one static
         # pose); a replaced edge renews the matrices of the paths through it and drops their
@@ -219,27 +244,22 @@ class FrameGraph:
         else:
             p = _as_pose(pose, where)
             cov = None if covariance is None else _as_cov(covariance, p.shape, where)
-            mats = None
-            if p.shape == ():  # read-only: one-edge lookups return views of them
+            M = None
+            if p.shape == ():  # read-only: one-edge lookups return views of it
                 # float64 (a float32 pose too): lookups compose in float64 into float64 buffers
-                M = np.asarray(p.as_matrix(), dtype=np.float64)
-                Mi = np.zeros((4, 4))  # the inverse: [Qᵀ, -Qᵀρ; 0, 1]
-                Mi[:3, :3] = Qt = M[:3, :3].T
-                Mi[:3, 3] = Qt.dot(M[:3, 3])
-                Mi[:3, 3] *= -1.0
-                Mi[3, 3] = 1.0
-                mats = (M, Mi)
-                for mat in mats:
-                    mat.setflags(write=False)
-            edge = _Edge(parent, child, p, None, None, cov, mats)
+                M = np.zeros((4, 4))
+                M[:3, :3] = p.rotation
+                M[:3, 3] = p.translation
+                M[3, 3] = 1.0
+                M.setflags(write=False)
+            edge = _Edge(parent, child, p, None, None, cov, M)
         # the graph changes only now that the edge is valid (a bad pose leaves it as it was)
         self._edges.pop((child, parent), None)
         self._edges[key] = edge
         self._adj.setdefault(parent, {})[child] = key
         self._adj.setdefault(child, {})[parent] = key
-        m = edge.mats
-        self._step.setdefault(parent, {})[child] = None if m is None else m[0]
-        self._step.setdefault(child, {})[parent] = None if m is None else m[1]
+        self._step.setdefault(parent, {})[child] = M = edge.mat
+        self._step.setdefault(child, {})[parent] = None if M is None else _INVERSE
         self._up.setdefault(parent, _ROOT)
         self._up.setdefault(child, _ROOT)
         self._through.setdefault(parent, [])
@@ -263,7 +283,8 @@ class FrameGraph:
                 continue
             self._cache.pop(rk, None)
             i, j = p.index(parent), p.index(child)
-            new = step[parent][child] if j == i + 1 else step[child][parent]
+            new = cast("np.ndarray | None", step[parent][child]) if j == i + 1 \
+                else self._backwards(parent, child)  # (the edge as added is never _INVERSE)
             if new is None:
                 routes[rk] = (p, None)
             elif mats is not None:
@@ -452,9 +473,18 @@ class FrameGraph:
             m = step[u][w]
             if m is None:
                 return p, None
-            mats.append(m)
+            if m is _INVERSE:
+                m = self._backwards(w, u)
+            mats.append(m)  # type: ignore[arg-type]
             u = w
         return p, mats
+
+    def _backwards(self, u: Hashable, w: Hashable) -> np.ndarray | None:
+        """The 4×4 of T_wu for the edge u → w (made from T_uw once, then kept)."""
+        m = self._step[w][u]
+        if m is _INVERSE:
+            m = self._step[w][u] = _inverse4(self._step[u][w])  # type: ignore[arg-type]
+        return m  # type: ignore[return-value]
 
     def _static_product(self, p: list[Hashable], mats: list[np.ndarray] | None
                         ) -> Displacement | None:
