@@ -197,3 +197,53 @@ def test_a_broken_mimic_elsewhere_blocks_no_other_chain():
     assert arm.joint_names == ("j1", "j2")
     with pytest.raises(dk.errors.URDFError, match="joint 'j3' mimics 'nope', which is not a"):
         dk.Chain.from_urdf(text, tip="d")
+
+
+GRIPPER = """<robot name="g"><link name="base"/><link name="palm"/><link name="f1"/>
+  <link name="f2"/><link name="pad"/>
+  <joint name="wrist" type="revolute"><parent link="base"/><child link="palm"/>
+    <origin xyz="0 0 0.3" rpy="0.2 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1"/></joint>
+  <joint name="finger1" type="prismatic"><parent link="palm"/><child link="f1"/>
+    <origin xyz="0.1 0 0"/><axis xyz="0 1 0"/><limit lower="-0.5" upper="0.5"/></joint>
+  <joint name="finger2" type="prismatic"><parent link="palm"/><child link="f2"/>
+    <origin xyz="0.1 0 0"/><axis xyz="0 -1 0"/><limit lower="-0.5" upper="0.5"/>
+    <mimic joint="finger1" multiplier="1" offset="0.02"/></joint>
+  <joint name="pad_joint" type="fixed"><parent link="f2"/><child link="pad"/>
+    <origin xyz="0.05 0 0" rpy="0 0 0.4"/></joint>
+</robot>"""
+
+
+@pytest.mark.parametrize(("base", "tip"), [
+    ("base", "f2"),  # the tip is the link of the last joint: its name was written twice
+    ("f1", "base"),  # walked up to the root: the last joint's link is the tip, too
+    ("base", "pad"),  # a mimic offset (finger2 = finger1 + 0.02) was dropped: 0.02 off
+    ("pad", "f1"),  # across the two fingers: finger2 and finger1 on one variable
+    ("f2", "base"),  # finger2 (variable finger1) first, but the variables are (wrist, finger1)
+])
+def test_to_urdf_reads_back_with_the_same_kinematics(base, tip):
+    chain = dk.Chain.from_urdf(GRIPPER, base=base, tip=tip)
+    try:
+        again = dk.Chain.from_urdf(chain.to_urdf(), base=base, tip=tip)
+    except dk.errors.DualkinError as exc:  # the refusals: finger2 is not finger1's only joint
+        assert (base, tip) in {("pad", "f1"), ("f2", "base")}, exc  # or not in its place
+        assert "finger2 is a mimic joint of finger1" in _one_line(exc)
+        return
+    assert (base, tip) not in {("pad", "f1"), ("f2", "base")}
+    assert again.joint_names == chain.joint_names and again.kinds == chain.kinds
+    np.testing.assert_array_equal(again.limits, chain.limits)
+    assert len(set(again.link_names)) == len(again.link_names) and again.tip == tip
+    q = np.random.default_rng(3).uniform(-0.5, 0.5, (7, chain.dof))
+    np.testing.assert_allclose(again.fk(q).as_matrix(), chain.fk(q).as_matrix(), atol=1e-14)
+
+
+def test_to_urdf_refuses_two_joints_on_one_variable():
+    """A joint mimicking one before it on the path (a 1:1 coupled pair): an error, not an
+    IndexError, naming the mimic joint."""
+    text = urdf(joint("j1", "a", "b"),
+                joint("j2", "b", "c", extra='<origin xyz="0.5 0 0"/><axis xyz="0 0 1"/>'
+                      '<limit lower="-1" upper="1"/><mimic joint="j1"/>'), links="a b c")
+    chain = dk.Chain.from_urdf(text, tip="c")
+    assert chain.dof == 1 and chain.moving_names == ("j1", "j2")
+    with pytest.raises(dk.errors.DualkinError, match="j2 is a mimic joint of j1") as info:
+        chain.to_urdf()
+    _one_line(info.value)

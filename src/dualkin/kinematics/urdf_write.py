@@ -32,18 +32,52 @@ def chain_to_urdf(chain: Any, name: str | None = None) -> str:
     the previous joint's point); the tip is a fixed joint.  ``Chain.from_urdf`` of the text
     gives the same forward kinematics to rounding (17 significant digits are written).
 
+    A link name the chain uses twice (the tip is the link of the last joint) or that is the
+    base's is written with the suffix ``_joint`` for the joint's frame; the tip keeps its name.
+    Mimic offsets are folded into the joint lines (the chain's lines at q = 0).
+
     Raises
     ------
     DualkinError
         For a joint screw URDF cannot express (a pitch, or a speed ratio other than 1:
-        mimic joints and ``model="twists"`` calibrations).
+        ``model="twists"`` calibrations) and for mimic joints other than the only joint of
+        their variable moving 1:1 with it, in the order of the variables (URDF joints without
+        ``<mimic>`` have one variable each).
     """
-    S = chain.screws
+    n = chain.dof
+    src, mult, rev = np.asarray(chain._src), np.asarray(chain._mult), np.asarray(chain._rev)
+    # URDF joints without <mimic>: one variable each, in the order of the joints
+    mimics = [(jn, chain.joint_names[k], abs(abs(float(m)) - 1.0) > 1e-9)
+              for jn, k, m in zip(chain.moving_names, src.tolist(), mult, strict=True)
+              if jn != chain.joint_names[k]]
+    if len(src) != n or np.any(src != np.arange(len(src))) or any(r for *_, r in mimics) or any(
+            bool(rev[j]) != (chain.kinds[j] != "prismatic") for j in range(n)):
+        jn, var, _ = mimics[0] if mimics else (chain.moving_names[0], chain.joint_names[0], 0)
+        raise DualkinError(
+            f"chain_to_urdf: joint {jn} is a mimic joint of {var}: the URDF written has one "
+            "variable per joint, each moving its own joint, in the order of the variables")
+    # the product of exponentials at q = 0, where mimic offsets are folded in (θ = q + o:
+    # exp(θ S) = exp(q S) exp(o S)): the spatial Jacobian's columns and the tip's pose
+    zero = np.zeros(n)
+    S = chain.jacobian(zero, "spatial")
+    M = chain.fk(zero)
     w, v = np.asarray(S.real, dtype=float), np.asarray(S.dual, dtype=float)
-    n = w.shape[0]
     kinds = chain.kinds
-    links = list(chain.link_names)
     base = chain.base
+    # one name per link: the tip is often the link of the last joint (a URDF tip without a
+    # fixed frame after it), whose frame here is the joint's, not the tip's
+    used = {base, chain.tip}
+    links = []
+    for ln in chain.link_names[:-1]:
+        cand, k = ln, 1
+        while cand in used:
+            cand, k = f"{ln}_joint" + (str(k) if k > 1 else ""), k + 1
+        used.add(cand)
+        links.append(cand)
+    links.append(chain.tip)
+    tip_joint, k = links[-1] + "_fixed", 1
+    while tip_joint in chain.joint_names:
+        tip_joint, k = f"{links[-1]}_fixed{k}", k + 1
     out = ['<?xml version="1.0"?>', f"<robot name={quoteattr(name or chain.name or 'chain')}>",
            f"  <link name={quoteattr(base)}/>"]
     out += [f"  <link name={quoteattr(link)}/>" for link in links]
@@ -80,10 +114,9 @@ def chain_to_urdf(chain: Any, name: str | None = None) -> str:
                        "velocity=\"0\"/>")
         out.append("  </joint>")
         prev = point
-    M = chain.home
     d = np.asarray(M.translation) - prev
     r, p, y = _rpy(np.asarray(M.rotation))
-    out.append(f"  <joint name={quoteattr(links[-1] + '_fixed')} type=\"fixed\">")
+    out.append(f"  <joint name={quoteattr(tip_joint)} type=\"fixed\">")
     out.append(f"    <parent link={quoteattr(links[-2] if n else base)}/>"
                f"<child link={quoteattr(links[-1])}/>")
     out.append(f"    <origin xyz=\"{_f(d[0])} {_f(d[1])} {_f(d[2])}\" "
