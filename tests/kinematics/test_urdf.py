@@ -247,3 +247,20 @@ def test_to_urdf_refuses_two_joints_on_one_variable():
     with pytest.raises(dk.errors.DualkinError, match="j2 is a mimic joint of j1") as info:
         chain.to_urdf()
     _one_line(info.value)
+
+
+
+def test_to_urdf_near_gimbal_lock_reads_back_to_rounding():
+    """Allegro's thumb seen from its index finger, pitched 9e-10 from 90°: the roll comes
+    from two entries of size cos p, ill-conditioned, and the yaw written from two others left
+    the pose 4e-10 off; the yaw of what remains once roll and pitch are undone makes up."""
+    from robots import robot_path
+
+    chain = dk.Chain.from_urdf(robot_path("allegro_hand_description/urdf/allegro_left_hand.urdf"),
+                               base="link_1.0", tip="link_12.0")
+    M = chain.fk(np.zeros(chain.dof)).rotation
+    assert 1e-10 < np.hypot(M[2, 1], M[2, 2]) < 1e-8  # the case: near gimbal lock
+    again = dk.Chain.from_urdf(chain.to_urdf(), base="link_1.0", tip="link_12.0")
+    q = np.random.default_rng(5).uniform(-0.2, 0.2, (5, chain.dof))
+    np.testing.assert_allclose(again.fk(q).as_matrix(), chain.fk(q).as_matrix(), rtol=0,
+                               atol=1e-14)

@@ -20,9 +20,14 @@ def _f(x: float) -> str:
 def _rpy(R: np.ndarray) -> tuple[float, float, float]:
     """URDF's fixed-axis roll, pitch, yaw: R = Rz(y) Ry(p) Rx(r)."""
     p = math.atan2(-R[2, 0], math.hypot(R[2, 1], R[2, 2]))
-    if math.hypot(R[2, 1], R[2, 2]) < 1e-12:  # gimbal lock: roll folded into yaw
-        return 0.0, p, math.atan2(-R[0, 1], R[1, 1])
-    return math.atan2(R[2, 1], R[2, 2]), p, math.atan2(R[1, 0], R[0, 0])
+    r = math.atan2(R[2, 1], R[2, 2])  # at gimbal lock (both 0) 0: the yaw takes it all
+    # the yaw of what remains, R Rx(r)ᵀ Ry(p)ᵀ = Rz(y): near gimbal lock r is ill-conditioned
+    # (from two entries of size cos p: off by 1e-8 at cos p = 1e-8) and this yaw makes up
+    # for it (the yaw from R alone left R off by 4e-10 on an Allegro hand path)
+    cr, sr, cp, sp = math.cos(r), math.sin(r), math.cos(p), math.sin(p)
+    a = R[0, 1] * sr + R[0, 2] * cr  # (R Rx(r)ᵀ)[0, 2]
+    b = R[1, 1] * sr + R[1, 2] * cr
+    return r, p, math.atan2(R[1, 0] * cp + b * sp, R[0, 0] * cp + a * sp)
 
 
 def chain_to_urdf(chain: Any, name: str | None = None) -> str:
