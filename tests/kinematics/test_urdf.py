@@ -264,3 +264,21 @@ def test_to_urdf_near_gimbal_lock_reads_back_to_rounding():
     q = np.random.default_rng(5).uniform(-0.2, 0.2, (5, chain.dof))
     np.testing.assert_allclose(again.fk(q).as_matrix(), chain.fk(q).as_matrix(), rtol=0,
                                atol=1e-14)
+
+
+def test_a_byte_order_mark_and_blank_lines_before_the_declaration(tmp_path):
+    """Text read with encoding="utf-8" keeps a file's byte-order mark (it was taken for a
+    file name: "cannot read URDF ...: File name too long"); blank lines before the XML
+    declaration were "not valid XML" (urdfdom and Pinocchio read both)."""
+    text = '<?xml version="1.0" encoding="utf-8"?>\n' + TREE
+    want = dk.Chain.from_urdf(text, tip="c")
+    sources = ["\ufeff" + text, "\ufeff\n" + text, "\n\n  " + text, " \ufeff" + text,
+               ("\ufeff\n" + text).encode("utf-8"), b"\r\n" + text.encode("utf-8")]
+    for k, data in enumerate(sources[-2:]):
+        (tmp_path / f"r{k}.urdf").write_bytes(data)
+        sources.append(tmp_path / f"r{k}.urdf")
+    for source in sources:
+        chain = dk.Chain.from_urdf(source, tip="c")
+        assert chain.joint_names == want.joint_names
+        np.testing.assert_array_equal(chain.fk([0.3, -0.2]).as_matrix(),
+                                      want.fk([0.3, -0.2]).as_matrix())

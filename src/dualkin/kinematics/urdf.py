@@ -84,7 +84,7 @@ def _load(source: Any, max_bytes: int) -> tuple[bytes, str]:
     if isinstance(source, (bytes, bytearray)):
         data = bytes(source)
         name = "URDF text"
-    elif isinstance(source, str) and source.lstrip().startswith("<"):
+    elif isinstance(source, str) and source.lstrip().lstrip("\ufeff").lstrip().startswith("<"):
         data = source.encode("utf-8")
         name = "URDF text"
     elif isinstance(source, (str, os.PathLike)):
@@ -111,6 +111,12 @@ def _load(source: Any, max_bytes: int) -> tuple[bytes, str]:
         raise TypeError(f"from_urdf: expected a path or URDF text, got {type(source).__name__}")
     if len(data) > max_bytes:
         raise URDFError(f"{name} is larger than the limit of {max_bytes} bytes")
+    # a byte-order mark and blank lines before the XML declaration (a file read with
+    # encoding="utf-8", generated text): expat refuses the declaration after them, the
+    # robotics parsers (urdfdom) do not
+    data = data.lstrip()
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:].lstrip()
     return data, name
 
 
