@@ -229,3 +229,29 @@ def test_npy_inputs(urdf, tmp_path, capsys, rng):
                         capsys)
     assert code == 2 and "must be numbers" in err and err.count("\n") == 1
     assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.parametrize("joint", ["success", "index", "reason"])
+def test_a_joint_named_like_an_ik_column_keeps_its_column(tmp_path, capsys, joint):
+    """A joint named ``success`` lost its column of the --ik table to the flags (``index``:
+    the row numbers lost theirs); the table's own column is then ``ik_success``, …"""
+    text = SKEWED.replace('name="j4"', f'name="{joint}"')
+    p = tmp_path / "r.urdf"
+    p.write_text(text)
+    chain = dk.Chain.from_urdf(text, tip="tool")
+    q = np.array([[0.3, 0.1, -0.4, 0.5], [-1.0, 0.2, 1.1, -0.3]])
+    qf, poses, qs = tmp_path / "q.csv", tmp_path / "poses.csv", tmp_path / "qs.csv"
+    np.savetxt(qf, q, delimiter=",")
+    assert _run(["robot", p, "--tip", "tool", "--fk", qf, "-o", poses], capsys)[0] == 0
+    code, _, err = _run(["robot", p, "--tip", "tool", "--ik", poses, "-o", qs], capsys)
+    assert code == 0 and err == "", err
+    rows = list(csv.DictReader(qs.open()))
+    header = list(rows[0])
+    assert len(set(header)) == len(header) and f"ik_{joint}" in header
+    sol = np.array([[float(r[n]) for n in chain.joint_names] for r in rows])
+    reached = chain.fk(sol)
+    assert np.all(np.linalg.norm(reached.translation - chain.fk(q).translation, axis=-1) < 1e-4)
+    assert [r["ik_index" if joint == "index" else "index"] for r in rows] == ["0", "1"]
+    assert all(r["ik_success" if joint == "success" else "success"] == "true" for r in rows)
+    back = tmp_path / "back.csv"  # the table goes back into --fk as it is
+    assert _run(["robot", p, "--tip", "tool", "--fk", qs, "-o", back], capsys)[0] == 0

@@ -342,6 +342,15 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
     n = ok = 0
     rng = np.random.default_rng(args.seed)
     names = [f"t{k // 4}{k % 4}" for k in range(16)]
+    # the table's own columns never take a joint's name (a joint named "success" lost its
+    # column to the flags; one named "index" replaced the row numbers): "ik_success", …
+    own = {}
+    for key in ("index", "success", "position_error", "rotation_error", "iterations",
+                "reason"):
+        col = key
+        while col in chain.joint_names:
+            col = "ik_" + col
+        own[key] = col
 
     def pick(header: list[str]) -> np.ndarray:
         return _columns(header, names if "t30" in header else names[:12], path,
@@ -372,12 +381,13 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
             raise
         sol = chain.ik(target, position_tol=args.position_tol, rotation_tol=args.rotation_tol,
                        seed=rng)
-        cols: dict[str, np.ndarray] = {"index": np.arange(n, n + len(T))}
+        cols: dict[str, np.ndarray] = {own["index"]: np.arange(n, n + len(T))}
         for k, name in enumerate(chain.joint_names):
             cols[name] = sol.q[:, k]
-        cols.update(success=sol.success, position_error=sol.position_error,
-                    rotation_error=sol.rotation_error, iterations=sol.iterations,
-                    reason=sol.reason)
+        for key, val in (("success", sol.success), ("position_error", sol.position_error),
+                         ("rotation_error", sol.rotation_error),
+                         ("iterations", sol.iterations), ("reason", sol.reason)):
+            cols[own[key]] = val
         w.write(cols)
         n += len(T)
         ok += int(np.count_nonzero(sol.success))
