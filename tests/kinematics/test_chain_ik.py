@@ -128,3 +128,20 @@ def test_non_finite_targets_and_bad_arguments(rng):
     with pytest.raises(TypeError, match=r"target must be a Displacement .* got list"):
         chain.ik([T[0], T[0]])  # (was numpy's "setting an array element with a sequence")
     assert "1 of 2 targets converged" in sol.summary()
+
+
+def test_random_starts_lie_within_one_sided_limits():
+    """A joint limited on one side only ([5, inf], [-inf, -5]) gets its random starts beside
+    the finite limit, never outside it; IK then solves within the limits."""
+    from dualkin.kinematics.ik import _sampling_box
+
+    limits = np.array([[5.0, np.inf], [-np.inf, -5.0], [-np.inf, np.inf], [-1.0, 2.0]])
+    lo, hi = _sampling_box(limits)
+    assert np.all(lo <= hi)
+    assert np.all((lo >= limits[:, 0]) & (hi <= limits[:, 1]))
+    np.testing.assert_allclose(hi - lo, [2 * np.pi, 2 * np.pi, 2 * np.pi, 3.0])
+    arm = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]], limits=[[5.0, np.inf], [-np.inf, -5.0]])
+    q = np.array([[5.5, -5.8], [9.0, -6.1]])
+    sol = arm.ik(arm.fk(q), seed=3, mask=[0, 0, 1, 1, 1, 0])
+    assert sol.success.all()
+    assert np.all(sol.q[:, 0] >= 5.0) and np.all(sol.q[:, 1] <= -5.0)

@@ -116,14 +116,21 @@ def test_infinite_joint_values_are_nan_on_every_path(backend, n):
     dk.set_backend(backend)
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # inf - inf in the array paths
+            warnings.simplefilter("error", RuntimeWarning)  # no numpy warning text either
             T = chain.fk(q)
             J = chain.jacobian(q, "hybrid")
             single = chain.fk(q[0])
+            m = chain.manipulability(q)
+            sv = J.singular_values()
+            with pytest.raises(ValueError, match="non-finite entries"):
+                chain.singularity(q)
     finally:
         dk.set_backend(before)
     assert np.isnan(T.translation[0]).all() and np.isnan(single.translation).all()
     assert np.isnan(J.as_array()[0]).any()
+    assert np.isnan(m[0]) and np.isnan(sv[0]).all()
+    if n > 1:
+        assert np.isfinite(sv[1:]).all() and np.isfinite(m[1:]).all()
     if n > 1:  # the other configurations are untouched
         np.testing.assert_allclose(T[1:].as_matrix(), chain.fk(q[1:]).as_matrix(), atol=1e-15)
 

@@ -625,11 +625,12 @@ class Chain:
         if axes not in rows:
             raise ValueError(f"manipulability: axes is 'all', 'trans' or 'rot', got {axes!r}")
         q2, shape = self._q(q, "manipulability")
-        if self.dof < (6 if axes == "all" else 3):
-            return np.zeros(shape)
+        if self.dof < (6 if axes == "all" else 3):  # 0, or NaN for a non-finite q
+            return np.where(np.isfinite(q2).all(axis=-1), 0.0, np.nan).reshape(shape)
         w, v = self._columns(q2, "hybrid")
         J = np.concatenate([w, v], axis=-1)[..., rows[axes]]  # (B, n, k): Jᵀ
-        det = np.linalg.det(np.swapaxes(J, -1, -2) @ J)
+        with np.errstate(invalid="ignore"):  # a NaN configuration: NaN, no warning text
+            det = np.linalg.det(np.swapaxes(J, -1, -2) @ J)
         return np.sqrt(np.maximum(det, 0.0)).reshape(shape)
 
     def singularity(self, q: Any, *, tol: float = 1e-6) -> Singularity:

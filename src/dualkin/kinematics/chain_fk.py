@@ -81,7 +81,8 @@ def forward(chain: Any, q2: np.ndarray, *, joints: bool = False, links: bool = F
         th += chain._off[:, None]
     # (sin θ, 1 − cos θ) as joint_sc of _chain_kernels computes them, in place
     np.multiply(th, 0.5, out=t)
-    np.tan(t, out=t)
+    with np.errstate(invalid="ignore"):  # tan(±inf): NaN, said by the NaN results
+        np.tan(t, out=t)
     np.multiply(t, t, out=s)
     s += 1.0
     np.divide(2.0, s, out=s)

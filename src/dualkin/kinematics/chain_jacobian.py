@@ -135,8 +135,17 @@ class ChainJacobian(DualVector):
         >>> J = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]]).jacobian(np.zeros((4, 2)))
         >>> J.singular_values().shape
         (4, 2)
+
+        A Jacobian with a non-finite entry (the configuration had one) has NaN singular
+        values.
         """
-        return np.linalg.svd(self.as_array(), compute_uv=False)
+        A = self.as_array()
+        bad = ~np.isfinite(A).all(axis=(-2, -1))
+        if not bad.any():
+            return np.linalg.svd(A, compute_uv=False)
+        S = np.linalg.svd(np.where(bad[..., None, None], 0.0, A), compute_uv=False)
+        S[bad] = np.nan
+        return S
 
 
 def _bracket(aw: np.ndarray, av: np.ndarray, bw: np.ndarray,
@@ -312,6 +321,11 @@ def singularity_of(J: ChainJacobian, tol: float, names: tuple[str, ...]) -> Sing
     if not (np.isfinite(tol) and tol > 0):
         raise ValueError(f"singularity: tol must be a finite number > 0, got {tol!r}")
     A = J.as_array()  # (..., 6, n)
+    bad = ~np.isfinite(A).all(axis=(-2, -1))
+    if bad.any():
+        at = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ValueError("singularity: the configuration has non-finite entries"
+                         + (f" (first at batch index {at})" if at else ""))
     U, S, _ = np.linalg.svd(A, full_matrices=True)
     sv = np.zeros(A.shape[:-2] + (6,))
     sv[..., :S.shape[-1]] = S

@@ -103,10 +103,12 @@ def _check_tol(name: str, v: float) -> float:
 
 
 def _sampling_box(limits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    lo = np.where(np.isfinite(limits[:, 0]), limits[:, 0], -math.pi)
-    hi = np.where(np.isfinite(limits[:, 1]), limits[:, 1], math.pi)
-    lo = np.minimum(lo, hi)  # a one-sided infinite limit: [upper - π, upper] or so
-    hi = np.maximum(hi, lo)
+    """Where random starts are drawn: the limits, [-π, π] for an unlimited joint, and a
+    width of 2π beside the finite side of a one-sided limit ([5, inf]: [5, 5 + 2π])."""
+    a, b = limits[:, 0], limits[:, 1]
+    fa, fb = np.isfinite(a), np.isfinite(b)
+    lo = np.where(fa, a, np.where(fb, b - 2.0 * math.pi, -math.pi))
+    hi = np.where(fb, b, np.where(fa, a + 2.0 * math.pi, math.pi))
     return lo, hi
 
 
