@@ -188,7 +188,8 @@ def main() -> None:
         s = np.ascontiguousarray(starts[:, i:i + 1])
         t0 = time.perf_counter()
         _numba_chain.ik(chain, Qt[i:i + 1], pt[i:i + 1], s, lim, np.ones(6), tol6, 100,
-                        ikmod.STALL_ITERATIONS, bad)
+                        ikmod.STALL_ITERATIONS, ikmod.POLISH_STEPS, ikmod.POLISH_GAIN,
+                        ikmod.LAMBDA_MIN, bad)
         per.append(time.perf_counter() - t0)
     dk.set_backend("numpy")
     per_a = np.array(per)

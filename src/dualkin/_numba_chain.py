@@ -372,8 +372,9 @@ def _lm_step(Jw: Any, Jv: Any, r: Any, sw: Any, mu: float, held: Any, dq: Any, A
 
 @_jit
 def _ik_batch(Qt: Any, pt: Any, starts: Any, lo: Any, hi: Any, sw: Any, tol: Any,
-              max_iter: int, stall_max: int, bad: Any, F: Any, I: Any, T: Any, q_out: Any,
-              it_out: Any, att_out: Any) -> None:
+              max_iter: int, stall_max: int, polish: int, gain: float, lam_min: float,
+              bad: Any, F: Any, I: Any, T: Any, q_out: Any, it_out: Any,
+              att_out: Any) -> None:
     P, Xp, Xa, rev, src, mult, off, tipQ, tipp = _unpack(F, I, T)
     R1, B, n = starts.shape
     m = P.shape[0]
@@ -437,6 +438,43 @@ def _ik_batch(Qt: Any, pt: Any, starts: Any, lo: Any, hi: Any, sw: Any, tol: Any
                     for i in range(n):
                         q_out[b, i] = q[i]
                     solved = True
+                    # polish (kinematics.ik.POLISH_STEPS): steps at the least damping from
+                    # the solution, kept while the error falls and the tolerances hold
+                    for _k in range(polish):
+                        _lm_step(Jw, Jv, r, sw, lam_min * cost + 1e-12, none, dq, A, g)
+                        any_held = False
+                        for i in range(n):
+                            held[i] = (q[i] <= lo[i] and dq[i] < 0) or (q[i] >= hi[i]
+                                                                       and dq[i] > 0)
+                            any_held = any_held or held[i]
+                        if any_held:
+                            _lm_step(Jw, Jv, r, sw, lam_min * cost + 1e-12, held, dq, A, g)
+                        for i in range(n):
+                            pq[i] = min(max(q[i] + dq[i], lo[i]), hi[i])
+                        _residual(pq, P, Xp, Xa, rev, src, mult, off, tipQ, tipp, Qt[b],
+                                  pt[b], Q, p, W, PJ, Jw, Jv, r)
+                        it_total += 1
+                        c2 = 0.0
+                        pos = 0.0
+                        rot = 0.0
+                        for a in range(6):
+                            c2 += sw[a] * sw[a] * r[a] * r[a]
+                        for a in range(3):
+                            if sw[a] > 0:
+                                rot += r[a] * r[a]
+                            if sw[3 + a] > 0:
+                                pos += r[3 + a] * r[3 + a]
+                        c2 *= 0.5
+                        if not (c2 < cost and math.sqrt(pos) <= tol[3]
+                                and math.sqrt(rot) <= tol[0]):
+                            break
+                        for i in range(n):
+                            q[i] = pq[i]
+                            q_out[b, i] = q[i]
+                        fast = c2 < gain * cost
+                        cost = c2
+                        if not fast:
+                            break
                     break
                 worse = cost > prev_cost
                 if worse:
@@ -445,7 +483,7 @@ def _ik_batch(Qt: Any, pt: Any, starts: Any, lo: Any, hi: Any, sw: Any, tol: Any
                         q[i] = pq[i]
                     cost = prev_cost
                 else:
-                    lam = max(lam * 0.5, 1e-6)
+                    lam = max(lam * 0.5, lam_min)
                     prev_cost = cost
                     for i in range(n):
                         pq[i] = q[i]
@@ -479,7 +517,8 @@ def _ik_batch(Qt: Any, pt: Any, starts: Any, lo: Any, hi: Any, sw: Any, tol: Any
 
 
 def ik(chain: Any, Qt: np.ndarray, pt: np.ndarray, starts: np.ndarray, lim: np.ndarray,
-       wmask: np.ndarray, tol6: np.ndarray, max_iterations: int, stall: int,
+       wmask: np.ndarray, tol6: np.ndarray, max_iterations: int, stall: int, polish: int,
+       gain: float, lam_min: float,
        bad: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q (B, n), iterations (B,), attempts (B,)) of the batched LM (see kinematics.ik)."""
     _, B, n = starts.shape
@@ -488,5 +527,6 @@ def ik(chain: Any, Qt: np.ndarray, pt: np.ndarray, starts: np.ndarray, lim: np.n
     att = np.zeros(B, dtype=np.int64)
     _ik_batch(Qt, pt, np.ascontiguousarray(starts), np.ascontiguousarray(lim[:, 0]),
               np.ascontiguousarray(lim[:, 1]), np.sqrt(wmask), tol6, int(max_iterations),
-              int(stall), bad, *_args(chain), q, it, att)
+              int(stall), int(polish), float(gain), float(lam_min), bad, *_args(chain), q, it,
+              att)
     return q, it, att

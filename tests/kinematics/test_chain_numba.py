@@ -100,3 +100,28 @@ def test_numba_ik_position_mask(rng, numba_backend):
     sol = chain.ik(turned, mask="position", seed=2)
     assert sol.success.all()
     np.testing.assert_allclose(chain.fk(sol.q).translation, goal.translation, atol=1e-4)
+
+
+def test_ik_solutions_are_polished_alike_on_both_backends(rng):
+    """Past the tolerances, a few steps polish each solution (quadratic convergence near it):
+    most errors end at rounding, none above the tolerances, and the numpy loop and the numba
+    kernel take the same steps (same iteration counts, q alike)."""
+    pytest.importorskip("numba", reason="the numba backend needs numba")
+    chain = dk.Chain.from_urdf(robot_path(ROBOTS[0][0]), base="panda_link0", tip="panda_hand_tcp")
+    target = chain.fk(random_q(chain, rng, (60,)))
+    before = dk.get_backend()
+    sols = {}
+    try:
+        for b in ("numpy", "numba"):
+            dk.set_backend(b)
+            sols[b] = chain.ik(target, seed=5)
+    finally:
+        dk.set_backend(before)
+    a, c = sols["numpy"], sols["numba"]
+    assert a.success.all() and c.success.all()
+    np.testing.assert_array_equal(a.iterations, c.iterations)
+    # (a 7-joint arm: rounding moves q along the self-motion, not the pose)
+    np.testing.assert_allclose(a.q, c.q, atol=1e-6)
+    for s in (a, c):
+        assert np.median(s.position_error) < 1e-12 and np.median(s.rotation_error) < 1e-12
+        assert np.mean(s.position_error < 1e-9) >= 0.9

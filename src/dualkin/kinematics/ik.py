@@ -7,8 +7,9 @@ solves (JᵀWJ + μ I) Δq = JᵀW r with μ = λ ½ rᵀW r (Sugihara's damping
 (halved after a step that lowers the error, quadrupled and the step undone otherwise), and
 the configuration is projected onto the joint limits after every step, so no iterate ever
 leaves them.  A target whose error stops falling (or whose attempt reaches
-``max_iterations``) restarts from a fresh random configuration within the limits.  Success
-is decided at the end, independently, from a fresh FK of the returned q: both errors within
+``max_iterations``) restarts from a fresh random configuration within the limits.  Once the
+tolerances are met, up to POLISH_STEPS more steps polish the solution (kept only while the
+error falls and the tolerances hold).  Success is decided at the end, independently, from a fresh FK of the returned q: both errors within
 their tolerances.
 """
 
@@ -30,6 +31,16 @@ __all__ = ["IKResult", "solve_ik"]
 #: An attempt restarts after this many iterations without a 1 % fall of its best error
 #: (a local minimum, often against a joint limit: a fresh start is cheaper than creeping).
 STALL_ITERATIONS = 4
+
+#: Once a target's tolerances are met, at most this many further steps polish the solution
+#: (near it the steps converge quadratically: an error of 1e-5 becomes ~1e-12 in one or two),
+#: each kept only if the error falls and both tolerances still hold; polishing stops when a
+#: step lowers the squared error by less than POLISH_GAIN.
+POLISH_STEPS = 2
+POLISH_GAIN = 0.25
+
+#: The least damping factor λ (μ = λ ½ rᵀW r): the polishing steps use it.
+LAMBDA_MIN = 1e-6
 
 
 @dataclass(frozen=True)
@@ -214,10 +225,12 @@ def solve_ik(chain: Any, target: Any, q0: Any = None, *, position_tol: float = 1
         from .. import _numba_chain
 
         q, it, att = _numba_chain.ik(chain, Qt, pt, starts, lim, wmask, tol6, max_iterations,
-                                     STALL_ITERATIONS, bad)
+                                     STALL_ITERATIONS, POLISH_STEPS, POLISH_GAIN, LAMBDA_MIN,
+                                     bad)
     else:
         q, it, att = _solve_numpy(chain, Qt, pt, starts, lim, wmask, position_tol,
                                   rotation_tol, max_iterations, bad)
+        _polish_numpy(chain, Qt, pt, q, lim, wmask, position_tol, rotation_tol, it, bad)
     # the verdict, from scratch
     q = np.clip(q, lim[:, 0], lim[:, 1])
     r, _ = residual(chain, q, Qt, pt, jac=False)
@@ -280,7 +293,7 @@ def _solve_numpy(chain: Any, Qt: np.ndarray, pt: np.ndarray, starts: np.ndarray,
         # a step that raised the error is undone (the damping grows)
         worse = (cost > prev_cost[act]) & ~ok
         improved = ~worse & ~ok
-        lam[act[improved]] = np.maximum(lam[act[improved]] * 0.5, 1e-6)
+        lam[act[improved]] = np.maximum(lam[act[improved]] * 0.5, LAMBDA_MIN)
         lam[act[worse]] *= 4.0
         wa = act[worse]
         q[wa] = prev_q[wa]
@@ -313,22 +326,62 @@ def _solve_numpy(chain: Any, Qt: np.ndarray, pt: np.ndarray, starts: np.ndarray,
         sa = act[step]
         if sa.size == 0:
             continue
-        Jw = prev_J[sa] * sw[None, :, None]
-        rs = prev_r[sa]
-        mu = lam[sa] * cost[step] + 1e-12
-        A = np.swapaxes(Jw, -1, -2) @ Jw + mu[:, None, None] * eye
-        g = np.einsum("bki,bk->bi", Jw, rs)
-        dq = np.linalg.solve(A, g[..., None])[..., 0]
-        qs = q[sa]
-        # joints at a limit that the step pushes out of are held (an active set), the
-        # others solve again without them: a clipped full step would creep along the limit
-        held = ((qs <= lim[:, 0]) & (dq < 0)) | ((qs >= lim[:, 1]) & (dq > 0))
-        hr = np.flatnonzero(np.any(held, axis=1))
-        if hr.size:
-            free = ~held[hr]
-            Jf = Jw[hr] * free[:, None, :]
-            A2 = np.swapaxes(Jf, -1, -2) @ Jf + mu[hr, None, None] * eye
-            g2 = np.einsum("bki,bk->bi", Jf, rs[hr])
-            dq[hr] = np.linalg.solve(A2, g2[..., None])[..., 0] * free
-        q[sa] = np.clip(qs + dq, lim[:, 0], lim[:, 1])
+        q[sa] = _step(prev_J[sa] * sw[None, :, None], prev_r[sa], lam[sa] * cost[step] + 1e-12,
+                      q[sa], lim, eye)
     return best_q, it_total, np.minimum(attempt + 1, R1)
+
+
+def _step(Jw: np.ndarray, rs: np.ndarray, mu: np.ndarray, qs: np.ndarray, lim: np.ndarray,
+          eye: np.ndarray) -> np.ndarray:
+    """The damped step from qs (B, n), projected onto the limits: (JᵀWJ + μ I) Δq = JᵀW r
+    with Jw = √W J (B, 6, n) and rs = √W r (B, 6)."""
+    A = np.swapaxes(Jw, -1, -2) @ Jw + mu[:, None, None] * eye
+    g = np.einsum("bki,bk->bi", Jw, rs)
+    dq = np.linalg.solve(A, g[..., None])[..., 0]
+    # joints at a limit that the step pushes out of are held (an active set), the
+    # others solve again without them: a clipped full step would creep along the limit
+    held = ((qs <= lim[:, 0]) & (dq < 0)) | ((qs >= lim[:, 1]) & (dq > 0))
+    hr = np.flatnonzero(np.any(held, axis=1))
+    if hr.size:
+        free = ~held[hr]
+        Jf = Jw[hr] * free[:, None, :]
+        A2 = np.swapaxes(Jf, -1, -2) @ Jf + mu[hr, None, None] * eye
+        g2 = np.einsum("bki,bk->bi", Jf, rs[hr])
+        dq[hr] = np.linalg.solve(A2, g2[..., None])[..., 0] * free
+    return np.clip(qs + dq, lim[:, 0], lim[:, 1])
+
+
+def _polish_numpy(chain: Any, Qt: np.ndarray, pt: np.ndarray, q: np.ndarray, lim: np.ndarray,
+                  wmask: np.ndarray, position_tol: float, rotation_tol: float,
+                  it_total: np.ndarray, bad: np.ndarray) -> None:
+    """POLISH_STEPS further steps (λ = LAMBDA_MIN) from each solution within the tolerances,
+    in place on q and it_total: each kept if the error falls and both tolerances hold, the
+    next taken only if it fell by POLISH_GAIN (as the numba kernel does, target by target)."""
+    sw = np.sqrt(wmask)
+    pos_w, rot_w = wmask[3:] > 0, wmask[:3] > 0
+    eye = np.eye(q.shape[1])
+
+    def errors(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rw = r * sw
+        cost = 0.5 * np.sum(rw * rw, axis=1)
+        ok = (np.sqrt(np.sum((r[:, 3:] * pos_w) ** 2, axis=1)) <= position_tol) \
+            & (np.sqrt(np.sum((r[:, :3] * rot_w) ** 2, axis=1)) <= rotation_tol)
+        return cost, ok
+
+    act = np.flatnonzero(~bad)
+    if not act.size:
+        return
+    r, J = residual(chain, q[act], Qt[act], pt[act], jac=True)
+    cost, ok = errors(r)
+    act, r, J, cost = act[ok], r[ok], J[ok], cost[ok]
+    for _ in range(POLISH_STEPS):
+        if not act.size:
+            return
+        qn = _step(J * sw[None, :, None], r * sw, LAMBDA_MIN * cost + 1e-12, q[act], lim, eye)
+        r, J = residual(chain, qn, Qt[act], pt[act], jac=True)
+        it_total[act] += 1
+        c2, ok = errors(r)
+        keep = ok & (c2 < cost)
+        q[act[keep]] = qn[keep]
+        go = keep & (c2 < POLISH_GAIN * cost)
+        act, r, J, cost = act[go], r[go], J[go], c2[go]
