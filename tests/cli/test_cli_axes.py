@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,6 +44,7 @@ from cli_helpers import (
     _vec,
     _write_vicon_csv,
 )
+from dualkin.errors import DataWarning
 
 
 @dataclass(frozen=True)
@@ -94,7 +96,9 @@ def axes_result(tmp_path_factory: pytest.TempPathFactory):
         if name not in _AXES_CACHE:
             from dualkin.io import read_markers
 
-            md = read_markers(case.path)
+            with warnings.catch_warnings():  # the reference read (the CLI says the warning)
+                warnings.simplefilter("ignore", DataWarning)
+                md = read_markers(case.path)
             d = tmp_path_factory.mktemp(name)
             csv_path, json_path = d / "axes.csv", d / "axes.json"
             png = d / "axes.png" if _has_matplotlib() else None

@@ -6,6 +6,7 @@ Shared helpers and fixtures: ``tests/cli_helpers.py`` and ``tests/conftest.py``.
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from cli_helpers import (
     _run,
     _write_vicon_csv,
 )
+from dualkin.errors import DataWarning
 
 INFO_FILES = [RACING, BASKET, TENNIS, PYOMECA_CSV, PYOMECA_TRC]
 
@@ -31,7 +33,9 @@ def test_info_real_files(capsys: pytest.CaptureFixture[str], path: Path) -> None
     _need(path)
     from dualkin.io import read_markers
 
-    md = read_markers(path)
+    with warnings.catch_warnings():  # the reference read (the CLI says the warning)
+        warnings.simplefilter("ignore", DataWarning)
+        md = read_markers(path)
     r = _run(capsys, ["info", path])
     assert r.code == 0, r.err
     assert _only_warnings(r.err), r.err
