@@ -371,6 +371,22 @@ def _lm_step(Jw: Any, Jv: Any, r: Any, sw: Any, mu: float, held: Any, dq: Any, A
 
 
 @_jit
+def _errors(r: Any, sw: Any) -> tuple[float, float, float]:
+    """(½ rᵀW r, squared position error, squared rotation error) of the unmasked rows."""
+    cost = 0.0
+    pos = 0.0
+    rot = 0.0
+    for a in range(6):
+        cost += sw[a] * sw[a] * r[a] * r[a]
+    for a in range(3):
+        if sw[a] > 0:
+            rot += r[a] * r[a]
+        if sw[3 + a] > 0:
+            pos += r[3 + a] * r[3 + a]
+    return 0.5 * cost, pos, rot
+
+
+@_jit
 def _ik_batch(Qt: Any, pt: Any, starts: Any, lo: Any, hi: Any, sw: Any, tol: Any,
               max_iter: int, stall_max: int, polish: int, gain: float, lam_min: float,
               bad: Any, F: Any, I: Any, T: Any, q_out: Any, it_out: Any,
@@ -417,17 +433,7 @@ def _ik_batch(Qt: Any, pt: Any, starts: Any, lo: Any, hi: Any, sw: Any, tol: Any
             while True:
                 _residual(q, P, Xp, Xa, rev, src, mult, off, tipQ, tipp, Qt[b], pt[b], Q,
                           p, W, PJ, Jw, Jv, r)
-                cost = 0.0
-                pos = 0.0
-                rot = 0.0
-                for a in range(6):
-                    cost += sw[a] * sw[a] * r[a] * r[a]
-                for a in range(3):
-                    if sw[a] > 0:
-                        rot += r[a] * r[a]
-                    if sw[3 + a] > 0:
-                        pos += r[3 + a] * r[3 + a]
-                cost *= 0.5
+                cost, pos, rot = _errors(r, sw)
                 it += 1
                 it_total += 1
                 if cost < best_cost:
@@ -454,17 +460,7 @@ def _ik_batch(Qt: Any, pt: Any, starts: Any, lo: Any, hi: Any, sw: Any, tol: Any
                         _residual(pq, P, Xp, Xa, rev, src, mult, off, tipQ, tipp, Qt[b],
                                   pt[b], Q, p, W, PJ, Jw, Jv, r)
                         it_total += 1
-                        c2 = 0.0
-                        pos = 0.0
-                        rot = 0.0
-                        for a in range(6):
-                            c2 += sw[a] * sw[a] * r[a] * r[a]
-                        for a in range(3):
-                            if sw[a] > 0:
-                                rot += r[a] * r[a]
-                            if sw[3 + a] > 0:
-                                pos += r[3 + a] * r[3 + a]
-                        c2 *= 0.5
+                        c2, pos, rot = _errors(r, sw)
                         if not (c2 < cost and math.sqrt(pos) <= tol[3]
                                 and math.sqrt(rot) <= tol[0]):
                             break
