@@ -184,6 +184,22 @@ def test_a_variable_off_the_path_is_listed(tmp_path, capsys):
     assert "a -> c, 1 joint variable" in out
     assert "right" in out and "mimic" in out
     assert "left" in out and "off the path" in out
+    assert "= 1 × left" in out  # the rule of the mimic joint
+
+
+def test_long_joint_names_and_mimic_rules_are_printed_whole(tmp_path, capsys):
+    long = "gripper_right_inner_single_joint_of_a_long_name"
+    p = tmp_path / "g.urdf"
+    p.write_text('<robot name="g"><link name="a"/><link name="b"/><link name="c"/>'
+                 f'<joint name="{long}_src" type="revolute"><parent link="a"/><child link="b"/>'
+                 '<axis xyz="0 0 1"/><limit lower="-1" upper="1"/></joint>'
+                 f'<joint name="{long}" type="revolute"><parent link="a"/><child link="c"/>'
+                 '<axis xyz="1 0 0"/><limit lower="-1" upper="1"/>'
+                 f'<mimic joint="{long}_src" multiplier="-0.5" offset="0.25"/></joint></robot>')
+    code, out, err = _run(["robot", p, "--tip", "c"], capsys)
+    assert code == 0, err
+    assert f"  {long} " in out and f"  {long}_src " in out
+    assert f"= -0.5 × {long}_src + 0.25" in out
 
 
 def test_a_bad_target_or_a_doubled_column_is_named(urdf, tmp_path, capsys):

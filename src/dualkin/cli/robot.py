@@ -234,24 +234,35 @@ def _describe(chain: Any) -> str:
                 if len(chain.moving_names) != chain.dof else "")]
     S = chain.screws
     var = dict(zip(chain.joint_names, range(chain.dof), strict=True))
-    head = (f"  {'joint':<24} {'kind':<11} {'lower':>9} {'upper':>9}   "
+    names = {n: printable(n) for n in (*chain.moving_names, *chain.joint_names)}
+    width = min(max([24, *map(len, names.values())]), 64)  # whole names, up to 64 characters
+
+    def cut(n: str) -> str:
+        s = names[n]
+        return s if len(s) <= width else s[:width - 1] + "…"
+
+    head = (f"  {'joint':<{width}} {'kind':<11} {'lower':>9} {'upper':>9}   "
             f"{'screw at home: ω':<26} {'v':<26}")
-    lines.append(head)
+    lines.append(head.rstrip())
     for j, name in enumerate(chain.moving_names):
         k = var.get(name)
+        rule = ""
         if k is not None:
             kind, (lo, hi) = chain.kinds[k], chain.limits[k]
             lim = f"{lo:>9.4g} {hi:>9.4g}"
-        else:
+        else:  # θ = m q_source + o
             src = chain.joint_names[int(chain._src[j])]
-            kind, lim = "mimic", f"{'of ' + printable(src)[:15]:>19}"
+            m, o = float(chain._mult[j]), float(chain._off[j])
+            kind, lim = "mimic", " " * 19
+            rule = f"   = {m:g} × {cut(src)}" + (f" {'+' if o >= 0 else '-'} {abs(o):g}"
+                                                    if o else "")
         w = " ".join(f"{x:7.4f}" for x in S.real[j])
         v = " ".join(f"{x:7.4f}" for x in S.dual[j])
-        lines.append(f"  {printable(name)[:24]:<24} {kind:<11} {lim}   [{w}] [{v}]")
+        lines.append(f"  {cut(name):<{width}} {kind:<11} {lim}   [{w}] [{v}]{rule}")
     for k, name in enumerate(chain.joint_names):  # off the path: moves its mimic joints only
         if name not in chain.moving_names:
             lo, hi = chain.limits[k]
-            lines.append(f"  {printable(name)[:24]:<24} {chain.kinds[k]:<11} {lo:>9.4g} "
+            lines.append(f"  {cut(name):<{width}} {chain.kinds[k]:<11} {lo:>9.4g} "
                          f"{hi:>9.4g}   (off the path: moves the joints that mimic it)")
     M = chain.home
     lines.append("tip at home: position (" + ", ".join(f"{x:.6g}" for x in M.translation)
