@@ -628,10 +628,24 @@ class Chain:
         if self.dof < (6 if axes == "all" else 3):  # 0, or NaN for a non-finite q
             return np.where(np.isfinite(q2).all(axis=-1), 0.0, np.nan).reshape(shape)
         w, v = self._columns(q2, "hybrid")
-        J = np.concatenate([w, v], axis=-1)[..., rows[axes]]  # (B, n, k): Jᵀ
-        with np.errstate(invalid="ignore"):  # a NaN configuration: NaN, no warning text
-            det = np.linalg.det(np.swapaxes(J, -1, -2) @ J)
-        return np.sqrt(np.maximum(det, 0.0)).reshape(shape)
+        J = np.concatenate([w, v], axis=-1)[..., rows[axes]]  # (B, n, k): Jᵀ, n >= k
+        # √det(J Jᵀ) is the product of J's k singular values, = |det J| when J is square and
+        # |det R| of Jᵀ = Q R otherwise: these factorisations are backward stable, so at a
+        # singularity the measure is ~1e-16 ‖J‖ᵏ, where √ of the rounded det(J Jᵀ) would be
+        # ~1e-8 ‖J‖ᵏ (half the digits lost).  The SVD has less call overhead than QR for a
+        # few configurations.  A non-finite J is NaN, not given to LAPACK (whose pivoting
+        # may take a NaN for a zero and answer 0).
+        bad = ~np.isfinite(J).all(axis=(-2, -1))
+        if bad.any():
+            J = np.where(bad[:, None, None], 0.0, J)
+        if J.shape[-2] == J.shape[-1]:
+            m = np.abs(np.linalg.det(J))
+        elif len(J) > 16:
+            R = np.linalg.qr(J, mode="r")
+            m = np.abs(np.prod(np.diagonal(R, axis1=-2, axis2=-1), axis=-1))
+        else:
+            m = np.prod(np.linalg.svd(J, compute_uv=False), axis=-1)
+        return np.where(bad, np.nan, m).reshape(shape)
 
     def singularity(self, q: Any, *, tol: float = 1e-6) -> Singularity:
         """The twists the arm cannot produce at q and the wrenches it resists without effort.
