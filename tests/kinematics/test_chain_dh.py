@@ -1,5 +1,6 @@
 """Chain.from_dh against every DH model of the Robotics Toolbox (with their flipped joints,
-base and tool composed as docs/robots.md says) and manipulability at singularities."""
+base and tool composed as docs/robots.md says), manipulability at singularities, and the
+checks of the table, kinds, limits and names."""
 
 from __future__ import annotations
 
@@ -86,6 +87,13 @@ def test_every_rtb_dh_model(name):
         np.testing.assert_array_equal(links[i, -1], T[i])
 
 
+def test_rtb_qlim_is_refused_untransposed():
+    robot = _rtb_model("Puma560")
+    with pytest.raises(dk.errors.ChainError, match=r"shape \(6, 2\).*got \(2, 6\).*transpose"):
+        dk.Chain.from_dh(PUMA, limits=robot.qlim)
+    assert dk.Chain.from_dh(PUMA, limits=robot.qlim.T).limits.shape == (6, 2)
+
+
 # -------------------------------------------------------------- manipulability
 def _exact(chain, q, rows):
     """The product of the singular values of the Jacobian's rows: √det(J Jᵀ) computed stably."""
@@ -135,3 +143,75 @@ def test_manipulability_of_a_nan_configuration_is_nan_without_warnings(batch):
                 m = chain.manipulability(q, axes=axes)
                 assert np.isnan(m[1]) and np.all(np.isfinite(np.delete(m, 1))), axes
                 assert m[0] == pytest.approx(chain.manipulability(q[0], axes=axes), rel=1e-12)
+
+
+# -------------------------------------------------------------- table checks
+def test_a_mapping_table_and_a_single_row():
+    t = np.array(PUMA)
+    by_keys = dk.Chain.from_dh({"alpha": t[:, 3], "a": list(t[:, 2]), "d": t[:, 1],
+                                "theta": t[:, 0]})
+    q = np.linspace(-1, 1, 6)
+    np.testing.assert_array_equal(by_keys.fk(q).as_matrix(),
+                                  dk.Chain.from_dh(PUMA).fk(q).as_matrix())
+    one = dk.Chain.from_dh({"theta": 0.0, "d": 0.2, "a": 1.0, "alpha": 0.0}, kinds="R")
+    np.testing.assert_allclose(one.fk([np.pi / 2]).translation, [0, 1, 0.2], atol=1e-15)
+    slide = dk.Chain.from_dh([[0.5, 0.1, 1.0, 0.0]], kinds="p", limits=[0, 1])
+    assert slide.kinds == ("prismatic",) and slide.limits.tolist() == [[0.0, 1.0]]
+    np.testing.assert_allclose(slide.fk([0.2]).translation, [np.cos(0.5), np.sin(0.5), 0.3])
+
+
+@pytest.mark.parametrize(("table", "match"), [
+    ([[0, 0, 1, 0], [0, 0, 1]], "ragged"),
+    ([["0", "0", "1", "0"]], "real numbers, got dtype <U1"),
+    (np.array([[0, 0, 1, 0]], dtype=complex), "complex input is refused"),
+    (np.array([[0, 0, {}, 0]], dtype=object), "real numbers, got dtype object"),
+    (None, "real numbers"),
+    ([0, 0, 1, 0], r"shape \(n, 4\).*got \(4,\)"),
+    (np.zeros((0, 4)), r"got \(0, 4\)"),
+    (np.zeros((2, 3, 4)), r"got \(2, 3, 4\)"),
+    ([[0, 0, 1, 0], [0, np.nan, 1, 0]], "row 1, d = nan"),
+    ([[0, 0, np.inf, 0]], "row 0, a = inf"),
+    ({"theta": [0], "d": [0], "a": [1]}, "missing alpha"),
+    ({"theta": [0], "d": [0], "a": [1], "alpha": [0], "offset": [0.1]}, "unknown offset"),
+    ({"theta": [0, 0], "d": [0], "a": [1, 1], "alpha": [0, 0]}, "d: 1"),
+    ({"theta": ["x"], "d": [0], "a": [1], "alpha": [0]}, "column 'theta' must be real"),
+])
+def test_bad_tables_are_chain_errors(table, match):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # (complex input gave a ComplexWarning and was cast)
+        with pytest.raises(dk.errors.ChainError, match=match):
+            dk.Chain.from_dh(table)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"convention": "craig"}, "convention must be 'standard' or 'modified'"),
+    ({"kinds": "RP"}, "expected 3 letters"),
+    ({"kinds": 3}, "kinds must be 3 of"),
+    ({"kinds": ["revolute", "fixed", "revolute"]}, "kinds must be 3 of"),
+    ({"limits": [[-1, 1], [2, 1], [-1, 1]]}, r"joint 1 \('q2'\): lower 2, upper 1"),
+    ({"limits": [[-1, 1], [-1, 1], [np.nan, 1]]}, "joint 2"),
+    ({"limits": [[np.inf, np.inf]] * 3}, r"joint 0 \('q1'\): lower inf"),
+    ({"limits": [[-1, -1, -1], [1, 1, 1]]}, r"got \(2, 3\).*transpose"),
+    ({"limits": [-1, 1, -2, 2, -3, 3]}, r"shape \(3, 2\)"),
+    ({"limits": [[-1, 1], [-1, 1]]}, r"shape \(3, 2\)"),
+    ({"limits": [["a", "b"]] * 3}, "pairs of numbers"),
+    ({"names": ["a", "b"]}, "3 joints need 3 names, got 2"),
+    ({"names": []}, "got 0"),
+    ({"names": "abc"}, "got the string 'abc'"),
+    ({"names": ["a", "a", "b"]}, "distinct, repeated: a"),
+    ({"names": 3}, "sequence of 3 strings"),
+])
+def test_bad_arguments_are_chain_errors(kwargs, match):
+    with pytest.raises(dk.errors.ChainError, match=match):
+        dk.Chain.from_dh([[0, 0.3, 0.1, 1.0], [0.2, 0, 0.5, -0.4], [0, 0.1, 0, 0.3]], **kwargs)
+
+
+def test_names_and_limits_of_from_screws_are_checked_too():
+    S = dk.DualVector([[0, 0, 1], [0, 0, 1]], [[0, 0, 0], [0, -1, 0]])
+    M = dk.Displacement.identity()
+    with pytest.raises(dk.errors.ChainError, match="from_screws: 2 joints need 2 names"):
+        dk.Chain.from_screws(S, M, names=["a"])
+    with pytest.raises(dk.errors.ChainError, match=r"got \(2, 1\)"):
+        dk.Chain.from_screws(S, M, limits=[[0], [1]])
+    arm = dk.Chain.from_screws(S, M, names=("s", "e"), limits=[[-1, 1], [-np.inf, 0]])
+    assert arm.joint_names == ("s", "e") and arm.limits[1].tolist() == [-np.inf, 0.0]

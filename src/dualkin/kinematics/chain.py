@@ -42,6 +42,29 @@ def _skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
+def _limits(limits: Any, names: tuple[str, ...]) -> np.ndarray:
+    """(n, 2) float limits, checked: one (lower, upper) pair per joint, lower <= upper, no
+    NaN, no lower of +inf or upper of -inf (a ChainError naming the joint otherwise)."""
+    n = len(names)
+    try:
+        a = np.array(limits, dtype=float)
+    except (TypeError, ValueError):
+        raise ChainError(f"limits must be {n} (lower, upper) pairs of numbers, shape ({n}, 2)"
+                         ) from None
+    if n == 1 and a.shape == (2,):
+        a = a.reshape(1, 2)
+    if a.shape != (n, 2):
+        hint = " (lower bounds then upper bounds, like rtb's qlim: pass its transpose)" if (
+            a.shape == (2, n)) else ""
+        raise ChainError(f"limits must have shape ({n}, 2), one (lower, upper) row per joint, "
+                         f"got {a.shape}{hint}")
+    for j, (lo, hi) in enumerate(a):
+        if math.isnan(lo) or math.isnan(hi) or lo > hi or lo == math.inf or hi == -math.inf:
+            raise ChainError(f"limits of joint {j} ({names[j]!r}): lower {lo:g}, upper {hi:g}; "
+                             "need lower <= upper (lower may be -inf, upper +inf)")
+    return a
+
+
 class Chain:
     """A serial kinematic chain (a robot arm): forward kinematics, Jacobians, IK.
 
@@ -129,9 +152,7 @@ class Chain:
         if np.any(~np.isfinite(norms)) or np.any(norms < 1e-12):
             raise ChainError("a joint axis is zero or not finite")
         axes = axes / norms[:, None]
-        limits = np.array(limits, dtype=float).reshape(n, 2)
-        if np.any(np.isnan(limits)) or np.any(limits[:, 0] > limits[:, 1]):
-            raise ChainError("limits must be (lower, upper) pairs with lower <= upper")
+        limits = _limits(limits, tuple(str(x) for x in names))
         for arr in (XQ, Xp, tipQ, tipp, mult, off):
             if not np.all(np.isfinite(arr)):
                 raise ChainError("joint frames, multipliers and offsets must be finite")
@@ -301,11 +322,11 @@ class Chain:
         >>> slide.kinds, slide.fk([0.2]).translation
         (('prismatic',), array([0.2, 0. , 0. ]))
         """
-        from .dh import screw_frames
+        from .dh import parse_names, screw_frames
 
         n, kinds_t, XQ, Xp, axes, mult, prev = screw_frames(screws, home, kinds)
         lim = np.tile([-math.inf, math.inf], (n, 1)) if limits is None else limits
-        return cls(names=names or [f"q{j + 1}" for j in range(n)], kinds=kinds_t,
+        return cls(names=parse_names(names, n, "from_screws"), kinds=kinds_t,
                    XQ=XQ, Xp=Xp, axes=axes, tipQ=home.rotation,
                    tipp=np.asarray(home.translation) - prev, limits=lim, mult=mult)
 
@@ -326,7 +347,35 @@ class Chain:
             Tᵢ = Rx(αᵢ) Tx(aᵢ) Rz(θᵢ) Tz(dᵢ), row i holding α_{i−1}, a_{i−1} as Craig's
             table does (and as the Robotics Toolbox's ``mdh=True`` links).
         kinds : sequence of str or str, optional
-            Per joint (or a string such as ``"RRPRRR"``); default all revolute.
+            Per joint ``"revolute"``, ``"continuous"`` or ``"prismatic"``, or one string of
+            the letters R, C, P such as ``"RRPRRR"``; default all revolute.
+        limits : array_like, shape (n, 2), optional
+            (lower, upper) per joint, in the units of its variable (±inf for none: the
+            default). Not (2, n) as the Robotics Toolbox's ``qlim``: pass ``qlim.T``.
+        names : sequence of str, optional
+            n distinct joint names; default ``q1`` … ``qn``.
+
+        Returns
+        -------
+        Chain
+            Its tip is the last DH frame (frame n); ``fk(q, links=True)`` gives frames 1 … n
+            and the tip. There is no base or tool transform: compose them with the results
+            (``B @ fk(q) @ E``; see ``docs/robots.md`` for the Jacobians).
+
+        Raises
+        ------
+        ChainError
+            For a table that is not (n, 4) finite real numbers (or a mapping of exactly the
+            four keys), an unknown convention, kinds, limits or names that do not fit.
+
+        Notes
+        -----
+        Equal, to rounding, to the Robotics Toolbox's ``DHRobot`` of ``RevoluteDH`` /
+        ``PrismaticDH`` links (``RevoluteMDH`` / ``PrismaticMDH`` for "modified") with
+        identity base and tool: a revolute link's row is ``(offset, d, a, alpha)``, a
+        prismatic link's ``(theta, offset, a, alpha)`` (the toolbox ignores its ``d``). A
+        link with ``flip=True`` turns by −q: use −q for that joint (its limits negated and
+        swapped, its Jacobian column negated).
 
         Examples
         --------
@@ -335,11 +384,11 @@ class Chain:
         >>> planar.fk([0, np.pi / 2]).translation.round(12)
         array([1., 1., 0.])
         """
-        from .dh import dh_frames
+        from .dh import dh_frames, parse_names
 
         n, k_t, XQ, Xp, LQ, Lp, tipQ, tipp = dh_frames(table, convention, kinds)
         lim = np.tile([-math.inf, math.inf], (n, 1)) if limits is None else limits
-        return cls(names=names or [f"q{j + 1}" for j in range(n)], kinds=k_t, XQ=XQ, Xp=Xp,
+        return cls(names=parse_names(names, n, "from_dh"), kinds=k_t, XQ=XQ, Xp=Xp,
                    axes=np.tile([0.0, 0.0, 1.0], (n, 1)), tipQ=tipQ, tipp=tipp, limits=lim,
                    links=(LQ, Lp))
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import ChainError
 
-__all__ = ["dh_frames", "parse_kinds", "screw_frames"]
+__all__ = ["dh_frames", "parse_kinds", "parse_names", "screw_frames"]
 
 _KINDS = ("revolute", "continuous", "prismatic")
 
@@ -34,25 +34,66 @@ def _compose(*parts: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndar
     return Q, p
 
 
+_COLUMNS = ("theta", "d", "a", "alpha")
+
+
+def _numbers(x: Any, what: str) -> np.ndarray:
+    """``x`` as a float array, or a ChainError saying what it is (never numpy's message)."""
+    try:
+        a = np.asarray(x)
+    except ValueError:  # ragged nested lists
+        raise ChainError(f"from_dh: {what} is ragged (rows of different lengths)") from None
+    if a.dtype.kind not in "fiub":
+        raise ChainError(f"from_dh: {what} must be real numbers, got dtype {a.dtype}"
+                         + (" (complex input is refused)" if a.dtype.kind == "c" else ""))
+    return a.astype(float)
+
+
 def _table(table: Any) -> np.ndarray:
     if isinstance(table, Mapping):
-        try:
-            cols = [np.asarray(table[k], dtype=float).reshape(-1)
-                    for k in ("theta", "d", "a", "alpha")]
-        except KeyError as exc:
-            raise ChainError(f"from_dh: the table needs keys theta, d, a, alpha ({exc})") from None
-        lengths = {len(c) for c in cols}
-        if len(lengths) != 1:
-            raise ChainError("from_dh: theta, d, a and alpha need one value per joint")
+        unknown = [str(k) for k in table if k not in _COLUMNS]
+        missing = [k for k in _COLUMNS if k not in table]
+        if missing or unknown:
+            raise ChainError("from_dh: a mapping table has exactly the keys theta, d, a, alpha"
+                             + (f"; missing {', '.join(missing)}" if missing else "")
+                             + (f"; unknown {', '.join(unknown)}" if unknown else ""))
+        cols = [_numbers(table[k], f"column {k!r}").reshape(-1) for k in _COLUMNS]
+        lengths = [len(c) for c in cols]
+        if len(set(lengths)) != 1:
+            got = ", ".join(f"{k}: {m}" for k, m in zip(_COLUMNS, lengths, strict=True))
+            raise ChainError(f"from_dh: theta, d, a and alpha need one value per joint, got {got}")
         t = np.stack(cols, axis=1)
     else:
-        t = np.asarray(table, dtype=float)
+        t = _numbers(table, "the table")
     if t.ndim != 2 or t.shape[1] != 4 or t.shape[0] == 0:
         raise ChainError(f"from_dh: table must have shape (n, 4): rows (theta, d, a, alpha), "
                          f"got {t.shape}")
-    if not np.all(np.isfinite(t)):
-        raise ChainError("from_dh: the table has non-finite entries")
+    bad = np.argwhere(~np.isfinite(t))
+    if len(bad):
+        j, c = bad[0]
+        raise ChainError(f"from_dh: the table has non-finite entries (first: row {j}, "
+                         f"{_COLUMNS[c]} = {t[j, c]})")
     return t
+
+
+def parse_names(names: Any, n: int, where: str) -> list[str]:
+    """``n`` distinct joint names (``q1`` … ``qn`` when ``names`` is None)."""
+    if names is None:
+        return [f"q{j + 1}" for j in range(n)]
+    if isinstance(names, str):
+        raise ChainError(f"{where}: names must be a sequence of {n} strings, got the string "
+                         f"{names!r}")
+    try:
+        out = [str(x) for x in names]
+    except TypeError:
+        raise ChainError(f"{where}: names must be a sequence of {n} strings, "
+                         f"got {type(names).__name__}") from None
+    if len(out) != n:
+        raise ChainError(f"{where}: {n} joints need {n} names, got {len(out)}")
+    dup = sorted({x for x in out if out.count(x) > 1})
+    if dup:
+        raise ChainError(f"{where}: joint names must be distinct, repeated: {', '.join(dup)}")
+    return out
 
 
 def dh_frames(table: Any, convention: str, kinds: Any) -> tuple[Any, ...]:
@@ -150,7 +191,11 @@ def parse_kinds(kinds: Any, n: int, w: np.ndarray | None) -> tuple[str, ...]:
         if len(kinds) != n or any(ch not in letters for ch in kinds.upper()):
             raise ChainError(f"kinds {kinds!r}: expected {n} letters of R, P, C")
         return tuple(letters[ch] for ch in kinds.upper())
-    out = tuple(str(k) for k in kinds)
+    try:
+        out = tuple(str(k) for k in kinds)
+    except TypeError:
+        raise ChainError(f"kinds must be {n} of {', '.join(_KINDS)} (or a string such as "
+                         f"{'R' * n!r}), got {kinds!r}") from None
     if len(out) != n or any(k not in _KINDS for k in out):
         raise ChainError(f"kinds must be {n} of {', '.join(_KINDS)}, got {out!r}")
     return out
