@@ -9,8 +9,8 @@ the configuration is projected onto the joint limits after every step, so no ite
 leaves them.  A target whose error stops falling (or whose attempt reaches
 ``max_iterations``) restarts from a fresh random configuration within the limits.  Once the
 tolerances are met, up to POLISH_STEPS more steps polish the solution (kept only while the
-error falls and the tolerances hold).  Success is decided at the end, independently, from a fresh FK of the returned q: both errors within
-their tolerances.
+error falls and the tolerances hold).  Success is decided at the end, independently, from a
+fresh FK of the returned q: both errors within their tolerances.
 """
 
 from __future__ import annotations
