@@ -416,3 +416,30 @@ def test_what_is_kept_is_bounded(monkeypatch, rng):
             assert g.get(j, i + 1).allclose(want, atol=1e-12)
         assert len(g._routes) <= 8 and len(g._cache) <= 8
         assert sum(map(len, g._through.values())) <= 8 * (i + 2)
+
+
+def test_the_arrays_passed_to_add_may_change_after():
+    """A time series' times and an edge's covariance are the graph's own: the caller's arrays
+    changed after add change no lookup (the covariances were interpolated over the caller's
+    times array)."""
+    rng = np.random.default_rng(15)
+    t = np.array([0.0, 1.0, 2.0])
+    P = dk.Displacement.random(rng, (3,))
+    C = np.stack([np.eye(6) * 1e-4, np.eye(6) * 4e-4, np.eye(6) * 9e-4])
+    S = np.eye(6) * 2e-4
+    M = dk.Displacement.random(rng).as_matrix()
+    g = dk.FrameGraph()
+    g.add("a", "b", (t, P, C))
+    g.add("b", "c", M, covariance=S)
+    T0, C0 = g.get("a", "c", times=0.5, covariance=True)
+    np.testing.assert_allclose(g.get("a", "b", times=0.5, covariance=True)[1],
+                               np.eye(6) * 2.5e-4, rtol=1e-12)
+    t[:] = [0.0, 10.0, 20.0]
+    C[...] = np.eye(6)
+    S[...] = np.eye(6)
+    M[:3, 3] += 1.0
+    T1, C1 = g.get("a", "c", times=0.5, covariance=True)
+    assert T1.allclose(T0, atol=0)
+    np.testing.assert_array_equal(C1, C0)
+    np.testing.assert_allclose(g.get("a", "b", times=0.5, covariance=True)[1],
+                               np.eye(6) * 2.5e-4, rtol=1e-12)

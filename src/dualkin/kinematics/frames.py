@@ -133,8 +133,10 @@ def _as_cov(cov: Any, batch: tuple[int, ...], where: str) -> np.ndarray:
     if not np.all(np.isfinite(c)):
         raise ValueError(f"{where}: covariance is not finite")
     # symmetric and positive semi-definite, as compose_covariance will need it: said now,
-    # naming the edge, not at a lookup
-    return _checked_cov(c, f"{where}: covariance")
+    # naming the edge, not at a lookup (a fresh array, kept read-only)
+    out = _checked_cov(c, f"{where}: covariance")
+    out.setflags(write=False)
+    return out
 
 
 class FrameGraph:
@@ -233,7 +235,10 @@ class FrameGraph:
                 if covariance is not None:
                     raise TypeError(f"{where}: covariances given twice")
                 covariance = pose[2]
-            times = np.asarray(pose[0], dtype=float)
+            # a copy, read-only: the caller's array may change after (the covariances are
+            # interpolated over these times)
+            times = np.array(pose[0], dtype=float)
+            times.setflags(write=False)
             poses = _as_pose(pose[1], where)
             interp = ScrewInterpolator(times, poses, kind=kind)
             cov = None if covariance is None else _as_cov(covariance, poses.shape, where)
