@@ -443,3 +443,29 @@ def test_the_arrays_passed_to_add_may_change_after():
     np.testing.assert_array_equal(C1, C0)
     np.testing.assert_allclose(g.get("a", "b", times=0.5, covariance=True)[1],
                                np.eye(6) * 2.5e-4, rtol=1e-12)
+
+
+@pytest.mark.parametrize("batch", [(), (3,)])
+def test_a_lookup_at_times_of_a_static_path_leaves_the_static_lookup_as_it_was(batch):
+    """A path without time series looked up with times= is the static lookup: its result,
+    kept, was the pose composed in the edges' dtype, which a later static lookup returned
+    (float32 for float32 edges, where a static lookup composes single poses in float64)."""
+    rng = np.random.default_rng(16)
+    A, B = (dk.Displacement.random(rng, batch).astype(np.float32) for _ in range(2))
+
+    def graph():
+        g = dk.FrameGraph()
+        g.add("a", "b", A)
+        g.add("c", "b", B)
+        return g
+
+    for x, y in (("a", "c"), ("c", "a"), ("a", "b"), ("b", "a")):
+        want = graph().get(x, y)
+        g = graph()
+        at = g.get(x, y, times=[0.2, 0.4])  # times do not matter on a static path
+        for got in (at, g.get(x, y)):
+            assert got.rotation.dtype == want.rotation.dtype, (x, y)
+            np.testing.assert_array_equal(got.as_matrix(), want.as_matrix())
+    assert graph().get("a", "c").rotation.dtype == (np.float64 if batch == () else np.float32)
+    with pytest.raises(ValueError):
+        graph().get("a", "c", times="soon")  # still read as times

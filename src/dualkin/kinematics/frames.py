@@ -528,7 +528,8 @@ class FrameGraph:
         a, b : hashable
         times : array_like, optional
             When the path has time series: the times to evaluate (any shape; the
-            result has batch shape times.shape + the edges' batch).
+            result has batch shape times.shape + the edges' batch).  On a path without
+            one, the static lookup's pose (without covariance).
         covariance : bool, keyword-only
             Also return the covariance (…, 6, 6) of the result's left perturbation,
             propagated to first order from the edges that carry one (the others
@@ -572,14 +573,19 @@ class FrameGraph:
                 return fast
         else:
             p, _ = self._route(a, b)
-        t = None if times is None else np.asarray(times, dtype=float)
+            if times is not None:
+                times = np.asarray(times, dtype=float)
+            if not covariance and all(self._edges[self._adj[u][w]].interp is None
+                                      for u, w in itertools.pairwise(p)):
+                # no time series on the path: the static lookup (kept, in float64 for single
+                # poses), whatever was looked up before
+                return self.get(a, b)
+        t = times
         pose: Displacement | None = None
         cov: np.ndarray | None = None
-        static = True
         for u, w in itertools.pairwise(p):
             ekey = self._adj[u][w]
             edge = self._edges[ekey]
-            static &= edge.interp is None
             T, C = edge.at(t, covariance)
             if ekey != (u, w):  # walked backwards
                 if covariance and C is not None:
@@ -600,6 +606,4 @@ class FrameGraph:
             cov = np.zeros((6, 6))
         if covariance:
             return pose, cov
-        if static:
-            self._cache[key] = pose
         return pose
