@@ -469,3 +469,42 @@ def test_a_lookup_at_times_of_a_static_path_leaves_the_static_lookup_as_it_was(b
     assert graph().get("a", "c").rotation.dtype == (np.float64 if batch == () else np.float32)
     with pytest.raises(ValueError):
         graph().get("a", "c", times="soon")  # still read as times
+
+
+def test_a_nan_frame_survives_pickle():
+    """pickle writes a float anew wherever it occurs: a frame named by NaN became several
+    unequal frames in the copy (a KeyError at a lookup through it, or at an add).  The copy
+    keeps one NaN frame, named by the object in its ``frames``, and drops what was kept."""
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(17)
+    A, B, C = (dk.Displacement.random(rng) for _ in range(3))
+    x = float("nan")
+    g = dk.FrameGraph()
+    g.add("a", x, A)
+    g.add(x, ("t", x), B)
+    g.add("c", ("t", x), (np.array([0.0, 1.0]), dk.Displacement.random(rng, (2,))),
+          covariance=np.stack([np.eye(6), 2 * np.eye(6)]) * 1e-4)
+    want = g.get("a", ("t", x))
+    want_t, want_c = g.get("c", x, times=0.5, covariance=True)
+    for h in [pickle.loads(pickle.dumps(g, protocol=p))
+              for p in range(pickle.HIGHEST_PROTOCOL + 1)] + [copy.copy(g), copy.deepcopy(g)]:
+        assert len(h) == 4
+        y = next(f for f in h.frames if isinstance(f, float))
+        ty = next(f for f in h.frames if isinstance(f, tuple))
+        assert h.path("a", ty) == ["a", y, ty]
+        assert h.get("a", ty).allclose(want, atol=0)
+        assert h.get(y, "a").allclose(A.inv(), atol=1e-15)
+        T, S = h.get("c", y, times=0.5, covariance=True)
+        assert T.allclose(want_t, atol=0)
+        np.testing.assert_array_equal(S, want_c)
+        with pytest.raises(FrameGraphError, match="already connected"):
+            h.add(y, "c", C)
+        h.add(ty, y, C)  # the edge replaced the other way round
+        assert h.get("a", ty).allclose(A @ C.inv(), atol=1e-14)
+        h.add(y, "d", C)
+        assert h.path("d", "c") == ["d", y, ty, "c"]
+        assert "d" not in g and g.get("a", ("t", x)).allclose(want, atol=0)
+        with pytest.raises(ValueError):
+            h._step["a"][y][0, 0] = 1.0  # the edge's 4×4 read-only in the copy too

@@ -377,6 +377,37 @@ class FrameGraph:
         for f in self._adj:
             self._through.setdefault(f, [])
 
+    # ---------------------------------------------------------------- pickle and copy
+    def __getstate__(self) -> dict[str, Any]:
+        """The frames once each, the edges and the links towards the roots by the frames'
+        numbers (pickle writes a float anew wherever it occurs: a NaN frame would become
+        several unequal frames); the kept paths and results are found again."""
+        frames = list(self._adj)
+        number = {f: i for i, f in enumerate(frames)}
+        edges = [(number[u], number[w], e.pose, e.interp, e.times, e.cov, e.mat)
+                 for (u, w), e in self._edges.items()]
+        up = [-1 if self._up[f] is _ROOT else number[self._up[f]] for f in frames]
+        return {"frames": frames, "edges": edges, "up": up}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        FrameGraph.__init__(self)
+        frames = state["frames"]
+        for f in frames:
+            self._adj[f] = {}
+            self._step[f] = {}
+            self._through[f] = []
+        for i, j, pose, interp, times, cov, mat in state["edges"]:
+            u, w = frames[i], frames[j]
+            for arr in (times, cov, mat):  # (read-only as added; pickle makes them writable)
+                if arr is not None:
+                    arr.setflags(write=False)
+            self._edges[(u, w)] = _Edge(u, w, pose, interp, times, cov, mat)
+            self._adj[u][w] = self._adj[w][u] = (u, w)
+            self._step[u][w] = mat
+            self._step[w][u] = None if mat is None else _INVERSE
+        self._up = {f: _ROOT if k < 0 else frames[k]
+                    for f, k in zip(frames, state["up"], strict=True)}
+
     # ---------------------------------------------------------------- queries
     @property
     def frames(self) -> list[Hashable]:
