@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
 import dualkin as dk
-from dualkin.kinematics import FrameGraphError
+from dualkin.kinematics import FrameGraphError, compose_covariance, invert_covariance
 
 
 def _tree(rng: np.random.Generator) -> tuple[dk.FrameGraph, dict]:
@@ -508,3 +513,219 @@ def test_a_nan_frame_survives_pickle():
         assert "d" not in g and g.get("a", ("t", x)).allclose(want, atol=0)
         with pytest.raises(ValueError):
             h._step["a"][y][0, 0] = 1.0  # the edge's 4×4 read-only in the copy too
+
+
+class _FrameGraphMachine(RuleBasedStateMachine):
+    """Edges added, replaced (either way round, static single / float32 / 4×4 / batched / time
+    series, with or without covariance), refused (cycles, bad poses), chains added or rolled
+    back, the graph pickled or copied, and lookups (static, at times, with covariance) between
+    frames named by strings, None, NaN, a tuple, 0 and False (the frame 0), with at most 5 paths
+    kept: every lookup equals the poses composed along the path of a model, a static one equals
+    a graph built anew (value and dtype), and no earlier result ever changes."""
+
+    TS = np.array([0.0, 1.0])
+
+    def __init__(self):
+        super().__init__()
+        from dualkin.kinematics import frames
+
+        self.frames_mod, self.keep = frames, frames._KEEP
+        frames._KEEP = 5  # the bound crossed again and again
+        self.pool = ["a", None, float("nan"), ("t", 1), 0, "b", False]
+        self.g = dk.FrameGraph()
+        self.edges: dict = {}  # (u, w) as added -> (series?, pose, covariance), own copies
+        self.rng = np.random.default_rng(18)
+        self.seen: list = []  # earlier results and copies of their matrices
+
+    def teardown(self):
+        self.frames_mod._KEEP = self.keep
+
+    def _path(self, a, b):
+        adj: dict = {}
+        for u, w in self.edges:
+            adj.setdefault(u, []).append(w)
+            adj.setdefault(w, []).append(u)
+        if a not in adj or b not in adj:
+            return None
+        prev = {a: a}
+        todo = [a]
+        while todo:
+            u = todo.pop()
+            for w in adj[u]:
+                if w not in prev:
+                    prev[w] = u
+                    todo.append(w)
+        if b not in prev:
+            return None
+        out = [b]
+        while not (out[-1] is a or out[-1] == a):
+            out.append(prev[out[-1]])
+        return out[::-1]
+
+    def _linked(self, u, w):
+        return (u, w) in self.edges or (w, u) in self.edges
+
+    def _reference(self, p, t, want_cov):
+        pose, cov = dk.Displacement.identity(), np.zeros((6, 6))
+        for u, w in itertools.pairwise(p):
+            back = (u, w) not in self.edges
+            series, T, C = self.edges[(w, u) if back else (u, w)]
+            if series:
+                if t is None:
+                    return None
+                T = dk.ScrewInterpolator(self.TS, T)(t)
+                C = None if C is None else (1 - t) * C[0] + t * C[1]
+            T = T.astype(np.float64)
+            if back:
+                T, C = (T.inv(), None) if C is None else invert_covariance(T, C)
+            if want_cov:
+                pose, cov = compose_covariance(pose, cov, T,
+                                               np.zeros(T.shape + (6, 6)) if C is None else C)
+            else:
+                pose = pose @ T
+        return pose, cov
+
+    @rule(i=st.integers(0, 6), j=st.integers(0, 6),
+          kind=st.sampled_from(["single", "single32", "matrix", "batch", "series"]),
+          with_cov=st.booleans(), scribble=st.booleans())
+    def add(self, i, j, kind, with_cov, scribble):
+        u, w = self.pool[i], self.pool[j]
+        cov = None
+        if kind == "series":
+            pose = dk.Displacement.random(self.rng, (2,))
+            arg = (self.TS.copy(), pose)
+            if with_cov:
+                cov = np.stack([np.eye(6) * 1e-4, np.diag(np.arange(1.0, 7.0)) * 1e-4])
+        else:
+            pose = dk.Displacement.random(self.rng, (3,) if kind == "batch" else ())
+            if kind == "single32":
+                pose = pose.astype(np.float32)
+            arg = pose.as_matrix() if kind == "matrix" else pose
+            if with_cov:
+                cov = np.diag(np.arange(1.0, 7.0)) * 1e-4
+        cov_arg = None if cov is None else cov.copy()
+        if u is w or u == w:
+            with pytest.raises(FrameGraphError, match="its own parent"):
+                self.g.add(u, w, arg, covariance=cov_arg)
+            return
+        if not self._linked(u, w) and self._path(u, w) is not None:
+            with pytest.raises(FrameGraphError, match="already connected"):
+                self.g.add(u, w, arg, covariance=cov_arg)
+            return
+        self.g.add(u, w, arg, covariance=cov_arg)
+        self.edges.pop((w, u), None)
+        self.edges[(u, w)] = (kind == "series", pose, cov)
+        if scribble:  # the caller's arrays may change afterwards
+            if cov_arg is not None:
+                cov_arg[...] = 7.0
+            if kind == "series":
+                arg[0][...] = [5.0, 9.0]
+            if kind == "matrix":
+                arg[...] = 3.0
+
+    @rule(i=st.integers(0, 6), j=st.integers(0, 6))
+    def refused_add(self, i, j):
+        u, w = self.pool[i], self.pool[j]
+        with pytest.raises((TypeError, ValueError, FrameGraphError)):
+            self.g.add(u, w, "not a pose")
+        with pytest.raises((ValueError, FrameGraphError)):
+            self.g.add(u, w, dk.Displacement.identity(), covariance=-np.eye(6))
+
+    @rule(b=st.integers(0, 6),
+          links=st.lists(st.integers(0, 6), min_size=1, max_size=3, unique=True))
+    def add_chain(self, b, links):
+        base, names = self.pool[b], [self.pool[k] for k in links]
+        Ts = dk.Displacement.random(self.rng, (len(names),))
+
+        class Robot:
+            link_names = names
+
+            def fk(self, q, links=False):
+                return Ts
+
+        model = dict(self.edges)
+        ok = not any(base is n or base == n for n in names)
+        for k, n in enumerate(names if ok else ()):
+            if not self._linked(base, n) and self._path(base, n) is not None:
+                ok = False
+                break
+            self.edges.pop((n, base), None)
+            self.edges[(base, n)] = (False, Ts[k], None)
+        if ok:
+            self.g.add_chain(base, Robot(), [0.0])
+        else:
+            self.edges = model
+            with pytest.raises(FrameGraphError):
+                self.g.add_chain(base, Robot(), [0.0])
+
+    @rule(how=st.sampled_from(["pickle", "deepcopy", "copy"]))
+    def roundtrip(self, how):
+        import copy
+        import pickle
+
+        if how == "pickle":
+            self.g = pickle.loads(pickle.dumps(self.g))
+            old = self.pool[2]
+            new = next((f for f in self.g.frames if f != f), old)  # the NaN frame's new object
+            self.pool[2] = new
+            self.edges = {tuple(new if x is old else x for x in k): v
+                          for k, v in self.edges.items()}
+        else:
+            self.g = getattr(copy, how)(self.g)
+
+    @rule(i=st.integers(0, 6), j=st.integers(0, 6),
+          mode=st.sampled_from(["static", "static", "times", "cov", "times_cov"]))
+    def get(self, i, j, mode):
+        a, b = self.pool[i], self.pool[j]
+        if a is b or a == b:
+            p = [a] if any(a in k for k in self.edges) else None
+        else:
+            p = self._path(a, b)
+        t = 0.25 if mode.startswith("times") else None
+        want_cov = mode.endswith("cov")
+        if p is None:
+            with pytest.raises(FrameGraphError):
+                self.g.get(a, b, t, covariance=want_cov)
+            return
+        assert self.g.path(a, b) == p
+        ref = self._reference(p, t, want_cov)
+        if ref is None:
+            with pytest.raises(FrameGraphError, match="time series"):
+                self.g.get(a, b, t, covariance=want_cov)
+            return
+        got = self.g.get(a, b, t, covariance=want_cov)
+        T = got[0] if want_cov else got
+        f32 = any((self.edges.get((u, w)) or self.edges[(w, u)])[1].rotation.dtype == np.float32
+                  for u, w in itertools.pairwise(p))
+        tol = 1e-5 if f32 else 1e-10
+        np.testing.assert_allclose(T.as_matrix(), np.broadcast_to(ref[0].as_matrix(),
+                                                                  T.shape + (4, 4)), atol=tol)
+        if want_cov:
+            assert got[1].shape == T.shape + (6, 6)
+            np.testing.assert_allclose(got[1], np.broadcast_to(ref[1], got[1].shape), rtol=0,
+                                       atol=tol * max(np.abs(ref[1]).max(), 1e-4))
+            if got[1].flags.writeable:  # a fresh array: scribbling on it changes nothing
+                got[1][...] = np.nan
+        elif t is None:  # as a graph built anew: value and dtype
+            fresh = dk.FrameGraph()
+            for (u, w), (series, pose, cov) in self.edges.items():
+                fresh.add(u, w, (self.TS, pose) if series else pose, covariance=cov)
+            want = fresh.get(a, b)
+            assert T.rotation.dtype == want.rotation.dtype
+            np.testing.assert_allclose(T.as_matrix(), want.as_matrix(), atol=1e-13)
+        for arr in (T.rotation, T.translation):
+            with pytest.raises(ValueError):
+                arr[...] = 0.0
+        self.seen = [*self.seen[-19:], (T, T.as_matrix().copy())]
+
+    @invariant()
+    def nothing_returned_changes_and_what_is_kept_is_bounded(self):
+        for T, M in self.seen:
+            np.testing.assert_array_equal(T.as_matrix(), M)
+        assert len(self.g._routes) <= self.frames_mod._KEEP
+        assert all(k in self.g._routes for k in self.g._cache)
+
+
+TestFrameGraphMachine = _FrameGraphMachine.TestCase
+TestFrameGraphMachine.settings = settings(max_examples=100, stateful_step_count=40, deadline=None,
+                                          suppress_health_check=[HealthCheck.too_slow])
