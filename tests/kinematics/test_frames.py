@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
 import dualkin as dk
-from dualkin.kinematics import FrameGraphError
+from dualkin.kinematics import FrameGraphError, compose_covariance, invert_covariance
 
 
 def _tree(rng: np.random.Generator) -> tuple[dk.FrameGraph, dict]:
@@ -416,3 +421,311 @@ def test_what_is_kept_is_bounded(monkeypatch, rng):
             assert g.get(j, i + 1).allclose(want, atol=1e-12)
         assert len(g._routes) <= 8 and len(g._cache) <= 8
         assert sum(map(len, g._through.values())) <= 8 * (i + 2)
+
+
+def test_the_arrays_passed_to_add_may_change_after():
+    """A time series' times and an edge's covariance are the graph's own: the caller's arrays
+    changed after add change no lookup (the covariances were interpolated over the caller's
+    times array)."""
+    rng = np.random.default_rng(15)
+    t = np.array([0.0, 1.0, 2.0])
+    P = dk.Displacement.random(rng, (3,))
+    C = np.stack([np.eye(6) * 1e-4, np.eye(6) * 4e-4, np.eye(6) * 9e-4])
+    S = np.eye(6) * 2e-4
+    M = dk.Displacement.random(rng).as_matrix()
+    g = dk.FrameGraph()
+    g.add("a", "b", (t, P, C))
+    g.add("b", "c", M, covariance=S)
+    T0, C0 = g.get("a", "c", times=0.5, covariance=True)
+    np.testing.assert_allclose(g.get("a", "b", times=0.5, covariance=True)[1],
+                               np.eye(6) * 2.5e-4, rtol=1e-12)
+    t[:] = [0.0, 10.0, 20.0]
+    C[...] = np.eye(6)
+    S[...] = np.eye(6)
+    M[:3, 3] += 1.0
+    T1, C1 = g.get("a", "c", times=0.5, covariance=True)
+    assert T1.allclose(T0, atol=0)
+    np.testing.assert_array_equal(C1, C0)
+    np.testing.assert_allclose(g.get("a", "b", times=0.5, covariance=True)[1],
+                               np.eye(6) * 2.5e-4, rtol=1e-12)
+
+
+@pytest.mark.parametrize("batch", [(), (3,)])
+def test_a_lookup_at_times_of_a_static_path_leaves_the_static_lookup_as_it_was(batch):
+    """A path without time series looked up with times= is the static lookup: its result,
+    kept, was the pose composed in the edges' dtype, which a later static lookup returned
+    (float32 for float32 edges, where a static lookup composes single poses in float64)."""
+    rng = np.random.default_rng(16)
+    A, B = (dk.Displacement.random(rng, batch).astype(np.float32) for _ in range(2))
+
+    def graph():
+        g = dk.FrameGraph()
+        g.add("a", "b", A)
+        g.add("c", "b", B)
+        return g
+
+    for x, y in (("a", "c"), ("c", "a"), ("a", "b"), ("b", "a")):
+        want = graph().get(x, y)
+        g = graph()
+        at = g.get(x, y, times=[0.2, 0.4])  # times do not matter on a static path
+        for got in (at, g.get(x, y)):
+            assert got.rotation.dtype == want.rotation.dtype, (x, y)
+            np.testing.assert_array_equal(got.as_matrix(), want.as_matrix())
+    assert graph().get("a", "c").rotation.dtype == (np.float64 if batch == () else np.float32)
+    with pytest.raises(ValueError):
+        graph().get("a", "c", times="soon")  # still read as times
+
+
+def test_a_nan_frame_survives_pickle():
+    """pickle writes a float anew wherever it occurs: a frame named by NaN became several
+    unequal frames in the copy (a KeyError at a lookup through it, or at an add).  The copy
+    keeps one NaN frame, named by the object in its ``frames``, and drops what was kept."""
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(17)
+    A, B, C = (dk.Displacement.random(rng) for _ in range(3))
+    x = float("nan")
+    g = dk.FrameGraph()
+    g.add("a", x, A)
+    g.add(x, ("t", x), B)
+    g.add("c", ("t", x), (np.array([0.0, 1.0]), dk.Displacement.random(rng, (2,))),
+          covariance=np.stack([np.eye(6), 2 * np.eye(6)]) * 1e-4)
+    want = g.get("a", ("t", x))
+    want_t, want_c = g.get("c", x, times=0.5, covariance=True)
+    for h in [pickle.loads(pickle.dumps(g, protocol=p))
+              for p in range(pickle.HIGHEST_PROTOCOL + 1)] + [copy.copy(g), copy.deepcopy(g)]:
+        assert len(h) == 4
+        y = next(f for f in h.frames if isinstance(f, float))
+        ty = next(f for f in h.frames if isinstance(f, tuple))
+        assert h.path("a", ty) == ["a", y, ty]
+        assert h.get("a", ty).allclose(want, atol=0)
+        assert h.get(y, "a").allclose(A.inv(), atol=1e-15)
+        T, S = h.get("c", y, times=0.5, covariance=True)
+        assert T.allclose(want_t, atol=0)
+        np.testing.assert_array_equal(S, want_c)
+        with pytest.raises(FrameGraphError, match="already connected"):
+            h.add(y, "c", C)
+        h.add(ty, y, C)  # the edge replaced the other way round
+        assert h.get("a", ty).allclose(A @ C.inv(), atol=1e-14)
+        h.add(y, "d", C)
+        assert h.path("d", "c") == ["d", y, ty, "c"]
+        assert "d" not in g and g.get("a", ("t", x)).allclose(want, atol=0)
+        with pytest.raises(ValueError):
+            h._step["a"][y][0, 0] = 1.0  # the edge's 4×4 read-only in the copy too
+
+
+class _FrameGraphMachine(RuleBasedStateMachine):
+    """Edges added, replaced (either way round, static single / float32 / 4×4 / batched / time
+    series, with or without covariance), refused (cycles, bad poses), chains added or rolled
+    back, the graph pickled or copied, and lookups (static, at times, with covariance) between
+    frames named by strings, None, NaN, a tuple, 0 and False (the frame 0), with at most 5 paths
+    kept: every lookup equals the poses composed along the path of a model, a static one equals
+    a graph built anew (value and dtype), and no earlier result ever changes."""
+
+    TS = np.array([0.0, 1.0])
+
+    def __init__(self):
+        super().__init__()
+        from dualkin.kinematics import frames
+
+        self.frames_mod, self.keep = frames, frames._KEEP
+        frames._KEEP = 5  # the bound crossed again and again
+        self.pool = ["a", None, float("nan"), ("t", 1), 0, "b", False]
+        self.g = dk.FrameGraph()
+        self.edges: dict = {}  # (u, w) as added -> (series?, pose, covariance), own copies
+        self.rng = np.random.default_rng(18)
+        self.seen: list = []  # earlier results and copies of their matrices
+
+    def teardown(self):
+        self.frames_mod._KEEP = self.keep
+
+    def _path(self, a, b):
+        adj: dict = {}
+        for u, w in self.edges:
+            adj.setdefault(u, []).append(w)
+            adj.setdefault(w, []).append(u)
+        if a not in adj or b not in adj:
+            return None
+        prev = {a: a}
+        todo = [a]
+        while todo:
+            u = todo.pop()
+            for w in adj[u]:
+                if w not in prev:
+                    prev[w] = u
+                    todo.append(w)
+        if b not in prev:
+            return None
+        out = [b]
+        while not (out[-1] is a or out[-1] == a):
+            out.append(prev[out[-1]])
+        return out[::-1]
+
+    def _linked(self, u, w):
+        return (u, w) in self.edges or (w, u) in self.edges
+
+    def _reference(self, p, t, want_cov):
+        pose, cov = dk.Displacement.identity(), np.zeros((6, 6))
+        for u, w in itertools.pairwise(p):
+            back = (u, w) not in self.edges
+            series, T, C = self.edges[(w, u) if back else (u, w)]
+            if series:
+                if t is None:
+                    return None
+                T = dk.ScrewInterpolator(self.TS, T)(t)
+                C = None if C is None else (1 - t) * C[0] + t * C[1]
+            T = T.astype(np.float64)
+            if back:
+                T, C = (T.inv(), None) if C is None else invert_covariance(T, C)
+            if want_cov:
+                pose, cov = compose_covariance(pose, cov, T,
+                                               np.zeros(T.shape + (6, 6)) if C is None else C)
+            else:
+                pose = pose @ T
+        return pose, cov
+
+    @rule(i=st.integers(0, 6), j=st.integers(0, 6),
+          kind=st.sampled_from(["single", "single32", "matrix", "batch", "series"]),
+          with_cov=st.booleans(), scribble=st.booleans())
+    def add(self, i, j, kind, with_cov, scribble):
+        u, w = self.pool[i], self.pool[j]
+        cov = None
+        if kind == "series":
+            pose = dk.Displacement.random(self.rng, (2,))
+            arg = (self.TS.copy(), pose)
+            if with_cov:
+                cov = np.stack([np.eye(6) * 1e-4, np.diag(np.arange(1.0, 7.0)) * 1e-4])
+        else:
+            pose = dk.Displacement.random(self.rng, (3,) if kind == "batch" else ())
+            if kind == "single32":
+                pose = pose.astype(np.float32)
+            arg = pose.as_matrix() if kind == "matrix" else pose
+            if with_cov:
+                cov = np.diag(np.arange(1.0, 7.0)) * 1e-4
+        cov_arg = None if cov is None else cov.copy()
+        if u is w or u == w:
+            with pytest.raises(FrameGraphError, match="its own parent"):
+                self.g.add(u, w, arg, covariance=cov_arg)
+            return
+        if not self._linked(u, w) and self._path(u, w) is not None:
+            with pytest.raises(FrameGraphError, match="already connected"):
+                self.g.add(u, w, arg, covariance=cov_arg)
+            return
+        self.g.add(u, w, arg, covariance=cov_arg)
+        self.edges.pop((w, u), None)
+        self.edges[(u, w)] = (kind == "series", pose, cov)
+        if scribble:  # the caller's arrays may change afterwards
+            if cov_arg is not None:
+                cov_arg[...] = 7.0
+            if kind == "series":
+                arg[0][...] = [5.0, 9.0]
+            if kind == "matrix":
+                arg[...] = 3.0
+
+    @rule(i=st.integers(0, 6), j=st.integers(0, 6))
+    def refused_add(self, i, j):
+        u, w = self.pool[i], self.pool[j]
+        with pytest.raises((TypeError, ValueError, FrameGraphError)):
+            self.g.add(u, w, "not a pose")
+        with pytest.raises((ValueError, FrameGraphError)):
+            self.g.add(u, w, dk.Displacement.identity(), covariance=-np.eye(6))
+
+    @rule(b=st.integers(0, 6),
+          links=st.lists(st.integers(0, 6), min_size=1, max_size=3, unique=True))
+    def add_chain(self, b, links):
+        base, names = self.pool[b], [self.pool[k] for k in links]
+        Ts = dk.Displacement.random(self.rng, (len(names),))
+
+        class Robot:
+            link_names = names
+
+            def fk(self, q, links=False):
+                return Ts
+
+        model = dict(self.edges)
+        ok = not any(base is n or base == n for n in names)
+        for k, n in enumerate(names if ok else ()):
+            if not self._linked(base, n) and self._path(base, n) is not None:
+                ok = False
+                break
+            self.edges.pop((n, base), None)
+            self.edges[(base, n)] = (False, Ts[k], None)
+        if ok:
+            self.g.add_chain(base, Robot(), [0.0])
+        else:
+            self.edges = model
+            with pytest.raises(FrameGraphError):
+                self.g.add_chain(base, Robot(), [0.0])
+
+    @rule(how=st.sampled_from(["pickle", "deepcopy", "copy"]))
+    def roundtrip(self, how):
+        import copy
+        import pickle
+
+        if how == "pickle":
+            self.g = pickle.loads(pickle.dumps(self.g))
+            old = self.pool[2]
+            new = next((f for f in self.g.frames if f != f), old)  # the NaN frame's new object
+            self.pool[2] = new
+            self.edges = {tuple(new if x is old else x for x in k): v
+                          for k, v in self.edges.items()}
+        else:
+            self.g = getattr(copy, how)(self.g)
+
+    @rule(i=st.integers(0, 6), j=st.integers(0, 6),
+          mode=st.sampled_from(["static", "static", "times", "cov", "times_cov"]))
+    def get(self, i, j, mode):
+        a, b = self.pool[i], self.pool[j]
+        if a is b or a == b:
+            p = [a] if any(a in k for k in self.edges) else None
+        else:
+            p = self._path(a, b)
+        t = 0.25 if mode.startswith("times") else None
+        want_cov = mode.endswith("cov")
+        if p is None:
+            with pytest.raises(FrameGraphError):
+                self.g.get(a, b, t, covariance=want_cov)
+            return
+        assert self.g.path(a, b) == p
+        ref = self._reference(p, t, want_cov)
+        if ref is None:
+            with pytest.raises(FrameGraphError, match="time series"):
+                self.g.get(a, b, t, covariance=want_cov)
+            return
+        got = self.g.get(a, b, t, covariance=want_cov)
+        T = got[0] if want_cov else got
+        f32 = any((self.edges.get((u, w)) or self.edges[(w, u)])[1].rotation.dtype == np.float32
+                  for u, w in itertools.pairwise(p))
+        tol = 1e-5 if f32 else 1e-10
+        np.testing.assert_allclose(T.as_matrix(), np.broadcast_to(ref[0].as_matrix(),
+                                                                  T.shape + (4, 4)), atol=tol)
+        if want_cov:
+            assert got[1].shape == T.shape + (6, 6)
+            np.testing.assert_allclose(got[1], np.broadcast_to(ref[1], got[1].shape), rtol=0,
+                                       atol=tol * max(np.abs(ref[1]).max(), 1e-4))
+            if got[1].flags.writeable:  # a fresh array: scribbling on it changes nothing
+                got[1][...] = np.nan
+        elif t is None:  # as a graph built anew: value and dtype
+            fresh = dk.FrameGraph()
+            for (u, w), (series, pose, cov) in self.edges.items():
+                fresh.add(u, w, (self.TS, pose) if series else pose, covariance=cov)
+            want = fresh.get(a, b)
+            assert T.rotation.dtype == want.rotation.dtype
+            np.testing.assert_allclose(T.as_matrix(), want.as_matrix(), atol=1e-13)
+        for arr in (T.rotation, T.translation):
+            with pytest.raises(ValueError):
+                arr[...] = 0.0
+        self.seen = [*self.seen[-19:], (T, T.as_matrix().copy())]
+
+    @invariant()
+    def nothing_returned_changes_and_what_is_kept_is_bounded(self):
+        for T, M in self.seen:
+            np.testing.assert_array_equal(T.as_matrix(), M)
+        assert len(self.g._routes) <= self.frames_mod._KEEP
+        assert all(k in self.g._routes for k in self.g._cache)
+
+
+TestFrameGraphMachine = _FrameGraphMachine.TestCase
+TestFrameGraphMachine.settings = settings(max_examples=100, stateful_step_count=40, deadline=None,
+                                          suppress_health_check=[HealthCheck.too_slow])

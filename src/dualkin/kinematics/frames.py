@@ -133,8 +133,10 @@ def _as_cov(cov: Any, batch: tuple[int, ...], where: str) -> np.ndarray:
     if not np.all(np.isfinite(c)):
         raise ValueError(f"{where}: covariance is not finite")
     # symmetric and positive semi-definite, as compose_covariance will need it: said now,
-    # naming the edge, not at a lookup
-    return _checked_cov(c, f"{where}: covariance")
+    # naming the edge, not at a lookup (a fresh array, kept read-only)
+    out = _checked_cov(c, f"{where}: covariance")
+    out.setflags(write=False)
+    return out
 
 
 class FrameGraph:
@@ -233,7 +235,10 @@ class FrameGraph:
                 if covariance is not None:
                     raise TypeError(f"{where}: covariances given twice")
                 covariance = pose[2]
-            times = np.asarray(pose[0], dtype=float)
+            # a copy, read-only: the caller's array may change after (the covariances are
+            # interpolated over these times)
+            times = np.array(pose[0], dtype=float)
+            times.setflags(write=False)
             poses = _as_pose(pose[1], where)
             interp = ScrewInterpolator(times, poses, kind=kind)
             cov = None if covariance is None else _as_cov(covariance, poses.shape, where)
@@ -371,6 +376,37 @@ class FrameGraph:
             keys.clear()
         for f in self._adj:
             self._through.setdefault(f, [])
+
+    # ---------------------------------------------------------------- pickle and copy
+    def __getstate__(self) -> dict[str, Any]:
+        """The frames once each, the edges and the links towards the roots by the frames'
+        numbers (pickle writes a float anew wherever it occurs: a NaN frame would become
+        several unequal frames); the kept paths and results are found again."""
+        frames = list(self._adj)
+        number = {f: i for i, f in enumerate(frames)}
+        edges = [(number[u], number[w], e.pose, e.interp, e.times, e.cov, e.mat)
+                 for (u, w), e in self._edges.items()]
+        up = [-1 if self._up[f] is _ROOT else number[self._up[f]] for f in frames]
+        return {"frames": frames, "edges": edges, "up": up}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        FrameGraph.__init__(self)
+        frames = state["frames"]
+        for f in frames:
+            self._adj[f] = {}
+            self._step[f] = {}
+            self._through[f] = []
+        for i, j, pose, interp, times, cov, mat in state["edges"]:
+            u, w = frames[i], frames[j]
+            for arr in (times, cov, mat):  # (read-only as added; pickle makes them writable)
+                if arr is not None:
+                    arr.setflags(write=False)
+            self._edges[(u, w)] = _Edge(u, w, pose, interp, times, cov, mat)
+            self._adj[u][w] = self._adj[w][u] = (u, w)
+            self._step[u][w] = mat
+            self._step[w][u] = None if mat is None else _INVERSE
+        self._up = {f: _ROOT if k < 0 else frames[k]
+                    for f, k in zip(frames, state["up"], strict=True)}
 
     # ---------------------------------------------------------------- queries
     @property
@@ -523,7 +559,8 @@ class FrameGraph:
         a, b : hashable
         times : array_like, optional
             When the path has time series: the times to evaluate (any shape; the
-            result has batch shape times.shape + the edges' batch).
+            result has batch shape times.shape + the edges' batch).  On a path without
+            one, the static lookup's pose (without covariance).
         covariance : bool, keyword-only
             Also return the covariance (…, 6, 6) of the result's left perturbation,
             propagated to first order from the edges that carry one (the others
@@ -567,14 +604,19 @@ class FrameGraph:
                 return fast
         else:
             p, _ = self._route(a, b)
-        t = None if times is None else np.asarray(times, dtype=float)
+            if times is not None:
+                times = np.asarray(times, dtype=float)
+            if not covariance and all(self._edges[self._adj[u][w]].interp is None
+                                      for u, w in itertools.pairwise(p)):
+                # no time series on the path: the static lookup (kept, in float64 for single
+                # poses), whatever was looked up before
+                return self.get(a, b)
+        t = times
         pose: Displacement | None = None
         cov: np.ndarray | None = None
-        static = True
         for u, w in itertools.pairwise(p):
             ekey = self._adj[u][w]
             edge = self._edges[ekey]
-            static &= edge.interp is None
             T, C = edge.at(t, covariance)
             if ekey != (u, w):  # walked backwards
                 if covariance and C is not None:
@@ -595,6 +637,4 @@ class FrameGraph:
             cov = np.zeros((6, 6))
         if covariance:
             return pose, cov
-        if static:
-            self._cache[key] = pose
         return pose
