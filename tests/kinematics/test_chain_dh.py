@@ -87,6 +87,86 @@ def test_every_rtb_dh_model(name):
         np.testing.assert_array_equal(links[i, -1], T[i])
 
 
+@pytest.mark.parametrize("name", RTB_DH_MODELS)
+def test_with_base_and_tool_equal_rtbs_base_and_tool(name):
+    """with_base(robot.base).with_tool(robot.tool): fkine, jacob0 (hybrid: the tool point in
+    world axes) and jacobe (body: the tool frame) of the toolbox, with nothing composed by
+    hand; manipulability too."""
+    robot = _rtb_model(name)
+    table, kinds, limits, sign = _as_user_would(robot)
+    chain = dk.Chain.from_dh(table, convention="modified" if robot.mdh else "standard",
+                             kinds=kinds, limits=limits)
+    mounted = chain.with_base(robot.base.A, name="world").with_tool(robot.tool.A, name="tcp")
+    assert (mounted.base, mounted.tip, mounted.link_names[-1]) == ("world", "tcp", "tcp")
+    q = np.random.default_rng(len(name) + 1).uniform(robot.qlim[0], robot.qlim[1],
+                                                      (5, robot.n))
+    T = mounted.fk(q * sign).as_matrix()
+    Jh = mounted.jacobian(q * sign, "hybrid").as_array(linear_first=True) * sign
+    Jb = mounted.jacobian(q * sign, "body").as_array(linear_first=True) * sign
+    man = mounted.manipulability(q * sign)
+    for i in range(len(q)):
+        np.testing.assert_allclose(T[i], robot.fkine(q[i]).A, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(Jh[i], robot.jacob0(q[i]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(Jb[i], robot.jacobe(q[i]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(man[i], robot.manipulability(q[i]), rtol=1e-9, atol=1e-7)
+
+
+def test_with_base_and_tool_identities(rng):
+    """fk, links, the Jacobians of each frame (spatial: Ad B; body: Ad E⁻¹), both
+    backends, IK, to_urdf and pickle of a mounted chain; bad poses are errors."""
+    import pickle
+
+    arm = dk.Chain.from_dh([[0.1, 0.3, 0.0, np.pi / 2], [0, 0, 0.4, 0], [0.2, 0.05, 0.3, 0]],
+                           kinds="RPR", limits=[[-3, 3], [0, 0.5], [-3, 3]])
+    B, E = dk.Displacement.random(rng), dk.Displacement.random(rng)
+    m = arm.with_base(B).with_tool(E)
+    q = rng.uniform(arm.limits[:, 0], arm.limits[:, 1], (4, 3))
+    assert m.fk(q).allclose(B @ arm.fk(q) @ E, atol=1e-14)
+    L, L0 = m.fk(q, links=True), arm.fk(q, links=True)
+    assert L[..., :-1].allclose(B @ L0[..., :-1], atol=1e-14)
+    assert L[..., -1].allclose(B @ L0[..., -1] @ E, atol=1e-14)
+
+    def ad(X, J):  # the twists J (as_array, (..., 6, n)) in a frame moved by X
+        Q, p = X.rotation, X.translation
+        S = np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]], [-p[1], p[0], 0]])
+        w = Q @ J[..., :3, :]
+        v = Q @ J[..., 3:, :] + S @ w
+        return np.concatenate([w, v], axis=-2)
+
+    np.testing.assert_allclose(m.jacobian(q).as_array(), ad(B, arm.jacobian(q).as_array()),
+                               atol=1e-13)
+    np.testing.assert_allclose(m.jacobian(q, "body").as_array(),
+                               ad(E.inv(), arm.jacobian(q, "body").as_array()), atol=1e-13)
+    T = m.fk(q)
+    for f in ("spatial", "body", "hybrid"):  # the twist of the tool frame, checked by FD
+        dq = np.array([0.3, -0.2, 0.5])
+        h = 1e-6
+        V = (m.fk(q + h * dq) @ m.fk(q - h * dq).inv()).log() if f != "body" else \
+            (m.fk(q - h * dq).inv() @ m.fk(q + h * dq)).log()
+        tw = np.concatenate([V.real, V.dual], axis=-1) / (2 * h)
+        if f == "hybrid":  # the tool point's velocity in base axes
+            tw[..., 3:] += np.cross(tw[..., :3], T.translation)
+        np.testing.assert_allclose(m.jacobian(q, f).as_array() @ dq, tw, atol=1e-7, err_msg=f)
+    before = dk.get_backend()
+    try:
+        pytest.importorskip("numba", reason="the numba backend needs numba")
+        dk.set_backend("numba")
+        assert m.fk(q).allclose(B @ arm.fk(q) @ E, atol=1e-14)
+    finally:
+        dk.set_backend(before)
+    sol = m.ik(m.fk(q), seed=0)
+    assert sol.success.all()
+    again = dk.Chain.from_urdf(m.to_urdf(), base=m.base, tip=m.tip)
+    assert again.fk(q).allclose(m.fk(q), atol=1e-13)
+    assert pickle.loads(pickle.dumps(m)).fk(q).allclose(m.fk(q))
+    with pytest.raises(TypeError, match="one Displacement or a 4x4"):
+        arm.with_tool("tcp")
+    with pytest.raises(dk.errors.ChainError, match="one pose, not a batch"):
+        arm.with_base(dk.Displacement.random(rng, (2,)))
+    with pytest.raises(dk.errors.ChainError, match="not finite"):
+        arm.with_tool(np.full((4, 4), np.nan))
+
+
 def test_rtb_qlim_is_refused_untransposed():
     robot = _rtb_model("Puma560")
     with pytest.raises(dk.errors.ChainError, match=r"shape \(6, 2\).*got \(2, 6\).*transpose"):

@@ -65,6 +65,26 @@ def _limits(limits: Any, names: tuple[str, ...]) -> np.ndarray:
     return a
 
 
+def _mount_pose(pose: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """(Q, p) of one pose given as a Displacement or a 4×4 matrix (checked)."""
+    if not isinstance(pose, Displacement):
+        try:
+            a = np.asarray(pose, dtype=float)
+        except (TypeError, ValueError):
+            a = np.zeros(0)
+        if a.shape != (4, 4):
+            raise TypeError(f"{where}: the pose must be one Displacement or a 4x4 matrix, got "
+                            f"{type(pose).__name__} of shape {np.shape(pose)}")
+        pose = Displacement.from_matrix(a)
+    if pose.shape != ():
+        raise ChainError(f"{where}: one pose, not a batch of shape {pose.shape}")
+    Q = np.asarray(pose.rotation, dtype=float)
+    p = np.asarray(pose.translation, dtype=float)
+    if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(p))):
+        raise ChainError(f"{where}: the pose is not finite")
+    return Q, p
+
+
 class Chain:
     """A serial kinematic chain (a robot arm): forward kinematics, Jacobians, IK.
 
@@ -465,6 +485,80 @@ class Chain:
 
     def __repr__(self) -> str:
         return f"Chain({self.name or 'robot'}: {self.base} -> {self.tip}, dof={self.dof})"
+
+    # ---------------------------------------------------------------- mounting
+    def with_base(self, pose: Any, *, name: str | None = None) -> Chain:
+        """The same chain mounted at ``pose`` in a new base frame: ``fk(q)`` becomes
+        ``pose @ fk(q)``, and the spatial and hybrid Jacobians are in the new base's axes.
+
+        Parameters
+        ----------
+        pose : Displacement or array_like (4, 4)
+            The pose of the chain's base (its old base frame) in the new base frame, e.g.
+            the Robotics Toolbox's ``robot.base`` or a robot standing on a table.
+        name : str, optional
+            The new base frame's name (default: the old one's).
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0, 1, 0], [0, 0, 1, 0]])
+        >>> B = dk.Displacement.from_rotation_translation(np.eye(3), [0, 0, 0.5])
+        >>> E = dk.Displacement.from_rotation_translation(np.eye(3), [0.1, 0, 0])
+        >>> mounted = arm.with_base(B, name="table").with_tool(E, name="tcp")
+        >>> q = [0.3, -0.2]
+        >>> bool(mounted.fk(q).allclose(B @ arm.fk(q) @ E)), mounted.base, mounted.tip
+        (True, 'table', 'tcp')
+        """
+        BQ, Bp = _mount_pose(pose, "with_base")
+        if len(self._XQ) == 0:
+            tipQ, tipp = BQ @ self._tipQ, BQ @ self._tipp + Bp
+            XQ, Xp = self._XQ, self._Xp
+        else:
+            XQ, Xp = np.array(self._XQ), np.array(self._Xp)
+            XQ[0], Xp[0] = BQ @ self._XQ[0], BQ @ self._Xp[0] + Bp
+            tipQ, tipp = self._tipQ, self._tipp
+        return self._rebuilt(XQ=XQ, Xp=Xp, tipQ=tipQ, tipp=tipp,
+                             base=self.base if name is None else str(name))
+
+    def with_tool(self, pose: Any, *, name: str | None = None) -> Chain:
+        """The same chain with a tool at ``pose`` in its tip frame: ``fk(q)`` becomes
+        ``fk(q) @ pose``, and the body and hybrid Jacobians are those of the tool frame.
+
+        Parameters
+        ----------
+        pose : Displacement or array_like (4, 4)
+            The pose of the tool (the TCP) in the old tip frame, e.g. the Robotics
+            Toolbox's ``robot.tool`` or a gripper's fingertip offset.
+        name : str, optional
+            The new tip frame's name (default: the old one's); the last of
+            :attr:`link_names`.
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0, 1, 0]])                 # one link of length 1
+        >>> tcp = dk.Displacement.from_rotation_translation(np.eye(3), [0.2, 0, 0])
+        >>> arm.with_tool(tcp).fk([np.pi / 2]).translation.round(12) + 0.0
+        array([0. , 1.2, 0. ])
+        """
+        EQ, Ep = _mount_pose(pose, "with_tool")
+        tip = self.tip if name is None else str(name)
+        return self._rebuilt(tipQ=self._tipQ @ EQ, tipp=self._tipQ @ Ep + self._tipp, tip=tip,
+                             link_names=(*self.link_names[:-1], tip))
+
+    def _rebuilt(self, **changes: Any) -> Chain:
+        """A new Chain of this one's description with some of its parts changed."""
+        axes = np.einsum("jba,jb->ja", self._XQ, self._Xa) if len(self._XQ) else np.zeros(
+            (0, 3))  # the axes in their joint frames (_Xa = XQ axis)
+        parts: dict[str, Any] = dict(
+            names=self.joint_names, kinds=self.kinds, XQ=self._XQ, Xp=self._Xp, axes=axes,
+            tipQ=self._tipQ, tipp=self._tipp, limits=self.limits,
+            moving_names=self.moving_names, src=self._src, mult=self._mult, off=self._off,
+            revolute=self._rev, links=self._L, link_names=self.link_names, base=self.base,
+            tip=self.tip, name=self.name)
+        parts.update(changes)
+        return Chain(**parts)
 
     # ---------------------------------------------------------------- internals
     def _q(self, q: Any, where: str) -> tuple[np.ndarray, tuple[int, ...]]:
