@@ -33,6 +33,27 @@ def test_fk_and_jacobians_equal_pinocchio(rel, base, tip, what, rng):
             np.testing.assert_allclose(Js[f][i], Jp[f], rtol=0, atol=1e-12, err_msg=f)
 
 
+def test_pinocchio_jacobians_come_back_as_chain_jacobians(rng):
+    """ChainJacobian.from_array of Pinocchio's (v, ω) frame Jacobians is dualkin's, frame and
+    all; batches, dualkin's own order, and bad arrays."""
+    chain, pin = _chain(*ROBOTS[0][:3])
+    q = random_q(chain, rng, (3,))
+    for f in FRAMES:
+        Jp = np.stack([pin.fk_jac(qi)[1][f] for qi in q])  # (3, 6, n), rows (v, ω)
+        J = dk.ChainJacobian.from_array(Jp, f, linear_first=True)
+        assert isinstance(J, dk.ChainJacobian) and J.frame == f and J.shape == (3, chain.dof)
+        mine = chain.jacobian(q, frame=f)
+        np.testing.assert_allclose(J.real, mine.real, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(J.dual, mine.dual, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(J.singular_values(), mine.singular_values(), atol=1e-12)
+        back = dk.ChainJacobian.from_array(mine.as_array(), f)
+        np.testing.assert_array_equal(back.as_array(), mine.as_array())
+    with pytest.raises(ValueError, match=r"\(\.\.\., 6, n\)"):
+        dk.ChainJacobian.from_array(np.zeros((3, 7)))
+    with pytest.raises(ValueError, match="frame is"):
+        dk.ChainJacobian.from_array(np.zeros((6, 7)), "world")
+
+
 @pytest.mark.parametrize(("rel", "base", "tip"), [r[:3] for r in ROBOTS[:4]],
                          ids=[r[0].split("/")[-1] for r in ROBOTS[:4]])
 def test_jacobian_derivative_equals_pinocchio_and_differences(rel, base, tip, rng):

@@ -44,6 +44,49 @@ class ChainJacobian(DualVector):
         object.__setattr__(J, "_frame", frame)
         return J
 
+    @classmethod
+    def from_array(cls, array: Any, frame: str | None = None, *,
+                   linear_first: bool = False) -> ChainJacobian:
+        """A ChainJacobian from a Jacobian matrix, shape (..., 6, n), e.g. Pinocchio's or the
+        Robotics Toolbox's.
+
+        Parameters
+        ----------
+        array : array_like, shape (..., 6, n)
+            Rows (ω, v), dualkin's order, or (v, ω) with ``linear_first=True`` (Pinocchio,
+            rtb: ``pin.computeFrameJacobian``, ``robot.jacob0``).
+        frame : {"spatial", "body", "hybrid"}, optional
+            The frame of its twists (Pinocchio's WORLD, LOCAL, LOCAL_WORLD_ALIGNED; rtb's
+            ``jacobe`` is "body", ``jacob0`` "hybrid").
+        linear_first : bool, keyword-only
+
+        Examples
+        --------
+        >>> import numpy as np, dualkin as dk
+        >>> arm = dk.Chain.from_dh([[0, 0, 1, 0]] * 3)
+        >>> J = arm.jacobian([0.1, 0.2, 0.3], frame="hybrid")
+        >>> J_rtb = J.as_array(linear_first=True)            # as rtb's jacob0 gives it
+        >>> back = dk.kinematics.ChainJacobian.from_array(J_rtb, "hybrid", linear_first=True)
+        >>> bool(np.array_equal(back.as_array(), J.as_array())), back.frame
+        (True, 'hybrid')
+        """
+        if frame not in (None, "spatial", "body", "hybrid"):
+            raise ValueError("ChainJacobian.from_array: frame is 'spatial', 'body' or 'hybrid', "
+                             f"got {frame!r}")
+        try:
+            A = np.array(array, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError("ChainJacobian.from_array: expected an array of numbers, shape "
+                            f"(..., 6, n), got {type(array).__name__}") from None
+        if A.ndim < 2 or A.shape[-2] != 6:
+            raise ValueError("ChainJacobian.from_array: expected shape (..., 6, n), got "
+                             f"{A.shape}")
+        if linear_first:
+            A = A[..., _PIN, :]
+        T = np.swapaxes(A, -1, -2)  # (..., n, 6)
+        return cls._make(np.ascontiguousarray(T[..., :3]), np.ascontiguousarray(T[..., 3:]),
+                         frame)  # type: ignore[arg-type]
+
     @property
     def frame(self) -> str | None:
         """The frame of the twists: "spatial", "body" or "hybrid"."""
