@@ -287,10 +287,10 @@ def _cmd_robot(ns: argparse.Namespace) -> int:
         try:
             chain = Chain.from_urdf(args.urdf, base=args.base, tip=args.tip)
         except URDFError as exc:  # the library's hint names its keywords, here the options
-            text = str(exc)
-            for key in ("tip", "base"):
-                text = text.replace(f"give {key}=", f"give --{key}")
-            raise CLIError(text) from None
+            from .._hints import spelled
+
+            raise CLIError(spelled(exc.args[0] if exc.args else str(exc),
+                                   lambda h: f"--{h.param}")) from None
         if out is None:
             print(_describe(chain))
             return 0

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from .._hints import Hint, Hinted
 from ..errors import URDFError
 
 __all__ = ["MAX_BYTES", "UrdfJoint", "UrdfPath", "read_urdf"]
@@ -281,7 +282,8 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
 
     if base is None:
         if len(roots) != 1:
-            raise URDFError(f"{name} has {len(roots)} root links ({_names(roots)}): give base=")
+            raise URDFError(Hinted(f"{name} has {len(roots)} root links ({_names(roots)}): "
+                                   "give ", Hint("base", "base=", form="name")))
         base = roots[0]
     elif base not in link_set:
         raise URDFError(f"no link named {base!r} (base); links: {_names(links)}")
@@ -301,8 +303,9 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
             raise URDFError(f"no link below {base!r}: the base is a leaf of the tree "
                             f"(links: {_names(links)})")
         if len(leaves) != 1:
-            raise URDFError(f"tip is ambiguous: {len(leaves)} leaf links below {base!r} "
-                            f"({_names(leaves)}): give tip=")
+            raise URDFError(Hinted(f"tip is ambiguous: {len(leaves)} leaf links below {base!r} "
+                                   f"({_names(leaves)}): give ", Hint("tip", "tip=",
+                                                                        form="name")))
         tip = leaves[0]
     elif tip not in link_set:
         raise URDFError(f"no link named {tip!r} (tip); links: {_names(links)}")
