@@ -10,7 +10,7 @@ import pytest
 
 import dualkin as dk
 from dualkin.cli import main
-from robots import SKEWED
+from robots import SKEWED, random_q
 
 TREE = SKEWED  # a tree: the tip must be named
 
@@ -271,3 +271,53 @@ def test_a_joint_named_like_an_ik_column_keeps_its_column(tmp_path, capsys, join
     assert all(r["ik_success" if joint == "success" else "success"] == "true" for r in rows)
     back = tmp_path / "back.csv"  # the table goes back into --fk as it is
     assert _run(["robot", p, "--tip", "tool", "--fk", qs, "-o", back], capsys)[0] == 0
+
+
+def test_quaternion_and_tum_pose_files(urdf, tmp_path, capsys):
+    """--fk --pose-format quat writes x y z qx qy qz qw; --ik reads it (by its header, or
+    headerless by its width: 7 quat, 8 tum with the time kept in the table); bad
+    quaternions and tum for --fk are one-line errors."""
+    chain = dk.Chain.from_urdf(SKEWED, tip="tool")
+    q = random_q(chain, np.random.default_rng(4), (5,))
+    qf = tmp_path / "q.csv"
+    qf.write_text(",".join(chain.joint_names) + "\n"
+                  + "\n".join(",".join(repr(float(x)) for x in r) for r in q) + "\n")
+    pq = tmp_path / "pq.csv"
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf, "-o", pq,
+                         "--pose-format", "quat"], capsys)
+    assert code == 0, err
+    lines = pq.read_text().splitlines()
+    assert lines[0] == "x,y,z,qx,qy,qz,qw"
+    vals = np.array([[float(c) for c in ln.split(",")] for ln in lines[1:]])
+    T = chain.fk(q)
+    quat, xyz = T.as_quaternion_translation(scalar_first=False)
+    np.testing.assert_allclose(vals, np.concatenate([xyz, quat], axis=1), atol=1e-15)
+    tum = tmp_path / "tum.txt"  # headerless, blank-separated, a time column first
+    tum.write_text("\n".join(f"{0.1 * k:.1f} " + " ".join(repr(float(x)) for x in r)
+                             for k, r in enumerate(vals)) + "\n")
+    for src, fmt in ((pq, "auto"), (tum, "auto"), (tum, "tum")):
+        out = tmp_path / f"sol_{src.stem}_{fmt}.csv"
+        code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", src, "-o", out,
+                             "--pose-format", fmt], capsys)
+        assert code == 0, err
+        header = out.read_text().splitlines()[0].split(",")
+        assert ("t" in header) == (src is tum)
+        rows = [ln.split(",") for ln in out.read_text().splitlines()[1:]]
+        sol = np.array([[float(r[header.index(n)]) for n in chain.joint_names] for r in rows])
+        assert all(r[header.index("success")] == "true" for r in rows)
+        assert chain.fk(sol).allclose(T, atol=1e-9)  # polished solutions
+        if src is tum:
+            np.testing.assert_allclose([float(r[header.index("t")]) for r in rows],
+                                       0.1 * np.arange(5))
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--fk", qf, "-o", tmp_path / "x.csv",
+                         "--pose-format", "tum"], capsys)
+    assert code == 2 and "no time stamps" in err and err.count("\n") == 1
+    bad = tmp_path / "bad.csv"
+    bad.write_text("1,2,3,0,0,0,3\n")
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", bad, "-o", tmp_path / "y.csv"],
+                        capsys)
+    assert code == 2 and "target 0 (data row 1)" in err and "unit quaternion" in err
+    assert not (tmp_path / "y.csv").exists()
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", pq, "-o", tmp_path / "z.csv",
+                         "--pose-format", "matrix"], capsys)
+    assert code == 2 and "no column t00" in err

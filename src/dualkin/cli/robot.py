@@ -40,8 +40,9 @@ def add_parser(sub: Any) -> None:
         "limits, each joint's screw at home and the tip's home pose). With --fk Q.csv, write "
         "the tip pose of each configuration (one row of joint values per line; a header of "
         "joint names may reorder the columns; only those are read, so --ik's output goes "
-        "back in) as 16 numbers, the 4x4 matrix row-major. With "
-        "--ik POSES.csv (16 or 12 numbers a row), write a configuration per pose, with "
+        "back in) as 16 numbers, the 4x4 matrix row-major (x y z qx qy qz qw with "
+        "--pose-format quat). With --ik POSES.csv (16 or 12 numbers a row, or x y z qx qy qz "
+        "qw, or t x y z qx qy qz qw), write a configuration per pose, with "
         "success, the position and rotation errors and the reason. Either input may also be a "
         ".npy array: (N, dof) configurations, or (N, 4, 4) poses. Rows are streamed; the "
         "output is written atomically and never over an existing file without --force.")
@@ -57,6 +58,11 @@ def add_parser(sub: Any) -> None:
                     help="IK position tolerance, in the URDF's unit (default 1e-4)")
     pr.add_argument("--rotation-tol", type=positive_float, default=1e-3,
                     help="IK rotation tolerance, radians (default 1e-3)")
+    pr.add_argument("--pose-format", choices=("auto", "matrix", "tum", "quat"), default="auto",
+                    help="pose rows: matrix (16 or 12 numbers, the 4x4 row-major), quat (x y z "
+                    "qx qy qz qw, Hamilton, scalar last), tum (t x y z qx qy qz qw); --ik reads "
+                    "it (auto: from the header or the row width), --fk writes it (auto: "
+                    "matrix)")
     pr.add_argument("--seed", type=int, default=0, help="IK random starts' seed (default 0)")
     pr.add_argument("--force", action="store_true", help="overwrite an existing output")
     pr.set_defaults(func=_cmd_robot)
@@ -74,6 +80,7 @@ class RobotArgs:
     output: str | None
     position_tol: float
     rotation_tol: float
+    pose_format: str
     seed: int
     force: bool
 
@@ -281,6 +288,8 @@ def _cmd_robot(ns: argparse.Namespace) -> int:
         raise CLIError("-o needs --fk or --ik")
     if (args.fk or args.ik) and args.output is None:
         raise CLIError("--fk and --ik need -o OUTPUT.csv")
+    if args.fk and args.pose_format == "tum":
+        raise CLIError("--fk writes no time stamps: --pose-format quat or matrix")
     inputs = [args.urdf] + [p for p in (args.fk, args.ik) if p]
     with output_set(args, inputs) as outputs:  # checked before any work
         out = outputs.add(args.output, suffixes=(".csv",)) if args.output else None
@@ -298,7 +307,7 @@ def _cmd_robot(ns: argparse.Namespace) -> int:
         with outputs.open(out) as fh:
             w = _CSV(fh)
             if args.fk:
-                n_rows = _stream_fk(chain, args.fk, w)
+                n_rows = _stream_fk(chain, args.fk, w, args.pose_format)
             else:
                 assert args.ik is not None
                 n_rows, n_ok = _stream_ik(chain, args.ik, w, args)
@@ -308,7 +317,10 @@ def _cmd_robot(ns: argparse.Namespace) -> int:
     return 0
 
 
-def _stream_fk(chain: Any, path: str, w: Any) -> int:
+_QUAT = ["x", "y", "z", "qx", "qy", "qz", "qw"]
+
+
+def _stream_fk(chain: Any, path: str, w: Any, pose_format: str = "auto") -> int:
 
     n = 0
 
@@ -331,10 +343,15 @@ def _stream_fk(chain: Any, path: str, w: Any) -> int:
             if first is None:
                 j = int(np.flatnonzero(off[bad[0]])[0])
                 first = (n + int(bad[0]), j, float(q[bad[0], j]))
-        T = chain.fk(q).as_matrix().reshape(-1, 16)
         cols: dict[str, np.ndarray] = {}  # a pose file (dualkin screw and --ik read it)
-        for k in range(16):
-            cols[f"t{k // 4}{k % 4}"] = T[:, k]
+        if pose_format == "quat":
+            quat, xyz = chain.fk(q).as_quaternion_translation(scalar_first=False)
+            for k, c in enumerate(_QUAT):
+                cols[c] = xyz[:, k] if k < 3 else quat[:, k - 3]
+        else:
+            T = chain.fk(q).as_matrix().reshape(-1, 16)
+            for k in range(16):
+                cols[f"t{k // 4}{k % 4}"] = T[:, k]
         w.write(cols)
         n += len(q)
     if first is not None:
@@ -348,7 +365,6 @@ def _stream_fk(chain: Any, path: str, w: Any) -> int:
 
 def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int]:
     from .._text import printable
-    from ..kinematics import Displacement
 
     n = ok = 0
     rng = np.random.default_rng(args.seed)
@@ -356,43 +372,55 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
     # the table's own columns never take a joint's name (a joint named "success" lost its
     # column to the flags; one named "index" replaced the row numbers): "ik_success", …
     own = {}
-    for key in ("index", "success", "position_error", "rotation_error", "iterations",
+    for key in ("index", "t", "success", "position_error", "rotation_error", "iterations",
                 "reason"):
         col = key
         while col in chain.joint_names:
             col = "ik_" + col
         own[key] = col
 
+    fmt = args.pose_format
+    widths = {"auto": (16, 12, 8, 7), "matrix": (16, 12), "tum": (8,), "quat": (7,)}[fmt]
+
     def pick(header: list[str]) -> np.ndarray:
-        return _columns(header, names if "t30" in header else names[:12], path,
-                        "the matrix entries")
+        nonlocal fmt
+        if fmt == "auto":
+            fmt = ("matrix" if "t00" in header else "tum" if "t" in header and "qw" in header
+                   else "quat" if "qw" in header else "matrix")
+        if fmt == "matrix":
+            return _columns(header, names if "t30" in header else names[:12], path,
+                            "the matrix entries")
+        return _columns(header, (["t"] if fmt == "tum" else []) + _QUAT, path,
+                        "the pose columns")
 
     from ..io.poses import read_poses
 
     def npy() -> np.ndarray:
+        nonlocal fmt
+        if fmt in ("tum", "quat"):
+            raise CLIError(f"'{printable(path)}': a .npy file holds 4x4 matrices, not "
+                           f"{fmt} rows")
+        fmt = "matrix"
         return read_poses(path).reshape(-1, 16)
 
-    for _, rows in _rows(path, (16, 12), pick, npy):
-        if rows.shape[1] == 12:
-            rows = np.concatenate([rows, np.tile([0.0, 0.0, 0.0, 1.0], (len(rows), 1))], 1)
-        T = rows.reshape(-1, 4, 4)
-        finite = np.all(np.isfinite(T.reshape(-1, 16)), axis=1)
-        T = np.where(finite[:, None, None], T, np.nan)
-        try:
-            target = Displacement.from_matrix(T)
-        except ValueError:
-            for i in range(len(T)):  # name the first bad target (the error path only)
-                try:
-                    Displacement.from_matrix(T[i])
-                except ValueError as exc:
-                    msg = str(exc).replace("from_matrix: ", "").replace(
-                        " at batch index ()", "").replace("; worst at index ()", ";")
-                    raise CLIError(f"'{printable(path)}': target {n + i} (data row {n + i + 1}"
-                                   f"): {msg}") from None
-            raise
+    for _, rows in _rows(path, widths, pick, npy):
+        if fmt == "auto":  # no header: the row width says
+            fmt = {16: "matrix", 12: "matrix", 8: "tum", 7: "quat"}[rows.shape[1]]
+        stamps = rows[:, 0] if fmt == "tum" else None
+        if fmt in ("tum", "quat"):
+            target = _quat_targets(rows[:, -7:], path, n)
+            T = np.empty((len(rows), 4, 4))
+        else:
+            if rows.shape[1] == 12:
+                rows = np.concatenate([rows, np.tile([0.0, 0.0, 0.0, 1.0], (len(rows), 1))],
+                                      1)
+            T = rows.reshape(-1, 4, 4)
+            target = _matrix_targets(T, path, n)
         sol = chain.ik(target, position_tol=args.position_tol, rotation_tol=args.rotation_tol,
                        seed=rng)
         cols: dict[str, np.ndarray] = {own["index"]: np.arange(n, n + len(T))}
+        if stamps is not None:
+            cols[own["t"]] = stamps
         for k, name in enumerate(chain.joint_names):
             cols[name] = sol.q[:, k]
         for key, val in (("success", sol.success), ("position_error", sol.position_error),
@@ -406,3 +434,42 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
         warnings.warn(f"{n - ok} of {n} targets did not converge within the tolerances: their "
                       "rows have success false and a reason", DataWarning, stacklevel=2)
     return n, ok
+
+
+def _quat_targets(rows: np.ndarray, path: str, n: int) -> Any:
+    """Displacements from rows x y z qx qy qz qw (unit quaternions within 0.5, normalised);
+    a row that is not one is an error naming its target number."""
+    from .._text import printable
+    from ..kinematics import Displacement
+
+    xyz, quat = rows[:, :3], rows[:, 3:]
+    norm = np.linalg.norm(quat, axis=1)
+    bad = ~(np.isfinite(norm) & (norm > 0.5) & (norm < 1.5)
+            & np.all(np.isfinite(xyz), axis=1))
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        raise CLIError(f"'{printable(path)}': target {n + i} (data row {n + i + 1}): not a "
+                       f"position and a unit quaternion (norm {norm[i]:.3g})")
+    return Displacement.from_quaternion_translation(quat / norm[:, None], xyz,
+                                                    scalar_first=False)
+
+
+def _matrix_targets(T: np.ndarray, path: str, n: int) -> Any:
+    """Displacements from 4x4 matrices; a bad one is an error naming its target number."""
+    from .._text import printable
+    from ..kinematics import Displacement
+
+    finite = np.all(np.isfinite(T.reshape(-1, 16)), axis=1)
+    T = np.where(finite[:, None, None], T, np.nan)
+    try:
+        return Displacement.from_matrix(T)
+    except ValueError:
+        for i in range(len(T)):  # name the first bad target (the error path only)
+            try:
+                Displacement.from_matrix(T[i])
+            except ValueError as exc:
+                msg = str(exc).replace("from_matrix: ", "").replace(
+                    " at batch index ()", "").replace("; worst at index ()", ";")
+                raise CLIError(f"'{printable(path)}': target {n + i} (data row {n + i + 1}"
+                               f"): {msg}") from None
+        raise
