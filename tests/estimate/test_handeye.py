@@ -948,3 +948,48 @@ def test_loops_that_only_ml_closes_are_told_to_use_ml() -> None:
                                    False, "dual-tensor", big, big, tC, np.ones(12, bool))
     assert note is not None and "with the maximum-likelihood refinement (method='ml') they "\
         "close" in note
+
+
+def _orbiting_stations(n: int, seed: int
+                       ) -> tuple[dk.Displacement, dk.Displacement, dk.Displacement]:
+    """A camera on the gripper that keeps the target in view: it turns about the target's
+    origin, over ±50° about one axis and 2° about another (as in ETH ASL's simulated arm),
+    its path jittered by 2 cm; precise robot, camera at 0.1° / 0.5 mm."""
+    rng = np.random.default_rng(seed)
+    X = dk.Displacement.exp(dk.DualVector([1.2, -0.6, 0.5], [0.02, -0.01, 0.05]))
+    Z = dk.Displacement.from_rotation_translation(np.eye(3), [0.7, -0.2, 0.0])
+    above = dk.Displacement.from_rotation_translation(np.diag([1.0, -1.0, -1.0]), [0, 0, 0.9])
+    ang = np.radians(np.stack([rng.uniform(-50, 50, n), rng.normal(0, 2, n),
+                               rng.normal(0, 0.1, n)], axis=1))
+    cam = dk.Displacement.exp(dk.DualVector(ang, np.zeros((n, 3)))) @ above  # cam in target
+    cam = dk.Displacement.from_rotation_translation(cam.rotation,
+                                                    cam.translation + rng.normal(0, 0.02, (n, 3)))
+
+    def noisy(P: dk.Displacement, sr: float, st: float) -> dk.Displacement:
+        W = dk.Displacement.exp(dk.DualVector(rng.normal(0, sr, (n, 3)), np.zeros((n, 3))))
+        return dk.Displacement.from_rotation_translation(W.rotation @ P.rotation,
+                                                         P.translation + rng.normal(0, st, (n, 3)))
+
+    return (noisy(Z @ cam @ X.inv(), np.radians(0.005), 5e-5),
+            noisy(cam.inv(), np.radians(0.1), 5e-4), X)
+
+
+def test_a_wrong_convention_whose_loops_look_only_noisy_is_said() -> None:
+    """Orbiting motions let a wrong convention close the loops to ~4 cm and 0.3° — under
+    the 5° / 10 % test of open loops, but 40× worse than the right one, with X about a metre
+    off: the result must not come back with nothing but "poorly determined" notes."""
+    G, C, X = _orbiting_stations(80, seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", dk.errors.LoopClosureWarning)
+        good = dk.calibrate_hand_eye(G, C)
+    assert np.linalg.norm(good.X.translation - X.translation) < 0.01
+    assert not good.messages
+    for robot, camera, named in ((G, C.inv(), "camera poses inverted"),
+                                 (G.inv(), C, "robot poses inverted")):
+        with pytest.warns(dk.errors.LoopClosureWarning, match="close far better") as rec:
+            bad = dk.calibrate_hand_eye(robot, camera)
+        text = " ".join(str(w.message) for w in rec
+                        if issubclass(w.category, dk.errors.LoopClosureWarning))
+        assert named in text.split("; also")[0] or "setup='eye-to-hand'" in text
+        assert np.degrees(np.sqrt(np.mean(bad.rotation_residuals**2))) < 5  # not grossly open
+        assert any("close far better" in m for m in bad.messages)

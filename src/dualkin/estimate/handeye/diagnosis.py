@@ -11,7 +11,7 @@ import numpy as np
 from ..._hints import Hint, Hinted
 from ...kinematics.displacement import Displacement
 from .fit import _Fit
-from .model import _components, _loop, _Problem
+from .model import _components, _identity_maps, _loop, _Problem
 
 #: Given noise levels more than this factor away from what the loops show are said.
 GIVEN_NOISE_FACTOR = 5.0
@@ -68,6 +68,94 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
 
 
+#: An other pose convention whose loops close this much better than the given one's (in
+#: RMS rotation, rad, plus RMS translation over the camera–target distance) is said even
+#: when the given loops are not grossly open.  Correct conventions on simulated stations
+#: (4–30 stations, general, planar, small and translation motions, both set-ups, noise up
+#: to 2° / 5 mm) leave every other convention above 0.75 of their score.
+CLOSES_BETTER = 1 / 3
+
+
+def _score(rot: float, tr: float, scale: float) -> float:
+    """RMS rotation (rad) plus RMS translation relative to the camera–target distance."""
+    return rot + (tr / scale if scale > 0 else 0.0)
+
+
+def _closed_form_score(RG: np.ndarray, tG: np.ndarray, RC: np.ndarray, tC: np.ndarray,
+                       scale: float) -> float:
+    """The score of the dual-tensor closed form's loops for Z = G X C (NaN if it fails)."""
+    from .closed_form import _closed_form
+
+    try:  # the closed form does not warn: no catch_warnings here, which would reset the
+        # callers' once-per-line registry of warnings on every calibration
+        with np.errstate(all="ignore"):
+            RX, tX, RZ, tZ, _ = _closed_form(RG, tG, RC, tC)
+            maps = _identity_maps(len(RG))
+            r, _ = _loop(_Problem(RG, tG, RC, tC, maps, maps), RX, tX, RZ, tZ)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        return float("nan")
+    return _score(_rms(np.linalg.norm(r[:, :3], axis=1)), _rms(np.linalg.norm(r[:, 3:], axis=1)),
+                  scale)
+
+
+def _closes_better(refit: Callable[..., Any], R: Displacement, C: Displacement, setup: str,
+                   robust: bool, r_rot: float, r_tr: float, scale: float) -> str | None:
+    """A note when loops that are not grossly open close far better under another pose
+    convention.
+
+    Motions that turn the camera about the target (it keeps the target in view), mostly
+    about one or two axes, let a wrong convention close the loops to a few centimetres and
+    tenths of a degree: under the > 5° / 10 % test, but many times worse than the right
+    convention, and with X metres off.  A cheap screen first (the closed forms of the
+    three other combinations of inverted robot and camera poses; eye-to-hand is the
+    robot-inverted loop), then the maximum-likelihood fits of the conventions that pass it.
+    """
+    s0 = _score(r_rot, r_tr, scale)
+    if not s0 > 0:
+        return None
+    inv_robot = setup == "eye-to-hand"  # the loop of eye-to-hand is Z = G⁻¹ X C
+    RG, tG, RGi, tGi = R.rotation, R.translation, R.inv().rotation, R.inv().translation
+    RC, tCm, RCi, tCi = C.rotation, C.translation, C.inv().rotation, C.inv().translation
+    forms = [(a, b) for a in (False, True) for b in (False, True) if (a, b) != (inv_robot, False)]
+    screen = [_closed_form_score(*((RGi, tGi) if a else (RG, tG)),
+                                 *((RCi, tCi) if b else (RC, tCm)), scale) for a, b in forms]
+    if not any(x < CLOSES_BETTER * s0 for x in screen):
+        return None
+    other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
+    tries: list[tuple[Any, Any, Any, str]] = [
+        (Hinted(Hint("camera", "the camera poses inverted (cam2target instead of target2cam)",
+                     form="inverted")), R, C.inv(), setup),
+        (Hinted(Hint("robot", "the robot poses inverted (base2gripper instead of "
+                     "gripper2base)", form="inverted")), R.inv(), C, setup),
+        (Hinted(Hint("poses", "both inverted", form="inverted")), R.inv(), C.inv(), setup),
+        (Hinted(Hint("setup", f"setup={other!r}", value=other)), R, C, other)]
+    better = []
+    for label, Ri, Ci, su in tries:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                alt = refit(Ri, Ci, setup=su, robust=robust, _check_loops=False)
+        except (ValueError, ArithmeticError):
+            continue
+        a_rot, a_tr = _rms(alt.rotation_residuals), _rms(alt.translation_residuals)
+        score = _score(a_rot, a_tr, scale)
+        if score < CLOSES_BETTER * s0:
+            better.append((score, label, a_rot, a_tr))
+    if not better:
+        return None
+    better.sort(key=lambda c: c[0])
+    _, label, a_rot, a_tr = better[0]
+    out = Hinted("the station loops close far better with another pose convention: with ",
+                 label, f" RMS residuals {np.degrees(a_rot):.3g} deg and {a_tr:.3g} (length "
+                 f"unit), against {np.degrees(r_rot):.3g} deg and {r_tr:.3g} as given")
+    if len(better) > 1:
+        out = Hinted(out, "; also with ", Hinted.join_all(", ", (
+            Hinted(lab, f" ({np.degrees(ar):.3g} deg, {at:.3g})") for _, lab, ar, at in
+            better[1:])))
+    return Hinted(out, ": check the pose conventions (a wrong one gives an X that can be "
+                  "metres off while its loops look only noisy)")
+
+
 def _loop_closure(refit: Callable[..., Any], robot: Any, camera: Any, setup: str, robust: bool,
                   method: str, rot: np.ndarray, tr: np.ndarray, tC: np.ndarray,
                   inliers: np.ndarray, noise_given: bool = False) -> str | None:
@@ -80,11 +168,11 @@ def _loop_closure(refit: Callable[..., Any], robot: Any, camera: Any, setup: str
     scale = float(np.median(np.linalg.norm(tC, axis=-1)))
     r_rot, r_tr = _rms(rot[use]), _rms(tr[use])
     bad_tr = scale > 0 and r_tr > LOOP_TRANSLATION_FRACTION * scale
-    if not (r_rot > LOOP_ROTATION_LIMIT or bad_tr):
-        return None
     R = robot if isinstance(robot, Displacement) else Displacement.from_matrix(robot)
     C = camera if isinstance(camera, Displacement) else Displacement.from_matrix(camera)
     other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
+    if not (r_rot > LOOP_ROTATION_LIMIT or bad_tr):
+        return _closes_better(refit, R, C, setup, robust, r_rot, r_tr, scale)
     tries: list[tuple[str, Any, Any, str]] = (
         [("the noise levels estimated instead of given", R, C, setup)] if noise_given else [])
     if method == "dual-tensor":
