@@ -368,3 +368,62 @@ def test_twists_model():
     else:
         np.testing.assert_allclose((cal.base @ cal.chain.fk(qn)).as_matrix(),
                                    cal.fk(qn).as_matrix(), atol=1e-9)
+
+
+def test_fk_of_a_measured_point_is_the_point():
+    """kind="position": cal.fk(q) is the measured point (what predict_error is about), as
+    cal.base @ cal.chain.fk(q) @ cal.tool; it was the tip moved once more by the tool
+    offset, 0.25 m off on an arm whose point is 0.12 m from the flange."""
+    nominal = _small_arm()
+    rng = np.random.default_rng(41)
+    real = perturbed(nominal, rng)
+    tp = np.array([0.05, 0.02, 0.1])
+    q, qn = _q(nominal, rng, 30), _q(nominal, rng, 8)
+    cal = dk.calibrate_chain(nominal, q, real.fk(q).apply(tp), kind="position", tool=tp,
+                             translation_sigma=1e-6)
+    truth = real.fk(qn).apply(tp)
+    np.testing.assert_allclose(cal.fk(qn).translation, truth, atol=1e-9)
+    np.testing.assert_allclose((cal.base @ cal.chain.fk(qn) @ cal.tool).as_matrix(),
+                               cal.fk(qn).as_matrix(), atol=1e-12)
+    np.testing.assert_allclose(cal.fk(qn[0]).translation, truth[0], atol=1e-9)
+
+
+def test_bad_measurements_and_noise_levels_are_refused_by_name():
+    arm = _small_arm()
+    q = _q(arm, np.random.default_rng(3), 8)
+    M = arm.fk(q).as_matrix().copy()
+    M[5, 1, 3] = np.nan  # was a bare LinAlgError ("SVD did not converge")
+    with pytest.raises(ValueError, match=r"not finite \(station 5\)"):
+        dk.calibrate_chain(arm, q, M)
+    P = arm.fk(q).translation.copy()
+    P[6, 0] = np.inf
+    with pytest.raises(ValueError, match="not finite at station 6"):
+        dk.calibrate_chain(arm, q, P, kind="position")
+    # poses where positions are expected: was numpy's "setting an array element with a
+    # sequence"
+    with pytest.raises(ValueError, match="got poses"):
+        dk.calibrate_chain(arm, q, arm.fk(q), kind="position")
+    with pytest.raises(ValueError, match="got poses"):
+        dk.calibrate_chain(arm, q, arm.fk(q).as_matrix(), kind="position")
+    for bad in (-1.0, 0.0, np.nan, np.inf):  # -1 used to run, with nonsense weights
+        with pytest.raises(ValueError, match="rotation_sigma must be a finite number > 0"):
+            dk.calibrate_chain(arm, q, arm.fk(q), rotation_sigma=bad)
+        with pytest.raises(ValueError, match="translation_sigma must be a finite number > 0"):
+            dk.calibrate_chain(arm, q, arm.fk(q), translation_sigma=bad)
+
+
+@pytest.mark.parametrize("kind, n", [("pose", 3), ("position", 4)])
+def test_fewer_equations_than_unknowns(kind, n):
+    """3 poses (18 equations) or 4 positions (12) of a 4-joint arm (22 and 19 unknowns): the
+    rank is what they reach, the rest is named, nothing is claimed (it was an IndexError)."""
+    arm = _small_arm()
+    rng = np.random.default_rng(7)
+    real = perturbed(arm, rng)
+    q = _q(arm, rng, n)
+    meas = real.fk(q) if kind == "pose" else real.fk(q).translation
+    with pytest.warns(dk.errors.DegenerateMotionWarning, match="do not determine"):
+        cal = dk.calibrate_chain(arm, q, meas, kind=kind, rotation_sigma=1e-4,
+                                 translation_sigma=1e-4)
+    rows = 6 * n if kind == "pose" else 3 * n
+    assert cal.identifiable.rank <= rows < cal.identifiable.expected
+    assert np.all(np.isinf(cal.predict_error(_q(arm, rng, 4))))

@@ -189,6 +189,10 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     N = qa.shape[0]
     if N < 3:
         raise ValueError(f"calibrate_chain: at least 3 stations are needed, got {N}")
+    for name, sig in (("rotation_sigma", rotation_sigma), ("translation_sigma", translation_sigma)):
+        if sig is not None and not (np.ndim(sig) == 0 and np.isfinite(sig) and sig > 0):
+            raise ValueError(f"calibrate_chain: {name} must be a finite number > 0 (or None: "
+                             f"estimated), got {sig!r}")
     kinds = tuple(robot.kinds)
     S0 = np.concatenate([robot.screws.real, robot.screws.dual], axis=1)
     if S0.shape[0] != n:
@@ -199,12 +203,17 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     meas: Any
     X_hint = None
     if point:
+        if isinstance(measured, Displacement) or np.shape(measured)[-2:] == (4, 4):
+            raise ValueError("calibrate_chain: kind='position' needs (N, 3) positions, got "
+                             "poses: give their .translation (and the measured point as "
+                             "tool=), or kind='pose'")
         meas = np.asarray(measured, dtype=float)
         if meas.shape != (N, 3):
             raise ValueError(f"calibrate_chain: kind='position' needs (N, 3) positions, got "
                              f"{meas.shape}")
         if not np.all(np.isfinite(meas)):
-            raise ValueError("calibrate_chain: measured positions are not finite")
+            raise ValueError("calibrate_chain: measured positions are not finite at station "
+                             f"{int(np.flatnonzero(~np.isfinite(meas).all(axis=1))[0])}")
         p_t = np.zeros(3) if tool is None else np.asarray(tool, dtype=float).reshape(3)
         Tl = Displacement.from_rotation_translation(np.eye(3), p_t)
         x0 = M.apply(p_t)
@@ -214,6 +223,13 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
         if meas.shape != (N,):
             raise ValueError(f"calibrate_chain: {N} measured poses are needed, got batch "
                              f"shape {meas.shape}")
+        bad = ~(np.isfinite(meas.rotation).all(axis=(1, 2)) &
+                np.isfinite(meas.translation).all(axis=1))
+        if np.any(bad):
+            idx = np.flatnonzero(bad)
+            raise ValueError(f"calibrate_chain: {idx.size} measured pose(s) are not finite "
+                             f"(station {int(idx[0])}" + (" …" if idx.size > 1 else "") +
+                             "); drop those stations (and their rows of q) first")
         x0 = None
         p_t = None
         if kind == "camera":
@@ -305,6 +321,8 @@ def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         A = np.concatenate([np.linalg.qr(A[i:i + rows], mode="r")
                             for i in range(0, A.shape[0], rows)])
     _, s, Vt = np.linalg.svd(np.linalg.qr(A, mode="r"))
+    if s.size < Vt.shape[0]:  # fewer rows than unknowns: the rest are singular values 0
+        s = np.concatenate([s, np.zeros(Vt.shape[0] - s.size)])
     return s, Vt
 
 

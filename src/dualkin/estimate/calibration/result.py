@@ -246,7 +246,8 @@ class ChainCalibration:
 
         base @ Π exp(qⱼ Sⱼ) @ N with the identified screws, base and tool: the same as
         ``cal.base @ cal.chain.fk(q) @ cal.tool`` when :attr:`chain` exists (it is None
-        for ``model="twists"`` screws with a pitch).
+        for ``model="twists"`` screws with a pitch).  For ``kind="position"`` its
+        translation is the measured point (the point :meth:`predict_error` is about).
 
         Examples
         --------
@@ -265,9 +266,12 @@ class ChainCalibration:
         qa = np.asarray(q, dtype=float)
         q2 = qa.reshape(-1, qa.shape[-1])
         st = self._state
-        T = st.B @ products(st.S, q2)[-1] @ st.N
-        if self._point:
-            T = T @ self.tool.inv()  # N is the home of the chain for a measured point
+        if self._point:  # N stays the nominal home; the point is x (in the base frame)
+            assert st.x is not None
+            N = Displacement.from_rotation_translation(st.N.rotation, st.x)
+        else:
+            N = st.N
+        T = st.B @ products(st.S, q2)[-1] @ N
         return T.reshape(qa.shape[:-1])
 
     def predict_error(self, q_new: Any) -> np.ndarray:
