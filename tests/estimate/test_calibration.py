@@ -427,3 +427,28 @@ def test_fewer_equations_than_unknowns(kind, n):
     rows = 6 * n if kind == "pose" else 3 * n
     assert cal.identifiable.rank <= rows < cal.identifiable.expected
     assert np.all(np.isinf(cal.predict_error(_q(arm, rng, 4))))
+
+
+@pytest.mark.parametrize("kind", ["pose", "position"])
+def test_measurements_in_another_length_unit_are_said(kind):  # (where Gauss–Newton converges:
+    # elsewhere the 1000x arm is a NotConvergedError, which says something too)
+    """Tracker in mm, chain in metres: the lines model places every line anywhere, so the
+    1000x larger arm fits the stations to rounding (rank full, no warning: a perfect-looking
+    calibration with lines metres off). The distance from the nominal model says it."""
+    rel, base, tip = ARMS[0]
+    nominal = dk.Chain.from_urdf(robot_path(rel), base=base, tip=tip)
+    rng = np.random.default_rng(43)
+    real = perturbed(nominal, rng)
+    q = _q(nominal, rng, 30)
+    T = real.fk(q)
+    tp = np.array([0.05, 0.02, 0.1])
+    mm = (dk.Displacement.from_rotation_translation(T.rotation, 1000 * T.translation)
+          if kind == "pose" else 1000 * T.apply(tp))
+    tool = None if kind == "pose" else tp
+    with pytest.warns(dk.errors.DataWarning, match="far from the nominal one.*length unit"):
+        dk.calibrate_chain(nominal, q, mm, kind=kind, tool=tool)
+    with warnings.catch_warnings():  # the same arm in metres: nothing to say
+        warnings.simplefilter("error", dk.errors.DataWarning)
+        m = T if kind == "pose" else T.apply(tp)
+        dk.calibrate_chain(nominal, q, m, kind=kind, tool=tool, rotation_sigma=1e-4,
+                           translation_sigma=1e-4)

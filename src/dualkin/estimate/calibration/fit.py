@@ -19,7 +19,7 @@ import numpy as np
 from ... import _kernels as K
 from ... import _se3
 from ...algebra.vector import DualVector
-from ...errors import DegenerateMotionWarning, NotConvergedError
+from ...errors import DataWarning, DegenerateMotionWarning, NotConvergedError
 from ...kinematics.displacement import Displacement
 from .model import (
     State,
@@ -302,8 +302,58 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     st = sig_t if sig_t is not None else est_t
     assert cache is not None
     basis, r, J = cache
+    if kind != "camera":
+        far = _far_from_nominal(S0, state, revolute, robot.joint_names, M, x0, N0)
+        if far:
+            warnings.warn(DataWarning(far), stacklevel=2)
     return _result(robot, state, qa, r, J, basis, inliers, sr, st, L, kind, model, kinds,
                    revolute, Tl, p_t, M, N0, B0, meas, it, base_fixed)
+
+
+#: A calibrated joint line (or tool) farther than this fraction of the nominal arm's size
+#: from its nominal place, or turned by more than FAR_ANGLE, is said: kinematic errors of
+#: real arms are millimetres and tenths of a degree, while measurements in another length
+#: unit (mm against a URDF in metres) fit exactly — the lines model places every line
+#: anywhere, so a 1000× larger arm closes the residuals to rounding.
+FAR_FRACTION = 0.1
+FAR_ANGLE = float(np.radians(5.0))
+
+
+def _far_from_nominal(S0: np.ndarray, state: State, revolute: list[bool],
+                      names: Any, M: Displacement, x0: np.ndarray | None,
+                      N0: Displacement) -> str:
+    """A note when the identified lines or tool are far from the nominal model's."""
+    w0, v0, w1, v1 = S0[:, :3], S0[:, 3:], state.S[:, :3], state.S[:, 3:]
+    n0, n1 = np.linalg.norm(w0, axis=1), np.linalg.norm(w1, axis=1)
+    rev = np.asarray(revolute) & (n0 > 0) & (n1 > 0)
+    u0 = np.where(rev[:, None], w0 / np.where(n0 > 0, n0, 1)[:, None], v0)
+    u1 = np.where(rev[:, None], w1 / np.where(n1 > 0, n1, 1)[:, None], v1)
+    u0 /= np.linalg.norm(u0, axis=1, keepdims=True)
+    u1 /= np.linalg.norm(u1, axis=1, keepdims=True)
+    ang = np.arccos(np.clip(np.sum(u0 * u1, axis=1), -1.0, 1.0))
+    f0 = np.cross(u0, v0 / np.where(n0 > 0, n0, 1)[:, None])  # the feet of the lines
+    f1 = np.cross(u1, v1 / np.where(n1 > 0, n1, 1)[:, None])
+    d = f0 - f1
+    dist = np.where(rev, np.linalg.norm(d - np.sum(d * u1, axis=1)[:, None] * u1, axis=1), 0.0)
+    tool0 = x0 if x0 is not None else N0.translation
+    tool1 = state.x if state.x is not None else state.N.translation
+    size = max(float(np.max(np.linalg.norm(f0[rev], axis=1), initial=0.0)),
+               float(np.linalg.norm(M.translation)), float(np.linalg.norm(tool0)))
+    if not size > 0:
+        return ""
+    moved = float(np.linalg.norm(np.asarray(tool1) - np.asarray(tool0)))
+    said = [f"joint {names[j]}'s line by {dist[j]:.3g} (length unit) and "
+            f"{np.degrees(ang[j]):.3g} deg" for j in range(len(ang))
+            if dist[j] > FAR_FRACTION * size or ang[j] > FAR_ANGLE]
+    if moved > FAR_FRACTION * size:
+        said.append(f"the measured frame's origin by {moved:.3g}")
+    if not said:
+        return ""
+    shown = "; ".join(said[:3]) + (f"; and {len(said) - 3} more" if len(said) > 3 else "")
+    return (f"calibrate_chain: the calibrated model is far from the nominal one ({shown}; "
+            f"the nominal arm spans {size:.3g}): real kinematic errors are millimetres and "
+            "tenths of a degree. Check that the measurements are in the chain's length unit "
+            "(a URDF's is metres), q in radians and in the chain's joint order, and the tool")
 
 
 # No call below hands BLAS or LAPACK a matrix with the stations' rows: OpenBLAS splits such
