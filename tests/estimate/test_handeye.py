@@ -993,3 +993,24 @@ def test_a_wrong_convention_whose_loops_look_only_noisy_is_said() -> None:
         assert named in text.split("; also")[0] or "setup='eye-to-hand'" in text
         assert np.degrees(np.sqrt(np.mean(bad.rotation_residuals**2))) < 5  # not grossly open
         assert any("close far better" in m for m in bad.messages)
+
+
+@pytest.mark.parametrize("who", ["robot", "camera"])
+def test_quaternions_read_in_the_wrong_order_are_named(who: str) -> None:
+    """x y z w columns read as w x y z (dualkin's default scalar_first=True on a scalar-last
+    file): the loops do not close, and the note says which quaternions to re-read — also
+    when the camera poses were inverted after the reading (re-reading does not commute with
+    inverting)."""
+    from dualkin.demo import simulate_hand_eye
+
+    d = simulate_hand_eye(20, seed=4)
+
+    def misread(P: dk.Displacement) -> dk.Displacement:
+        q, t = P.as_quaternion_translation(scalar_first=False)  # the file: x y z w
+        return dk.Displacement.from_quaternion_translation(q, t)  # read as w x y z
+
+    robot = misread(d.robot) if who == "robot" else d.robot
+    camera = misread(d.camera.inv()).inv() if who == "camera" else d.camera
+    with pytest.warns(dk.errors.LoopClosureWarning,
+                      match=f"with the {who}'s quaternions in the other order"):
+        dk.calibrate_hand_eye(robot, camera)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -223,7 +224,65 @@ def _loop_closure(refit: Callable[..., Any], robot: Any, camera: Any, setup: str
                 Hinted(lab, f" ({np.degrees(ar):.3g} deg, {at:.3g})")
                 for _, lab, ar, at in closing[1:])))
         return Hinted(out, ": check the pose conventions")
+    reordered = _quaternion_order(refit, R, C, setup, robust, scale)
+    if reordered:
+        _, label, a_rot, a_tr = reordered
+        return Hinted(text, f"; with {label} they close ({np.degrees(a_rot):.3g} deg, "
+                      f"{a_tr:.3g}): a quaternion read in the wrong order (x y z w is "
+                      "scalar last, w x y z scalar first: scalar_first= of "
+                      "Displacement.from_quaternion_translation)")
     return Hinted(text, "; check the pose conventions ",
                   Hint("conventions", "(robot: gripper2base, camera: target2cam, the setup)",
                        form="conventions"),
-                  " and look for outliers (", _ROBUST, ")")
+                  ", the order of the quaternions (scalar first or last) and look for "
+                  "outliers (", _ROBUST, ")")
+
+
+def _reorder(D: Displacement, shift: int) -> Displacement:
+    """The poses with their (w, x, y, z) quaternions rolled by ``shift``: 1 undoes a file of
+    x y z w read as w x y z, -1 the opposite mistake."""
+    q, t = D.as_quaternion_translation()
+    return Displacement.from_quaternion_translation(np.roll(q, shift, axis=-1), t)
+
+
+def _quaternion_order(refit: Callable[..., Any], R: Displacement, C: Displacement, setup: str,
+                      robust: bool, scale: float) -> tuple[float, str, float, float] | None:
+    """The quaternion re-reading (robot, camera or both; either order) that closes the
+    loops best, or None: screened by the closed form, the ones that pass refitted.
+
+    Each side is taken as given, re-read (its quaternions rolled), or re-read before the
+    inversion that followed the reading (a camera trajectory read, then inverted to
+    target2cam): re-reading does not commute with inverting."""
+    inv_robot = setup == "eye-to-hand"
+    found = []
+    hows = {1: "read scalar-first where the file holds x y z w",
+            -1: "read scalar-last where the file holds w x y z"}
+    whose = {"robot": "the robot's", "camera": "the camera's",
+             "both": "the robot's and the camera's"}
+
+    def fix(D: Displacement, way: int, shift: int) -> Displacement:
+        return D if way == 0 else _reorder(D, shift) if way == 1 else \
+            _reorder(D.inv(), shift).inv()
+
+    for shift, wr, wc in itertools.product((1, -1), (0, 1, 2), (0, 1, 2)):
+        if not (wr or wc):
+            continue
+        Ri, Ci = fix(R, wr, shift), fix(C, wc, shift)
+        G = Ri.inv() if inv_robot else Ri
+        if not _closed_form_score(G.rotation, G.translation, Ci.rotation, Ci.translation,
+                                  scale) < LOOP_ROTATION_LIMIT + LOOP_TRANSLATION_FRACTION:
+            continue
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                alt = refit(Ri, Ci, setup=setup, robust=robust, _check_loops=False)
+        except (ValueError, ArithmeticError):
+            continue
+        a_rot, a_tr = _rms(alt.rotation_residuals), _rms(alt.translation_residuals)
+        if a_rot < LOOP_ROTATION_LIMIT and not (scale > 0 and
+                                                a_tr > LOOP_TRANSLATION_FRACTION * scale):
+            who = "both" if wr and wc else "robot" if wr else "camera"
+            found.append((_score(a_rot, a_tr, scale),
+                          f"{whose[who]} quaternions in the other order ({hows[shift]})",
+                          a_rot, a_tr))
+    return min(found, key=lambda c: c[0]) if found else None
