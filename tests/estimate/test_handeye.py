@@ -986,7 +986,9 @@ def test_a_wrong_convention_whose_loops_look_only_noisy_is_said() -> None:
     assert not good.messages
     for robot, camera, named in ((G, C.inv(), "camera poses inverted"),
                                  (G.inv(), C, "robot poses inverted")):
-        with pytest.warns(dk.errors.LoopClosureWarning, match="close far better") as rec:
+        with pytest.warns(dk.errors.LoopClosureWarning, match="close far better") as rec, \
+                warnings.catch_warnings():
+            warnings.simplefilter("ignore", dk.errors.DegenerateMotionWarning)  # said too
             bad = dk.calibrate_hand_eye(robot, camera)
         text = " ".join(str(w.message) for w in rec
                         if issubclass(w.category, dk.errors.LoopClosureWarning))
@@ -1012,5 +1014,7 @@ def test_quaternions_read_in_the_wrong_order_are_named(who: str) -> None:
     robot = misread(d.robot) if who == "robot" else d.robot
     camera = misread(d.camera.inv()).inv() if who == "camera" else d.camera
     with pytest.warns(dk.errors.LoopClosureWarning,
-                      match=f"with the {who}'s quaternions in the other order"):
+                      match=f"with the {who}'s quaternions in the other order"), \
+            warnings.catch_warnings():
+        warnings.simplefilter("ignore", dk.errors.DegenerateMotionWarning)
         dk.calibrate_hand_eye(robot, camera)
