@@ -452,3 +452,18 @@ def test_measurements_in_another_length_unit_are_said(kind):  # (where Gauss–N
         m = T if kind == "pose" else T.apply(tp)
         dk.calibrate_chain(nominal, q, m, kind=kind, tool=tool, rotation_sigma=1e-4,
                            translation_sigma=1e-4)
+
+
+def test_error_bars_hold_with_few_stations():
+    """8 positions of the 4-joint arm: 24 equations for 19 unknowns leave 5 degrees of
+    freedom to estimate the noise from; the 95 % regions of predict_error are widened by
+    the F/χ² quantile ratio for them (they covered about 85 % without)."""
+    nominal = _small_arm()
+    rng = np.random.default_rng(13)
+    inside = []
+    for _ in range(150):
+        _, err, cov = _trial(nominal, rng, n_st=8)
+        m2 = np.einsum("ki,kij,kj->k", err, np.linalg.inv(cov), err)
+        inside.append(np.mean(m2 <= 7.815))
+    coverage = float(np.mean(inside))
+    assert 0.93 <= coverage <= 0.995, coverage

@@ -277,12 +277,11 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
         basis, r, J = cache
         rr = r[inliers]
         if point:
-            est_t = float(np.sqrt(np.sum(rr**2) / max(rr.size - _rank_used(J, basis, inliers,
-                                                                           sr, st, L, point),
-                                                      1)))
-            est_r = 0.0
+            red_t = float(rr.size - _rank_used(J, basis, inliers, sr, st, L, point))
+            est_t = float(np.sqrt(np.sum(rr**2) / max(red_t, 1)))
+            est_r, red_r = 0.0, np.inf
         else:
-            est_r, est_t = _variance_components(r, J, basis, inliers, sr, st, L)
+            est_r, est_t, red_r, red_t = _variance_components(r, J, basis, inliers, sr, st, L)
         if robust:
             w = np.array([1 / sr**2] * 3 + [1 / st**2] * 3)[:d] if not point else \
                 np.full(3, 1 / st**2)
@@ -300,6 +299,11 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
             break
     sr = sig_r if sig_r is not None else (est_r if not point else 0.0)
     st = sig_t if sig_t is not None else est_t
+    # estimated levels: the covariance widened so that 95 % regions keep their coverage, each
+    # level by its own group's redundancy (on the safe side: xArm7, 8 poses, 99 % instead
+    # of 84 %; by the total redundancy it was 90 %)
+    widen = (1.0 if sig_r is not None or point else _f_ratio_3(red_r),
+             1.0 if sig_t is not None else _f_ratio_3(red_t))
     assert cache is not None
     basis, r, J = cache
     if kind != "camera":
@@ -307,7 +311,7 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
         if far:
             warnings.warn(DataWarning(far), stacklevel=2)
     return _result(robot, state, qa, r, J, basis, inliers, sr, st, L, kind, model, kinds,
-                   revolute, Tl, p_t, M, N0, B0, meas, it, base_fixed)
+                   revolute, Tl, p_t, M, N0, B0, meas, it, base_fixed, widen)
 
 
 #: A calibrated joint line (or tool) farther than this fraction of the nominal arm's size
@@ -515,9 +519,25 @@ def _rank_used(J: np.ndarray, basis: np.ndarray, inliers: np.ndarray, sr: float,
     return int(_normal_eig(_design(J, inliers, _weights(sr, st, point), basis))[0].size)
 
 
+def _f_ratio_3(nu: float) -> float:
+    """3·F₃,ν(0.95) / χ²₃(0.95): how much larger the squared size of a 95 % region in 3
+    dimensions (a predicted point) must be when the noise level behind it is estimated with
+    ν degrees of freedom (to 0.03 % for ν ≥ 3; exact at ν = 1, 2, log-interpolated
+    between; ν < 1, where nothing is left to estimate the noise from, counts as 1)."""
+    if nu == np.inf:
+        return 1.0
+    if nu < 3:
+        nu = max(float(nu), 1.0) if np.isfinite(nu) else 1.0
+        return float(np.exp(np.interp(nu, [1.0, 2.0, 3.0],
+                                      np.log([82.808006, 7.3569902, 3.5612097]))))
+    x = 1.0 / nu
+    return 1.0 + x * (3.39362328 + x * (7.51547464 + x * (6.25487683 + x * 29.35305024)))
+
+
 def _variance_components(r: np.ndarray, J: np.ndarray, basis: np.ndarray, inliers: np.ndarray,
-                         sr: float, st: float, L: float) -> tuple[float, float]:
-    """σ_r, σ_t from the residuals with the degrees of freedom each group uses (Helmert)."""
+                         sr: float, st: float, L: float) -> tuple[float, float, float, float]:
+    """σ_r, σ_t from the residuals with the degrees of freedom each group uses (Helmert),
+    and those degrees of freedom (the redundancy of each group)."""
     U = _normal_svd(_design(J, inliers, _weights(sr, st, False), basis))[0]
     h = np.sum(U**2, axis=1).reshape(-1, 6)  # leverage per residual
     rr = r[inliers]
@@ -526,7 +546,7 @@ def _variance_components(r: np.ndarray, J: np.ndarray, basis: np.ndarray, inlier
     er = float(np.sqrt(np.sum(rr[:, :3] ** 2) / max(red_r, 1e-9)))
     et = float(np.sqrt(np.sum(rr[:, 3:] ** 2) / max(red_t, 1e-9)))
     floor_r, floor_t = 1e-15, 1e-15 * L
-    return max(er, floor_r), max(et, floor_t)
+    return max(er, floor_r), max(et, floor_t), float(red_r), float(red_t)
 
 
 def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarray,
@@ -534,10 +554,14 @@ def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarra
             kind: str, model: str, kinds: tuple[str, ...], revolute: list[bool],
             Tl: Displacement, p_t: np.ndarray | None, M: Displacement, N0: Displacement,
             B0: Displacement, meas: Any, iterations: int,
-            base_fixed: bool = False) -> ChainCalibration:
+            base_fixed: bool = False, widen: tuple[float, float] = (1.0, 1.0)
+            ) -> ChainCalibration:
     point = kind == "position"
     n = state.S.shape[0]
-    s, Vt = _svd(_design(J, inliers, _weights(sr, st, point), basis))
+    # the covariance with the estimated variances widened (F/χ² quantile ratio): the rank
+    # is unchanged (a finite rescaling of the two row groups)
+    wr, wt = (float(np.sqrt(c)) for c in widen)
+    s, Vt = _svd(_design(J, inliers, _weights(sr * wr, st * wt, point), basis))
     keep = s > IDENTIFIABILITY_RCOND * s[0]
     rank = int(keep.sum())
     cov_b = (Vt[keep].T / s[keep] ** 2) @ Vt[keep]
