@@ -139,7 +139,9 @@ class ChainCalibration:
     covariance : ndarray, shape (6(n + 2), 6(n + 2))
         Joints, base, tool: each block the covariance of its left-perturbation twist
         (ω, v) in the measurement frame (zero along the directions the model leaves out:
-        a line's motion along and about itself).
+        a line's motion along and about itself).  With estimated noise levels it is
+        widened by the F/χ² quantile ratio of their degrees of freedom, so that 95 %
+        regions keep their coverage with few stations.
     identifiable : Identifiability
     observability : Observability
     residuals : ndarray, shape (N, 6) or (N, 3)
