@@ -19,7 +19,7 @@ import numpy as np
 from ... import _kernels as K
 from ... import _se3
 from ...algebra.vector import DualVector
-from ...errors import DegenerateMotionWarning, NotConvergedError
+from ...errors import DataWarning, DegenerateMotionWarning, NotConvergedError
 from ...kinematics.displacement import Displacement
 from .model import (
     State,
@@ -189,6 +189,10 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     N = qa.shape[0]
     if N < 3:
         raise ValueError(f"calibrate_chain: at least 3 stations are needed, got {N}")
+    for name, sig in (("rotation_sigma", rotation_sigma), ("translation_sigma", translation_sigma)):
+        if sig is not None and not (np.ndim(sig) == 0 and np.isfinite(sig) and sig > 0):
+            raise ValueError(f"calibrate_chain: {name} must be a finite number > 0 (or None: "
+                             f"estimated), got {sig!r}")
     kinds = tuple(robot.kinds)
     S0 = np.concatenate([robot.screws.real, robot.screws.dual], axis=1)
     if S0.shape[0] != n:
@@ -199,12 +203,17 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     meas: Any
     X_hint = None
     if point:
+        if isinstance(measured, Displacement) or np.shape(measured)[-2:] == (4, 4):
+            raise ValueError("calibrate_chain: kind='position' needs (N, 3) positions, got "
+                             "poses: give their .translation (and the measured point as "
+                             "tool=), or kind='pose'")
         meas = np.asarray(measured, dtype=float)
         if meas.shape != (N, 3):
             raise ValueError(f"calibrate_chain: kind='position' needs (N, 3) positions, got "
                              f"{meas.shape}")
         if not np.all(np.isfinite(meas)):
-            raise ValueError("calibrate_chain: measured positions are not finite")
+            raise ValueError("calibrate_chain: measured positions are not finite at station "
+                             f"{int(np.flatnonzero(~np.isfinite(meas).all(axis=1))[0])}")
         p_t = np.zeros(3) if tool is None else np.asarray(tool, dtype=float).reshape(3)
         Tl = Displacement.from_rotation_translation(np.eye(3), p_t)
         x0 = M.apply(p_t)
@@ -214,6 +223,13 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
         if meas.shape != (N,):
             raise ValueError(f"calibrate_chain: {N} measured poses are needed, got batch "
                              f"shape {meas.shape}")
+        bad = ~(np.isfinite(meas.rotation).all(axis=(1, 2)) &
+                np.isfinite(meas.translation).all(axis=1))
+        if np.any(bad):
+            idx = np.flatnonzero(bad)
+            raise ValueError(f"calibrate_chain: {idx.size} measured pose(s) are not finite "
+                             f"(station {int(idx[0])}" + (" …" if idx.size > 1 else "") +
+                             "); drop those stations (and their rows of q) first")
         x0 = None
         p_t = None
         if kind == "camera":
@@ -261,12 +277,11 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
         basis, r, J = cache
         rr = r[inliers]
         if point:
-            est_t = float(np.sqrt(np.sum(rr**2) / max(rr.size - _rank_used(J, basis, inliers,
-                                                                           sr, st, L, point),
-                                                      1)))
-            est_r = 0.0
+            red_t = float(rr.size - _rank_used(J, basis, inliers, sr, st, L, point))
+            est_t = float(np.sqrt(np.sum(rr**2) / max(red_t, 1)))
+            est_r, red_r = 0.0, np.inf
         else:
-            est_r, est_t = _variance_components(r, J, basis, inliers, sr, st, L)
+            est_r, est_t, red_r, red_t = _variance_components(r, J, basis, inliers, sr, st, L)
         if robust:
             w = np.array([1 / sr**2] * 3 + [1 / st**2] * 3)[:d] if not point else \
                 np.full(3, 1 / st**2)
@@ -284,10 +299,65 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
             break
     sr = sig_r if sig_r is not None else (est_r if not point else 0.0)
     st = sig_t if sig_t is not None else est_t
+    # estimated levels: the covariance widened so that 95 % regions keep their coverage, each
+    # level by its own group's redundancy (on the safe side: xArm7, 8 poses, 99 % instead
+    # of 84 %; by the total redundancy it was 90 %)
+    widen = (1.0 if sig_r is not None or point else _f_ratio_3(red_r),
+             1.0 if sig_t is not None else _f_ratio_3(red_t))
     assert cache is not None
     basis, r, J = cache
+    if kind != "camera":
+        far = _far_from_nominal(S0, state, revolute, robot.joint_names, M, x0, N0)
+        if far:
+            warnings.warn(DataWarning(far), stacklevel=2)
     return _result(robot, state, qa, r, J, basis, inliers, sr, st, L, kind, model, kinds,
-                   revolute, Tl, p_t, M, N0, B0, meas, it, base_fixed)
+                   revolute, Tl, p_t, M, N0, B0, meas, it, base_fixed, widen)
+
+
+#: A calibrated joint line (or tool) farther than this fraction of the nominal arm's size
+#: from its nominal place, or turned by more than FAR_ANGLE, is said: kinematic errors of
+#: real arms are millimetres and tenths of a degree, while measurements in another length
+#: unit (mm against a URDF in metres) fit exactly — the lines model places every line
+#: anywhere, so a 1000× larger arm closes the residuals to rounding.
+FAR_FRACTION = 0.1
+FAR_ANGLE = float(np.radians(5.0))
+
+
+def _far_from_nominal(S0: np.ndarray, state: State, revolute: list[bool],
+                      names: Any, M: Displacement, x0: np.ndarray | None,
+                      N0: Displacement) -> str:
+    """A note when the identified lines or tool are far from the nominal model's."""
+    w0, v0, w1, v1 = S0[:, :3], S0[:, 3:], state.S[:, :3], state.S[:, 3:]
+    n0, n1 = np.linalg.norm(w0, axis=1), np.linalg.norm(w1, axis=1)
+    rev = np.asarray(revolute) & (n0 > 0) & (n1 > 0)
+    u0 = np.where(rev[:, None], w0 / np.where(n0 > 0, n0, 1)[:, None], v0)
+    u1 = np.where(rev[:, None], w1 / np.where(n1 > 0, n1, 1)[:, None], v1)
+    u0 /= np.linalg.norm(u0, axis=1, keepdims=True)
+    u1 /= np.linalg.norm(u1, axis=1, keepdims=True)
+    ang = np.arccos(np.clip(np.sum(u0 * u1, axis=1), -1.0, 1.0))
+    f0 = np.cross(u0, v0 / np.where(n0 > 0, n0, 1)[:, None])  # the feet of the lines
+    f1 = np.cross(u1, v1 / np.where(n1 > 0, n1, 1)[:, None])
+    d = f0 - f1
+    dist = np.where(rev, np.linalg.norm(d - np.sum(d * u1, axis=1)[:, None] * u1, axis=1), 0.0)
+    tool0 = x0 if x0 is not None else N0.translation
+    tool1 = state.x if state.x is not None else state.N.translation
+    size = max(float(np.max(np.linalg.norm(f0[rev], axis=1), initial=0.0)),
+               float(np.linalg.norm(M.translation)), float(np.linalg.norm(tool0)))
+    if not size > 0:
+        return ""
+    moved = float(np.linalg.norm(np.asarray(tool1) - np.asarray(tool0)))
+    said = [f"joint {names[j]}'s line by {dist[j]:.3g} (length unit) and "
+            f"{np.degrees(ang[j]):.3g} deg" for j in range(len(ang))
+            if dist[j] > FAR_FRACTION * size or ang[j] > FAR_ANGLE]
+    if moved > FAR_FRACTION * size:
+        said.append(f"the measured frame's origin by {moved:.3g}")
+    if not said:
+        return ""
+    shown = "; ".join(said[:3]) + (f"; and {len(said) - 3} more" if len(said) > 3 else "")
+    return (f"calibrate_chain: the calibrated model is far from the nominal one ({shown}; "
+            f"the nominal arm spans {size:.3g}): real kinematic errors are millimetres and "
+            "tenths of a degree. Check that the measurements are in the chain's length unit "
+            "(a URDF's is metres), q in radians and in the chain's joint order, and the tool")
 
 
 # No call below hands BLAS or LAPACK a matrix with the stations' rows: OpenBLAS splits such
@@ -305,6 +375,8 @@ def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         A = np.concatenate([np.linalg.qr(A[i:i + rows], mode="r")
                             for i in range(0, A.shape[0], rows)])
     _, s, Vt = np.linalg.svd(np.linalg.qr(A, mode="r"))
+    if s.size < Vt.shape[0]:  # fewer rows than unknowns: the rest are singular values 0
+        s = np.concatenate([s, np.zeros(Vt.shape[0] - s.size)])
     return s, Vt
 
 
@@ -447,9 +519,25 @@ def _rank_used(J: np.ndarray, basis: np.ndarray, inliers: np.ndarray, sr: float,
     return int(_normal_eig(_design(J, inliers, _weights(sr, st, point), basis))[0].size)
 
 
+def _f_ratio_3(nu: float) -> float:
+    """3·F₃,ν(0.95) / χ²₃(0.95): how much larger the squared size of a 95 % region in 3
+    dimensions (a predicted point) must be when the noise level behind it is estimated with
+    ν degrees of freedom (to 0.03 % for ν ≥ 3; exact at ν = 1, 2, log-interpolated
+    between; ν < 1, where nothing is left to estimate the noise from, counts as 1)."""
+    if nu == np.inf:
+        return 1.0
+    if nu < 3:
+        nu = max(float(nu), 1.0) if np.isfinite(nu) else 1.0
+        return float(np.exp(np.interp(nu, [1.0, 2.0, 3.0],
+                                      np.log([82.808006, 7.3569902, 3.5612097]))))
+    x = 1.0 / nu
+    return 1.0 + x * (3.39362328 + x * (7.51547464 + x * (6.25487683 + x * 29.35305024)))
+
+
 def _variance_components(r: np.ndarray, J: np.ndarray, basis: np.ndarray, inliers: np.ndarray,
-                         sr: float, st: float, L: float) -> tuple[float, float]:
-    """σ_r, σ_t from the residuals with the degrees of freedom each group uses (Helmert)."""
+                         sr: float, st: float, L: float) -> tuple[float, float, float, float]:
+    """σ_r, σ_t from the residuals with the degrees of freedom each group uses (Helmert),
+    and those degrees of freedom (the redundancy of each group)."""
     U = _normal_svd(_design(J, inliers, _weights(sr, st, False), basis))[0]
     h = np.sum(U**2, axis=1).reshape(-1, 6)  # leverage per residual
     rr = r[inliers]
@@ -458,7 +546,7 @@ def _variance_components(r: np.ndarray, J: np.ndarray, basis: np.ndarray, inlier
     er = float(np.sqrt(np.sum(rr[:, :3] ** 2) / max(red_r, 1e-9)))
     et = float(np.sqrt(np.sum(rr[:, 3:] ** 2) / max(red_t, 1e-9)))
     floor_r, floor_t = 1e-15, 1e-15 * L
-    return max(er, floor_r), max(et, floor_t)
+    return max(er, floor_r), max(et, floor_t), float(red_r), float(red_t)
 
 
 def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarray,
@@ -466,10 +554,14 @@ def _result(robot: Any, state: State, q: np.ndarray, r: np.ndarray, J: np.ndarra
             kind: str, model: str, kinds: tuple[str, ...], revolute: list[bool],
             Tl: Displacement, p_t: np.ndarray | None, M: Displacement, N0: Displacement,
             B0: Displacement, meas: Any, iterations: int,
-            base_fixed: bool = False) -> ChainCalibration:
+            base_fixed: bool = False, widen: tuple[float, float] = (1.0, 1.0)
+            ) -> ChainCalibration:
     point = kind == "position"
     n = state.S.shape[0]
-    s, Vt = _svd(_design(J, inliers, _weights(sr, st, point), basis))
+    # the covariance with the estimated variances widened (F/χ² quantile ratio): the rank
+    # is unchanged (a finite rescaling of the two row groups)
+    wr, wt = (float(np.sqrt(c)) for c in widen)
+    s, Vt = _svd(_design(J, inliers, _weights(sr * wr, st * wt, point), basis))
     keep = s > IDENTIFIABILITY_RCOND * s[0]
     rank = int(keep.sum())
     cov_b = (Vt[keep].T / s[keep] ** 2) @ Vt[keep]
