@@ -300,6 +300,28 @@ def test_bad_input():
         dk.calibrate_chain(arm, bad, arm.fk(q))
 
 
+def test_joint_values_outside_the_limits_are_said_degrees_named():
+    """Recorded joint values far outside the URDF's limits are a DataWarning naming the
+    first; values that look like degrees say so (radians are expected)."""
+    chain = dk.Chain.from_urdf(robot_path(ARMS[0][0]), base=ARMS[0][1], tip=ARMS[0][2])
+    q = _q(chain, np.random.default_rng(2), 30)
+    T = chain.fk(q)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # values within the limits: nothing to say
+        dk.calibrate_chain(chain, q, T)
+    with pytest.warns(dk.errors.DataWarning, match=r"outside the joint limits.*station \d+, "
+                      r"panda_joint\d = .*in degrees\? q is in radians"):
+        try:
+            dk.calibrate_chain(chain, np.degrees(q), T)
+        except dk.errors.NotConvergedError:  # (what degrees usually end in)
+            pass
+    far = q.copy()
+    far[3, 2] = 4.0  # outside [-2.9, 2.9], not degrees
+    with pytest.warns(dk.errors.DataWarning, match=r"station 3, panda_joint3 = 4 ") as rec:
+        dk.calibrate_chain(chain, far, chain.fk(far))
+    assert not any("degrees" in str(w.message) for w in rec)
+
+
 def test_the_calibrated_chain_goes_back_to_urdf(tmp_path):
     nominal = dk.Chain.from_urdf(robot_path(ARMS[0][0]), base=ARMS[0][1], tip=ARMS[0][2])
     rng = np.random.default_rng(29)

@@ -83,6 +83,26 @@ def _residuals(state: State, q: np.ndarray, meas: Any, kind: str, model: str,
     return r, -_stack_blocks(rows @ joints, rows @ base, rows @ tool)
 
 
+def _check_joint_values(robot: Any, qa: np.ndarray) -> None:
+    """A DataWarning when recorded joint values lie far outside the joint limits (beyond
+    the tolerance of a recording), saying so in degrees too when the values look like
+    degrees: a robot's controller logs that IK and the URDF's radians would not."""
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    slack = np.where(np.array([k == "prismatic" for k in robot.kinds]), 1e-3, 0.02)
+    out = (qa < lo - slack) | (qa > hi + slack)
+    if not out.any():
+        return
+    st, j = (int(i) for i in np.argwhere(out)[0])
+    revolute = robot.kinds[j] != "prismatic"
+    degrees = revolute and bool(np.all(np.abs(qa[:, j]) <= 360.0)) and bool(
+        np.max(np.abs(qa[:, j])) > 2 * np.pi)
+    warnings.warn(DataWarning(
+        f"calibrate_chain: {int(out.sum())} joint values lie outside the joint limits (the "
+        f"first: station {st}, {robot.joint_names[j]} = {qa[st, j]:g} not in "
+        f"[{lo[j]:g}, {hi[j]:g}])" + ("; are they in degrees? q is in radians"
+                                       if degrees else "")), stacklevel=3)
+
+
 def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
                     tool: Any = None, base: Any = None, rotation_sigma: float | None = None,
                     translation_sigma: float | None = None, robust: bool = False,
@@ -189,6 +209,7 @@ def calibrate_chain(robot: Any, q: Any, measured: Any, *, kind: Kind = "pose",
     N = qa.shape[0]
     if N < 3:
         raise ValueError(f"calibrate_chain: at least 3 stations are needed, got {N}")
+    _check_joint_values(robot, qa)
     for name, sig in (("rotation_sigma", rotation_sigma), ("translation_sigma", translation_sigma)):
         if sig is not None and not (np.ndim(sig) == 0 and np.isfinite(sig) and sig > 0):
             raise ValueError(f"calibrate_chain: {name} must be a finite number > 0 (or None: "
