@@ -167,6 +167,31 @@ def test_with_base_and_tool_identities(rng):
         arm.with_tool(np.full((4, 4), np.nan))
 
 
+def test_with_base_and_tool_refuse_a_frame_name_of_the_chain():
+    """A new base or tool named like another frame of the chain is refused: such a chain wrote a
+    URDF that did not read back ('duplicate link names: base') and could not join a FrameGraph
+    (its base one of its links)."""
+    arm = dk.Chain.from_dh([[0.1, 0.2, 0.3, 0.4], [0.5, -0.3, 0.2, 0.1]])
+    E = dk.Displacement.from_rotation_translation(np.eye(3), [0, 0, 0.2])
+    for name in (arm.base, *arm.link_names[:-1]):
+        with pytest.raises(dk.errors.ChainError, match=f"with_tool: name '{name}' is already"):
+            arm.with_tool(E, name=name)
+    for name in arm.link_names:
+        with pytest.raises(dk.errors.ChainError, match=f"with_base: name '{name}' is already"):
+            arm.with_base(E, name=name)
+    with pytest.raises(dk.errors.ChainError, match="non-empty"):
+        arm.with_tool(E, name="")
+    # the frame's own name again, or none, is a rename to itself
+    m = arm.with_base(E, name=arm.base).with_tool(E, name=arm.tip).with_tool(E)
+    assert (m.base, m.tip) == (arm.base, arm.tip)
+    m = arm.with_base(E, name="world").with_tool(E, name="tcp")
+    again = dk.Chain.from_urdf(m.to_urdf(), base="world", tip="tcp")
+    assert again.fk([0.3, -0.2]).allclose(m.fk([0.3, -0.2]), atol=1e-13)
+    g = dk.FrameGraph()
+    g.add_chain("world", m, [0.3, -0.2])
+    assert g.get("world", "tcp").allclose(m.fk([0.3, -0.2]), atol=1e-14)
+
+
 def test_rtb_qlim_is_refused_untransposed():
     robot = _rtb_model("Puma560")
     with pytest.raises(dk.errors.ChainError, match=r"shape \(6, 2\).*got \(2, 6\).*transpose"):

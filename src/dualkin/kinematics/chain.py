@@ -85,6 +85,21 @@ def _mount_pose(pose: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
     return Q, p
 
 
+def _mount_name(name: Any, default: str, others: Sequence[str], where: str) -> str:
+    """The new frame's name: ``default`` for None, otherwise a non-empty name that is not
+    already another frame of the chain (``others``: a chain with two frames of one name
+    writes a URDF with a duplicate link and cannot join a FrameGraph)."""
+    if name is None:
+        return default
+    new = str(name)
+    if not new:
+        raise ChainError(f"{where}: name must be a non-empty frame name, got ''")
+    if new in others:
+        raise ChainError(f"{where}: name {new!r} is already a frame of the chain (its frames: "
+                         f"{', '.join(map(repr, others))}); give the new frame its own name")
+    return new
+
+
 class Chain:
     """A serial kinematic chain (a robot arm): forward kinematics, Jacobians, IK.
 
@@ -497,7 +512,14 @@ class Chain:
             The pose of the chain's base (its old base frame) in the new base frame, e.g.
             the Robotics Toolbox's ``robot.base`` or a robot standing on a table.
         name : str, optional
-            The new base frame's name (default: the old one's).
+            The new base frame's name (default: the old one's); not the name of a link.
+
+        Raises
+        ------
+        TypeError
+            ``pose`` is neither a Displacement nor a 4 × 4 matrix.
+        ChainError
+            ``pose`` is a batch or not finite, or ``name`` is empty or a link's name.
 
         Examples
         --------
@@ -518,8 +540,8 @@ class Chain:
             XQ, Xp = np.array(self._XQ), np.array(self._Xp)
             XQ[0], Xp[0] = BQ @ self._XQ[0], BQ @ self._Xp[0] + Bp
             tipQ, tipp = self._tipQ, self._tipp
-        return self._rebuilt(XQ=XQ, Xp=Xp, tipQ=tipQ, tipp=tipp,
-                             base=self.base if name is None else str(name))
+        base = _mount_name(name, self.base, self.link_names, "with_base")
+        return self._rebuilt(XQ=XQ, Xp=Xp, tipQ=tipQ, tipp=tipp, base=base)
 
     def with_tool(self, pose: Any, *, name: str | None = None) -> Chain:
         """The same chain with a tool at ``pose`` in its tip frame: ``fk(q)`` becomes
@@ -532,7 +554,14 @@ class Chain:
             Toolbox's ``robot.tool`` or a gripper's fingertip offset.
         name : str, optional
             The new tip frame's name (default: the old one's); the last of
-            :attr:`link_names`.
+            :attr:`link_names`; not the name of the base or of another link.
+
+        Raises
+        ------
+        TypeError
+            ``pose`` is neither a Displacement nor a 4 × 4 matrix.
+        ChainError
+            ``pose`` is a batch or not finite, or ``name`` is empty or another frame's name.
 
         Examples
         --------
@@ -543,7 +572,7 @@ class Chain:
         array([0. , 1.2, 0. ])
         """
         EQ, Ep = _mount_pose(pose, "with_tool")
-        tip = self.tip if name is None else str(name)
+        tip = _mount_name(name, self.tip, (self.base, *self.link_names[:-1]), "with_tool")
         return self._rebuilt(tipQ=self._tipQ @ EQ, tipp=self._tipQ @ Ep + self._tipp, tip=tip,
                              link_names=(*self.link_names[:-1], tip))
 
