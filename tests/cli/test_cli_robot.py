@@ -321,3 +321,32 @@ def test_quaternion_and_tum_pose_files(urdf, tmp_path, capsys):
     code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", pq, "-o", tmp_path / "z.csv",
                          "--pose-format", "matrix"], capsys)
     assert code == 2 and "no column t00" in err
+
+
+def test_a_quaternion_row_with_nan_is_a_failed_row_not_the_end(urdf, tmp_path, capsys):
+    """A TUM or quaternion row with a NaN (a tracker's lost frame) is a row that says "target
+    has non-finite entries", as a NaN matrix row is; the run used to stop at it ('not a
+    position and a unit quaternion (norm nan)') and wrote nothing."""
+    chain = dk.Chain.from_urdf(SKEWED, tip="tool")
+    q = random_q(chain, np.random.default_rng(5), (2,))
+    quat, xyz = chain.fk(q).as_quaternion_translation(scalar_first=False)
+    good = [" ".join(repr(float(x)) for x in (*p, *r)) for p, r in zip(xyz, quat, strict=True)]
+    tum = tmp_path / "tum.txt"
+    tum.write_text(f"0.0 {good[0]}\n0.1 nan nan nan nan nan nan nan\n"
+                   f"0.2 0 0 0 0 0 0 nan\n0.3 {good[1]}\n")
+    out = tmp_path / "sol.csv"
+    code, text, err = _run(["robot", urdf, "--tip", "tool", "--ik", tum, "-o", out], capsys)
+    assert code == 0, err
+    assert "4 configurations (2 converged, 2 not)" in text
+    rows = list(csv.DictReader(out.open()))
+    assert [r["t"] for r in rows] == ["0.0", "0.1", "0.2", "0.3"]
+    assert [r["success"] for r in rows] == ["true", "false", "false", "true"]
+    assert rows[1]["reason"] == rows[2]["reason"] == "target has non-finite entries"
+    assert all(r[n] == "nan" for r in rows[1:3] for n in chain.joint_names)
+    sol = np.array([[float(rows[i][n]) for n in chain.joint_names] for i in (0, 3)])
+    assert chain.fk(sol).allclose(chain.fk(q), atol=1e-9)
+    # a finite row that is not a unit quaternion is still an error naming it
+    tum.write_text(f"0.0 {good[0]}\n0.1 1 2 3 0 0 0 0.2\n")
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", tum, "-o", out, "--force"],
+                        capsys)
+    assert code == 2 and "target 1 (data row 2)" in err and "norm 0.2" in err

@@ -438,14 +438,17 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
 
 def _quat_targets(rows: np.ndarray, path: str, n: int) -> Any:
     """Displacements from rows x y z qx qy qz qw (unit quaternions within 0.5, normalised);
-    a row that is not one is an error naming its target number."""
+    a row that is not one is an error naming its target number.  A row with a non-finite
+    entry (a tracker's lost frame) is a NaN target, as a non-finite matrix is: its IK row
+    says "target has non-finite entries"."""
     from .._text import printable
     from ..kinematics import Displacement
 
+    finite = np.all(np.isfinite(rows), axis=1)
+    rows = np.where(finite[:, None], rows, np.nan)
     xyz, quat = rows[:, :3], rows[:, 3:]
     norm = np.linalg.norm(quat, axis=1)
-    bad = ~(np.isfinite(norm) & (norm > 0.5) & (norm < 1.5)
-            & np.all(np.isfinite(xyz), axis=1))
+    bad = finite & ~((norm > 0.5) & (norm < 1.5))
     if np.any(bad):
         i = int(np.flatnonzero(bad)[0])
         raise CLIError(f"'{printable(path)}': target {n + i} (data row {n + i + 1}): not a "
