@@ -54,6 +54,23 @@ def test_pinocchio_jacobians_come_back_as_chain_jacobians(rng):
         dk.ChainJacobian.from_array(np.zeros((6, 7)), "world")
 
 
+def test_from_array_refuses_complex_and_says_transpose():
+    """A complex Jacobian is refused (its imaginary part was dropped with only numpy's
+    ComplexWarning); an (n, 6) array is a ChainError that asks for the transpose; a real or
+    integer one is read."""
+    arm = dk.Chain.from_dh([[0.1, 0.2, 0.3, 0.4]] * 3)
+    J = arm.jacobian([0.1, 0.2, 0.3], frame="body").as_array()
+    with pytest.raises(TypeError, match=r"real numbers.*complex128"):
+        dk.ChainJacobian.from_array(J + 1e-3j, "body")
+    for bad in ("abc", [[1.0, 2.0], [3.0]], np.array([["a"] * 3] * 6)):
+        with pytest.raises(TypeError, match="real numbers"):
+            dk.ChainJacobian.from_array(bad)
+    with pytest.raises(dk.errors.ChainError, match=r"got \(3, 6\).*pass its transpose"):
+        dk.ChainJacobian.from_array(J.T)
+    np.testing.assert_array_equal(dk.ChainJacobian.from_array(J, "body").as_array(), J)
+    assert dk.ChainJacobian.from_array(np.ones((6, 2), dtype=int)).as_array().dtype == float
+
+
 @pytest.mark.parametrize(("rel", "base", "tip"), [r[:3] for r in ROBOTS[:4]],
                          ids=[r[0].split("/")[-1] for r in ROBOTS[:4]])
 def test_jacobian_derivative_equals_pinocchio_and_differences(rel, base, tip, rng):

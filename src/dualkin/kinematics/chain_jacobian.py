@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..algebra.vector import DualVector
+from ..errors import ChainError
 
 __all__ = ["ChainJacobian", "Singularity", "jacobian_jets", "singularity_of"]
 
@@ -74,13 +75,19 @@ class ChainJacobian(DualVector):
             raise ValueError("ChainJacobian.from_array: frame is 'spatial', 'body' or 'hybrid', "
                              f"got {frame!r}")
         try:
-            A = np.array(array, dtype=float)
-        except (TypeError, ValueError):
-            raise TypeError("ChainJacobian.from_array: expected an array of numbers, shape "
-                            f"(..., 6, n), got {type(array).__name__}") from None
+            raw = np.asarray(array) if not isinstance(array, str) else None
+        except ValueError:  # ragged
+            raw = None
+        if raw is None or raw.dtype.kind not in "fiub":  # complex: its imaginary part dropped
+            raise TypeError("ChainJacobian.from_array: expected an array of real numbers, "
+                            f"shape (..., 6, n), got {type(array).__name__}"
+                            + ("" if raw is None else f" of dtype {raw.dtype}"))
+        A = np.array(raw, dtype=float)
         if A.ndim < 2 or A.shape[-2] != 6:
-            raise ValueError("ChainJacobian.from_array: expected shape (..., 6, n), got "
-                             f"{A.shape}")
+            hint = (" (one column per joint: pass its transpose)"
+                    if A.ndim >= 2 and A.shape[-1] == 6 else "")
+            raise ChainError("ChainJacobian.from_array: expected shape (..., 6, n), six rows "
+                             f"and a column per joint, got {A.shape}{hint}")
         if linear_first:
             A = A[..., _PIN, :]
         T = np.swapaxes(A, -1, -2)  # (..., n, 6)
