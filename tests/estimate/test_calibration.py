@@ -320,6 +320,13 @@ def test_joint_values_outside_the_limits_are_said_degrees_named():
     with pytest.warns(dk.errors.DataWarning, match=r"station 3, panda_joint3 = 4 ") as rec:
         dk.calibrate_chain(chain, far, chain.fk(far))
     assert not any("degrees" in str(w.message) for w in rec)
+    far[3, 2] = 7.0  # one wild value beyond 2π in a column of radians: still not degrees
+    with pytest.warns(dk.errors.DataWarning, match=r"station 3, panda_joint3 = 7 ") as rec:
+        try:
+            dk.calibrate_chain(chain, far, chain.fk(far))
+        except dk.errors.NotConvergedError:
+            pass
+    assert not any("degrees" in str(w.message) for w in rec)
 
 
 def test_the_calibrated_chain_goes_back_to_urdf(tmp_path):

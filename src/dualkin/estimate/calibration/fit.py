@@ -94,8 +94,12 @@ def _check_joint_values(robot: Any, qa: np.ndarray) -> None:
         return
     st, j = (int(i) for i in np.argwhere(out)[0])
     revolute = robot.kinds[j] != "prismatic"
-    degrees = revolute and bool(np.all(np.abs(qa[:, j]) <= 360.0)) and bool(
-        np.max(np.abs(qa[:, j])) > 2 * np.pi)
+    # degrees: the column would lie within the limits in radians, and most of it is out
+    # (one wild value in a column of radians is not a unit)
+    col, as_rad = qa[:, j], np.radians(qa[:, j])
+    degrees = revolute and bool(np.max(np.abs(col)) > 2 * np.pi) and bool(
+        np.all((as_rad >= lo[j] - slack[j]) & (as_rad <= hi[j] + slack[j]))) and bool(
+        2 * np.count_nonzero(out[:, j]) >= len(col))
     warnings.warn(DataWarning(
         f"calibrate_chain: {int(out.sum())} joint values lie outside the joint limits (the "
         f"first: station {st}, {robot.joint_names[j]} = {qa[st, j]:g} not in "
