@@ -101,7 +101,8 @@ def _check_joint_values(robot: Any, qa: np.ndarray) -> None:
         np.all((as_rad >= lo[j] - slack[j]) & (as_rad <= hi[j] + slack[j]))) and bool(
         2 * np.count_nonzero(out[:, j]) >= len(col))
     warnings.warn(DataWarning(
-        f"calibrate_chain: {int(out.sum())} joint values lie outside the joint limits (the "
+        f"calibrate_chain: {int(out.sum())} joint value"
+        f"{' lies' if out.sum() == 1 else 's lie'} outside the joint limits (the "
         f"first: station {st}, {robot.joint_names[j]} = {qa[st, j]:g} not in "
         f"[{lo[j]:g}, {hi[j]:g}])" + ("; are they in degrees? q is in radians"
                                        if degrees else "")), stacklevel=3)
