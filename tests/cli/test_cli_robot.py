@@ -350,3 +350,26 @@ def test_a_quaternion_row_with_nan_is_a_failed_row_not_the_end(urdf, tmp_path, c
     code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", tum, "-o", out, "--force"],
                         capsys)
     assert code == 2 and "target 1 (data row 2)" in err and "norm 0.2" in err
+
+
+@pytest.mark.parametrize("header", ["timestamp,TX,TY,TZ,QX,QY,QZ,QW", "Time x y z qx qy qz qw",
+                                    "stamp;tx;ty;tz;qx;qy;qz;qw"])
+def test_pose_headers_in_any_case_with_aliases(urdf, tmp_path, capsys, header):
+    """Headers name the pose columns in any case, tx ty tz for x y z, time / timestamp /
+    stamp for t: the time is kept in the table, never dropped."""
+    chain = dk.Chain.from_urdf(SKEWED, tip="tool")
+    q = random_q(chain, np.random.default_rng(6), (3,))
+    quat, xyz = chain.fk(q).as_quaternion_translation(scalar_first=False)
+    sep = "," if "," in header else (";" if ";" in header else " ")
+    f = tmp_path / "poses.txt"
+    f.write_text(header + "\n" + "\n".join(
+        sep.join(repr(float(v)) for v in [0.5 * k, *xyz[k], *quat[k]]) for k in range(3)) + "\n")
+    out = tmp_path / "q.csv"
+    code, _, err = _run(["robot", urdf, "--tip", "tool", "--ik", f, "-o", out], capsys)
+    assert code == 0, err
+    head = out.read_text().splitlines()[0].split(",")
+    rows = [ln.split(",") for ln in out.read_text().splitlines()[1:]]
+    assert head[:2] == ["index", "t"]
+    np.testing.assert_allclose([float(r[1]) for r in rows], [0.0, 0.5, 1.0])
+    sol = np.array([[float(r[head.index(n)]) for n in chain.joint_names] for r in rows])
+    assert chain.fk(sol).allclose(chain.fk(q), atol=1e-9)

@@ -318,6 +318,9 @@ def _cmd_robot(ns: argparse.Namespace) -> int:
 
 
 _QUAT = ["x", "y", "z", "qx", "qy", "qz", "qw"]
+#: header names of pose columns, lower-cased, and what they are
+_POSE_ALIASES = {**{c: c for c in _QUAT}, "tx": "x", "ty": "y", "tz": "z",
+                 "t": "t", "time": "t", "timestamp": "t", "stamp": "t"}
 
 
 def _stream_fk(chain: Any, path: str, w: Any, pose_format: str = "auto") -> int:
@@ -384,14 +387,17 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
 
     def pick(header: list[str]) -> np.ndarray:
         nonlocal fmt
+        canon = [_POSE_ALIASES.get(h.strip().lower(), h) for h in header]
         if fmt == "auto":
-            fmt = ("matrix" if "t00" in header else "tum" if "t" in header and "qw" in header
-                   else "quat" if "qw" in header else "matrix")
+            fmt = ("matrix" if "t00" in header else "tum" if "t" in canon and "qw" in canon
+                   else "quat" if "qw" in canon else "matrix")
         if fmt == "matrix":
             return _columns(header, names if "t30" in header else names[:12], path,
                             "the matrix entries")
-        return _columns(header, (["t"] if fmt == "tum" else []) + _QUAT, path,
-                        "the pose columns")
+        idx = _columns(canon, (["t"] if fmt == "tum" else []) + _QUAT, path,
+                       "the pose columns (any case; tx ty tz for x y z; time or timestamp "
+                       "for t)")
+        return idx
 
     from ..io.poses import read_poses
 
