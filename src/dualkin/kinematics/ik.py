@@ -234,9 +234,8 @@ def solve_ik(chain: Any, target: Any, q0: Any = None, *, position_tol: float = 1
     # the verdict, from scratch
     q = np.clip(q, lim[:, 0], lim[:, 1])
     r, _ = residual(chain, q, Qt, pt, jac=False)
-    rot = np.sqrt(np.sum((r[:, :3] * (wmask[:3] > 0)) ** 2, axis=1))
-    pos = np.sqrt(np.sum((r[:, 3:] * (wmask[3:] > 0)) ** 2, axis=1))
-    success = (pos <= position_tol) & (rot <= rotation_tol) & ~bad
+    _, _, pos, rot, ok = _errors(r, wmask, position_tol, rotation_tol)
+    success = ok & ~bad
     reason = np.where(success, "converged", np.where(
         bad, "target has non-finite entries",
         f"not converged in {restarts + 1} attempts within the limits: best error above "
@@ -269,7 +268,6 @@ def _solve_numpy(chain: Any, Qt: np.ndarray, pt: np.ndarray, starts: np.ndarray,
     prev_J = np.zeros((B, 6, n))
     prev_r = np.zeros((B, 6))
     done = bad.copy()
-    pos_w, rot_w = wmask[3:] > 0, wmask[:3] > 0
     sw = np.sqrt(wmask)
     eye = np.eye(n)
     while True:
@@ -278,16 +276,12 @@ def _solve_numpy(chain: Any, Qt: np.ndarray, pt: np.ndarray, starts: np.ndarray,
             break
         qa = q[act]
         r, J = residual(chain, qa, Qt[act], pt[act], jac=True)
-        rw = r * sw
-        cost = 0.5 * np.sum(rw * rw, axis=1)
-        pos = np.sqrt(np.sum((r[:, 3:] * pos_w) ** 2, axis=1))
-        rot = np.sqrt(np.sum((r[:, :3] * rot_w) ** 2, axis=1))
+        rw, cost, _, _, ok = _errors(r, wmask, position_tol, rotation_tol)
         it_total[act] += 1
         it_attempt[act] += 1
         better = cost < best_cost[act]
         best_cost[act[better]] = cost[better]
         best_q[act[better]] = qa[better]
-        ok = (pos <= position_tol) & (rot <= rotation_tol)
         done[act[ok]] = True
         best_q[act[ok]] = qa[ok]
         # a step that raised the error is undone (the damping grows)
@@ -331,6 +325,18 @@ def _solve_numpy(chain: Any, Qt: np.ndarray, pt: np.ndarray, starts: np.ndarray,
     return best_q, it_total, np.minimum(attempt + 1, R1)
 
 
+def _errors(r: np.ndarray, wmask: np.ndarray, position_tol: float, rotation_tol: float
+            ) -> tuple[np.ndarray, ...]:
+    """Of residuals r (B, 6): √W r, the cost ½ rᵀW r, the position and rotation errors of
+    the unmasked rows, and whether both are within their tolerances (the numba kernel's
+    ``_errors``, batched)."""
+    rw = r * np.sqrt(wmask)
+    cost = 0.5 * np.sum(rw * rw, axis=1)
+    pos = np.sqrt(np.sum((r[:, 3:] * (wmask[3:] > 0)) ** 2, axis=1))
+    rot = np.sqrt(np.sum((r[:, :3] * (wmask[:3] > 0)) ** 2, axis=1))
+    return rw, cost, pos, rot, (pos <= position_tol) & (rot <= rotation_tol)
+
+
 def _step(Jw: np.ndarray, rs: np.ndarray, mu: np.ndarray, qs: np.ndarray, lim: np.ndarray,
           eye: np.ndarray) -> np.ndarray:
     """The damped step from qs (B, n), projected onto the limits: (JᵀWJ + μ I) Δq = JᵀW r
@@ -358,21 +364,12 @@ def _polish_numpy(chain: Any, Qt: np.ndarray, pt: np.ndarray, q: np.ndarray, lim
     in place on q and it_total: each kept if the error falls and both tolerances hold, the
     next taken only if it fell by POLISH_GAIN (as the numba kernel does, target by target)."""
     sw = np.sqrt(wmask)
-    pos_w, rot_w = wmask[3:] > 0, wmask[:3] > 0
     eye = np.eye(q.shape[1])
-
-    def errors(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        rw = r * sw
-        cost = 0.5 * np.sum(rw * rw, axis=1)
-        ok = (np.sqrt(np.sum((r[:, 3:] * pos_w) ** 2, axis=1)) <= position_tol) \
-            & (np.sqrt(np.sum((r[:, :3] * rot_w) ** 2, axis=1)) <= rotation_tol)
-        return cost, ok
-
     act = np.flatnonzero(~bad)
     if not act.size:
         return
     r, J = residual(chain, q[act], Qt[act], pt[act], jac=True)
-    cost, ok = errors(r)
+    _, cost, _, _, ok = _errors(r, wmask, position_tol, rotation_tol)
     act, r, J, cost = act[ok], r[ok], J[ok], cost[ok]
     for _ in range(POLISH_STEPS):
         if not act.size:
@@ -380,7 +377,7 @@ def _polish_numpy(chain: Any, Qt: np.ndarray, pt: np.ndarray, q: np.ndarray, lim
         qn = _step(J * sw[None, :, None], r * sw, LAMBDA_MIN * cost + 1e-12, q[act], lim, eye)
         r, J = residual(chain, qn, Qt[act], pt[act], jac=True)
         it_total[act] += 1
-        c2, ok = errors(r)
+        _, c2, _, _, ok = _errors(r, wmask, position_tol, rotation_tol)
         keep = ok & (c2 < cost)
         q[act[keep]] = qn[keep]
         go = keep & (c2 < POLISH_GAIN * cost)
