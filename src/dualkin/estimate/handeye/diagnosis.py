@@ -99,6 +99,38 @@ def _closed_form_score(RG: np.ndarray, tG: np.ndarray, RC: np.ndarray, tC: np.nd
                   scale)
 
 
+def _closes(rot: float, tr: float, scale: float) -> bool:
+    """Loops within the limits of closing: rotation under LOOP_ROTATION_LIMIT, translation
+    under LOOP_TRANSLATION_FRACTION of the camera–target distance."""
+    return rot < LOOP_ROTATION_LIMIT and not (scale > 0 and tr > LOOP_TRANSLATION_FRACTION * scale)
+
+
+def _other_conventions(R: Displacement, C: Displacement, setup: str
+                       ) -> list[tuple[Any, Displacement, Displacement, str]]:
+    """(label, robot, camera, setup) of the other pose conventions: the camera, the robot or
+    both inverted, and the other set-up."""
+    other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
+    return [(Hinted(Hint("camera", "the camera poses inverted (cam2target instead of "
+                         "target2cam)", form="inverted")), R, C.inv(), setup),
+            (Hinted(Hint("robot", "the robot poses inverted (base2gripper instead of "
+                         "gripper2base)", form="inverted")), R.inv(), C, setup),
+            (Hinted(Hint("poses", "both inverted", form="inverted")), R.inv(), C.inv(), setup),
+            (Hinted(Hint("setup", f"setup={other!r}", value=other)), R, C, other)]
+
+
+def _refit_loops(refit: Callable[..., Any], R: Displacement, C: Displacement, setup: str,
+                 robust: bool) -> tuple[float, float] | None:
+    """RMS rotation and translation loop residuals of a quiet refit (warnings kept back, no
+    loop check of its own), or None if it fails."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            alt = refit(R, C, setup=setup, robust=robust, _check_loops=False)
+    except (ValueError, ArithmeticError):
+        return None
+    return _rms(alt.rotation_residuals), _rms(alt.translation_residuals)
+
+
 def _closes_better(refit: Callable[..., Any], R: Displacement, C: Displacement, setup: str,
                    robust: bool, r_rot: float, r_tr: float, scale: float) -> str | None:
     """A note when loops that are not grossly open close far better under another pose
@@ -122,23 +154,12 @@ def _closes_better(refit: Callable[..., Any], R: Displacement, C: Displacement, 
                                  *((RCi, tCi) if b else (RC, tCm)), scale) for a, b in forms]
     if not any(x < CLOSES_BETTER * s0 for x in screen):
         return None
-    other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
-    tries: list[tuple[Any, Any, Any, str]] = [
-        (Hinted(Hint("camera", "the camera poses inverted (cam2target instead of target2cam)",
-                     form="inverted")), R, C.inv(), setup),
-        (Hinted(Hint("robot", "the robot poses inverted (base2gripper instead of "
-                     "gripper2base)", form="inverted")), R.inv(), C, setup),
-        (Hinted(Hint("poses", "both inverted", form="inverted")), R.inv(), C.inv(), setup),
-        (Hinted(Hint("setup", f"setup={other!r}", value=other)), R, C, other)]
     better = []
-    for label, Ri, Ci, su in tries:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                alt = refit(Ri, Ci, setup=su, robust=robust, _check_loops=False)
-        except (ValueError, ArithmeticError):
+    for label, Ri, Ci, su in _other_conventions(R, C, setup):
+        loops = _refit_loops(refit, Ri, Ci, su, robust)
+        if loops is None:
             continue
-        a_rot, a_tr = _rms(alt.rotation_residuals), _rms(alt.translation_residuals)
+        a_rot, a_tr = loops
         score = _score(a_rot, a_tr, scale)
         if score < CLOSES_BETTER * s0:
             better.append((score, label, a_rot, a_tr))
@@ -171,34 +192,23 @@ def _loop_closure(refit: Callable[..., Any], robot: Any, camera: Any, setup: str
     bad_tr = scale > 0 and r_tr > LOOP_TRANSLATION_FRACTION * scale
     R = robot if isinstance(robot, Displacement) else Displacement.from_matrix(robot)
     C = camera if isinstance(camera, Displacement) else Displacement.from_matrix(camera)
-    other = "eye-to-hand" if setup == "eye-in-hand" else "eye-in-hand"
     if not (r_rot > LOOP_ROTATION_LIMIT or bad_tr):
         return _closes_better(refit, R, C, setup, robust, r_rot, r_tr, scale)
-    tries: list[tuple[str, Any, Any, str]] = (
+    tries: list[tuple[Any, Displacement, Displacement, str]] = (
         [("the noise levels estimated instead of given", R, C, setup)] if noise_given else [])
     if method == "dual-tensor":
         tries.insert(0, ("the maximum-likelihood refinement", R, C, setup))
-    tries += [(Hinted(Hint("camera", "the camera poses inverted (cam2target instead of "
-                           "target2cam)", form="inverted")), R, C.inv(), setup),
-              (Hinted(Hint("robot", "the robot poses inverted (base2gripper instead of "
-                           "gripper2base)", form="inverted")), R.inv(), C, setup),
-              (Hinted(Hint("poses", "both inverted", form="inverted")), R.inv(), C.inv(), setup),
-              (Hinted(Hint("setup", f"setup={other!r}", value=other)), R, C, other)]
+    tries += _other_conventions(R, C, setup)
     closing = []
     for label, Ri, Ci, su in tries:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                alt = refit(Ri, Ci, setup=su, robust=robust, _check_loops=False)
-        except (ValueError, ArithmeticError):
+        loops = _refit_loops(refit, Ri, Ci, su, robust)
+        if loops is None:
             continue
-        a_rot, a_tr = _rms(alt.rotation_residuals), _rms(alt.translation_residuals)
-        if a_rot < LOOP_ROTATION_LIMIT and not (scale > 0 and
-                                                a_tr > LOOP_TRANSLATION_FRACTION * scale):
+        a_rot, a_tr = loops
+        if _closes(a_rot, a_tr, scale):
             # rotation residuals alone often cannot tell an inverted robot from an inverted
             # camera: rank by rotation plus translation relative to the camera distance
-            score = a_rot + (a_tr / scale if scale > 0 else 0.0)
-            closing.append((score, label, a_rot, a_tr))
+            closing.append((_score(a_rot, a_tr, scale), label, a_rot, a_tr))
     closing.sort(key=lambda c: c[0])
     text = (f"the station loops do not close: RMS residuals {np.degrees(r_rot):.3g} deg and "
             f"{r_tr:.3g} (length unit), far above what pose noise gives")
@@ -272,15 +282,11 @@ def _quaternion_order(refit: Callable[..., Any], R: Displacement, C: Displacemen
         if not _closed_form_score(G.rotation, G.translation, Ci.rotation, Ci.translation,
                                   scale) < LOOP_ROTATION_LIMIT + LOOP_TRANSLATION_FRACTION:
             continue
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                alt = refit(Ri, Ci, setup=setup, robust=robust, _check_loops=False)
-        except (ValueError, ArithmeticError):
+        loops = _refit_loops(refit, Ri, Ci, setup, robust)
+        if loops is None:
             continue
-        a_rot, a_tr = _rms(alt.rotation_residuals), _rms(alt.translation_residuals)
-        if a_rot < LOOP_ROTATION_LIMIT and not (scale > 0 and
-                                                a_tr > LOOP_TRANSLATION_FRACTION * scale):
+        a_rot, a_tr = loops
+        if _closes(a_rot, a_tr, scale):
             who = "both" if wr and wc else "robot" if wr else "camera"
             found.append((_score(a_rot, a_tr, scale),
                           f"{whose[who]} quaternions in the other order ({hows[shift]})",
