@@ -72,7 +72,6 @@ def _inverse4(M: np.ndarray) -> np.ndarray:
 _ROOT: Any = _Root()
 
 
-
 @dataclass(frozen=True, eq=False)
 class _Edge:
     parent: Hashable
@@ -260,15 +259,9 @@ class FrameGraph:
             edge = _Edge(parent, child, p, None, None, cov, M)
         # the graph changes only now that the edge is valid (a bad pose leaves it as it was)
         self._edges.pop((child, parent), None)
-        self._edges[key] = edge
-        self._adj.setdefault(parent, {})[child] = key
-        self._adj.setdefault(child, {})[parent] = key
-        self._step.setdefault(parent, {})[child] = M = edge.mat
-        self._step.setdefault(child, {})[parent] = None if M is None else _INVERSE
+        self._link(edge)
         self._up.setdefault(parent, _ROOT)
         self._up.setdefault(child, _ROOT)
-        self._through.setdefault(parent, [])
-        self._through.setdefault(child, [])
         if joined:  # two trees become one: child's tree hangs from parent, rooted at child
             self._reroot(child)
             self._up[child] = parent
@@ -276,6 +269,17 @@ class FrameGraph:
             self._renew(parent, child)
         # a new edge changes no kept path or result: a forest's paths are unique, and every
         # kept one joins frames that were connected before
+
+    def _link(self, edge: _Edge) -> None:
+        """Store an edge under (parent, child), both ways in the adjacency and the steps
+        (its frames created when new)."""
+        u, w = edge.parent, edge.child
+        self._edges[(u, w)] = edge
+        self._adj.setdefault(u, {})[w] = self._adj.setdefault(w, {})[u] = (u, w)
+        self._step.setdefault(u, {})[w] = edge.mat
+        self._step.setdefault(w, {})[u] = None if edge.mat is None else _INVERSE
+        self._through.setdefault(u, [])
+        self._through.setdefault(w, [])
 
     def _renew(self, parent: Hashable, child: Hashable) -> None:
         """After the edge parent–child was replaced: drop the kept results whose path
@@ -392,19 +396,15 @@ class FrameGraph:
     def __setstate__(self, state: dict[str, Any]) -> None:
         FrameGraph.__init__(self)
         frames = state["frames"]
-        for f in frames:
+        for f in frames:  # in their order (a frame without edges too)
             self._adj[f] = {}
             self._step[f] = {}
             self._through[f] = []
         for i, j, pose, interp, times, cov, mat in state["edges"]:
-            u, w = frames[i], frames[j]
             for arr in (times, cov, mat):  # (read-only as added; pickle makes them writable)
                 if arr is not None:
                     arr.setflags(write=False)
-            self._edges[(u, w)] = _Edge(u, w, pose, interp, times, cov, mat)
-            self._adj[u][w] = self._adj[w][u] = (u, w)
-            self._step[u][w] = mat
-            self._step[w][u] = None if mat is None else _INVERSE
+            self._link(_Edge(frames[i], frames[j], pose, interp, times, cov, mat))
         self._up = {f: _ROOT if k < 0 else frames[k]
                     for f, k in zip(frames, state["up"], strict=True)}
 
