@@ -14,6 +14,28 @@ import dualkin as dk
 from dualkin.kinematics import FrameGraphError, compose_covariance, invert_covariance
 
 
+def _search(adj: dict, a, b) -> list | None:
+    """The path a … b through the adjacency ``adj`` (frame -> neighbours), by a plain
+    search, or None: the oracle of FrameGraph's paths (frames compared by identity or ==,
+    as dict keys are: a NaN frame is itself)."""
+    if a not in adj or b not in adj:
+        return None
+    prev = {a: a}
+    todo = [a]
+    while todo:
+        u = todo.pop()
+        for w in adj[u]:
+            if w not in prev:
+                prev[w] = u
+                todo.append(w)
+    if b not in prev:
+        return None
+    out = [b]
+    while not (out[-1] is a or out[-1] == a):
+        out.append(prev[out[-1]])
+    return out[::-1]
+
+
 def _tree(rng: np.random.Generator) -> tuple[dk.FrameGraph, dict]:
     """A random tree of 12 frames; returns the graph and the 4×4 of each edge."""
     g = dk.FrameGraph()
@@ -293,9 +315,7 @@ def test_kept_lookups_equal_a_graph_built_anew_while_edges_come_and_change(rng):
 
 def test_paths_of_a_forest_built_in_any_order_equal_breadth_first_search():
     """Trees joined in every order (each join re-roots a tree) give the one path of each pair,
-    compared with a plain breadth-first search; a refused edge or a bad pose changes nothing."""
-    from collections import deque
-
+    compared with a plain search; a refused edge or a bad pose changes nothing."""
     rng = np.random.default_rng(11)
     names = [f"n{i}" for i in range(30)] + [None, 0, ("t", 1)]  # any hashable is a frame
     g = dk.FrameGraph()
@@ -311,36 +331,20 @@ def test_paths_of_a_forest_built_in_any_order_equal_breadth_first_search():
         adj.setdefault(a, set()).add(b)
         adj.setdefault(b, set()).add(a)
 
-    def bfs(a, b):
-        prev = {a: a}
-        todo = deque([a])
-        while todo:
-            u = todo.popleft()
-            for w in adj[u]:
-                if w not in prev:
-                    prev[w] = u
-                    todo.append(w)
-        if b not in prev:
-            return None
-        out = [b]
-        while out[-1] != a:
-            out.append(prev[out[-1]])
-        return out[::-1]
-
     frames = list(adj)
     for a in frames:
         for b in frames:
-            want = bfs(a, b)
+            want = _search(adj, a, b)
             if want is None:
                 with pytest.raises(FrameGraphError, match="not connected"):
                     g.path(a, b)
             else:
                 assert g.path(a, b) == want
     a, b = frames[0], frames[-1]
-    if bfs(a, b) is not None and b not in adj[a]:
+    if _search(adj, a, b) is not None and b not in adj[a]:
         with pytest.raises(FrameGraphError, match="already connected"):
             g.add(a, b, dk.Displacement.identity())
-    before = {(u, w): g.path(u, w) for u in frames[:5] for w in frames[:5] if bfs(u, w)}
+    before = {(u, w): g.path(u, w) for u in frames[:5] for w in frames[:5] if _search(adj, u, w)}
     edge = next((u, w) for u in frames for w in adj[u])
     pose = g.get(*edge)
     with pytest.raises((TypeError, ValueError)):
@@ -545,22 +549,7 @@ class _FrameGraphMachine(RuleBasedStateMachine):
         for u, w in self.edges:
             adj.setdefault(u, []).append(w)
             adj.setdefault(w, []).append(u)
-        if a not in adj or b not in adj:
-            return None
-        prev = {a: a}
-        todo = [a]
-        while todo:
-            u = todo.pop()
-            for w in adj[u]:
-                if w not in prev:
-                    prev[w] = u
-                    todo.append(w)
-        if b not in prev:
-            return None
-        out = [b]
-        while not (out[-1] is a or out[-1] == a):
-            out.append(prev[out[-1]])
-        return out[::-1]
+        return _search(adj, a, b)
 
     def _linked(self, u, w):
         return (u, w) in self.edges or (w, u) in self.edges
