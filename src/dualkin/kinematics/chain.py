@@ -394,8 +394,8 @@ class Chain:
         -------
         Chain
             Its tip is the last DH frame (frame n); ``fk(q, links=True)`` gives frames 1 … n
-            and the tip. There is no base or tool transform: compose them with the results
-            (``B @ fk(q) @ E``; see ``docs/robots.md`` for the Jacobians).
+            and the tip. A base or tool transform (the Robotics Toolbox's ``base`` and
+            ``tool``) is added with :meth:`with_base` and :meth:`with_tool`.
 
         Raises
         ------
