@@ -394,10 +394,9 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
         if fmt == "matrix":
             return _columns(header, names if "t30" in header else names[:12], path,
                             "the matrix entries")
-        idx = _columns(canon, (["t"] if fmt == "tum" else []) + _QUAT, path,
-                       "the pose columns (any case; tx ty tz for x y z; time or timestamp "
-                       "for t)")
-        return idx
+        return _columns(canon, (["t"] if fmt == "tum" else []) + _QUAT, path,
+                        "the pose columns (any case; tx ty tz for x y z; time or timestamp "
+                        "for t)")
 
     from ..io.poses import read_poses
 
@@ -415,16 +414,14 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
         stamps = rows[:, 0] if fmt == "tum" else None
         if fmt in ("tum", "quat"):
             target = _quat_targets(rows[:, -7:], path, n)
-            T = np.empty((len(rows), 4, 4))
         else:
             if rows.shape[1] == 12:
                 rows = np.concatenate([rows, np.tile([0.0, 0.0, 0.0, 1.0], (len(rows), 1))],
                                       1)
-            T = rows.reshape(-1, 4, 4)
-            target = _matrix_targets(T, path, n)
+            target = _matrix_targets(rows.reshape(-1, 4, 4), path, n)
         sol = chain.ik(target, position_tol=args.position_tol, rotation_tol=args.rotation_tol,
                        seed=rng)
-        cols: dict[str, np.ndarray] = {own["index"]: np.arange(n, n + len(T))}
+        cols: dict[str, np.ndarray] = {own["index"]: np.arange(n, n + len(rows))}
         if stamps is not None:
             cols[own["t"]] = stamps
         for k, name in enumerate(chain.joint_names):
@@ -434,7 +431,7 @@ def _stream_ik(chain: Any, path: str, w: Any, args: RobotArgs) -> tuple[int, int
                          ("iterations", sol.iterations), ("reason", sol.reason)):
             cols[own[key]] = val
         w.write(cols)
-        n += len(T)
+        n += len(rows)
         ok += int(np.count_nonzero(sol.success))
     if ok < n:
         warnings.warn(f"{n - ok} of {n} targets did not converge within the tolerances: their "
