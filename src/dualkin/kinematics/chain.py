@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .._backend import get_backend
+from .._validate import frozen_getstate, frozen_setstate
 from ..algebra.vector import DualVector
 from ..errors import ChainError
 from . import chain_fk
@@ -234,11 +235,12 @@ class Chain:
     def __setattr__(self, name: str, value: Any) -> None:  # frozen
         raise AttributeError("Chain is immutable")
 
-    def __reduce__(self) -> tuple[Any, ...]:
-        """Pickle and copy (e.g. to worker processes) by the frozen attributes; the caches of
-        derived arrays are rebuilt on demand."""
-        state = {k: getattr(self, k) for k in self.__slots__ if k != "_cache"}
-        return (_rebuild_chain, (state,))
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and copy (e.g. to worker processes) by the frozen attributes; the cache of
+        derived arrays starts empty and is rebuilt on demand."""
+        return frozen_getstate(self, {"_cache": {}})
+
+    __setstate__ = frozen_setstate  # the arrays read-only again
 
     @classmethod
     def from_urdf(cls, source: Any, base: str | None = None, tip: str | None = None) -> Chain:
@@ -860,15 +862,3 @@ class Chain:
         return solve_ik(self, target, q0, position_tol=position_tol, rotation_tol=rotation_tol,
                         limits=limits, restarts=restarts, seed=seed, mask=mask,
                         max_iterations=max_iterations)
-
-
-def _rebuild_chain(state: dict[str, Any]) -> Chain:
-    """A Chain from the attributes pickled by :meth:`Chain.__reduce__`."""
-    obj = object.__new__(Chain)
-    for k, v in state.items():
-        for a in v if isinstance(v, tuple) else (v,):
-            if isinstance(a, np.ndarray):  # unpickled arrays are writable: frozen again
-                a.setflags(write=False)
-        object.__setattr__(obj, k, v)
-    object.__setattr__(obj, "_cache", {})
-    return obj
