@@ -188,6 +188,28 @@ def test_deeply_nested_xml_is_an_error_or_harmless():
         dk.Chain.from_urdf(text)  # one link, no joint: no moving joint between x and x
 
 
+@pytest.mark.slow
+def test_a_path_between_two_deep_branches_is_found_in_linear_time():
+    """Two branches of 40 000 fixed joints each (an 8 MB file, within the size limit): the
+    common ancestor of base and tip is found with one set of the base's ancestors, not one
+    per step (that was quadratic: ~100 s here, hours at the 32 MB limit)."""
+    import time
+
+    n = 40000
+    parts = ['<robot name="deep"><link name="r"/>']
+    for br in "ab":
+        parts += [f'<link name="{br}{i}"/>' for i in range(n)]
+        parts.append(f'<joint name="j{br}0" type="revolute"><parent link="r"/><child '
+                     f'link="{br}0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1"/></joint>')
+        parts += [f'<joint name="j{br}{i}" type="fixed"><parent link="{br}{i - 1}"/><child '
+                  f'link="{br}{i}"/></joint>' for i in range(1, n)]
+    parts.append("</robot>")
+    t0 = time.process_time()
+    chain = dk.Chain.from_urdf("".join(parts), base=f"a{n - 1}", tip=f"b{n - 1}")
+    assert chain.joint_names == ("ja0", "jb0")
+    assert time.process_time() - t0 < 30.0  # ~4 s; a guard against the quadratic search
+
+
 def test_a_broken_mimic_elsewhere_blocks_no_other_chain():
     """One hand's finger mimicking a joint that does not exist (a real robot file has one)
     leaves the arm usable; a chain through that finger is an error naming it."""

@@ -319,7 +319,8 @@ def read_urdf(source: Any, base: str | None = None, tip: str | None = None, *,
 
     above_base = up_from(base)
     above_tip = up_from(tip)
-    common = next((ln for ln in above_tip if ln in set(above_base)), None)
+    base_side = set(above_base)  # (once: a set per step would be quadratic in the depth)
+    common = next((ln for ln in above_tip if ln in base_side), None)
     if common is None:
         raise URDFError(f"base {base!r} and tip {tip!r} are in different trees (roots "
                         f"{above_base[-1]!r} and {above_tip[-1]!r}): no path joins them")
